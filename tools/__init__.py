@@ -1,0 +1,1 @@
+"""Offline tools: database build and validation, benchmarks, figures."""
