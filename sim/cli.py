@@ -16,6 +16,14 @@ VERBS: dict[str, tuple[str, str]] = {
     "modes": ("sim.commands.modes", "rotating natural frequencies of the blade (fan plot with --plot)"),
     "rotor-trim": ("sim.commands.rotor_trim", "trim the isolated main rotor at a flight condition"),
     "rotor-run": ("sim.commands.rotor_run", "run the isolated rotor with prescribed hub motion and controls"),
+    "trim": ("sim.commands.trim", "trim the whole helicopter at a speed and climb rate"),
+    "fly": ("sim.commands.fly", "fly a scenario (headless, or real time with --realtime)"),
+    "trim-sweep": ("sim.commands.trim_sweep", "trim curves against speed"),
+    "linearize": ("sim.commands.linearize", "linear model, modes and participation about trim"),
+    "db": ("sim.commands.db", "rotor database files: `helisim db inspect FILE`"),
+    "build-db": ("tools.build_db", "build the rotor database from the full aeroelastic model"),
+    "validate-db": ("tools.validate_db", "validate a rotor database against the full model"),
+    "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
 }
 
 
