@@ -41,6 +41,15 @@ about +x_b (nose up). The elastic deflections are u(r, t) = Σ_k q_k(t) u_k(r), 
   (fz up [N/m], fy lead [N/m], mx nose-up moment about the elastic axis [N m/m]).
 - :func:`foreshortening` ``(modes, r) -> A`` (n_r, n, n): A_jk(r) = ∫_clamp^r (w_j' w_k' + v_j' v_k') dξ,
   so the radial shortening of the elastic axis is u_fs(r) = −½ qᵀ A(r) q (moderate deflections).
+- :func:`modal_integrals` ``(modes) -> ModalIntegrals``: the spanwise inertial integrals of the shapes,
+  exact within the FE approximation (r from the rotor centre):
+  ``m_w``/``m_v`` = ∫ m w_k / ∫ m v_k dr [kg^½], ``mr_w``/``mr_v`` = ∫ m r w_k / ∫ m r v_k dr,
+  ``mk2_phi`` = ∫ m k_m² phi_k dr, ``mass``/``static``/``inertia`` = ∫ m dr, ∫ m r dr, ∫ m r² dr of the
+  beam (clamp to tip), ``cf_fs`` (n, n) = ∫ m r A(r) dr (= ∫ T̂ (w_j' w_k' + v_j' v_k') dr: the
+  centrifugal work on the foreshortening, i.e. the tension-stiffening part of K_cf), and ``cor_fs``
+  (n, n, n) = ∫ m v_k(r) A_jl(r) dr, so the Coriolis lead force of the foreshortening velocity
+  (−2 Omega m u̇_fs per length, u̇_fs = −qᵀ A q̇) has generalised force Q_k = 2 Omega Σ_jl cor_fs[k, j, l]
+  q_j q̇_l.
 - :func:`fe_quadrature` ``(modes, n_gauss) -> (r, weight)``: Gauss points and weights on the FE mesh, for
   exact spanwise integrals of shape products with :func:`~sim.rotor.aeroelastic.structure.properties_at`
   (e.g. Σ weight · m · w_k = ∫ m w_k dr).
@@ -66,6 +75,8 @@ from sim.rotor.aeroelastic.structure import (
     assemble,
     hermite,
     lagrange2,
+    mesh_quadrature,
+    properties_at,
     structure_from_config,
 )
 
@@ -81,6 +92,8 @@ __all__ = [
     "load_projection",
     "foreshortening",
     "fe_quadrature",
+    "ModalIntegrals",
+    "modal_integrals",
     "fan_plot",
     "save_fan_plot",
 ]
@@ -300,14 +313,11 @@ def load_projection(modes: BladeModes, r, dr) -> LoadProjection:
 
 
 def fe_quadrature(modes: BladeModes, n_gauss: int = 4):
-    """Gauss–Legendre points ``r`` [m] and weights [m] on every element of the mesh (exact for
-    polynomials of degree 2 n_gauss − 1 per element)."""
-    gx, gw = np.polynomial.legendre.leggauss(int(n_gauss))
-    nodes = modes.nodes
-    h = np.diff(nodes)
-    r = nodes[:-1, None] + h[:, None] * 0.5 * (gx + 1.0)
-    w = h[:, None] * 0.5 * gw
-    return r.ravel(), w.ravel()
+    """Gauss–Legendre points ``r`` [m] and weights [m] on the FE mesh, every element split at the
+    property stations inside it: exact for integrands that are polynomials of degree 2 n_gauss − 1 on
+    each piece (shape products times the piecewise-linear properties)."""
+    r, w, _ = mesh_quadrature(modes.nodes, modes.structure.stations, n_gauss)
+    return r, w
 
 
 def foreshortening(modes: BladeModes, r) -> np.ndarray:
@@ -336,6 +346,38 @@ def foreshortening(modes: BladeModes, r) -> np.ndarray:
     out = cum[e] + part
     out[~inside] = 0.0
     return out
+
+
+class ModalIntegrals(NamedTuple):
+    """Spanwise inertial integrals of the mode shapes (see the module docstring), SI."""
+
+    m_w: np.ndarray
+    m_v: np.ndarray
+    mr_w: np.ndarray
+    mr_v: np.ndarray
+    mk2_phi: np.ndarray
+    mass: float
+    static: float
+    inertia: float
+    cf_fs: np.ndarray
+    cor_fs: np.ndarray
+
+
+def modal_integrals(modes: BladeModes, n_gauss: int = 6) -> ModalIntegrals:
+    """Inertial integrals of the shapes by Gauss quadrature on the FE mesh (exact for a linear mass
+    distribution within an element: shape products with A(r) are polynomials of degree ≤ 11 there)."""
+    r, wt = fe_quadrature(modes, n_gauss)
+    sh = modes_at(modes, r)
+    p = properties_at(modes.structure, r)
+    mw = p.mass * wt
+    A = foreshortening(modes, r)  # (n_r, n, n)
+    return ModalIntegrals(
+        m_w=sh.w @ mw, m_v=sh.v @ mw, mr_w=sh.w @ (mw * r), mr_v=sh.v @ (mw * r),
+        mk2_phi=sh.phi @ (mw * p.k_m**2),
+        mass=float(mw.sum()), static=float((mw * r).sum()), inertia=float((mw * r * r).sum()),
+        cf_fs=np.einsum("i,ijk->jk", mw * r, A),
+        cor_fs=np.einsum("ki,ijl->kjl", sh.v * mw, A),
+    )
 
 
 def fan_plot(cfg, omegas, theta: float = 0.0, n_elements: int = 20, n_flap: int = 3, n_lag: int = 2,

@@ -54,12 +54,11 @@ __all__ = [
     "hermite",
     "lagrange2",
     "NODE_DOFS",
+    "mesh_quadrature",
 ]
 
 NODE_DOFS = 5  # w, w', v, v', phi
-_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)  # exact to degree 9 per element
-_GAUSS_X = 0.5 * (_GAUSS_X + 1.0)  # on [0, 1]
-_GAUSS_W = 0.5 * _GAUSS_W
+N_GAUSS = 5  # per piece: exact to degree 9
 
 
 class BladeStructure(NamedTuple):
@@ -274,6 +273,28 @@ def lagrange2(xi, h):
     return N, dN
 
 
+def mesh_quadrature(nodes, breaks, n_gauss: int = N_GAUSS):
+    """Gauss–Legendre points on a mesh, each element split at the property stations ``breaks`` that fall
+    inside it, so integrands with the piecewise-linear properties are smooth on every piece.
+
+    Returns (r [m], weight [m], element index) flattened; exact for piecewise polynomials of degree
+    2 n_gauss − 1.
+    """
+    nodes = np.asarray(nodes, dtype=float)
+    br = np.asarray(breaks, dtype=float)
+    tol = 1e-12 * (nodes[-1] - nodes[0])
+    inner = br[(br > nodes[0] + tol) & (br < nodes[-1] - tol)]
+    inner = inner[np.min(np.abs(inner[:, None] - nodes[None, :]), axis=1) > tol] if inner.size else inner
+    edges = np.union1d(nodes, inner)
+    gx, gw = np.polynomial.legendre.leggauss(int(n_gauss))
+    h = np.diff(edges)
+    r = edges[:-1, None] + h[:, None] * 0.5 * (gx + 1.0)
+    w = h[:, None] * 0.5 * gw
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    e = np.clip(np.searchsorted(nodes, mid) - 1, 0, nodes.size - 2)
+    return r.ravel(), w.ravel(), np.repeat(e, gx.size)
+
+
 def element_dofs(e: int, n_el: int):
     """Global DOF indices (w[4], v[4], phi[3]) of element e."""
     a, b = NODE_DOFS * e, NODE_DOFS * (e + 1)
@@ -327,9 +348,9 @@ def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes
     Ke = np.zeros((n_dof, n_dof))
     Kc = np.zeros((n_dof, n_dof))
     h = np.diff(nodes)
-    # Gauss points of all elements at once: (n_el, n_g)
-    rg = nodes[:-1, None] + h[:, None] * _GAUSS_X[None, :]
-    wg = h[:, None] * _GAUSS_W[None, :]
+    # Gauss points of every element, split at the property stations (exact for piecewise-linear data)
+    rg, wg, eg = mesh_quadrature(nodes, s.stations)
+    xi = (rg - nodes[eg]) / h[eg]
     p = properties_at(s, rg)
     th = theta0 + s.twist * rg / s.radius
     c, sn = np.cos(th), np.sin(th)
@@ -338,25 +359,32 @@ def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes
     ei_wv = (p.ei_lag - p.ei_flap) * sn * c
     That = tension_per_omega2(s, rg)
     prop = p.mass * (p.k_m2**2 - p.k_m1**2) * np.cos(2 * th)
+    N, dN, ddN = hermite(xi, h[eg])  # (4, n_points)
+    L, dL = lagrange2(xi, h[eg])  # (3, n_points)
+
+    def elem(A, B, f):  # element matrices sum_p f_p A_ap B_bp, grouped by element: (n_el, a, b)
+        out = np.zeros((n_el, A.shape[0], B.shape[0]))
+        np.add.at(out, eg, np.einsum("ap,bp,p->pab", A, B, f * wg))
+        return out
+
+    mNN = elem(N, N, p.mass)
+    tNN = elem(dN, dN, That)
+    mLL = elem(L, L, p.mass * p.k_m**2)
+    kww, kvv, kwv = elem(ddN, ddN, ei_ww), elem(ddN, ddN, ei_vv), elem(ddN, ddN, ei_wv)
+    kpp, cpp = elem(dL, dL, p.gj), elem(L, L, prop)
     for e in range(n_el):
-        N, dN, ddN = hermite(_GAUSS_X, h[e])  # (4, n_g)
-        L, dL = lagrange2(_GAUSS_X, h[e])  # (3, n_g)
         dw, dv, dp = element_dofs(e, n_el)
-        g = wg[e]
-        mNN = (N * (p.mass[e] * g)) @ N.T
-        tNN = (dN * (That[e] * g)) @ dN.T
-        M[np.ix_(dw, dw)] += mNN
-        M[np.ix_(dv, dv)] += mNN
-        M[np.ix_(dp, dp)] += (L * (p.mass[e] * p.k_m[e] ** 2 * g)) @ L.T
-        Ke[np.ix_(dw, dw)] += (ddN * (ei_ww[e] * g)) @ ddN.T
-        Ke[np.ix_(dv, dv)] += (ddN * (ei_vv[e] * g)) @ ddN.T
-        kwv = (ddN * (ei_wv[e] * g)) @ ddN.T
-        Ke[np.ix_(dw, dv)] += kwv
-        Ke[np.ix_(dv, dw)] += kwv.T
-        Ke[np.ix_(dp, dp)] += (dL * (p.gj[e] * g)) @ dL.T
-        Kc[np.ix_(dw, dw)] += tNN
-        Kc[np.ix_(dv, dv)] += tNN - mNN
-        Kc[np.ix_(dp, dp)] += (L * (prop[e] * g)) @ L.T
+        M[np.ix_(dw, dw)] += mNN[e]
+        M[np.ix_(dv, dv)] += mNN[e]
+        M[np.ix_(dp, dp)] += mLL[e]
+        Ke[np.ix_(dw, dw)] += kww[e]
+        Ke[np.ix_(dv, dv)] += kvv[e]
+        Ke[np.ix_(dw, dv)] += kwv[e]
+        Ke[np.ix_(dv, dw)] += kwv[e].T
+        Ke[np.ix_(dp, dp)] += kpp[e]
+        Kc[np.ix_(dw, dw)] += tNN[e]
+        Kc[np.ix_(dv, dv)] += tNN[e] - mNN[e]
+        Kc[np.ix_(dp, dp)] += cpp[e]
     free = np.arange(NODE_DOFS, n_dof)  # clamp: node 0 fully fixed
     kind = np.empty(n_dof, dtype=np.int64)
     kind[: NODE_DOFS * (n_el + 1)] = np.tile([0, 0, 1, 1, 2], n_el + 1)

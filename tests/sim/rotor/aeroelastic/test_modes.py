@@ -197,3 +197,36 @@ def test_cli_bad_config_is_a_clear_error(capsys, tmp_path):
     assert main(["modes", "--config", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "flap_stiffness" in err and "bad.toml" in err
+
+
+def test_modal_integrals(tapered):
+    from scipy.integrate import quad_vec
+
+    from sim.rotor.aeroelastic.modes import modal_integrals
+
+    md = tapered
+    s = md.structure
+    mi = modal_integrals(md)
+    n = md.n_modes
+    brk = list(md.nodes[1:-1]) + list(s.stations[1:-1])
+
+    def f(x):  # adaptive reference (scipy quad_vec), integrands stacked
+        sh = modes_at(md, [x])
+        p = properties_at(s, x)
+        m = float(p.mass)
+        A = foreshortening(md, [x])[0]
+        cor = np.einsum("k,jl->kjl", m * sh.v[:, 0], A)
+        return np.concatenate((m * sh.w[:, 0], m * x * sh.v[:, 0], m * float(p.k_m) ** 2 * sh.phi[:, 0],
+                               [m, m * x * x], (m * x * A).ravel(), cor.ravel()))
+
+    ref, _ = quad_vec(f, s.clamp, s.radius, points=brk, epsrel=1e-11, epsabs=1e-13)
+    got = np.concatenate((mi.m_w, mi.mr_v, mi.mk2_phi, [mi.mass, mi.inertia], mi.cf_fs.ravel(),
+                          mi.cor_fs.ravel()))
+    assert got == pytest.approx(ref, rel=1e-8, abs=1e-10 * np.abs(ref).max())
+    assert mi.cor_fs.shape == (n, n, n)
+    # integration by parts: ∫ m r A dr = ∫ T̂ (w'w' + v'v') dr, the tension part of K_cf
+    r, wt = fe_quadrature(md, 5)
+    g = modes_at(md, r)
+    T = tension_per_omega2(s, r)
+    tension = (g.dw * (T * wt)) @ g.dw.T + (g.dv * (T * wt)) @ g.dv.T
+    assert mi.cf_fs == pytest.approx(tension, rel=1e-9, abs=1e-9 * np.abs(tension).max())

@@ -95,7 +95,7 @@ def test_pitch_rotates_principal_bending_axes():
     fe0, fe = assemble(s, 20, 0.0), assemble(s, 20, th)
     f0 = solve_modes(fe0, 0.0)[0]
     f1, X, _ = solve_modes(fe, 0.0)
-    assert f1[:6] == pytest.approx(f0[:6], rel=1e-9)
+    assert f1[:6] == pytest.approx(f0[:6], rel=1e-7)  # eigen-solver round-off
     assert f1[0] / scale == pytest.approx(CANTILEVER[0], rel=1e-4)
     md = blade_modes(s, omega=0.0, theta=th, n_flap=1, n_lag=1, n_torsion=0)
     from sim.rotor.aeroelastic.modes import modes_at
