@@ -421,17 +421,21 @@ def save_fan_plot(fan: dict, path, max_per_rev: int = 8, title: str = "Blade fan
         ax.plot(om, f, color=color, ls=ls, lw=2, label=f"{mode['kind']} {mode['index']}")
         ax.annotate(f"{mode['kind'][0].upper()}{mode['index']}", (om[-1], f[-1]), xytext=(4, 0),
                     textcoords="offset points", va="center", color=color, fontsize=9)
+    ytop = fmax * 1.05
     for n in range(1, max_per_rev + 1):
         ax.plot(om, n * om / (2 * np.pi), color="0.6", lw=0.8, zorder=0)
-        ax.annotate(f"{n}/rev", (om[-1], n * om[-1] / (2 * np.pi)), fontsize=8, color="0.4",
-                    xytext=(2, 2), textcoords="offset points")
+        f_end = n * om[-1] / (2 * np.pi)
+        # label where the line leaves the axes: the top edge, or the right end
+        at = (2 * np.pi * ytop / n, ytop) if f_end > ytop else (om[-1], f_end)
+        ax.annotate(f"{n}/rev", at, fontsize=8, color="0.4", xytext=(-14, -10) if f_end > ytop else (-26, 4),
+                    textcoords="offset points")
     ref = fan.get("omega_ref_rad_s")
     if ref:
         ax.axvline(ref, color="k", lw=1, ls=":")
         ax.annotate(f"Ω_ref = {ref:g} rad/s", (ref, 0.02 * fmax), rotation=90, fontsize=8,
                     xytext=(-10, 0), textcoords="offset points")
     ax.set_xlim(om[0], om[-1] * 1.08)
-    ax.set_ylim(0, fmax * 1.05)
+    ax.set_ylim(0, ytop)
     ax.set_xlabel("rotor speed Ω [rad/s]")
     ax.set_ylabel("frequency [Hz]")
     ax.set_title(title)

@@ -181,7 +181,7 @@ def test_nonuniform_blade_against_shooting_reference():
     om = 40.0
     md = blade_modes(s, omega=om, n_elements=40, n_flap=2, n_lag=0, n_torsion=0)
     for f in md.freqs:
-        assert f == pytest.approx(_shooting_flap_frequency(s, om, f), rel=2e-5)
+        assert f == pytest.approx(_shooting_flap_frequency(s, om, f), rel=1e-6)
 
 
 def test_tension_closed_form_with_hub_offset():
