@@ -1,0 +1,198 @@
+"""Section loads: thin-airfoil limits, Greenberg terms, reversed flow, rotation invariance, NumPy twin."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sim.config.aircraft import load_aircraft
+from sim.rotor.aeroelastic.aero import section_loads
+from sim.rotor.aeroelastic.airfoil import build_naca23012_table
+
+from test_airfoil import coeffs_twin
+
+D = math.pi / 180.0
+RHO = 1.225
+A_SND = 340.294
+C = 0.27
+B = 0.5 * C
+TAB = build_naca23012_table(load_aircraft().airfoil)
+A0 = 6.0
+ALPHA0 = -1.2 * D
+
+
+def loads(ut, up, ur=0.0, theta=0.0, theta_dot=0.0, up_dot=0.0, ut_dot=0.0, tab=TAB, a=A_SND):
+    return section_loads(tab, RHO, a, C, ut, up, ur, theta, theta_dot, up_dot, ut_dot)
+
+
+def loads_twin(tab, rho, a_snd, c, ut, up, ur, theta, theta_dot, up_dot, ut_dot):
+    """Slow vector-algebra twin of section_loads (blade frame x radial, y lead, z up)."""
+    b = 0.5 * c
+    w = np.array([0.0, -ut, -up])  # air velocity relative to the section in the section plane
+    v = np.linalg.norm(w)
+    e_c = np.array([0.0, math.cos(theta), math.sin(theta)])  # towards the leading edge
+    e_n = np.array([0.0, -math.sin(theta), math.cos(theta)])  # upper-surface normal
+    e_x = np.array([1.0, 0.0, 0.0])
+    f = np.zeros(3)
+    mx = 0.0
+    u_t = -w @ e_c
+    u_p = w @ e_n
+    alpha_g = math.atan2(u_p, u_t)
+    s = np.interp(0.5 * (1 + math.cos(alpha_g)), [0, 1], [0, 1])
+    s = s * s * (3 - 2 * s)
+    alpha = math.atan2(u_p + s * b * theta_dot, u_t)  # 3/4-chord boundary condition
+    mach = v / a_snd
+    cl, cd, cm = coeffs_twin(tab, alpha, mach)
+    q = 0.5 * rho * v * v
+    lift_dir = np.cross(w, e_x) / v
+    drag_dir = w / v
+    f += q * c * (cl * lift_dir + cd * drag_dir)
+    f[0] += 0.5 * rho * c * cd * v * ur
+    mx += q * c * c * cm
+    # Greenberg non-circulatory, a = -1/2
+    h_acc = np.array([0.0, -ut_dot, -up_dot]) @ e_n  # h_ddot + U_dot alpha
+    u_adot = u_t * theta_dot
+    m_a = math.pi * rho * b * b
+    f += m_a * (h_acc + u_adot) * e_n
+    mx += m_a * (b * (-0.5) * h_acc - u_adot * b * (0.5 + 0.5))
+    return f[0], f[1], f[2], mx, (alpha + math.pi) % (2 * math.pi) - math.pi, mach
+
+
+def test_thin_airfoil_small_angles():
+    ut, up, theta = 60.0, 1.2, 4.0 * D
+    fx, fy, fz, mx, alpha, mach = loads(ut, up, theta=theta, a=1e9)  # incompressible
+    q = 0.5 * RHO * ut * ut
+    lift_lin = q * C * A0 * (theta - up / ut - ALPHA0)
+    assert fz == pytest.approx(lift_lin, rel=2e-3)
+    assert alpha == pytest.approx(theta - math.atan(up / ut), abs=1e-14)
+    # in-plane: induced drag (lift tilted back by phi) plus profile drag, both opposing motion
+    cl = A0 * (alpha - ALPHA0)
+    cd = 0.006 + 0.2 * alpha**2
+    assert fy == pytest.approx(-q * C * (cl * up / ut + cd), rel=2e-3)
+    assert fx == 0.0 and mx == pytest.approx(0.0, abs=1e-12)
+    # compressible: Prandtl-Glauert on the lift slope
+    fx, fy, fz_m, mx, alpha, mach = loads(170.0, 3.4, theta=theta)
+    beta = math.sqrt(1.0 - mach**2)
+    assert fz_m == pytest.approx(0.5 * RHO * 170.0**2 * C * A0 / beta * (theta - 3.4 / 170.0 - ALPHA0), rel=3e-3)
+
+
+def test_greenberg_pitch_rate_three_quarter_chord():
+    ut, theta, qd = 80.0, 3.0 * D, 2.0
+    base = loads(ut, 0.0, theta=theta, a=1e9)
+    pit = loads(ut, 0.0, theta=theta, theta_dot=qd, a=1e9)
+    # circulatory: + b theta_dot / ut in the angle of attack; non-circulatory: pi rho b^2 U alpha_dot
+    d_alpha = math.atan2(ut * math.sin(theta) + B * qd, ut * math.cos(theta)) - theta
+    assert pit[4] - base[4] == pytest.approx(d_alpha, rel=1e-4)
+    q = 0.5 * RHO * ut * ut
+    d_fz_expected = q * C * A0 * d_alpha + math.pi * RHO * B**2 * ut * qd * math.cos(theta) ** 2
+    assert pit[2] - base[2] == pytest.approx(d_fz_expected, rel=5e-3)
+    # moment about c/4: circulatory lift acts at c/4 (no moment); pi rho b^2 U alpha_dot at 3/4 chord
+    assert pit[3] - base[3] == pytest.approx(-math.pi * RHO * B**3 * ut * math.cos(theta) * qd, rel=1e-6)
+
+
+def test_plunge_acceleration_apparent_mass():
+    # no wind: only the apparent mass acts; up_dot > 0 = air accelerating down past the section,
+    # i.e. the section accelerating up: the reaction pushes it down, at mid-chord (nose-up about c/4)
+    upd = 3.0
+    fx, fy, fz, mx, _, mach = loads(0.0, 0.0, up_dot=upd)
+    m_a = math.pi * RHO * B * B
+    assert fz == pytest.approx(-m_a * upd, rel=1e-14)
+    assert fy == 0.0 and fx == 0.0 and mach == 0.0
+    assert mx == pytest.approx(0.5 * B * m_a * upd, rel=1e-14)
+    # with wind, the plunge acceleration adds the same amount (quasi-steady: no lag)
+    a = loads(100.0, 2.0, theta=5 * D)
+    b = loads(100.0, 2.0, theta=5 * D, up_dot=upd)
+    assert b[2] - a[2] == pytest.approx(-m_a * upd * math.cos(5 * D) ** 2, rel=1e-12)
+
+
+def test_pulsating_free_stream_term():
+    th, utd = 6.0 * D, 40.0
+    a = loads(100.0, 0.0, theta=th)
+    b = loads(100.0, 0.0, theta=th, ut_dot=utd)
+    m_a = math.pi * RHO * B * B
+    # L_nc = pi rho b^2 U_dot alpha, normal to the chord
+    assert b[2] - a[2] == pytest.approx(m_a * utd * math.sin(th) * math.cos(th), rel=1e-12)
+    assert b[1] - a[1] == pytest.approx(-m_a * utd * math.sin(th) ** 2, rel=1e-12)
+
+
+def test_reversed_flow_signs():
+    # trailing edge first (ut < 0), no inflow: nose-up pitch points the leading trailing edge down,
+    # the flow meets the upper surface and pushes the section down
+    for th in (3 * D, 6 * D):
+        fx, fy, fz, mx, alpha, _ = loads(-60.0, 0.0, theta=th)
+        assert fz < 0.0
+        assert fy > 0.0  # drag along the air velocity, which now flows towards +y_b
+        assert abs(alpha) > 170 * D
+        fwd = loads(60.0, 0.0, theta=th)
+        assert abs(fz) < abs(fwd[2])  # lower lift slope in reversed flow
+    fz_neg = loads(-60.0, 0.0, theta=-6 * D)[2]
+    assert fz_neg > 0.0
+    # downward air through a reversed section (up > 0) loads it down as in forward flow
+    assert loads(-60.0, 3.0, theta=0.0)[2] < loads(-60.0, 0.0, theta=0.0)[2]
+
+
+def test_radial_drag():
+    a = loads(100.0, 5.0, ur=20.0, theta=8 * D)
+    b = loads(100.0, 5.0, ur=-20.0, theta=8 * D)
+    c = loads(100.0, 5.0, ur=0.0, theta=8 * D)
+    assert a[0] > 0.0 and b[0] == pytest.approx(-a[0]) and c[0] == 0.0
+    assert a[1:] == pytest.approx(c[1:])  # independence principle: section loads unchanged
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(-250.0, 250.0),
+    st.floats(-60.0, 60.0),
+    st.floats(-50.0, 50.0),
+    st.floats(-math.pi, math.pi),
+    st.floats(-20.0, 20.0),
+    st.floats(-500.0, 500.0),
+    st.floats(-500.0, 500.0),
+)
+def test_kernel_matches_numpy_twin(ut, up, ur, theta, theta_dot, up_dot, ut_dot):
+    if math.hypot(ut, up) < 1e-3:
+        return
+    got = section_loads(TAB, RHO, A_SND, C, ut, up, ur, theta, theta_dot, up_dot, ut_dot)
+    want = loads_twin(TAB, RHO, A_SND, C, ut, up, ur, theta, theta_dot, up_dot, ut_dot)
+    scale = 0.5 * RHO * (ut * ut + up * up + ur * ur) * C + math.pi * RHO * B * B * (abs(up_dot) + abs(ut_dot) + 300 * abs(theta_dot)) + 1.0
+    np.testing.assert_allclose(got[:4], want[:4], rtol=0, atol=1e-10 * scale)
+    assert math.cos(got[4] - want[4]) == pytest.approx(1.0, abs=1e-12)
+    assert got[5] == pytest.approx(want[5], rel=1e-13)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(1.0, 250.0),
+    st.floats(-math.pi, math.pi),
+    st.floats(-math.pi, math.pi),
+    st.floats(-math.pi, math.pi),
+    st.floats(-20.0, 20.0),
+    st.floats(-300.0, 300.0),
+    st.floats(-300.0, 300.0),
+)
+def test_rotation_invariance(v, phi, alpha, beta, theta_dot, a1, a2):
+    """Turning the whole picture (wind, its rate of change and the chord) by beta about the span
+    turns the force by beta and leaves its magnitude, the moment and alpha unchanged."""
+    ut, up = v * math.cos(phi), v * math.sin(phi)
+    theta = alpha + phi
+    cb, sb = math.cos(beta), math.sin(beta)
+    rot = lambda y, z: (cb * y - sb * z, sb * y + cb * z)  # noqa: E731
+    ut2, up2 = rot(ut, up)
+    utd2, upd2 = rot(a1, a2)
+    f1 = loads(ut, up, theta=theta, theta_dot=theta_dot, ut_dot=a1, up_dot=a2)
+    f2 = loads(ut2, up2, theta=theta + beta, theta_dot=theta_dot, ut_dot=utd2, up_dot=upd2)
+    # the force rotates like the (-ut, -up) velocity, i.e. by beta in the (y, z) plane
+    fy_r, fz_r = rot(f1[1], f1[2])
+    scale = 0.5 * RHO * v * v * C * 3 + 1.0
+    assert f2[1] == pytest.approx(fy_r, abs=1e-9 * scale)
+    assert f2[2] == pytest.approx(fz_r, abs=1e-9 * scale)
+    assert math.hypot(f2[1], f2[2]) == pytest.approx(math.hypot(f1[1], f1[2]), abs=1e-9 * scale)
+    assert f2[3] == pytest.approx(f1[3], abs=1e-9 * scale)
+    assert math.cos(f2[4] - f1[4]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_non_finite_input_propagates_nan():
+    out = loads(100.0, math.nan, theta=0.1)
+    assert math.isnan(out[2]) and math.isnan(out[1])
