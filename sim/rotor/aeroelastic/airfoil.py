@@ -161,7 +161,9 @@ def _check_params(af):
     xs_rev = REV_STALL_DEG * _DEG
     a_rev = REV_SLOPE_RATIO * a0
     if not (REV_CL_MAX / a_rev < xs_rev < 2.0 * REV_CL_MAX / a_rev):
-        raise ValueError("airfoil: reversed-flow constants REV_CL_MAX/REV_STALL_DEG/REV_SLOPE_RATIO inconsistent")
+        raise ValueError(
+            "airfoil: reversed-flow constants REV_CL_MAX, REV_STALL_DEG, REV_SLOPE_RATIO inconsistent"
+        )
 
 
 def naca23012_coeffs(airfoil_cfg, alpha, mach):
@@ -181,7 +183,9 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     mdd = af.drag_divergence_mach
     m_pg = np.clip(mach, 0.0, mdd)
     beta = np.sqrt(1.0 - m_pg * m_pg)
-    f_clmax = 1.0 - (1.0 - CLMAX_MACH_FACTOR_DD) * np.clip((mach - CLMAX_MACH_START) / (mdd - CLMAX_MACH_START), 0.0, 1.0)
+    f_clmax = 1.0 - (1.0 - CLMAX_MACH_FACTOR_DD) * np.clip(
+        (mach - CLMAX_MACH_START) / (mdd - CLMAX_MACH_START), 0.0, 1.0
+    )
     shape = beta * f_clmax  # stall angles scale with cl_max(M)/a(M)
     m_cr = mdd - (0.1 / (4.0 * LOCK_COEFF)) ** (1.0 / 3.0)
     cd_wave = LOCK_COEFF * np.clip(mach - m_cr, 0.0, None) ** 4
@@ -191,7 +195,9 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     xs_pos = (af.stall_angle - af.zero_lift_angle) * shape
     xs_neg = NEG_STALL_RATIO * (af.stall_angle - af.zero_lift_angle) * shape
     x_f = _wrap(a_w - af.zero_lift_angle)
-    cl_f = _rounded_lift(x_f, a_fwd, xs_pos, af.cl_max * f_clmax, xs_neg, NEG_STALL_RATIO * af.cl_max * f_clmax)
+    cl_f = _rounded_lift(
+        x_f, a_fwd, xs_pos, af.cl_max * f_clmax, xs_neg, NEG_STALL_RATIO * af.cl_max * f_clmax
+    )
     cd_f = af.cd_min + DRAG_QUAD * a_w * a_w
     w_f = _attached_weight(x_f, xs_pos, xs_neg, STALL_BLEND_DEG * _DEG)
 
@@ -219,7 +225,9 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     return cl, cd, cm
 
 
-def build_naca23012_table(airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0.05, mach_max: float = 1.0) -> AirfoilTable:
+def build_naca23012_table(
+    airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0.05, mach_max: float = 1.0
+) -> AirfoilTable:
     """Sample the NACA 23012 model (module docstring) on a uniform grid over [-180, 180] deg x [0, mach_max].
 
     ``airfoil_cfg`` is ``load_aircraft().airfoil`` (SI, radians). ``dalpha_deg`` must divide 360.
@@ -229,7 +237,9 @@ def build_naca23012_table(airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0
         raise ValueError(f"build_naca23012_table: dalpha_deg = {dalpha_deg} must be positive and divide 180")
     n_m = mach_max / dmach
     if dmach <= 0.0 or abs(n_m - round(n_m)) > 1e-9:
-        raise ValueError(f"build_naca23012_table: dmach = {dmach} must be positive and divide mach_max = {mach_max}")
+        raise ValueError(
+            f"build_naca23012_table: dmach = {dmach} must be > 0 and divide mach_max = {mach_max}"
+        )
     n_alpha = 2 * int(round(n_half)) + 1
     n_mach = int(round(n_m)) + 1
     alpha = np.linspace(-np.pi, np.pi, n_alpha)

@@ -23,7 +23,8 @@ airfoil.
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -58,7 +59,14 @@ class RotorGeometry(NamedTuple):
     @classmethod
     def from_config(cls, main_rotor):
         """From ``load_aircraft().main_rotor``."""
-        return cls(main_rotor.radius, main_rotor.omega, main_rotor.chord, main_rotor.blades, main_rotor.twist, main_rotor.root_cutout)
+        return cls(
+            main_rotor.radius,
+            main_rotor.omega,
+            main_rotor.chord,
+            main_rotor.blades,
+            main_rotor.twist,
+            main_rotor.root_cutout,
+        )
 
     @property
     def solidity(self) -> float:
@@ -111,7 +119,9 @@ def _stations(geom, n_stations):
 def _element(tab, geom, rho, sound_speed, r, theta, lam):
     """(dC_T/dr, dC_P/dr, alpha, mach) of all blades at r for total inflow ratio ``lam``."""
     vtip = geom.omega * geom.radius
-    fx, fy, fz, mx, alpha, mach = section_loads(tab, rho, sound_speed, geom.chord, vtip * r, vtip * lam, 0.0, theta, 0.0, 0.0, 0.0)
+    fx, fy, fz, mx, alpha, mach = section_loads(
+        tab, rho, sound_speed, geom.chord, vtip * r, vtip * lam, 0.0, theta, 0.0, 0.0, 0.0
+    )
     norm = rho * math.pi * geom.radius * vtip * vtip
     return geom.n_blades * fz / norm, geom.n_blades * (-fy) * r / norm, alpha, mach
 
@@ -141,7 +151,7 @@ def bemt_axial(
     for i, ri in enumerate(r):
         theta = th(ri)
 
-        def resid(li):
+        def resid(li, ri=ri, theta=theta):
             lam = mu_z + li
             dct = _element(tab, geom, rho, sound_speed, ri, theta, lam)[0]
             f = prandtl_tip_loss(geom.n_blades, ri, lam) if tip_loss else 1.0
@@ -149,7 +159,10 @@ def bemt_axial(
 
         lo, hi = -0.05, 0.3
         if resid(lo) * resid(hi) > 0.0:
-            raise ValueError(f"bemt_axial: no momentum solution at r/R = {ri:.4f} (theta = {math.degrees(theta):.2f} deg, mu_z = {mu_z})")
+            raise ValueError(
+                f"bemt_axial: no momentum solution at r/R = {ri:.4f} "
+                f"(theta = {math.degrees(theta):.2f} deg, mu_z = {mu_z})"
+            )
         li = brentq(resid, lo, hi, xtol=1e-14, rtol=1e-13, maxiter=200)
         lam = mu_z + li
         dct, dcp, alpha, mach = _element(tab, geom, rho, sound_speed, ri, theta, lam)
@@ -175,7 +188,7 @@ def blade_element_uniform(
     th = _theta_fn(geom, theta0, theta_of_r)
     r, dr = _stations(geom, n_stations)
     ct = cp = 0.0
-    for ri, dri in zip(r, dr):
+    for ri, dri in zip(r, dr, strict=True):
         dct, dcp, _, _ = _element(tab, geom, rho, sound_speed, ri, th(ri), lam)
         ct += dct * dri
         cp += dcp * dri

@@ -48,7 +48,8 @@ kernels with more states (pressure harmonics phi_j^r(r) cos/sin r psi as weights
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -81,7 +82,7 @@ class InflowError(RuntimeError):
 @njit
 def pitt_peters_derivs_tau(lam, tau, mu_x, mu_y, mu_z, out):
     """d(lam)/d(Omega t) of the Pitt–Peters model from generalised forces ``tau = (C_T, C_sin, C_cos)``
-    (array or tuple; module docstring). Writes ``out[0:3]``; returns 0 (status: always valid, NaN propagates)."""
+    (array or tuple; module docstring). Writes ``out[0:3]``; returns 0 (always valid; NaN propagates)."""
     lam0 = lam[0]
     mu2 = mu_x * mu_x + mu_y * mu_y
     mu = math.sqrt(mu2)
@@ -200,7 +201,7 @@ def steady_inflow(ct, cl_roll, cm_pitch, mu_x, mu_y, mu_z, tol=1e-13, max_iter=5
     """
     args = [float(v) for v in (ct, cl_roll, cm_pitch, mu_x, mu_y, mu_z)]
     names = ("ct", "cl_roll", "cm_pitch", "mu_x", "mu_y", "mu_z")
-    for n, v in zip(names, args):
+    for n, v in zip(names, args, strict=True):
         if not math.isfinite(v):
             raise InflowError(f"steady_inflow: {n} = {v} is not finite")
     ct, cl_roll, cm_pitch, mu_x, mu_y, mu_z = args

@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_airfoil import coeffs_twin
 
 from sim.config.aircraft import load_aircraft
 from sim.rotor.aeroelastic.aero import section_loads
 from sim.rotor.aeroelastic.airfoil import build_naca23012_table
-
-from test_airfoil import coeffs_twin
 
 D = math.pi / 180.0
 RHO = 1.225
@@ -75,7 +74,9 @@ def test_thin_airfoil_small_angles():
     # compressible: Prandtl-Glauert on the lift slope
     fx, fy, fz_m, mx, alpha, mach = loads(170.0, 3.4, theta=theta)
     beta = math.sqrt(1.0 - mach**2)
-    assert fz_m == pytest.approx(0.5 * RHO * 170.0**2 * C * A0 / beta * (theta - 3.4 / 170.0 - ALPHA0), rel=3e-3)
+    assert fz_m == pytest.approx(
+        0.5 * RHO * 170.0**2 * C * A0 / beta * (theta - 3.4 / 170.0 - ALPHA0), rel=3e-3
+    )
 
 
 def test_greenberg_pitch_rate_three_quarter_chord():
@@ -156,7 +157,11 @@ def test_kernel_matches_numpy_twin(ut, up, ur, theta, theta_dot, up_dot, ut_dot)
         return
     got = section_loads(TAB, RHO, A_SND, C, ut, up, ur, theta, theta_dot, up_dot, ut_dot)
     want = loads_twin(TAB, RHO, A_SND, C, ut, up, ur, theta, theta_dot, up_dot, ut_dot)
-    scale = 0.5 * RHO * (ut * ut + up * up + ur * ur) * C + math.pi * RHO * B * B * (abs(up_dot) + abs(ut_dot) + 300 * abs(theta_dot)) + 1.0
+    scale = (
+        0.5 * RHO * (ut * ut + up * up + ur * ur) * C
+        + math.pi * RHO * B * B * (abs(up_dot) + abs(ut_dot) + 300 * abs(theta_dot))
+        + 1.0
+    )
     np.testing.assert_allclose(got[:4], want[:4], rtol=0, atol=1e-10 * scale)
     assert math.cos(got[4] - want[4]) == pytest.approx(1.0, abs=1e-12)
     assert got[5] == pytest.approx(want[5], rel=1e-13)

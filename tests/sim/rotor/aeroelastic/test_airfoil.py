@@ -63,8 +63,12 @@ def test_periodic_at_180(tab, af):
     hi = np.array(naca23012_coeffs(af, math.pi - 1e-9, m))
     np.testing.assert_allclose(lo, hi, atol=1e-7)
     for a in (0.3, -2.0, 3.1):
-        assert airfoil_coeffs(tab, a + 2 * math.pi, 0.4) == pytest.approx(airfoil_coeffs(tab, a, 0.4), abs=1e-12)
-        assert airfoil_coeffs(tab, a - 4 * math.pi, 0.4) == pytest.approx(airfoil_coeffs(tab, a, 0.4), abs=1e-12)
+        assert airfoil_coeffs(tab, a + 2 * math.pi, 0.4) == pytest.approx(
+            airfoil_coeffs(tab, a, 0.4), abs=1e-12
+        )
+        assert airfoil_coeffs(tab, a - 4 * math.pi, 0.4) == pytest.approx(
+            airfoil_coeffs(tab, a, 0.4), abs=1e-12
+        )
 
 
 def test_continuity_fine_sampling(af):
@@ -157,7 +161,9 @@ def test_drag_rise_above_mdd(tab, af):
 def test_reversed_flow(tab):
     # trailing edge first: positive lift slope through 180 deg, lower than forward, higher drag
     d = 2.0 * D
-    slope_rev = (airfoil_coeffs(tab, -math.pi + d, 0.1)[0] - airfoil_coeffs(tab, math.pi - d, 0.1)[0]) / (2 * d)
+    slope_rev = (airfoil_coeffs(tab, -math.pi + d, 0.1)[0] - airfoil_coeffs(tab, math.pi - d, 0.1)[0]) / (
+        2 * d
+    )
     slope_fwd = (airfoil_coeffs(tab, d, 0.1)[0] - airfoil_coeffs(tab, -d, 0.1)[0]) / (2 * d)
     assert 0.3 * slope_fwd < slope_rev < 0.9 * slope_fwd
     assert airfoil_coeffs(tab, math.pi, 0.1)[1] > 2.0 * airfoil_coeffs(tab, 0.0, 0.1)[1]
