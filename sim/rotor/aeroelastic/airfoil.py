@@ -30,13 +30,15 @@ From textbooks (formulae, no tuning):
   Aerodynamics*, 2nd ed., sec. 7.6).
 - Lock's fourth-power drag-rise law: cd_wave = 20 (M - Mcr)^4 for M > Mcr, with
   Mcr = Mdd - (0.1/80)^(1/3) so that d cd/dM = 0.1 at Mdd (the Boeing definition of drag divergence)
-  (Lock, 1951; as used by Mason, *Configuration Aerodynamics*, ch. 7 and in the Korn-equation method).
+  (Lock's empirical law as used by Mason, *Configuration Aerodynamics*, ch. 7 and in the Korn-equation method).
 - Flat plate in fully separated flow: normal force cn = cd90 sin(alpha), so cl = cn cos(alpha) =
   (cd90/2) sin(2 alpha), cd = cd_min cos^2(alpha) + cd90 sin^2(alpha), with cd90 = 2.0 (Hoerner,
-  *Fluid-Dynamic Drag*, 1965, ch. 3: 1.98 for a 2-D plate normal to the flow), valid over the whole
-  +-180 deg range; the centre of pressure moves from the quarter chord towards mid-chord:
-  x_cp/c = 0.5 - 0.25 cos(alpha) (0.25 at 0, 0.5 at 90 deg, 0.75 at 180 deg, i.e. the quarter chord
-  measured from the trailing edge when the trailing edge leads), cm = -cn (x_cp/c - 0.25).
+  *Fluid-Dynamic Drag*, 1965, ch. 3: about 2 for a 2-D plate normal to the flow), valid over the whole
+  +-180 deg range.
+- Pitching moment about the quarter chord from the normal force cn = cl cos(alpha) + cd sin(alpha)
+  at the centre of pressure x_cp: cm = -cn (x_cp/c - 0.25); in attached flow x_cp = c/4 (cm = the
+  configured cm_quarter_chord), in reversed attached flow x_cp = 3c/4 (the quarter chord seen from the
+  leading trailing edge; thin-airfoil theory), in separated flow see below.
 
 Modelling choices (not data; module constants below, change them here):
 
@@ -58,11 +60,17 @@ Modelling choices (not data; module constants below, change them here):
   zero-lift offset (camber keeps its sign under a front-back mirror), cl_max_rev = 0.6 reached at
   REV_STALL_DEG = 10 deg, blend width REV_BLEND_DEG = 10 deg, minimum drag REV_CD_FACTOR = 3 cd_min
   (blunt base facing downstream), same Mach scaling as the forward branch.
+- Separated-flow centre of pressure: moves linearly with |alpha| from X_CP_STALL = 0.325 c at
+  alpha = 0 to mid-chord at 90 deg and to 0.675 c at 180 deg (symmetric about 90 deg; mid-chord at
+  90 deg is the flat-plate value). With the blend weights this gives the "moment stall" (cm about
+  -0.1 at 25-30 deg) and -cd90/4 = -0.5 at 90 deg.
+- The three regimes are blended with the weights w_f (forward attached), w_r (reversed attached) and
+  1 - w_f - w_r (flat plate), for cl, cd and cm alike.
 - Compressibility acts on the slopes and stall (Prandtl-Glauert, cl_max(M)) and on the drag (wave drag
   added at every angle of attack); the flat-plate coefficients themselves do not depend on Mach.
 
-The result is continuous in alpha and Mach, periodic at +-180 deg, and C1 in alpha except at the
-(C1-matched) seams of the piecewise formulae.
+The result is C1 in alpha (every seam of the piecewise formulae is slope-matched, and the blend weights
+are flat where |alpha| enters), periodic at +-180 deg, and continuous (piecewise smooth) in Mach.
 """
 
 from __future__ import annotations
@@ -99,6 +107,7 @@ REV_CL_MAX = 0.6
 REV_STALL_DEG = 10.0
 REV_BLEND_DEG = 10.0
 REV_CD_FACTOR = 3.0
+X_CP_STALL = 0.325
 
 _DEG = math.pi / 180.0
 
@@ -219,9 +228,10 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     w_p = 1.0 - w_f - w_r
     cl = w_f * cl_f + w_r * cl_r + w_p * cl_p
     cd = w_f * cd_f + w_r * cd_r + w_p * cd_p + cd_wave
+    # moment about c/4 from the normal force at the centre of pressure (module docstring)
     cn = cl * c + cd * s
-    x_cp = 0.5 - 0.25 * c
-    cm = w_f * af.cm_quarter_chord + (1.0 - w_f) * (-cn * (x_cp - 0.25))
+    x_cp_sep = 0.5 - (0.5 - X_CP_STALL) * (1.0 - 2.0 * np.abs(a_w) / np.pi)
+    cm = w_f * af.cm_quarter_chord + w_r * (-cn * 0.5) + w_p * (-cn * (x_cp_sep - 0.25))
     return cl, cd, cm
 
 
