@@ -30,7 +30,7 @@ From textbooks (formulae, no tuning):
   Aerodynamics*, 2nd ed., sec. 7.6).
 - Lock's fourth-power drag-rise law: cd_wave = 20 (M - Mcr)^4 for M > Mcr, with
   Mcr = Mdd - (0.1/80)^(1/3) so that d cd/dM = 0.1 at Mdd (the Boeing definition of drag divergence)
-  (Lock's empirical law as used by Mason, *Configuration Aerodynamics*, ch. 7 and in the Korn-equation method).
+  (Lock's empirical law as used by Mason, *Configuration Aerodynamics*, ch. 7, with the Korn equation).
 - Flat plate in fully separated flow: normal force cn = cd90 sin(alpha), so cl = cn cos(alpha) =
   (cd90/2) sin(2 alpha), cd = cd_min cos^2(alpha) + cd90 sin^2(alpha), with cd90 = 2.0 (Hoerner,
   *Fluid-Dynamic Drag*, 1965, ch. 3: about 2 for a 2-D plate normal to the flow), valid over the whole

@@ -38,6 +38,7 @@ __all__ = [
     "blade_element_uniform",
     "uniform_inflow_rotor",
     "prandtl_tip_loss",
+    "bemt_collective_for_ct",
 ]
 
 SOUND_SPEED_ISA_SL = 340.294
@@ -157,7 +158,7 @@ def bemt_axial(
             f = prandtl_tip_loss(geom.n_blades, ri, lam) if tip_loss else 1.0
             return dct - 4.0 * f * ri * li * abs(lam)
 
-        lo, hi = -0.05, 0.3
+        lo, hi = -0.3, 0.5
         if resid(lo) * resid(hi) > 0.0:
             raise ValueError(
                 f"bemt_axial: no momentum solution at r/R = {ri:.4f} "
@@ -214,6 +215,33 @@ def uniform_inflow_rotor(
         ct, _ = blade_element_uniform(tab, geom, theta0, mu_z + li, rho, sound_speed, n_stations, theta_of_r)
         return ct - 2.0 * li * abs(mu_z + li)
 
-    li = brentq(resid, -0.05, 0.3, xtol=1e-14, rtol=1e-13, maxiter=200)
+    li = brentq(resid, -0.3, 0.5, xtol=1e-14, rtol=1e-13, maxiter=200)
     ct, cp = blade_element_uniform(tab, geom, theta0, mu_z + li, rho, sound_speed, n_stations, theta_of_r)
     return ct, cp, mu_z + li
+
+
+def bemt_collective_for_ct(
+    tab,
+    geom: RotorGeometry,
+    ct_target: float,
+    mu_z: float = 0.0,
+    theta_bounds: tuple[float, float] = (0.0, 0.35),
+    **kwargs,
+) -> tuple[float, BemtResult]:
+    """Collective theta0 [rad] (r = 0 reference) that gives ``ct_target`` by BEMT, and the result there.
+
+    Keyword arguments go to :func:`bemt_axial`. Raises ``ValueError`` if the target is not reached
+    within ``theta_bounds``.
+    """
+
+    def f(th):
+        return bemt_axial(tab, geom, th, mu_z=mu_z, **kwargs).ct - ct_target
+
+    lo, hi = theta_bounds
+    if f(lo) * f(hi) > 0.0:
+        raise ValueError(
+            f"bemt_collective_for_ct: C_T = {ct_target} not reached for theta0 in "
+            f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg"
+        )
+    th = brentq(f, lo, hi, xtol=1e-10)
+    return th, bemt_axial(tab, geom, th, mu_z=mu_z, **kwargs)

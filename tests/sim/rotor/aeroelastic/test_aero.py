@@ -201,3 +201,48 @@ def test_rotation_invariance(v, phi, alpha, beta, theta_dot, a1, a2):
 def test_non_finite_input_propagates_nan():
     out = loads(100.0, math.nan, theta=0.1)
     assert math.isnan(out[2]) and math.isnan(out[1])
+
+
+_PURE_SCRIPT = """
+import json, numpy as np
+from sim.config.aircraft import load_aircraft
+from sim.rotor.aeroelastic.airfoil import build_naca23012_table, airfoil_coeffs
+from sim.rotor.aeroelastic.aero import section_loads
+from sim.rotor.aeroelastic.inflow import pitt_peters_derivs, induced_inflow
+tab = build_naca23012_table(load_aircraft().airfoil)
+out = np.empty(3)
+pitt_peters_derivs(np.array([0.04, 0.003, -0.002]), 0.005, -1e-4, 2e-4, 0.15, 0.05, 0.02, out)
+print(json.dumps({
+    "coeffs": list(airfoil_coeffs(tab, 2.5, 0.43)),
+    "loads": list(section_loads(tab, 1.2, 340.0, 0.27, -40.0, 7.0, 3.0, 0.2, 1.5, 20.0, -30.0)),
+    "inflow": list(out),
+    "induced": induced_inflow(np.array([0.04, 0.003, -0.002]), 0.7, 1.1),
+}))
+"""
+
+
+def test_kernels_run_as_plain_python():
+    """NUMBA_DISABLE_JIT=1: the kernel source itself runs (coverage sees it) and gives the same numbers."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from sim.rotor.aeroelastic.inflow import induced_inflow, pitt_peters_derivs
+
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    res = subprocess.run(
+        [sys.executable, "-c", _PURE_SCRIPT], env=env, capture_output=True, text=True, check=True
+    )
+    pure = json.loads(res.stdout)
+    from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
+
+    np.testing.assert_allclose(pure["coeffs"], airfoil_coeffs(TAB, 2.5, 0.43), rtol=1e-13)
+    jit = section_loads(TAB, 1.2, 340.0, 0.27, -40.0, 7.0, 3.0, 0.2, 1.5, 20.0, -30.0)
+    np.testing.assert_allclose(pure["loads"], jit, rtol=1e-12)
+    out = np.empty(3)
+    pitt_peters_derivs(np.array([0.04, 0.003, -0.002]), 0.005, -1e-4, 2e-4, 0.15, 0.05, 0.02, out)
+    np.testing.assert_allclose(pure["inflow"], out, rtol=1e-12)
+    assert pure["induced"] == pytest.approx(
+        induced_inflow(np.array([0.04, 0.003, -0.002]), 0.7, 1.1), rel=1e-14
+    )

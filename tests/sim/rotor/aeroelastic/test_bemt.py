@@ -99,3 +99,22 @@ def test_bo105_hover_reference(capsys):
     assert 0.004 < fine.ct < 0.008
     assert 0.6 < fine.figure_of_merit < 0.85
     assert np.all(np.abs(fine.alpha) < 16 * D)  # no stall in hover
+
+
+def test_bo105_hover_collective_for_weight(capsys):
+    """The collective that carries 2200 kg in hover by BEMT (rigid blade, isolated rotor, no download)."""
+    from sim.conventions import G0
+    from sim.rotor.aeroelastic.bemt import bemt_collective_for_ct
+
+    vt = GEOM.omega * GEOM.radius
+    ct_w = CFG.vehicle.mass * G0 / (1.225 * math.pi * GEOM.radius**2 * vt**2)
+    th, res = bemt_collective_for_ct(TAB, GEOM, ct_w, n_stations=100)
+    assert res.ct == pytest.approx(ct_w, rel=1e-8)
+    with capsys.disabled():
+        print(
+            f"\nBEMT Bo-105 hover at 2200 kg: C_T={ct_w:.6f} needs "
+            f"theta0={math.degrees(th):.2f} deg, C_P={res.cp:.7f}"
+        )
+    assert 10.0 < math.degrees(th) < 15.3
+    with pytest.raises(ValueError, match="not reached"):
+        bemt_collective_for_ct(TAB, GEOM, 0.05)
