@@ -1,6 +1,6 @@
 """Plot the NACA 23012 section tables (cl, cd, cm over +-180 deg at several Mach numbers).
 
-    python -m tools.figures.airfoil_naca23012 --out naca23012.png [--zoom]
+python -m tools.figures.airfoil_naca23012 --out naca23012.png [--zoom]
 """
 
 from __future__ import annotations
