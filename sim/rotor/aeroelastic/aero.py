@@ -34,6 +34,24 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   U alpha_dot -> U_T theta_dot. The pitch-acceleration term (-b a alpha_ddot, an added torsional
   inertia pi rho b^4 (1/8 + a^2), about 0.4% of the Bo-105 blade's) is not in the interface and left out.
 
+Attached-flow unsteady option (:func:`section_loads_indicial`, Leishman–Beddoes attached flow in
+continuous state-space form; Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., sec. 8.14;
+Leishman & Nguyen 1990, AIAA J. 28(5); the same structure as OpenFAST UA model 4's first two states,
+reference/rotor-models.md sec. 4.3): the circulatory lift lags the three-quarter-chord normal velocity
+w34 = U_P + s b theta_dot through the two-pole indicial (Wagner) function
+phi(s') = 1 - A1 exp(-b1 beta^2 s') - A2 exp(-b2 beta^2 s'), s' = 2 V t / c, with R. T. Jones'
+coefficients A1 = 0.165, b1 = 0.0455, A2 = 0.335, b2 = 0.3 (NACA Rep. 681, 1940; within about 1% of the
+exact Wagner function and, in the frequency domain, of Theodorsen's C(k)) and Leishman's compressibility
+scaling of the exponents by beta^2 = 1 - M^2 (M clamped at INDICIAL_MACH_MAX = 0.8, a modelling choice).
+States x1, x2 [m/s] per section:
+
+    dx_i/dt = (2 V / c) beta^2 b_i (A_i w34 - x_i),    w_E = (1 - A1 - A2) w34 + x1 + x2,
+
+and the circulatory loads use alpha_E = atan2(w_E, U_T). The lag acts on the normal velocity, not on
+an angle, so it needs no unwrapping through reversed flow and holds with a varying free stream (the
+downwash form of Duhamel's integral). At constant inputs x_i = A_i w34 and the loads equal
+:func:`section_loads`. The non-circulatory terms stay those of Greenberg (incompressible apparent mass).
+
 Outputs ``(fx, fy, fz, mx, alpha, mach)``: forces [N/m] ON the section along x_b, y_b, z_b, nose-up
 moment about the quarter chord [N m/m], the circulatory angle of attack [rad] and the Mach number.
 """
@@ -45,40 +63,58 @@ import math
 from rotor_db.jit import njit
 from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
 
-__all__ = ["section_loads", "V_MIN"]
+__all__ = [
+    "section_loads",
+    "section_loads_indicial",
+    "indicial_steady_states",
+    "V_MIN",
+    "JONES_A1",
+    "JONES_B1",
+    "JONES_A2",
+    "JONES_B2",
+    "INDICIAL_MACH_MAX",
+]
 
 V_MIN = 1e-9
 """Below this section speed [m/s] the circulatory loads are zero (the direction of the wind is undefined)."""
 
+JONES_A1 = 0.165
+JONES_B1 = 0.0455
+JONES_A2 = 0.335
+JONES_B2 = 0.3
+"""R. T. Jones' two-pole approximation of the Wagner function (NACA Report 681)."""
+INDICIAL_MACH_MAX = 0.8
+"""Mach number at which the beta^2 scaling of the indicial exponents is frozen (modelling choice)."""
+
 
 @njit
-def section_loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot):
-    """Aerodynamic loads per unit span on a blade section (module docstring for the model and signs).
-
-    Parameters: ``tab`` AirfoilTable; ``rho`` [kg/m^3]; ``sound_speed`` [m/s]; ``chord`` [m];
-    ``ut``, ``up``, ``ur`` [m/s] air velocity relative to the section (tangential LE->TE, down through the
-    disc, radial out); ``theta`` [rad] section pitch nose up; ``theta_dot`` [rad/s]; ``up_dot``,
-    ``ut_dot`` [m/s^2].
-
-    Returns ``(fx, fy, fz, mx, alpha, mach)`` in the blade frame [N/m, N/m, N/m, N m/m, rad, -].
-    """
+def _chord_velocities(chord, ut, up, theta, theta_dot):
+    """(U_T, U_P, w34): chord-frame velocities and the normal velocity at the boundary-condition point."""
     b = 0.5 * chord
     st = math.sin(theta)
     ct = math.cos(theta)
     u_t = ut * ct + up * st
     u_p = ut * st - up * ct
+    alpha_g = math.atan2(u_p, u_t)
+    xs = 0.5 * (1.0 + math.cos(alpha_g))
+    s = xs * xs * (3.0 - 2.0 * xs)
+    return u_t, u_p, u_p + s * b * theta_dot
+
+
+@njit
+def _loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot, u_t, w_eff):
+    """Circulatory loads at alpha = atan2(w_eff, U_T) plus the Greenberg non-circulatory terms."""
+    b = 0.5 * chord
+    st = math.sin(theta)
+    ct = math.cos(theta)
     v2 = ut * ut + up * up
     v = math.sqrt(v2)
-
     fx = 0.0
     fy = 0.0
     fz = 0.0
     mx = 0.0
     if v > V_MIN:
-        alpha_g = math.atan2(u_p, u_t)
-        xs = 0.5 * (1.0 + math.cos(alpha_g))
-        s = xs * xs * (3.0 - 2.0 * xs)
-        alpha = math.atan2(u_p + s * b * theta_dot, u_t)
+        alpha = math.atan2(w_eff, u_t)
         mach = v / sound_speed
         cl, cd, cm = airfoil_coeffs(tab, alpha, mach)
         qc = 0.5 * rho * v2 * chord
@@ -101,3 +137,47 @@ def section_loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up
     fz += l_nc * ct
     mx += mass_a * (-0.5 * b * a_h - b * a_q)
     return fx, fy, fz, mx, alpha, mach
+
+
+@njit
+def section_loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot):
+    """Aerodynamic loads per unit span on a blade section, quasi-steady (module docstring for the model
+    and signs).
+
+    Parameters: ``tab`` AirfoilTable; ``rho`` [kg/m^3]; ``sound_speed`` [m/s]; ``chord`` [m];
+    ``ut``, ``up``, ``ur`` [m/s] air velocity relative to the section (tangential LE->TE, down through the
+    disc, radial out); ``theta`` [rad] section pitch nose up; ``theta_dot`` [rad/s]; ``up_dot``,
+    ``ut_dot`` [m/s^2].
+
+    Returns ``(fx, fy, fz, mx, alpha, mach)`` in the blade frame [N/m, N/m, N/m, N m/m, rad, -].
+    """
+    u_t, u_p, w34 = _chord_velocities(chord, ut, up, theta, theta_dot)
+    return _loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot, u_t, w34)
+
+
+@njit
+def section_loads_indicial(
+    tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot, x1, x2, xdot
+):
+    """Section loads with the attached-flow indicial lag of the circulatory lift (module docstring).
+
+    Same arguments and outputs as :func:`section_loads` plus the two lag states ``x1``, ``x2`` [m/s] of
+    this section; writes their time derivatives d/dt [m/s^2] into ``xdot[0:2]``.
+    """
+    u_t, u_p, w34 = _chord_velocities(chord, ut, up, theta, theta_dot)
+    v = math.sqrt(ut * ut + up * up)
+    m = v / sound_speed
+    if m > INDICIAL_MACH_MAX:
+        m = INDICIAL_MACH_MAX
+    rate = 2.0 * v / chord * (1.0 - m * m)
+    xdot[0] = rate * JONES_B1 * (JONES_A1 * w34 - x1)
+    xdot[1] = rate * JONES_B2 * (JONES_A2 * w34 - x2)
+    w_e = (1.0 - JONES_A1 - JONES_A2) * w34 + x1 + x2
+    return _loads(tab, rho, sound_speed, chord, ut, up, ur, theta, theta_dot, up_dot, ut_dot, u_t, w_e)
+
+
+@njit
+def indicial_steady_states(chord, ut, up, theta, theta_dot):
+    """The lag states (x1, x2) [m/s] in equilibrium with constant inputs (start of a run, trim)."""
+    u_t, u_p, w34 = _chord_velocities(chord, ut, up, theta, theta_dot)
+    return JONES_A1 * w34, JONES_A2 * w34

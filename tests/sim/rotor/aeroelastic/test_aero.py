@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_airfoil import coeffs_twin
 
 from sim.config.aircraft import load_aircraft
 from sim.rotor.aeroelastic.aero import section_loads
@@ -20,6 +19,17 @@ B = 0.5 * C
 TAB = build_naca23012_table(load_aircraft().airfoil)
 A0 = 6.0
 ALPHA0 = -1.2 * D
+
+
+def coeffs_twin(tab, alpha, mach):
+    """Slow bilinear lookup (same twin as in test_airfoil.py): np.interp in alpha per Mach row, then Mach."""
+    ag = tab.alpha_min + tab.dalpha * np.arange(tab.cl.shape[1])
+    mg = tab.mach_min + tab.dmach * np.arange(tab.cl.shape[0])
+    a = (alpha + np.pi) % (2.0 * np.pi) - np.pi
+    m = min(max(mach, mg[0]), mg[-1])
+    return tuple(
+        float(np.interp(m, mg, [np.interp(a, ag, row) for row in t])) for t in (tab.cl, tab.cd, tab.cm)
+    )
 
 
 def loads(ut, up, ur=0.0, theta=0.0, theta_dot=0.0, up_dot=0.0, ut_dot=0.0, tab=TAB, a=A_SND):
@@ -246,3 +256,92 @@ def test_kernels_run_as_plain_python():
     assert pure["induced"] == pytest.approx(
         induced_inflow(np.array([0.04, 0.003, -0.002]), 0.7, 1.1), rel=1e-14
     )
+
+
+# --- attached-flow indicial option (Leishman–Beddoes attached flow, Jones' Wagner coefficients) --------
+
+from sim.rotor.aeroelastic.aero import (  # noqa: E402
+    JONES_A1,
+    JONES_A2,
+    JONES_B1,
+    JONES_B2,
+    indicial_steady_states,
+    section_loads_indicial,
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.floats(-250.0, 250.0),
+    st.floats(-60.0, 60.0),
+    st.floats(-math.pi, math.pi),
+    st.floats(-20.0, 20.0),
+    st.floats(-500.0, 500.0),
+)
+def test_indicial_equals_quasi_steady_at_equilibrium(ut, up, theta, theta_dot, up_dot):
+    x1, x2 = indicial_steady_states(C, ut, up, theta, theta_dot)
+    xdot = np.empty(2)
+    got = section_loads_indicial(TAB, RHO, A_SND, C, ut, up, 2.0, theta, theta_dot, up_dot, 0.0, x1, x2, xdot)
+    want = section_loads(TAB, RHO, A_SND, C, ut, up, 2.0, theta, theta_dot, up_dot, 0.0)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(xdot, 0.0, atol=1e-9 * (abs(ut) + abs(up) + 1.0) ** 2)
+
+
+def test_indicial_state_derivatives_twin():
+    ut, up, th, thd, a = 120.0, 4.0, 0.1, 0.7, 340.0
+    x1, x2 = 0.3, -0.2
+    xdot = np.empty(2)
+    out = section_loads_indicial(TAB, RHO, a, C, ut, up, 0.0, th, thd, 0.0, 0.0, x1, x2, xdot)
+    v = math.hypot(ut, up)
+    w34 = ut * math.sin(th) - up * math.cos(th) + B * thd  # forward flow: full 3/4-chord lever
+    rate = 2 * v / C * (1 - (v / a) ** 2)
+    assert xdot[0] == pytest.approx(rate * JONES_B1 * (JONES_A1 * w34 - x1), rel=1e-6)
+    assert xdot[1] == pytest.approx(rate * JONES_B2 * (JONES_A2 * w34 - x2), rel=1e-6)
+    u_t = ut * math.cos(th) + up * math.sin(th)
+    w_e = (1 - JONES_A1 - JONES_A2) * w34 + x1 + x2
+    assert out[4] == pytest.approx(math.atan2(w_e, u_t), rel=1e-6)
+
+
+@pytest.mark.parametrize("k", [0.05, 0.2, 0.6])
+def test_indicial_frequency_response_is_theodorsen(k):
+    """Harmonic plunge at reduced frequency k: the effective normal velocity follows w34 through C(k)
+    (exact Theodorsen function from Hankel functions) within the accuracy of Jones' approximation."""
+    from scipy.special import hankel2
+
+    u, w0 = 50.0, 0.5
+    omega = k * u / B
+    period = 2 * math.pi / omega
+    n_per = 200
+    dt = period / n_per
+    t_settle = 12.0 / ((2 * u / C) * JONES_B1)
+    n_cycles = int(math.ceil(t_settle / period)) + 3
+    x = np.zeros(2)
+    xd = np.empty(2)
+
+    def rhs(t, x):
+        up = -w0 * math.sin(omega * t)  # w34 = -up = w0 sin(omega t)
+        out = section_loads_indicial(TAB, RHO, 1e9, C, u, up, 0.0, 0.0, 0.0, 0.0, 0.0, x[0], x[1], xd)
+        return xd.copy(), out[4]
+
+    ts, we = [], []
+    t = 0.0
+    for i in range(n_cycles * n_per):
+        k1, al = rhs(t, x)
+        if i >= (n_cycles - 2) * n_per:
+            ts.append(t)
+            we.append(u * math.tan(al))
+        k2, _ = rhs(t + dt / 2, x + dt / 2 * k1)
+        k3, _ = rhs(t + dt / 2, x + dt / 2 * k2)
+        k4, _ = rhs(t + dt, x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t += dt
+    ts, we = np.array(ts), np.array(we)
+    basis = np.c_[np.sin(omega * ts), np.cos(omega * ts), np.ones_like(ts)]
+    cs, cc, _ = np.linalg.lstsq(basis, we, rcond=None)[0]
+    c_sim = complex(cs, cc) / w0  # w_E = Re/Im parts of C w0 e^{i omega t}
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    c_exact = h1 / (h1 + 1j * h0)
+    c_jones = 1 - JONES_A1 * k / (k - 1j * JONES_B1) - JONES_A2 * k / (k - 1j * JONES_B2)
+    assert abs(c_sim - c_jones) < 2e-3  # the kernel realises Jones' two-pole function
+    assert abs(c_sim - c_exact) < 0.02  # which is Theodorsen's C(k) to about 1-2%
+    assert c_sim.imag < 0.0  # lift lags
