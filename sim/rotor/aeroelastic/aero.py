@@ -14,7 +14,7 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   (wrapped into [-pi, pi)), no small-angle approximation.
 - Circulatory part, quasi-steady Theodorsen/Greenberg (C(k) = 1): the boundary condition is taken at
   the three-quarter chord, so the pitch rate about the quarter chord adds b theta_dot to U_P
-  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, sec. 5-6;
+  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, ch. 5;
   reference/rotor-models.md sec. 4.3): alpha = atan2(U_P + s b theta_dot, U_T). In reversed flow the
   trailing edge leads and the three-quarter-chord point of the reversed section is the quarter chord,
   where a pitch rate induces nothing; the lever is blended smoothly with
@@ -22,9 +22,9 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   Lift L = q c cl(alpha, M) perpendicular to the relative wind, direction (-up, ut)/V in (y_b, z_b);
   drag D = q c cd(alpha, M) along the air velocity (-ut, -up)/V; q = rho V^2 / 2 with
   V^2 = ut^2 + up^2 and M = V / sound_speed: independence (sweep) principle, the radial component does
-  not change the section coefficients (Johnson, *Rotorcraft Aeromechanics*, sec. 7.3).
+  not change the section coefficients (Johnson, *Rotorcraft Aeromechanics*, 2013, section aerodynamics).
 - Radial drag (yawed flow): the same profile drag acts along the full air velocity, fx = rho/2 c cd V ur
-  (so the drag vector is rho/2 c cd V (ur, -ut, -up); Johnson sec. 7.3).
+  (so the drag vector is rho/2 c cd V (ur, -ut, -up); ibid.).
 - Moment about the quarter chord: q c^2 cm(alpha, M) from the table.
 - Non-circulatory (apparent mass, Greenberg's pulsating free stream) with Theodorsen's a = -1/2:
   L_nc = pi rho b^2 (h_ddot + U_dot alpha + U alpha_dot) normal to the chord, and
@@ -35,7 +35,7 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   inertia pi rho b^4 (1/8 + a^2), about 0.4% of the Bo-105 blade's) is not in the interface and left out.
 
 Attached-flow unsteady option (:func:`section_loads_indicial`, Leishman–Beddoes attached flow in
-continuous state-space form; Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., sec. 8.14;
+continuous state-space form; Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., ch. 8;
 Leishman & Nguyen 1990, AIAA J. 28(5); the same structure as OpenFAST UA model 4's first two states,
 reference/rotor-models.md sec. 4.3): the circulatory lift lags the three-quarter-chord normal velocity
 w34 = U_P + s b theta_dot through the two-pole indicial (Wagner) function

@@ -27,13 +27,13 @@ From textbooks (formulae, no tuning):
 - Prandtl-Glauert: lift slope a(M) = a0 / sqrt(1 - M^2) for M <= Mdd and held at its Mdd value above
   (the linear theory is not valid there; the bound keeps the table finite up to M = 1)
   (Anderson, *Fundamentals of Aerodynamics*, ch. 11; Leishman, *Principles of Helicopter
-  Aerodynamics*, 2nd ed., sec. 7.6).
+  Aerodynamics*, 2nd ed., ch. 7).
 - Lock's fourth-power drag-rise law: cd_wave = 20 (M - Mcr)^4 for M > Mcr, with
   Mcr = Mdd - (0.1/80)^(1/3) so that d cd/dM = 0.1 at Mdd (the Boeing definition of drag divergence)
-  (Lock's empirical law as used by Mason, *Configuration Aerodynamics*, ch. 7, with the Korn equation).
+  (Lock's empirical law, as used with the Korn equation in Mason's *Configuration Aerodynamics* notes).
 - Flat plate in fully separated flow: normal force cn = cd90 sin(alpha), so cl = cn cos(alpha) =
   (cd90/2) sin(2 alpha), cd = cd_min cos^2(alpha) + cd90 sin^2(alpha), with cd90 = 2.0 (Hoerner,
-  *Fluid-Dynamic Drag*, 1965, ch. 3: about 2 for a 2-D plate normal to the flow), valid over the whole
+  *Fluid-Dynamic Drag*, 1965: about 2 for a 2-D plate normal to the flow), valid over the whole
   +-180 deg range.
 - Pitching moment about the quarter chord from the normal force cn = cl cos(alpha) + cd sin(alpha)
   at the centre of pressure x_cp: cm = -cn (x_cp/c - 0.25); in attached flow x_cp = c/4 (cm = the
@@ -46,7 +46,7 @@ Modelling choices (not data; module constants below, change them here):
   at the configured stall angle (C1; x1 = 2 cl_max/a - x_stall follows from those two conditions).
 - Negative stall: the cambered section stalls earlier at negative lift; cl_min = -NEG_STALL_RATIO
   cl_max at NEG_STALL_RATIO times the positive stall angle (both measured from alpha0).
-- cl_max falls with Mach (measured trend of NACA 0012/23012 sections, Leishman sec. 7.6): constant up
+- cl_max falls with Mach (measured trend of NACA 0012/23012 sections, Leishman ch. 7): constant up
   to CLMAX_MACH_START = 0.3, linearly down to CLMAX_MACH_FACTOR_DD = 0.55 of its low-speed value at Mdd,
   constant above. The stall angle (from alpha0) scales with cl_max(M)/a(M), so the shape of the lift
   curve is the same at every Mach number.

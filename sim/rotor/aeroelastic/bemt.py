@@ -1,8 +1,8 @@
 """Blade-element momentum theory (BEMT) for hover and axial flight: the independent reference for the
 full aeroelastic rotor model's hover check, with the same airfoil tables and section loads.
 
-Per annulus (Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., sec. 3.2-3.4; Johnson,
-*Helicopter Theory*, sec. 2.7): the blade-element thrust of a rigid, untilted blade at the local pitch
+Per annulus (Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., ch. 3; Johnson,
+*Helicopter Theory*, ch. 2): the blade-element thrust of a rigid, untilted blade at the local pitch
 theta(r) = theta0 + theta_tw r/R (theta0 at r = 0, Padfield) from :func:`section_loads` with
 ut = Omega r, up = (mu_z + lambda_i) Omega R (full angles, Mach from the section speed) equals the
 annulus momentum thrust
@@ -10,7 +10,7 @@ annulus momentum thrust
     dC_T/dr = 4 F r lambda_i (mu_z + lambda_i)         (r = r/R, mu_z = V_climb / (Omega R))
 
 with Prandtl's tip-loss factor F = (2/pi) acos(exp(-N_b (1 - r) / (2 r phi))), phi = atan(lambda/r)
-(optional, Leishman eq. 3.126). The blade is aerodynamic from the root cut-out to the tip. Power
+(optional; Leishman ch. 3). The blade is aerodynamic from the root cut-out to the tip. Power
 C_P = integral of N_b (-fy) r / (rho pi R (Omega R)^2) dr (profile and induced), torque C_Q = C_P.
 Coefficients use rho pi R^2 (Omega R)^2 (and (Omega R)^3 for power).
 
@@ -98,7 +98,7 @@ class BemtResult(NamedTuple):
 
 
 def prandtl_tip_loss(n_blades, r, lam):
-    """Prandtl's tip-loss factor F at r = r/R for total inflow ratio ``lam`` (Leishman eq. 3.126)."""
+    """Prandtl's tip-loss factor F at r = r/R for total inflow ratio ``lam`` (Leishman ch. 3)."""
     phi = math.atan2(lam, r)
     if phi <= 0.0:
         return 1.0

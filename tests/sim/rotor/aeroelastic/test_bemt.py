@@ -26,7 +26,7 @@ INCOMPRESSIBLE = 1e9  # sound speed that switches compressibility off: the airfo
 
 def test_ideal_twist_uniform_inflow_closed_form():
     """theta = theta_t/r (measured from zero lift) gives uniform inflow; with the linear airfoil
-    4 lambda^2 = sigma a/2 (theta_t - lambda) and C_T = 2 lambda^2 (1 - r0^2) (Leishman sec. 3.3.7)."""
+    4 lambda^2 = sigma a/2 (theta_t - lambda) and C_T = 2 lambda^2 (1 - r0^2) (Leishman ch. 3)."""
     r0, th_t = 0.3, 0.07
     geom = GEOM._replace(root_cutout=r0)
     sa = geom.solidity * A0
