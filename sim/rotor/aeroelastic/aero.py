@@ -95,8 +95,8 @@ def _chord_velocities(chord, ut, up, theta, theta_dot):
     ct = math.cos(theta)
     u_t = ut * ct + up * st
     u_p = ut * st - up * ct
-    alpha_g = math.atan2(u_p, u_t)
-    xs = 0.5 * (1.0 + math.cos(alpha_g))
+    v = math.sqrt(u_t * u_t + u_p * u_p)
+    xs = 0.5 * (1.0 + u_t / v) if v > 0.0 else 1.0  # (1 + cos alpha_g) / 2
     s = xs * xs * (3.0 - 2.0 * xs)
     return u_t, u_p, u_p + s * b * theta_dot
 
