@@ -1,0 +1,114 @@
+"""Slow, obviously correct NumPy twins of the airframe kernels (vectors, matrices, np.linalg.solve).
+
+Written from the equations in the kernels' docstrings, not from the kernels' code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.conventions import quat_to_dcm
+
+
+def skew(c):
+    c = np.asarray(c, dtype=float)
+    return np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+
+
+def rigid_body_derivs(x, force, moment, mass, inertia, cg, g):
+    """Newton–Euler about a body point O that is not the CG, solved with np.linalg.solve."""
+    v = x[3:6]
+    q = x[6:10]
+    w = x[10:13]
+    R = quat_to_dcm(q)
+    grav = R.T @ np.array([0.0, 0.0, g]) * mass
+    c = np.asarray(cg, dtype=float)
+    F = np.asarray(force) + grav
+    M = np.asarray(moment) + np.cross(c, grav)
+    A = np.block([[mass * np.eye(3), -mass * skew(c)], [mass * skew(c), inertia]])
+    b = np.concatenate([F - mass * np.cross(w, v) - mass * np.cross(w, np.cross(w, c)),
+                        M - np.cross(w, inertia @ w) - mass * np.cross(c, np.cross(w, v))])
+    acc = np.linalg.solve(A, b)
+    Omega = np.array([[0, -w[0], -w[1], -w[2]], [w[0], 0, w[2], -w[1]], [w[1], -w[2], 0, w[0]],
+                      [w[2], w[1], -w[0], 0]])
+    out = np.zeros(13)
+    out[0:3] = R @ v
+    out[3:6] = acc[:3]
+    out[6:10] = 0.5 * Omega @ q
+    out[10:13] = acc[3:]
+    return out
+
+
+def isa(h, dT=0.0):
+    T0, p0, L, R, g = 288.15, 101325.0, 0.0065, 287.05287, 9.80665
+    if h <= 11000.0:
+        T = T0 - L * h
+        p = p0 * (T / T0) ** (g / (R * L))
+    else:
+        T11 = T0 - L * 11000.0
+        p11 = p0 * (T11 / T0) ** (g / (R * L))
+        T = T11
+        p = p11 * math.exp(-g * (h - 11000.0) / (R * T11))
+    T = T + dT
+    return T, p, p / (R * T), math.sqrt(1.4 * R * T)
+
+
+def fuselage_poly(coeffs, a):
+    return sum(c * a**k for k, c in enumerate(coeffs))
+
+
+def surface_cl_cd(alpha, a, cl_max, c_n, cd0, a_st, d):
+    s, c = math.sin(alpha), math.cos(alpha)
+    ae = math.atan(s / c) if c != 0 else math.copysign(math.pi / 2, s)
+    x = abs(ae)
+    if x <= a_st - d:
+        sig = 1.0
+    elif x >= a_st + d:
+        sig = 0.0
+    else:
+        t = (x - (a_st - d)) / (2 * d)
+        sig = 1.0 - (3 * t * t - 2 * t**3)
+    y = a * ae / cl_max
+    cl = sig * cl_max * y / (1 + y**4) ** 0.25 + (1 - sig) * c_n * s * c
+    return cl, cd0 + c_n * s * s
+
+
+def surface_loads(v_loc, rho, sp):
+    """Loads (6,) of a surface with local air-relative velocity ``v_loc`` (body), as vectors."""
+    v_loc = np.asarray(v_loc, dtype=float)
+    if sp.kind == 0:
+        n = np.array([0.0, 1.0, 0.0])  # span axis
+        vp = v_loc - n * (n @ v_loc)
+        alpha = math.atan2(vp[2], vp[0]) + sp.incidence
+        e_lift_dir = np.cross(vp, n)  # (vz, 0, -vx)
+    else:
+        n = np.array([0.0, 0.0, 1.0])
+        vp = v_loc - n * (n @ v_loc)
+        alpha = -math.atan2(vp[1], vp[0]) + sp.incidence
+        e_lift_dir = np.cross(n, vp)  # (-vy, vx, 0)
+    V = np.linalg.norm(vp)
+    if V == 0:
+        return np.zeros(6), sp.incidence
+    cl, cd = surface_cl_cd(alpha, sp.lift_slope, sp.cl_max, sp.c_n, sp.cd0, sp.alpha_stall, sp.stall_width)
+    q = 0.5 * rho * V * V
+    F = q * sp.area * (cl * e_lift_dir / V - cd * vp / V)
+    return np.concatenate([F, np.cross(sp.r, F)]), alpha
+
+
+def tail_rotor(theta0, lam, v_hub, rho, tp):
+    vt = tp.omega * tp.radius
+    mu = math.hypot(v_hub[0], v_hub[2]) / vt
+    mu_z = v_hub[1] / vt
+    a, s = tp.lift_slope, tp.solidity
+    ct = a * s / 2 * (theta0 * (1 / 3 + mu**2 / 2) + tp.twist * (1 + mu**2) / 4 - (mu_z + lam) / 2)
+    V_T = math.sqrt(mu**2 + (mu_z + lam) ** 2)
+    lam_dot = tp.omega * (ct - 2 * lam * V_T) / (8 / (3 * math.pi))
+    cq = ct * (mu_z + lam) + s * tp.profile_drag / 8 * (1 + 3 * mu**2)
+    A = math.pi * tp.radius**2
+    T = rho * A * vt**2 * ct
+    Q = rho * A * vt**2 * tp.radius * cq
+    F = np.array([0.0, T, 0.0])
+    M = np.cross(tp.r, F) + np.array([0.0, -tp.spin * Q, 0.0])
+    return np.concatenate([F, M]), lam_dot, T, Q
