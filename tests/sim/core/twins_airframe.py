@@ -82,7 +82,7 @@ def surface_loads(v_loc, rho, sp):
         n = np.array([0.0, 1.0, 0.0])  # span axis
         vp = v_loc - n * (n @ v_loc)
         alpha = math.atan2(vp[2], vp[0]) + sp.incidence
-        e_lift_dir = np.cross(vp, n)  # (vz, 0, -vx)
+        e_lift_dir = np.cross(n, vp)  # (vz, 0, -vx)
     else:
         n = np.array([0.0, 0.0, 1.0])
         vp = v_loc - n * (n @ v_loc)
