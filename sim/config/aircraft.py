@@ -61,6 +61,8 @@ class ControlRange:
     collective: tuple = spec("deg", kind="floats", length=2, ge=-30.0, le=40.0)
     lateral_cyclic: tuple = spec("deg", kind="floats", length=2, ge=-30.0, le=30.0)
     longitudinal_cyclic: tuple = spec("deg", kind="floats", length=2, ge=-30.0, le=30.0)
+    # added by the airframe task (optional key): blade-pitch rate limit of the swashplate actuators
+    actuator_rate: float = spec("deg", suffix="_deg_s", gt=0.0, le=2000.0, default=math.radians(60.0))
 
     def __post_init__(self):
         for name in ("collective", "lateral_cyclic", "longitudinal_cyclic"):
@@ -173,6 +175,16 @@ class TailRotor:
     profile_drag: float = spec("-", ge=0.0)
     x: float = spec("m")
     z: float = spec("m")
+    # added by the airframe task (optional keys): pedal -> tail-rotor collective range and rate limit
+    collective_range: tuple = spec("deg", kind="floats", length=2, ge=-40.0, le=40.0,
+                                   default=[math.radians(-8.0), math.radians(20.0)])
+    collective_rate: float = spec("deg", suffix="_deg_s", gt=0.0, le=2000.0, default=math.radians(60.0))
+
+    def __post_init__(self):
+        lo, hi = self.collective_range
+        if not lo < hi:
+            raise ConfigError(f"collective_range_deg: lower limit {math.degrees(lo):g} must be below "
+                              f"{math.degrees(hi):g}")
 
     @property
     def solidity(self) -> float:
@@ -190,6 +202,8 @@ class Surface:
     cl_max: float = spec("-", gt=0.0)
     x: float = spec("m")
     z: float = spec("m")
+    # added by the airframe task (optional key): zero-lift drag coefficient on the surface area
+    profile_drag: float = spec("-", ge=0.0, lt=1.0, default=0.01)
 
 
 @dataclass(frozen=True)
