@@ -1,0 +1,178 @@
+"""From the aircraft configuration to the kernel inputs of the aeroelastic rotor (:class:`KernelParams`).
+
+The blade is integrated spanwise by Gauss–Legendre quadrature on two intervals: ``n_inboard`` points
+from the clamp to the root cut-out (structure and inertia only) and ``n_aero`` points from the root
+cut-out to the tip (structure, inertia and aerodynamics). The coupled modes come from the rotating-beam
+FEM (``modes.py``) at the operating speed and a reference root pitch ``theta_ref`` (the nonlinear kernel
+corrects for the actual pitch, see ``dynamics.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from sim.rotor.aeroelastic.airfoil import AirfoilTable, build_naca23012_table
+from sim.rotor.aeroelastic.dynamics import KernelParams
+from sim.rotor.aeroelastic.modes import BladeModes, blade_modes, foreshortening, modes_at
+from sim.rotor.aeroelastic.structure import properties_at
+
+__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params"]
+
+
+class ModelOptions(NamedTuple):
+    """Discretisation options of the aeroelastic rotor.
+
+    ``n_flap``, ``n_lag``, ``n_torsion``: modes kept; ``n_elements``: FE elements; ``n_aero`` (>= 15)
+    aerodynamic Gauss stations from the root cut-out to the tip, ``n_inboard`` structural stations from
+    the clamp to the cut-out; ``dpsi_deg``: azimuth step of the time marching [deg] (360/dpsi_deg must
+    be an integer); ``theta_ref_deg``: root pitch at which the modes are computed [deg];
+    ``q_limit_deflection_R`` / ``q_limit_twist_rad``: a run is declared diverged when one mode alone
+    gives a bending deflection above this fraction of R or a twist above this angle."""
+
+    n_flap: int = 3
+    n_lag: int = 2
+    n_torsion: int = 1
+    n_elements: int = 20
+    n_aero: int = 16
+    n_inboard: int = 4
+    dpsi_deg: float = 5.0
+    theta_ref_deg: float = 0.0
+    q_limit_deflection_R: float = 0.5
+    q_limit_twist_rad: float = 1.0
+
+
+class RotorModel(NamedTuple):
+    """The assembled model: kernel parameters, airfoil table, modes and the main-rotor data."""
+
+    params: KernelParams
+    table: AirfoilTable
+    modes: BladeModes
+    options: ModelOptions
+    radius: float
+    omega: float
+    blades: int
+    solidity: float
+    control_range: tuple  # ((lo, hi) collective, (lo, hi) theta1s, (lo, hi) theta1c) [rad]
+
+
+def _gauss(a: float, b: float, n: int):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (a + b) + 0.5 * (b - a) * x, 0.5 * (b - a) * w
+
+
+def check_options(opt: ModelOptions) -> ModelOptions:
+    """Validate the options; ``ValueError`` naming the option."""
+    for name in ("n_flap", "n_lag", "n_torsion"):
+        v = getattr(opt, name)
+        if int(v) != v or v < 0:
+            raise ValueError(f"rotor option {name}: must be an integer >= 0, got {v!r}")
+    if opt.n_flap + opt.n_lag + opt.n_torsion < 1:
+        raise ValueError("rotor options: need at least one mode")
+    if int(opt.n_aero) != opt.n_aero or opt.n_aero < 15:
+        raise ValueError(f"rotor option n_aero: need an integer >= 15 aerodynamic stations, got {opt.n_aero!r}")
+    if int(opt.n_inboard) != opt.n_inboard or opt.n_inboard < 1:
+        raise ValueError(f"rotor option n_inboard: need an integer >= 1, got {opt.n_inboard!r}")
+    d = float(opt.dpsi_deg)
+    if not (math.isfinite(d) and 0.0 < d <= 30.0):
+        raise ValueError(f"rotor option dpsi_deg: must be in (0, 30] deg, got {opt.dpsi_deg!r}")
+    n_rev = 360.0 / d
+    if abs(n_rev - round(n_rev)) > 1e-9:
+        raise ValueError(f"rotor option dpsi_deg: 360 / dpsi_deg must be an integer, got {opt.dpsi_deg!r}")
+    if not math.isfinite(opt.theta_ref_deg):
+        raise ValueError(f"rotor option theta_ref_deg: must be finite, got {opt.theta_ref_deg!r}")
+    return opt
+
+
+def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
+    """Sample the modes and the section properties at the quadrature stations (see module docstring)."""
+    mr = cfg.main_rotor
+    s = modes.structure
+    R = s.radius
+    e = s.clamp
+    rc = mr.root_cutout * R
+    if not e < rc < R:
+        raise ValueError(
+            f"{cfg.path}: main_rotor.root_cutout_r_over_R = {mr.root_cutout:g} must lie between the clamp "
+            f"({e / R:g} R) and the tip"
+        )
+    x_in, w_in = _gauss(e, rc, int(opt.n_inboard))
+    x_a, w_a = _gauss(rc, R, int(opt.n_aero))
+    xs = np.concatenate((x_in, x_a))
+    wq = np.concatenate((w_in, w_a))
+    aero = np.concatenate((np.zeros(x_in.size), np.ones(x_a.size)))
+    sh = modes_at(modes, xs)
+    tip = modes_at(modes, np.array([R]))
+    G = foreshortening(modes, xs)
+    p = properties_at(s, xs)
+    th_ref = modes.theta0 + s.twist * xs / R
+    c, sn = np.cos(th_ref), np.sin(th_ref)
+    n = modes.n_modes
+    # divergence thresholds per mode (from the dominant motion)
+    fine = modes_at(modes, np.linspace(e, R, 101))
+    q_limit = np.empty(n)
+    for i, kind in enumerate(modes.kinds):
+        if kind == "torsion":
+            q_limit[i] = opt.q_limit_twist_rad / max(np.max(np.abs(fine.phi[i])), 1e-12)
+        else:
+            amp = max(np.max(np.abs(fine.w[i])), np.max(np.abs(fine.v[i])), 1e-12)
+            q_limit[i] = opt.q_limit_deflection_R * R / amp
+    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+    return KernelParams(
+        nb=int(mr.blades),
+        n=int(n),
+        R=float(R),
+        twist=float(s.twist),
+        xs=f64(xs),
+        wq=f64(wq),
+        aero=f64(aero),
+        mass=f64(p.mass),
+        kmsq=f64(p.k_m**2),
+        dk2=f64(p.k_m2**2 - p.k_m1**2),
+        chord=f64(np.full(xs.size, mr.chord)),
+        ei_f=f64(p.ei_flap),
+        ei_l=f64(p.ei_lag),
+        ei_ww=f64(p.ei_flap * c * c + p.ei_lag * sn * sn),
+        ei_wv=f64((p.ei_lag - p.ei_flap) * sn * c),
+        ei_vv=f64(p.ei_flap * sn * sn + p.ei_lag * c * c),
+        c2ref=f64(np.cos(2.0 * th_ref)),
+        W=f64(sh.w),
+        DW=f64(sh.dw),
+        DDW=f64(sh.ddw),
+        V=f64(sh.v),
+        DV=f64(sh.dv),
+        DDV=f64(sh.ddv),
+        PHI=f64(sh.phi),
+        G=f64(G),
+        W_tip=f64(tip.w[:, 0]),
+        V_tip=f64(tip.v[:, 0]),
+        PHI_tip=f64(tip.phi[:, 0]),
+        Minv=f64(np.linalg.inv(modes.M)),
+        K_el=f64(modes.K_el),
+        K_cf=f64(modes.K_cf),
+        C=f64(modes.C),
+        q_limit=f64(q_limit),
+        settle_c=f64(2.0 * np.abs(modes.freqs)),
+    )
+
+
+def build_model(cfg, options: ModelOptions | None = None) -> RotorModel:
+    """Assemble the aeroelastic rotor of an ``AircraftConfig``."""
+    opt = check_options(options or ModelOptions())
+    modes = blade_modes(cfg, theta=math.radians(opt.theta_ref_deg), n_elements=int(opt.n_elements),
+                        n_flap=int(opt.n_flap), n_lag=int(opt.n_lag), n_torsion=int(opt.n_torsion))
+    mr = cfg.main_rotor
+    cr = mr.control_range
+    return RotorModel(
+        params=kernel_params(cfg, modes, opt),
+        table=build_naca23012_table(cfg.airfoil),
+        modes=modes,
+        options=opt,
+        radius=float(mr.radius),
+        omega=float(mr.omega),
+        blades=int(mr.blades),
+        solidity=float(mr.solidity),
+        control_range=(tuple(cr.collective), tuple(cr.longitudinal_cyclic), tuple(cr.lateral_cyclic)),
+    )
