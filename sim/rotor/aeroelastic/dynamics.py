@@ -88,7 +88,8 @@ resolved in the deformed section axes (flap and lag slopes, small-slope rotation
 transposed rotation. Greenberg quasi-steady terms get the pitch rate ``theta_dot + phi_dot + omega_x``, the
 pulsating free stream ``ut_dot = Omega W_x`` of the rigid rotation through the hub wind, and
 ``up_dot = 0`` (the apparent-mass term of the elastic plunge acceleration, about 1 % of the blade mass,
-is neglected).
+is neglected). Tip loss (Johnson, *Helicopter Theory*, sec. 2.6.1): no circulatory lift outboard of
+``B R`` (drag and moment kept), B = 0.97 by default (``ModelOptions.tip_loss_B``; 1 disables it).
 
 Hub loads (force summation, seed 002 Eq. 12 with zero precone)
 --------------------------------------------------------------
@@ -120,6 +121,7 @@ import numpy as np
 
 from rotor_db.jit import njit
 from sim.rotor.aeroelastic.aero import section_loads
+from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
 
 __all__ = [
@@ -158,6 +160,7 @@ class KernelParams(NamedTuple):
     Stations ``j`` (Gauss points of the structural/inertial quadrature, clamp to tip; those beyond the
     root cut-out also carry aerodynamics):
     ``xs`` radius from the rotor centre [m], ``wq`` quadrature weight [m], ``aero`` 1.0 where aerodynamic,
+    ``lift_factor`` 1.0, or 0.0 outboard of the tip-loss radius B R (drag only),
     ``mass`` [kg/m], ``kmsq`` = k_m^2, ``dk2`` = k_m2^2 - k_m1^2 [m^2], ``chord`` [m], ``ei_f``, ``ei_l``
     principal bending stiffnesses [N m^2], ``ei_ww``, ``ei_wv``, ``ei_vv`` the stiffnesses of K_el at
     the reference pitch, ``c2ref`` = cos 2 theta_ref.
@@ -175,6 +178,7 @@ class KernelParams(NamedTuple):
     xs: np.ndarray
     wq: np.ndarray
     aero: np.ndarray
+    lift_factor: np.ndarray
     mass: np.ndarray
     kmsq: np.ndarray
     dk2: np.ndarray
@@ -363,6 +367,16 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
                 Vzd = Vz - dw * Vx
                 fx_, fy_, fz_, mx_, al_, ma_ = section_loads(
                     tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx)
+                if P.lift_factor[j] < 1.0:
+                    # tip loss: remove (part of) the circulatory lift, keep drag and moment
+                    ut_ = -Vyd
+                    up_ = -Vzd
+                    vv = math.sqrt(ut_ * ut_ + up_ * up_)
+                    if vv > 1e-9:
+                        cl_, cd_, cm_ = airfoil_coeffs(tab, al_, ma_)
+                        lift = (1.0 - P.lift_factor[j]) * 0.5 * rho * vv * vv * P.chord[j] * cl_
+                        fy_ -= lift * (-up_) / vv
+                        fz_ -= lift * ut_ / vv
                 fax = fx_ - dv * fy_ - dw * fz_
                 fay = fy_ + dv * fx_
                 faz = fz_ + dw * fx_
@@ -529,7 +543,7 @@ def _check(P, y, status, k):
 
 @njit
 def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_t, out_psi, out_hub,
-            out_hub_aero, out_root, out_tip, out_y, status):
+            out_hub_aero, out_root, out_tip, out_lam, out_y, status):
     """March the rotor ``n_steps`` RK4 steps of ``dt`` [s] in place.
 
     ``y`` state (2 nb n + 3,), updated; ``clock`` = [t, psi] [s, rad] (azimuth of blade 0), updated;
@@ -539,7 +553,8 @@ def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_
     (int64, updated), with n_rev steps per revolution.
     Outputs, row k = the state after step k: ``out_t``, ``out_psi`` (n_steps,), ``out_hub``,
     ``out_hub_aero`` (n_steps, 6) hub loads on the airframe (total and aerodynamic part), ``out_root``
-    (n_steps, nb, 6) blade-frame root loads, ``out_tip`` (n_steps, nb, 3), ``out_y`` (n_steps, ny) or
+    (n_steps, nb, 6) blade-frame root loads, ``out_tip`` (n_steps, nb, 3), ``out_lam`` (n_steps, 3)
+    inflow states, ``out_y`` (n_steps, ny) or
     (0, ny) not to store states. ``status`` (4,) int64: [code, step, blade (-1: inflow), index].
     Returns the number of steps completed.
     """
@@ -629,6 +644,9 @@ def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_
         clock[1] = psi1
         out_t[k] = clock[0]
         out_psi[k] = psi1
+        il = 2 * nbn
+        for i in range(3):
+            out_lam[k, i] = y[il + i]
         if store_y:
             for i in range(ny):
                 out_y[k, i] = y[i]

@@ -1,8 +1,9 @@
 """From the aircraft configuration to the kernel inputs of the aeroelastic rotor (:class:`KernelParams`).
 
-The blade is integrated spanwise by Gauss–Legendre quadrature on two intervals: ``n_inboard`` points
-from the clamp to the root cut-out (structure and inertia only) and ``n_aero`` points from the root
-cut-out to the tip (structure, inertia and aerodynamics). The coupled modes come from the rotating-beam
+The blade is integrated spanwise by Gauss–Legendre quadrature on three intervals: ``n_inboard`` points
+from the clamp to the root cut-out (structure and inertia only), ``n_aero`` points from the root
+cut-out to the tip-loss radius B R (structure, inertia and aerodynamics) and ``n_tip`` points from B R
+to the tip (no lift; drag and moment only). The coupled modes come from the rotating-beam
 FEM (``modes.py``) at the operating speed and a reference root pitch ``theta_ref`` (the nonlinear kernel
 corrects for the actual pitch, see ``dynamics.py``).
 """
@@ -30,7 +31,10 @@ class ModelOptions(NamedTuple):
     the clamp to the cut-out; ``dpsi_deg``: azimuth step of the time marching [deg] (360/dpsi_deg must
     be an integer); ``theta_ref_deg``: root pitch at which the modes are computed [deg];
     ``q_limit_deflection_R`` / ``q_limit_twist_rad``: a run is declared diverged when one mode alone
-    gives a bending deflection above this fraction of R or a twist above this angle."""
+    gives a bending deflection above this fraction of R or a twist above this angle; ``tip_loss_B``:
+    no lift outboard of B R (Johnson, *Helicopter Theory* sec. 2.6.1: B about 0.97, or
+    1 - sqrt(2 C_T)/N_b = 0.975 at the Bo-105 design C_T), with ``n_tip`` drag-only stations there
+    (B = 1: no tip loss)."""
 
     n_flap: int = 3
     n_lag: int = 2
@@ -42,6 +46,8 @@ class ModelOptions(NamedTuple):
     theta_ref_deg: float = 0.0
     q_limit_deflection_R: float = 0.5
     q_limit_twist_rad: float = 1.0
+    tip_loss_B: float = 0.97
+    n_tip: int = 3
 
 
 class RotorModel(NamedTuple):
@@ -81,6 +87,10 @@ def check_options(opt: ModelOptions) -> ModelOptions:
     n_rev = 360.0 / d
     if abs(n_rev - round(n_rev)) > 1e-9:
         raise ValueError(f"rotor option dpsi_deg: 360 / dpsi_deg must be an integer, got {opt.dpsi_deg!r}")
+    if not (math.isfinite(opt.tip_loss_B) and 0.8 <= opt.tip_loss_B <= 1.0):
+        raise ValueError(f"rotor option tip_loss_B: must be in [0.8, 1], got {opt.tip_loss_B!r}")
+    if int(opt.n_tip) != opt.n_tip or opt.n_tip < 1:
+        raise ValueError(f"rotor option n_tip: need an integer >= 1, got {opt.n_tip!r}")
     if not math.isfinite(opt.theta_ref_deg):
         raise ValueError(f"rotor option theta_ref_deg: must be finite, got {opt.theta_ref_deg!r}")
     return opt
@@ -99,10 +109,17 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
             f"({e / R:g} R) and the tip"
         )
     x_in, w_in = _gauss(e, rc, int(opt.n_inboard))
-    x_a, w_a = _gauss(rc, R, int(opt.n_aero))
-    xs = np.concatenate((x_in, x_a))
-    wq = np.concatenate((w_in, w_a))
-    aero = np.concatenate((np.zeros(x_in.size), np.ones(x_a.size)))
+    B = float(opt.tip_loss_B)
+    if B < 1.0:
+        x_a, w_a = _gauss(rc, B * R, int(opt.n_aero))
+        x_t, w_t = _gauss(B * R, R, int(opt.n_tip))
+    else:
+        x_a, w_a = _gauss(rc, R, int(opt.n_aero))
+        x_t, w_t = np.zeros(0), np.zeros(0)
+    xs = np.concatenate((x_in, x_a, x_t))
+    wq = np.concatenate((w_in, w_a, w_t))
+    aero = np.concatenate((np.zeros(x_in.size), np.ones(x_a.size + x_t.size)))
+    lift_factor = np.concatenate((np.ones(x_in.size + x_a.size), np.zeros(x_t.size)))
     sh = modes_at(modes, xs)
     tip = modes_at(modes, np.array([R]))
     G = foreshortening(modes, xs)
@@ -128,6 +145,7 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         xs=f64(xs),
         wq=f64(wq),
         aero=f64(aero),
+        lift_factor=f64(lift_factor),
         mass=f64(p.mass),
         kmsq=f64(p.k_m**2),
         dk2=f64(p.k_m2**2 - p.k_m1**2),
