@@ -95,7 +95,7 @@ def test_pitch_rotates_principal_bending_axes():
     fe0, fe = assemble(s, 20, 0.0), assemble(s, 20, th)
     f0 = solve_modes(fe0, 0.0)[0]
     f1, X, _ = solve_modes(fe, 0.0)
-    assert f1[:6] == pytest.approx(f0[:6], rel=1e-9)
+    assert f1[:6] == pytest.approx(f0[:6], rel=1e-7)  # eigen-solver round-off
     assert f1[0] / scale == pytest.approx(CANTILEVER[0], rel=1e-4)
     md = blade_modes(s, omega=0.0, theta=th, n_flap=1, n_lag=1, n_torsion=0)
     from sim.rotor.aeroelastic.modes import modes_at
@@ -181,7 +181,7 @@ def test_nonuniform_blade_against_shooting_reference():
     om = 40.0
     md = blade_modes(s, omega=om, n_elements=40, n_flap=2, n_lag=0, n_torsion=0)
     for f in md.freqs:
-        assert f == pytest.approx(_shooting_flap_frequency(s, om, f), rel=2e-5)
+        assert f == pytest.approx(_shooting_flap_frequency(s, om, f), rel=1e-6)
 
 
 def test_tension_closed_form_with_hub_offset():
