@@ -168,13 +168,16 @@ class KernelParams(NamedTuple):
     foreshortening matrices; tip shapes ``W_tip, V_tip, PHI_tip`` (n,).
     Modal matrices (n, n): ``Minv`` (inverse modal mass), ``K_el``, ``K_cf`` (per Omega^2), ``C``.
     ``q_limit`` (n,) divergence threshold per mode; ``settle_c`` (n,) settling-force coefficients
-    [1/s]. Scalars: ``nb`` blades, ``R`` radius [m], ``twist`` [rad] (theta = theta0 + twist x/R).
+    [1/s]. Scalars: ``nb`` blades, ``R`` radius [m], ``twist`` [rad] (theta = theta0 + twist x/R),
+    ``inflow_scale`` = 1/B^2: the inflow is driven by the load coefficients on the effective disc of
+    radius B R (tip loss, 1 without).
     """
 
     nb: int
     n: int
     R: float
     twist: float
+    inflow_scale: float
     xs: np.ndarray
     wq: np.ndarray
     aero: np.ndarray
@@ -485,7 +488,7 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
         hub_aero[4] += sp * max_s + cp * may_s
         hub_aero[5] += -maz_s
     # inflow: Pitt-Peters driven by the aerodynamic hub loads only (non-dimensional time Omega t)
-    qa = rho * math.pi * R * R * OR * OR
+    qa = rho * math.pi * R * R * OR * OR / P.inflow_scale
     ct = -hub_aero[2] / qa
     cl = hub_aero[3] / (qa * R)
     cm = hub_aero[4] / (qa * R)

@@ -142,6 +142,7 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         n=int(n),
         R=float(R),
         twist=float(s.twist),
+        inflow_scale=1.0 / (B * B),
         xs=f64(xs),
         wq=f64(wq),
         aero=f64(aero),
