@@ -6,7 +6,10 @@ between two revolutions and the modal rates repeat after one revolution (``max |
 relative to ``max(|qd|, Omega |q|)``). The lightly damped lag modes would take ~100 revolutions to settle, so the
 march uses the kernel's periodic settling force (``dynamics.py``: a delayed feedback on
 ``qd(t) - qd(t - T)`` that vanishes on a periodic solution); the final, reported revolution is marched
-without it.
+without it. The delayed feedback cannot damp motion at multiples of Omega and turns a mode close to one
+(the 1.15/rev flap mode) into a slow near-1/rev transient if the mode has no physical damping; with the
+aerodynamic flap damping of a real rotor this does not arise (with the aerodynamics switched off, average
+over many revolutions instead).
 
 Rotor trim (:func:`trim_rotor`): Newton iteration on (theta0, theta1s, theta1c) with a
 finite-difference Jacobian (each column a warm-started periodic state) and Broyden updates, to meet
@@ -66,17 +69,18 @@ def flapping(rev, R_arm: float) -> tuple[float, float, float]:
 
 
 def _scale(rotor, hub: HubMotion, controls: RotorControls) -> float:
-    """A thrust scale [N] for relative tolerances: rho A (Omega R)^2 * 0.005 (C_T = 0.005)."""
+    """A thrust scale [N] for relative tolerances: rho_SL A (Omega R)^2 * 0.005 (C_T = 0.005 at sea level,
+    independent of the actual density so that it stays meaningful with the aerodynamics switched off)."""
     R = rotor.model.radius
-    return hub.rho * math.pi * R * R * (controls.omega * R) ** 2 * 0.005
+    return 1.225 * math.pi * R * R * (controls.omega * R) ** 2 * 0.005
 
 
-def periodic_state(rotor, hub: HubMotion, controls: RotorControls, tol: float = 2e-4,
+def periodic_state(rotor, hub: HubMotion, controls: RotorControls, tol: float = 2e-5,
                    max_revs: int = 80, min_revs: int = 3, settle: float = 0.3) -> PeriodicResult:
     """March ``rotor`` from its current state to the periodic steady state (see module docstring).
 
     ``tol``: on the change of the revolution-mean loads (forces / F, moments / (F R), F the thrust
-    scale of C_T = 0.005) and on the periodicity of the modal rates. Raises :class:`TrimError` after
+    of C_T = 0.005 at sea level) and on the periodicity of the modal rates. Raises :class:`TrimError` after
     ``max_revs`` revolutions.
     """
     n = rotor.steps_per_rev
