@@ -111,39 +111,6 @@ def test_rotor_downwash_option_gives_hover_download():
     assert out[2] == pytest.approx(0.5 * 1.225 * 100.0 * F.plan_area * 0.8, rel=1e-9)
 
 
-def _twin(u, v, w, rho):
-    """Independent NumPy evaluation of the documented formulas."""
-    V = math.sqrt(u * u + v * v + w * w)
-    al = math.atan2(w, u)
-    be = math.asin(v / V)
-    lim, dl = LIM, math.radians(10.0)
-    q_ref = 0.5 * 1.225 * 30.48**2
-
-    def G(row, a):
-        s, c = math.sin(a), math.cos(a)
-        return [F.x_coeffs[0] * c * abs(c), -q_ref * F.plan_area * 0.8 * s * abs(s),
-                q_ref * F.plan_area * F.reference_length * 0.1 * s * c,
-                -q_ref * F.side_area * 0.8 * s * abs(s),
-                -q_ref * F.side_area * F.reference_length * 0.1 * s * c][row]
-
-    co = [F.x_coeffs, F.z_coeffs, F.m_coeffs, F.y_coeffs, F.n_coeffs]
-
-    def Fn(row, a):
-        if abs(a) <= lim:
-            return T.fuselage_poly(co[row], a)
-        s = math.copysign(lim, a)
-        hh = 1e-6
-        dG = (G(row, s + hh) - G(row, s - hh)) / (2 * hh)
-        dP = np.polyval(np.polyder(co[row][::-1]), s)
-        t = a - s
-        return G(row, a) + (T.fuselage_poly(co[row], s) - G(row, s) + (dP - dG) * t) * math.exp(-(t / dl) ** 2)
-
-    share = 1.0 if abs(be) <= lim else math.cos(math.pi / 2 * (abs(be) - lim) / (math.pi / 2 - lim)) ** 2
-    kl = 0.5 * rho * (u * u + w * w + share * v * v) / q_ref
-    kt = 0.5 * rho * V * V / q_ref
-    return np.array([kl * Fn(0, al), kt * Fn(3, be), kl * Fn(1, al), 0.0, kl * Fn(2, al), kt * Fn(4, be)])
-
-
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-80, 80), st.floats(-80, 80), st.floats(-80, 80), st.floats(0.5, 1.3))
 def test_matches_numpy_twin(u, v, w, rho):
@@ -151,4 +118,4 @@ def test_matches_numpy_twin(u, v, w, rho):
         return
     out = np.empty(6)
     fuselage_loads(u, v, w, rho, 0.0, FP, out)
-    np.testing.assert_allclose(out, _twin(u, v, w, rho), rtol=1e-6, atol=1e-3)
+    np.testing.assert_allclose(out, T.fuselage_loads(u, v, w, rho, F), rtol=1e-6, atol=1e-3)

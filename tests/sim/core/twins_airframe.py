@@ -59,6 +59,42 @@ def fuselage_poly(coeffs, a):
     return sum(c * a**k for k, c in enumerate(coeffs))
 
 
+def fuselage_loads(u, v, w, rho, F, k_wash=0.0, v_i=0.0):
+    """Independent NumPy evaluation of the documented formulas."""
+    w = w - k_wash * v_i
+    V = math.sqrt(u * u + v * v + w * w)
+    if V == 0.0:
+        return np.zeros(6)
+    al = math.atan2(w, u)
+    be = math.asin(v / V)
+    lim, dl = F.polynomial_limit, math.radians(10.0)
+    q_ref = 0.5 * 1.225 * 30.48**2
+
+    def G(row, a):
+        s, c = math.sin(a), math.cos(a)
+        return [F.x_coeffs[0] * c * abs(c), -q_ref * F.plan_area * 0.8 * s * abs(s),
+                q_ref * F.plan_area * F.reference_length * 0.1 * s * c,
+                -q_ref * F.side_area * 0.8 * s * abs(s),
+                -q_ref * F.side_area * F.reference_length * 0.1 * s * c][row]
+
+    co = [F.x_coeffs, F.z_coeffs, F.m_coeffs, F.y_coeffs, F.n_coeffs]
+
+    def Fn(row, a):
+        if abs(a) <= lim:
+            return fuselage_poly(co[row], a)
+        s = math.copysign(lim, a)
+        hh = 1e-6
+        dG = (G(row, s + hh) - G(row, s - hh)) / (2 * hh)
+        dP = np.polyval(np.polyder(co[row][::-1]), s)
+        t = a - s
+        return G(row, a) + (fuselage_poly(co[row], s) - G(row, s) + (dP - dG) * t) * math.exp(-(t / dl) ** 2)
+
+    share = 1.0 if abs(be) <= lim else math.cos(math.pi / 2 * (abs(be) - lim) / (math.pi / 2 - lim)) ** 2
+    kl = 0.5 * rho * (u * u + w * w + share * v * v) / q_ref
+    kt = 0.5 * rho * V * V / q_ref
+    return np.array([kl * Fn(0, al), kt * Fn(3, be), kl * Fn(1, al), 0.0, kl * Fn(2, al), kt * Fn(4, be)])
+
+
 def surface_cl_cd(alpha, a, cl_max, c_n, cd0, a_st, d):
     s, c = math.sin(alpha), math.cos(alpha)
     ae = math.atan(s / c) if c != 0 else math.copysign(math.pi / 2, s)
@@ -112,3 +148,41 @@ def tail_rotor(theta0, lam, v_hub, rho, tp):
     F = np.array([0.0, T, 0.0])
     M = np.cross(tp.r, F) + np.array([0.0, -tp.spin * Q, 0.0])
     return np.concatenate([F, M]), lam_dot, T, Q
+
+
+def wake_factor(d_shaft, v_hub_shaft, v_i, R):
+    lam = v_i - v_hub_shaft[2]
+    if lam <= 0 or d_shaft[2] <= 0:
+        return 0.0
+    centre = -d_shaft[2] * np.asarray(v_hub_shaft[:2]) / lam
+    d = np.linalg.norm(np.asarray(d_shaft[:2]) - centre)
+    return 1.0 / (1.0 + math.exp(-(R - d) / (0.1 * R)))
+
+
+def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, fus_cfg):
+    """The whole airframe derivative from the part twins, with vectors and matrices."""
+    q = x[6:10] / np.linalg.norm(x[6:10])
+    R = quat_to_dcm(q)
+    w = x[10:13]
+    T_, _, rho, _ = isa(ap.altitude0 - x[2], ap.dT)
+    v_air = x[3:6] - R.T @ np.asarray(wind_ned) - np.asarray(gust_body)
+    S = ap.body_to_shaft
+    total = np.zeros(6)
+    total += fuselage_loads(*v_air, rho, fus_cfg, ap.fus.k_wash, v_i)
+    F_hub = S.T @ np.asarray(hub_loads[:3])
+    M_hub = S.T @ np.asarray(hub_loads[3:]) + np.cross(ap.r_hub, F_hub)
+    total += np.concatenate([F_hub, M_hub])
+    v_tp = v_air + np.cross(w, ap.tp.r)
+    if ap.tp.k_wash > 0 and v_i > 0:
+        v_hub_s = S @ (v_air + np.cross(w, ap.r_hub))
+        f = wake_factor(S @ (ap.tp.r - ap.r_hub), v_hub_s, v_i, ap.mr_radius)
+        v_tp = v_tp - S.T @ np.array([0.0, 0.0, ap.tp.k_wash * v_i * f])
+    total += surface_loads(v_tp, rho, ap.tp)[0]
+    total += surface_loads(v_air + np.cross(w, ap.fin.r), rho, ap.fin)[0]
+    tr, lam_dot, _, _ = tail_rotor(theta0_tail, x[13], v_air + np.cross(w, ap.tr.r), rho, ap.tr)
+    total += tr
+    rb = ap.rb
+    out = np.zeros(14)
+    out[:13] = rigid_body_derivs(x, total[:3], total[3:], rb.mass, rb.inertia, rb.cg, rb.g)
+    out[13] = lam_dot
+    return out
