@@ -103,7 +103,7 @@ def periodic_state(rotor, hub: HubMotion, controls: RotorControls, tol: float = 
                     / max(np.max(np.abs(qd1)), controls.omega * np.max(np.abs(q1)), 1e-9))
         if prev is not None:
             change = float(np.max(np.abs(mean - prev) / norm))
-            ok = ok + 1 if (change < tol and per < 10 * tol) else 0
+            ok = ok + 1 if (change < tol and per < max(10 * tol, 2e-5)) else 0
             if ok >= 2 and i + 1 >= min_revs:
                 break
         prev = mean

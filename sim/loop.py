@@ -1,0 +1,336 @@
+"""The fixed-step flight loop: pilot -> controls -> rotor -> airframe, one frame at a time.
+
+One frame of length ``dt`` (default 5 ms, 200 Hz):
+
+1. pilot: inceptors = trim + scheduled increments (precomputed for the whole run), or the pilot model's
+   commands (which include the schedule), or a ground station's input when one is connected;
+2. actuators: rate-limited blade pitches (plus scheduled direct pitch increments);
+3. main rotor: ``rotor.step(hub_motion, controls, dt)`` over the frame (the rotor sub-steps inside one
+   compiled call); the hub motion uses the airframe state and accelerations at the frame start;
+4. airframe: one RK4 step with the hub loads held over the frame, then the derivative at the new state
+   (accelerations for the next frame's hub motion and the accelerometer channels);
+5. record: one row of the frame schema (state at the END of the frame, the controls applied during it,
+   the hub loads at its end) into a preallocated buffer; sinks get the row.
+
+Deterministic: nothing depends on the wall clock, so the same scenario gives bit-identical output (real-time
+pacing only sleeps). A divergence (rotor or airframe) stops the run with a message naming the time and the
+quantity; everything flown so far is written before the error is raised.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sim.airframe import airframe_params, derivs
+from sim.conventions import KT, quat_to_euler
+from sim.core import state as S
+from sim.core.airframe import (
+    D_AIRSPEED,
+    D_TR_POWER,
+    N_DIAG,
+    STATUS_OK,
+    airframe_derivs,
+    airframe_step,
+    airframe_work,
+    hub_motion_kernel,
+)
+from sim.io.frame import Channel, FrameSchema, vehicle_schema
+from sim.rotor.contract import HubMotion, RotorControls
+
+__all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
+
+
+class FlightDiverged(RuntimeError):
+    """The flight stopped because a model diverged; ``result`` holds what was flown (already written)."""
+
+    def __init__(self, message: str, result: "FlightResult"):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class FlightResult:
+    """What a flight produced: the schema, the recorded rows (``rows[:n_rows]``), the summary dict, the trim
+    it started from, the events, and the output paths (when written)."""
+
+    schema: FrameSchema
+    rows: np.ndarray
+    n_rows: int
+    summary: dict
+    trim: object
+    events: list = field(default_factory=list)
+    paths: dict = field(default_factory=dict)
+
+    @property
+    def data(self) -> np.ndarray:
+        return self.rows[: self.n_rows]
+
+    def channel(self, name: str) -> np.ndarray:
+        return self.data[:, self.schema.index(name)]
+
+
+def make_rotor(kind: str, cfg, **kw):
+    """The main-rotor model ``kind`` (``full`` | ``rom``) for aircraft ``cfg``."""
+    if kind == "full":
+        from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+
+        return AeroelasticRotor(cfg, **kw)
+    if kind == "rom":
+        from sim.rotor.rom import RomRotor
+
+        return RomRotor(cfg, **kw)
+    raise ValueError(f"unknown rotor model {kind!r}: use 'full' or 'rom'")
+
+
+# indices of the vehicle channels, resolved once
+_VS = vehicle_schema()
+_IX = {c.name: i for i, c in enumerate(_VS.channels)}
+
+
+def _pilot_state(x: np.ndarray) -> np.ndarray:
+    """The state layout of the pilot model (u v w p q r q0..q3 x y z) from the airframe state."""
+    return x[_PILOT_ORDER]
+
+
+_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
+                         S.I_XN, S.I_YE, S.I_ZD])
+
+
+class Flight:
+    """A flight of a scenario: build with the scenario and a rotor kind, then :meth:`run`.
+
+    Parameters
+    ----------
+    scenario : ``sim.scenario.Scenario``
+    rotor : "full" | "rom" (default: the scenario's, else "full")
+    dt : frame length [s] (default: the scenario's)
+    duration : override of the scenario duration [s] (e.g. shortened runs in CI)
+    sinks : objects with ``write(row)`` and ``close()`` (telemetry)
+    input_source : optional object with ``poll(t) -> (4,) inceptors or None`` (a ground station); when it
+        returns inceptors they replace the scenario's for that frame
+    """
+
+    def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
+                 sinks=(), input_source=None, rotor_model=None):
+        from sim.config.aircraft import load_aircraft
+        from sim.controls import Actuators, control_params, inceptors_for
+        from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
+        from sim.trim import FlightCondition, trim_vehicle
+
+        self.scenario = scenario
+        self.rotor_kind = rotor or scenario.rotor or "full"
+        self.dt = float(dt if dt is not None else scenario.dt)
+        if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
+            raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
+        self.duration = float(duration if duration is not None else scenario.duration)
+        self.cfg = load_aircraft(scenario.aircraft)
+        self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
+        ini = scenario.initial
+        self.ap = airframe_params(self.cfg, altitude0=ini.altitude)
+        self.wind = np.asarray(scenario.wind_ned, dtype=float)
+        cond = FlightCondition(speed=ini.speed, climb_rate=ini.climb_rate, turn_rate=ini.turn_rate,
+                               sideslip=ini.sideslip, altitude=ini.altitude, heading=ini.heading)
+        self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
+        self.cp = control_params(self.cfg)
+        self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
+        self.actuators = Actuators(self.cp, pitch=self.trim.controls)
+        self.times = frame_times(self.duration, self.dt)
+        self.plan = precompute_inputs(scenario.inputs, self.times)
+        self.autopilot = None
+        if scenario.pilot is not None and scenario.pilot.enabled:
+            gains = default_gains() if scenario.pilot.gains == "default" else _load_gains(scenario.pilot.gains)
+            self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors, altitude0=ini.altitude,
+                                       wind_ned=self.wind)
+        self.sinks = list(sinks)
+        self.input_source = input_source
+        rotor_channels = tuple(self.rotor.state_channels)
+        self.schema = _VS.extended(rotor_channels)
+        self.n_vehicle = len(_VS)
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None) -> FlightResult:
+        """Fly the scenario; write the outputs to ``out_dir`` (if given) even when the run fails."""
+        from sim.io.record import make_summary, write_run
+
+        sc = self.scenario
+        n_frames = len(self.times) - 1
+        rows = self.schema.empty_rows(n_frames + 1)
+        x = self.trim.state.copy()
+        # derivative at the trim point with the trim loads (should be ~0)
+        xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
+        loads = np.asarray(self.trim.hub_loads, dtype=float).copy()
+        wk = airframe_work()
+        gust = np.zeros(3)
+        hm = np.empty(14)
+        omega = self.cfg.main_rotor.omega
+        events: list[dict] = []
+        stop_reason = None
+        error = None
+        pitch_inc = self.plan.pitches
+        inc_sched = self.plan.inceptors
+        if self.autopilot is not None:
+            self.autopilot.reset(_pilot_state(x), 0.0)
+        controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors, self.trim.controls, 0.0)
+        for s in self.sinks:
+            s.write(rows[0])
+        k_done = 0
+        wall0 = time.perf_counter()
+        bar = _progress(n_frames, progress, sc.name)
+        try:
+            for k in range(n_frames):
+                t = self.times[k]
+                f0 = time.perf_counter()
+                inc = None
+                if self.input_source is not None:
+                    inc = self.input_source.poll(t)
+                if inc is None:
+                    if self.autopilot is not None:
+                        inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
+                    else:
+                        inc = self.trim_inceptors + inc_sched[k]
+                controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
+                pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
+                pitch += pitch_inc[k]
+                hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
+                hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
+                                float(hm[12]), float(hm[13]))
+                try:
+                    loads = self.rotor.step(hub, RotorControls(float(pitch[0]), float(pitch[1]), float(pitch[2]),
+                                                               omega), self.dt)
+                except ValueError as e:  # control out of range, non-finite hub motion
+                    raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
+                except RuntimeError as e:  # RotorDivergence
+                    raise _Stop(f"main rotor diverged: {e}") from None
+                st = airframe_step(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk, diag, xdot)
+                st2 = airframe_derivs(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, xdot, diag,
+                                      wk.scratch)
+                if st != STATUS_OK or st2 != STATUS_OK or not np.all(np.isfinite(x)):
+                    bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
+                    raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
+                t1 = self.times[k + 1]
+                frame_wall = time.perf_counter() - f0
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors, pitch, frame_wall)
+                k_done = k + 1
+                for s in self.sinks:
+                    s.write(rows[k + 1])
+                reason = self._stop_condition(rows[k + 1])
+                if reason:
+                    stop_reason = reason
+                    events.append({"t": float(t1), "event": f"stopped: {reason}"})
+                    break
+                if pacer is not None:
+                    pacer.wait_next()
+                if bar is not None and (k & 63) == 0:
+                    bar.update(64 if k else 1)
+        except _Stop as e:
+            error = str(e)
+            events.append({"t": float(self.times[k_done]), "event": f"diverged: {error}"})
+        finally:
+            if bar is not None:
+                bar.close()
+            for s in self.sinks:
+                try:
+                    s.close()
+                except Exception as e:  # noqa: BLE001 - a sink must never lose the flight record
+                    events.append({"t": float(self.times[k_done]), "event": f"telemetry sink error: {e}"})
+        wall = time.perf_counter() - wall0
+        n_rows = k_done + 1
+        end = {name: float(rows[k_done, i]) for i, name in enumerate(self.schema.names[: self.n_vehicle])}
+        status = "failed" if error else ("stopped" if stop_reason else "completed")
+        summary = make_summary(
+            scenario=sc.name, duration=float(self.times[k_done]), frames=k_done, dt=self.dt, wall_time=wall,
+            end_state=end, events=events, error=error, status=status,
+            extra={"rotor": self.rotor_kind, "trim": self.trim.as_user_dict(), "aircraft": self.cfg.name,
+                   "pacing": pacer.stats() if pacer is not None and hasattr(pacer, "stats") else None})
+        result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events)
+        if out_dir is not None:
+            result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
+                                     formats=sc.outputs.formats, n_rows=n_rows, decimation=sc.outputs.decimation,
+                                     descriptions=tuple(c.description for c in self.schema.channels))
+        if error:
+            raise FlightDiverged(error + (f" (what was flown is in {out_dir})" if out_dir else ""), result)
+        return result
+
+    # ------------------------------------------------------------------ helpers
+    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall):
+        q = x[S.QUAT]
+        phi, theta, psi = quat_to_euler(q)
+        from sim.conventions import quat_to_dcm
+
+        R = quat_to_dcm(q)
+        v_ned = R @ x[S.VEL]
+        # specific force in body axes: a - g (accelerometer)
+        u, v, w = x[S.VEL]
+        p, qq, r = x[S.RATES]
+        ax = xdot[S.I_U] + qq * w - r * v
+        ay = xdot[S.I_V] + r * u - p * w
+        az = xdot[S.I_W] + p * v - qq * u
+        g_b = R.T @ np.array([0.0, 0.0, self.ap.rb.g])
+        mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
+        hm = np.empty(14)
+        hub_motion_kernel(x, xdot, self.wind, np.zeros(3), self.ap, hm)
+        vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
+                q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
+                ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],
+                inceptors[0], inceptors[1], inceptors[2], inceptors[3], pitch[0], pitch[1], pitch[2], pitch[3],
+                loads[0], loads[1], loads[2], loads[3], loads[4], loads[5],
+                loads[5] * self.cfg.main_rotor.omega + diag[D_TR_POWER],
+                hm[0] * mu_scale, hm[1] * mu_scale, -hm[2] * mu_scale,
+                float(getattr(self.rotor, "out_of_envelope", 0.0)), frame_wall)
+        row[: self.n_vehicle] = vals
+        row[self.n_vehicle:] = self.rotor.state_values()
+
+    def _stop_condition(self, row) -> str | None:
+        stop = self.scenario.stop
+        alt = row[_IX["alt"]]
+        if stop.altitude_below is not None and alt < stop.altitude_below:
+            return f"altitude {alt:.1f} m below {stop.altitude_below:g} m"
+        if stop.altitude_above is not None and alt > stop.altitude_above:
+            return f"altitude {alt:.1f} m above {stop.altitude_above:g} m"
+        if stop.roll_limit is not None and abs(row[_IX["phi"]]) > stop.roll_limit:
+            return f"roll {math.degrees(row[_IX['phi']]):.1f} deg beyond {math.degrees(stop.roll_limit):g} deg"
+        if stop.pitch_limit is not None and abs(row[_IX["theta"]]) > stop.pitch_limit:
+            return f"pitch {math.degrees(row[_IX['theta']]):.1f} deg beyond {math.degrees(stop.pitch_limit):g} deg"
+        if stop.rate_limit is not None:
+            rate = max(abs(row[_IX["p"]]), abs(row[_IX["q"]]), abs(row[_IX["r"]]))
+            if rate > stop.rate_limit:
+                return f"angular rate {math.degrees(rate):.1f} deg/s beyond {math.degrees(stop.rate_limit):g} deg/s"
+        spd = row[_IX["airspeed"]]
+        if stop.speed_above is not None and spd > stop.speed_above:
+            return f"airspeed {spd / KT:.1f} kn above {stop.speed_above / KT:g} kn"
+        if stop.speed_below is not None and spd < stop.speed_below:
+            return f"airspeed {spd / KT:.1f} kn below {stop.speed_below / KT:g} kn"
+        return None
+
+
+class _Stop(Exception):
+    pass
+
+
+def _progress(n: int, enabled: bool, name: str):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return None
+    return tqdm(total=n, desc=f"fly {name}", unit="frame", mininterval=0.5, leave=False)
+
+
+def _load_gains(path):
+    from sim.pilot import PilotGains
+
+    return PilotGains.load(path)
+
+
+def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None, duration: float | None = None,
+        progress: bool = False, sinks=(), input_source=None, pacer=None) -> FlightResult:
+    """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
+    flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks, input_source=input_source)
+    return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)
