@@ -23,10 +23,9 @@ contribution is transferred into ``bias`` and held references start at the measu
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -568,7 +567,7 @@ class PilotGains:
         atomic_write_bytes(Path(path), buf.getvalue())
 
     @classmethod
-    def load(cls, path) -> "PilotGains":
+    def load(cls, path) -> PilotGains:
         """Read a table written by :meth:`save`; errors name the file."""
         path = Path(path)
         try:
@@ -691,6 +690,7 @@ class Autopilot:
     trim_inceptors : (4,) inceptor positions of the trim the run starts from.
     altitude0 : float, altitude [m] at z_d = 0 (the scenario's initial altitude).
     wind_ned : (3,) steady wind [m/s].
+    anti_windup : bool, integrator clamping on (default; off only to show the windup it prevents).
 
     Call :meth:`reset` with the initial state, then :meth:`step` once per frame. Attributes after a step:
     ``reference`` and ``error`` (10,), ``integrators`` (10,), ``bias`` (4,), ``saturated`` (4,) in {-1, 0, 1},
@@ -698,7 +698,7 @@ class Autopilot:
     """
 
     def __init__(self, gains: PilotGains, phases, trim_inceptors, altitude0: float = 0.0,
-                 wind_ned=(0.0, 0.0, 0.0)):
+                 wind_ned=(0.0, 0.0, 0.0), anti_windup: bool = True):
         phases = tuple(phases)
         if not phases:
             raise ValueError("Autopilot needs at least one phase")
@@ -713,6 +713,7 @@ class Autopilot:
             raise ValueError("trim_inceptors must have 4 entries")
         self.altitude0 = float(altitude0)
         self.wind = np.asarray(wind_ned, float)
+        self.anti_windup = bool(anti_windup)  # off only to demonstrate windup in tests
         self._ps: _PhaseState | None = None
 
     # -- phases -----------------------------------------------------------------------------------
@@ -822,6 +823,7 @@ class Autopilot:
         # anti-windup by clamping: do not integrate an error that pushes a saturated inceptor further
         push = Ki * e[None, :] * ps.rows[:, None]  # contribution direction per (inceptor, error)
         blocked = np.any(((sat[:, None] > 0) & (push > 0)) | ((sat[:, None] < 0) & (push < 0)), axis=0)
+        blocked &= self.anti_windup
         de = np.where(blocked, 0.0, ps.imask * e)
         lim = self.gains.i_limit
         self.integrators = np.clip(self.integrators + de * dt, -lim, lim)

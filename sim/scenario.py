@@ -218,7 +218,7 @@ class _Table:
             raise self.error(k, f"expected true or false, got {_describe(v)}")
         return v
 
-    def table(self, k: str, required: bool = False) -> "_Table | None":
+    def table(self, k: str, required: bool = False) -> _Table | None:
         self.used.add(k)
         if k not in self.t:
             if required:
@@ -226,7 +226,7 @@ class _Table:
             return None
         return _Table(self.t[k], self.path, self.key(k))
 
-    def array_of_tables(self, k: str) -> list["_Table"]:
+    def array_of_tables(self, k: str) -> list[_Table]:
         self.used.add(k)
         v = self.t.get(k, [])
         if not isinstance(v, list):
@@ -414,7 +414,7 @@ class Scenario:
         return precompute_inputs(self.inputs, self.frame_times() if times is None else times)
 
     def with_overrides(self, *, rotor: str | None = None, dt: float | None = None,
-                       duration: float | None = None) -> "Scenario":
+                       duration: float | None = None) -> Scenario:
         """A copy with the CLI overrides (``--rotor``, ``--dt``, a shortened duration for CI)."""
         changes: dict[str, Any] = {}
         if rotor is not None:
