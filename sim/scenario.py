@@ -118,6 +118,7 @@ class _Table:
             raise ScenarioError(f"{path}: {prefix or '(top level)'}: expected a table, got {_describe(table)}")
         self.t = table
         self.used: set[str] = set()
+        self.declared: set[str] = set()  # every key asked about: for "wrong unit" hints
 
     def key(self, k: str) -> str:
         return f"{self.prefix}.{k}" if self.prefix else k
@@ -126,10 +127,12 @@ class _Table:
         return ScenarioError(f"{self.path}: {self.key(k)}: {msg}")
 
     def has(self, k: str) -> bool:
+        self.declared.add(k)
         return k in self.t
 
     def _get(self, k: str, default):
         self.used.add(k)
+        self.declared.add(k)
         if k in self.t:
             return self.t[k]
         if default is _MISSING:
@@ -237,8 +240,23 @@ class _Table:
         unknown = [k for k in self.t if k not in self.used]
         if unknown:
             k = unknown[0]
-            allowed = ", ".join(sorted(self.used))
+            for d in sorted(self.declared):
+                base = _base_of(d)
+                if base and d != k and (k == base or k.startswith(base + "_")) and not k.startswith(base + "_ramp"):
+                    raise self.error(k, f"wrong unit: this quantity is given as {d!r}")
+            kb = _base_of(k)
+            if kb in self.declared:  # e.g. amplitude_deg where the value is normalised (amplitude)
+                raise self.error(k, f"wrong unit: this quantity is given as {kb!r} (no unit suffix)")
+            allowed = ", ".join(sorted(self.declared))
             raise self.error(k, f"unknown key (allowed here: {allowed})")
+
+
+def _base_of(key: str) -> str | None:
+    """The quantity name of a key with a unit suffix (``speed_kn`` -> ``speed``), else None."""
+    for u in sorted(_UNITS, key=len, reverse=True):
+        if key.endswith("_" + u):
+            return key[: -len(u) - 1]
+    return None
 
 
 # --------------------------------------------------------------------------------------------------

@@ -5,7 +5,8 @@ Formats (all columnar, one column per channel of the frame schema, float64):
 - ``.npz``: one array per channel, named by the channel, plus ``__header__``, a JSON string with
   ``format``, ``version``, ``names``, ``units``, ``descriptions`` and free ``meta``. Loads without pickle.
 - ``.csv``: a header row ``name [unit]`` and one row per frame, values printed with 17 significant digits
-  (so float64 round-trips bit-exactly; ``nan``/``inf`` as such).
+  (so every float64 round-trips bit-exactly, -0.0 and subnormals included; ``nan``/``inf`` as such, a
+  NaN's payload bits are not kept).
 - ``.parquet``: optional, only where ``pyarrow`` is importable (it comes with rerun-sdk); units in the
   field metadata.
 
@@ -217,11 +218,13 @@ def read_csv(path) -> Recording:
         pairs = [_parse_header_cell(c, path) for c in first.rstrip("\n").split(",")]
         names = tuple(p[0] for p in pairs)
         units = tuple(p[1] for p in pairs)
+        body = f.read()
+    if body.strip():
         try:
-            data = np.loadtxt(f, delimiter=",", dtype=np.float64, ndmin=2)
+            data = np.loadtxt(io.StringIO(body), delimiter=",", dtype=np.float64, ndmin=2)
         except ValueError as e:
             raise ValueError(f"{path}: cannot parse numbers: {e}") from None
-    if data.size == 0:
+    else:
         data = np.zeros((0, len(names)))
     if data.shape[1] != len(names):
         raise ValueError(f"{path}: {data.shape[1]} columns of data but {len(names)} in the header")
