@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.conventions import G0, quat_to_dcm
+from sim.conventions import G0
 
 __all__ = [
     # schedules
@@ -401,6 +401,7 @@ ERROR_CHANNELS: tuple[tuple[str, str, str], ...] = (
 """The tracked outputs y(x) the feedback acts on: (name, unit, meaning). Columns of K and Ki."""
 _E = {name: i for i, (name, _, _) in enumerate(ERROR_CHANNELS)}
 N_ERR = len(ERROR_CHANNELS)
+_PSI = _E["psi"]
 
 QUANTITIES: dict[str, tuple[str, str]] = {
     # phase quantity -> (TOML target key, error channel it sets)
@@ -544,6 +545,14 @@ class PilotGains:
 
     def at(self, airspeed: float) -> tuple[np.ndarray, np.ndarray]:
         """(K, Ki), each (4, 10), at ``airspeed`` [m/s] by linear interpolation (held at the ends)."""
+        cache = self.__dict__.get("_cache")
+        if cache is not None and cache[0] == airspeed:
+            return cache[1], cache[2]
+        K, Ki = self._interp(airspeed)
+        object.__setattr__(self, "_cache", (airspeed, K, Ki))
+        return K, Ki
+
+    def _interp(self, airspeed: float) -> tuple[np.ndarray, np.ndarray]:
         sp = self.speeds
         if len(sp) == 1 or airspeed <= sp[0]:
             return self.K[0], self.Ki[0]
@@ -646,24 +655,31 @@ def measure(state, altitude0: float = 0.0, wind_ned=(0.0, 0.0, 0.0)) -> Measurem
     x_n, y_e, z_d [m] at indices 0..12. ``altitude0`` [m] is the altitude at z_d = 0; ``wind_ned`` [m/s] the
     steady wind (the air velocity along the heading uses the air-relative velocity).
     """
-    x = np.asarray(state, dtype=float)
-    R = quat_to_dcm(x[6:10])
-    v_ned = R @ x[0:3]
-    air = v_ned - np.asarray(wind_ned, float)
-    # 3-2-1 Euler angles from the same DCM (sim.conventions.dcm_to_euler)
-    theta = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-    phi = math.atan2(R[2, 1], R[2, 2])
-    psi = math.atan2(R[1, 0], R[0, 0])
+    x = state.tolist() if isinstance(state, np.ndarray) else [float(v) for v in state]
+    u, v, w, p, q, r, q0, q1, q2, q3 = x[0:10]
+    nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q0, q1, q2, q3 = q0 / nq, q1 / nq, q2 / nq, q3 / nq
+    # body -> NED rotation matrix entries (as sim.conventions.quat_to_dcm), scalar math: this runs per frame
+    r00 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
+    r01 = 2 * (q1 * q2 - q0 * q3)
+    r02 = 2 * (q1 * q3 + q0 * q2)
+    r10 = 2 * (q1 * q2 + q0 * q3)
+    r11 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
+    r12 = 2 * (q2 * q3 - q0 * q1)
+    r20 = 2 * (q1 * q3 - q0 * q2)
+    r21 = 2 * (q2 * q3 + q0 * q1)
+    r22 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
+    vn = r00 * u + r01 * v + r02 * w
+    ve = r10 * u + r11 * v + r12 * w
+    vd = r20 * u + r21 * v + r22 * w
+    an, ae, ad = vn - wind_ned[0], ve - wind_ned[1], vd - wind_ned[2]
+    # 3-2-1 Euler angles (sim.conventions.dcm_to_euler)
+    theta = -math.asin(max(-1.0, min(1.0, r20)))
+    phi = math.atan2(r21, r22)
+    psi = math.atan2(r10, r00)
     c, s = math.cos(psi), math.sin(psi)
-    y = np.array([
-        air[0] * c + air[1] * s,
-        -air[0] * s + air[1] * c,
-        -v_ned[2],
-        altitude0 - x[12],
-        phi, theta, psi,
-        x[3], x[4], x[5],
-    ])
-    return Measurements(y, float(np.linalg.norm(air)))
+    y = np.array([an * c + ae * s, -an * s + ae * c, -vd, altitude0 - x[12], phi, theta, psi, p, q, r])
+    return Measurements(y, math.sqrt(an * an + ae * ae + ad * ad))
 
 
 def _wrap(a: float) -> float:
@@ -805,26 +821,27 @@ class Autopilot:
         ps = self._ps
         r = self.references(t, y)
         e = ps.mask * (r - y)
-        e[_E["psi"]] = _wrap(e[_E["psi"]])
+        e[_PSI] = _wrap(e[_PSI])
         self.reference, self.error = r, e
         fb = self.bias + ps.rows * (K @ e + Ki @ self.integrators)
-        # rate limit of the feedback part
+        # rate limit of the feedback part (scheduled inputs are not rate limited)
         step_max = self.gains.rate_limit * dt
-        fb_limited = np.clip(fb, self.u_fb - step_max, self.u_fb + step_max)
+        fb_limited = np.minimum(np.maximum(fb, self.u_fb - step_max), self.u_fb + step_max)
         rate_sat = np.sign(fb - fb_limited)
         self.u_fb = fb_limited
-        sched = np.zeros(4) if scheduled is None else np.asarray(scheduled, float)
-        raw = self.trim + sched + fb_limited
+        raw = self.trim + fb_limited if scheduled is None else self.trim + fb_limited + scheduled
         lo, hi = INCEPTOR_LIMITS
-        cmd = np.clip(raw, lo, hi)
-        sat = np.where(raw >= hi, 1.0, np.where(raw <= lo, -1.0, 0.0))
+        cmd = np.minimum(np.maximum(raw, lo), hi)
+        sat = (raw >= hi).astype(float) - (raw <= lo)
         sat = np.where(sat != 0, sat, rate_sat)
         self.saturated = sat
-        # anti-windup by clamping: do not integrate an error that pushes a saturated inceptor further
-        push = Ki * e[None, :] * ps.rows[:, None]  # contribution direction per (inceptor, error)
-        blocked = np.any(((sat[:, None] > 0) & (push > 0)) | ((sat[:, None] < 0) & (push < 0)), axis=0)
-        blocked &= self.anti_windup
-        de = np.where(blocked, 0.0, ps.imask * e)
+        de = ps.imask * e
+        if self.anti_windup and sat.any():
+            # clamping: do not integrate an error that pushes a saturated inceptor further
+            push = Ki * e[None, :] * ps.rows[:, None]  # contribution direction per (inceptor, error)
+            s_ = sat[:, None]
+            blocked = np.any(((s_ > 0) & (push > 0)) | ((s_ < 0) & (push < 0)), axis=0)
+            de = np.where(blocked, 0.0, de)
         lim = self.gains.i_limit
-        self.integrators = np.clip(self.integrators + de * dt, -lim, lim)
+        self.integrators = np.minimum(np.maximum(self.integrators + de * dt, -lim), lim)
         return cmd

@@ -240,10 +240,12 @@ class _Table:
         unknown = [k for k in self.t if k not in self.used]
         if unknown:
             k = unknown[0]
-            for d in sorted(self.declared):
-                base = _base_of(d)
-                if base and d != k and (k == base or k.startswith(base + "_")) and not k.startswith(base + "_ramp"):
-                    raise self.error(k, f"wrong unit: this quantity is given as {d!r}")
+            variants = [d for d in sorted(self.declared)
+                        if (b := _base_of(d)) and d != k and (k == b or k.startswith(b + "_"))
+                        and not k.startswith(b + "_ramp")]
+            if variants:
+                raise self.error(k, "wrong unit: this quantity is given as "
+                                    + " or ".join(repr(d) for d in variants))
             kb = _base_of(k)
             if kb in self.declared:  # e.g. amplitude_deg where the value is normalised (amplitude)
                 raise self.error(k, f"wrong unit: this quantity is given as {kb!r} (no unit suffix)")

@@ -575,3 +575,27 @@ def test_measure_uses_air_relative_heading_frame_velocity():
     assert y[E["vx"]] == pytest.approx(30.0) and y[E["vy"]] == pytest.approx(0.0, abs=1e-12)
     assert y[E["alt"]] == 50.0 and y[E["psi"]] == pytest.approx(math.pi / 2)
     assert KT > 0
+
+
+# ------------------------------------------------------------------------------------------------
+# shipped hover scenarios, flown by their own pilot phases on the linear hover model
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["hover", "pedal_turn"])
+def test_shipped_hover_scenarios_meet_their_expectations_on_the_linear_model(name):
+    """The scenario -> autopilot -> expectations chain, on the hover surrogate (valid near hover only):
+    the phases of the shipped file must produce the manoeuvre its [[expect]] entries claim."""
+    from sim.scenario import load_scenario, scenarios_dir
+
+    sc = load_scenario(scenarios_dir() / f"{name}.toml")
+    dt = 0.01
+    ap = sc.pilot.autopilot([0.0, 0.0, 0.5, 0.0], altitude0=sc.initial.altitude)
+    hist, _ = fly_linear(ap, np.zeros(12), sc.duration, dt=dt)
+    t = np.arange(len(hist)) * dt
+    channels = {
+        "alt": sc.initial.altitude - hist[:, 11],
+        "airspeed": np.linalg.norm(hist[:, 0:3], axis=1),
+        "phi": hist[:, 6], "theta": hist[:, 7], "r": hist[:, 5],
+    }
+    for e in sc.expect:
+        value, ok = e.check(t, channels[e.channel])
+        assert ok, (e.description, value)
