@@ -175,8 +175,9 @@ class Sine(Schedule):
     def sample(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         tau = t - self.start
-        return np.where(_window(t, self.start, self.duration),
-                        self.amplitude * np.sin(self.omega * tau + self.phase), 0.0)
+        return np.where(
+            _window(t, self.start, self.duration), self.amplitude * np.sin(self.omega * tau + self.phase), 0.0
+        )
 
     @property
     def end(self) -> float:
@@ -310,8 +311,15 @@ def _read_columns(path: Path) -> dict[str, np.ndarray]:
     raise ValueError(f"{path}: recorded inputs must be .csv or .npz, not {path.suffix!r}")
 
 
-def load_recorded(path, column: str, *, time_column: str = "t", scale: float = 1.0,
-                  time_offset: float = 0.0, subtract_initial: bool = False) -> Table:
+def load_recorded(
+    path,
+    column: str,
+    *,
+    time_column: str = "t",
+    scale: float = 1.0,
+    time_offset: float = 0.0,
+    subtract_initial: bool = False,
+) -> Table:
     """A recorded input from a file as a :class:`Table` (linear interpolation, held outside).
 
     ``value(t) = scale * (x(t - time_offset) - (x[0] if subtract_initial else 0))``; ``scale`` converts the
@@ -533,8 +541,12 @@ class PilotGains:
         n = len(sp)
         if sp.ndim != 1 or n < 1 or np.any(np.diff(sp) <= 0):
             raise ValueError("PilotGains: speeds must be a 1-D ascending array")
-        for name, shape in (("K", (n, 4, N_ERR)), ("Ki", (n, 4, N_ERR)), ("i_limit", (N_ERR,)),
-                            ("rate_limit", (4,))):
+        for name, shape in (
+            ("K", (n, 4, N_ERR)),
+            ("Ki", (n, 4, N_ERR)),
+            ("i_limit", (N_ERR,)),
+            ("rate_limit", (4,)),
+        ):
             a = np.asarray(getattr(self, name), float)
             if a.shape != shape:
                 raise ValueError(f"PilotGains: {name} must have shape {shape}, got {a.shape}")
@@ -566,13 +578,26 @@ class PilotGains:
         """Write the table to ``.npz`` (atomic) with a JSON header naming rows, columns and units."""
         from sim.io.record import atomic_write_bytes
 
-        header = {"format": "helisim-pilot-gains", "version": 1, "rows": list(INCEPTOR_CHANNELS),
-                  "columns": [[n, u] for n, u, _ in ERROR_CHANNELS], "speeds_unit": "m/s", "note": self.note}
+        header = {
+            "format": "helisim-pilot-gains",
+            "version": 1,
+            "rows": list(INCEPTOR_CHANNELS),
+            "columns": [[n, u] for n, u, _ in ERROR_CHANNELS],
+            "speeds_unit": "m/s",
+            "note": self.note,
+        }
         import io
 
         buf = io.BytesIO()
-        np.savez(buf, header=np.array(json.dumps(header)), speeds=self.speeds, K=self.K, Ki=self.Ki,
-                 i_limit=self.i_limit, rate_limit=self.rate_limit)
+        np.savez(
+            buf,
+            header=np.array(json.dumps(header)),
+            speeds=self.speeds,
+            K=self.K,
+            Ki=self.Ki,
+            i_limit=self.i_limit,
+            rate_limit=self.rate_limit,
+        )
         atomic_write_bytes(Path(path), buf.getvalue())
 
     @classmethod
@@ -586,7 +611,9 @@ class PilotGains:
                     raise ValueError("not a helisim pilot-gains file")
                 if [c[0] for c in header["columns"]] != [n for n, _, _ in ERROR_CHANNELS]:
                     raise ValueError("error channels differ from this version's ERROR_CHANNELS")
-                return cls(z["speeds"], z["K"], z["Ki"], z["i_limit"], z["rate_limit"], header.get("note", ""))
+                return cls(
+                    z["speeds"], z["K"], z["Ki"], z["i_limit"], z["rate_limit"], header.get("note", "")
+                )
         except (KeyError, OSError, ValueError) as e:
             raise ValueError(f"{path}: cannot read pilot gains: {e}") from None
 
@@ -598,7 +625,8 @@ def default_gains() -> PilotGains:
     vehicle, issue 9) and tuned closed loop against the real vehicle. They were set by hand with the
     quasi-steady hover derivatives of a hingeless rotor (Padfield, Helicopter Flight Dynamics, 2nd ed.,
     2007, Ch. 4; see ``tests/sim/test_pilot.py``) so that the attitude loops have roughly 2.5-3 rad/s
-    bandwidth and the outer loops are several times slower. Sign convention assumed of the airframe: +stick_lat
+    bandwidth and the outer loops are several times slower. Sign convention assumed of the airframe:
+    +stick_lat
     rolls right, +stick_lon pitches nose down, +collective climbs, +pedal yaws nose right.
     """
     kn = 1852.0 / 3600.0
@@ -636,8 +664,9 @@ def default_gains() -> PilotGains:
         Ki[k, PED, _E["vy"]] = 0.005 * fwd
     i_limit = np.array([20.0, 20.0, 10.0, 50.0, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0])
     rate_limit = np.full(4, 4.0)
-    return PilotGains(speeds, K, Ki, i_limit, rate_limit,
-                      note="hand-set default (replace with designed gains, issue 9)")
+    return PilotGains(
+        speeds, K, Ki, i_limit, rate_limit, note="hand-set default (replace with designed gains, issue 9)"
+    )
 
 
 @dataclass(frozen=True)
@@ -713,14 +742,21 @@ class Autopilot:
     ``phase`` (the active :class:`Phase`).
     """
 
-    def __init__(self, gains: PilotGains, phases, trim_inceptors, altitude0: float = 0.0,
-                 wind_ned=(0.0, 0.0, 0.0), anti_windup: bool = True):
+    def __init__(
+        self,
+        gains: PilotGains,
+        phases,
+        trim_inceptors,
+        altitude0: float = 0.0,
+        wind_ned=(0.0, 0.0, 0.0),
+        anti_windup: bool = True,
+    ):
         phases = tuple(phases)
         if not phases:
             raise ValueError("Autopilot needs at least one phase")
         if phases[0].start != 0.0:
             raise ValueError("the first pilot phase must start at t = 0")
-        if any(b.start <= a.start for a, b in zip(phases, phases[1:])):
+        if any(b.start <= a.start for a, b in zip(phases, phases[1:], strict=False)):
             raise ValueError("pilot phase start times must be strictly increasing")
         self.gains = gains
         self.phases = phases
@@ -756,7 +792,9 @@ class Autopilot:
         self.error = np.zeros(N_ERR)
 
     def references(self, t: float, y: np.ndarray) -> np.ndarray:
-        """References r(t) over :data:`ERROR_CHANNELS` for the active phase (measured ``y`` for flight path)."""
+        """References r(t) over :data:`ERROR_CHANNELS` for the active phase.
+
+        ``y`` (measured) is needed for the flight-path and turn references, which depend on the speed."""
         ps, ph = self._ps, self.phase
         r = ps.y0.copy()
         r[_E["p"]] = r[_E["q"]] = r[_E["r"]] = 0.0

@@ -88,13 +88,30 @@ EXPECT_KINDS = ("change", "mean", "range", "amplitude", "frequency")
 
 # key unit suffix -> factor to SI
 _UNITS = {
-    "s": 1.0, "m": 1.0, "kn": KT, "fpm": FPM, "deg": DEG, "deg_s": DEG, "rad": 1.0, "rad_s": 1.0,
-    "hz": 2.0 * math.pi, "m_s": 1.0, "kn_s": KT,
+    "s": 1.0,
+    "m": 1.0,
+    "kn": KT,
+    "fpm": FPM,
+    "deg": DEG,
+    "deg_s": DEG,
+    "rad": 1.0,
+    "rad_s": 1.0,
+    "hz": 2.0 * math.pi,
+    "m_s": 1.0,
+    "kn_s": KT,
 }
 # channel unit of the frame schema -> TOML unit suffixes that convert to it
 _COMPATIBLE = {
-    "m": ("m",), "m/s": ("m_s", "kn", "fpm"), "rad": ("deg", "rad"), "rad/s": ("deg_s", "rad_s"),
-    "-": ("",), "s": ("s",), "N": ("",), "N m": ("",), "W": ("",), "m/s^2": ("",),
+    "m": ("m",),
+    "m/s": ("m_s", "kn", "fpm"),
+    "rad": ("deg", "rad"),
+    "rad/s": ("deg_s", "rad_s"),
+    "-": ("",),
+    "s": ("s",),
+    "N": ("",),
+    "N m": ("",),
+    "W": ("",),
+    "m/s^2": ("",),
 }
 
 
@@ -115,7 +132,9 @@ class _Table:
     def __init__(self, table: Any, path: str, prefix: str):
         self.path, self.prefix = path, prefix
         if not isinstance(table, dict):
-            raise ScenarioError(f"{path}: {prefix or '(top level)'}: expected a table, got {_describe(table)}")
+            raise ScenarioError(
+                f"{path}: {prefix or '(top level)'}: expected a table, got {_describe(table)}"
+            )
         self.t = table
         self.used: set[str] = set()
         self.declared: set[str] = set()  # every key asked about: for "wrong unit" hints
@@ -141,14 +160,24 @@ class _Table:
 
     def _wrong_unit(self, base: str, unit: str) -> None:
         for k in self.t:
-            if k.startswith(base + "_") and k[len(base) + 1:] in _UNITS and k not in self.used:
+            if k.startswith(base + "_") and k[len(base) + 1 :] in _UNITS and k not in self.used:
                 want = base + ("_" + unit if unit else "")
                 raise self.error(k, f"wrong unit: this quantity is given as {want!r}")
         if unit and base in self.t:
             raise self.error(base, f"missing unit: give it as {base}_{unit}")
 
-    def number(self, base: str, unit: str = "", default=_MISSING, *, gt=None, ge=None, lt=None, le=None,
-               integer: bool = False) -> float:
+    def number(
+        self,
+        base: str,
+        unit: str = "",
+        default=_MISSING,
+        *,
+        gt=None,
+        ge=None,
+        lt=None,
+        le=None,
+        integer: bool = False,
+    ) -> float:
         """Read ``base_unit`` (bounds in the TOML unit) and return it in SI."""
         k = base + ("_" + unit if unit else "")
         if k not in self.t:
@@ -166,8 +195,12 @@ class _Table:
         x = float(v)
         if not math.isfinite(x):
             raise self.error(k, f"value {v!r} is not finite")
-        for op, b, ok in ((">", gt, lambda b: x > b), (">=", ge, lambda b: x >= b), ("<", lt, lambda b: x < b),
-                          ("<=", le, lambda b: x <= b)):
+        for op, b, ok in (
+            (">", gt, lambda b: x > b),
+            (">=", ge, lambda b: x >= b),
+            ("<", lt, lambda b: x < b),
+            ("<=", le, lambda b: x <= b),
+        ):
             if b is not None and not ok(b):
                 raise self.error(k, f"value {v!r} is out of range (must be {op} {b:g})")
         return int(v) if integer else x * _UNITS.get(unit, 1.0)
@@ -186,8 +219,18 @@ class _Table:
         out = []
         for i, x in enumerate(v):
             sub = _Table({f"{k}[{i}]": x}, self.path, self.prefix)
-            out.append(sub._check_number(f"{k}[{i}]", x, unit, bounds.get("gt"), bounds.get("ge"),
-                                         bounds.get("lt"), bounds.get("le"), False))
+            out.append(
+                sub._check_number(
+                    f"{k}[{i}]",
+                    x,
+                    unit,
+                    bounds.get("gt"),
+                    bounds.get("ge"),
+                    bounds.get("lt"),
+                    bounds.get("le"),
+                    False,
+                )
+            )
         return tuple(out)
 
     def string(self, k: str, default=_MISSING, choices=None) -> str:
@@ -240,12 +283,18 @@ class _Table:
         unknown = [k for k in self.t if k not in self.used]
         if unknown:
             k = unknown[0]
-            variants = [d for d in sorted(self.declared)
-                        if (b := _base_of(d)) and d != k and (k == b or k.startswith(b + "_"))
-                        and not k.startswith(b + "_ramp")]
+            variants = [
+                d
+                for d in sorted(self.declared)
+                if (b := _base_of(d))
+                and d != k
+                and (k == b or k.startswith(b + "_"))
+                and not k.startswith(b + "_ramp")
+            ]
             if variants:
-                raise self.error(k, "wrong unit: this quantity is given as "
-                                    + " or ".join(repr(d) for d in variants))
+                raise self.error(
+                    k, "wrong unit: this quantity is given as " + " or ".join(repr(d) for d in variants)
+                )
             kb = _base_of(k)
             if kb in self.declared:  # e.g. amplitude_deg where the value is normalised (amplitude)
                 raise self.error(k, f"wrong unit: this quantity is given as {kb!r} (no unit suffix)")
@@ -281,8 +330,11 @@ class InitialCondition:
         """Flight-path angle [rad] (climb positive); +-pi/2 in a vertical climb/descent, 0 in hover."""
         if self.speed == 0.0 and self.climb_rate == 0.0:
             return 0.0
-        return math.asin(max(-1.0, min(1.0, self.climb_rate / self.speed))) if self.speed > 0 else \
-            math.copysign(math.pi / 2, self.climb_rate)
+        return (
+            math.asin(max(-1.0, min(1.0, self.climb_rate / self.speed)))
+            if self.speed > 0
+            else math.copysign(math.pi / 2, self.climb_rate)
+        )
 
 
 @dataclass(frozen=True)
@@ -305,7 +357,8 @@ class PilotSpec:
 class StopConditions:
     """Stop the run early when any limit is crossed (None: no limit). SI/radians:
     ``altitude_below``/``altitude_above`` [m], ``roll_limit``/``pitch_limit`` [rad] on |phi|, |theta|,
-    ``rate_limit`` [rad/s] on |p|, |q|, |r|, ``speed_above``/``speed_below`` [m/s] (airspeed), ``time`` [s]."""
+    ``rate_limit`` [rad/s] on |p|, |q|, |r|, ``speed_above``/``speed_below`` [m/s] (airspeed),
+    ``time`` [s]."""
 
     altitude_below: float | None = None
     altitude_above: float | None = None
@@ -328,13 +381,24 @@ class StopConditions:
             (self.time, lambda b: t >= b, lambda b: f"time {t:.3f} s reached the stop time {b:g} s"),
             (self.altitude_below, lambda b: alt < b, lambda b: f"altitude {alt:.1f} m below {b:g} m"),
             (self.altitude_above, lambda b: alt > b, lambda b: f"altitude {alt:.1f} m above {b:g} m"),
-            (self.roll_limit, lambda b: abs(phi) > b,
-             lambda b: f"roll {math.degrees(phi):.1f} deg beyond {math.degrees(b):g} deg"),
-            (self.pitch_limit, lambda b: abs(theta) > b,
-             lambda b: f"pitch {math.degrees(theta):.1f} deg beyond {math.degrees(b):g} deg"),
-            (self.rate_limit, lambda b: np.max(np.abs(x[3:6])) > b,
-             lambda b: f"angular rate {math.degrees(np.max(np.abs(x[3:6]))):.1f} deg/s beyond "
-                       f"{math.degrees(b):g} deg/s"),
+            (
+                self.roll_limit,
+                lambda b: abs(phi) > b,
+                lambda b: f"roll {math.degrees(phi):.1f} deg beyond {math.degrees(b):g} deg",
+            ),
+            (
+                self.pitch_limit,
+                lambda b: abs(theta) > b,
+                lambda b: f"pitch {math.degrees(theta):.1f} deg beyond {math.degrees(b):g} deg",
+            ),
+            (
+                self.rate_limit,
+                lambda b: np.max(np.abs(x[3:6])) > b,
+                lambda b: (
+                    f"angular rate {math.degrees(np.max(np.abs(x[3:6]))):.1f} deg/s beyond "
+                    f"{math.degrees(b):g} deg/s"
+                ),
+            ),
             (self.speed_above, lambda b: v > b, lambda b: f"airspeed {v / KT:.1f} kn above {b / KT:g} kn"),
             (self.speed_below, lambda b: v < b, lambda b: f"airspeed {v / KT:.1f} kn below {b / KT:g} kn"),
         )
@@ -393,7 +457,7 @@ class Expectation:
         freqs = 2 * math.pi * np.fft.rfftfreq(n, d=(tu[-1] - tu[0]) / (n - 1))
         k = int(np.argmax(spec[1:])) + 1
         if 1 <= k < len(spec) - 1:  # parabolic interpolation of the peak in log magnitude
-            a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
+            a, b, c = np.log(spec[k - 1 : k + 2] + 1e-300)
             k = k + 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else k
         return float(k * (freqs[1] - freqs[0]))
 
@@ -433,8 +497,9 @@ class Scenario:
         """The schedules precomputed for every frame (two (n, 4) arrays on top of trim)."""
         return precompute_inputs(self.inputs, self.frame_times() if times is None else times)
 
-    def with_overrides(self, *, rotor: str | None = None, dt: float | None = None,
-                       duration: float | None = None) -> Scenario:
+    def with_overrides(
+        self, *, rotor: str | None = None, dt: float | None = None, duration: float | None = None
+    ) -> Scenario:
         """A copy with the CLI overrides (``--rotor``, ``--dt``, a shortened duration for CI)."""
         changes: dict[str, Any] = {}
         if rotor is not None:
@@ -469,7 +534,9 @@ def _initial(tb: _Table) -> InitialCondition:
     )
     tb.finish()
     if ic.speed > 0 and abs(ic.climb_rate) > ic.speed:
-        raise tb.error("climb_fpm", f"climb rate {ic.climb_rate:.2f} m/s exceeds the airspeed {ic.speed:.2f} m/s")
+        raise tb.error(
+            "climb_fpm", f"climb rate {ic.climb_rate:.2f} m/s exceeds the airspeed {ic.speed:.2f} m/s"
+        )
     return ic
 
 
@@ -480,8 +547,9 @@ def _frequency(tb: _Table, base: str, nyquist: float) -> float:
     unit = "hz" if keys == [f"{base}_hz"] else "rad_s"
     w = tb.number(base, unit, gt=0.0)
     if w >= nyquist:
-        raise tb.error(f"{base}_{unit}", f"{w:.4g} rad/s is not below the Nyquist frequency {nyquist:.4g} rad/s "
-                                         f"of dt_s")
+        raise tb.error(
+            f"{base}_{unit}", f"{w:.4g} rad/s is not below the Nyquist frequency {nyquist:.4g} rad/s of dt_s"
+        )
     return w
 
 
@@ -493,7 +561,9 @@ def _input(tb: _Table, duration: float, dt: float, base_dir: Path) -> ScheduledI
     amax = 20.0 if pitch else 2.0  # degrees of blade pitch, or inceptor travel (full span is 2)
     start = tb.number("start", "s", 0.0, ge=0.0)
     if start >= duration:
-        raise tb.error("start_s", f"input starts at {start:g} s, at or after the end of the run ({duration:g} s)")
+        raise tb.error(
+            "start_s", f"input starts at {start:g} s, at or after the end of the run ({duration:g} s)"
+        )
 
     def amp():
         return tb.number("amplitude", vunit, ge=-amax, le=amax)
@@ -546,7 +616,7 @@ def _input(tb: _Table, duration: float, dt: float, base_dir: Path) -> ScheduledI
         values = tb.numbers("values", vunit, ge=-amax, le=amax)
         if len(times) != len(values):
             raise tb.error("values", f"{len(values)} values for {len(times)} times")
-        if any(b <= a for a, b in zip(times, times[1:])):
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise tb.error("times_s", "times must be strictly increasing")
         sched = Table(tuple(start + t for t in times), values, source="table")
     else:  # file
@@ -562,8 +632,9 @@ def _input(tb: _Table, duration: float, dt: float, base_dir: Path) -> ScheduledI
             raise tb.error("unit", f"{channel} is a normalised inceptor: its file values have no unit")
         fpath = Path(fname) if Path(fname).is_absolute() else base_dir / fname
         try:
-            sched = load_recorded(fpath, column, time_column=tcol, scale=scale, time_offset=start,
-                                  subtract_initial=sub0)
+            sched = load_recorded(
+                fpath, column, time_column=tcol, scale=scale, time_offset=start, subtract_initial=sub0
+            )
         except (ValueError, FileNotFoundError) as e:
             raise tb.error("file", str(e)) from None
     tb.finish()
@@ -586,7 +657,9 @@ _TARGET_RANGES = {
 def _phase(tb: _Table, i: int, duration: float) -> Phase:
     start = tb.number("start", "s", ge=0.0)
     if start >= duration:
-        raise tb.error("start_s", f"phase starts at {start:g} s, at or after the end of the run ({duration:g} s)")
+        raise tb.error(
+            "start_s", f"phase starts at {start:g} s, at or after the end of the run ({duration:g} s)"
+        )
     name = tb.string("name", f"phase{i}")
     hold = tb.strings("hold", (), choices=tuple(QUANTITIES))
     open_loop = tb.strings("open_loop", (), choices=INCEPTOR_CHANNELS)
@@ -598,7 +671,7 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
         base = key[: -len(unit) - 1]
         ramp_key = f"{q}_ramp_s"
         # present under its key, or under a wrong unit suffix (tb.number then names the right key)
-        if tb.has(key) or any(k.startswith(base + "_") and k[len(base) + 1:] in _UNITS for k in tb.t):
+        if tb.has(key) or any(k.startswith(base + "_") and k[len(base) + 1 :] in _UNITS for k in tb.t):
             value = tb.number(base, unit, ge=lo, le=hi)
             if q in hold:
                 raise tb.error(key, f"{q} is both in hold (hold the entry value) and given a target")
@@ -610,8 +683,10 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
     for group in EXCLUSIVE:
         both = [q for q in qs if q in group]
         if len(both) > 1:
-            raise tb.error("hold" if all(q in hold for q in both) else QUANTITIES[both[1]][0],
-                           f"{' and '.join(both)} cannot be held in the same phase")
+            raise tb.error(
+                "hold" if all(q in hold for q in both) else QUANTITIES[both[1]][0],
+                f"{' and '.join(both)} cannot be held in the same phase",
+            )
     tb.finish()
     return Phase(start, name, tuple(targets), sas, attitude, open_loop)
 
@@ -622,7 +697,7 @@ def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     if gains != "default":
         gp = Path(gains) if Path(gains).is_absolute() else base_dir / gains
         if not gp.is_file():
-            raise tb.error("gains", f"gains file {str(gp)!r} not found (or use \"default\")")
+            raise tb.error("gains", f'gains file {str(gp)!r} not found (or use "default")')
         try:
             PilotGains.load(gp)
         except ValueError as e:
@@ -631,7 +706,9 @@ def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     phases = tuple(_phase(p, i, duration) for i, p in enumerate(tb.array_of_tables("phases")))
     tb.finish()
     if not phases:
-        phases = (Phase(0.0, "hold", tuple(Target(q) for q in ("speed", "lateral_speed", "altitude", "heading"))),)
+        phases = (
+            Phase(0.0, "hold", tuple(Target(q) for q in ("speed", "lateral_speed", "altitude", "heading"))),
+        )
     if phases[0].start != 0.0:
         raise tb.error("phases[0].start_s", "the first phase must start at 0 s")
     for i in range(1, len(phases)):
@@ -692,10 +769,13 @@ def _expectation(tb: _Table, duration: float) -> Expectation:
     for side in ("min", "max"):
         keys = [k for k in tb.t if k == side or k.startswith(side + "_")]
         for k in keys:
-            unit = k[len(side) + 1:]
+            unit = k[len(side) + 1 :]
             if unit not in allowed:
-                raise tb.error(k, f"unit {unit or '(none)'!r} does not fit channel {channel!r} in {cunit}; "
-                                  f"use {' or '.join(side + ('_' + u if u else '') for u in allowed)}")
+                raise tb.error(
+                    k,
+                    f"unit {unit or '(none)'!r} does not fit channel {channel!r} in {cunit}; "
+                    f"use {' or '.join(side + ('_' + u if u else '') for u in allowed)}",
+                )
             if bounds[side] is not None:
                 raise tb.error(k, f"{side} given twice")
             bounds[side] = tb.number(side, unit)
@@ -755,8 +835,23 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
     outputs = _outputs(otb) if otb is not None else Outputs()
     expect = tuple(_expectation(t, duration) for t in top.array_of_tables("expect"))
     top.finish()
-    return Scenario(spath, name, description, expected, acp, rotor, initial, duration, dt, inputs, pilot,
-                    stop, outputs, expect, wind)
+    return Scenario(
+        spath,
+        name,
+        description,
+        expected,
+        acp,
+        rotor,
+        initial,
+        duration,
+        dt,
+        inputs,
+        pilot,
+        stop,
+        outputs,
+        expect,
+        wind,
+    )
 
 
 def load_scenario(path: str | Path, default_rotor: str | None = None) -> Scenario:

@@ -117,12 +117,13 @@ def _check_table(names, units, data) -> tuple[tuple[str, ...], tuple[str, ...], 
     names, units = tuple(str(n) for n in names), tuple(str(u) for u in units)
     data = np.asarray(data, dtype=np.float64)
     if data.ndim != 2 or data.shape[1] != len(names) or len(units) != len(names):
-        raise ValueError(f"record: data shape {data.shape} does not match {len(names)} names / "
-                         f"{len(units)} units")
+        raise ValueError(
+            f"record: data shape {data.shape} does not match {len(names)} names / {len(units)} units"
+        )
     if len(set(names)) != len(names):
         raise ValueError("record: duplicate channel names")
     for n in names:
-        if not n or n.startswith("__") or any(c in n for c in ",[]\n\"/"):
+        if not n or n.startswith("__") or any(c in n for c in ',[]\n"/'):
             raise ValueError(f"record: channel name {n!r} is not allowed")
     return names, units, data
 
@@ -130,8 +131,14 @@ def _check_table(names, units, data) -> tuple[tuple[str, ...], tuple[str, ...], 
 def write_npz(path, names, units, data, meta: dict | None = None, descriptions=()) -> Path:
     """Columnar ``.npz`` with a JSON header (see module doc); atomic."""
     names, units, data = _check_table(names, units, data)
-    header = {"format": _FORMAT_ID, "version": _VERSION, "names": list(names), "units": list(units),
-              "descriptions": list(descriptions), "meta": _jsonable(meta or {})}
+    header = {
+        "format": _FORMAT_ID,
+        "version": _VERSION,
+        "names": list(names),
+        "units": list(units),
+        "descriptions": list(descriptions),
+        "meta": _jsonable(meta or {}),
+    }
     buf = io.BytesIO()
     arrays = {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(names)}
     np.savez(buf, __header__=np.array(json.dumps(header, allow_nan=False)), **arrays)
@@ -143,7 +150,7 @@ def write_csv(path, names, units, data) -> Path:
     """CSV with a ``name [unit]`` header row, 17 significant digits (bit-exact round trip); atomic."""
     names, units, data = _check_table(names, units, data)
     with atomic_open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write(",".join(f"{n} [{u}]" for n, u in zip(names, units)) + "\n")
+        f.write(",".join(f"{n} [{u}]" for n, u in zip(names, units, strict=True)) + "\n")
         if data.shape[0]:
             np.savetxt(f, data, fmt="%.17g", delimiter=",")
     return Path(path)
@@ -164,9 +171,13 @@ def write_parquet(path, names, units, data, meta: dict | None = None) -> Path:
     import pyarrow.parquet as pq
 
     names, units, data = _check_table(names, units, data)
-    fields = [pa.field(n, pa.float64(), metadata={"unit": u}) for n, u in zip(names, units)]
-    schema = pa.schema(fields, metadata={"helisim": json.dumps({"format": _FORMAT_ID, "version": _VERSION,
-                                                                 "meta": _jsonable(meta or {})})})
+    fields = [pa.field(n, pa.float64(), metadata={"unit": u}) for n, u in zip(names, units, strict=True)]
+    schema = pa.schema(
+        fields,
+        metadata={
+            "helisim": json.dumps({"format": _FORMAT_ID, "version": _VERSION, "meta": _jsonable(meta or {})})
+        },
+    )
     table = pa.Table.from_arrays([pa.array(data[:, i]) for i in range(len(names))], schema=schema)
     buf = pa.BufferOutputStream()
     pq.write_table(table, buf)
@@ -194,8 +205,9 @@ def read_npz(path) -> Recording:
     n = len(cols[0]) if cols else 0
     data = np.column_stack(cols) if cols else np.zeros((0, 0))
     data = data.reshape(n, len(names))
-    return Recording(names, tuple(header["units"]), data, header.get("meta", {}),
-                     tuple(header.get("descriptions", ())))
+    return Recording(
+        names, tuple(header["units"]), data, header.get("meta", {}), tuple(header.get("descriptions", ()))
+    )
 
 
 def _parse_header_cell(cell: str, path: Path) -> tuple[str, str]:
@@ -239,7 +251,9 @@ def read_parquet(path) -> Recording:
     units = tuple((f.metadata or {}).get(b"unit", b"").decode() for f in table.schema)
     data = np.column_stack([table.column(n).to_numpy() for n in names]) if names else np.zeros((0, 0))
     meta = json.loads((table.schema.metadata or {}).get(b"helisim", b"{}")).get("meta", {})
-    return Recording(names, units, np.asarray(data, dtype=np.float64).reshape(table.num_rows, len(names)), meta)
+    return Recording(
+        names, units, np.asarray(data, dtype=np.float64).reshape(table.num_rows, len(names)), meta
+    )
 
 
 def read_record(path) -> Recording:
@@ -274,9 +288,19 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
-def make_summary(*, scenario: str, duration: float, frames: int, dt: float, wall_time: float,
-                 end_state: dict | None = None, events=(), error: str | None = None,
-                 status: str | None = None, extra: dict | None = None) -> dict:
+def make_summary(
+    *,
+    scenario: str,
+    duration: float,
+    frames: int,
+    dt: float,
+    wall_time: float,
+    end_state: dict | None = None,
+    events=(),
+    error: str | None = None,
+    status: str | None = None,
+    extra: dict | None = None,
+) -> dict:
     """The run summary: simulated ``duration`` [s] actually flown, ``frames``, ``wall_time`` [s],
     ``real_time_factor`` (simulated / wall time), ``end_state`` (channel -> value), ``events``
     (list of {"t": s, "event": text}), ``error`` (None, or why the run stopped early) and ``status``
@@ -314,8 +338,19 @@ def read_summary(path) -> dict:
         return json.load(f)
 
 
-def write_run(out_dir, names, units, rows, summary: dict, *, formats=("npz", "csv"), n_rows: int | None = None,
-              decimation: int = 1, basename: str = "history", descriptions=()) -> dict[str, Path]:
+def write_run(
+    out_dir,
+    names,
+    units,
+    rows,
+    summary: dict,
+    *,
+    formats=("npz", "csv"),
+    n_rows: int | None = None,
+    decimation: int = 1,
+    basename: str = "history",
+    descriptions=(),
+) -> dict[str, Path]:
     """Write a run: ``history.<fmt>`` for each format and ``summary.json`` in ``out_dir``.
 
     ``rows`` (n, m) is the preallocated buffer; only the first ``n_rows`` are written (a partial run),

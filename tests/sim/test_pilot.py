@@ -137,8 +137,13 @@ def test_table_interpolates_and_holds():
 @settings(max_examples=50, deadline=None)
 @given(st.floats(0, 10), st.floats(-1, 1), st.floats(0.01, 2))
 def test_vectorised_sampling_equals_scalar_value(t0, a, T):
-    for s in (doublet(t0, a, T), three_two_one_one(t0, a, T), Ramp(t0, a, T), Sine(t0, a, 1 / T),
-              Sweep(t0, a, 0.5, 5.0, 4 * T + 1, fade=T)):
+    for s in (
+        doublet(t0, a, T),
+        three_two_one_one(t0, a, T),
+        Ramp(t0, a, T),
+        Sine(t0, a, 1 / T),
+        Sweep(t0, a, 0.5, 5.0, 4 * T + 1, fade=T),
+    ):
         ts = np.linspace(0, t0 + 10 * T + 2, 37)
         assert np.array_equal(s.sample(ts), np.array([s.value(x) for x in ts]))
 
@@ -163,9 +168,14 @@ def test_recorded_input_from_csv_and_npz(tmp_path):
 
 def test_precompute_sums_channels_into_frame_arrays():
     t = frame_times(4.0, DT)
-    plan = precompute_inputs([ScheduledInput("stick_lon", Step(1.0, 0.1)),
-                              ScheduledInput("stick_lon", Step(2.0, 0.1)),
-                              ScheduledInput("theta1c", Sine(0.0, DEG, 1.0))], t)
+    plan = precompute_inputs(
+        [
+            ScheduledInput("stick_lon", Step(1.0, 0.1)),
+            ScheduledInput("stick_lon", Step(2.0, 0.1)),
+            ScheduledInput("theta1c", Sine(0.0, DEG, 1.0)),
+        ],
+        t,
+    )
     assert plan.inceptors.shape == (len(t), 4) and plan.pitches.shape == (len(t), 4)
     assert plan.inceptors[int(2.5 / DT), 1] == pytest.approx(0.2)
     assert np.allclose(plan.pitches[:, 2], DEG * np.sin(t))
@@ -263,7 +273,7 @@ def bo105_hover_derivatives(k_hub=1.0, damping=1.0, rate_cross=1.0, control_cros
     at = tr.lift_slope
     dT_dv = 2 * at * st_ * lam_t / (16 * lam_t + at * st_) * rho * At * Omt * Rt
     dT_dth = 8 / 3 * at * st_ * lam_t / (16 * lam_t + at * st_) * rho * At * (Omt * Rt) ** 2
-    d["Nr"] = -lt**2 * dT_dv / veh.izz
+    d["Nr"] = -(lt**2) * dT_dv / veh.izz
     # controls, per unit inceptor
     lat, lon, col, ped = 10.25 * DEG, 7.0 * DEG, 18.0 * DEG, 13.5 * DEG
     dT_dth0 = 8 / 3 * a * s * lam / (16 * lam + a * s) * rho * A * (Om * R) ** 2
@@ -286,7 +296,9 @@ def bo105_hover_derivatives(k_hub=1.0, damping=1.0, rate_cross=1.0, control_cros
 def linear_AB(**kw):
     d = bo105_hover_derivatives(**kw)
     ac = load_aircraft()
-    J = np.array([[ac.vehicle.ixx, 0, -ac.vehicle.ixz], [0, ac.vehicle.iyy, 0], [-ac.vehicle.ixz, 0, ac.vehicle.izz]])
+    J = np.array(
+        [[ac.vehicle.ixx, 0, -ac.vehicle.ixz], [0, ac.vehicle.iyy, 0], [-ac.vehicle.ixz, 0, ac.vehicle.izz]]
+    )
     # moments per inertia were computed with the principal inertias; re-couple roll/yaw through Ixz
     Jd = np.diag(np.diag(J))
     Minv = np.linalg.solve(J, Jd)
@@ -316,7 +328,7 @@ def _packed(x):
     return np.concatenate([x[0:6], q, x[9:12]])
 
 
-def fly_linear(ap, x0, t_end, dt=0.01, trim=np.array([0.0, 0.0, 0.5, 0.0]), sched=None, disturbance=None, **kw):
+def fly_linear(ap, x0, t_end, dt=0.01, trim=(0.0, 0.0, 0.5, 0.0), sched=None, disturbance=None, **kw):
     """Close the Autopilot around the linear model (heading kinematics kept nonlinear for turns).
 
     ``disturbance(t)`` -> (12,) is added to the state derivative (e.g. a vertical gust force)."""
@@ -331,7 +343,7 @@ def fly_linear(ap, x0, t_end, dt=0.01, trim=np.array([0.0, 0.0, 0.5, 0.0]), sche
         t = i * dt
         u = ap.step(t, _packed(x), dt, None if sched is None else sched(t))
         cmds[i] = u
-        xd = A @ x + B @ (u - trim)
+        xd = A @ x + B @ (u - np.asarray(trim))
         if disturbance is not None:
             xd += disturbance(t)
         c, s = math.cos(x[8]), math.sin(x[8])
@@ -357,14 +369,17 @@ def _closed_loop_matrix(phase, A, B, gains, states=range(12)):
     """Linear closed loop of the law delta = K e + Ki I about hover (references constant)."""
     K, Ki = gains.at(0.0)
     m, im = phase.masks()
-    # y = C x for the tracked outputs in hover (heading 0): vx=u, vy=v, climb=-w, alt=-z_d, phi, theta, psi, p, q, r
+    # y = C x for the tracked outputs in hover (heading 0):
+    # vx = u, vy = v, climb = -w, alt = -z_d, phi, theta, psi, p, q, r
     C = np.zeros((10, 12))
     C[E["vx"], 0] = C[E["vy"], 1] = 1.0
     C[E["climb"], 2] = -1.0
     C[E["alt"], 11] = -1.0
     C[E["phi"], 6] = C[E["theta"], 7] = C[E["psi"], 8] = 1.0
     C[E["p"], 3] = C[E["q"], 4] = C[E["r"], 5] = 1.0
-    rows = np.array([0.0 if c in phase.open_loop else 1.0 for c in ("stick_lat", "stick_lon", "collective", "pedal")])
+    rows = np.array(
+        [0.0 if c in phase.open_loop else 1.0 for c in ("stick_lat", "stick_lon", "collective", "pedal")]
+    )
     Kx = rows[:, None] * (K * m[None, :]) @ C  # e = -C x (references zero)
     idx = np.flatnonzero(im)
     Kii = rows[:, None] * Ki[:, idx]
@@ -379,7 +394,9 @@ def _closed_loop_matrix(phase, A, B, gains, states=range(12)):
 
 
 ATTITUDE_HOLD = Phase(0.0, "attitude hold")  # SAS + attitude only
-HOVER_HOLD = Phase(0.0, "hover hold", tuple(Target(q) for q in ("speed", "lateral_speed", "altitude", "heading")))
+HOVER_HOLD = Phase(
+    0.0, "hover hold", tuple(Target(q) for q in ("speed", "lateral_speed", "altitude", "heading"))
+)
 
 
 def test_bare_hover_model_is_unstable_and_attitude_hold_stabilises_it():
@@ -405,7 +422,10 @@ def test_bare_hover_model_is_unstable_and_attitude_hold_stabilises_it():
 @pytest.mark.parametrize("control_cross", [-0.4, 0.0, 0.4])
 def test_hover_hold_is_stable_despite_derivative_uncertainty(k_hub, damping, rate_cross, control_cross):
     A, B = linear_AB(k_hub=k_hub, damping=damping, rate_cross=rate_cross, control_cross=control_cross)
-    for phase, states, bound in ((ATTITUDE_HOLD, range(8), 1e-8), (HOVER_HOLD, (0, 1, 2, 3, 4, 5, 6, 7, 8, 11), -1e-3)):
+    for phase, states, bound in (
+        (ATTITUDE_HOLD, range(8), 1e-8),
+        (HOVER_HOLD, (0, 1, 2, 3, 4, 5, 6, 7, 8, 11), -1e-3),
+    ):
         ev = np.linalg.eigvals(_closed_loop_matrix(phase, A, B, default_gains(), states))
         assert np.max(ev.real) < bound, (phase.name, ev[np.argmax(ev.real)])
 
@@ -427,9 +447,11 @@ def test_autopilot_recovers_hover_from_a_disturbance_on_the_linear_model():
 
 def test_pedal_turn_tracks_yaw_rate_and_holds_position_on_the_linear_model():
     hover = tuple(Target(q) for q in ("speed", "lateral_speed", "altitude"))
-    phases = [Phase(0.0, "hover", hover + (Target("heading"),)),
-              Phase(2.0, "turn", hover + (Target("yaw_rate", 20 * DEG, 2.0),)),
-              Phase(20.0, "stop", hover + (Target("heading"),))]
+    phases = [
+        Phase(0.0, "hover", hover + (Target("heading"),)),
+        Phase(2.0, "turn", hover + (Target("yaw_rate", 20 * DEG, 2.0),)),
+        Phase(20.0, "stop", hover + (Target("heading"),)),
+    ]
     ap = Autopilot(default_gains(), phases, [0.0, 0.0, 0.5, 0.0], altitude0=100.0)
     hist, cmds = fly_linear(ap, np.zeros(12), 30.0)
     t = np.arange(len(hist)) * 0.01
@@ -594,7 +616,9 @@ def test_shipped_hover_scenarios_meet_their_expectations_on_the_linear_model(nam
     channels = {
         "alt": sc.initial.altitude - hist[:, 11],
         "airspeed": np.linalg.norm(hist[:, 0:3], axis=1),
-        "phi": hist[:, 6], "theta": hist[:, 7], "r": hist[:, 5],
+        "phi": hist[:, 6],
+        "theta": hist[:, 7],
+        "r": hist[:, 5],
     }
     for e in sc.expect:
         value, ok = e.check(t, channels[e.channel])

@@ -22,8 +22,14 @@ from sim.scenario import (
     shipped_scenarios,
 )
 
-REQUIRED = {"hover", "lateral_cyclic_40kn", "decelerated_descent", "3211_longitudinal", "accel_decel",
-            "pedal_turn"}
+REQUIRED = {
+    "hover",
+    "lateral_cyclic_40kn",
+    "decelerated_descent",
+    "3211_longitudinal",
+    "accel_decel",
+    "pedal_turn",
+}
 
 
 def base_doc():
@@ -36,12 +42,17 @@ def base_doc():
             {"channel": "theta1c", "kind": "sine", "amplitude_deg": 1.0, "frequency_rad_s": 1.0},
             {"channel": "pedal", "kind": "step", "amplitude": 0.05, "start_s": 2.0},
         ],
-        "pilot": {"phases": [{"start_s": 0.0, "hold": ["speed", "altitude"]},
-                             {"start_s": 5.0, "climb_fpm": -500.0, "climb_rate_ramp_s": 2.0}]},
+        "pilot": {
+            "phases": [
+                {"start_s": 0.0, "hold": ["speed", "altitude"]},
+                {"start_s": 5.0, "climb_fpm": -500.0, "climb_rate_ramp_s": 2.0},
+            ]
+        },
         "stop": {"altitude_below_m": 10.0},
         "outputs": {"formats": ["npz"], "decimation": 2},
-        "expect": [{"description": "d", "channel": "alt", "kind": "change", "window_s": [0.0, 10.0],
-                    "max_m": 0.0}],
+        "expect": [
+            {"description": "d", "channel": "alt", "kind": "change", "window_s": [0.0, 10.0], "max_m": 0.0}
+        ],
     }
 
 
@@ -136,18 +147,40 @@ def test_hz_and_cycles_and_sweep_and_table_and_file(tmp_path):
     doc = base_doc()
     doc["inputs"] = [
         {"channel": "theta1c", "kind": "sine", "amplitude_deg": 1.0, "frequency_hz": 0.5, "cycles": 2},
-        {"channel": "stick_lat", "kind": "sweep", "amplitude": 0.05, "frequency_start_rad_s": 0.5,
-         "frequency_end_hz": 2.0, "duration_s": 8.0, "fade_s": 1.0, "law": "linear"},
+        {
+            "channel": "stick_lat",
+            "kind": "sweep",
+            "amplitude": 0.05,
+            "frequency_start_rad_s": 0.5,
+            "frequency_end_hz": 2.0,
+            "duration_s": 8.0,
+            "fade_s": 1.0,
+            "law": "linear",
+        },
         {"channel": "collective", "kind": "table", "times_s": [0.0, 1.0, 2.0], "values": [0.0, 0.1, 0.0]},
-        {"channel": "theta1s", "kind": "file", "file": "rec.csv", "column": "theta1s", "unit": "deg",
-         "start_s": 1.0},
-        {"channel": "stick_lon", "kind": "multistep", "amplitude": 0.1, "pulse_s": 0.5,
-         "widths": [2, 1, 1], "levels": [1, -1, 0.5]},
+        {
+            "channel": "theta1s",
+            "kind": "file",
+            "file": "rec.csv",
+            "column": "theta1s",
+            "unit": "deg",
+            "start_s": 1.0,
+        },
+        {
+            "channel": "stick_lon",
+            "kind": "multistep",
+            "amplitude": 0.1,
+            "pulse_s": 0.5,
+            "widths": [2, 1, 1],
+            "levels": [1, -1, 0.5],
+        },
     ]
     s = parse(doc, tmp_path / "x.toml")
     sine, sweep, table, rec, ms = (i.schedule for i in s.inputs)
     assert sine.omega == pytest.approx(math.pi) and sine.duration == pytest.approx(4.0)
-    assert isinstance(sweep, Sweep) and sweep.omega_end == pytest.approx(4 * math.pi) and sweep.law == "linear"
+    assert (
+        isinstance(sweep, Sweep) and sweep.omega_end == pytest.approx(4 * math.pi) and sweep.law == "linear"
+    )
     assert isinstance(table, Table) and table.value(0.5) == pytest.approx(0.05)
     assert rec.value(3.0) == pytest.approx(DEG * 0.5 * 2.0)  # file time 2 s shifted by start 1 s
     assert np.allclose(ms.edges, [0, 1.0, 1.5, 2.0])
@@ -175,7 +208,11 @@ def test_no_pilot_table_means_open_loop_and_disabled_pilot_too():
     doc["pilot"] = {}
     p = parse(doc).pilot
     assert len(p.phases) == 1 and {t.quantity for t in p.phases[0].targets} == {
-        "speed", "lateral_speed", "altitude", "heading"}
+        "speed",
+        "lateral_speed",
+        "altitude",
+        "heading",
+    }
 
 
 def test_overrides():
@@ -205,16 +242,35 @@ def test_load_errors_name_the_file(tmp_path):
 # ------------------------------------------------------------------------------------------------
 BAD = [
     # (mutation, expected message fragment)
-    (lambda d: d["inputs"][2].__setitem__("amplitude", "big"),
-     "scenarios/x.toml: inputs[2].amplitude: expected a number, got 'big'"),
-    (lambda d: d["inputs"][1].__setitem__("amplitude_deg", "big"),
-     "scenarios/x.toml: inputs[1].amplitude_deg: expected a number, got 'big'"),
+    (
+        lambda d: d["inputs"][2].__setitem__("amplitude", "big"),
+        "scenarios/x.toml: inputs[2].amplitude: expected a number, got 'big'",
+    ),
+    (
+        lambda d: d["inputs"][1].__setitem__("amplitude_deg", "big"),
+        "scenarios/x.toml: inputs[1].amplitude_deg: expected a number, got 'big'",
+    ),
     (lambda d: d.__setitem__("durations_s", 3.0), "scenarios/x.toml: durations_s: unknown key"),
-    (lambda d: d["initial"].__setitem__("speed_kt", 3.0), "initial.speed_kt: wrong unit: this quantity is given as 'speed_kn'"),
-    (lambda d: d["initial"].__setitem__("altitude_ft", 3.0), "initial.altitude_ft: wrong unit: this quantity is given as 'altitude_m'"),
-    (lambda d: d["initial"].__setitem__("altitude", 3.0), "initial.altitude: wrong unit: this quantity is given as 'altitude_m'"),
-    (lambda d: d["initial"].__setitem__("speed_kn", float("nan")), "initial.speed_kn: value nan is not finite"),
-    (lambda d: d["initial"].__setitem__("speed_kn", float("inf")), "initial.speed_kn: value inf is not finite"),
+    (
+        lambda d: d["initial"].__setitem__("speed_kt", 3.0),
+        "initial.speed_kt: wrong unit: this quantity is given as 'speed_kn'",
+    ),
+    (
+        lambda d: d["initial"].__setitem__("altitude_ft", 3.0),
+        "initial.altitude_ft: wrong unit: this quantity is given as 'altitude_m'",
+    ),
+    (
+        lambda d: d["initial"].__setitem__("altitude", 3.0),
+        "initial.altitude: wrong unit: this quantity is given as 'altitude_m'",
+    ),
+    (
+        lambda d: d["initial"].__setitem__("speed_kn", float("nan")),
+        "initial.speed_kn: value nan is not finite",
+    ),
+    (
+        lambda d: d["initial"].__setitem__("speed_kn", float("inf")),
+        "initial.speed_kn: value inf is not finite",
+    ),
     (lambda d: d["initial"].__setitem__("speed_kn", -5.0), "initial.speed_kn: value -5.0 is out of range"),
     (lambda d: d["initial"].__setitem__("speed_kn", True), "initial.speed_kn: expected a number, got bool"),
     (lambda d: d.__setitem__("dt_s", 1.0), "dt_s: value 1.0 is out of range"),
@@ -222,41 +278,99 @@ BAD = [
     (lambda d: d.pop("initial"), "missing table [initial]"),
     (lambda d: d.pop("description"), "description: missing key"),
     (lambda d: d.__setitem__("rotor", "fast"), "rotor: 'fast' is not one of full, rom"),
-    (lambda d: d["inputs"][0].__setitem__("channel", "throttle"), "inputs[0].channel: 'throttle' is not one of"),
+    (
+        lambda d: d["inputs"][0].__setitem__("channel", "throttle"),
+        "inputs[0].channel: 'throttle' is not one of",
+    ),
     (lambda d: d["inputs"][0].__setitem__("kind", "square"), "inputs[0].kind: 'square' is not one of"),
     (lambda d: d["inputs"][0].__setitem__("amplitude_deg", 1.0), "inputs[0].amplitude_deg: wrong unit"),
-    (lambda d: d["inputs"][1].__setitem__("amplitude", 1.0), "inputs[1].amplitude: wrong unit: this quantity is given as 'amplitude_deg'"),
-    (lambda d: d["inputs"][1].__setitem__("frequency_rad_s", 1000.0), "inputs[1].frequency_rad_s: 1000 rad/s is not below the Nyquist"),
+    (
+        lambda d: d["inputs"][1].__setitem__("amplitude", 1.0),
+        "inputs[1].amplitude: wrong unit: this quantity is given as 'amplitude_deg'",
+    ),
+    (
+        lambda d: d["inputs"][1].__setitem__("frequency_rad_s", 1000.0),
+        "inputs[1].frequency_rad_s: 1000 rad/s is not below the Nyquist",
+    ),
     (lambda d: d["inputs"][1].__setitem__("frequency_hz", 1.0), "inputs[1].frequency_hz: give either"),
     (lambda d: d["inputs"][0].__setitem__("start_s", 99.0), "inputs[0].start_s: input starts at 99 s"),
     (lambda d: d["inputs"][0].__setitem__("pulse_s", -1.0), "inputs[0].pulse_s: value -1.0 is out of range"),
-    (lambda d: d["inputs"][0].__setitem__("amplitude", 5.0), "inputs[0].amplitude: value 5.0 is out of range"),
+    (
+        lambda d: d["inputs"][0].__setitem__("amplitude", 5.0),
+        "inputs[0].amplitude: value 5.0 is out of range",
+    ),
     (lambda d: d["inputs"][0].__setitem__("wobble", 1), "inputs[0].wobble: unknown key"),
     (lambda d: d.__setitem__("inputs", {"channel": "pedal"}), "inputs: expected an array of tables"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("hold", ["speed", "altitude", "warp"]),
-     "pilot.phases[0].hold[2]: 'warp' is not one of"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("start_s", 1.0), "pilot.phases[0].start_s: the first phase must start at 0 s"),
-    (lambda d: d["pilot"]["phases"][1].__setitem__("start_s", 0.0), "pilot.phases[1].start_s: phase start times must be strictly increasing"),
-    (lambda d: d["pilot"]["phases"][1].__setitem__("altitude_m", 50.0),
-     "climb_rate cannot be held in the same phase"),
-    (lambda d: d["pilot"]["phases"][1].__setitem__("speed_ms", 50.0), "pilot.phases[1].speed_ms: wrong unit: this quantity is given as 'speed_kn'"),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("hold", ["speed", "altitude", "warp"]),
+        "pilot.phases[0].hold[2]: 'warp' is not one of",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("start_s", 1.0),
+        "pilot.phases[0].start_s: the first phase must start at 0 s",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][1].__setitem__("start_s", 0.0),
+        "pilot.phases[1].start_s: phase start times must be strictly increasing",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][1].__setitem__("altitude_m", 50.0),
+        "climb_rate cannot be held in the same phase",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][1].__setitem__("speed_ms", 50.0),
+        "pilot.phases[1].speed_ms: wrong unit: this quantity is given as 'speed_kn'",
+    ),
     (lambda d: d["pilot"]["phases"][1].__setitem__("sped_kn", 50.0), "pilot.phases[1].sped_kn: unknown key"),
-    (lambda d: d["pilot"]["phases"][1].__setitem__("speed_m_s", 50.0), "pilot.phases[1].speed_m_s: wrong unit: this quantity is given as 'speed_kn'"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("speed_kn", 50.0), "pilot.phases[0].speed_kn: speed is both in hold"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("heading_ramp_s", 5.0), "pilot.phases[0].heading_ramp_s: a ramp needs a target heading_deg"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("open_loop", ["stick_fwd"]), "pilot.phases[0].open_loop[0]"),
-    (lambda d: d["pilot"]["phases"][0].__setitem__("sas", "yes"), "pilot.phases[0].sas: expected true or false"),
+    (
+        lambda d: d["pilot"]["phases"][1].__setitem__("speed_m_s", 50.0),
+        "pilot.phases[1].speed_m_s: wrong unit: this quantity is given as 'speed_kn'",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("speed_kn", 50.0),
+        "pilot.phases[0].speed_kn: speed is both in hold",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("heading_ramp_s", 5.0),
+        "pilot.phases[0].heading_ramp_s: a ramp needs a target heading_deg",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("open_loop", ["stick_fwd"]),
+        "pilot.phases[0].open_loop[0]",
+    ),
+    (
+        lambda d: d["pilot"]["phases"][0].__setitem__("sas", "yes"),
+        "pilot.phases[0].sas: expected true or false",
+    ),
     (lambda d: d["pilot"].__setitem__("gains", "nope.npz"), "pilot.gains: gains file"),
-    (lambda d: d["stop"].__setitem__("roll_limit_deg", -5.0), "stop.roll_limit_deg: value -5.0 is out of range"),
-    (lambda d: d["stop"].__setitem__("altitude_above_m", 5.0), "stop.altitude_below_m: must be below altitude_above_m"),
+    (
+        lambda d: d["stop"].__setitem__("roll_limit_deg", -5.0),
+        "stop.roll_limit_deg: value -5.0 is out of range",
+    ),
+    (
+        lambda d: d["stop"].__setitem__("altitude_above_m", 5.0),
+        "stop.altitude_below_m: must be below altitude_above_m",
+    ),
     (lambda d: d["stop"].__setitem__("time_s", 50.0), "stop.time_s: stop time 50 s is after the end"),
     (lambda d: d["outputs"].__setitem__("formats", ["hdf5"]), "outputs.formats[0]: 'hdf5' is not one of"),
     (lambda d: d["outputs"].__setitem__("decimation", 1.5), "outputs.decimation: expected an integer"),
-    (lambda d: d["expect"][0].__setitem__("channel", "altitude"), "expect[0].channel: 'altitude' is not one of"),
-    (lambda d: d["expect"][0].__setitem__("max_deg", 1.0), "expect[0].max_deg: unit 'deg' does not fit channel 'alt'"),
+    (
+        lambda d: d["expect"][0].__setitem__("channel", "altitude"),
+        "expect[0].channel: 'altitude' is not one of",
+    ),
+    (
+        lambda d: d["expect"][0].__setitem__("max_deg", 1.0),
+        "expect[0].max_deg: unit 'deg' does not fit channel 'alt'",
+    ),
     (lambda d: d["expect"][0].__setitem__("window_s", [5.0, 1.0]), "expect[0].window_s: expected [t0, t1]"),
-    (lambda d: d["initial"].__setitem__("climb_fpm", 5000.0), "initial.climb_fpm: value 5000.0 is out of range"),
-    (lambda d: d["initial"].update(speed_kn=1.0, climb_fpm=1000.0), "initial.climb_fpm: climb rate 5.08 m/s exceeds the airspeed"),
+    (
+        lambda d: d["initial"].__setitem__("climb_fpm", 5000.0),
+        "initial.climb_fpm: value 5000.0 is out of range",
+    ),
+    (
+        lambda d: d["initial"].update(speed_kn=1.0, climb_fpm=1000.0),
+        "initial.climb_fpm: climb rate 5.08 m/s exceeds the airspeed",
+    ),
     (lambda d: d.__setitem__("initial", 3), "initial: expected a table"),
 ]
 
@@ -321,8 +435,12 @@ def test_any_unknown_key_anywhere_is_named(which, name):
 
 
 BAD_VALUES = st.one_of(
-    st.just(float("nan")), st.just(float("inf")), st.just(float("-inf")),
-    st.text(max_size=5), st.booleans(), st.lists(st.integers(), max_size=2),
+    st.just(float("nan")),
+    st.just(float("inf")),
+    st.just(float("-inf")),
+    st.text(max_size=5),
+    st.booleans(),
+    st.lists(st.integers(), max_size=2),
 )
 
 
@@ -338,8 +456,12 @@ def test_any_bad_numeric_value_is_named(which, bad):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    speed=st.floats(0, 200), alt=st.floats(-400, 6000), heading=st.floats(-360, 360),
-    climb=st.floats(-4000, 4000), dur=st.floats(1.0, 1000.0), amp=st.floats(-20, 20),
+    speed=st.floats(0, 200),
+    alt=st.floats(-400, 6000),
+    heading=st.floats(-360, 360),
+    climb=st.floats(-4000, 4000),
+    dur=st.floats(1.0, 1000.0),
+    amp=st.floats(-20, 20),
     w=st.floats(0.01, 100.0),
 )
 def test_valid_values_round_trip_to_si(speed, alt, heading, climb, dur, amp, w):
@@ -367,11 +489,13 @@ def test_out_of_range_speed_is_rejected(v):
 
 
 def test_toml_text_with_nan_literal_is_rejected(tmp_path):
-    text = tomllib.loads('x = nan')  # TOML itself allows nan/inf literals: the parser must not
+    text = tomllib.loads("x = nan")  # TOML itself allows nan/inf literals: the parser must not
     assert math.isnan(text["x"])
     p = tmp_path / "s.toml"
-    p.write_text('description = "d"\nduration_s = 5.0\n[initial]\nspeed_kn = 10.0\n'
-                 '[[inputs]]\nchannel = "pedal"\nkind = "step"\namplitude = inf\n')
+    p.write_text(
+        'description = "d"\nduration_s = 5.0\n[initial]\nspeed_kn = 10.0\n'
+        '[[inputs]]\nchannel = "pedal"\nkind = "step"\namplitude = inf\n'
+    )
     with pytest.raises(ScenarioError, match=re.escape(f"{p}: inputs[0].amplitude: value inf is not finite")):
         load_scenario(p)
 
@@ -390,8 +514,9 @@ def _state(alt_down=0.0, phi=0.0, u=0.0, p=0.0):
 
 
 def test_stop_conditions():
-    s = StopConditions(altitude_below=10.0, roll_limit=60 * DEG, rate_limit=100 * DEG, speed_above=50 * KT,
-                       time=5.0)
+    s = StopConditions(
+        altitude_below=10.0, roll_limit=60 * DEG, rate_limit=100 * DEG, speed_above=50 * KT, time=5.0
+    )
     assert s.check(0.0, _state(), altitude0=100.0) is None
     assert "altitude 5.0 m below 10 m" in s.check(0.0, _state(alt_down=95.0), altitude0=100.0)
     assert "roll 70.0 deg beyond 60 deg" in s.check(0.0, _state(phi=70 * DEG), altitude0=100.0)
@@ -405,8 +530,9 @@ def test_stop_conditions():
 
 def test_expectations_evaluate_on_a_recording():
     t = np.arange(0, 40, 0.01)
-    rec = Recording(("t", "p", "alt"), ("s", "rad/s", "m"),
-                    np.column_stack([t, 0.1 * np.sin(1.0 * t), 100 - 2 * t]))
+    rec = Recording(
+        ("t", "p", "alt"), ("s", "rad/s", "m"), np.column_stack([t, 0.1 * np.sin(1.0 * t), 100 - 2 * t])
+    )
     f = Expectation("roll at 1 rad/s", "p", "frequency", (5.0, 35.0), 0.95, 1.05)
     val, ok = f.check(rec["t"], rec["p"])
     assert ok and val == pytest.approx(1.0, rel=0.02)

@@ -47,8 +47,7 @@ def _same(a, b):
 def _same_text(a, b):
     """Bit-exact for every number; NaN comes back as NaN (a text format does not keep NaN payloads)."""
     nan = np.isnan(a)
-    return (a.shape == b.shape and np.array_equal(nan, np.isnan(b))
-            and a[~nan].tobytes() == b[~nan].tobytes())
+    return a.shape == b.shape and np.array_equal(nan, np.isnan(b)) and a[~nan].tobytes() == b[~nan].tobytes()
 
 
 @pytest.mark.parametrize("fmt", ["npz", "csv"] + (["parquet"] if parquet_available() else []))
@@ -70,8 +69,13 @@ def test_csv_header_is_name_and_unit(tmp_path):
 
 
 @settings(max_examples=40, deadline=None)
-@given(hnp.arrays(np.float64, hnp.array_shapes(min_dims=2, max_dims=2, min_side=0, max_side=6),
-                  elements=st.floats(allow_nan=True, allow_infinity=True, width=64)))
+@given(
+    hnp.arrays(
+        np.float64,
+        hnp.array_shapes(min_dims=2, max_dims=2, min_side=0, max_side=6),
+        elements=st.floats(allow_nan=True, allow_infinity=True, width=64),
+    )
+)
 def test_round_trip_property(tmp_path_factory, data):
     d = tmp_path_factory.mktemp("rt")
     names = [f"c{i}" for i in range(data.shape[1])]
@@ -128,11 +132,26 @@ def test_write_run_partial_run_with_error_and_decimation(tmp_path):
     rows = SCHEMA.empty_rows(n_alloc)
     rows[:n_flown] = _rows(n_flown)
     rows[:n_flown, 0] = np.arange(n_flown) * 0.005
-    summary = make_summary(scenario="hover", duration=rows[n_flown - 1, 0], frames=n_flown, dt=0.005,
-                           wall_time=0.02, end_state={"alt": float("nan"), "u": 1.0},
-                           events=[{"t": 0.18, "event": "diverged"}], error="rotor state not finite at t = 0.18 s")
-    paths = write_run(tmp_path, SCHEMA.names, SCHEMA.units, rows, summary, formats=("npz", "csv"),
-                      n_rows=n_flown, decimation=5)
+    summary = make_summary(
+        scenario="hover",
+        duration=rows[n_flown - 1, 0],
+        frames=n_flown,
+        dt=0.005,
+        wall_time=0.02,
+        end_state={"alt": float("nan"), "u": 1.0},
+        events=[{"t": 0.18, "event": "diverged"}],
+        error="rotor state not finite at t = 0.18 s",
+    )
+    paths = write_run(
+        tmp_path,
+        SCHEMA.names,
+        SCHEMA.units,
+        rows,
+        summary,
+        formats=("npz", "csv"),
+        n_rows=n_flown,
+        decimation=5,
+    )
     rec = read_npz(paths["npz"])
     idx = list(range(0, n_flown, 5)) + [n_flown - 1]
     assert _same(rec.data, rows[idx])  # decimated, and the last frame flown is always kept
@@ -163,8 +182,14 @@ def test_bad_inputs_are_refused(tmp_path):
     with pytest.raises(ValueError, match="not allowed"):
         write_csv(tmp_path / "a.csv", ["a,b"], ["m"], np.zeros((3, 1)))
     with pytest.raises(ValueError, match="unknown format"):
-        write_run(tmp_path, ["a"], ["m"], np.zeros((3, 1)), make_summary(
-            scenario="x", duration=1, frames=3, dt=1, wall_time=1), formats=("hdf5",))
+        write_run(
+            tmp_path,
+            ["a"],
+            ["m"],
+            np.zeros((3, 1)),
+            make_summary(scenario="x", duration=1, frames=3, dt=1, wall_time=1),
+            formats=("hdf5",),
+        )
     np.savez(tmp_path / "plain.npz", a=np.zeros(3))
     with pytest.raises(ValueError, match="plain.npz: not a helisim record"):
         read_npz(tmp_path / "plain.npz")
@@ -174,9 +199,14 @@ def test_bad_inputs_are_refused(tmp_path):
 
 
 def test_empty_run_still_writes_files(tmp_path):
-    paths = write_run(tmp_path, SCHEMA.names, SCHEMA.units, SCHEMA.empty_rows(10),
-                      make_summary(scenario="x", duration=0.0, frames=0, dt=0.005, wall_time=0.001,
-                                   error="trim failed"), n_rows=0)
+    paths = write_run(
+        tmp_path,
+        SCHEMA.names,
+        SCHEMA.units,
+        SCHEMA.empty_rows(10),
+        make_summary(scenario="x", duration=0.0, frames=0, dt=0.005, wall_time=0.001, error="trim failed"),
+        n_rows=0,
+    )
     assert read_npz(paths["npz"]).data.shape == (0, len(SCHEMA))
     assert read_csv(paths["csv"]).data.shape == (0, len(SCHEMA))
     assert math.isclose(read_summary(paths["summary"])["duration_s"], 0.0)
