@@ -437,12 +437,16 @@ class Target:
 
     ``value`` in SI (m/s, m, rad, rad/s; climb and flight path positive up), or None to hold the value
     measured at phase entry. With ``ramp`` > 0 [s] the reference moves linearly from the entry value to
-    ``value`` over ``ramp`` seconds (a speed or height profile), then stays there.
+    ``value`` over ``ramp`` seconds (a speed or height profile), then stays there. A ``profile`` of
+    ``times`` [s, from phase entry, increasing] and ``values`` (SI) is followed piecewise-linearly instead
+    (held at the last value), e.g. a flight-path-angle schedule.
     """
 
     quantity: str
     value: float | None = None
     ramp: float = 0.0
+    times: tuple[float, ...] = ()
+    values: tuple[float, ...] = ()
 
     def __post_init__(self):
         if self.quantity not in QUANTITIES:
@@ -451,6 +455,14 @@ class Target:
             raise ValueError(f"{self.quantity}: ramp must be finite and >= 0")
         if self.value is not None and not math.isfinite(self.value):
             raise ValueError(f"{self.quantity}: target must be finite")
+        if len(self.times) != len(self.values):
+            raise ValueError(f"{self.quantity}: profile times and values differ in length")
+        if self.times:
+            if self.value is not None or self.ramp:
+                raise ValueError(f"{self.quantity}: give a value (and ramp) or a profile, not both")
+            t = np.asarray(self.times, float)
+            if t[0] < 0 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(np.asarray(self.values, float))):
+                raise ValueError(f"{self.quantity}: profile times must start >= 0, increase; values finite")
 
 
 @dataclass(frozen=True)
@@ -801,7 +813,8 @@ class Autopilot:
         r[_E["climb"]] = 0.0
         tau = t - ps.t0
         slope = np.zeros(N_ERR)
-        for tg in ph.targets:
+        # flight path last: its climb-rate reference uses the speed reference of this frame
+        for tg in sorted(ph.targets, key=lambda g: g.quantity == "flight_path"):
             ch = _E[QUANTITIES[tg.quantity][1]]
             if tg.quantity == "flight_path":  # entry value: the measured flight-path angle
                 start = math.atan2(ps.y0[_E["climb"]], max(abs(ps.y0[_E["vx"]]), 1e-6))
@@ -809,7 +822,13 @@ class Autopilot:
                 start = ps.y0[ch]
             goal = start if tg.value is None else tg.value
             delta = _wrap(goal - start) if tg.quantity == "heading" else goal - start
-            if tg.ramp > 0 and tau < tg.ramp:
+            if tg.times:
+                tt, vv = tg.times, tg.values
+                val = float(np.interp(tau, tt, vv))
+                k = int(np.searchsorted(tt, tau, side="right"))
+                if 0 < k < len(tt):
+                    slope[ch] = (vv[k] - vv[k - 1]) / (tt[k] - tt[k - 1])
+            elif tg.ramp > 0 and tau < tg.ramp:
                 val = start + delta * max(tau, 0.0) / tg.ramp
                 slope[ch] = delta / tg.ramp
             else:

@@ -19,7 +19,8 @@ File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` fo
     [pilot]        enabled, gains ("default" or a .npz written by PilotGains.save)
     [[pilot.phases]] start_s, name, hold = [...], open_loop = [...], sas, attitude,
                    targets speed_kn, lateral_speed_kn, altitude_m, climb_fpm, flight_path_deg, heading_deg,
-                   yaw_rate_deg_s, roll_deg, pitch_deg, each with an optional <quantity>_ramp_s
+                   yaw_rate_deg_s, roll_deg, pitch_deg, each with an optional <quantity>_ramp_s, or as a
+                   profile: a list of values with <quantity>_times_s (from phase entry)
     [stop]         altitude_below_m, altitude_above_m, roll_limit_deg, pitch_limit_deg, rate_limit_deg_s,
                    speed_above_kn, speed_below_kn, time_s
     [outputs]      formats = ["npz", "csv", "parquet"], decimation
@@ -669,16 +670,28 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
     for q, (key, _) in QUANTITIES.items():
         unit, lo, hi = _TARGET_RANGES[q]
         base = key[: -len(unit) - 1]
-        ramp_key = f"{q}_ramp_s"
+        ramp_key, times_key = f"{q}_ramp_s", f"{q}_times_s"
         # present under its key, or under a wrong unit suffix (tb.number then names the right key)
         if tb.has(key) or any(k.startswith(base + "_") and k[len(base) + 1 :] in _UNITS for k in tb.t):
-            value = tb.number(base, unit, ge=lo, le=hi)
             if q in hold:
                 raise tb.error(key, f"{q} is both in hold (hold the entry value) and given a target")
-            ramp = tb.number(f"{q}_ramp", "s", 0.0, ge=0.0)
-            targets.append(Target(q, value, ramp))
-        elif tb.has(ramp_key):
-            raise tb.error(ramp_key, f"a ramp needs a target {key}")
+            if isinstance(tb.t.get(key), list) or tb.has(times_key):  # a profile: values at times
+                values = tb.numbers(base, unit, ge=lo, le=hi)
+                times = tb.numbers(f"{q}_times", "s", ge=0.0)
+                if len(times) != len(values):
+                    raise tb.error(times_key, f"{len(times)} times for {len(values)} values of {key}")
+                if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+                    raise tb.error(times_key, "times must be strictly increasing")
+                if tb.has(ramp_key):
+                    raise tb.error(ramp_key, f"a profile ({times_key}) has no ramp")
+                targets.append(Target(q, None, 0.0, times, values))
+            else:
+                value = tb.number(base, unit, ge=lo, le=hi)
+                ramp = tb.number(f"{q}_ramp", "s", 0.0, ge=0.0)
+                targets.append(Target(q, value, ramp))
+        elif tb.has(ramp_key) or tb.has(times_key):
+            bad = ramp_key if tb.has(ramp_key) else times_key
+            raise tb.error(bad, f"a ramp or profile needs a target {key}")
     qs = [t.quantity for t in targets]
     for group in EXCLUSIVE:
         both = [q for q in qs if q in group]

@@ -623,3 +623,17 @@ def test_shipped_hover_scenarios_meet_their_expectations_on_the_linear_model(nam
     for e in sc.expect:
         value, ok = e.check(t, channels[e.channel])
         assert ok, (e.description, value)
+
+
+def test_profile_target_and_flight_path_reference_use_the_speed_reference():
+    prof = Target("flight_path", times=(0.0, 10.0), values=(0.0, -0.1))
+    p = Phase(0.0, "glide", (prof, Target("speed", 40.0)))
+    ap = Autopilot(default_gains(), [p], [0.0, 0.0, 0.5, 0.0])
+    s = _hover_state(u=30.0)
+    ap.reset(s)
+    y = measure(s).y
+    r = ap.references(5.0, y)
+    assert r[E["climb"]] == pytest.approx(40.0 * math.tan(-0.05))  # speed reference, not measured 30 m/s
+    assert ap.references(20.0, y)[E["climb"]] == pytest.approx(40.0 * math.tan(-0.1))
+    with pytest.raises(ValueError, match="not both"):
+        Target("speed", 3.0, times=(0.0,), values=(1.0,))

@@ -332,7 +332,7 @@ BAD = [
     ),
     (
         lambda d: d["pilot"]["phases"][0].__setitem__("heading_ramp_s", 5.0),
-        "pilot.phases[0].heading_ramp_s: a ramp needs a target heading_deg",
+        "pilot.phases[0].heading_ramp_s: a ramp or profile needs a target heading_deg",
     ),
     (
         lambda d: d["pilot"]["phases"][0].__setitem__("open_loop", ["stick_fwd"]),
@@ -551,3 +551,22 @@ def test_base_doc_is_valid_and_untouched_by_parsing():
     before = copy.deepcopy(doc)
     parse(doc)
     assert doc == before
+
+
+def test_phase_profile_targets():
+    doc = base_doc()
+    doc["pilot"]["phases"][1] = {
+        "start_s": 5.0,
+        "hold": ["speed"],
+        "flight_path_deg": [0.0, -6.0, -6.0],
+        "flight_path_times_s": [0.0, 2.0, 4.0],
+    }
+    tg = parse(doc).pilot.phases[1].target("flight_path")
+    assert tg.times == (0.0, 2.0, 4.0) and tg.values == pytest.approx((0.0, -6 * DEG, -6 * DEG))
+    doc["pilot"]["phases"][1]["flight_path_times_s"] = [0.0, 2.0]
+    assert "pilot.phases[1].flight_path_times_s: 2 times for 3 values" in error_of(doc)
+    doc["pilot"]["phases"][1]["flight_path_times_s"] = [0.0, 2.0, 1.0]
+    assert "flight_path_times_s: times must be strictly increasing" in error_of(doc)
+    doc["pilot"]["phases"][1]["flight_path_times_s"] = [0.0, 2.0, 3.0]
+    doc["pilot"]["phases"][1]["flight_path_deg"] = [0.0, -6.0, "steep"]
+    assert "pilot.phases[1].flight_path_deg[2]: expected a number, got 'steep'" in error_of(doc)
