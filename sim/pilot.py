@@ -867,7 +867,7 @@ class Autopilot:
             ps = self._ps
             e_old = ps.mask * (self.references(t, y) - y)
             e_old[_E["psi"]] = _wrap(e_old[_E["psi"]])
-            old_fb = self.bias + K @ e_old + Ki @ self.integrators
+            old_fb = self.bias + ps.rows * (K @ e_old + Ki @ self.integrators)
             self._enter(nxt, t, y)
             new_mask = self._ps.mask
             leaving = e_old * (1.0 - new_mask)

@@ -637,3 +637,21 @@ def test_profile_target_and_flight_path_reference_use_the_speed_reference():
     assert ap.references(20.0, y)[E["climb"]] == pytest.approx(40.0 * math.tan(-0.1))
     with pytest.raises(ValueError, match="not both"):
         Target("speed", 3.0, times=(0.0,), values=(1.0,))
+
+
+def test_switching_an_inceptor_to_open_loop_freezes_its_last_command():
+    p1 = Phase(0.0, "hold", (Target("lateral_speed", 2.0),))
+    p2 = Phase(0.5, "free", (Target("lateral_speed", 2.0),), open_loop=("stick_lat",))
+    ap = Autopilot(default_gains(), [p1, p2], [0.0, 0.0, 0.5, 0.0])
+    s = _hover_state()
+    ap.reset(s)
+    cmds = np.array([ap.step(i * DT, s, DT) for i in range(200)])
+    k = int(0.5 / DT)
+    assert cmds[k - 1, 0] != 0.0  # the lateral-speed loop was moving the stick
+    assert np.all(cmds[k:, 0] == pytest.approx(cmds[k - 1, 0], abs=1e-4))  # frozen, no jump
+    # and a later phase that closes the loop again starts from that value
+    p3 = Phase(1.0, "closed", (Target("lateral_speed"),))
+    ap = Autopilot(default_gains(), [p1, p2, p3], [0.0, 0.0, 0.5, 0.0])
+    ap.reset(s)
+    cmds = np.array([ap.step(i * DT, s, DT) for i in range(300)])
+    assert abs(cmds[int(1.0 / DT), 0] - cmds[int(1.0 / DT) - 1, 0]) < 1e-3
