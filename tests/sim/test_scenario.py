@@ -570,3 +570,14 @@ def test_phase_profile_targets():
     doc["pilot"]["phases"][1]["flight_path_times_s"] = [0.0, 2.0, 3.0]
     doc["pilot"]["phases"][1]["flight_path_deg"] = [0.0, -6.0, "steep"]
     assert "pilot.phases[1].flight_path_deg[2]: expected a number, got 'steep'" in error_of(doc)
+
+
+def test_the_readme_example_parses():
+    from sim.scenario import scenarios_dir
+
+    text = (scenarios_dir() / "README.md").read_text()
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    doc = tomllib.loads(block)
+    assert doc.pop("aircraft") == "my_heli.toml"  # a placeholder name in the example
+    s = parse(doc)
+    assert s.duration == 35.0 and len(s.pilot.phases) == 2 and s.inputs[0].channel == "theta1c"
