@@ -676,6 +676,8 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
             if q in hold:
                 raise tb.error(key, f"{q} is both in hold (hold the entry value) and given a target")
             if isinstance(tb.t.get(key), list) or tb.has(times_key):  # a profile: values at times
+                if not tb.has(times_key):
+                    raise tb.error(key, f"a profile (a list of values) needs {times_key}")
                 values = tb.numbers(base, unit, ge=lo, le=hi)
                 times = tb.numbers(f"{q}_times", "s", ge=0.0)
                 if len(times) != len(values):
