@@ -501,7 +501,11 @@ class Scenario:
     def with_overrides(
         self, *, rotor: str | None = None, dt: float | None = None, duration: float | None = None
     ) -> Scenario:
-        """A copy with the CLI overrides (``--rotor``, ``--dt``, a shortened duration for CI)."""
+        """A copy with the CLI overrides (``--rotor``, ``--dt``, a shortened duration for CI).
+
+        A shortened run keeps only the expectations whose window still fits (and drops a stop time
+        beyond the new end); a changed dt is checked against the Nyquist frequency of sine and sweep
+        inputs."""
         changes: dict[str, Any] = {}
         if rotor is not None:
             if rotor not in ROTORS:
@@ -515,9 +519,42 @@ class Scenario:
             if not (math.isfinite(duration) and duration > 0):
                 raise ScenarioError(f"{self.path}: duration override {duration!r} must be positive")
             changes["duration"] = float(duration)
+            changes["expect"] = tuple(e for e in self.expect if e.window[1] <= duration + 1e-9)
+            if self.stop.time is not None and self.stop.time > duration:
+                changes["stop"] = dataclasses.replace(self.stop, time=None)
         out = dataclasses.replace(self, **changes)
         if out.dt > out.duration:
             raise ScenarioError(f"{self.path}: dt_s {out.dt:g} exceeds duration_s {out.duration:g}")
+        nyq = math.pi / out.dt
+        for i, item in enumerate(out.inputs):
+            sch = item.schedule
+            w = max(
+                getattr(sch, "omega", 0.0), getattr(sch, "omega_start", 0.0), getattr(sch, "omega_end", 0.0)
+            )
+            if w >= nyq:
+                raise ScenarioError(
+                    f"{self.path}: inputs[{i}]: {w:.4g} rad/s is not below the Nyquist frequency "
+                    f"{nyq:.4g} rad/s of the dt override {out.dt:g} s"
+                )
+        return out
+
+    def check_expectations(self, recording) -> list[dict]:
+        """Evaluate every :class:`Expectation` on a recording (anything indexable by channel name with a
+        ``t`` channel, e.g. :class:`sim.io.record.Recording`): a list of {description, channel, kind,
+        value, passed}."""
+        t = np.asarray(recording["t"], float)
+        out = []
+        for e in self.expect:
+            value, ok = e.check(t, recording[e.channel])
+            out.append(
+                {
+                    "description": e.description,
+                    "channel": e.channel,
+                    "kind": e.kind,
+                    "value": value,
+                    "passed": ok,
+                }
+            )
         return out
 
 

@@ -1,6 +1,7 @@
 """Scenario files: the shipped ones parse and say what they fly; bad input fails naming file and key."""
 
 import copy
+import dataclasses
 import math
 import re
 import tomllib
@@ -12,7 +13,7 @@ from hypothesis import strategies as st
 
 from sim.conventions import DEG, FPM, KT
 from sim.io.record import Recording
-from sim.pilot import Multistep, Sine, Sweep, Table
+from sim.pilot import Multistep, ScheduledInput, Sine, Sweep, Table
 from sim.scenario import (
     Expectation,
     ScenarioError,
@@ -223,6 +224,18 @@ def test_overrides():
         s.with_overrides(rotor="fast")
     with pytest.raises(ScenarioError, match="dt override"):
         s.with_overrides(dt=float("nan"))
+    assert s.expect and not s2.expect  # the expectation's window [0, 10] s does not fit a 2 s run
+    fast = dataclasses.replace(s, inputs=(s.inputs[0], ScheduledInput("theta1c", Sine(0.0, DEG, 40.0))))
+    with pytest.raises(ScenarioError, match=r"inputs\[1\]: 40 rad/s is not below the Nyquist"):
+        fast.with_overrides(dt=0.1)
+
+
+def test_check_expectations_on_a_recording():
+    s = parse(base_doc())
+    t = np.arange(0, 10.001, 0.5)
+    rec = Recording(("t", "alt"), ("s", "m"), np.column_stack([t, 100 - t]))
+    (res,) = s.check_expectations(rec)
+    assert res["passed"] and res["value"] == pytest.approx(-10.0) and res["channel"] == "alt"
 
 
 def test_load_errors_name_the_file(tmp_path):
