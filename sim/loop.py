@@ -176,7 +176,7 @@ class Flight:
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors, self.trim.controls, 0.0)
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0)
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
@@ -215,7 +215,7 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors, pitch, frame_wall)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])

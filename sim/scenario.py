@@ -921,7 +921,9 @@ def load_scenario(path: str | Path, default_rotor: str | None = None) -> Scenari
 
 def scenarios_dir() -> Path:
     """The shipped ``scenarios/`` directory (next to the ``sim`` package in a source tree)."""
-    return Path(__file__).resolve().parent.parent / "scenarios"
+    import scenarios
+
+    return Path(scenarios.__file__).resolve().parent
 
 
 def shipped_scenarios() -> list[Path]:
