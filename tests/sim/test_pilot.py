@@ -655,3 +655,33 @@ def test_switching_an_inceptor_to_open_loop_freezes_its_last_command():
     ap.reset(s)
     cmds = np.array([ap.step(i * DT, s, DT) for i in range(300)])
     assert abs(cmds[int(1.0 / DT), 0] - cmds[int(1.0 / DT) - 1, 0]) < 1e-3
+
+
+def _measure_twin(state, altitude0, wind):
+    """Slow, obviously correct twin of measure() from sim.conventions."""
+    from sim.conventions import quat_to_dcm, quat_to_euler
+
+    x = np.asarray(state, float)
+    R = quat_to_dcm(x[6:10])
+    v_ned = R @ x[0:3]
+    air = v_ned - np.asarray(wind, float)
+    phi, theta, psi = quat_to_euler(x[6:10])
+    H = np.array([[math.cos(psi), math.sin(psi), 0.0], [-math.sin(psi), math.cos(psi), 0.0]])
+    vx, vy = H @ air
+    return np.array([vx, vy, -v_ned[2], altitude0 - x[12], phi, theta, psi, *x[3:6]]), np.linalg.norm(air)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    hnp_state=st.lists(st.floats(-50, 50), min_size=13, max_size=13),
+    wind=st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+    alt0=st.floats(-100, 3000),
+)
+def test_measure_matches_its_numpy_twin(hnp_state, wind, alt0):
+    x = np.array(hnp_state)
+    if np.linalg.norm(x[6:10]) < 1e-3:
+        x[6] = 1.0
+    m = measure(x, alt0, wind)
+    y, va = _measure_twin(x, alt0, wind)
+    assert np.allclose(m.y, y, rtol=1e-12, atol=1e-9)
+    assert m.airspeed == pytest.approx(va, rel=1e-12, abs=1e-9)
