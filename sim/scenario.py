@@ -538,6 +538,12 @@ class Scenario:
                 )
         return out
 
+    def autopilot(self, trim_inceptors) -> Autopilot | None:
+        """The pilot model of this scenario started from ``trim_inceptors`` (4,), or None without one."""
+        if self.pilot is None:
+            return None
+        return self.pilot.autopilot(trim_inceptors, self.initial.altitude, self.wind_ned)
+
     def check_expectations(self, recording) -> list[dict]:
         """Evaluate every :class:`Expectation` on a recording (anything indexable by channel name with a
         ``t`` channel, e.g. :class:`sim.io.record.Recording`): a list of {description, channel, kind,

@@ -230,6 +230,15 @@ def test_overrides():
         fast.with_overrides(dt=0.1)
 
 
+def test_scenario_autopilot():
+    s = parse(base_doc())
+    ap = s.autopilot([0.0, 0.0, 0.5, 0.0])
+    assert ap.altitude0 == 100.0 and len(ap.phases) == 2
+    doc = base_doc()
+    del doc["pilot"]
+    assert parse(doc).autopilot([0.0, 0.0, 0.5, 0.0]) is None
+
+
 def test_check_expectations_on_a_recording():
     s = parse(base_doc())
     t = np.arange(0, 10.001, 0.5)
