@@ -1,0 +1,188 @@
+"""Real-time pacing of a fixed-step loop against the wall clock.
+
+Frame ``k`` (0-based) of a loop with step ``dt`` is due to END at wall time ``t0 + (k + 1) dt``, where ``t0``
+is the moment :meth:`Pacer.start` was called. After computing a frame the loop calls
+:meth:`Pacer.wait_next`, which sleeps until shortly before that deadline (``time.sleep`` is coarse and
+wakes late by 50 us .. several ms on a loaded machine) and then spins on ``time.perf_counter_ns`` for the
+last ``spin_s`` so the next frame starts on time.
+
+Policy when late (never drop simulated time)
+--------------------------------------------
+A frame that finishes after its deadline is an **overrun**; it is counted and its lateness recorded.
+The pacer never skips frames and never stretches ``dt``: every frame is still simulated with the same
+``dt``, so simulated time is never lost.
+
+* Lateness up to ``max_catchup_s`` (default 0.25 s): the schedule is kept. The following frames start
+  immediately, back to back, until the loop is again ahead of the wall clock (catch-up). Simulated time
+  and wall time re-align; the pilot sees a short hiccup, not a time warp.
+* Lateness beyond ``max_catchup_s`` (a stall: swapping, a debugger, a suspended process): catching up
+  would fast-forward many seconds of flight in a burst, which is worse for a pilot in the loop. The
+  schedule is re-anchored at the current time instead: the simulation then runs **behind** the wall clock
+  by the excess, which is accumulated in ``slip_s`` and counted in ``resyncs``. Simulated time is still
+  complete; it is the real-time correspondence that is reported as lost.
+
+Statistics (:meth:`Pacer.stats`) give frame work time (from the wake-up of the previous wait to the call
+of ``wait_next``) and wake jitter (wake-up time minus the deadline, on frames that were on time) as
+p50/p90/p99/max, the overrun count, the maximum lateness, the slip, and the real-time factor. Samples are
+kept as int64 nanoseconds in ``array('q')`` (8 bytes per frame and series: a 1 h run at 200 Hz is 11 MB).
+"""
+
+from __future__ import annotations
+
+import time
+from array import array
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["Pacer"]
+
+_NS = 1_000_000_000
+
+
+class Pacer:
+    """Lock a fixed-step loop to the wall clock.
+
+    Parameters
+    ----------
+    dt : frame period [s], > 0.
+    spin_s : busy-wait for the last ``spin_s`` [s] before each deadline (0 disables spinning: pure sleep).
+    max_catchup_s : lateness [s] up to which late frames are caught up; beyond it the schedule is
+        re-anchored and the excess counted as slip (see the module docstring).
+    clock_ns, sleep : the monotonic clock (int ns) and sleep function; the defaults are
+        ``time.perf_counter_ns`` and ``time.sleep``. Exposed so that a loop can share one clock.
+
+    Usage::
+
+        pacer = Pacer(0.005)
+        pacer.start()
+        for k in range(n):
+            step()
+            lateness = pacer.wait_next()   # [s], > 0 when this frame overran its deadline
+        summary["pacing"] = pacer.stats()
+    """
+
+    def __init__(
+        self,
+        dt: float,
+        *,
+        spin_s: float = 0.0005,
+        max_catchup_s: float = 0.25,
+        clock_ns: Callable[[], int] = time.perf_counter_ns,
+        sleep: Callable[[float], None] = time.sleep,
+    ):
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"Pacer: dt must be a positive number of seconds, got {dt!r}")
+        if not (np.isfinite(spin_s) and 0.0 <= spin_s):
+            raise ValueError(f"Pacer: spin_s must be >= 0 s, got {spin_s!r}")
+        if not (np.isfinite(max_catchup_s) and max_catchup_s >= dt):
+            raise ValueError(f"Pacer: max_catchup_s must be >= dt = {dt} s, got {max_catchup_s!r}")
+        self.dt = float(dt)
+        self._dt_ns = int(round(dt * _NS))
+        self._spin_ns = int(round(spin_s * _NS))
+        self._catchup_ns = int(round(max_catchup_s * _NS))
+        self._clock = clock_ns
+        self._sleep = sleep
+        self._t0 = None
+        self._deadline = 0
+        self._wake = 0
+        self.frames = 0
+        self.overruns = 0
+        self.resyncs = 0
+        self._slip_ns = 0
+        self._max_late_ns = 0
+        self._work = array("q")
+        self._jitter = array("q")
+        self._late = array("q")
+
+    # ------------------------------------------------------------------ schedule
+    def start(self) -> None:
+        """Anchor the schedule at the current time (the first frame starts now)."""
+        now = self._clock()
+        self._t0 = now
+        self._deadline = now + self._dt_ns
+        self._wake = now
+
+    @property
+    def started(self) -> bool:
+        return self._t0 is not None
+
+    def wait_next(self) -> float:
+        """Mark the end of a frame, wait for the start of the next one; return this frame's lateness [s].
+
+        Lateness is 0.0 when the frame finished before its deadline (the pacer then waits), otherwise the
+        time by which it overran (the next frame then starts at once; see the module docstring for the
+        catch-up / re-anchor policy).
+        """
+        if self._t0 is None:
+            self.start()
+        now = self._clock()
+        self._work.append(now - self._wake)
+        deadline = self._deadline
+        self.frames += 1
+        late = now - deadline
+        if late > 0:
+            self.overruns += 1
+            self._late.append(late)
+            if late > self._max_late_ns:
+                self._max_late_ns = late
+            if late > self._catchup_ns:
+                # stall: re-anchor instead of fast-forwarding; the excess is reported as slip
+                self.resyncs += 1
+                self._slip_ns += late
+                self._deadline = now + self._dt_ns
+            else:
+                self._deadline = deadline + self._dt_ns
+            self._wake = now
+            return late / _NS
+        # on time: coarse sleep, then spin to the deadline
+        remaining = deadline - now - self._spin_ns
+        if remaining > 0:
+            self._sleep(remaining / _NS)
+        now = self._clock()
+        while now < deadline:
+            now = self._clock()
+        self._jitter.append(now - deadline)
+        self._deadline = deadline + self._dt_ns
+        self._wake = now
+        return 0.0
+
+    # ------------------------------------------------------------------ reporting
+    @property
+    def sim_time(self) -> float:
+        """Simulated time paced so far, frames * dt [s]."""
+        return self.frames * self.dt
+
+    @property
+    def lag(self) -> float:
+        """How far the loop is behind its schedule right now [s] (0 when ahead)."""
+        if self._t0 is None:
+            return 0.0
+        return max(0.0, (self._clock() - self._deadline + self._dt_ns) / _NS)
+
+    def stats(self) -> dict:
+        """Pacing summary for the run report (seconds; percentiles over all frames so far)."""
+        wall = (self._clock() - self._t0) / _NS if self._t0 is not None else 0.0
+
+        def pct(a: array) -> dict:
+            if len(a) == 0:
+                return {"p50": None, "p90": None, "p99": None, "max": None}
+            x = np.frombuffer(a, dtype=np.int64).astype(np.float64) / _NS
+            p50, p90, p99 = np.percentile(x, [50.0, 90.0, 99.0])
+            return {"p50": float(p50), "p90": float(p90), "p99": float(p99), "max": float(x.max())}
+
+        return {
+            "dt_s": self.dt,
+            "frames": self.frames,
+            "sim_time_s": self.sim_time,
+            "wall_time_s": wall,
+            "realtime_factor": (self.sim_time / wall) if wall > 0 else None,
+            "overruns": self.overruns,
+            "overrun_fraction": (self.overruns / self.frames) if self.frames else 0.0,
+            "max_lateness_s": self._max_late_ns / _NS,
+            "resyncs": self.resyncs,
+            "slip_s": self._slip_ns / _NS,
+            "frame_time_s": pct(self._work),
+            "jitter_s": pct(self._jitter),
+            "lateness_s": pct(self._late),
+        }

@@ -1,0 +1,128 @@
+"""Pacer: schedule, overrun detection, catch-up and re-anchor policy, statistics.
+
+Pass/fail never depends on timing precision beyond generous bounds: overruns are provoked by sleeping far
+longer than a frame, and wall-clock checks allow a large margin for a loaded 2-core machine. The policy
+itself is also checked exactly with a scripted clock (the clock is an input of the pacer, like the frame
+step; a scripted clock makes "the loop was 0.4 s late" a fact, not a hope).
+"""
+
+import time
+
+import pytest
+
+from sim.pacing import Pacer
+
+
+class ScriptedClock:
+    """A monotonic ns clock advanced explicitly; ``sleep`` advances it by the requested time."""
+
+    def __init__(self):
+        self.now = 1_000_000_000
+        self.sleeps = []
+
+    def clock(self):
+        return self.now
+
+    def sleep(self, s):
+        self.sleeps.append(s)
+        self.now += int(round(s * 1e9))
+
+    def work(self, s):
+        self.now += int(round(s * 1e9))
+
+
+def test_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="dt"):
+        Pacer(0.0)
+    with pytest.raises(ValueError, match="dt"):
+        Pacer(float("nan"))
+    with pytest.raises(ValueError, match="spin_s"):
+        Pacer(0.01, spin_s=-1)
+    with pytest.raises(ValueError, match="max_catchup_s"):
+        Pacer(0.01, max_catchup_s=0.001)
+
+
+def test_on_time_frames_sleep_to_the_deadline_exactly_scripted():
+    c = ScriptedClock()
+    p = Pacer(0.01, spin_s=0.0, clock_ns=c.clock, sleep=c.sleep)
+    p.start()
+    t0 = c.now
+    for k in range(5):
+        c.work(0.003)
+        assert p.wait_next() == 0.0
+        assert c.now == t0 + (k + 1) * 10_000_000  # woke exactly at the deadline
+    s = p.stats()
+    assert s["overruns"] == 0 and s["frames"] == 5
+    assert s["frame_time_s"]["max"] == pytest.approx(0.003)
+    assert s["jitter_s"]["max"] == 0.0
+    assert s["sim_time_s"] == pytest.approx(0.05)
+    assert s["realtime_factor"] == pytest.approx(1.0)
+
+
+def test_late_frame_is_counted_and_the_next_frames_catch_up_scripted():
+    c = ScriptedClock()
+    p = Pacer(0.01, spin_s=0.0, clock_ns=c.clock, sleep=c.sleep)
+    p.start()
+    t0 = c.now
+    c.work(0.035)  # frame 0 ends 25 ms after its deadline
+    assert p.wait_next() == pytest.approx(0.025)
+    # frames 1 and 2 were due at 20 and 30 ms: they run without waiting
+    n_sleeps = len(c.sleeps)
+    c.work(0.001)
+    assert p.wait_next() == pytest.approx(0.016)
+    c.work(0.001)
+    assert p.wait_next() == pytest.approx(0.007)
+    assert len(c.sleeps) == n_sleeps  # no sleep while catching up
+    c.work(0.001)  # frame 3 due at 40 ms, now 38 ms: on time again
+    assert p.wait_next() == 0.0
+    assert c.now == t0 + 40_000_000  # back on the original schedule: no simulated time dropped
+    s = p.stats()
+    assert s["overruns"] == 3 and s["resyncs"] == 0 and s["slip_s"] == 0.0
+    assert s["max_lateness_s"] == pytest.approx(0.025)
+    assert s["realtime_factor"] == pytest.approx(1.0)
+
+
+def test_stall_beyond_max_catchup_reanchors_and_reports_slip_scripted():
+    c = ScriptedClock()
+    p = Pacer(0.01, spin_s=0.0, max_catchup_s=0.1, clock_ns=c.clock, sleep=c.sleep)
+    p.start()
+    c.work(0.51)  # 0.5 s late: a stall
+    assert p.wait_next() == pytest.approx(0.5)
+    t_stall = c.now
+    c.work(0.002)
+    assert p.wait_next() == 0.0  # re-anchored: the next frame is due one dt after the stall
+    assert c.now == t_stall + 10_000_000
+    s = p.stats()
+    assert s["resyncs"] == 1 and s["overruns"] == 1
+    assert s["slip_s"] == pytest.approx(0.5)
+    assert s["frames"] == 2 and s["sim_time_s"] == pytest.approx(0.02)  # every frame still simulated
+    assert s["realtime_factor"] < 0.1
+
+
+def test_real_clock_paces_and_detects_a_provoked_overrun():
+    dt = 0.005
+    p = Pacer(dt, spin_s=0.0005)
+    p.start()
+    t0 = time.perf_counter()
+    lates = []
+    for k in range(40):
+        if k == 10:
+            time.sleep(0.04)  # 8 frames' worth: certainly an overrun
+        lates.append(p.wait_next())
+    wall = time.perf_counter() - t0
+    s = p.stats()
+    assert lates[10] > 0.02
+    assert s["overruns"] >= 1
+    assert s["max_lateness_s"] >= 0.02
+    assert s["frames"] == 40
+    # paced, not free-running: 40 frames of 5 ms take about 0.2 s; generous bounds for a loaded machine
+    assert 0.19 <= wall < 2.0
+    for key in ("frame_time_s", "jitter_s"):
+        d = s[key]
+        assert d["p50"] <= d["p90"] <= d["p99"] <= d["max"]
+    assert s["jitter_s"]["p50"] >= 0.0
+
+
+def test_stats_before_any_frame():
+    s = Pacer(0.01).stats()
+    assert s["frames"] == 0 and s["overruns"] == 0 and s["frame_time_s"]["p50"] is None
