@@ -90,6 +90,9 @@ from sim.io.frame import FrameSchema, vehicle_schema
 
 __all__ = [
     "AXES",
+    "DEFAULT_URL",
+    "add_arguments",
+    "endpoint_from_args",
     "MODE_DIRECT",
     "MODE_SAS",
     "MavlinkEndpoint",
@@ -654,6 +657,20 @@ class MavlinkEndpoint:
     max_messages, max_poll_s : per-poll budget (frames handled, seconds).
     param_burst : PARAM_VALUE messages sent per call while a parameter list is being streamed.
     clock : wall clock [s] (monotonic), default ``time.perf_counter``.
+
+    In the loop::
+
+        ep = MavlinkEndpoint(url, schema, frame_dt=dt, sas_available=pilot_model is not None)
+        ep.set_trim(*trim_inceptors)
+        pacer.start()
+        while running:
+            ep.poll()                                   # bounded; never blocks
+            gcs = ep.pilot_input()
+            lat, lon, coll, ped = gcs.merge(*scenario_inceptors(t))   # per-axis override
+            ... step the physics (pilot model on as SAS if gcs.augment) and fill row ...
+            ep.send_due(t, row)
+            pacer.wait_next()
+        summary["mavlink"] = ep.stats()
     """
 
     def __init__(
@@ -1544,6 +1561,73 @@ class MavlinkEndpoint:
             | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         )
         self._tx.autopilot_version_send(caps, _sw_version(), 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+
+
+# ----------------------------------------------------------------------------------------- CLI glue
+DEFAULT_URL = "udpout:127.0.0.1:14550"
+
+
+def add_arguments(parser) -> None:
+    """The MAVLink options of a verb (``helisim fly``): ``--mavlink [URL]``, key, ids, home, params."""
+    g = parser.add_argument_group("MAVLink ground station")
+    g.add_argument(
+        "--mavlink",
+        nargs="?",
+        const=DEFAULT_URL,
+        default=None,
+        metavar="URL",
+        help=f"act as a MAVLink 2 vehicle (default URL {DEFAULT_URL}; also udpin:, tcp:, tcpin:)",
+    )
+    g.add_argument(
+        "--mavlink-key",
+        metavar="FILE",
+        default=None,
+        help="MAVLink 2 signing key file (32 raw bytes, 64 hex digits or base64); enables signing",
+    )
+    g.add_argument("--mavlink-sysid", type=int, default=1, metavar="N", help="our MAVLink system id")
+    g.add_argument(
+        "--home",
+        default=None,
+        metavar="LAT_DEG,LON_DEG,ALT_M",
+        help="home (ground below the start point), degrees and metres AMSL",
+    )
+    g.add_argument(
+        "--mavlink-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="initial value of an endpoint parameter (repeatable), e.g. IN_FS_TIME=1.0",
+    )
+
+
+def endpoint_from_args(args, schema: FrameSchema, frame_dt: float, **kw) -> MavlinkEndpoint | None:
+    """Build the endpoint from :func:`add_arguments` options (None if ``--mavlink`` was not given)."""
+    if getattr(args, "mavlink", None) is None:
+        return None
+    params = {}
+    for item in args.mavlink_param:
+        name, sep, value = item.partition("=")
+        try:
+            params[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise ValueError(f"--mavlink-param {item!r}: expected NAME=VALUE with a number")
+    if args.home is not None:
+        try:
+            lat, lon, alt = (float(x) for x in args.home.split(","))
+        except ValueError:
+            raise ValueError(f"--home {args.home!r}: expected LAT_DEG,LON_DEG,ALT_M") from None
+        kw.update(home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt)
+    return MavlinkEndpoint(
+        args.mavlink,
+        schema,
+        params,
+        system_id=args.mavlink_sysid,
+        signing_key=args.mavlink_key,
+        frame_dt=frame_dt,
+        **kw,
+    )
 
 
 def _param_name(param_id) -> str:

@@ -908,3 +908,43 @@ def test_bounded_fuzz_garbage_bad_fields_and_flood(gcs, new_endpoint):
     # and a garbage collection; wall-clock maxima on this shared machine include preemption)
     assert max(poll_times) < 0.02, max(poll_times)
     assert float(np.median(poll_times)) < 0.002
+
+
+# ------------------------------------------------------------------------------------------ CLI glue
+def test_cli_options_build_the_endpoint(tmp_path):
+    import argparse
+
+    p = argparse.ArgumentParser()
+    mv.add_arguments(p)
+    assert mv.endpoint_from_args(p.parse_args([]), vehicle_schema(), 0.005) is None
+    assert p.parse_args(["--mavlink"]).mavlink == "udpout:127.0.0.1:14550"
+    (tmp_path / "k").write_bytes(bytes(32))
+    args = p.parse_args(
+        [
+            "--mavlink",
+            "udpin:127.0.0.1:0",
+            "--mavlink-key",
+            str(tmp_path / "k"),
+            "--home",
+            "47.5,11.25,700",
+            "--mavlink-param",
+            "IN_FS_TIME=1.5",
+            "--mavlink-sysid",
+            "3",
+        ]
+    )
+    ep = mv.endpoint_from_args(args, vehicle_schema(), 0.005)
+    try:
+        assert ep.sysid == 3 and ep.home == (47.5, 11.25, 700.0) and ep.params["IN_FS_TIME"] == 1.5
+        assert ep.stats()["signing"]
+    finally:
+        ep.close()
+    for bad, what in [
+        (["--mavlink-param", "IN_FS_TIME"], "NAME=VALUE"),
+        (["--home", "1,2"], "LAT_DEG"),
+        (["--mavlink-param", "IN_FS_TIME=99"], "IN_FS_TIME"),
+    ]:
+        with pytest.raises(ValueError, match=what):
+            mv.endpoint_from_args(
+                p.parse_args(["--mavlink", "udpin:127.0.0.1:0"] + bad), vehicle_schema(), 0.005
+            )
