@@ -730,7 +730,9 @@ class MavlinkEndpoint:
         self.max_poll_ns = int(max_poll_s * 1e9)
         self.param_burst = int(param_burst)
         self._clock = clock
-        self._trim = tuple(float(x) for x in trim)
+        self._failsafe = False
+        self._active = [False, False, False, False]
+        self.set_trim(*trim)
 
         self._t = self._udp_or_tcp(kind, host, port)
         self._tx = M.MAVLink(_Writer(self._t), srcSystem=system_id, srcComponent=component_id)
@@ -754,10 +756,8 @@ class MavlinkEndpoint:
 
         # pilot input state (per axis)
         self._val = list(self._trim)
-        self._active = [False, False, False, False]
         self._source = "none"
         self._t_input = math.nan
-        self._failsafe = False
         self._fs_started = 0.0
 
         # telemetry schedule (wall clock), phase-offset so streams do not all fire in one frame
@@ -1077,7 +1077,9 @@ class MavlinkEndpoint:
 
     def _on_heartbeat(self, m) -> None:
         h = m.get_header()
-        self.gcs[(h.srcSystem, h.srcComponent)] = self._clock()
+        key = (h.srcSystem, h.srcComponent)
+        if key in self.gcs or len(self.gcs) < 16:  # bounded: a flood of fake ids cannot grow it
+            self.gcs[key] = self._clock()
         self.counts["gcs_heartbeats"] += 1
 
     def _input_accepted(self, source: str) -> None:
