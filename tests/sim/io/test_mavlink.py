@@ -812,6 +812,13 @@ def test_bounded_fuzz_garbage_bad_fields_and_flood(gcs, new_endpoint):
     c = ep.stats()["counts"]
     assert c["input_manual_control"] - n_before == 3000
     assert c["poll_budget_hits"] > hits_before
+    # 5. a flood of single-message datagrams: the kernel may drop some, nothing else happens
+    n_before = ep.stats()["counts"]["input_manual_control"]
+    for f in frames[:2000]:
+        sock.sendto(f, dest)
+    pump_all(5.0)
+    got = ep.stats()["counts"]["input_manual_control"] - n_before
+    assert 0 < got <= 2000
     # the endpoint still answers afterwards
     gcs.drain()
     mav.param_request_read_send(1, 1, b"IN_FS_TIME", -1)
