@@ -162,7 +162,8 @@ class Pacer:
 
     def stats(self) -> dict:
         """Pacing summary for the run report (seconds; percentiles over all frames so far)."""
-        wall = (self._clock() - self._t0) / _NS if self._t0 is not None else 0.0
+        # wall time up to the end of the last paced frame (not "now": stats may be read much later)
+        wall = (self._wake - self._t0) / _NS if self._t0 is not None else 0.0
 
         def pct(a: array) -> dict:
             if len(a) == 0:
