@@ -16,7 +16,10 @@ What a ground station sees (see reference/ecosystem.md §2 and §5):
   during the link-loss failsafe.
 * Streams at configurable rates (parameters ``SR_*`` [Hz], also set by SET_MESSAGE_INTERVAL): SYS_STATUS,
   ATTITUDE, ATTITUDE_QUATERNION, GLOBAL_POSITION_INT, LOCAL_POSITION_NED, GPS_RAW_INT, VFR_HUD, HIGHRES_IMU,
-  RC_CHANNELS. Rates are wall-clock rates; the time stamps are simulated time.
+  RC_CHANNELS. Rates are wall-clock rates; the time stamps are simulated time. SYS_STATUS claims a 3-D
+  gyro, accelerometer, GPS and RC receiver (healthy unless their channels are NaN / the failsafe is on),
+  load = frame_wall / frame_dt; no geofence bits (MAVProxy then prints "fence breach" once: harmless).
+  RC_CHANNELS reports the inceptors being flown (frame row), mapped back to PWM on their channels.
 * Position: the NED frame of the frame row has its origin at the initial position; ``home`` is the ground
   point below it at ``home_lat_deg, home_lon_deg, home_alt_m`` (AMSL). The vehicle's AMSL altitude is
   ``home_alt_m + alt`` (the ``alt`` channel is the height above that ground point); latitude/longitude
