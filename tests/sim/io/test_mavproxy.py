@@ -11,6 +11,7 @@ Install (as in ecosystem.md; the plain install pulls ~1 GB of GUI dependencies):
     pip install --no-deps MAVProxy==1.8.75 && pip install pyserial defusedxml pynmeagps
 """
 
+import hashlib
 import math
 import re
 import shutil
@@ -39,42 +40,64 @@ def _free_udp_port():
     return port
 
 
-@pytest.mark.skipif(
+needs_mavproxy = pytest.mark.skipif(
     MAVPROXY is None,
     reason="mavproxy.py not installed (pip install --no-deps MAVProxy==1.8.75 && "
     "pip install pyserial defusedxml pynmeagps)",
 )
+
+
+class MavProxy:
+    """``mavproxy.py`` as a subprocess listening on udpin:127.0.0.1:PORT, driven through its stdin."""
+
+    def __init__(self, port, cwd):
+        self.proc = subprocess.Popen(
+            [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--no-state", "--cmd=set param_ftp 0"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+            cwd=cwd,
+            start_new_session=True,
+        )
+        self.out: list[str] = []
+        threading.Thread(target=self._reader, daemon=True).start()
+
+    def _reader(self):
+        for line in self.proc.stdout:
+            self.out.append(line.rstrip())
+
+    def said(self, pattern):
+        return next((m for line in list(self.out) if (m := re.search(pattern, line))), None)
+
+    def send(self, *cmds):
+        self.proc.stdin.write("".join(c + "\n" for c in cmds))
+        self.proc.stdin.flush()
+
+    def tail(self):
+        return "\n".join(self.out[-30:])
+
+    def stop(self):
+        if self.proc.poll() is None:
+            try:
+                self.proc.stdin.close()  # EOF: MAVProxy exits (exit code 1, ecosystem.md 2.2)
+            except (BrokenPipeError, OSError):
+                pass
+            try:
+                self.proc.wait(3.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+
+
+@needs_mavproxy
 def test_mavproxy_connects_downloads_params_and_flies_collective(tmp_path):
     port = _free_udp_port()
-    ep = MavlinkEndpoint(
-        f"udpout:127.0.0.1:{port}", frame_dt=0.01, home_lat_deg=52.3192, home_lon_deg=10.5561
-    )
+    home = dict(home_lat_deg=52.3192, home_lon_deg=10.5561, home_alt_m=89.0)
+    ep = MavlinkEndpoint(f"udpout:127.0.0.1:{port}", frame_dt=0.01, **home)
     ep.set_trim(0.0, 0.0, 0.42, 0.0)
-    proc = subprocess.Popen(
-        [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--no-state", "--cmd=set param_ftp 0"],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        bufsize=1,
-        cwd=tmp_path,
-        start_new_session=True,
-    )
-    out: list[str] = []
-
-    def reader():
-        for line in proc.stdout:
-            out.append(line.rstrip())
-
-    threading.Thread(target=reader, daemon=True).start()
-
-    def said(pattern):
-        return next((m for line in list(out) if (m := re.search(pattern, line))), None)
-
-    def send(*cmds):
-        proc.stdin.write("".join(c + "\n" for c in cmds))
-        proc.stdin.flush()
-
+    mp = MavProxy(port, tmp_path)
     pacer = Pacer(0.01)
     pacer.start()
     t, step = 0.0, "wait_heartbeat"
@@ -88,54 +111,49 @@ def test_mavproxy_connects_downloads_params_and_flies_collective(tmp_path):
             ep.send_due(t, row)
             t += 0.01
             pacer.wait_next()
-            if proc.poll() is not None and step != "gone":
-                pytest.fail(f"mavproxy exited early ({proc.returncode}):\n" + "\n".join(out[-30:]))
+            if mp.proc.poll() is not None and step != "gone":
+                pytest.fail(f"mavproxy exited early ({mp.proc.returncode}):\n{mp.tail()}")
             c = ep.stats()["counts"]
             if step == "wait_heartbeat" and c.get("gcs_heartbeats", 0) > 0:
                 # one-shot commands only now: MAVProxy knows where we are (ecosystem.md §2.2 pitfall 1)
-                send("param fetch", "rc 3 1700")
+                mp.send("param fetch", "rc 3 1700")
                 step = "wait_params"
-            elif step == "wait_params" and said(r"Received (\d+) parameters") and ep.pilot_input().active[2]:
+            elif (
+                step == "wait_params" and mp.said(r"Received (\d+) parameters") and ep.pilot_input().active[2]
+            ):
                 coll_seen = ep.pilot_input()
-                send("param set IN_FS_TIME 0.8", "status ATTITUDE", "status GLOBAL_POSITION_INT")
+                mp.send("param set IN_FS_TIME 0.8", "status ATTITUDE", "status GLOBAL_POSITION_INT")
                 step = "wait_status"
             elif (
                 step == "wait_status"
-                and said(r"GLOBAL_POSITION_INT \{")
+                and mp.said(r"GLOBAL_POSITION_INT \{")
                 and abs(ep.params["IN_FS_TIME"] - 0.8) < 1e-6  # float32 on the wire
                 and c.get("input_rc_override", 0) >= 5  # the override is a stream (10 Hz), not a one-shot
             ):
-                proc.stdin.close()  # EOF: MAVProxy exits and its override stream stops
+                mp.stop()  # MAVProxy exits and its override stream stops
                 t_closed = time.monotonic()
                 step = "gone"
             elif step == "gone" and (ep.pilot_input().failsafe or time.monotonic() - t_closed > 5.0):
                 break
         else:
-            pytest.fail(f"timed out in step {step}:\n" + "\n".join(out[-30:]))
+            pytest.fail(f"timed out in step {step}:\n{mp.tail()}")
     finally:
-        if proc.poll() is None:
-            try:
-                proc.stdin.close()
-            except (BrokenPipeError, OSError):
-                pass
-            try:
-                proc.wait(3.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(5.0)
+        mp.stop()
         ep.close()
 
     stats = ep.stats()
     # connected: it saw our heartbeat, we saw its heartbeats and requests
-    assert said(r"Detected vehicle 1:1"), out[-30:]
+    assert mp.said(r"Detected vehicle 1:1"), mp.tail()
     assert stats["counts"]["gcs_heartbeats"] >= 1
     assert stats["rx_messages"].get("PARAM_REQUEST_LIST", 0) >= 1
     # the parameter download completed, with every parameter
-    assert int(said(r"Received (\d+) parameters").group(1)) == len(ep.params)
+    assert int(mp.said(r"Received (\d+) parameters").group(1)) == len(ep.params)
     # it displayed our attitude and position
-    att = said(r"ATTITUDE \{.*roll : ([-\d.e]+), pitch : ([-\d.e]+), yaw : ([-\d.e]+)")
+    att = mp.said(r"ATTITUDE \{.*roll : ([-\d.e]+), pitch : ([-\d.e]+), yaw : ([-\d.e]+)")
     assert att and [float(x) for x in att.groups()] == pytest.approx([0.10, -0.05, 1.0], abs=1e-6)
-    gpi = said(r"GLOBAL_POSITION_INT \{.*lat : (-?\d+), lon : (-?\d+), alt : (-?\d+), relative_alt : (-?\d+)")
+    gpi = mp.said(
+        r"GLOBAL_POSITION_INT \{.*lat : (-?\d+), lon : (-?\d+), alt : (-?\d+), relative_alt : (-?\d+)"
+    )
     lat, lon, alt, rel = (int(x) for x in gpi.groups())
     assert lat > 523192000 and abs(lon - 105561000) <= 1  # north of home, on the home meridian
     x_seen = (lat / 1e7 - 52.3192) / (ned_to_geodetic(1.0, 0.0, 52.3192, 10.5561)[0] - 52.3192)
@@ -143,7 +161,7 @@ def test_mavproxy_connects_downloads_params_and_flies_collective(tmp_path):
     assert rel == 130_000 and alt == 219_000  # 130 m above home at 89 m AMSL
     # its parameter set reached us, and its `rc 3 1700` arrived as collective 0.7 on channel 3
     assert ep.params["IN_FS_TIME"] == pytest.approx(0.8) and stats["counts"]["params_set"] >= 1
-    assert stats["rx_messages"]["RC_CHANNELS_OVERRIDE"] >= 5, stats
+    assert stats["rx_messages"]["RC_CHANNELS_OVERRIDE"] >= 5
     assert stats["counts"]["input_rc_override"] >= 5
     assert coll_seen.source == "rc_override" and coll_seen.coll == pytest.approx(0.7)
     assert coll_seen.active == (False, False, True, False)  # the channels it did not set were released
@@ -151,3 +169,47 @@ def test_mavproxy_connects_downloads_params_and_flies_collective(tmp_path):
     pi = ep.pilot_input()
     assert pi.failsafe and pi.source == "rc_override" and math.isclose(pi.coll, 0.42)
     assert stats["failsafe_events"] == 1
+
+
+@needs_mavproxy
+def test_mavproxy_signing_interoperates(tmp_path):
+    """MAVProxy's own MAVLink 2 signing (``signing key PASSPHRASE``: key = sha256(passphrase)) against ours:
+    its unsigned override is rejected, its signed one accepted; it accepts our signed telemetry."""
+    passphrase = "helisim-test"
+    port = _free_udp_port()
+    ep = MavlinkEndpoint(f"udpout:127.0.0.1:{port}", signing_key=hashlib.sha256(passphrase.encode()).digest())
+    mp = MavProxy(port, tmp_path)
+    pacer = Pacer(0.01)
+    pacer.start()
+    t, step = 0.0, "wait_heartbeat"
+    t_end = time.monotonic() + TIMEOUT_S
+    try:
+        while time.monotonic() < t_end:
+            ep.poll()
+            ep.send_due(t, make_row(t=t))
+            t += 0.01
+            pacer.wait_next()
+            if mp.proc.poll() is not None:
+                pytest.fail(f"mavproxy exited early ({mp.proc.returncode}):\n{mp.tail()}")
+            c = ep.stats()["counts"]
+            if step == "wait_heartbeat" and c.get("gcs_heartbeats", 0) > 0:
+                mp.send("rc 3 1300")  # unsigned: must be refused
+                step = "unsigned"
+            elif step == "unsigned" and c.get("rejected_unsigned", 0) >= 3:
+                assert not ep.pilot_input().active[2]
+                mp.send(f"signing key {passphrase}", "rc 3 1700")
+                step = "signed"
+            elif step == "signed" and ep.pilot_input().active[2] and c.get("input_rc_override", 0) >= 3:
+                mp.send("status HEARTBEAT")
+                step = "status"
+            elif step == "status" and mp.said(r"HEARTBEAT \{"):
+                pi = ep.pilot_input()  # now, before MAVProxy stops (then the failsafe would hold trim)
+                break
+        else:
+            pytest.fail(f"timed out in step {step}:\n{mp.tail()}")
+    finally:
+        mp.stop()
+        ep.close()
+    assert pi.coll == pytest.approx(0.7) and pi.source == "rc_override" and not pi.failsafe
+    assert ep.stats()["counts"].get("rejected_bad_signature", 0) == 0
+    assert mp.said(r"Setup signing key")
