@@ -48,8 +48,11 @@ _KIND_KEYS = {
     "sine": {"amplitude", "freq_hz", "phase_deg", "start_s"},
     "doublet": {"amplitude", "at_s", "width_s"},
 }
-_REQUIRED = {"step": {"amplitude", "at_s"}, "sine": {"amplitude", "freq_hz"},
-             "doublet": {"amplitude", "at_s", "width_s"}}
+_REQUIRED = {
+    "step": {"amplitude", "at_s"},
+    "sine": {"amplitude", "freq_hz"},
+    "doublet": {"amplitude", "at_s", "width_s"},
+}
 
 
 def add_arguments(parser) -> None:
@@ -115,7 +118,7 @@ class Schedule:
 
 
 def load_scenario(path) -> dict:
-    """Parse and validate a rotor-run scenario (see module docstring); ``ScenarioError`` naming file and key."""
+    """Parse and validate a rotor-run scenario (module docstring); ``ScenarioError`` names file and key."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
@@ -127,32 +130,40 @@ def load_scenario(path) -> dict:
     unknown = sorted(set(data) - {"condition", "start", "run", "inputs"})
     if unknown:
         raise ScenarioError(f"{path}: unknown table(s): {', '.join(unknown)}")
-    cond = _table(path, data, "condition", {"speed_kn", "shaft_angle_deg", "climb_m_s", "rho_kg_m3",
-                                            "sound_speed_m_s"}, ("speed_kn",))
+    cond = _table(
+        path,
+        data,
+        "condition",
+        {"speed_kn", "shaft_angle_deg", "climb_m_s", "rho_kg_m3", "sound_speed_m_s"},
+        ("speed_kn",),
+    )
     out = {"path": path}
     out["speed_kn"] = _num(path, "condition.speed_kn", cond["speed_kn"], 0.0, 250.0)
-    out["shaft_angle_deg"] = _num(path, "condition.shaft_angle_deg", cond.get("shaft_angle_deg", 0.0), -30, 30)
+    out["shaft_angle_deg"] = _num(
+        path, "condition.shaft_angle_deg", cond.get("shaft_angle_deg", 0.0), -30, 30
+    )
     out["climb_m_s"] = _num(path, "condition.climb_m_s", cond.get("climb_m_s", 0.0), -30, 30)
     out["rho"] = _num(path, "condition.rho_kg_m3", cond.get("rho_kg_m3", 1.225), positive=True)
     out["a"] = _num(path, "condition.sound_speed_m_s", cond.get("sound_speed_m_s", 340.294), positive=True)
-    start = _table(path, data, "start", {"mode", "ct", "target", "theta0_deg", "theta1s_deg", "theta1c_deg"},
-                   ("mode",))
+    start = _table(
+        path, data, "start", {"mode", "ct", "target", "theta0_deg", "theta1s_deg", "theta1c_deg"}, ("mode",)
+    )
     mode = start["mode"]
     if mode not in ("trim", "controls"):
-        raise ScenarioError(f"{path}: start.mode = {mode!r} must be \"trim\" or \"controls\"")
+        raise ScenarioError(f'{path}: start.mode = {mode!r} must be "trim" or "controls"')
     out["mode"] = mode
     if mode == "trim":
         if "ct" not in start:
-            raise ScenarioError(f"{path}: start.ct is required with start.mode = \"trim\"")
+            raise ScenarioError(f'{path}: start.ct is required with start.mode = "trim"')
         out["ct"] = _num(path, "start.ct", start["ct"], 1e-4, 0.03)
         tgt = start.get("target", "moments")
         if tgt not in ("moments", "flapping"):
-            raise ScenarioError(f"{path}: start.target = {tgt!r} must be \"moments\" or \"flapping\"")
+            raise ScenarioError(f'{path}: start.target = {tgt!r} must be "moments" or "flapping"')
         out["target"] = tgt
     else:
         for k in ("theta0_deg", "theta1s_deg", "theta1c_deg"):
             if k not in start:
-                raise ScenarioError(f"{path}: start.{k} is required with start.mode = \"controls\"")
+                raise ScenarioError(f'{path}: start.{k} is required with start.mode = "controls"')
             out[k] = _num(path, f"start.{k}", start[k], -30, 30)
     run = _table(path, data, "run", {"duration_s", "dpsi_deg", "name"}, ("duration_s",))
     out["duration_s"] = _num(path, "run.duration_s", run["duration_s"], positive=True, hi=600.0)
@@ -172,7 +183,9 @@ def load_scenario(path) -> dict:
             raise ScenarioError(f"{path}: inputs.{key} must be a table with a kind")
         kind = t["kind"]
         if kind not in _KIND_KEYS:
-            raise ScenarioError(f"{path}: inputs.{key}.kind = {kind!r} must be one of {', '.join(_KIND_KEYS)}")
+            raise ScenarioError(
+                f"{path}: inputs.{key}.kind = {kind!r} must be one of {', '.join(_KIND_KEYS)}"
+            )
         extra = sorted(set(t) - _KIND_KEYS[kind] - {"kind"})
         if extra:
             raise ScenarioError(f"{path}: unknown key(s) in inputs.{key} ({kind}): {', '.join(extra)}")
@@ -207,9 +220,13 @@ def write_history(res, nb: int, out_dir: Path, stem: str, meta: dict) -> tuple[P
 
     out_dir.mkdir(parents=True, exist_ok=True)
     cols = [("t_s", res.t), ("psi_rad", res.psi)]
-    for i, (k, u) in enumerate(zip(("X", "Y", "Z", "L", "M", "N"), ("N", "N", "N", "N_m", "N_m", "N_m"))):
+    for i, (k, u) in enumerate(
+        zip(("X", "Y", "Z", "L", "M", "N"), ("N", "N", "N", "N_m", "N_m", "N_m"), strict=False)
+    ):
         cols.append((f"hub_{k}_{u}", res.hub[:, i]))
-    for i, (k, u) in enumerate(zip(("X", "Y", "Z", "L", "M", "N"), ("N", "N", "N", "N_m", "N_m", "N_m"))):
+    for i, (k, u) in enumerate(
+        zip(("X", "Y", "Z", "L", "M", "N"), ("N", "N", "N", "N_m", "N_m", "N_m"), strict=False)
+    ):
         cols.append((f"hub_aero_{k}_{u}", res.hub_aero[:, i]))
     cols.append(("thrust_N", -res.hub[:, 2]))
     cols.append(("power_W", res.hub[:, 5] * res.inputs[:, dyn.IN_OMEGA]))
@@ -220,17 +237,26 @@ def write_history(res, nb: int, out_dir: Path, stem: str, meta: dict) -> tuple[P
     for i, k in enumerate(("lambda0", "lambda_s", "lambda_c")):
         cols.append((f"{k}_nd", res.lam[:, i]))
     for b in range(nb):
-        for i, (k, u) in enumerate(zip(("flap", "lag", "twist"), ("m", "m", "rad"))):
+        for i, (k, u) in enumerate(zip(("flap", "lag", "twist"), ("m", "m", "rad"), strict=False)):
             cols.append((f"tip_{k}_b{b + 1}_{u}", res.tip[:, b, i]))
     names = [c[0] for c in cols]
     table = np.column_stack([c[1] for c in cols]) if len(res) else np.zeros((0, len(cols)))
     csv = out_dir / f"{stem}.csv"
     npz = out_dir / f"{stem}.npz"
-    _atomic_write(csv, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="",
-                                              fmt="%.9g"))
-    arrays = {"t_s": res.t, "psi_rad": res.psi, "hub_N_Nm": res.hub, "hub_aero_N_Nm": res.hub_aero,
-              "root_loads_blade_frame_N_Nm": res.root, "tip_deflection_m_m_rad": res.tip,
-              "inflow_nd": res.lam, "inputs": res.inputs}
+    _atomic_write(
+        csv,
+        lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="", fmt="%.9g"),
+    )
+    arrays = {
+        "t_s": res.t,
+        "psi_rad": res.psi,
+        "hub_N_Nm": res.hub,
+        "hub_aero_N_Nm": res.hub_aero,
+        "root_loads_blade_frame_N_Nm": res.root,
+        "tip_deflection_m_m_rad": res.tip,
+        "inflow_nd": res.lam,
+        "inputs": res.inputs,
+    }
 
     def wnpz(tmp):
         with open(tmp, "wb") as fh:
@@ -249,8 +275,13 @@ def run(args) -> int:
 
     sc = load_scenario(args.scenario)
     rotor = AeroelasticRotor(args.config, dpsi_deg=sc["dpsi_deg"])
-    hub = steady_hub_motion(kn_to_m_s(sc["speed_kn"]), sc["shaft_angle_deg"] * DEG, rho=sc["rho"], a=sc["a"],
-                            climb=sc["climb_m_s"])
+    hub = steady_hub_motion(
+        kn_to_m_s(sc["speed_kn"]),
+        sc["shaft_angle_deg"] * DEG,
+        rho=sc["rho"],
+        a=sc["a"],
+        climb=sc["climb_m_s"],
+    )
     om = rotor.model.omega
     R = rotor.model.radius
     try:
@@ -271,7 +302,9 @@ def run(args) -> int:
     rows = np.repeat(base[None, :], n + 1, axis=0)
     for key, s in sc["inputs"].items():
         if key.endswith("_deg"):
-            col = {"theta0_deg": dyn.IN_THETA0, "theta1s_deg": dyn.IN_THETA1S, "theta1c_deg": dyn.IN_THETA1C}[key]
+            col = {"theta0_deg": dyn.IN_THETA0, "theta1s_deg": dyn.IN_THETA1S, "theta1c_deg": dyn.IN_THETA1C}[
+                key
+            ]
             rows[:, col] += s.value(t) * DEG
         else:
             i = "pqr".index(key[0])
@@ -281,12 +314,23 @@ def run(args) -> int:
         rotor.check_rows(rows)
     except ValueError as e:
         raise ScenarioError(f"{sc['path']}: [inputs]: {e}") from None
-    meta = {"scenario": str(sc["path"]), "aircraft": rotor.config.name, "dpsi_deg": sc["dpsi_deg"],
-            "dt_s": dt, "start_controls_rad": [c0.theta0, c0.theta1s, c0.theta1c], "omega_rad_s": om,
-            "frames": "hub loads on the airframe at the hub centre, shaft axes (x fwd, y right, z down); "
-                      "root loads in each blade frame (radial, lead, up)",
-            "units": {"t_s": "s", "psi_rad": "rad", "hub_N_Nm": "N (X,Y,Z), N m (L,M,N)",
-                      "tip_deflection_m_m_rad": "flap m, lag m, twist rad", "inflow_nd": "-"}}
+    meta = {
+        "scenario": str(sc["path"]),
+        "aircraft": rotor.config.name,
+        "dpsi_deg": sc["dpsi_deg"],
+        "dt_s": dt,
+        "start_controls_rad": [c0.theta0, c0.theta1s, c0.theta1c],
+        "omega_rad_s": om,
+        "frames": "hub loads on the airframe at the hub centre, shaft axes (x fwd, y right, z down); "
+        "root loads in each blade frame (radial, lead, up)",
+        "units": {
+            "t_s": "s",
+            "psi_rad": "rad",
+            "hub_N_Nm": "N (X,Y,Z), N m (L,M,N)",
+            "tip_deflection_m_m_rad": "flap m, lag m, twist rad",
+            "inflow_nd": "-",
+        },
+    }
     out_dir = Path(args.out)
     err = None
     try:
@@ -296,17 +340,30 @@ def run(args) -> int:
         meta["error"] = str(e)
     npz, csv = write_history(res, rotor.nb, out_dir, sc["name"], meta)
     if err is not None:
-        print(f"helisim rotor-run: error: {sc['path']}: {err} (partial history written to {npz})",
-              file=sys.stderr)
+        print(
+            f"helisim rotor-run: error: {sc['path']}: {err} (partial history written to {npz})",
+            file=sys.stderr,
+        )
         return 2
-    summary = {"npz": str(npz), "csv": str(csv), "steps": len(res), "duration_s": float(res.t[-1]),
-               "thrust_N_final": float(-res.hub[-1, 2]), "power_W_final": float(res.power[-1]),
-               "start_controls_deg": [math.degrees(v) for v in (c0.theta0, c0.theta1s, c0.theta1c)]}
+    summary = {
+        "npz": str(npz),
+        "csv": str(csv),
+        "steps": len(res),
+        "duration_s": float(res.t[-1]),
+        "thrust_N_final": float(-res.hub[-1, 2]),
+        "power_W_final": float(res.power[-1]),
+        "start_controls_deg": [math.degrees(v) for v in (c0.theta0, c0.theta1s, c0.theta1c)],
+    }
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"rotor-run {sc['name']}: {len(res)} steps ({res.t[-1]:.3f} s) written to {npz} and {csv}")
-        print(f"  start controls: theta0 = {summary['start_controls_deg'][0]:.3f} deg, theta1s = "
-              f"{summary['start_controls_deg'][1]:.3f} deg, theta1c = {summary['start_controls_deg'][2]:.3f} deg")
-        print(f"  final thrust {summary['thrust_N_final']:.0f} N, power {summary['power_W_final'] / 1e3:.1f} kW")
+        print(
+            f"  start controls: theta0 = {summary['start_controls_deg'][0]:.3f} deg, theta1s = "
+            f"{summary['start_controls_deg'][1]:.3f} deg, "
+            f"theta1c = {summary['start_controls_deg'][2]:.3f} deg"
+        )
+        print(
+            f"  final thrust {summary['thrust_N_final']:.0f} N, power {summary['power_W_final'] / 1e3:.1f} kW"
+        )
     return 0

@@ -18,12 +18,24 @@ import time
 
 def add_arguments(parser) -> None:
     parser.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
-    parser.add_argument("--shaft-angle-deg", type=float, default=0.0,
-                        help="shaft angle [deg], positive nose up = disc tilted aft (default 0)")
-    parser.add_argument("--ct", type=float, required=True,
-                        help="thrust coefficient -Z / (rho pi R^2 (Omega R)^2) of the hub loads")
-    parser.add_argument("--target", choices=("moments", "flapping"), default="moments",
-                        help="second and third targets: zero hub L, M (default) or zero beta1c, beta1s")
+    parser.add_argument(
+        "--shaft-angle-deg",
+        type=float,
+        default=0.0,
+        help="shaft angle [deg], positive nose up = disc tilted aft (default 0)",
+    )
+    parser.add_argument(
+        "--ct",
+        type=float,
+        required=True,
+        help="thrust coefficient -Z / (rho pi R^2 (Omega R)^2) of the hub loads",
+    )
+    parser.add_argument(
+        "--target",
+        choices=("moments", "flapping"),
+        default="moments",
+        help="second and third targets: zero hub L, M (default) or zero beta1c, beta1s",
+    )
     parser.add_argument("--climb-m-s", type=float, default=0.0, help="climb rate [m/s] (default 0)")
     parser.add_argument("--rho", type=float, default=1.225, help="air density [kg/m^3] (default ISA SL)")
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
@@ -32,7 +44,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
 
-def trim_summary(rotor, tr, hub, speed_kn: float, shaft_angle_deg: float, ct_target: float, wall: float) -> dict:
+def trim_summary(
+    rotor, tr, hub, speed_kn: float, shaft_angle_deg: float, ct_target: float, wall: float
+) -> dict:
     """The JSON document of ``helisim rotor-trim``."""
     from sim.rotor.contract import HUB_LOAD_NAMES
 
@@ -43,24 +57,38 @@ def trim_summary(rotor, tr, hub, speed_kn: float, shaft_angle_deg: float, ct_tar
     lam = tr.periodic.rev.lam.mean(axis=0)
     c = tr.controls
     return {
-        "condition": {"speed_kn": speed_kn, "shaft_angle_deg": shaft_angle_deg, "ct_target": ct_target,
-                      "rho_kg_m3": hub.rho, "omega_rad_s": om,
-                      "mu": math.hypot(hub.vel[0], hub.vel[1]) / (om * R), "mu_z": -hub.vel[2] / (om * R)},
-        "controls_deg": {"theta0": math.degrees(c.theta0), "theta1s": math.degrees(c.theta1s),
-                         "theta1c": math.degrees(c.theta1c)},
-        "hub_mean": {k: float(v) for k, v in zip(HUB_LOAD_NAMES, mean)},
-        "hub_nbrev_amplitude": {k: float(v) for k, v in zip(HUB_LOAD_NAMES, tr.periodic.nbrev)},
+        "condition": {
+            "speed_kn": speed_kn,
+            "shaft_angle_deg": shaft_angle_deg,
+            "ct_target": ct_target,
+            "rho_kg_m3": hub.rho,
+            "omega_rad_s": om,
+            "mu": math.hypot(hub.vel[0], hub.vel[1]) / (om * R),
+            "mu_z": -hub.vel[2] / (om * R),
+        },
+        "controls_deg": {
+            "theta0": math.degrees(c.theta0),
+            "theta1s": math.degrees(c.theta1s),
+            "theta1c": math.degrees(c.theta1c),
+        },
+        "hub_mean": {k: float(v) for k, v in zip(HUB_LOAD_NAMES, mean, strict=False)},
+        "hub_nbrev_amplitude": {k: float(v) for k, v in zip(HUB_LOAD_NAMES, tr.periodic.nbrev, strict=False)},
         "units": {"forces": "N", "moments": "N m", "power": "W"},
         "thrust_N": float(-mean[2]),
         "ct": float(-mean[2] / qa),
         "power_W": float(mean[5] * om),
         "torque_N_m": float(mean[5]),
         "inflow": {"lambda0": float(lam[0]), "lambda_s": float(lam[1]), "lambda_c": float(lam[2])},
-        "flapping_deg": {"beta0": math.degrees(tr.flapping[0]), "beta1c": math.degrees(tr.flapping[1]),
-                         "beta1s": math.degrees(tr.flapping[2])},
-        "tip_mean": {"flap_m": float(tr.periodic.rev.tip[:, 0, 0].mean()),
-                     "lag_m": float(tr.periodic.rev.tip[:, 0, 1].mean()),
-                     "twist_deg": math.degrees(float(tr.periodic.rev.tip[:, 0, 2].mean()))},
+        "flapping_deg": {
+            "beta0": math.degrees(tr.flapping[0]),
+            "beta1c": math.degrees(tr.flapping[1]),
+            "beta1s": math.degrees(tr.flapping[2]),
+        },
+        "tip_mean": {
+            "flap_m": float(tr.periodic.rev.tip[:, 0, 0].mean()),
+            "lag_m": float(tr.periodic.rev.tip[:, 0, 1].mean()),
+            "twist_deg": math.degrees(float(tr.periodic.rev.tip[:, 0, 2].mean())),
+        },
         "iterations": tr.iterations,
         "residual": [float(v) for v in tr.residual],
         "dpsi_deg": m.options.dpsi_deg,
@@ -87,8 +115,13 @@ def run(args) -> int:
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
     t0 = time.perf_counter()
     rotor = AeroelasticRotor(args.config, **kw)
-    hub = steady_hub_motion(kn_to_m_s(args.speed_kn), math.radians(args.shaft_angle_deg), rho=args.rho,
-                            a=args.sound_speed, climb=args.climb_m_s)
+    hub = steady_hub_motion(
+        kn_to_m_s(args.speed_kn),
+        math.radians(args.shaft_angle_deg),
+        rho=args.rho,
+        a=args.sound_speed,
+        climb=args.climb_m_s,
+    )
     R, om = rotor.model.radius, rotor.model.omega
     thrust = args.ct * args.rho * math.pi * R * R * (om * R) ** 2
     try:
@@ -101,10 +134,15 @@ def run(args) -> int:
         print(json.dumps(out))
         return 0
     c = out["controls_deg"]
-    print(f"{rotor.config.name} isolated rotor trim at {args.speed_kn:g} kn, shaft angle {args.shaft_angle_deg:g} deg "
-          f"(mu = {out['condition']['mu']:.4f}), C_T = {out['ct']:.5f} ({out['iterations']} Newton iterations)")
-    print(f"  controls: theta0 = {c['theta0']:.3f} deg (r = 0), theta1s = {c['theta1s']:.3f} deg, "
-          f"theta1c = {c['theta1c']:.3f} deg")
+    print(
+        f"{rotor.config.name} isolated rotor trim at {args.speed_kn:g} kn, "
+        f"shaft angle {args.shaft_angle_deg:g} deg "
+        f"(mu = {out['condition']['mu']:.4f}), C_T = {out['ct']:.5f} ({out['iterations']} Newton iterations)"
+    )
+    print(
+        f"  controls: theta0 = {c['theta0']:.3f} deg (r = 0), theta1s = {c['theta1s']:.3f} deg, "
+        f"theta1c = {c['theta1c']:.3f} deg"
+    )
     print("  hub loads on the airframe (shaft axes)      mean      N_b/rev amplitude")
     for k in ("X", "Y", "Z"):
         print(f"    {k} [N]   {out['hub_mean'][k]:14.1f} {out['hub_nbrev_amplitude'][k]:14.1f}")
@@ -112,7 +150,13 @@ def run(args) -> int:
         print(f"    {k} [N m] {out['hub_mean'][k]:14.1f} {out['hub_nbrev_amplitude'][k]:14.1f}")
     print(f"  power = {out['power_W'] / 1e3:.1f} kW (torque {out['torque_N_m']:.0f} N m)")
     i = out["inflow"]
-    print(f"  inflow: lambda0 = {i['lambda0']:.5f}, lambda_s = {i['lambda_s']:.5f}, lambda_c = {i['lambda_c']:.5f}")
+    print(
+        f"  inflow: lambda0 = {i['lambda0']:.5f}, lambda_s = {i['lambda_s']:.5f}, "
+        f"lambda_c = {i['lambda_c']:.5f}"
+    )
     f = out["flapping_deg"]
-    print(f"  flapping: beta0 = {f['beta0']:.3f} deg, beta1c = {f['beta1c']:.3f} deg, beta1s = {f['beta1s']:.3f} deg")
+    print(
+        f"  flapping: beta0 = {f['beta0']:.3f} deg, beta1c = {f['beta1c']:.3f} deg, "
+        f"beta1s = {f['beta1s']:.3f} deg"
+    )
     return 0

@@ -1,6 +1,7 @@
 """The rotor contract: what the airframe gives a main-rotor model and what it gets back.
 
-Two implementations: the full nonlinear aeroelastic rotor (:class:`sim.rotor.aeroelastic.rotor.AeroelasticRotor`)
+Two implementations: the full nonlinear aeroelastic rotor
+(:class:`sim.rotor.aeroelastic.rotor.AeroelasticRotor`)
 and the reduced-order rotor read from a rotor database (``sim/rotor/rom.py``). The airframe only sees
 this module.
 
@@ -61,8 +62,9 @@ class RotorControls(NamedTuple):
     omega: float
 
 
-def steady_hub_motion(speed: float, shaft_angle: float, rho: float = 1.225, a: float = 340.294,
-                      climb: float = 0.0) -> HubMotion:
+def steady_hub_motion(
+    speed: float, shaft_angle: float, rho: float = 1.225, a: float = 340.294, climb: float = 0.0
+) -> HubMotion:
     """Hub motion of steady straight flight at airspeed ``speed`` [m/s] with the shaft pitched
     ``shaft_angle`` [rad] nose up (positive = disc tilted aft relative to the flight path), flight path
     angle from ``climb`` [m/s] (positive up). Gravity is included in ``acc`` (specific force, 1 g).
@@ -72,17 +74,21 @@ def steady_hub_motion(speed: float, shaft_angle: float, rho: float = 1.225, a: f
     vertical component of the velocity relative to the air.
     """
     if not (math.isfinite(speed) and math.isfinite(shaft_angle) and math.isfinite(climb)):
-        raise ValueError(f"steady_hub_motion: non-finite speed/shaft angle/climb ({speed}, {shaft_angle}, {climb})")
+        raise ValueError(
+            f"steady_hub_motion: non-finite speed/shaft angle/climb ({speed}, {shaft_angle}, {climb})"
+        )
     if speed < 0.0:
         raise ValueError(f"steady_hub_motion: speed must be >= 0, got {speed} m/s")
-    # velocity relative to the air in horizontal axes (x forward, z down) is (V_h, 0, -climb); rotate by the shaft angle
+    # air-relative velocity in horizontal axes (x fwd, z down) is (V_h, 0, -climb); rotate by the shaft angle
     vh = math.sqrt(max(speed * speed - climb * climb, 0.0)) if speed > abs(climb) else 0.0
     vx, vz = vh, -climb
     ca, sa = math.cos(shaft_angle), math.sin(shaft_angle)
     # shaft pitched nose up by alpha_s: v_shaft = Ry(alpha_s)^T v
     vel = np.array([ca * vx - sa * vz, 0.0, sa * vx + ca * vz])
     g_shaft = np.array([-sa * G0, 0.0, ca * G0])
-    return HubMotion(vel=vel, omega_b=np.zeros(3), acc=-g_shaft, alpha=np.zeros(3), rho=float(rho), a=float(a))
+    return HubMotion(
+        vel=vel, omega_b=np.zeros(3), acc=-g_shaft, alpha=np.zeros(3), rho=float(rho), a=float(a)
+    )
 
 
 @runtime_checkable

@@ -7,7 +7,8 @@ rotating modes ``q_b`` (``n`` modes, from the rotating-beam FEM of ``structure.p
 
 .. math::
 
-    M \ddot q + C \dot q + (K_{el} + \Omega^2 K_{cf}) q = Q(q, \dot q, \psi, \text{hub motion}, \text{controls})
+    M \ddot q + C \dot q + (K_{el} + \Omega^2 K_{cf}) q
+        = Q(q, \dot q, \psi, \text{hub motion}, \text{controls})
 
 together with the 3 Pitt–Peters inflow states ``lam = (lambda0, lambda_s, lambda_c)``, all in ONE state
 vector ``y = [q_0 .. q_{Nb-1}, qd_0 .. qd_{Nb-1}, lam]`` advanced by classical RK4 with a fixed time step
@@ -27,7 +28,8 @@ Position of the elastic axis at radius x (from the rotor centre) in the blade fr
 ``p = (x - u_fs, v, w)``, with the foreshortening ``u_fs(x) = 1/2 int_e^x (w'^2 + v'^2) dxi`` (no axial
 elasticity), i.e. ``u_fs = 1/2 q^T G(x) q`` with ``G_ij(x) = int_e^x (w_i' w_j' + v_i' v_j') dxi``.
 Velocity relative to the blade frame ``pdot = (-q^T G qd, v_dot, w_dot)``. The blade frame turns with
-``omega = T^T omega_hub + Omega z_b`` and ``alpha = T^T alpha_hub + (T^T omega_hub) x Omega z_b + Omega_dot z_b``.
+``omega = T^T omega_hub + Omega z_b`` and
+``alpha = T^T alpha_hub + (T^T omega_hub) x Omega z_b + Omega_dot z_b``.
 Absolute acceleration minus gravity of a section (hub specific force ``a0 = T^T acc``):
 
 .. math::  A = a_0 + \alpha \times p + \omega \times (\omega \times p) + 2\,\omega \times \dot p + \ddot p
@@ -41,7 +43,8 @@ Section inertial moment about x_b of a thin section (mass radii of gyration ``k_
 ``k_m2`` normal to it, ``k_m^2 = k_m1^2 + k_m2^2``, mass axis on the elastic axis), total pitch
 ``theta_t = theta + phi``, ``c = cos theta_t``, ``s = sin theta_t``:
 
-.. math::  m_I = -m k_m^2 (\ddot\theta_t + \alpha_x) - m (k_{m2}^2 - k_{m1}^2) (\omega_y c + \omega_z s)(\omega_z c - \omega_y s)
+.. math::  m_I = -m k_m^2 (\ddot\theta_t + \alpha_x)
+           - m (k_{m2}^2 - k_{m1}^2) (\omega_y c + \omega_z s)(\omega_z c - \omega_y s)
 
 whose ``omega = Omega z_b`` part is the propeller ("tennis racket") moment
 ``-1/2 Omega^2 m (k_m2^2 - k_m1^2) sin 2 theta_t`` coupling pitch with the rotation (pitch–flap–lag
@@ -212,8 +215,9 @@ class KernelParams(NamedTuple):
 
 
 @njit
-def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root,
-              tip):
+def rotor_rhs(
+    P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip
+):
     """Time derivative ``dy`` of the rotor state ``y`` at azimuth ``psi`` (blade 0) [rad] for the input
     row ``inp`` (and its time derivative ``slope``). With ``want`` true it also writes the hub loads on
     the airframe ``hub`` (6,), their aerodynamic part ``hub_aero`` (6,), the root loads of each blade in
@@ -275,8 +279,9 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
         Wz = vz
         # root pitch and its rates (controls held linear within the step)
         th_c = th0 + th1s * sp + th1c * cp
-        thd = (slope[IN_THETA0] + slope[IN_THETA1S] * sp + slope[IN_THETA1C] * cp
-               + Om * (th1s * cp - th1c * sp))
+        thd = (
+            slope[IN_THETA0] + slope[IN_THETA1S] * sp + slope[IN_THETA1C] * cp + Om * (th1s * cp - th1c * sp)
+        )
         thdd = -Om2 * (th1s * sp + th1c * cp)
         iq = b * n
         iqd = nb * n + b * n
@@ -349,8 +354,7 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
             tht = th_c + P.twist * x / R + ph
             c = math.cos(tht)
             s = math.sin(tht)
-            mI = (-m * P.kmsq[j] * (thdd + alx)
-                  - m * P.dk2[j] * ((wy * c + wz * s) * (wz * c - wy * s)))
+            mI = -m * P.kmsq[j] * (thdd + alx) - m * P.dk2[j] * ((wy * c + wz * s) * (wz * c - wy * s))
             # generalised-force loads: remove what Omega^2 K_cf already holds
             Fx = fIx - m * Om2 * x
             Fy = fIy - m * Om2 * v
@@ -369,7 +373,8 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
                 Vyd = Vy - dv * Vx
                 Vzd = Vz - dw * Vx
                 fx_, fy_, fz_, mx_, al_, ma_ = section_loads(
-                    tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx)
+                    tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx
+                )
                 if P.lift_factor[j] < 1.0:
                     # tip loss: remove (part of) the circulatory lift, keep drag and moment
                     ut_ = -Vyd
@@ -403,8 +408,15 @@ def rotor_rhs(P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, 
             gv = Met * c - Mze * s - (P.ei_wv[j] * ddw + P.ei_vv[j] * ddv)
             gp = (P.ei_l[j] - P.ei_f[j]) * kze * ket
             for i in range(n):
-                Q[i] += wq * (-Fx * Gq[i] + Fy * P.V[i, j] + Fz * P.W[i, j] + Mx * P.PHI[i, j]
-                              - gw * P.DDW[i, j] - gv * P.DDV[i, j] - gp * P.PHI[i, j])
+                Q[i] += wq * (
+                    -Fx * Gq[i]
+                    + Fy * P.V[i, j]
+                    + Fz * P.W[i, j]
+                    + Mx * P.PHI[i, j]
+                    - gw * P.DDW[i, j]
+                    - gv * P.DDV[i, j]
+                    - gp * P.PHI[i, j]
+                )
             if want:
                 fst[j, 0] = fIx + fax
                 fst[j, 1] = fIy + fay
@@ -513,8 +525,9 @@ def evaluate(P, tab, y, psi, inp, dy, hub, hub_aero, root, tip):
     fst = np.zeros((ns, 7))
     lamv = np.zeros(3)
     lamd = np.zeros(3)
-    rotor_rhs(P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero,
-              root, tip)
+    rotor_rhs(
+        P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip
+    )
     return 0
 
 
@@ -545,8 +558,27 @@ def _check(P, y, status, k):
 
 
 @njit
-def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_t, out_psi, out_hub,
-            out_hub_aero, out_root, out_tip, out_lam, out_y, status):
+def advance(
+    P,
+    tab,
+    y,
+    clock,
+    inputs,
+    n_steps,
+    dt,
+    settle,
+    hist,
+    hist_info,
+    out_t,
+    out_psi,
+    out_hub,
+    out_hub_aero,
+    out_root,
+    out_tip,
+    out_lam,
+    out_y,
+    status,
+):
     """March the rotor ``n_steps`` RK4 steps of ``dt`` [s] in place.
 
     ``y`` state (2 nb n + 3,), updated; ``clock`` = [t, psi] [s, rad] (azimuth of blade 0), updated;
@@ -614,8 +646,27 @@ def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_
         for i in range(N_INPUT):
             inp[i] = inputs[r0, i]
         want = k > 0
-        rotor_rhs(P, tab, y, psi, inp, slope, s_eff, ref0, want, k1, Q, Gq, fst, lamv, lamd, hub, hub_a,
-                  out_root[k - 1] if want else out_root[0], out_tip[k - 1] if want else out_tip[0])
+        rotor_rhs(
+            P,
+            tab,
+            y,
+            psi,
+            inp,
+            slope,
+            s_eff,
+            ref0,
+            want,
+            k1,
+            Q,
+            Gq,
+            fst,
+            lamv,
+            lamd,
+            hub,
+            hub_a,
+            out_root[k - 1] if want else out_root[0],
+            out_tip[k - 1] if want else out_tip[0],
+        )
         if want:
             for i in range(6):
                 out_hub[k - 1, i] = hub[i]
@@ -626,21 +677,78 @@ def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_
         for i in range(ny):
             yt[i] = y[i] + 0.5 * dt * k1[i]
         psim = psi + 0.5 * dt * (0.75 * om0 + 0.25 * om1)
-        rotor_rhs(P, tab, yt, psim, inp, slope, s_eff, refm, False, k2, Q, Gq, fst, lamv, lamd, hub, hub_a,
-                  out_root[0], out_tip[0])
+        rotor_rhs(
+            P,
+            tab,
+            yt,
+            psim,
+            inp,
+            slope,
+            s_eff,
+            refm,
+            False,
+            k2,
+            Q,
+            Gq,
+            fst,
+            lamv,
+            lamd,
+            hub,
+            hub_a,
+            out_root[0],
+            out_tip[0],
+        )
         # stage 3
         for i in range(ny):
             yt[i] = y[i] + 0.5 * dt * k2[i]
-        rotor_rhs(P, tab, yt, psim, inp, slope, s_eff, refm, False, k3, Q, Gq, fst, lamv, lamd, hub, hub_a,
-                  out_root[0], out_tip[0])
+        rotor_rhs(
+            P,
+            tab,
+            yt,
+            psim,
+            inp,
+            slope,
+            s_eff,
+            refm,
+            False,
+            k3,
+            Q,
+            Gq,
+            fst,
+            lamv,
+            lamd,
+            hub,
+            hub_a,
+            out_root[0],
+            out_tip[0],
+        )
         # stage 4
         for i in range(N_INPUT):
             inp[i] = inputs[r1, i]
         for i in range(ny):
             yt[i] = y[i] + dt * k3[i]
         psi1 = psi + dt * 0.5 * (om0 + om1)
-        rotor_rhs(P, tab, yt, psi1, inp, slope, s_eff, ref1, False, k4, Q, Gq, fst, lamv, lamd, hub, hub_a,
-                  out_root[0], out_tip[0])
+        rotor_rhs(
+            P,
+            tab,
+            yt,
+            psi1,
+            inp,
+            slope,
+            s_eff,
+            ref1,
+            False,
+            k4,
+            Q,
+            Gq,
+            fst,
+            lamv,
+            lamd,
+            hub,
+            hub_a,
+            out_root[0],
+            out_tip[0],
+        )
         for i in range(ny):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         clock[0] += dt
@@ -666,8 +774,27 @@ def advance(P, tab, y, clock, inputs, n_steps, dt, settle, hist, hist_info, out_
         r1 = 0 if n_rows == 1 else n_steps
         for i in range(N_INPUT):
             inp[i] = inputs[r1, i]
-        rotor_rhs(P, tab, y, clock[1], inp, slope, 0.0, ref1, True, k1, Q, Gq, fst, lamv, lamd, hub, hub_a,
-                  out_root[n_steps - 1], out_tip[n_steps - 1])
+        rotor_rhs(
+            P,
+            tab,
+            y,
+            clock[1],
+            inp,
+            slope,
+            0.0,
+            ref1,
+            True,
+            k1,
+            Q,
+            Gq,
+            fst,
+            lamv,
+            lamd,
+            hub,
+            hub_a,
+            out_root[n_steps - 1],
+            out_tip[n_steps - 1],
+        )
         for i in range(6):
             out_hub[n_steps - 1, i] = hub[i]
             out_hub_aero[n_steps - 1, i] = hub_a[i]

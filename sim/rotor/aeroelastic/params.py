@@ -78,7 +78,9 @@ def check_options(opt: ModelOptions) -> ModelOptions:
     if opt.n_flap + opt.n_lag + opt.n_torsion < 1:
         raise ValueError("rotor options: need at least one mode")
     if int(opt.n_aero) != opt.n_aero or opt.n_aero < 15:
-        raise ValueError(f"rotor option n_aero: need an integer >= 15 aerodynamic stations, got {opt.n_aero!r}")
+        raise ValueError(
+            f"rotor option n_aero: need an integer >= 15 aerodynamic stations, got {opt.n_aero!r}"
+        )
     if int(opt.n_inboard) != opt.n_inboard or opt.n_inboard < 1:
         raise ValueError(f"rotor option n_inboard: need an integer >= 1, got {opt.n_inboard!r}")
     d = float(opt.dpsi_deg)
@@ -180,8 +182,14 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
 def build_model(cfg, options: ModelOptions | None = None) -> RotorModel:
     """Assemble the aeroelastic rotor of an ``AircraftConfig``."""
     opt = check_options(options or ModelOptions())
-    modes = blade_modes(cfg, theta=math.radians(opt.theta_ref_deg), n_elements=int(opt.n_elements),
-                        n_flap=int(opt.n_flap), n_lag=int(opt.n_lag), n_torsion=int(opt.n_torsion))
+    modes = blade_modes(
+        cfg,
+        theta=math.radians(opt.theta_ref_deg),
+        n_elements=int(opt.n_elements),
+        n_flap=int(opt.n_flap),
+        n_lag=int(opt.n_lag),
+        n_torsion=int(opt.n_torsion),
+    )
     mr = cfg.main_rotor
     cr = mr.control_range
     return RotorModel(

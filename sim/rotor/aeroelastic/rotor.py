@@ -76,10 +76,10 @@ _CONTROL_NAMES = ("theta0 (collective)", "theta1s (longitudinal cyclic)", "theta
 def input_row(hub: HubMotion, controls: RotorControls) -> np.ndarray:
     """The kernel input row (see ``dynamics.py``) of a hub motion and controls (no range checks)."""
     row = np.empty(dyn.N_INPUT)
-    row[dyn.IN_VEL:dyn.IN_VEL + 3] = hub.vel
-    row[dyn.IN_OMEGA_HUB:dyn.IN_OMEGA_HUB + 3] = hub.omega_b
-    row[dyn.IN_ACC:dyn.IN_ACC + 3] = hub.acc
-    row[dyn.IN_ALPHA_HUB:dyn.IN_ALPHA_HUB + 3] = hub.alpha
+    row[dyn.IN_VEL : dyn.IN_VEL + 3] = hub.vel
+    row[dyn.IN_OMEGA_HUB : dyn.IN_OMEGA_HUB + 3] = hub.omega_b
+    row[dyn.IN_ACC : dyn.IN_ACC + 3] = hub.acc
+    row[dyn.IN_ALPHA_HUB : dyn.IN_ALPHA_HUB + 3] = hub.alpha
     row[dyn.IN_RHO] = hub.rho
     row[dyn.IN_A] = hub.a
     row[dyn.IN_THETA0] = controls.theta0
@@ -162,7 +162,7 @@ class AeroelasticRotor:
     def check_controls(self, controls: RotorControls) -> None:
         """``ValueError`` if a control is not finite or outside the configuration's range."""
         vals = (controls.theta0, controls.theta1s, controls.theta1c)
-        for name, v, (lo, hi) in zip(_CONTROL_NAMES, vals, self.model.control_range):
+        for name, v, (lo, hi) in zip(_CONTROL_NAMES, vals, self.model.control_range, strict=False):
             if not math.isfinite(v):
                 raise ValueError(f"control {name} = {v} is not finite")
             if not (lo - 1e-9 <= v <= hi + 1e-9):
@@ -196,8 +196,12 @@ class AeroelasticRotor:
         if bad.any():
             k, c = np.argwhere(bad)[0]
             raise ValueError(f"input row {k}, column {c}: value {rows[k, c]} is not finite")
-        for col, name, (lo, hi) in zip((dyn.IN_THETA0, dyn.IN_THETA1S, dyn.IN_THETA1C), _CONTROL_NAMES,
-                                       self.model.control_range):
+        for col, name, (lo, hi) in zip(
+            (dyn.IN_THETA0, dyn.IN_THETA1S, dyn.IN_THETA1C),
+            _CONTROL_NAMES,
+            self.model.control_range,
+            strict=False,
+        ):
             v = rows[:, col]
             if v.min() < lo - 1e-9 or v.max() > hi + 1e-9:
                 k = int(np.argmax((v < lo - 1e-9) | (v > hi + 1e-9)))
@@ -212,8 +216,15 @@ class AeroelasticRotor:
             raise ValueError(f"rotor speed must be within 20%..150% of {self.model.omega:g} rad/s")
 
     # ------------------------------------------------------------------ marching
-    def run_rows(self, rows: np.ndarray, n_steps: int, dt: float, store_states: bool = False,
-                 settle: float = 0.0, check: bool = True) -> RunResult:
+    def run_rows(
+        self,
+        rows: np.ndarray,
+        n_steps: int,
+        dt: float,
+        store_states: bool = False,
+        settle: float = 0.0,
+        check: bool = True,
+    ) -> RunResult:
         """March ``n_steps`` steps of ``dt`` [s] with input rows (1, 18) (constant) or
         (n_steps + 1, 18) (at the step boundaries). Raises :class:`RotorDivergence` (partial result
         attached)."""
@@ -240,15 +251,43 @@ class AeroelasticRotor:
             n_rev = 2.0 * math.pi / (rows[0, dyn.IN_OMEGA] * dt)
             if abs(n_rev - self.steps_per_rev) > 1e-6 or rows.shape[0] != 1:
                 raise ValueError("settling force needs constant inputs and the model's azimuth step")
-        k = dyn.advance(P, self.model.table, self.y, self.clock, rows, N, float(dt), float(settle),
-                        self._hist, self._hist_info, out_t, out_psi, out_hub, out_hub_a, out_root, out_tip,
-                        out_lam, out_y, status)
+        k = dyn.advance(
+            P,
+            self.model.table,
+            self.y,
+            self.clock,
+            rows,
+            N,
+            float(dt),
+            float(settle),
+            self._hist,
+            self._hist_info,
+            out_t,
+            out_psi,
+            out_hub,
+            out_hub_a,
+            out_root,
+            out_tip,
+            out_lam,
+            out_y,
+            status,
+        )
         if rows.shape[0] == 1:
             inputs = np.repeat(rows, N, axis=0)
         else:
             inputs = rows[1:]
-        res = RunResult(out_t[:k], out_psi[:k], out_hub[:k], out_hub_a[:k], out_root[:k], out_tip[:k],
-                        out_lam[:k], out_y[:k] if store_states else None, inputs[:k], float(dt))
+        res = RunResult(
+            out_t[:k],
+            out_psi[:k],
+            out_hub[:k],
+            out_hub_a[:k],
+            out_root[:k],
+            out_tip[:k],
+            out_lam[:k],
+            out_y[:k] if store_states else None,
+            inputs[:k],
+            float(dt),
+        )
         if status[0] != dyn.STATUS_OK:
             raise self._divergence(status, res)
         if k > 0:
@@ -270,20 +309,31 @@ class AeroelasticRotor:
             what = f"blade {blade + 1} {m.kinds[idx]} mode {m.kind_index[idx]}"
             q = self.y[blade * self.n_modes + idx]
             qd = self.y[self.nb * self.n_modes + blade * self.n_modes + idx]
-            detail = (f"|q| = {abs(q):.4g} (limit {self.model.params.q_limit[idx]:.4g}), "
-                      f"|q_dot| = {abs(qd):.4g}")
+            detail = (
+                f"|q| = {abs(q):.4g} (limit {self.model.params.q_limit[idx]:.4g}), |q_dot| = {abs(qd):.4g}"
+            )
             bl = blade + 1
-        msg = (f"t = {t:.4f} s (step {step + 1}): {what} diverged ({detail}); "
-               f"{len(res)} steps computed are kept in .result")
+        msg = (
+            f"t = {t:.4f} s (step {step + 1}): {what} diverged ({detail}); "
+            f"{len(res)} steps computed are kept in .result"
+        )
         return RotorDivergence(msg, res, t, bl, what)
 
-    def march(self, hub: HubMotion, controls: RotorControls, n_steps: int, store_states: bool = False,
-              settle: float = 0.0) -> RunResult:
+    def march(
+        self,
+        hub: HubMotion,
+        controls: RotorControls,
+        n_steps: int,
+        store_states: bool = False,
+        settle: float = 0.0,
+    ) -> RunResult:
         """March ``n_steps`` azimuth steps at constant hub motion and controls."""
         self.check_hub(hub)
         self.check_controls(controls)
         dt = self.dpsi / controls.omega
-        return self.run_rows(input_row(hub, controls)[None, :], n_steps, dt, store_states, settle, check=False)
+        return self.run_rows(
+            input_row(hub, controls)[None, :], n_steps, dt, store_states, settle, check=False
+        )
 
     # ------------------------------------------------------------------ contract
     def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
@@ -318,20 +368,29 @@ class AeroelasticRotor:
 
     @property
     def state_channels(self) -> tuple:
-        ch = [Channel("rotor_psi", "rad", "azimuth of blade 1"),
-              Channel("lambda0", "-", "Pitt-Peters mean inflow (down, / Omega R)"),
-              Channel("lambda_s", "-", "Pitt-Peters lateral inflow harmonic"),
-              Channel("lambda_c", "-", "Pitt-Peters longitudinal inflow harmonic")]
+        ch = [
+            Channel("rotor_psi", "rad", "azimuth of blade 1"),
+            Channel("lambda0", "-", "Pitt-Peters mean inflow (down, / Omega R)"),
+            Channel("lambda_s", "-", "Pitt-Peters lateral inflow harmonic"),
+            Channel("lambda_c", "-", "Pitt-Peters longitudinal inflow harmonic"),
+        ]
         m = self.model.modes
         for b in range(self.nb):
-            for kind, idx in zip(m.kinds, m.kind_index):
-                ch.append(Channel(f"blade{b + 1}_{kind}{idx}", "-", f"blade {b + 1} modal amplitude "
-                                  f"(unit modal mass, kg^0.5 m) of {kind} mode {idx}"))
+            for kind, idx in zip(m.kinds, m.kind_index, strict=False):
+                ch.append(
+                    Channel(
+                        f"blade{b + 1}_{kind}{idx}",
+                        "-",
+                        f"blade {b + 1} modal amplitude (unit modal mass, kg^0.5 m) of {kind} mode {idx}",
+                    )
+                )
         return tuple(ch)
 
     def state_values(self) -> np.ndarray:
         il = 2 * self.nb * self.n_modes
-        return np.concatenate(([self.clock[1] % (2 * math.pi)], self.y[il:il + 3], self.y[:self.nb * self.n_modes]))
+        return np.concatenate(
+            ([self.clock[1] % (2 * math.pi)], self.y[il : il + 3], self.y[: self.nb * self.n_modes])
+        )
 
     @property
     def hub_load_names(self):

@@ -3,8 +3,8 @@
 Periodic steady state (:func:`periodic_state`): march whole revolutions at constant hub motion and
 controls until the revolution-mean hub loads change by less than ``tol`` (relative to a load scale)
 between two revolutions and the modal rates repeat after one revolution (``max |qd(t) - qd(t - T)|``
-relative to ``max(|qd|, Omega |q|)``). The lightly damped lag modes would take ~100 revolutions to settle, so the
-march uses the kernel's periodic settling force (``dynamics.py``: a delayed feedback on
+relative to ``max(|qd|, Omega |q|)``). The lightly damped lag modes would take ~100 revolutions to settle,
+so the march uses the kernel's periodic settling force (``dynamics.py``: a delayed feedback on
 ``qd(t) - qd(t - T)`` that vanishes on a periodic solution); the final, reported revolution is marched
 without it. The delayed feedback cannot damp motion at multiples of Omega and turns a mode close to one
 (the 1.15/rev flap mode) into a slow near-1/rev transient if the mode has no physical damping; with the
@@ -27,8 +27,15 @@ import numpy as np
 
 from sim.rotor.contract import HubMotion, RotorControls
 
-__all__ = ["PeriodicResult", "TrimResult", "TrimError", "periodic_state", "trim_rotor", "harmonics",
-           "flapping"]
+__all__ = [
+    "PeriodicResult",
+    "TrimResult",
+    "TrimError",
+    "periodic_state",
+    "trim_rotor",
+    "harmonics",
+    "flapping",
+]
 
 
 class TrimError(RuntimeError):
@@ -75,8 +82,15 @@ def _scale(rotor, hub: HubMotion, controls: RotorControls) -> float:
     return 1.225 * math.pi * R * R * (controls.omega * R) ** 2 * 0.005
 
 
-def periodic_state(rotor, hub: HubMotion, controls: RotorControls, tol: float = 2e-5,
-                   max_revs: int = 80, min_revs: int = 3, settle: float = 0.3) -> PeriodicResult:
+def periodic_state(
+    rotor,
+    hub: HubMotion,
+    controls: RotorControls,
+    tol: float = 2e-5,
+    max_revs: int = 80,
+    min_revs: int = 3,
+    settle: float = 0.3,
+) -> PeriodicResult:
     """March ``rotor`` from its current state to the periodic steady state (see module docstring).
 
     ``tol``: on the change of the revolution-mean loads (forces / F, moments / (F R), F the thrust
@@ -94,13 +108,14 @@ def periodic_state(rotor, hub: HubMotion, controls: RotorControls, tol: float = 
     rotor._hist_info[:] = 0
     ok = 0
     for i in range(max_revs):
-        qd0 = rotor.y[nbn:2 * nbn].copy()
+        qd0 = rotor.y[nbn : 2 * nbn].copy()
         rev = rotor.march(hub, controls, n, settle=settle)
-        qd1 = rotor.y[nbn:2 * nbn]
+        qd1 = rotor.y[nbn : 2 * nbn]
         mean = rev.hub.mean(axis=0)
         q1 = rotor.y[:nbn]
-        per = float(np.max(np.abs(qd1 - qd0))
-                    / max(np.max(np.abs(qd1)), controls.omega * np.max(np.abs(q1)), 1e-9))
+        per = float(
+            np.max(np.abs(qd1 - qd0)) / max(np.max(np.abs(qd1)), controls.omega * np.max(np.abs(q1)), 1e-9)
+        )
         if prev is not None:
             change = float(np.max(np.abs(mean - prev) / norm))
             ok = ok + 1 if (change < tol and per < 10 * tol) else 0
@@ -131,9 +146,17 @@ class TrimResult(NamedTuple):
     state: dict
 
 
-def trim_rotor(rotor, hub: HubMotion, thrust: float, moments=(0.0, 0.0), target: str = "moments",
-               controls0: RotorControls | None = None, tol: float = 1e-3, max_iter: int = 12,
-               dtheta: float = math.radians(0.2)) -> TrimResult:
+def trim_rotor(
+    rotor,
+    hub: HubMotion,
+    thrust: float,
+    moments=(0.0, 0.0),
+    target: str = "moments",
+    controls0: RotorControls | None = None,
+    tol: float = 1e-3,
+    max_iter: int = 12,
+    dtheta: float = math.radians(0.2),
+) -> TrimResult:
     """Trim the isolated rotor at ``hub`` to hub thrust ``thrust`` = ``-Z`` [N] and either hub roll
     and pitch moments ``moments`` = (L, M) [N m] (``target="moments"``) or zero first-harmonic tip
     flapping (``target="flapping"``). ``tol``: on the residual (thrust / F, moments / (F R), flapping
@@ -179,8 +202,14 @@ def trim_rotor(rotor, hub: HubMotion, thrust: float, moments=(0.0, 0.0), target:
     J = None
     for it in range(1, max_iter + 1):
         if np.max(np.abs(r)) < tol:
-            return TrimResult(RotorControls(float(x[0]), float(x[1]), float(x[2]), omega), ps, it - 1, r,
-                              beta, rotor.get_state())
+            return TrimResult(
+                RotorControls(float(x[0]), float(x[1]), float(x[2]), omega),
+                ps,
+                it - 1,
+                r,
+                beta,
+                rotor.get_state(),
+            )
         if J is None:
             J = np.empty((3, 3))
             for j in range(3):
@@ -207,10 +236,19 @@ def trim_rotor(rotor, hub: HubMotion, thrust: float, moments=(0.0, 0.0), target:
         x, r, ps, beta = x_new, r_new, ps_new, beta_new
         base = rotor.get_state()
     if np.max(np.abs(r)) < tol:
-        return TrimResult(RotorControls(float(x[0]), float(x[1]), float(x[2]), omega), ps, max_iter, r,
-                          beta, rotor.get_state())
-    at_limit = [n for n, v, a, b in zip(("theta0", "theta1s", "theta1c"), x, lo, hi)
-                if abs(v - a) < 1e-9 or abs(v - b) < 1e-9]
+        return TrimResult(
+            RotorControls(float(x[0]), float(x[1]), float(x[2]), omega),
+            ps,
+            max_iter,
+            r,
+            beta,
+            rotor.get_state(),
+        )
+    at_limit = [
+        n
+        for n, v, a, b in zip(("theta0", "theta1s", "theta1c"), x, lo, hi, strict=False)
+        if abs(v - a) < 1e-9 or abs(v - b) < 1e-9
+    ]
     extra = f"; controls at their limits: {', '.join(at_limit)}" if at_limit else ""
     raise TrimError(
         f"rotor trim did not converge in {max_iter} iterations: relative residual (thrust, "

@@ -20,9 +20,9 @@ from sim.rotor.aeroelastic.rotor import AeroelasticRotor
 
 def T_blade(psi):
     """Columns e_r, e_t, e_n of the blade frame in shaft axes (sim/conventions.py)."""
-    return np.array([[-math.cos(psi), math.sin(psi), 0.0],
-                     [math.sin(psi), math.cos(psi), 0.0],
-                     [0.0, 0.0, -1.0]]).T
+    return np.array(
+        [[-math.cos(psi), math.sin(psi), 0.0], [math.sin(psi), math.cos(psi), 0.0], [0.0, 0.0, -1.0]]
+    ).T
 
 
 def strain_energy(P, q, theta_g, ei_f, ei_l, rotate_with_phi=True):
@@ -50,7 +50,7 @@ def twin(P, tab, y, psi, inp, theta_ref0):
     R = P.R
     vel, om_h, acc, alp_h = inp[0:3], inp[3:6], inp[6:9], inp[9:12]
     rho, a_snd, th0, th1s, th1c, Om = inp[12:18]
-    lam = y[2 * nb * n:]
+    lam = y[2 * nb * n :]
     dy = np.zeros_like(y)
     hub = np.zeros(6)
     hub_a = np.zeros(6)
@@ -60,15 +60,15 @@ def twin(P, tab, y, psi, inp, theta_ref0):
     for b in range(nb):
         ps = psi + 2 * math.pi * b / nb
         T = T_blade(ps)
-        q = y[b * n:(b + 1) * n]
-        qd = y[nb * n + b * n: nb * n + (b + 1) * n]
+        q = y[b * n : (b + 1) * n]
+        qd = y[nb * n + b * n : nb * n + (b + 1) * n]
         w_h = T.T @ om_h
         omega = w_h + Om * zhat
         alpha = T.T @ alp_h + np.cross(w_h, Om * zhat)
         a0 = T.T @ acc
         th_c = th0 + th1s * math.sin(ps) + th1c * math.cos(ps)
         thd = Om * (th1s * math.cos(ps) - th1c * math.sin(ps))
-        thdd = -Om**2 * (th1s * math.sin(ps) + th1c * math.cos(ps))
+        thdd = -(Om**2) * (th1s * math.sin(ps) + th1c * math.cos(ps))
         x = P.xs
         w, v, ph = P.W.T @ q, P.V.T @ q, P.PHI.T @ q
         dw, dv = P.DW.T @ q, P.DV.T @ q
@@ -107,8 +107,19 @@ def twin(P, tab, y, psi, inp, theta_ref0):
             Td = np.array([[1.0, dv[j], dw[j]], [-dv[j], 1.0, 0.0], [-dw[j], 0.0, 1.0]])
             Vd = Td @ V
             Wrot = T.T @ (-vel)
-            fx, fy, fz, mx, _, _ = section_loads(tab, rho, a_snd, P.chord[j], -Vd[1], -Vd[2], Vd[0], th_t[j],
-                                                 thd + phd[j] + omega[0], 0.0, Om * Wrot[0])
+            fx, fy, fz, mx, _, _ = section_loads(
+                tab,
+                rho,
+                a_snd,
+                P.chord[j],
+                -Vd[1],
+                -Vd[2],
+                Vd[0],
+                th_t[j],
+                thd + phd[j] + omega[0],
+                0.0,
+                Om * Wrot[0],
+            )
             fa[j] = Td.T @ np.array([fx, fy, fz])
             ma[j] = mx
         # generalised forces: virtual work of the loads minus what the FEM holds
@@ -116,15 +127,15 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         m_gen = mI + ma + P.mass * P.dk2 * Om**2 * P.c2ref * ph
         dpdq = np.stack((-Gq.T, P.V, P.W), axis=2)  # (n, ns, 3)
         Q = np.einsum("j,ijk,jk->i", P.wq, dpdq, f_gen) + (P.PHI * P.wq) @ m_gen
-        U = lambda qq: strain_energy(P, qq, theta_g, P.ei_f, P.ei_l)
+        U = lambda qq, tg=theta_g: strain_energy(P, qq, tg, P.ei_f, P.ei_l)
         # K_el by the same quadrature: energy at the reference pitch, no phi rotation
         th_ref = theta_ref0 + P.twist * x / R
-        U0 = lambda qq: strain_energy(P, qq, th_ref, P.ei_f, P.ei_l, rotate_with_phi=False)
+        U0 = lambda qq, tr=th_ref: strain_energy(P, qq, tr, P.ei_f, P.ei_l, rotate_with_phi=False)
         Q -= grad(U, q) - grad(U0, q)
         K = P.K_el + Om**2 * P.K_cf
         qdd = P.Minv @ (Q - P.C @ qd - K @ q)
-        dy[b * n:(b + 1) * n] = qd
-        dy[nb * n + b * n: nb * n + (b + 1) * n] = qdd
+        dy[b * n : (b + 1) * n] = qd
+        dy[nb * n + b * n : nb * n + (b + 1) * n] = qdd
         # root loads: full distributed loads, incl. elastic accelerations
         pdd = np.stack((0 * x, P.V.T @ qdd, P.W.T @ qdd), axis=1)
         f_full = fI + fa - m * pdd
@@ -140,9 +151,17 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         hub_a[3:] += T @ Ma_b
     qa = rho * math.pi * R**2 * (Om * R) ** 2 / P.inflow_scale
     out = np.zeros(3)
-    pitt_peters_derivs(lam.copy(), -hub_a[2] / qa, hub_a[3] / (qa * R), hub_a[4] / (qa * R), vel[0] / (Om * R),
-                       vel[1] / (Om * R), -vel[2] / (Om * R), out)
-    dy[2 * nb * n:] = Om * out
+    pitt_peters_derivs(
+        lam.copy(),
+        -hub_a[2] / qa,
+        hub_a[3] / (qa * R),
+        hub_a[4] / (qa * R),
+        vel[0] / (Om * R),
+        vel[1] / (Om * R),
+        -vel[2] / (Om * R),
+        out,
+    )
+    dy[2 * nb * n :] = Om * out
     return dy, hub, hub_a, root
 
 
@@ -157,10 +176,30 @@ def test_kernel_matches_numpy_twin(rotor):
     y = np.zeros(rotor.n_states)
     nbn = P.nb * P.n
     y[:nbn] = rng.normal(size=nbn) * np.tile(P.q_limit, P.nb) * 0.02
-    y[nbn:2 * nbn] = rng.normal(size=nbn) * np.tile(P.q_limit, P.nb) * 0.2
+    y[nbn : 2 * nbn] = rng.normal(size=nbn) * np.tile(P.q_limit, P.nb) * 0.2
     y[-3:] = (0.04, 0.004, 0.01)
-    inp = np.array([38.0, -3.0, 2.5,  0.05, -0.08, 0.03,  1.2, -0.7, -9.5,  0.4, 0.6, -0.2,
-                    1.1, 335.0, math.radians(11.0), math.radians(-4.0), math.radians(2.0), 43.0])
+    inp = np.array(
+        [
+            38.0,
+            -3.0,
+            2.5,
+            0.05,
+            -0.08,
+            0.03,
+            1.2,
+            -0.7,
+            -9.5,
+            0.4,
+            0.6,
+            -0.2,
+            1.1,
+            335.0,
+            math.radians(11.0),
+            math.radians(-4.0),
+            math.radians(2.0),
+            43.0,
+        ]
+    )
     psi = 0.37
     dy = np.zeros_like(y)
     hub, hub_a = np.zeros(6), np.zeros(6)
@@ -168,8 +207,8 @@ def test_kernel_matches_numpy_twin(rotor):
     dyn.evaluate(P, rotor.model.table, y, psi, inp, dy, hub, hub_a, root, tip)
     dy2, hub2, hub_a2, root2 = twin(P, rotor.model.table, y, psi, inp, rotor.modes.theta0)
     np.testing.assert_allclose(dy[:nbn], dy2[:nbn], rtol=1e-12)
-    scale = np.max(np.abs(dy2[nbn:2 * nbn]))
-    np.testing.assert_allclose(dy[nbn:2 * nbn], dy2[nbn:2 * nbn], rtol=1e-6, atol=1e-7 * scale)
+    scale = np.max(np.abs(dy2[nbn : 2 * nbn]))
+    np.testing.assert_allclose(dy[nbn : 2 * nbn], dy2[nbn : 2 * nbn], rtol=1e-6, atol=1e-7 * scale)
     np.testing.assert_allclose(dy[-3:], dy2[-3:], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(hub_a, hub_a2, rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(hub, hub2, rtol=1e-6, atol=1e-3)

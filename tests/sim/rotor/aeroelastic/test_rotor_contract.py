@@ -57,7 +57,9 @@ def test_step_response_to_collective_is_physical(rotor):
 
 def test_controls_out_of_range_or_nan_are_rejected(rotor):
     hub = steady_hub_motion(0.0, 0.0)
-    with pytest.raises(ValueError, match=r"theta0 \(collective\) = 17\.000 deg is outside the range \[-2, 16\]"):
+    with pytest.raises(
+        ValueError, match=r"theta0 \(collective\) = 17\.000 deg is outside the range \[-2, 16\]"
+    ):
         rotor.step(hub, RotorControls(math.radians(17.0), 0.0, 0.0, rotor.model.omega), 0.01)
     with pytest.raises(ValueError, match=r"theta1s \(longitudinal cyclic\) = nan is not finite"):
         rotor.step(hub, RotorControls(0.1, math.nan, 0.0, rotor.model.omega), 0.01)
@@ -86,7 +88,9 @@ def test_diverging_run_names_time_blade_quantity_and_keeps_history():
         rot.march(hub, c, 2000)
     e = ei.value
     msg = str(e)
-    assert re.match(r"t = \d+\.\d{4} s \(step \d+\): blade [1-4] (flap|lag|torsion) mode \d diverged \(\|q\| = ", msg), msg
+    assert re.match(
+        r"t = \d+\.\d{4} s \(step \d+\): blade [1-4] (flap|lag|torsion) mode \d diverged \(\|q\| = ", msg
+    ), msg
     n = len(e.result)
     assert 1 < n < 2000
     assert e.time == pytest.approx(e.result.t[-1])

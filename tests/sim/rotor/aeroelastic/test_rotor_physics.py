@@ -65,7 +65,7 @@ def _hover(rot, theta0):
 def _elastic_pitch(rot, theta0):
     """theta(r/R) of blade 1 including its mean elastic twist (for the rigid-blade BEMT)."""
     R = rot.model.radius
-    q = rot.y[:rot.n_modes].copy()
+    q = rot.y[: rot.n_modes].copy()
     tw = rot.params.twist
 
     def th(r):
@@ -122,8 +122,9 @@ def test_force_summation_in_hover(rotor):
     """Mean hub loads = mean aerodynamic loads + blade weight: the inertial loads of the periodic
     state average to the weight (vertical) and to zero torque."""
     hub = steady_hub_motion(0.0, 0.0)
-    ps = periodic_state(rotor, hub, RotorControls(math.radians(13.0), 0.0, 0.0, rotor.model.omega), tol=1e-7,
-                        max_revs=200)
+    ps = periodic_state(
+        rotor, hub, RotorControls(math.radians(13.0), 0.0, 0.0, rotor.model.omega), tol=1e-7, max_revs=200
+    )
     P = rotor.params
     w_blades = P.nb * G0 * float(np.sum(P.wq * P.mass))
     Z, Za = ps.rev.hub[:, 2].mean(), ps.rev.hub_aero[:, 2].mean()
@@ -147,7 +148,7 @@ def test_gravity_enters_through_the_specific_force():
         # only 1% structural damping without aerodynamics: average over many revolutions instead of
         # converging a periodic state (the mean of -m w_ddot over a window is -m dw_dot / window)
         res = rot.march(hub, c, 30 * rot.steps_per_rev)
-        assert abs(res.hub[10 * rot.steps_per_rev:, 2].mean() - expect) < 3e-3 * w_blades
+        assert abs(res.hub[10 * rot.steps_per_rev :, 2].mean() - expect) < 3e-3 * w_blades
 
 
 @pytest.fixture(scope="module")
