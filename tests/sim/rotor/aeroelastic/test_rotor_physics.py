@@ -197,3 +197,24 @@ def test_flapping_trim_target(rotor, trimmed_80kn):
     hub, tr = trimmed_80kn
     trf = trim_rotor(rotor, hub, -tr.periodic.mean[2], target="flapping", controls0=tr.controls)
     assert abs(trf.flapping[1]) < 2e-4 and abs(trf.flapping[2]) < 2e-4
+
+
+def test_shaft_yaw_rate_is_a_change_of_rotor_speed(rotor):
+    """Hover: a shaft yaw rate r (about shaft z, down) with rotor speed Omega relative to the shaft is
+    the same physics as no yaw rate and rotor speed Omega - r (the rotor spins at -Omega about shaft z).
+    Checks the hub-rotation terms (centrifugal cross terms, propeller moment, section velocities)
+    against the structural Omega^2 K_cf part."""
+    om = rotor.model.omega
+    r = 0.05 * om
+    hub = steady_hub_motion(0.0, 0.0)
+    out = []
+    for h, c in ((hub._replace(omega_b=np.array([0.0, 0.0, r])), RotorControls(0.21, 0.0, 0.0, om)),
+                 (hub, RotorControls(0.21, 0.0, 0.0, om - r))):
+        rotor.reset()
+        ps = periodic_state(rotor, h, c, tol=1e-6, max_revs=200)
+        out.append((ps.mean, ps.rev.tip[-1, 0]))
+    (mA, tA), (mB, tB) = out
+    T = -mB[2]
+    np.testing.assert_allclose(mA[[2, 5]], mB[[2, 5]], rtol=2e-5)
+    assert np.all(np.abs(mA[[0, 1]]) < 1e-6 * T) and np.all(np.abs(mA[[3, 4]]) < 1e-6 * T)
+    np.testing.assert_allclose(tA, tB, rtol=1e-4)
