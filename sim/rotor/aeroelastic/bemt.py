@@ -1,8 +1,8 @@
 """Blade-element momentum theory (BEMT) for hover and axial flight: the independent reference for the
 full aeroelastic rotor model's hover check, with the same airfoil tables and section loads.
 
-Per annulus (Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., sec. 3.2-3.4; Johnson,
-*Helicopter Theory*, sec. 2.7): the blade-element thrust of a rigid, untilted blade at the local pitch
+Per annulus (Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., ch. 3; Johnson,
+*Helicopter Theory*, ch. 2): the blade-element thrust of a rigid, untilted blade at the local pitch
 theta(r) = theta0 + theta_tw r/R (theta0 at r = 0, Padfield) from :func:`section_loads` with
 ut = Omega r, up = (mu_z + lambda_i) Omega R (full angles, Mach from the section speed) equals the
 annulus momentum thrust
@@ -10,7 +10,7 @@ annulus momentum thrust
     dC_T/dr = 4 F r lambda_i (mu_z + lambda_i)         (r = r/R, mu_z = V_climb / (Omega R))
 
 with Prandtl's tip-loss factor F = (2/pi) acos(exp(-N_b (1 - r) / (2 r phi))), phi = atan(lambda/r)
-(optional, Leishman eq. 3.126). The blade is aerodynamic from the root cut-out to the tip. Power
+(optional; Leishman ch. 3). The blade is aerodynamic from the root cut-out to the tip. Power
 C_P = integral of N_b (-fy) r / (rho pi R (Omega R)^2) dr (profile and induced), torque C_Q = C_P.
 Coefficients use rho pi R^2 (Omega R)^2 (and (Omega R)^3 for power).
 
@@ -23,7 +23,8 @@ airfoil.
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import brentq
@@ -37,6 +38,7 @@ __all__ = [
     "blade_element_uniform",
     "uniform_inflow_rotor",
     "prandtl_tip_loss",
+    "bemt_collective_for_ct",
 ]
 
 SOUND_SPEED_ISA_SL = 340.294
@@ -58,7 +60,14 @@ class RotorGeometry(NamedTuple):
     @classmethod
     def from_config(cls, main_rotor):
         """From ``load_aircraft().main_rotor``."""
-        return cls(main_rotor.radius, main_rotor.omega, main_rotor.chord, main_rotor.blades, main_rotor.twist, main_rotor.root_cutout)
+        return cls(
+            main_rotor.radius,
+            main_rotor.omega,
+            main_rotor.chord,
+            main_rotor.blades,
+            main_rotor.twist,
+            main_rotor.root_cutout,
+        )
 
     @property
     def solidity(self) -> float:
@@ -89,7 +98,7 @@ class BemtResult(NamedTuple):
 
 
 def prandtl_tip_loss(n_blades, r, lam):
-    """Prandtl's tip-loss factor F at r = r/R for total inflow ratio ``lam`` (Leishman eq. 3.126)."""
+    """Prandtl's tip-loss factor F at r = r/R for total inflow ratio ``lam`` (Leishman ch. 3)."""
     phi = math.atan2(lam, r)
     if phi <= 0.0:
         return 1.0
@@ -111,7 +120,9 @@ def _stations(geom, n_stations):
 def _element(tab, geom, rho, sound_speed, r, theta, lam):
     """(dC_T/dr, dC_P/dr, alpha, mach) of all blades at r for total inflow ratio ``lam``."""
     vtip = geom.omega * geom.radius
-    fx, fy, fz, mx, alpha, mach = section_loads(tab, rho, sound_speed, geom.chord, vtip * r, vtip * lam, 0.0, theta, 0.0, 0.0, 0.0)
+    fx, fy, fz, mx, alpha, mach = section_loads(
+        tab, rho, sound_speed, geom.chord, vtip * r, vtip * lam, 0.0, theta, 0.0, 0.0, 0.0
+    )
     norm = rho * math.pi * geom.radius * vtip * vtip
     return geom.n_blades * fz / norm, geom.n_blades * (-fy) * r / norm, alpha, mach
 
@@ -141,15 +152,18 @@ def bemt_axial(
     for i, ri in enumerate(r):
         theta = th(ri)
 
-        def resid(li):
+        def resid(li, ri=ri, theta=theta):
             lam = mu_z + li
             dct = _element(tab, geom, rho, sound_speed, ri, theta, lam)[0]
             f = prandtl_tip_loss(geom.n_blades, ri, lam) if tip_loss else 1.0
             return dct - 4.0 * f * ri * li * abs(lam)
 
-        lo, hi = -0.05, 0.3
+        lo, hi = -0.3, 0.5
         if resid(lo) * resid(hi) > 0.0:
-            raise ValueError(f"bemt_axial: no momentum solution at r/R = {ri:.4f} (theta = {math.degrees(theta):.2f} deg, mu_z = {mu_z})")
+            raise ValueError(
+                f"bemt_axial: no momentum solution at r/R = {ri:.4f} "
+                f"(theta = {math.degrees(theta):.2f} deg, mu_z = {mu_z})"
+            )
         li = brentq(resid, lo, hi, xtol=1e-14, rtol=1e-13, maxiter=200)
         lam = mu_z + li
         dct, dcp, alpha, mach = _element(tab, geom, rho, sound_speed, ri, theta, lam)
@@ -175,7 +189,7 @@ def blade_element_uniform(
     th = _theta_fn(geom, theta0, theta_of_r)
     r, dr = _stations(geom, n_stations)
     ct = cp = 0.0
-    for ri, dri in zip(r, dr):
+    for ri, dri in zip(r, dr, strict=True):
         dct, dcp, _, _ = _element(tab, geom, rho, sound_speed, ri, th(ri), lam)
         ct += dct * dri
         cp += dcp * dri
@@ -201,6 +215,33 @@ def uniform_inflow_rotor(
         ct, _ = blade_element_uniform(tab, geom, theta0, mu_z + li, rho, sound_speed, n_stations, theta_of_r)
         return ct - 2.0 * li * abs(mu_z + li)
 
-    li = brentq(resid, -0.05, 0.3, xtol=1e-14, rtol=1e-13, maxiter=200)
+    li = brentq(resid, -0.3, 0.5, xtol=1e-14, rtol=1e-13, maxiter=200)
     ct, cp = blade_element_uniform(tab, geom, theta0, mu_z + li, rho, sound_speed, n_stations, theta_of_r)
     return ct, cp, mu_z + li
+
+
+def bemt_collective_for_ct(
+    tab,
+    geom: RotorGeometry,
+    ct_target: float,
+    mu_z: float = 0.0,
+    theta_bounds: tuple[float, float] = (0.0, 0.35),
+    **kwargs,
+) -> tuple[float, BemtResult]:
+    """Collective theta0 [rad] (r = 0 reference) that gives ``ct_target`` by BEMT, and the result there.
+
+    Keyword arguments go to :func:`bemt_axial`. Raises ``ValueError`` if the target is not reached
+    within ``theta_bounds``.
+    """
+
+    def f(th):
+        return bemt_axial(tab, geom, th, mu_z=mu_z, **kwargs).ct - ct_target
+
+    lo, hi = theta_bounds
+    if f(lo) * f(hi) > 0.0:
+        raise ValueError(
+            f"bemt_collective_for_ct: C_T = {ct_target} not reached for theta0 in "
+            f"[{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg"
+        )
+    th = brentq(f, lo, hi, xtol=1e-10)
+    return th, bemt_axial(tab, geom, th, mu_z=mu_z, **kwargs)
