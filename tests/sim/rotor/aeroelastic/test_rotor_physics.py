@@ -218,3 +218,30 @@ def test_shaft_yaw_rate_is_a_change_of_rotor_speed(rotor):
     np.testing.assert_allclose(mA[[2, 5]], mB[[2, 5]], rtol=2e-5)
     assert np.all(np.abs(mA[[0, 1]]) < 1e-6 * T) and np.all(np.abs(mA[[3, 4]]) < 1e-6 * T)
     np.testing.assert_allclose(tA, tB, rtol=1e-4)
+
+
+def test_gyroscopic_hub_moment_of_a_pitching_shaft():
+    """Aerodynamics off, steady shaft pitch rate q (roll rate p): the rotor's angular momentum
+    H = -I_z Omega z_shaft turns with the shaft, so the hub moment on the airframe is
+    L = +q I_z Omega (M = -p I_z Omega) once the disc follows the shaft (heavy structural damping
+    here so that the flap transient dies quickly)."""
+    import dataclasses
+
+    from sim.config.aircraft import load_aircraft
+
+    cfg = load_aircraft()
+    cfg = dataclasses.replace(cfg, blade=dataclasses.replace(cfg.blade, structural_damping_ratio=0.3))
+    rot = AeroelasticRotor(cfg)
+    P = rot.params
+    om = rot.model.omega
+    Iz = P.nb * float(np.sum(P.wq * P.mass * P.xs**2))
+    c = RotorControls(0.0, 0.0, 0.0, om)
+    n = rot.steps_per_rev
+    for rates, k, expect in (((0.0, 0.1, 0.0), 3, 0.1 * Iz * om), ((0.1, 0.0, 0.0), 4, -0.1 * Iz * om)):
+        rot.reset()
+        rot.y[-3] = 0.0
+        hub = HubMotion(np.zeros(3), np.array(rates), np.zeros(3), np.zeros(3), 1e-9, 340.0)
+        res = rot.march(hub, c, 20 * n)
+        mean = res.hub[10 * n:].mean(axis=0)
+        assert abs(mean[k] - expect) < 0.01 * abs(expect)
+        assert abs(mean[7 - k]) < 1e-3 * abs(expect)
