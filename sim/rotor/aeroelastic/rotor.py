@@ -117,6 +117,7 @@ class AeroelasticRotor:
         self.clock = np.zeros(2)
         self._loads = np.zeros(6)
         self._omega = self.model.omega
+        self._step_buffers = {}
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -344,7 +345,23 @@ class AeroelasticRotor:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"step: dt must be positive, got {dt!r} s")
         n_sub = max(1, int(math.ceil(controls.omega * dt / self.dpsi - 1e-9)))
-        self.run_rows(input_row(hub, controls)[None, :], n_sub, dt / n_sub, check=False)
+        buf = self._step_buffers.get(n_sub)
+        if buf is None:  # reused output buffers: no Python-side allocation per frame beyond the row
+            nb, ny = self.nb, self.n_states
+            buf = (np.empty(n_sub), np.empty(n_sub), np.empty((n_sub, 6)), np.empty((n_sub, 6)),
+                   np.empty((n_sub, nb, 6)), np.empty((n_sub, nb, 3)), np.empty((n_sub, 3)), np.empty((0, ny)),
+                   np.zeros(4, dtype=np.int64))
+            self._step_buffers[n_sub] = buf
+        row = input_row(hub, controls)[None, :]
+        k = dyn.advance(self.model.params, self.model.table, self.y, self.clock, row, n_sub, dt / n_sub, 0.0,
+                        self._hist, self._hist_info, *buf)
+        if buf[-1][0] != dyn.STATUS_OK:
+            res = RunResult(buf[0][:k].copy(), buf[1][:k].copy(), buf[2][:k].copy(), buf[3][:k].copy(),
+                            buf[4][:k].copy(), buf[5][:k].copy(), buf[6][:k].copy(), None,
+                            np.repeat(row, k, axis=0), dt / n_sub)
+            raise self._divergence(buf[-1], res)
+        self._loads[:] = buf[2][n_sub - 1]
+        self._omega = float(controls.omega)
         return self._loads.copy()
 
     @property

@@ -96,6 +96,11 @@ def test_diverging_run_names_time_blade_quantity_and_keeps_history():
     assert e.time == pytest.approx(e.result.t[-1])
     assert e.blade in (1, 2, 3, 4)
     assert np.all(np.isfinite(e.result.hub[: n - 1]))  # everything before the last step is kept
+    # the same through the contract's step(): the error carries the sub-steps of the failing call
+    rot.reset()
+    with pytest.raises(RotorDivergence, match=r"blade [1-4] (flap|lag|torsion) mode \d diverged"):
+        for _ in range(2000):
+            rot.step(hub, c, 0.05)
 
 
 def test_trim_failure_is_clear():
