@@ -154,8 +154,9 @@ def derivs(ap: AirframeParams, x, hub_loads, theta0_tail: float, wind_ned=None, 
     hl = np.asarray(hub_loads, dtype=float).reshape(6)
     out = np.empty(S.N_STATE)
     diag = np.empty(N_DIAG)
-    st = airframe_derivs(x, hl, float(theta0_tail), _vec3(wind_ned, "wind_ned"), _vec3(gust_body, "gust_body"),
-                         float(v_i), ap, out, diag, np.empty(12))
+    wind = _vec3(wind_ned, "wind_ned")
+    gust = _vec3(gust_body, "gust_body")
+    st = airframe_derivs(x, hl, float(theta0_tail), wind, gust, float(v_i), ap, out, diag, np.empty(12))
     if st != STATUS_OK:
         bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(out[i])]
         raise ValueError(f"derivs: non-finite derivative of {bad} (state {x}, hub loads {hl}, "

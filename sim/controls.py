@@ -57,7 +57,8 @@ class Controls(NamedTuple):
         return np.array([self.theta0, self.theta1s, self.theta1c, self.theta0_tail])
 
 
-def control_params(cfg, *, actuator_rate: float | None = None, tail_rate: float | None = None) -> ControlParams:
+def control_params(cfg, *, actuator_rate: float | None = None,
+                   tail_rate: float | None = None) -> ControlParams:
     """:class:`ControlParams` from an ``AircraftConfig`` (rates [rad/s] override the config when given)."""
     cr = cfg.main_rotor.control_range
     tr = cfg.tail_rotor
@@ -138,6 +139,6 @@ class Actuators:
         if st == STATUS_CLIPPED:
             inc = np.array([np.clip(inc[0], -1, 1), np.clip(inc[1], -1, 1), np.clip(inc[2], 0, 1),
                             np.clip(inc[3], -1, 1)])
+        p = self.pitch
         return Controls(float(inc[0]), float(inc[1]), float(inc[2]), float(inc[3]),
-                        float(self.pitch[0]), float(self.pitch[1]), float(self.pitch[2]), float(self.pitch[3]),
-                        str(source), float(t))
+                        float(p[0]), float(p[1]), float(p[2]), float(p[3]), str(source), float(t))

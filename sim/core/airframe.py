@@ -29,8 +29,9 @@ from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
 from sim.core.tail_rotor import TailRotorParams, tail_rotor_loads
 
-__all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "hub_motion_kernel", "DIAG_NAMES",
-           "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE"]
+__all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step",
+           "hub_motion_kernel", "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK",
+           "STATUS_NONFINITE"]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -179,8 +180,8 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
         tot[i] += part[i]
     # fin
     rf = ap.fin.r
-    alpha_fn = surface_loads(ua + q * rf[2] - r * rf[1], va + r * rf[0] - p * rf[2], wa + p * rf[1] - q * rf[0],
-                             rho, ap.fin, part)
+    alpha_fn = surface_loads(ua + q * rf[2] - r * rf[1], va + r * rf[0] - p * rf[2],
+                             wa + p * rf[1] - q * rf[0], rho, ap.fin, part)
     _copy6(part, diag, D_FIN)
     for i in range(6):
         tot[i] += part[i]

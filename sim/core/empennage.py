@@ -86,7 +86,8 @@ def surface_params(surf_cfg, kind: int, *, cd0: float = 0.01, c_n: float = 1.2, 
     if c_n > 2.0 * cl_max:
         raise ValueError("surface_params: flat-plate normal force c_n must be <= 2 cl_max")
     return SurfaceParams(int(kind), float(surf_cfg.area), float(surf_cfg.incidence), a, cl_max, cd0,
-                         float(c_n), a_st, d, np.array([surf_cfg.x, y, surf_cfg.z], dtype=float), float(k_wash))
+                         float(c_n), a_st, d, np.array([surf_cfg.x, y, surf_cfg.z], dtype=float),
+                         float(k_wash))
 
 
 @njit

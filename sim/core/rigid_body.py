@@ -62,7 +62,8 @@ def spatial_inertia(mass: float, inertia: np.ndarray, cg: np.ndarray) -> np.ndar
 
 
 def rigid_body_params(mass: float, ixx: float, iyy: float, izz: float, ixz: float,
-                      cg=(0.0, 0.0, 0.0), g: float = G0, ixy: float = 0.0, iyz: float = 0.0) -> RigidBodyParams:
+                      cg=(0.0, 0.0, 0.0), g: float = G0, ixy: float = 0.0,
+                      iyz: float = 0.0) -> RigidBodyParams:
     """Build :class:`RigidBodyParams` (SI) and check that the spatial inertia is positive definite."""
     inertia = np.array([[ixx, -ixy, -ixz], [-ixy, iyy, -iyz], [-ixz, -iyz, izz]], dtype=float)
     cg = np.asarray(cg, dtype=float).reshape(3)

@@ -63,4 +63,4 @@ def state_view(x: np.ndarray) -> dict[str, float]:
     x = np.asarray(x, dtype=float)
     if x.shape != (N_STATE,):
         raise ValueError(f"state_view: expected a state of shape ({N_STATE},), got {x.shape}")
-    return {n: float(v) for n, v in zip(STATE_NAMES, x)}
+    return {n: float(v) for n, v in zip(STATE_NAMES, x, strict=True)}

@@ -66,7 +66,8 @@ def tail_rotor_params(tr_cfg, *, spin: float = 1.0, dynamic: bool = True, y: flo
 
 
 def hover_inflow_closed_form(theta0: float, lift_slope: float, solidity: float) -> float:
-    """Hover inflow of an untwisted rotor from blade element + momentum: ``(a s/16)(sqrt(1 + 64 theta0/(3 a s)) - 1)``."""
+    """Hover inflow of an untwisted rotor from blade element + momentum theory:
+    ``(a s/16)(sqrt(1 + 64 theta0/(3 a s)) - 1)``."""
     k = lift_slope * solidity
     return k / 16.0 * (math.sqrt(1.0 + 64.0 * theta0 / (3.0 * k)) - 1.0)
 
@@ -80,7 +81,7 @@ def thrust_coefficient(theta0, lam, mu, mu_z, tp):
 
 @njit
 def steady_inflow(theta0, mu, mu_z, tp):
-    """Quasi-steady inflow: the root of ``C_T(lam) - 2 lam V_T(lam)`` by bisection on [-1, 1] (52 halvings)."""
+    """Quasi-steady inflow: the root of ``C_T(lam) - 2 lam V_T(lam)``, bisection on [-1, 1] (52 halvings)."""
     lo, hi = -1.0, 1.0
     for _ in range(52):
         mid = 0.5 * (lo + hi)
@@ -132,7 +133,7 @@ def tail_rotor_loads(theta0, lam, vx, vy, vz, rho, tp, out):
     area = math.pi * tp.radius * tp.radius
     thrust = rho * area * vt * vt * ct
     torque = rho * area * vt * vt * tp.radius * cq
-    rx, ry, rz = tp.r[0], tp.r[1], tp.r[2]
+    rx, rz = tp.r[0], tp.r[2]  # (r_y does not enter: the thrust is along y)
     out[0] = 0.0
     out[1] = thrust
     out[2] = 0.0

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from sim.airframe import airframe_params, blade_mass_properties, derivs, hub_motion, hub_motion_array
 from sim.config.aircraft import load_aircraft
-from sim.conventions import G0, body_to_shaft_dcm, euler_to_quat, quat_to_dcm
 from sim.controls import command_pitch, control_params
+from sim.conventions import G0, body_to_shaft_dcm, euler_to_quat, quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import DIAG_NAMES, N_DIAG, airframe_step, airframe_work
 from sim.core.tail_rotor import steady_inflow

@@ -45,14 +45,14 @@ def test_temperature_offset_keeps_pressure_and_lowers_density():
 def test_continuous_at_tropopause():
     lo = atmosphere(11000.0 - 1e-6, 0.0)
     hi = atmosphere(11000.0 + 1e-6, 0.0)
-    for a, b in zip(lo, hi):
+    for a, b in zip(lo, hi, strict=True):
         assert a == pytest.approx(b, rel=1e-8)
 
 
 @settings(max_examples=100, deadline=None)
 @given(st.floats(-1000.0, 20000.0), st.floats(-40.0, 40.0))
 def test_matches_numpy_twin(h, dT):
-    for a, b in zip(atmosphere(h, dT), T.isa(h, dT)):
+    for a, b in zip(atmosphere(h, dT), T.isa(h, dT), strict=True):
         assert a == pytest.approx(b, rel=1e-13)
 
 

@@ -104,7 +104,8 @@ def test_wake_factor_geometry():
     assert wake_factor(-2.0, 0.0, 1.48, 0.0, 0.0, 0.0, 10.0, R) > 0.99
     assert 0.5 < wake_factor(-4.48, 0.0, 1.48, 0.0, 0.0, 0.0, 10.0, R) < 0.9
     # sideways symmetric
-    assert wake_factor(0.0, 2.0, 1.48, 0.0, 0.0, 0.0, 10.0, R) == wake_factor(0.0, -2.0, 1.48, 0.0, 0.0, 0.0, 10.0, R)
+    left = wake_factor(0.0, -2.0, 1.48, 0.0, 0.0, 0.0, 10.0, R)
+    assert wake_factor(0.0, 2.0, 1.48, 0.0, 0.0, 0.0, 10.0, R) == left
     # fast forward flight: the wake passes below the tail
     assert wake_factor(-4.48, 0.0, 1.48, 60.0, 0.0, 0.0, 3.0, R) < 0.05
     # a point far outside the disc and upward flow through the disc: no wake

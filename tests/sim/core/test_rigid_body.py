@@ -109,7 +109,8 @@ def test_energy_and_momentum_in_gravity_with_cg_offset():
         t = (k + 1) * 1000 * h
         ke, pe, P, _ = _energy_momentum(xs, rb)
         assert abs((ke + pe) - (ke0 + pe0)) / ke0 < 1e-9
-        np.testing.assert_allclose(P, P0 + rb.mass * np.array([0, 0, G0]) * t, rtol=0, atol=1e-7 * abs(P0).max())
+        P_ref = P0 + rb.mass * np.array([0, 0, G0]) * t
+        np.testing.assert_allclose(P, P_ref, rtol=0, atol=1e-7 * abs(P0).max())
         assert abs(pe - pe0) > 1.0 or k == 0  # it does fall: energy is exchanged
 
 

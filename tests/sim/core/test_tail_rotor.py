@@ -41,7 +41,8 @@ def test_hover_thrust_matches_closed_form(theta_deg):
     # momentum theory: T = 2 rho A v_i^2, ideal power T v_i, plus profile power rho A Vt^3 s d0/8
     vi = lam * VT
     assert thrust == pytest.approx(2 * RHO * AREA * vi * vi, rel=1e-12)
-    assert power == pytest.approx(thrust * vi + RHO * AREA * VT**3 * TP.solidity * TP.profile_drag / 8, rel=1e-12)
+    profile = RHO * AREA * VT**3 * TP.solidity * TP.profile_drag / 8
+    assert power == pytest.approx(thrust * vi + profile, rel=1e-12)
     assert torque * TP.omega == pytest.approx(power, rel=1e-12)
 
 
@@ -94,7 +95,8 @@ def test_directions_thrust_to_starboard_yaws_nose_left():
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(-0.15, 0.35), st.floats(-0.1, 0.2), st.floats(-60, 60), st.floats(-20, 20), st.floats(-30, 30))
+@given(st.floats(-0.15, 0.35), st.floats(-0.1, 0.2), st.floats(-60, 60), st.floats(-20, 20),
+       st.floats(-30, 30))
 def test_matches_numpy_twin(th, lam, u, v, w):
     out = np.empty(6)
     lam_dot, thrust, torque, _, _ = tail_rotor_loads(th, lam, u, v, w, 1.1, TP, out)
