@@ -31,7 +31,7 @@ from sim.core.tail_rotor import TailRotorParams, tail_rotor_loads
 
 __all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step",
            "hub_motion_kernel", "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK",
-           "STATUS_NONFINITE"]
+           "STATUS_NONFINITE", "momentum_induced_velocity"]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -313,3 +313,29 @@ def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     _, _, rho, a_snd = atmosphere(ap.altitude0 - x[S.I_ZD], ap.dT)
     out[12] = rho
     out[13] = a_snd
+
+
+@njit
+def momentum_induced_velocity(thrust, u_s, v_s, w_s, rho, radius):
+    """Mean induced velocity [m/s] of a rotor from Glauert's momentum theory (Padfield Eq. 3.61 type):
+    ``v_i = T / (2 rho A sqrt(u^2 + v^2 + (v_i - w)^2))`` for thrust ``T`` [N] (up along the shaft) and hub
+    velocity relative to the air ``(u_s, v_s, w_s)`` in shaft axes [m/s] (w_s > 0: descending).
+
+    Solved by bisection on [0, 4 v_h] (v_h the hover value; 60 halvings); returns 0 for T <= 0. For the
+    optional downwash on the empennage when the rotor model does not report its inflow. In the vortex-ring
+    region (several roots) it returns one of them.
+    """
+    if thrust <= 0.0:
+        return 0.0
+    area = math.pi * radius * radius
+    vh = math.sqrt(thrust / (2.0 * rho * area))
+    vip2 = u_s * u_s + v_s * v_s
+    lo, hi = 0.0, 4.0 * vh + abs(w_s)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        f = 2.0 * rho * area * mid * math.sqrt(vip2 + (mid - w_s) ** 2) - thrust
+        if f < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -33,13 +33,25 @@ import numpy as np
 
 from rotor_db.jit import njit
 
-__all__ = ["DrydenParams", "dryden_params", "milf8785c_low_altitude", "dryden_noise", "dryden_step",
-           "N_DRYDEN_STATE"]
+__all__ = ["steady_wind_ned", "DrydenParams", "dryden_params", "milf8785c_low_altitude", "dryden_noise",
+           "dryden_step", "N_DRYDEN_STATE"]
 
 N_DRYDEN_STATE = 5
 """Dryden filter states: u (1), v (2), w (2)."""
 
 _FT = 0.3048
+
+
+def steady_wind_ned(speed: float, from_direction: float, vertical: float = 0.0) -> np.ndarray:
+    """Velocity of the air in NED [m/s] for a wind of ``speed`` [m/s] blowing FROM ``from_direction`` [rad,
+    clockwise from north, meteorological convention] plus a vertical air velocity ``vertical`` [m/s, up
+    positive]."""
+    speed, from_direction, vertical = float(speed), float(from_direction), float(vertical)
+    finite = math.isfinite(speed) and math.isfinite(from_direction) and math.isfinite(vertical)
+    if not (finite and speed >= 0.0):
+        raise ValueError(f"steady_wind_ned: need a finite speed >= 0 and finite angles, got {speed}, "
+                         f"{from_direction}, {vertical}")
+    return np.array([-speed * math.cos(from_direction), -speed * math.sin(from_direction), -vertical])
 
 
 class DrydenParams(NamedTuple):

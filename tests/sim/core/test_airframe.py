@@ -206,3 +206,21 @@ def test_hover_tail_rotor_balances_main_rotor_torque_near_trim_pitch():
         lo, hi = (mid, hi) if n > 0 else (lo, mid)
     assert 6.0 < math.degrees(mid) < 14.0
     assert steady_inflow(mid, 0.0, 0.0, ap.tr) > 0
+
+
+def test_momentum_induced_velocity_hover_climb_and_forward_flight():
+    from sim.core.airframe import momentum_induced_velocity
+
+    T_, rho, R = 2200 * G0, 1.225, 4.91
+    A = math.pi * R * R
+    vh = math.sqrt(T_ / (2 * rho * A))
+    assert momentum_induced_velocity(T_, 0.0, 0.0, 0.0, rho, R) == pytest.approx(vh, rel=1e-12)
+    # axial climb at Vc (w_s = -Vc): v_i = -Vc/2 + sqrt(Vc^2/4 + vh^2)
+    Vc = 5.0
+    assert momentum_induced_velocity(T_, 0.0, 0.0, -Vc, rho, R) == pytest.approx(
+        -Vc / 2 + math.sqrt(Vc * Vc / 4 + vh * vh), rel=1e-12)
+    # fast forward flight: v_i -> T / (2 rho A V)
+    V = 70.0
+    vi = momentum_induced_velocity(T_, V, 0.0, 0.0, rho, R)
+    assert vi == pytest.approx(T_ / (2 * rho * A * math.hypot(V, vi)), rel=1e-12)
+    assert momentum_induced_velocity(-5.0, 0.0, 0.0, 0.0, rho, R) == 0.0

@@ -94,3 +94,13 @@ def test_milf8785c_low_altitude_values():
         milf8785c_low_altitude(400.0, 10.0)
     with pytest.raises(ValueError, match="scale lengths"):
         dryden_params(1, 1, 1, 0, 1, 1)
+
+
+def test_steady_wind_from_the_north_blows_south():
+    from sim.core.wind import steady_wind_ned
+
+    np.testing.assert_allclose(steady_wind_ned(10.0, 0.0), [-10.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(steady_wind_ned(10.0, math.pi / 2, vertical=2.0), [0.0, -10.0, -2.0],
+                               atol=1e-12)
+    with pytest.raises(ValueError, match="steady_wind_ned"):
+        steady_wind_ned(-1.0, 0.0)
