@@ -27,11 +27,11 @@ from sim.core.fuselage import FuselageParams, fuselage_loads
 from sim.core.integrator import rk4_combine, rk4_stage_state
 from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
-from sim.core.tail_rotor import TailRotorParams, tail_rotor_loads
+from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 
 __all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step",
            "hub_motion_kernel", "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK",
-           "STATUS_NONFINITE", "momentum_induced_velocity"]
+           "STATUS_NONFINITE", "momentum_induced_velocity", "specific_force_at", "tail_rotor_steady_inflow"]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -268,6 +268,44 @@ def airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk
 
 
 @njit
+def specific_force_at(x, xdot, rx, ry, rz, g):
+    """Specific force (accelerometer reading: inertial acceleration minus gravity) at the body point
+    ``(rx, ry, rz)`` from the reference point, body axes [m/s^2], from the state and its derivative:
+    ``a = v' + w x v + w' x r + w x (w x r) - g_body``."""
+    nq = math.sqrt(x[S.I_Q0] ** 2 + x[S.I_Q1] ** 2 + x[S.I_Q2] ** 2 + x[S.I_Q3] ** 2)
+    q0, q1, q2, q3 = x[S.I_Q0] / nq, x[S.I_Q1] / nq, x[S.I_Q2] / nq, x[S.I_Q3] / nq
+    u, v, w = x[S.I_U], x[S.I_V], x[S.I_W]
+    p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
+    dp, dq, dr = xdot[S.I_P], xdot[S.I_Q], xdot[S.I_R]
+    ax = xdot[S.I_U] + q * w - r * v
+    ay = xdot[S.I_V] + r * u - p * w
+    az = xdot[S.I_W] + p * v - q * u
+    wrx = q * rz - r * ry
+    wry = r * rx - p * rz
+    wrz = p * ry - q * rx
+    ax += dq * rz - dr * ry + q * wrz - r * wry
+    ay += dr * rx - dp * rz + r * wrx - p * wrz
+    az += dp * ry - dq * rx + p * wry - q * wrx
+    gx, gy, gz = ned_to_body(q0, q1, q2, q3, 0.0, 0.0, g)
+    return ax - gx, ay - gy, az - gz
+
+
+@njit
+def tail_rotor_steady_inflow(x, theta0_tail, wind_ned, gust_body, ap):
+    """Quasi-steady tail-rotor inflow at the state ``x`` (to initialise the inflow state, e.g. at trim)."""
+    nq = math.sqrt(x[S.I_Q0] ** 2 + x[S.I_Q1] ** 2 + x[S.I_Q2] ** 2 + x[S.I_Q3] ** 2)
+    q0, q1, q2, q3 = x[S.I_Q0] / nq, x[S.I_Q1] / nq, x[S.I_Q2] / nq, x[S.I_Q3] / nq
+    p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
+    wx, wy, wz = ned_to_body(q0, q1, q2, q3, wind_ned[0], wind_ned[1], wind_ned[2])
+    rr = ap.tr.r
+    vx = x[S.I_U] - wx - gust_body[0] + q * rr[2] - r * rr[1]
+    vy = x[S.I_V] - wy - gust_body[1] + r * rr[0] - p * rr[2]
+    vz = x[S.I_W] - wz - gust_body[2] + p * rr[1] - q * rr[0]
+    vt = ap.tr.omega * ap.tr.radius
+    return steady_inflow(theta0_tail, math.sqrt(vx * vx + vz * vz) / vt, vy / vt, ap.tr)
+
+
+@njit
 def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     """Hub motion for the rotor contract from the state and its derivative.
 
@@ -290,20 +328,7 @@ def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     hx = u - wx - gust_body[0] + q * rz - r * ry
     hy = v - wy - gust_body[1] + r * rx - p * rz
     hz = w - wz - gust_body[2] + p * ry - q * rx
-    # inertial acceleration of the hub, body axes
-    ax = xdot[S.I_U] + q * w - r * v
-    ay = xdot[S.I_V] + r * u - p * w
-    az = xdot[S.I_W] + p * v - q * u
-    wrx = q * rz - r * ry
-    wry = r * rx - p * rz
-    wrz = p * ry - q * rx
-    ax += dq * rz - dr * ry + q * wrz - r * wry
-    ay += dr * rx - dp * rz + r * wrx - p * wrz
-    az += dp * ry - dq * rx + p * wry - q * wrx
-    gx, gy, gz = ned_to_body(q0, q1, q2, q3, 0.0, 0.0, ap.rb.g)
-    ax -= gx
-    ay -= gy
-    az -= gz
+    ax, ay, az = specific_force_at(x, xdot, rx, ry, rz, ap.rb.g)
     Sm = ap.body_to_shaft
     vecs = ((hx, hy, hz), (p, q, r), (ax, ay, az), (dp, dq, dr))
     for k in range(4):

@@ -70,12 +70,13 @@ class SurfaceParams(NamedTuple):
     """Main-rotor downwash factor (tailplane only; 0 = off)."""
 
 
-def surface_params(surf_cfg, kind: int, *, cd0: float = 0.01, c_n: float = 1.2, stall_width_deg: float = 5.0,
+def surface_params(surf_cfg, kind: int, *, c_n: float = 1.2, stall_width_deg: float = 5.0,
                    k_wash: float = 0.0, y: float = 0.0) -> SurfaceParams:
-    """Build :class:`SurfaceParams` from a ``[tailplane]`` or ``[fin]`` config section."""
+    """Build :class:`SurfaceParams` from a ``[tailplane]`` or ``[fin]`` config section (its
+    ``profile_drag`` is the zero-lift drag coefficient cd0)."""
     if kind not in (TAILPLANE, FIN):
         raise ValueError(f"surface_params: kind must be TAILPLANE (0) or FIN (1), got {kind}")
-    cd0 = float(getattr(surf_cfg, "profile_drag", cd0))
+    cd0 = float(surf_cfg.profile_drag)
     a = float(surf_cfg.lift_slope)
     cl_max = float(surf_cfg.cl_max)
     a_st = min(cl_max / a, math.radians(60.0))

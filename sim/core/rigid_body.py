@@ -15,11 +15,12 @@ i.e. ``M6 [v'; w'] = [F - m w x v - m w x (w x c);  M_O - w x (I_O w) - m c x (w
 constant spatial inertia ``M6 = [[m 1, -m [c x]], [m [c x], I_O]]``, inverted once in
 :func:`rigid_body_params`. For ``c = 0`` these are the usual Euler equations with the product of inertia
 Ixz (Padfield, *Helicopter Flight Dynamics*, 2nd ed., Eqs. 3.1-3.2 and 3.43-3.49). Gravity ``m g`` acts at
-the CG (NED down). Kinematics: ``p_ned' = R(q) v``, ``q' = 1/2 q (x) (0, w)``.
+the CG (NED down). Kinematics: ``p_ned' = R(q/|q|) v``, ``q' = 1/2 q (x) (0, w)``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -92,12 +93,16 @@ def rigid_body_derivs(x, force, moment, rb, out):
     """
     u, v, w = x[S.I_U], x[S.I_V], x[S.I_W]
     q0, q1, q2, q3 = x[S.I_Q0], x[S.I_Q1], x[S.I_Q2], x[S.I_Q3]
+    # rotations with the unit quaternion: RK4 stage states are off the unit sphere by O(h^2); the
+    # quaternion rate below uses the raw quaternion (its exact flow keeps the norm)
+    nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    n0, n1, n2, n3 = q0 / nq, q1 / nq, q2 / nq, q3 / nq
     p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
     m = rb.mass
     cx, cy, cz = rb.cg[0], rb.cg[1], rb.cg[2]
     I = rb.inertia
     # gravity in body axes, acting at the CG
-    gx, gy, gz = ned_to_body(q0, q1, q2, q3, 0.0, 0.0, rb.g)
+    gx, gy, gz = ned_to_body(n0, n1, n2, n3, 0.0, 0.0, rb.g)
     fx = force[0] + m * gx
     fy = force[1] + m * gy
     fz = force[2] + m * gz
@@ -133,7 +138,7 @@ def rigid_body_derivs(x, force, moment, rb, out):
             out[S.I_U + i] = acc
         else:
             out[S.I_P + i - 3] = acc
-    n, e, d = body_to_ned(q0, q1, q2, q3, u, v, w)
+    n, e, d = body_to_ned(n0, n1, n2, n3, u, v, w)
     out[S.I_XN] = n
     out[S.I_YE] = e
     out[S.I_ZD] = d

@@ -224,3 +224,16 @@ def test_momentum_induced_velocity_hover_climb_and_forward_flight():
     vi = momentum_induced_velocity(T_, V, 0.0, 0.0, rho, R)
     assert vi == pytest.approx(T_ / (2 * rho * A * math.hypot(V, vi)), rel=1e-12)
     assert momentum_induced_velocity(-5.0, 0.0, 0.0, 0.0, rho, R) == 0.0
+
+
+def test_specific_force_at_cg_and_tail_rotor_steady_inflow():
+    from sim.core.airframe import specific_force_at, tail_rotor_steady_inflow
+
+    x = S.new_state(vel_body=(30.0, 0.0, 0.0), quat=euler_to_quat(0.0, 0.1, 0.0), rates=(0.0, 0.0, 0.2))
+    xdot = np.zeros(S.N_STATE)
+    # steady turn about body z at 30 m/s: centripetal w x v = (0, r u, 0); accelerometer adds -g_body
+    a = np.array(specific_force_at(x, xdot, 0.0, 0.0, 0.0, G0))
+    g_b = quat_to_dcm(x[S.QUAT]).T @ [0.0, 0.0, G0]
+    np.testing.assert_allclose(a, np.array([0.0, 0.2 * 30.0, 0.0]) - g_b, atol=1e-12)
+    lam = tail_rotor_steady_inflow(S.new_state(), math.radians(10.0), np.zeros(3), np.zeros(3), AP)
+    assert lam == pytest.approx(steady_inflow(math.radians(10.0), 0.0, 0.0, AP.tr), abs=1e-15)

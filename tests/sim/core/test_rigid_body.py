@@ -136,7 +136,7 @@ f = st.floats(-1.0, 1.0, allow_nan=False)
 def test_derivs_match_numpy_twin(vals, cg):
     v = np.array(vals)
     q = v[3:7] + np.array([1.5, 0, 0, 0])
-    q /= np.linalg.norm(q)
+    q *= (1.0 + 1e-3 * v[0]) / np.linalg.norm(q)  # slightly off the unit sphere, like an RK4 stage state
     x = np.zeros(S.N_STATE)
     x[S.POS] = v[0:3] * 100
     x[S.QUAT] = q
