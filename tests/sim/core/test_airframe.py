@@ -150,11 +150,18 @@ def test_hub_motion_acceleration_equals_second_derivative_of_hub_position():
     np.testing.assert_allclose(Sm.T @ m[3:6], motions[1][1][3:6] @ Sm, atol=1e-12)
 
 
-def test_hub_motion_named_tuple_if_contract_available():
-    pytest.importorskip("sim.rotor.contract")
-    x = S.new_state(vel_body=(20.0, 0, 0))
+def test_hub_motion_named_tuple_agrees_with_contract_steady_flight():
+    contract = pytest.importorskip("sim.rotor.contract")
+    # steady level flight at 20 m/s with the fuselage pitched 2 deg nose up: shaft angle 2 - 3 deg
+    pitch = math.radians(2.0)
+    R = quat_to_dcm(euler_to_quat(0.0, pitch, 0.0))
+    x = S.new_state(vel_body=R.T @ [20.0, 0.0, 0.0], quat=euler_to_quat(0.0, pitch, 0.0))
     hm = hub_motion(AP, x, np.zeros(S.N_STATE))
-    assert hm.rho == pytest.approx(1.225, abs=1e-4) and hm.vel.shape == (3,)
+    ref = contract.steady_hub_motion(20.0, pitch - CFG.vehicle.shaft_tilt_forward)
+    assert isinstance(hm, contract.HubMotion)
+    for name in ("vel", "omega_b", "acc", "alpha"):
+        np.testing.assert_allclose(getattr(hm, name), getattr(ref, name), atol=1e-12)
+    assert hm.rho == pytest.approx(ref.rho, abs=1e-6) and hm.a == pytest.approx(ref.a, abs=1e-3)
 
 
 def test_step_conserves_quaternion_and_matches_twin_rk4():
@@ -237,3 +244,26 @@ def test_specific_force_at_cg_and_tail_rotor_steady_inflow():
     np.testing.assert_allclose(a, np.array([0.0, 0.2 * 30.0, 0.0]) - g_b, atol=1e-12)
     lam = tail_rotor_steady_inflow(S.new_state(), math.radians(10.0), np.zeros(3), np.zeros(3), AP)
     assert lam == pytest.approx(steady_inflow(math.radians(10.0), 0.0, 0.0, AP.tr), abs=1e-15)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.tuples(*(f1,) * 23))
+def test_hub_motion_matches_numpy_twin(v):
+    v = np.array(v)
+    x = S.new_state(pos_ned=(0.0, 0.0, -2000.0 * (v[0] + 1.0)), vel_body=v[1:4] * 60,
+                    quat=v[4:8] + [2.0, 0, 0, 0], rates=v[8:11])
+    xdot = np.concatenate([v[11:14] * 5, v[14:17] * 5, v[17:21] * 0.1, v[[21, 22, 11]] * 2, [0.0]])
+    wind, gust = v[[1, 5, 9]] * 10, v[[2, 6, 10]] * 3
+    h = hub_motion_array(AP, x, xdot, wind, gust)
+    R = quat_to_dcm(x[S.QUAT])
+    Sm = AP.body_to_shaft
+    vb, w, r = x[S.VEL], x[S.RATES], AP.r_hub
+    v_air = Sm @ (vb - R.T @ wind - gust + np.cross(w, r))
+    a = xdot[S.VEL] + np.cross(w, vb) + np.cross(xdot[S.RATES], r) + np.cross(w, np.cross(w, r))
+    f = Sm @ (a - R.T @ [0.0, 0.0, G0])
+    np.testing.assert_allclose(h[0:3], v_air, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(h[3:6], Sm @ w, atol=1e-14)
+    np.testing.assert_allclose(h[6:9], f, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(h[9:12], Sm @ xdot[S.RATES], atol=1e-13)
+    T_, _, rho, a_snd = T.isa(-x[S.I_ZD])
+    assert h[12] == pytest.approx(rho, rel=1e-12) and h[13] == pytest.approx(a_snd, rel=1e-12)
