@@ -267,3 +267,27 @@ def test_hub_motion_matches_numpy_twin(v):
     np.testing.assert_allclose(h[9:12], Sm @ xdot[S.RATES], atol=1e-13)
     T_, _, rho, a_snd = T.isa(-x[S.I_ZD])
     assert h[12] == pytest.approx(rho, rel=1e-12) and h[13] == pytest.approx(a_snd, rel=1e-12)
+
+
+def test_airframe_damping_and_static_stability_signs_in_forward_flight():
+    """Finite-difference stability derivatives of the airframe alone (hub loads held) at 40 m/s: the
+    empennage and tail rotor give pitch and yaw damping, weathercock stability and side-force damping."""
+    ap = airframe_params(CFG, tr_dynamic=False)
+    x0 = S.new_state(vel_body=(40.0, 0.0, 0.0))
+    hub = HOVER_HUB
+
+    def loads(i, dv):
+        x = x0.copy()
+        x[i] += dv
+        d = derivs(ap, x, hub, math.radians(5.0))[1]
+        return np.array([sum(d[o + k] for o in (0, 6, 12, 18)) for k in range(6)])  # fus+tp+fin+tr
+
+    def deriv(i, k, h=0.01):
+        return (loads(i, h)[k] - loads(i, -h)[k]) / (2 * h)
+
+    assert deriv(S.I_Q, 4) < 0.0  # M_q: pitch damping (tailplane)
+    assert deriv(S.I_R, 5) < 0.0  # N_r: yaw damping (fin and tail rotor)
+    assert deriv(S.I_V, 5) > 0.0  # N_v: weathercock stability (fin and tail rotor beat the fuselage)
+    assert deriv(S.I_V, 1) < 0.0  # Y_v: side-force damping
+    assert deriv(S.I_W, 2) < 0.0  # Z_w: heave damping (tailplane + fuselage)
+    assert deriv(S.I_U, 0) < 0.0  # X_u: drag damping
