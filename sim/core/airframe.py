@@ -29,9 +29,11 @@ from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
 from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 
-__all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step",
-           "hub_motion_kernel", "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK",
-           "STATUS_NONFINITE", "momentum_induced_velocity", "specific_force_at", "tail_rotor_steady_inflow"]
+__all__ = [
+    "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "airframe_advance",
+    "hub_motion_kernel", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
+    "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE",
+]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -265,6 +267,18 @@ def airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk
     rk4_combine(x, work, h, x)
     quat_normalise(x, S.I_Q0)
     return st
+
+
+@njit
+def airframe_advance(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, n, wk, diag, xdot):
+    """``n`` RK4 substeps of length ``h`` [s] in one call (inputs held); ``diag``/``xdot`` are those at the
+    start of the LAST substep. Stops early and returns the status at the first non-finite derivative.
+    Bit-identical to ``n`` calls of :func:`airframe_step`."""
+    for _ in range(n):
+        st = airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot)
+        if st != STATUS_OK:
+            return st
+    return STATUS_OK
 
 
 @njit

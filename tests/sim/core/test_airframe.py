@@ -291,3 +291,20 @@ def test_airframe_damping_and_static_stability_signs_in_forward_flight():
     assert deriv(S.I_V, 1) < 0.0  # Y_v: side-force damping
     assert deriv(S.I_W, 2) < 0.0  # Z_w: heave damping (tailplane + fuselage)
     assert deriv(S.I_U, 0) < 0.0  # X_u: drag damping
+
+
+def test_advance_equals_repeated_steps_bitwise_and_stops_on_nan():
+    from sim.core.airframe import airframe_advance
+
+    x1 = S.new_state(vel_body=(30.0, 1.0, 0.5), rates=(0.05, 0.02, -0.03), lam_tr=0.05)
+    x2 = x1.copy()
+    hub = np.array([400.0, 50.0, -21000.0, 300.0, -500.0, 10000.0])
+    z3 = np.zeros(3)
+    wk, diag, xdot = airframe_work(), np.empty(N_DIAG), np.empty(S.N_STATE)
+    for _ in range(7):
+        airframe_step(x1, hub, 0.15, z3, z3, 0.0, AP, 0.005, wk, diag, xdot)
+    assert airframe_advance(x2, hub, 0.15, z3, z3, 0.0, AP, 0.005, 7, wk, diag, xdot) == 0
+    assert np.array_equal(x1, x2)
+    bad = hub.copy()
+    bad[0] = np.inf
+    assert airframe_advance(x2, bad, 0.15, z3, z3, 0.0, AP, 0.005, 3, wk, diag, xdot) == 1
