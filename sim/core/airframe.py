@@ -27,10 +27,13 @@ from sim.core.fuselage import FuselageParams, fuselage_loads
 from sim.core.integrator import rk4_combine, rk4_stage_state
 from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
-from sim.core.tail_rotor import TailRotorParams, tail_rotor_loads
+from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 
-__all__ = ["AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "hub_motion_kernel", "DIAG_NAMES",
-           "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE"]
+__all__ = [
+    "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "airframe_advance",
+    "hub_motion_kernel", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
+    "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE",
+]
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1
@@ -179,8 +182,8 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
         tot[i] += part[i]
     # fin
     rf = ap.fin.r
-    alpha_fn = surface_loads(ua + q * rf[2] - r * rf[1], va + r * rf[0] - p * rf[2], wa + p * rf[1] - q * rf[0],
-                             rho, ap.fin, part)
+    alpha_fn = surface_loads(ua + q * rf[2] - r * rf[1], va + r * rf[0] - p * rf[2],
+                             wa + p * rf[1] - q * rf[0], rho, ap.fin, part)
     _copy6(part, diag, D_FIN)
     for i in range(6):
         tot[i] += part[i]
@@ -267,6 +270,56 @@ def airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk
 
 
 @njit
+def airframe_advance(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, n, wk, diag, xdot):
+    """``n`` RK4 substeps of length ``h`` [s] in one call (inputs held); ``diag``/``xdot`` are those at the
+    start of the LAST substep. Stops early and returns the status at the first non-finite derivative.
+    Bit-identical to ``n`` calls of :func:`airframe_step`."""
+    for _ in range(n):
+        st = airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot)
+        if st != STATUS_OK:
+            return st
+    return STATUS_OK
+
+
+@njit
+def specific_force_at(x, xdot, rx, ry, rz, g):
+    """Specific force (accelerometer reading: inertial acceleration minus gravity) at the body point
+    ``(rx, ry, rz)`` from the reference point, body axes [m/s^2], from the state and its derivative:
+    ``a = v' + w x v + w' x r + w x (w x r) - g_body``."""
+    nq = math.sqrt(x[S.I_Q0] ** 2 + x[S.I_Q1] ** 2 + x[S.I_Q2] ** 2 + x[S.I_Q3] ** 2)
+    q0, q1, q2, q3 = x[S.I_Q0] / nq, x[S.I_Q1] / nq, x[S.I_Q2] / nq, x[S.I_Q3] / nq
+    u, v, w = x[S.I_U], x[S.I_V], x[S.I_W]
+    p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
+    dp, dq, dr = xdot[S.I_P], xdot[S.I_Q], xdot[S.I_R]
+    ax = xdot[S.I_U] + q * w - r * v
+    ay = xdot[S.I_V] + r * u - p * w
+    az = xdot[S.I_W] + p * v - q * u
+    wrx = q * rz - r * ry
+    wry = r * rx - p * rz
+    wrz = p * ry - q * rx
+    ax += dq * rz - dr * ry + q * wrz - r * wry
+    ay += dr * rx - dp * rz + r * wrx - p * wrz
+    az += dp * ry - dq * rx + p * wry - q * wrx
+    gx, gy, gz = ned_to_body(q0, q1, q2, q3, 0.0, 0.0, g)
+    return ax - gx, ay - gy, az - gz
+
+
+@njit
+def tail_rotor_steady_inflow(x, theta0_tail, wind_ned, gust_body, ap):
+    """Quasi-steady tail-rotor inflow at the state ``x`` (to initialise the inflow state, e.g. at trim)."""
+    nq = math.sqrt(x[S.I_Q0] ** 2 + x[S.I_Q1] ** 2 + x[S.I_Q2] ** 2 + x[S.I_Q3] ** 2)
+    q0, q1, q2, q3 = x[S.I_Q0] / nq, x[S.I_Q1] / nq, x[S.I_Q2] / nq, x[S.I_Q3] / nq
+    p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
+    wx, wy, wz = ned_to_body(q0, q1, q2, q3, wind_ned[0], wind_ned[1], wind_ned[2])
+    rr = ap.tr.r
+    vx = x[S.I_U] - wx - gust_body[0] + q * rr[2] - r * rr[1]
+    vy = x[S.I_V] - wy - gust_body[1] + r * rr[0] - p * rr[2]
+    vz = x[S.I_W] - wz - gust_body[2] + p * rr[1] - q * rr[0]
+    vt = ap.tr.omega * ap.tr.radius
+    return steady_inflow(theta0_tail, math.sqrt(vx * vx + vz * vz) / vt, vy / vt, ap.tr)
+
+
+@njit
 def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     """Hub motion for the rotor contract from the state and its derivative.
 
@@ -289,20 +342,7 @@ def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     hx = u - wx - gust_body[0] + q * rz - r * ry
     hy = v - wy - gust_body[1] + r * rx - p * rz
     hz = w - wz - gust_body[2] + p * ry - q * rx
-    # inertial acceleration of the hub, body axes
-    ax = xdot[S.I_U] + q * w - r * v
-    ay = xdot[S.I_V] + r * u - p * w
-    az = xdot[S.I_W] + p * v - q * u
-    wrx = q * rz - r * ry
-    wry = r * rx - p * rz
-    wrz = p * ry - q * rx
-    ax += dq * rz - dr * ry + q * wrz - r * wry
-    ay += dr * rx - dp * rz + r * wrx - p * wrz
-    az += dp * ry - dq * rx + p * wry - q * wrx
-    gx, gy, gz = ned_to_body(q0, q1, q2, q3, 0.0, 0.0, ap.rb.g)
-    ax -= gx
-    ay -= gy
-    az -= gz
+    ax, ay, az = specific_force_at(x, xdot, rx, ry, rz, ap.rb.g)
     Sm = ap.body_to_shaft
     vecs = ((hx, hy, hz), (p, q, r), (ax, ay, az), (dp, dq, dr))
     for k in range(4):
@@ -312,3 +352,29 @@ def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     _, _, rho, a_snd = atmosphere(ap.altitude0 - x[S.I_ZD], ap.dT)
     out[12] = rho
     out[13] = a_snd
+
+
+@njit
+def momentum_induced_velocity(thrust, u_s, v_s, w_s, rho, radius):
+    """Mean induced velocity [m/s] of a rotor from Glauert's momentum theory (Padfield Eq. 3.61 type):
+    ``v_i = T / (2 rho A sqrt(u^2 + v^2 + (v_i - w)^2))`` for thrust ``T`` [N] (up along the shaft) and hub
+    velocity relative to the air ``(u_s, v_s, w_s)`` in shaft axes [m/s] (w_s > 0: descending).
+
+    Solved by bisection on [0, 4 v_h] (v_h the hover value; 60 halvings); returns 0 for T <= 0. For the
+    optional downwash on the empennage when the rotor model does not report its inflow. In the vortex-ring
+    region (several roots) it returns one of them.
+    """
+    if thrust <= 0.0:
+        return 0.0
+    area = math.pi * radius * radius
+    vh = math.sqrt(thrust / (2.0 * rho * area))
+    vip2 = u_s * u_s + v_s * v_s
+    lo, hi = 0.0, 4.0 * vh + abs(w_s)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        f = 2.0 * rho * area * mid * math.sqrt(vip2 + (mid - w_s) ** 2) - thrust
+        if f < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

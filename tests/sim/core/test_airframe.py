@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from sim.airframe import airframe_params, blade_mass_properties, derivs, hub_motion, hub_motion_array
 from sim.config.aircraft import load_aircraft
-from sim.conventions import G0, body_to_shaft_dcm, euler_to_quat, quat_to_dcm
 from sim.controls import command_pitch, control_params
+from sim.conventions import G0, body_to_shaft_dcm, euler_to_quat, quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import DIAG_NAMES, N_DIAG, airframe_step, airframe_work
 from sim.core.tail_rotor import steady_inflow
@@ -150,11 +150,18 @@ def test_hub_motion_acceleration_equals_second_derivative_of_hub_position():
     np.testing.assert_allclose(Sm.T @ m[3:6], motions[1][1][3:6] @ Sm, atol=1e-12)
 
 
-def test_hub_motion_named_tuple_if_contract_available():
-    pytest.importorskip("sim.rotor.contract")
-    x = S.new_state(vel_body=(20.0, 0, 0))
+def test_hub_motion_named_tuple_agrees_with_contract_steady_flight():
+    contract = pytest.importorskip("sim.rotor.contract")
+    # steady level flight at 20 m/s with the fuselage pitched 2 deg nose up: shaft angle 2 - 3 deg
+    pitch = math.radians(2.0)
+    R = quat_to_dcm(euler_to_quat(0.0, pitch, 0.0))
+    x = S.new_state(vel_body=R.T @ [20.0, 0.0, 0.0], quat=euler_to_quat(0.0, pitch, 0.0))
     hm = hub_motion(AP, x, np.zeros(S.N_STATE))
-    assert hm.rho == pytest.approx(1.225, abs=1e-4) and hm.vel.shape == (3,)
+    ref = contract.steady_hub_motion(20.0, pitch - CFG.vehicle.shaft_tilt_forward)
+    assert isinstance(hm, contract.HubMotion)
+    for name in ("vel", "omega_b", "acc", "alpha"):
+        np.testing.assert_allclose(getattr(hm, name), getattr(ref, name), atol=1e-12)
+    assert hm.rho == pytest.approx(ref.rho, abs=1e-6) and hm.a == pytest.approx(ref.a, abs=1e-3)
 
 
 def test_step_conserves_quaternion_and_matches_twin_rk4():
@@ -206,3 +213,98 @@ def test_hover_tail_rotor_balances_main_rotor_torque_near_trim_pitch():
         lo, hi = (mid, hi) if n > 0 else (lo, mid)
     assert 6.0 < math.degrees(mid) < 14.0
     assert steady_inflow(mid, 0.0, 0.0, ap.tr) > 0
+
+
+def test_momentum_induced_velocity_hover_climb_and_forward_flight():
+    from sim.core.airframe import momentum_induced_velocity
+
+    T_, rho, R = 2200 * G0, 1.225, 4.91
+    A = math.pi * R * R
+    vh = math.sqrt(T_ / (2 * rho * A))
+    assert momentum_induced_velocity(T_, 0.0, 0.0, 0.0, rho, R) == pytest.approx(vh, rel=1e-12)
+    # axial climb at Vc (w_s = -Vc): v_i = -Vc/2 + sqrt(Vc^2/4 + vh^2)
+    Vc = 5.0
+    assert momentum_induced_velocity(T_, 0.0, 0.0, -Vc, rho, R) == pytest.approx(
+        -Vc / 2 + math.sqrt(Vc * Vc / 4 + vh * vh), rel=1e-12)
+    # fast forward flight: v_i -> T / (2 rho A V)
+    V = 70.0
+    vi = momentum_induced_velocity(T_, V, 0.0, 0.0, rho, R)
+    assert vi == pytest.approx(T_ / (2 * rho * A * math.hypot(V, vi)), rel=1e-12)
+    assert momentum_induced_velocity(-5.0, 0.0, 0.0, 0.0, rho, R) == 0.0
+
+
+def test_specific_force_at_cg_and_tail_rotor_steady_inflow():
+    from sim.core.airframe import specific_force_at, tail_rotor_steady_inflow
+
+    x = S.new_state(vel_body=(30.0, 0.0, 0.0), quat=euler_to_quat(0.0, 0.1, 0.0), rates=(0.0, 0.0, 0.2))
+    xdot = np.zeros(S.N_STATE)
+    # steady turn about body z at 30 m/s: centripetal w x v = (0, r u, 0); accelerometer adds -g_body
+    a = np.array(specific_force_at(x, xdot, 0.0, 0.0, 0.0, G0))
+    g_b = quat_to_dcm(x[S.QUAT]).T @ [0.0, 0.0, G0]
+    np.testing.assert_allclose(a, np.array([0.0, 0.2 * 30.0, 0.0]) - g_b, atol=1e-12)
+    lam = tail_rotor_steady_inflow(S.new_state(), math.radians(10.0), np.zeros(3), np.zeros(3), AP)
+    assert lam == pytest.approx(steady_inflow(math.radians(10.0), 0.0, 0.0, AP.tr), abs=1e-15)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.tuples(*(f1,) * 23))
+def test_hub_motion_matches_numpy_twin(v):
+    v = np.array(v)
+    x = S.new_state(pos_ned=(0.0, 0.0, -2000.0 * (v[0] + 1.0)), vel_body=v[1:4] * 60,
+                    quat=v[4:8] + [2.0, 0, 0, 0], rates=v[8:11])
+    xdot = np.concatenate([v[11:14] * 5, v[14:17] * 5, v[17:21] * 0.1, v[[21, 22, 11]] * 2, [0.0]])
+    wind, gust = v[[1, 5, 9]] * 10, v[[2, 6, 10]] * 3
+    h = hub_motion_array(AP, x, xdot, wind, gust)
+    R = quat_to_dcm(x[S.QUAT])
+    Sm = AP.body_to_shaft
+    vb, w, r = x[S.VEL], x[S.RATES], AP.r_hub
+    v_air = Sm @ (vb - R.T @ wind - gust + np.cross(w, r))
+    a = xdot[S.VEL] + np.cross(w, vb) + np.cross(xdot[S.RATES], r) + np.cross(w, np.cross(w, r))
+    f = Sm @ (a - R.T @ [0.0, 0.0, G0])
+    np.testing.assert_allclose(h[0:3], v_air, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(h[3:6], Sm @ w, atol=1e-14)
+    np.testing.assert_allclose(h[6:9], f, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(h[9:12], Sm @ xdot[S.RATES], atol=1e-13)
+    T_, _, rho, a_snd = T.isa(-x[S.I_ZD])
+    assert h[12] == pytest.approx(rho, rel=1e-12) and h[13] == pytest.approx(a_snd, rel=1e-12)
+
+
+def test_airframe_damping_and_static_stability_signs_in_forward_flight():
+    """Finite-difference stability derivatives of the airframe alone (hub loads held) at 40 m/s: the
+    empennage and tail rotor give pitch and yaw damping, weathercock stability and side-force damping."""
+    ap = airframe_params(CFG, tr_dynamic=False)
+    x0 = S.new_state(vel_body=(40.0, 0.0, 0.0))
+    hub = HOVER_HUB
+
+    def loads(i, dv):
+        x = x0.copy()
+        x[i] += dv
+        d = derivs(ap, x, hub, math.radians(5.0))[1]
+        return np.array([sum(d[o + k] for o in (0, 6, 12, 18)) for k in range(6)])  # fus+tp+fin+tr
+
+    def deriv(i, k, h=0.01):
+        return (loads(i, h)[k] - loads(i, -h)[k]) / (2 * h)
+
+    assert deriv(S.I_Q, 4) < 0.0  # M_q: pitch damping (tailplane)
+    assert deriv(S.I_R, 5) < 0.0  # N_r: yaw damping (fin and tail rotor)
+    assert deriv(S.I_V, 5) > 0.0  # N_v: weathercock stability (fin and tail rotor beat the fuselage)
+    assert deriv(S.I_V, 1) < 0.0  # Y_v: side-force damping
+    assert deriv(S.I_W, 2) < 0.0  # Z_w: heave damping (tailplane + fuselage)
+    assert deriv(S.I_U, 0) < 0.0  # X_u: drag damping
+
+
+def test_advance_equals_repeated_steps_bitwise_and_stops_on_nan():
+    from sim.core.airframe import airframe_advance
+
+    x1 = S.new_state(vel_body=(30.0, 1.0, 0.5), rates=(0.05, 0.02, -0.03), lam_tr=0.05)
+    x2 = x1.copy()
+    hub = np.array([400.0, 50.0, -21000.0, 300.0, -500.0, 10000.0])
+    z3 = np.zeros(3)
+    wk, diag, xdot = airframe_work(), np.empty(N_DIAG), np.empty(S.N_STATE)
+    for _ in range(7):
+        airframe_step(x1, hub, 0.15, z3, z3, 0.0, AP, 0.005, wk, diag, xdot)
+    assert airframe_advance(x2, hub, 0.15, z3, z3, 0.0, AP, 0.005, 7, wk, diag, xdot) == 0
+    assert np.array_equal(x1, x2)
+    bad = hub.copy()
+    bad[0] = np.inf
+    assert airframe_advance(x2, bad, 0.15, z3, z3, 0.0, AP, 0.005, 3, wk, diag, xdot) == 1

@@ -65,7 +65,7 @@ def _hover(rot, theta0):
 def _elastic_pitch(rot, theta0):
     """theta(r/R) of blade 1 including its mean elastic twist (for the rigid-blade BEMT)."""
     R = rot.model.radius
-    q = rot.y[:rot.n_modes].copy()
+    q = rot.y[: rot.n_modes].copy()
     tw = rot.params.twist
 
     def th(r):
@@ -122,8 +122,9 @@ def test_force_summation_in_hover(rotor):
     """Mean hub loads = mean aerodynamic loads + blade weight: the inertial loads of the periodic
     state average to the weight (vertical) and to zero torque."""
     hub = steady_hub_motion(0.0, 0.0)
-    ps = periodic_state(rotor, hub, RotorControls(math.radians(13.0), 0.0, 0.0, rotor.model.omega), tol=1e-7,
-                        max_revs=200)
+    ps = periodic_state(
+        rotor, hub, RotorControls(math.radians(13.0), 0.0, 0.0, rotor.model.omega), tol=1e-7, max_revs=200
+    )
     P = rotor.params
     w_blades = P.nb * G0 * float(np.sum(P.wq * P.mass))
     Z, Za = ps.rev.hub[:, 2].mean(), ps.rev.hub_aero[:, 2].mean()
@@ -147,7 +148,7 @@ def test_gravity_enters_through_the_specific_force():
         # only 1% structural damping without aerodynamics: average over many revolutions instead of
         # converging a periodic state (the mean of -m w_ddot over a window is -m dw_dot / window)
         res = rot.march(hub, c, 30 * rot.steps_per_rev)
-        assert abs(res.hub[10 * rot.steps_per_rev:, 2].mean() - expect) < 3e-3 * w_blades
+        assert abs(res.hub[10 * rot.steps_per_rev :, 2].mean() - expect) < 3e-3 * w_blades
 
 
 @pytest.fixture(scope="module")
@@ -196,3 +197,51 @@ def test_flapping_trim_target(rotor, trimmed_80kn):
     hub, tr = trimmed_80kn
     trf = trim_rotor(rotor, hub, -tr.periodic.mean[2], target="flapping", controls0=tr.controls)
     assert abs(trf.flapping[1]) < 2e-4 and abs(trf.flapping[2]) < 2e-4
+
+
+def test_shaft_yaw_rate_is_a_change_of_rotor_speed(rotor):
+    """Hover: a shaft yaw rate r (about shaft z, down) with rotor speed Omega relative to the shaft is
+    the same physics as no yaw rate and rotor speed Omega - r (the rotor spins at -Omega about shaft z).
+    Checks the hub-rotation terms (centrifugal cross terms, propeller moment, section velocities)
+    against the structural Omega^2 K_cf part."""
+    om = rotor.model.omega
+    r = 0.05 * om
+    hub = steady_hub_motion(0.0, 0.0)
+    out = []
+    for h, c in ((hub._replace(omega_b=np.array([0.0, 0.0, r])), RotorControls(0.21, 0.0, 0.0, om)),
+                 (hub, RotorControls(0.21, 0.0, 0.0, om - r))):
+        rotor.reset()
+        ps = periodic_state(rotor, h, c, tol=1e-6, max_revs=200)
+        out.append((ps.mean, ps.rev.tip[-1, 0]))
+    (mA, tA), (mB, tB) = out
+    T = -mB[2]
+    np.testing.assert_allclose(mA[[2, 5]], mB[[2, 5]], rtol=2e-5)
+    assert np.all(np.abs(mA[[0, 1]]) < 1e-6 * T) and np.all(np.abs(mA[[3, 4]]) < 1e-6 * T)
+    np.testing.assert_allclose(tA, tB, rtol=1e-4)
+
+
+def test_gyroscopic_hub_moment_of_a_pitching_shaft():
+    """Aerodynamics off, steady shaft pitch rate q (roll rate p): the rotor's angular momentum
+    H = -I_z Omega z_shaft turns with the shaft, so the hub moment on the airframe is
+    L = +q I_z Omega (M = -p I_z Omega) once the disc follows the shaft (heavy structural damping
+    here so that the flap transient dies quickly)."""
+    import dataclasses
+
+    from sim.config.aircraft import load_aircraft
+
+    cfg = load_aircraft()
+    cfg = dataclasses.replace(cfg, blade=dataclasses.replace(cfg.blade, structural_damping_ratio=0.3))
+    rot = AeroelasticRotor(cfg)
+    P = rot.params
+    om = rot.model.omega
+    Iz = P.nb * float(np.sum(P.wq * P.mass * P.xs**2))
+    c = RotorControls(0.0, 0.0, 0.0, om)
+    n = rot.steps_per_rev
+    for rates, k, expect in (((0.0, 0.1, 0.0), 3, 0.1 * Iz * om), ((0.1, 0.0, 0.0), 4, -0.1 * Iz * om)):
+        rot.reset()
+        rot.y[-3] = 0.0
+        hub = HubMotion(np.zeros(3), np.array(rates), np.zeros(3), np.zeros(3), 1e-9, 340.0)
+        res = rot.march(hub, c, 20 * n)
+        mean = res.hub[10 * n:].mean(axis=0)
+        assert abs(mean[k] - expect) < 0.01 * abs(expect)
+        assert abs(mean[7 - k]) < 1e-3 * abs(expect)
