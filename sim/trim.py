@@ -23,6 +23,7 @@ inflow rate / Omega_tail.
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
@@ -193,7 +194,7 @@ def _initial_guess(cfg, cond: FlightCondition) -> np.ndarray:
 
 
 def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: float = 1e-6,
-                 max_iter: int = 25, periodic_tol: float = 1e-7) -> VehicleTrim:
+                 max_iter: int = 25, periodic_tol: float = 1e-8) -> VehicleTrim:
     """Trim the helicopter ``cfg`` with main rotor ``rotor`` (any object of the rotor contract) at
     ``cond``. Raises :class:`TrimFailure` when no trim is found.
 
@@ -219,14 +220,16 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
     ang_scale = R / G0
     zero_derivs = np.zeros(S.N_STATE)
     last = {}
+    # a rotor whose periodic state is found by time marching takes the tighter tolerances trim needs
+    params = inspect.signature(rotor.periodic_mean).parameters
+    pm_kw = {"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {}
 
     def evaluate(xf):
         th0, th1s, th1c, th0t, phi, theta, dpsi, lam_t = xf
         st = trim_state_vector(cond, phi, theta, dpsi, lam_t)
         # steady: hub motion with zero body-axis derivatives (the turn's centripetal terms are in the kernel)
         hub = hub_motion(ap, st, zero_derivs)
-        loads = rotor.periodic_mean(hub, RotorControls(float(th0), float(th1s), float(th1c), omega),
-                                    tol=periodic_tol)
+        loads = rotor.periodic_mean(hub, RotorControls(float(th0), float(th1s), float(th1c), omega), **pm_kw)
         xdot, diag = derivs(ap, st, loads, th0t)
         res = [xdot[S.I_U] / G0, xdot[S.I_V] / G0, xdot[S.I_W] / G0,
                xdot[S.I_P] * ang_scale, xdot[S.I_Q] * ang_scale, xdot[S.I_R] * ang_scale]
@@ -240,7 +243,11 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
     def fun(xr):
         xf = x_full.copy()
         xf[free] = xr
-        return evaluate(xf)
+        try:
+            return evaluate(xf)
+        except RuntimeError as e:  # the rotor found no periodic state, or diverged, at this trial point
+            last["rotor_error"] = str(e)
+            return np.full(len(free), 1e3)
 
     try:
         sol = newton_solve(fun, x_full[free], steps=steps_full[free], tol=tol, max_iter=max_iter,
@@ -249,7 +256,10 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
         raise TrimFailure(f"trim at {_describe(cond)} failed: {e}") from None
     xf = x_full.copy()
     xf[free] = sol.x
-    r = evaluate(xf)  # leaves the rotor in the periodic state of the solution
+    try:
+        r = evaluate(xf)  # leaves the rotor in the periodic state of the solution
+    except RuntimeError as e:
+        raise TrimFailure(f"no trim at {_describe(cond)}: main rotor: {e}") from None
     norm = float(np.max(np.abs(r)))
     converged = norm < tol
     rotor_state = rotor.get_state() if hasattr(rotor, "get_state") else None
@@ -266,6 +276,8 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
         names = ("theta0", "theta1s", "theta1c", "theta0_tail", "phi", "theta", "dpsi", "lambda_tail")
         at = [names[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
         extra = f"; at their limits: {', '.join(at)}" if at else ""
+        if "rotor_error" in last:
+            extra += f"; main rotor: {last['rotor_error']}"
         err = TrimFailure(f"no trim at {_describe(cond)}: residual {norm:.3g} > {tol:g} after "
                           f"{sol.iterations} iterations{extra}")
         err.result = result

@@ -87,6 +87,7 @@ class MainRotor:
     profile_drag: float = spec("-", ge=0.0)
     flap_inertia: float = spec("kg_m2", gt=0.0)
     flap_spring: float = spec("N_m_per_rad", ge=0.0)
+    induced_power_factor: float = spec("-", ge=1.0, le=1.5, default=1.0)
 
     @property
     def solidity(self) -> float:
@@ -179,6 +180,7 @@ class TailRotor:
     collective_range: tuple = spec("deg", kind="floats", length=2, ge=-40.0, le=40.0,
                                    default=[math.radians(-8.0), math.radians(20.0)])
     collective_rate: float = spec("deg", suffix="_deg_s", gt=0.0, le=2000.0, default=math.radians(60.0))
+    induced_power_factor: float = spec("-", ge=1.0, le=1.5, default=1.0)
 
     def __post_init__(self):
         lo, hi = self.collective_range

@@ -54,6 +54,8 @@ class TailRotorParams(NamedTuple):
     """+1: angular velocity along body +y (top blade moving aft); -1 the other way."""
     dynamic: int
     """1: Pitt–Peters uniform dynamic inflow (state); 0: quasi-steady inflow."""
+    kappa: float = 1.0
+    """Empirical induced-power factor: the blades see kappa times the momentum inflow."""
 
 
 def tail_rotor_params(tr_cfg, *, spin: float = 1.0, dynamic: bool = True, y: float = 0.0) -> TailRotorParams:
@@ -62,7 +64,8 @@ def tail_rotor_params(tr_cfg, *, spin: float = 1.0, dynamic: bool = True, y: flo
         raise ValueError(f"tail_rotor_params: spin must be +1 or -1, got {spin}")
     return TailRotorParams(float(tr_cfg.radius), float(tr_cfg.omega), float(tr_cfg.solidity),
                            float(tr_cfg.lift_slope), float(tr_cfg.profile_drag), float(tr_cfg.twist),
-                           np.array([tr_cfg.x, y, tr_cfg.z], dtype=float), float(spin), 1 if dynamic else 0)
+                           np.array([tr_cfg.x, y, tr_cfg.z], dtype=float), float(spin), 1 if dynamic else 0,
+                           float(tr_cfg.induced_power_factor))
 
 
 def hover_inflow_closed_form(theta0: float, lift_slope: float, solidity: float) -> float:
@@ -76,7 +79,7 @@ def hover_inflow_closed_form(theta0: float, lift_slope: float, solidity: float) 
 def thrust_coefficient(theta0, lam, mu, mu_z, tp):
     """Blade-element C_T of the tail rotor (thrust along +y positive)."""
     return 0.5 * tp.lift_slope * tp.solidity * (theta0 * (1.0 / 3.0 + 0.5 * mu * mu)
-                                                + 0.25 * tp.twist * (1.0 + mu * mu) - 0.5 * (mu_z + lam))
+                                                + 0.25 * tp.twist * (1.0 + mu * mu) - 0.5 * (mu_z + tp.kappa * lam))
 
 
 @njit
@@ -129,7 +132,8 @@ def tail_rotor_loads(theta0, lam, vx, vy, vz, rho, tp, out):
         lam_dot = tp.omega * (3.0 * math.pi / 8.0) * (ct - 2.0 * lam_u * v_t)
     else:
         lam_dot = 0.0
-    cq = ct * lt + tp.solidity * tp.profile_drag / 8.0 * (1.0 + 3.0 * mu * mu)
+    # induced power with the empirical factor kappa (the blades see kappa times the momentum inflow)
+    cq = ct * (mu_z + tp.kappa * lam_u) + tp.solidity * tp.profile_drag / 8.0 * (1.0 + 3.0 * mu * mu)
     area = math.pi * tp.radius * tp.radius
     thrust = rho * area * vt * vt * ct
     torque = rho * area * vt * vt * tp.radius * cq

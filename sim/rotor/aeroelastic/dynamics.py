@@ -173,7 +173,8 @@ class KernelParams(NamedTuple):
     ``q_limit`` (n,) divergence threshold per mode; ``settle_c`` (n,) settling-force coefficients
     [1/s]. Scalars: ``nb`` blades, ``R`` radius [m], ``twist`` [rad] (theta = theta0 + twist x/R),
     ``inflow_scale`` = 1/B^2: the inflow is driven by the load coefficients on the effective disc of
-    radius B R (tip loss, 1 without).
+    radius B R (tip loss, 1 without); ``kappa``: empirical induced-power factor, the blades see kappa
+    times the Pitt-Peters inflow (1: ideal momentum theory).
     """
 
     nb: int
@@ -181,6 +182,7 @@ class KernelParams(NamedTuple):
     R: float
     twist: float
     inflow_scale: float
+    kappa: float
     xs: np.ndarray
     wq: np.ndarray
     aero: np.ndarray
@@ -365,7 +367,7 @@ def rotor_rhs(
             faz = 0.0
             mxa = 0.0
             if P.aero[j] > 0.0:
-                lam_loc = lam0 + (x / R) * (lams * sp + lamc * cp)
+                lam_loc = P.kappa * (lam0 + (x / R) * (lams * sp + lamc * cp))
                 Vx = Wx - (oxpx + vrx)
                 Vy = Wy - (oxpy + vry)
                 Vz = Wz - lam_loc * OR - (oxpz + vrz)

@@ -145,6 +145,7 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         R=float(R),
         twist=float(s.twist),
         inflow_scale=1.0 / (B * B),
+        kappa=float(mr.induced_power_factor),
         xs=f64(xs),
         wq=f64(wq),
         aero=f64(aero),

@@ -376,13 +376,14 @@ class AeroelasticRotor:
     def power(self) -> float:
         return float(self._loads[5] * self._omega)
 
-    def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float = 2e-5) -> np.ndarray:
+    def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float = 2e-5,
+                      per_tol: float | None = None) -> np.ndarray:
         """Mean hub loads (6,) over one revolution of the periodic steady state at (hub, controls); the
-        rotor is left in that periodic state (a warm start for the next call). ``tol``: relative change
-        of the revolution-mean loads at which the state counts as periodic."""
+        rotor is left in that periodic state (a warm start for the next call). ``tol``, ``per_tol``: see
+        :func:`~sim.rotor.aeroelastic.trim.periodic_state`."""
         from sim.rotor.aeroelastic.trim import periodic_state
 
-        return periodic_state(self, hub, controls, tol=tol).mean.copy()
+        return periodic_state(self, hub, controls, tol=tol, per_tol=per_tol).mean.copy()
 
     @property
     def state_channels(self) -> tuple:

@@ -90,11 +90,13 @@ def periodic_state(
     max_revs: int = 80,
     min_revs: int = 3,
     settle: float = 0.3,
+    per_tol: float | None = None,
 ) -> PeriodicResult:
     """March ``rotor`` from its current state to the periodic steady state (see module docstring).
 
     ``tol``: on the change of the revolution-mean loads (forces / F, moments / (F R), F the thrust
-    of C_T = 0.005 at sea level) and on the periodicity of the modal rates. Raises :class:`TrimError` after
+    of C_T = 0.005 at sea level); ``per_tol`` (default ``10 tol``) on the periodicity of the modal rates
+    (it has a floor near 1e-6 in hover, where the rates are nearly zero). Raises :class:`TrimError` after
     ``max_revs`` revolutions.
     """
     n = rotor.steps_per_rev
@@ -118,7 +120,7 @@ def periodic_state(
         )
         if prev is not None:
             change = float(np.max(np.abs(mean - prev) / norm))
-            ok = ok + 1 if (change < tol and per < max(10 * tol, 2e-5)) else 0
+            ok = ok + 1 if (change < tol and per < (10 * tol if per_tol is None else per_tol)) else 0
             if ok >= 2 and i + 1 >= min_revs:
                 break
         prev = mean

@@ -62,7 +62,7 @@ def test_rotor_run_example_writes_history(tmp_path, capsys):
         (('kind = "step"', 'kind = "ramp"'), "inputs.theta0_deg.kind = 'ramp' must be one of"),
         (("at_s = 0.2", "at_s = 0.2\nwidth = 3"), "unknown key(s) in inputs.theta0_deg (step): width"),
         (("duration_s = 1.0", "duration_s = -1.0"), "run.duration_s = -1.0 must be positive"),
-        (("amplitude = 1.0", "amplitude = 5.0"), "theta0 (collective) = 18.6"),
+        (("amplitude = 1.0", "amplitude = 5.0"), "theta0 (collective) = 1"),  # trim + 5 deg: above 16 deg
     ],
 )
 def test_rotor_run_bad_scenario_names_file_and_key(tmp_path, capsys, edit, message):

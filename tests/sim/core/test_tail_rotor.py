@@ -19,8 +19,10 @@ from sim.core.tail_rotor import (
 )
 
 CFG = load_aircraft()
-TP = tail_rotor_params(CFG.tail_rotor)
-TPQ = tail_rotor_params(CFG.tail_rotor, dynamic=False)
+# the closed forms below are ideal momentum theory: kappa = 1 (the configured kappa is tested separately)
+TP = tail_rotor_params(CFG.tail_rotor)._replace(kappa=1.0)
+TPQ = tail_rotor_params(CFG.tail_rotor, dynamic=False)._replace(kappa=1.0)
+TPK = tail_rotor_params(CFG.tail_rotor)
 RHO = 1.225
 AREA = math.pi * TP.radius**2
 VT = TP.omega * TP.radius
@@ -104,3 +106,19 @@ def test_matches_numpy_twin(th, lam, u, v, w):
     np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-8)
     assert lam_dot == pytest.approx(lam_dot_ref, rel=1e-10, abs=1e-10)
     assert torque == pytest.approx(Q_ref, rel=1e-10, abs=1e-9)
+
+
+def test_induced_power_factor_scales_the_induced_inflow_the_blades_see():
+    """With kappa, hover blade-element thrust uses kappa*lam and the induced torque is kappa C_T lam:
+    C_T = a s/2 (theta/3 - kappa lam/2) = 2 lam^2 (momentum) has the closed-form root below."""
+    assert TPK.kappa == pytest.approx(CFG.tail_rotor.induced_power_factor) and TPK.kappa > 1.0
+    th, k = math.radians(10.4), TPK.kappa
+    a_s = TPK.lift_slope * TPK.solidity
+    # 2 lam^2 + (a s k / 4) lam - a s th / 6 = 0
+    lam = (-(a_s * k / 4) + math.sqrt((a_s * k / 4) ** 2 + 4 * 2 * a_s * th / 6)) / 4
+    assert steady_inflow(th, 0.0, 0.0, TPK) == pytest.approx(lam, rel=1e-12)
+    out = np.zeros(6)
+    _, thrust, torque, _, _ = tail_rotor_loads(th, lam, 0.0, 0.0, 0.0, RHO, TPK, out)
+    ct = thrust / (RHO * AREA * VT**2)
+    cq = torque / (RHO * AREA * VT**2 * TPK.radius)
+    assert cq == pytest.approx(k * ct * lam + TPK.solidity * TPK.profile_drag / 8, rel=1e-12)

@@ -138,10 +138,11 @@ def tail_rotor(theta0, lam, v_hub, rho, tp):
     mu = math.hypot(v_hub[0], v_hub[2]) / vt
     mu_z = v_hub[1] / vt
     a, s = tp.lift_slope, tp.solidity
-    ct = a * s / 2 * (theta0 * (1 / 3 + mu**2 / 2) + tp.twist * (1 + mu**2) / 4 - (mu_z + lam) / 2)
+    # the blades see kappa times the momentum inflow (empirical induced-power factor)
+    ct = a * s / 2 * (theta0 * (1 / 3 + mu**2 / 2) + tp.twist * (1 + mu**2) / 4 - (mu_z + tp.kappa * lam) / 2)
     V_T = math.sqrt(mu**2 + (mu_z + lam) ** 2)
     lam_dot = tp.omega * (ct - 2 * lam * V_T) / (8 / (3 * math.pi))
-    cq = ct * (mu_z + lam) + s * tp.profile_drag / 8 * (1 + 3 * mu**2)
+    cq = ct * (mu_z + tp.kappa * lam) + s * tp.profile_drag / 8 * (1 + 3 * mu**2)
     A = math.pi * tp.radius**2
     T = rho * A * vt**2 * ct
     Q = rho * A * vt**2 * tp.radius * cq

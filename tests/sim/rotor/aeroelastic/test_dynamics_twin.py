@@ -101,7 +101,7 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         for j in range(x.size):
             if P.aero[j] == 0:
                 continue
-            lam_loc = lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps))
+            lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
             Wair = T.T @ (-vel + np.array([0.0, 0.0, lam_loc * Om * R]))
             V = Wair - (np.cross(omega, p[j]) + pdot[j])
             Td = np.array([[1.0, dv[j], dw[j]], [-dv[j], 1.0, 0.0], [-dw[j], 0.0, 1.0]])

@@ -30,9 +30,19 @@ def rotor():
     return AeroelasticRotor()
 
 
+def _ideal_config():
+    """The Bo-105 with ideal momentum inflow (induced-power factor 1), as BEMT assumes."""
+    import dataclasses
+
+    from sim.config.aircraft import load_aircraft
+
+    cfg = load_aircraft()
+    return dataclasses.replace(cfg, main_rotor=dataclasses.replace(cfg.main_rotor, induced_power_factor=1.0))
+
+
 @pytest.fixture(scope="module")
 def rotor_no_tip_loss():
-    return AeroelasticRotor(tip_loss_B=1.0)
+    return AeroelasticRotor(_ideal_config(), tip_loss_B=1.0)
 
 
 def test_free_vibration_reproduces_fem_rotating_frequencies():
