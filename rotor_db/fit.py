@@ -1,0 +1,747 @@
+"""Identification of the parametric model from sampled frequency responses.
+
+* :func:`fit_global` — Gori et al. (2014), Eq. 2 and Appendix A: all b-spline coefficients in ONE
+  separable nonlinear least-squares problem, solved by variable projection (Golub & Pereyra 1973;
+  O'Leary & Rust 2013). For fixed poles the model is linear in the coefficients of C, A0, A1, A2, so
+  they are eliminated by a linear least-squares solve over all conditions and frequencies at once (a
+  block-Kronecker design: column = (frequency basis) x (tensor b-spline of p)). Because B is fixed and
+  block-diagonal by input, every input-output pair decouples given the poles and all pairs of one input
+  share one design matrix: one SVD per input, all outputs as right-hand sides. The pole coefficients
+  (beta of sigma = -exp(beta), and omega) are solved by ``scipy.optimize.least_squares`` with Kaufman's
+  approximate Jacobian J ~ -P_perp (dPhi/dalpha) c.
+* Per-channel normalisation: each input-output pair is divided by its RMS over all frequencies and
+  conditions. Optional roughness penalties (second differences of the spline coefficients) on the linear
+  and on the pole coefficients.
+* Initialisation: per-condition vector fitting (Gustavsen & Semlyen 1999, with pole relocation and a
+  common pole set per group), poles tracked across conditions by Hungarian assignment
+  (``scipy.optimize.linear_sum_assignment``), b-splines fitted to the tracked loci.
+* :func:`fit_sequential` — the baseline Gori et al. argue against: fit every condition on its own, then
+  fit the same b-splines to the per-condition matrices.
+* :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.optimize import least_squares, linear_sum_assignment
+
+from rotor_db import metrics as _metrics
+from rotor_db.bspline import TensorBasis, clamped_knots, make_tensor_basis, second_difference_penalty, tensor_design
+from rotor_db.model import TERMS, ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
+from rotor_db.store import RotorDatabase
+
+__all__ = ["FRFData", "FitConfig", "FitResult", "fit_global", "fit_sequential", "vector_fit",
+           "track_poles", "select_order", "make_basis"]
+
+
+# ============================================================================ data and options
+@dataclass
+class FRFData:
+    """Sampled frequency responses at flight conditions.
+
+    ``points (L, n_par)``: parameter values of the L conditions (SI). ``omega``: angular frequencies
+    [rad/s], (n_f,) common to all inputs or (n_in, n_f) one line set per input (multisine designs put each
+    input on its own lines). ``H (L, n_out, n_in, n_f)`` complex, output per input in the stored units.
+    ``x0 (L, n_in)``, ``f0 (L, n_out)``: trim inputs and outputs (optional, zero if absent).
+    """
+
+    points: np.ndarray
+    omega: np.ndarray
+    H: np.ndarray
+    x0: np.ndarray | None = None
+    f0: np.ndarray | None = None
+    param_names: tuple = ()
+    param_units: tuple = ()
+    input_names: tuple = ()
+    input_units: tuple = ()
+    output_names: tuple = ()
+    output_units: tuple = ()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the field and index of the first problem."""
+        P = np.asarray(self.points)
+        if P.ndim != 2:
+            raise ValueError(f"FRFData.points must be 2-D (n_conditions, n_params), got shape {P.shape}")
+        if P.shape[0] == 0:
+            raise ValueError("FRFData.points: the grid of flight conditions is empty (0 conditions)")
+        if P.shape[1] == 0:
+            raise ValueError("FRFData.points: no flight parameters (shape (L, 0))")
+        H = np.asarray(self.H)
+        if H.ndim != 4:
+            raise ValueError(f"FRFData.H must be 4-D (n_conditions, n_out, n_in, n_freq), got shape {H.shape}")
+        L, no, ni, nf = H.shape
+        if L != P.shape[0]:
+            raise ValueError(f"FRFData.H has {L} conditions but FRFData.points has {P.shape[0]}")
+        if nf == 0 or no == 0 or ni == 0:
+            raise ValueError(f"FRFData.H has an empty axis: shape {H.shape}")
+        w = np.asarray(self.omega)
+        if not (w.shape == (nf,) or w.shape == (ni, nf)):
+            raise ValueError(f"FRFData.omega has shape {w.shape}, expected ({nf},) or ({ni}, {nf}) to match H")
+        for name, arr in (("points", P), ("omega", w), ("H", H)):
+            bad = ~np.isfinite(arr)
+            if np.any(bad):
+                idx = np.argwhere(bad)[0].tolist()
+                raise ValueError(f"FRFData.{name} has a non-finite value (NaN/inf) at index {idx}")
+        if np.any(w <= 0.0):
+            raise ValueError(f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}")
+        for name, arr, n in (("x0", self.x0, ni), ("f0", self.f0, no)):
+            if arr is None:
+                continue
+            a = np.asarray(arr)
+            if a.shape != (L, n):
+                raise ValueError(f"FRFData.{name} has shape {a.shape}, expected ({L}, {n})")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"FRFData.{name} has a non-finite value at index {np.argwhere(~np.isfinite(a))[0].tolist()}")
+        for name, vals, n in (("param_names", self.param_names, P.shape[1]), ("param_units", self.param_units, P.shape[1]),
+                              ("input_names", self.input_names, ni), ("input_units", self.input_units, ni),
+                              ("output_names", self.output_names, no), ("output_units", self.output_units, no)):
+            if vals and len(vals) != n:
+                raise ValueError(f"FRFData.{name} has {len(vals)} entries, expected {n}")
+        if len({tuple(r) for r in P.tolist()}) != L:
+            raise ValueError("FRFData.points has duplicate flight conditions")
+
+    @property
+    def shape(self):
+        return np.asarray(self.H).shape
+
+    def omega_per_input(self) -> np.ndarray:
+        L, no, ni, nf = self.shape
+        w = np.asarray(self.omega, dtype=np.float64)
+        return np.broadcast_to(w if w.ndim == 2 else w[None, :], (ni, nf))
+
+    def names(self):
+        L, no, ni, nf = self.shape
+        npar = np.asarray(self.points).shape[1]
+        def dflt(v, n, pre):
+            return tuple(v) if v else tuple(f"{pre}{k}" for k in range(n))
+        return (dflt(self.param_names, npar, "p"), dflt(self.param_units, npar, "-") if self.param_units else ("-",) * npar,
+                dflt(self.input_names, ni, "u"), tuple(self.input_units) if self.input_units else ("-",) * ni,
+                dflt(self.output_names, no, "y"), tuple(self.output_units) if self.output_units else ("-",) * no)
+
+
+@dataclass
+class FitConfig:
+    """Options of the fits (all have defaults; SI).
+
+    ``orders``: (n_real, n_complex) per pole group; ``groups``: "shared" (one pole set for all inputs),
+    "per-input", or an explicit list of input-index lists. ``terms``: which of A0, A1, A2 to fit.
+    ``degree``: b-spline degree (int or per parameter); ``breakpoints``: per-parameter breakpoints
+    (None: just the envelope ends, i.e. one polynomial piece) or ``knots`` (explicit clamped vectors).
+    ``envelope``: (n_par, 2) lo/hi (default: the data's range). ``penalty_linear``/``penalty_poles``:
+    weights of the second-difference roughness penalties (in RMS-normalised units).
+    """
+
+    orders: tuple = ((1, 2),)
+    groups: object = "shared"
+    terms: tuple = (True, True, True)
+    degree: object = 3
+    breakpoints: list | None = None
+    knots: list | None = None
+    envelope: np.ndarray | None = None
+    penalty_linear: float = 0.0
+    penalty_poles: float = 0.0
+    vf_iterations: int = 12
+    max_nfev: int = 60
+    tol: float = 1e-10
+    verbose: int = 0
+
+    def to_json(self) -> dict:
+        d = {k: getattr(self, k) for k in ("orders", "groups", "terms", "degree", "breakpoints", "knots",
+                                            "penalty_linear", "penalty_poles", "vf_iterations", "max_nfev", "tol")}
+        d["envelope"] = None if self.envelope is None else np.asarray(self.envelope).tolist()
+        return d
+
+
+@dataclass
+class FitResult:
+    """A fitted database and the report of how it was obtained."""
+
+    db: RotorDatabase
+    report: dict = field(default_factory=dict)
+
+
+def make_basis(data: FRFData, cfg: FitConfig) -> TensorBasis:
+    P = np.asarray(data.points, dtype=np.float64)
+    npar = P.shape[1]
+    degs = list(np.broadcast_to(np.atleast_1d(cfg.degree), (npar,)).astype(int))
+    if cfg.knots is not None:
+        if len(cfg.knots) != npar:
+            raise ValueError(f"FitConfig.knots has {len(cfg.knots)} vectors, data have {npar} parameters")
+        basis = make_tensor_basis(cfg.knots, degs)
+    else:
+        env = np.stack([P.min(0), P.max(0)], 1) if cfg.envelope is None else np.asarray(cfg.envelope, dtype=float)
+        if env.shape != (npar, 2):
+            raise ValueError(f"FitConfig.envelope has shape {env.shape}, expected ({npar}, 2)")
+        kv = []
+        for d in range(npar):
+            if env[d, 1] <= env[d, 0]:
+                raise ValueError(f"parameter {d}: envelope [{env[d, 0]}, {env[d, 1]}] is empty "
+                                 "(all conditions share one value?)")
+            bp = [env[d, 0], env[d, 1]] if cfg.breakpoints is None or cfg.breakpoints[d] is None else cfg.breakpoints[d]
+            kv.append(clamped_knots(bp, degs[d]))
+        basis = make_tensor_basis(kv, degs)
+    outside = (P < basis.lo - 1e-12 * (1 + abs(basis.lo))) | (P > basis.hi + 1e-12 * (1 + abs(basis.hi)))
+    if np.any(outside):
+        l, d = np.argwhere(outside)[0]
+        raise ValueError(f"condition {l}: parameter {d} = {P[l, d]} is outside the spline envelope "
+                         f"[{basis.lo[d]}, {basis.hi[d]}]")
+    return basis
+
+
+def _structure(data: FRFData, cfg: FitConfig) -> ModelStructure:
+    L, no, ni, nf = data.shape
+    if cfg.groups == "shared":
+        groups = (tuple(range(ni)),)
+    elif cfg.groups == "per-input":
+        groups = tuple((j,) for j in range(ni))
+    else:
+        groups = tuple(tuple(int(v) for v in g) for g in cfg.groups)
+    orders = tuple(tuple(int(v) for v in o) for o in cfg.orders)
+    if len(orders) == 1 and len(groups) > 1:
+        orders = orders * len(groups)
+    st = ModelStructure(ni, no, groups, orders, tuple(bool(t) for t in cfg.terms))
+    # enough equations per pair and condition for the per-condition fits
+    for g in range(st.n_groups):
+        ncol = st.group_states(g) * 2 + sum(st.terms)
+        if 2 * nf < ncol:
+            raise ValueError(f"pole group {g}: {nf} frequencies give {2 * nf} real equations per pair, fewer than "
+                             f"the {ncol} unknowns of vector fitting; lower the order or add frequencies")
+    return st
+
+
+# ============================================================================ linear part
+def _group_columns(st: ModelStructure, g: int):
+    """(pole index, which column 0/1) for each state column of group g, and the pole slice."""
+    k0, k1 = int(st.pole_offset[g]), int(st.pole_offset[g + 1])
+    cplx = st.pole_is_complex()
+    cols = []
+    for k in range(k0, k1):
+        cols.append((k, 0))
+        if cplx[k]:
+            cols.append((k, 1))
+    return cols, k0, k1
+
+
+def _state_columns(s, sigma, omega, cplx_g, cols_local):
+    """phi (L, F, n_st) complex: s (F,), sigma/omega (L, Kg)."""
+    phi = pole_basis(s[None, :, None], sigma[:, None, :], omega[:, None, :], cplx_g[None, None, :])  # L,F,Kg,2
+    return np.stack([phi[:, :, k, m] for k, m in cols_local], axis=-1)
+
+
+def _poly_columns(s, terms):
+    return np.stack([s**d for d in range(3) if terms[d]], axis=-1) if any(terms) else np.zeros((s.size, 0), complex)
+
+
+def _linear_design(phi, poly, N, pen):
+    """Real augmented design (2 L F + n_pen, n_col*Q) and its column scales.
+
+    phi (L, F, n_st), poly (F, n_poly), N (L, Q), pen (R, Q) (already sqrt-weighted)."""
+    L, F, n_st = phi.shape
+    Q = N.shape[1]
+    cols = np.concatenate([phi, np.broadcast_to(poly[None], (L, F, poly.shape[1]))], axis=-1)  # L,F,nc
+    nc = cols.shape[2]
+    Phi = (cols[:, :, :, None] * N[:, None, None, :]).reshape(L * F, nc * Q)
+    A = np.concatenate([Phi.real, Phi.imag], axis=0)
+    if pen.shape[0]:
+        A = np.concatenate([A, np.kron(np.eye(nc), pen)], axis=0)
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0.0] = 1.0
+    return A / scale, scale
+
+
+def _range_basis(As):
+    """Orthonormal basis U of range(As) and a solver ``c = solve(U.T @ Y)`` (QR; SVD if rank-deficient)."""
+    Qm, R = np.linalg.qr(As)
+    d = np.abs(np.diag(R))
+    if d.size and d.min() > 1e-11 * d.max():
+        return Qm, lambda UtY: solve_triangular(R, UtY)
+    U, sv, Vt = np.linalg.svd(As, full_matrices=False)
+    keep = sv > sv[0] * 1e-12 if sv.size else np.zeros(0, bool)
+    U, sv, Vt = U[:, keep], sv[keep], Vt[keep]
+    return U, lambda UtY: Vt.T @ (UtY / sv[:, None])
+
+
+def _real_rhs(Y, n_pen):
+    """Y (L, F, n_out) complex -> (2 L F + n_pen, n_out)."""
+    L, F, no = Y.shape
+    Yr = Y.reshape(L * F, no)
+    return np.concatenate([Yr.real, Yr.imag, np.zeros((n_pen, no))], axis=0)
+
+
+# ============================================================================ vector fitting
+def _initial_poles(w_min, w_max, n_real, n_cplx):
+    wc = np.geomspace(w_min, w_max, n_cplx) if n_cplx else np.zeros(0)
+    wr = np.geomspace(w_min, w_max, n_real + 2)[1:-1] if n_real else np.zeros(0)
+    sig = np.concatenate([-wr, -0.05 * wc])
+    om = np.concatenate([np.zeros(n_real), wc])
+    return sig, om
+
+
+def _coerce(eigs, n_real, n_cplx):
+    """Split eigenvalues into exactly n_real real poles and n_cplx pairs (sigma, omega), stable."""
+    eigs = np.asarray(eigs)
+    tol = 1e-9 * max(1.0, float(np.max(np.abs(eigs))))
+    up = eigs[eigs.imag > tol]
+    re = list(eigs[np.abs(eigs.imag) <= tol].real)
+    cp = [(z.real, z.imag) for z in up]
+    while len(cp) > n_cplx:  # split the most damped pair into two reals
+        i = int(np.argmax([abs(a) / max(abs(b), 1e-300) for a, b in cp]))
+        a, b = cp.pop(i)
+        re += [a - abs(b), a + abs(b)]
+    re.sort()
+    while len(cp) < n_cplx and len(re) >= 2:  # merge the two closest reals into a pair
+        re.sort()
+        i = int(np.argmin(np.diff(re)))
+        a, b = re[i], re[i + 1]
+        del re[i: i + 2]
+        cp.append((0.5 * (a + b), max(0.5 * abs(b - a), 1e-3 * abs(a + b) + 1e-12)))
+    while len(re) > n_real:
+        re.pop(int(np.argmin(np.abs(re))))
+    while len(re) < n_real:
+        re.append(-1.0 if not re else 2.0 * min(re))
+    sig = np.array([-abs(v) if v != 0 else -1e-6 for v in re] + [-abs(a) if a != 0 else -1e-6 for a, b in cp])
+    om = np.array([0.0] * len(re) + [abs(b) for a, b in cp])
+    return sig, om
+
+
+def _block_matrices(sig, om, n_real):
+    n = n_real + 2 * (sig.size - n_real)
+    A = np.zeros((n, n))
+    b = np.zeros(n)
+    i = 0
+    for k in range(sig.size):
+        if k < n_real:
+            A[i, i] = sig[k]
+            b[i] = 1.0
+            i += 1
+        else:
+            A[i: i + 2, i: i + 2] = [[sig[k], om[k]], [-om[k], sig[k]]]
+            b[i] = 2.0
+            i += 2
+    return A, b
+
+
+def vector_fit(H, omega, n_real, n_cplx, terms=(True, True, True), n_iter=12, poles=None):
+    """Vector fitting with a common pole set (Gustavsen & Semlyen 1999) at ONE condition.
+
+    ``H (n_out, n_in, n_f)``, ``omega (n_in, n_f)`` [rad/s]; each pair normalised by its RMS.
+    Returns (sigma, omega_poles) arrays (real poles first, then pairs), stable (unstable poles flipped).
+    """
+    H = np.asarray(H, dtype=np.complex128)
+    no, ni, nf = H.shape
+    W = np.broadcast_to(np.asarray(omega, dtype=float), (ni, nf))
+    S = 1j * W
+    if poles is None:
+        sig, om = _initial_poles(W.min(), W.max(), n_real, n_cplx)
+    else:
+        sig, om = (np.asarray(v, dtype=float).copy() for v in poles)
+    cplx = np.array([False] * n_real + [True] * n_cplx)
+    cols_local = [(k, m) for k in range(n_real + n_cplx) for m in ((0, 1) if cplx[k] else (0,))]
+    rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=-1))
+    rms[rms == 0.0] = 1.0
+    Hn = H / rms[..., None]
+    for _ in range(n_iter):
+        rows_R, rows_q = [], []
+        for j in range(ni):
+            phi = _state_columns(S[j], sig[None], om[None], cplx, cols_local)[0]  # F, n_st
+            num = np.concatenate([phi, _poly_columns(S[j], terms)], axis=1)  # F, n_num
+            n_num = num.shape[1]
+            Hj = Hn[:, j, :]  # no, F
+            M = np.concatenate([np.broadcast_to(num, (no,) + num.shape), -Hj[:, :, None] * phi[None]], axis=2)
+            Mr = np.concatenate([M.real, M.imag], axis=1)  # no, 2F, ncol
+            br = np.concatenate([Hj.real, Hj.imag], axis=1)  # no, 2F
+            Qm, R = np.linalg.qr(Mr)
+            qb = np.einsum("pri,pr->pi", Qm, br)
+            rows_R.append(R[:, n_num:, n_num:].reshape(-1, phi.shape[1]))
+            rows_q.append(qb[:, n_num:].reshape(-1))
+        Rall = np.concatenate(rows_R)
+        qall = np.concatenate(rows_q)
+        ct, *_ = np.linalg.lstsq(Rall, qall, rcond=None)
+        A, b = _block_matrices(sig, om, n_real)
+        eigs = np.linalg.eigvals(A - np.outer(b, ct))
+        sig_new, om_new = _coerce(eigs, n_real, n_cplx)
+        done = np.allclose(np.sort_complex(sig_new + 1j * om_new), np.sort_complex(sig + 1j * om), rtol=1e-12, atol=0)
+        sig, om = sig_new, om_new
+        if done:
+            break
+    return sig, om
+
+
+def track_poles(points, sigmas, omegas, n_real, envelope=None):
+    """Order each condition's poles consistently across the grid (Hungarian assignment to a neighbour).
+
+    ``sigmas, omegas (L, K)`` with the first ``n_real`` real. Conditions are visited from the one nearest
+    the centre outward (each matched to its nearest already-ordered condition, in envelope-normalised
+    coordinates); real poles and pairs are matched separately by relative distance. Returns reordered
+    copies.
+    """
+    P = np.asarray(points, dtype=float)
+    lo = P.min(0) if envelope is None else np.asarray(envelope)[:, 0]
+    hi = P.max(0) if envelope is None else np.asarray(envelope)[:, 1]
+    X = (P - lo) / np.where(hi > lo, hi - lo, 1.0)
+    L = X.shape[0]
+    sig = np.array(sigmas, dtype=float)
+    om = np.array(omegas, dtype=float)
+    done = np.zeros(L, bool)
+    first = int(np.argmin(np.linalg.norm(X - X.mean(0), axis=1)))
+    done[first] = True
+    K = sig.shape[1]
+    groups = [np.arange(n_real), np.arange(n_real, K)]
+    while not np.all(done):
+        D = np.linalg.norm(X[:, None, :] - X[None, :, :], axis=2)
+        D[~done, :] = np.inf
+        D[:, done] = np.inf
+        ref, new = np.unravel_index(np.argmin(D), D.shape)
+        lam_ref = sig[ref] + 1j * om[ref]
+        lam_new = sig[new] + 1j * om[new]
+        for idx in groups:
+            if idx.size == 0:
+                continue
+            a = lam_ref[idx]
+            b = lam_new[idx]
+            cost = np.abs(a[:, None] - b[None, :]) / (np.abs(a[:, None]) + np.abs(b[None, :]) + 1e-300)
+            r, c = linear_sum_assignment(cost)
+            perm = idx[c[np.argsort(r)]]
+            sig[new, idx] = sig[new, perm].copy()
+            om[new, idx] = om[new, perm].copy()
+        done[new] = True
+    return sig, om
+
+
+def _spline_ls(N, Y, pen):
+    """Least-squares tensor-spline coefficients: N (L, Q), Y (L, m) -> (m, Q), with penalty rows pen."""
+    A = np.concatenate([N, pen], axis=0) if pen.shape[0] else N
+    B = np.concatenate([Y, np.zeros((pen.shape[0], Y.shape[1]))], axis=0) if pen.shape[0] else Y
+    c, *_ = np.linalg.lstsq(A, B, rcond=None)
+    return c.T
+
+
+# ============================================================================ the global problem
+class _VarPro:
+    """Residual and Kaufman Jacobian of the separable problem (cached per alpha)."""
+
+    def __init__(self, data: FRFData, st: ModelStructure, basis: TensorBasis, cfg: FitConfig):
+        self.st, self.basis, self.cfg = st, basis, cfg
+        H = np.asarray(data.H, dtype=np.complex128)
+        self.L, self.no, self.ni, self.nf = H.shape
+        self.N = tensor_design(basis, data.points)  # L, Q
+        self.Q = self.N.shape[1]
+        self.S = 1j * data.omega_per_input()
+        rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=(0, 3)))  # no, ni
+        rms[rms == 0.0] = 1.0
+        self.rms = rms
+        self.Y = [np.transpose(H[:, :, j, :] / rms[None, :, j, None], (0, 2, 1)) for j in range(self.ni)]  # L,F,no
+        D2 = second_difference_penalty(basis)
+        self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
+        self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))
+        self.cplx = st.pole_is_complex()
+        # alpha layout per group: beta (Kg, Q) then omega (n_cplx_g, Q)
+        self.alpha_slices = []
+        off = 0
+        for g in range(st.n_groups):
+            nr, nc = st.orders[g]
+            n = (nr + nc) * self.Q + nc * self.Q
+            self.alpha_slices.append(slice(off, off + n))
+            off += n
+        self.n_alpha = off
+        self._cache_alpha = None
+
+    def unpack(self, alpha):
+        """Per group: beta (Kg, Q), omega (Kg, Q) (zeros for real poles)."""
+        out = []
+        for g in range(self.st.n_groups):
+            nr, nc = self.st.orders[g]
+            a = alpha[self.alpha_slices[g]]
+            beta = a[: (nr + nc) * self.Q].reshape(nr + nc, self.Q)
+            om = np.zeros_like(beta)
+            om[nr:] = a[(nr + nc) * self.Q:].reshape(nc, self.Q)
+            out.append((beta, om))
+        return out
+
+    def pack(self, betas, omegas):
+        parts = []
+        for g in range(self.st.n_groups):
+            nr, nc = self.st.orders[g]
+            parts += [betas[g].ravel(), omegas[g][nr:].ravel()]
+        return np.concatenate(parts)
+
+    def _evaluate(self, alpha, want_jac):
+        st, N, Q = self.st, self.N, self.Q
+        res_parts, jac_rows, coefs = [], [], {}
+        for g, (beta, om_c) in enumerate(self.unpack(alpha)):
+            cols_local, k0, k1 = _group_columns(st, g)
+            cols_local = [(k - k0, m) for k, m in cols_local]
+            cplx_g = self.cplx[k0:k1]
+            sig_l = -np.exp(N @ beta.T)  # L, Kg
+            om_l = N @ om_c.T
+            cache = {}
+            for j in st.groups[g]:
+                key = self.S[j].tobytes()
+                if key not in cache:
+                    phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
+                    poly = _poly_columns(self.S[j], st.terms)
+                    nc_total = phi.shape[2] + poly.shape[1]
+                    As, scale = _linear_design(phi, poly, N, self.pen_lin)
+                    U, solve = _range_basis(As)
+                    cache[key] = (U, solve, scale, nc_total, phi.shape[2])
+                U, solve, scale, nc_total, n_st = cache[key]
+                n_pen = self.pen_lin.shape[0] * nc_total
+                Yr = _real_rhs(self.Y[j], n_pen)
+                UtY = U.T @ Yr
+                R = Yr - U @ UtY
+                c = solve(UtY) / scale[:, None]  # (nc_total*Q, no), unscaled
+                coefs[j] = c
+                res_parts.append(R.T.ravel())  # rows ordered (output, row)
+                if want_jac:
+                    Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen)
+                    Jfull = np.zeros((Jg.shape[0], self.n_alpha))
+                    Jfull[:, self.alpha_slices[g]] = Jg
+                    jac_rows.append(Jfull)
+        # roughness penalty on the pole splines (constant Jacobian)
+        if self.pen_pole.shape[0]:
+            npen_b = self.n_alpha // self.Q
+            Pp = np.kron(np.eye(npen_b), self.pen_pole)
+            res_parts.append(Pp @ alpha)
+            if want_jac:
+                jac_rows.append(Pp)
+        r = np.concatenate(res_parts)
+        J = np.concatenate(jac_rows, axis=0) if want_jac else None
+        return r, J, coefs
+
+    def _kaufman(self, j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen):
+        """J ~ -P_perp (dPhi/dalpha) c for input j: (n_out * n_rows, n_alpha_g)."""
+        N, Q, L = self.N, self.Q, self.L
+        s = self.S[j]
+        Kg = sig_l.shape[1]
+        n_st = len(cols_local)
+        Cres = np.einsum("lq,mqo->lmo", N, c[: n_st * Q].reshape(n_st, Q, -1))  # L, n_st, no (residue values)
+        dS, dW = pole_basis_derivs(s[None, :, None], sig_l[:, None, :], om_l[:, None, :], cplx_g[None, None, :])
+        Gs = np.zeros((Kg, L, s.size, self.no), complex)
+        Gw = np.zeros_like(Gs)
+        for col, (k, m) in enumerate(cols_local):
+            Gs[k] += dS[:, :, k, m][:, :, None] * Cres[:, None, col, :]
+            Gw[k] += dW[:, :, k, m][:, :, None] * Cres[:, None, col, :]
+        nr = int(np.sum(~cplx_g))
+        Vb = (sig_l.T[:, None, :, None, None] * N.T[None, :, :, None, None]) * Gs[:, None]  # Kg,Q,L,F,no
+        Vw = N.T[None, :, :, None, None] * Gw[nr:, None]  # nc,Q,L,F,no
+        V = np.concatenate([Vb.reshape(-1, L * s.size, self.no), Vw.reshape(-1, L * s.size, self.no)], axis=0)
+        Vr = np.concatenate([V.real, V.imag, np.zeros((V.shape[0], n_pen, self.no))], axis=1)  # na, rows, no
+        na, nrow, no = Vr.shape
+        M = Vr.transpose(1, 0, 2).reshape(nrow, na * no)
+        M = M - U @ (U.T @ M)
+        return -M.reshape(nrow, na, no).transpose(2, 0, 1).reshape(no * nrow, na)
+
+    def fun(self, alpha):
+        r, _, _ = self._evaluate(alpha, False)
+        return r
+
+    def jac(self, alpha):
+        # MINPACK asks for the Jacobian at the point whose residual it has: one evaluation gives both
+        _, J, _ = self._evaluate(alpha, True)
+        return J
+
+    def coefficients(self, alpha) -> tuple:
+        """Model coefficient arrays (beta, omega, C, A0, A1, A2) at alpha, denormalised."""
+        st, Q = self.st, self.Q
+        _, _, coefs = self._evaluate(alpha, False)
+        beta = np.zeros((st.n_poles, Q))
+        omega = np.zeros((st.n_poles, Q))
+        for g, (b, o) in enumerate(self.unpack(alpha)):
+            beta[st.pole_offset[g]: st.pole_offset[g + 1]] = b
+            omega[st.pole_offset[g]: st.pole_offset[g + 1]] = o
+        C = np.zeros((st.n_outputs, st.n_states, Q))
+        Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
+        for j, c in coefs.items():
+            g = int(st.input_group[j])
+            n_st = st.group_states(g)
+            cc = c.reshape(-1, Q, st.n_outputs) * self.rms[None, None, :, j]  # ncol, Q, no
+            s0 = int(st.state_offset[j])
+            C[:, s0: s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
+            col = n_st
+            for d in range(3):
+                if st.terms[d]:
+                    Ad[d, :, j, :] = cc[col].T
+                    col += 1
+        return beta, omega, C, Ad[0], Ad[1], Ad[2]
+
+
+def _per_condition_poles(data: FRFData, st: ModelStructure, cfg: FitConfig):
+    """VF at every condition for every group, tracked. Returns list per group of (sig (L,K), om (L,K))."""
+    H = np.asarray(data.H, dtype=np.complex128)
+    W = data.omega_per_input()
+    out = []
+    for g in range(st.n_groups):
+        nr, nc = st.orders[g]
+        idx = list(st.groups[g])
+        sig = np.zeros((H.shape[0], nr + nc))
+        om = np.zeros_like(sig)
+        for l in range(H.shape[0]):
+            sig[l], om[l] = vector_fit(H[l][:, idx, :], W[idx], nr, nc, st.terms, cfg.vf_iterations)
+        sig, om = track_poles(data.points, sig, om, nr, cfg.envelope)
+        out.append((sig, om))
+    return out
+
+
+def _trim_coefs(data: FRFData, N, pen):
+    L, no, ni, nf = data.shape
+    x0 = np.zeros((ni, N.shape[1])) if data.x0 is None else _spline_ls(N, np.asarray(data.x0, float), pen)
+    f0 = np.zeros((no, N.shape[1])) if data.f0 is None else _spline_ls(N, np.asarray(data.f0, float), pen)
+    return x0, f0
+
+
+def _train_metrics(db: RotorDatabase, data: FRFData) -> dict:
+    Hf = db.frequency_response(data.points, data.omega_per_input())
+    H = np.asarray(data.H)
+    J = _metrics.cifer_cost(Hf, H)
+    eps = _metrics.relative_error(Hf, H)
+    return {"J_ave": float(np.mean(J)), "J_max": float(np.max(J)), "rel_err_mean": float(np.mean(eps)),
+            "rel_err_max": float(np.max(eps))}
+
+
+def _make_db(data, st, basis, co, metrics, prov):
+    pn, pu, inn, iu, on, ou = data.names()
+    return RotorDatabase(basis=basis, structure=st, coefs=co, param_names=pn, param_units=pu, input_names=inn,
+                         input_units=iu, output_names=on, output_units=ou, metrics=metrics, provenance=prov)
+
+
+def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
+    """The global VarPro fit (see the module docstring). Returns the database and a report."""
+    cfg = cfg or FitConfig()
+    data.validate()
+    t0 = time.perf_counter()
+    st = _structure(data, cfg)
+    basis = make_basis(data, cfg)
+    vp = _VarPro(data, st, basis, cfg)
+    N = vp.N
+    pen_fit = vp.pen_pole if vp.pen_pole.shape[0] else np.zeros((0, vp.Q))
+    loci = _per_condition_poles(data, st, cfg)
+    t_init = time.perf_counter() - t0
+    betas, omegas = [], []
+    for sig, om in loci:
+        betas.append(_spline_ls(N, np.log(-sig), pen_fit))
+        omegas.append(_spline_ls(N, om, pen_fit))
+    alpha0 = vp.pack(betas, omegas)
+    r0 = vp.fun(alpha0)
+    sol = least_squares(vp.fun, alpha0, jac=vp.jac, method="lm" if r0.size >= alpha0.size else "trf",
+                        x_scale="jac", ftol=cfg.tol, xtol=cfg.tol, gtol=cfg.tol, max_nfev=cfg.max_nfev,
+                        verbose=cfg.verbose)
+    beta, omega, C, A0, A1, A2 = vp.coefficients(sol.x)
+    x0, f0 = _trim_coefs(data, N, vp.pen_lin)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
+    t_fit = time.perf_counter() - t0
+    prov = {"method": "global variable projection (Gori et al. 2014, Eq. 2, App. A)", "config": cfg.to_json(),
+            "n_conditions": int(data.shape[0]), "n_frequencies": int(data.shape[3])}
+    db = _make_db(data, st, basis, co, {}, prov)
+    m = _train_metrics(db, data)
+    m.update({"cost_initial": float(0.5 * r0 @ r0), "cost_final": float(sol.cost), "nfev": int(sol.nfev),
+              "n_alpha": int(alpha0.size), "n_linear_per_pair": int((st.n_states // st.n_inputs + sum(st.terms)) * vp.Q),
+              "status": int(sol.status), "fit_time_s": t_fit, "init_time_s": t_init})
+    db.metrics = m
+    return FitResult(db=db, report={"metrics": m, "message": sol.message, "loci_init": loci})
+
+
+def fit_sequential(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
+    """Baseline: fit each condition alone (VF poles, then its own C, A0, A1, A2), then fit the same
+    b-splines to the per-condition values of beta = log(-sigma), omega and the matrices."""
+    cfg = cfg or FitConfig()
+    data.validate()
+    t0 = time.perf_counter()
+    st = _structure(data, cfg)
+    basis = make_basis(data, cfg)
+    N = tensor_design(basis, data.points)
+    Q = N.shape[1]
+    D2 = second_difference_penalty(basis)
+    pen = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, Q))
+    loci = _per_condition_poles(data, st, cfg)
+    H = np.asarray(data.H, dtype=np.complex128)
+    L = H.shape[0]
+    S = 1j * data.omega_per_input()
+    beta = np.zeros((st.n_poles, Q))
+    omega = np.zeros((st.n_poles, Q))
+    C_l = np.zeros((L, st.n_outputs, st.n_states))
+    Ad_l = np.zeros((3, L, st.n_outputs, st.n_inputs))
+    cplx = st.pole_is_complex()
+    one = np.ones((1, 1))
+    for g, (sig, om) in enumerate(loci):
+        k0, k1 = int(st.pole_offset[g]), int(st.pole_offset[g + 1])
+        beta[k0:k1] = _spline_ls(N, np.log(-sig), np.zeros((0, Q)))
+        omega[k0:k1] = _spline_ls(N, om, np.zeros((0, Q)))
+        cols_local, _, _ = _group_columns(st, g)
+        cols_local = [(k - k0, m) for k, m in cols_local]
+        n_st = len(cols_local)
+        for l in range(L):
+            for j in st.groups[g]:
+                phi = _state_columns(S[j], sig[l][None], om[l][None], cplx[k0:k1], cols_local)
+                poly = _poly_columns(S[j], st.terms)
+                As, scale = _linear_design(phi, poly, one, np.zeros((0, 1)))
+                Y = np.transpose(H[l, :, j, :], (1, 0))[None]  # 1,F,no
+                c, *_ = np.linalg.lstsq(As, _real_rhs(Y, 0), rcond=None)
+                c = c / scale[:, None]
+                s0 = int(st.state_offset[j])
+                C_l[l, :, s0: s0 + n_st] = c[:n_st].T
+                col = n_st
+                for d in range(3):
+                    if st.terms[d]:
+                        Ad_l[d, l, :, j] = c[col]
+                        col += 1
+    C = _spline_ls(N, C_l.reshape(L, -1), pen).reshape(st.n_outputs, st.n_states, Q)
+    Ad = [_spline_ls(N, Ad_l[d].reshape(L, -1), pen).reshape(st.n_outputs, st.n_inputs, Q) for d in range(3)]
+    x0, f0 = _trim_coefs(data, N, pen)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
+    prov = {"method": "sequential: per-condition vector fitting, then b-spline fit of the matrices",
+            "config": cfg.to_json()}
+    db = _make_db(data, st, basis, co, {}, prov)
+    m = _train_metrics(db, data)
+    m["fit_time_s"] = time.perf_counter() - t0
+    db.metrics = m
+    return FitResult(db=db, report={"metrics": m, "loci_init": loci})
+
+
+def select_order(data: FRFData, candidates, holdout_every: int = 5, terms=(True, True, True), vf_iterations=12):
+    """Model-order selection by per-condition vector fitting (rotor-models.md §6.4).
+
+    Every ``holdout_every``-th frequency is held out; for each candidate (n_real, n_complex) of one shared
+    pole group, J_ave is reported on the training and on the held-out frequencies (averaged over pairs and
+    conditions). The chosen order is the first after which one more candidate lowers held-out J_ave by
+    less than 10 %. Returns {"table": [...], "chosen": (n_real, n_complex)}.
+    """
+    data.validate()
+    H = np.asarray(data.H, dtype=np.complex128)
+    L, no, ni, nf = H.shape
+    W = data.omega_per_input()
+    mask = np.ones(nf, bool)
+    if holdout_every > 1:
+        mask[holdout_every // 2:: holdout_every] = False
+    table = []
+    for nr, nc in candidates:
+        Jt, Jh = [], []
+        for l in range(L):
+            sig, om = vector_fit(H[l][:, :, mask], W[:, mask], nr, nc, terms, vf_iterations)
+            st = ModelStructure.shared(ni, no, nr, nc, terms)
+            Hf = np.zeros_like(H[l])
+            cols_local = [(k, m) for k in range(nr + nc) for m in ((0, 1) if k >= nr else (0,))]
+            cplx = np.array([False] * nr + [True] * nc)
+            for j in range(ni):
+                phi = _state_columns(1j * W[j], sig[None], om[None], cplx, cols_local)
+                poly = _poly_columns(1j * W[j], st.terms)
+                full = np.concatenate([phi[0], poly], axis=1)
+                A = full[mask]
+                Ar = np.concatenate([A.real, A.imag])
+                br = np.concatenate([H[l, :, j, mask].real, H[l, :, j, mask].imag])
+                c, *_ = np.linalg.lstsq(Ar, br, rcond=None)
+                Hf[:, j, :] = (full @ c).T
+            J = _metrics.cifer_cost(Hf, H[l])
+            Jt.append(np.mean(_metrics.cifer_cost(Hf[..., mask], H[l][..., mask])))
+            Jh.append(np.mean(_metrics.cifer_cost(Hf[..., ~mask], H[l][..., ~mask])) if np.any(~mask) else np.mean(J))
+        table.append({"n_real": nr, "n_complex": nc, "n_states_per_input": nr + 2 * nc,
+                      "J_ave_train": float(np.mean(Jt)), "J_ave_holdout": float(np.mean(Jh))})
+    chosen = (table[-1]["n_real"], table[-1]["n_complex"])
+    for a, b in zip(table[:-1], table[1:]):
+        if a["J_ave_holdout"] <= 0 or (a["J_ave_holdout"] - b["J_ave_holdout"]) < 0.1 * a["J_ave_holdout"]:
+            chosen = (a["n_real"], a["n_complex"])
+            break
+    return {"table": table, "chosen": chosen, "holdout_every": holdout_every}

@@ -1,0 +1,73 @@
+"""Fit-quality metrics: CIFER cost, relative and maximum error, pole-locus smoothness.
+
+CIFER cost (Tischler & Remple 2012, Eq. 12.23; reference/rotor-models.md §2) per input-output pair::
+
+    J = 20/n_w * sum_w W_gamma [ W_g (|Hc|_dB - |H|_dB)^2 + W_p (angle(Hc) - angle(H))_deg^2 ]
+
+with W_g = 1, W_p = 0.01745 and W_gamma = [1.58 (1 - exp(-gamma^2))]^2 (W_gamma = 1 for noise-free data,
+the default here). Guidelines: J <= 100 acceptable, <= 50 indistinguishable on a Bode plot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["cifer_cost", "coherence_weight", "relative_error", "max_error", "pole_locus_smoothness"]
+
+W_G = 1.0
+W_P = 0.01745
+
+
+def coherence_weight(gamma2):
+    """CIFER's coherence weight W_gamma = [1.58 (1 - exp(-gamma^2))]^2."""
+    return (1.58 * (1.0 - np.exp(-np.asarray(gamma2, dtype=np.float64)))) ** 2
+
+
+def cifer_cost(H_fit, H_ref, weight=None, axis=-1) -> np.ndarray:
+    """CIFER cost J over the frequency ``axis`` (all other axes kept). ``weight`` = W_gamma (default 1).
+
+    Magnitudes in dB, phases in degrees; the phase difference is wrapped to [-180, 180).
+    """
+    Hf = np.asarray(H_fit, dtype=np.complex128)
+    Hr = np.asarray(H_ref, dtype=np.complex128)
+    tiny = 1e-300
+    dmag = 20.0 * np.log10((np.abs(Hf) + tiny) / (np.abs(Hr) + tiny))
+    dph = np.degrees(np.angle(Hf * np.conj(Hr)))  # wrapped difference
+    w = 1.0 if weight is None else np.asarray(weight, dtype=np.float64)
+    n_w = Hf.shape[axis]
+    return 20.0 / n_w * np.sum(w * (W_G * dmag**2 + W_P * dph**2), axis=axis)
+
+
+def relative_error(H_fit, H_ref, axis=-1) -> np.ndarray:
+    """||H_fit - H_ref||_2 / ||H_ref||_2 over ``axis`` (the Maraniello–Palacios metric with abs)."""
+    num = np.sqrt(np.sum(np.abs(np.asarray(H_fit) - np.asarray(H_ref)) ** 2, axis=axis))
+    den = np.sqrt(np.sum(np.abs(np.asarray(H_ref)) ** 2, axis=axis))
+    return num / np.where(den > 0.0, den, 1.0)
+
+
+def max_error(H_fit, H_ref, axis=-1) -> np.ndarray:
+    """max |H_fit - H_ref| / max |H_ref| over ``axis``."""
+    num = np.max(np.abs(np.asarray(H_fit) - np.asarray(H_ref)), axis=axis)
+    den = np.max(np.abs(np.asarray(H_ref)), axis=axis)
+    return num / np.where(den > 0.0, den, 1.0)
+
+
+def pole_locus_smoothness(poles_grid) -> dict:
+    """Smoothness of pole loci on a regular 2-D grid: poles_grid (n0, n1, n_poles) complex.
+
+    Reports the largest first and second differences along each grid direction, relative to the pole
+    magnitude. A jump (a pole swapping identity) shows as a first difference far above its neighbours.
+    """
+    P = np.asarray(poles_grid)
+    scale = np.maximum(np.abs(P), 1e-12)
+    out = {}
+    for ax in range(P.ndim - 1):
+        d1 = np.abs(np.diff(P, n=1, axis=ax))
+        d2 = np.abs(np.diff(P, n=2, axis=ax)) if P.shape[ax] > 2 else np.zeros(1)
+        sl = [slice(None)] * P.ndim
+        sl[ax] = slice(0, d1.shape[ax])
+        out[f"max_rel_d1_axis{ax}"] = float(np.max(d1 / scale[tuple(sl)]))
+        if P.shape[ax] > 2:
+            sl[ax] = slice(0, d2.shape[ax])
+            out[f"max_rel_d2_axis{ax}"] = float(np.max(d2 / scale[tuple(sl)]))
+    return out
