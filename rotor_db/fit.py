@@ -644,9 +644,88 @@ def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
     return FitResult(db=db, report={"metrics": m, "message": sol.message, "loci_init": loci})
 
 
-def fit_sequential(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
-    """Baseline: fit each condition alone (VF poles, then its own C, A0, A1, A2), then fit the same
-    b-splines to the per-condition values of beta = log(-sigma), omega and the matrices."""
+class SequentialStateSpaceModel:
+    """The sequential baseline with per-condition state-space realisations that have their own A, B, C.
+
+    At each condition the per-condition fit (poles and residue matrices R_k) is realised minimally:
+    Gilbert's realisation per pole (R_k = U S V^H by SVD, C_k = U sqrt(S), B_k = sqrt(S) V^H, complex
+    pairs in real 2x2 form) — ``realisation="minimal"`` — or, further, in balanced coordinates
+    (square-root balancing with the controllability and observability Gramians) — ``"balanced"``, the
+    fully populated A, B, C a per-condition identification typically delivers. The entries of A, B, C and
+    of A0..A2 are then fitted with the same tensor b-splines. Nothing aligns the realisations across
+    conditions, as when each condition is identified on its own (Gori et al. 2014, App. A: "B and C are not
+    uniquely defined ... accurate interpolation is not achievable").
+    ``A (n, n, Q)``, ``B (n, n_in, Q)``, ``C (n_out, n, Q)`` real coefficients.
+    """
+
+    def __init__(self, basis, structure, A, B, C, A0, A1, A2, realisation):
+        self.basis, self.structure, self.realisation = basis, structure, realisation
+        self.A, self.B, self.C = A, B, C
+        self.Ad = (A0, A1, A2)
+
+    def frequency_response(self, points, omega):
+        st = self.structure
+        N = tensor_design(self.basis, points)
+        w = np.asarray(omega, dtype=float)
+        S = np.broadcast_to(1j * (w if w.ndim == 2 else w[None]), (st.n_inputs, w.shape[-1]))
+        n = self.A.shape[0]
+        out = np.zeros((N.shape[0], st.n_outputs, st.n_inputs, S.shape[1]), complex)
+        for d in range(3):
+            if st.terms[d]:
+                out += np.einsum("oiq,lq->loi", self.Ad[d], N)[..., None] * S[None, None] ** d
+        for l in range(N.shape[0]):
+            A, B, C = self.A @ N[l], self.B @ N[l], self.C @ N[l]
+            for j in range(st.n_inputs):
+                X = np.linalg.solve(S[j][:, None, None] * np.eye(n)[None] - A[None], np.broadcast_to(B[:, j], (S.shape[1], n))[..., None])
+                out[l, :, j, :] += (C @ X[..., 0].T)
+        return out
+
+
+def _gilbert_realisation(poles, residues, tol=1e-8):
+    """Real minimal realisation of sum_k R_k/(s - l_k) (+ conj for complex l_k): (A, B, C)."""
+    Ab, Bb, Cb = [], [], []
+    for lk, Rk in zip(poles, residues):
+        U, sv, Vh = np.linalg.svd(Rk, full_matrices=False)
+        r = max(1, int(np.sum(sv > tol * sv[0])))
+        c = U[:, :r] * np.sqrt(sv[:r])
+        b = np.sqrt(sv[:r])[:, None] * Vh[:r]
+        if abs(lk.imag) == 0.0:
+            Ab.append(np.eye(r) * lk.real)
+            Bb.append(b.real)
+            Cb.append(c.real)
+        else:  # z = x1 + i x2, z' = l z + b u, y = 2 Re(c z)
+            blk = np.array([[lk.real, -lk.imag], [lk.imag, lk.real]])
+            Ab.append(np.kron(np.eye(r), blk))
+            Bb.append(np.stack([b.real, b.imag], axis=1).reshape(2 * r, -1))
+            Cb.append(np.stack([2 * c.real, -2 * c.imag], axis=2).reshape(c.shape[0], 2 * r))
+    from scipy.linalg import block_diag
+    return block_diag(*Ab), np.vstack(Bb), np.hstack(Cb)
+
+
+def _balance(A, B, C):
+    """Square-root balanced realisation (Laub et al. 1987)."""
+    from scipy.linalg import cholesky, solve_continuous_lyapunov, svd
+    Wc = solve_continuous_lyapunov(A, -B @ B.T)
+    Wo = solve_continuous_lyapunov(A.T, -C.T @ C)
+    Lc = cholesky(Wc, lower=True)
+    Lo = cholesky(Wo, lower=True)
+    U, hsv, Vt = svd(Lo.T @ Lc)
+    T = Lc @ Vt.T / np.sqrt(hsv)
+    Ti = (U / np.sqrt(hsv)).T @ Lo.T
+    return Ti @ A @ T, Ti @ B, C @ T
+
+
+def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str = "balanced") -> FitResult:
+    """Baseline: fit each condition alone (VF poles, then its own residues and A0, A1, A2), then fit the
+    same b-splines to the per-condition values of beta = log(-sigma), omega and the matrices.
+
+    ``realisation="balanced"`` or ``"minimal"``: each condition gets its own A, B and C
+    (:class:`SequentialStateSpaceModel`, the paper's sequential procedure; ``FitResult.db`` is that model,
+    with ``frequency_response``). ``"modal"``: the realisation of
+    :mod:`rotor_db.model` (fixed B, tracked poles), so only the objective differs from the global fit;
+    ``FitResult.db`` is then a :class:`RotorDatabase`."""
+    if realisation not in ("balanced", "minimal", "modal"):
+        raise ValueError(f"fit_sequential: realisation must be 'balanced', 'minimal' or 'modal', got {realisation!r}")
     cfg = cfg or FitConfig()
     data.validate()
     t0 = time.perf_counter()
@@ -688,8 +767,34 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
                     if st.terms[d]:
                         Ad_l[d, l, :, j] = c[col]
                         col += 1
-    C = _spline_ls(N, C_l.reshape(L, -1), pen).reshape(st.n_outputs, st.n_states, Q)
     Ad = [_spline_ls(N, Ad_l[d].reshape(L, -1), pen).reshape(st.n_outputs, st.n_inputs, Q) for d in range(3)]
+    if realisation in ("minimal", "balanced"):
+        if st.n_groups != 1:
+            raise ValueError("fit_sequential: the minimal/balanced baselines need one shared pole group")
+        R_l = np.zeros((st.n_poles, L, st.n_outputs, st.n_inputs), complex)
+        for j, k, s0, cx in st.blocks():
+            R_l[k, :, :, j] = C_l[:, :, s0] + (1j * C_l[:, :, s0 + 1] if cx else 0.0)
+        sig, om = loci[0]
+        real = []
+        for l in range(L):
+            A, B, C = _gilbert_realisation(sig[l] + 1j * om[l], R_l[:, l])
+            if realisation == "balanced":
+                A, B, C = _balance(A, B, C)
+            real.append((A, B, C))
+        n = min(r[0].shape[0] for r in real)
+        if any(r[0].shape[0] != n for r in real):
+            raise ValueError("fit_sequential: the per-condition minimal orders differ; cannot interpolate")
+        fitm = lambda X: _spline_ls(N, np.array(X).reshape(L, -1), pen)
+        Am = fitm([r[0] for r in real]).reshape(n, n, Q)
+        Bm = fitm([r[1] for r in real]).reshape(n, st.n_inputs, Q)
+        Cm = fitm([r[2] for r in real]).reshape(st.n_outputs, n, Q)
+        model = SequentialStateSpaceModel(basis, st, Am, Bm, Cm, *Ad, realisation=realisation)
+        Hf = model.frequency_response(data.points, data.omega)
+        m = {"J_ave": float(np.mean(_metrics.cifer_cost(Hf, H))),
+             "rel_err_max": float(np.max(_metrics.relative_error(Hf, H))), "fit_time_s": time.perf_counter() - t0,
+             "n_states_minimal": int(n)}
+        return FitResult(db=model, report={"metrics": m, "loci_init": loci})
+    C = _spline_ls(N, C_l.reshape(L, -1), pen).reshape(st.n_outputs, st.n_states, Q)
     x0, f0 = _trim_coefs(data, N, pen)
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
     prov = {"method": "sequential: per-condition vector fitting, then b-spline fit of the matrices",

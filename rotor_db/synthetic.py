@@ -26,6 +26,7 @@ class SyntheticSystem:
     n_outputs: int = 6
     seed: int = 1
     envelope: tuple = ((0.0, 0.4), (-0.1, 0.1))
+    extra_mode: float = 0.0  # residue scale of an unmodelled pair above the band (0: none)
 
     def __post_init__(self):
         rng = np.random.default_rng(self.seed)
@@ -75,6 +76,10 @@ class SyntheticSystem:
         for k in (1, 2):
             lk = lam[:, k, None, None, None]
             H = H + R[:, k, :, :, None] / (s - lk) + np.conj(R[:, k, :, :, None]) / (s - np.conj(lk))
+        if self.extra_mode:
+            le = (-6.0 * (1 + 0.2 * u) + 1j * 60.0 * (1 + 0.15 * u - 0.1 * v))[:, None, None, None]
+            Re = self.extra_mode * 30.0 * (self._c[1][:, None] * self._b[2][None, :])[None, :, :, None] * (1 + 0.3 * v)[:, None, None, None]
+            H = H + Re / (s - le) + np.conj(Re) / (s - np.conj(le))
         return H
 
     def trim(self, P):
