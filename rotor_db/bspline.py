@@ -74,8 +74,8 @@ def validate_knots(knots, degree: int, where: str = "knots") -> np.ndarray:
         raise ValueError(f"{where}: empty knot span [{t[0]}, {t[-1]}]")
     # an interior knot of multiplicity > k would make the spline discontinuous
     vals, counts = np.unique(t[k + 1: t.size - k - 1], return_counts=True)
-    if vals.size and (np.any(counts > k) or np.any(vals <= t[0]) or np.any(vals >= t[-1])):
-        raise ValueError(f"{where}: interior knots must lie strictly inside and have multiplicity <= {k}")
+    if vals.size and (np.any(counts > max(k, 1)) or np.any(vals <= t[0]) or np.any(vals >= t[-1])):
+        raise ValueError(f"{where}: interior knots must lie strictly inside and have multiplicity <= {max(k, 1)}")
     return t
 
 

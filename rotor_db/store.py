@@ -135,6 +135,8 @@ class RotorDatabase:
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"{path}: no such rotor database file")
+        if not zipfile.is_zipfile(path):
+            raise ValueError(f"{path}: not a rotor database: not a .npz (zip) archive (truncated or another file type)")
         try:
             with np.load(path, allow_pickle=False) as z:
                 contents = {k: z[k] for k in z.files}
