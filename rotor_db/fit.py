@@ -22,6 +22,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -36,6 +37,19 @@ from rotor_db.store import RotorDatabase
 
 __all__ = ["FRFData", "FitConfig", "FitResult", "fit_global", "fit_sequential", "vector_fit",
            "track_poles", "select_order", "make_basis"]
+
+
+def blas_threads(n: int | None = 1):
+    """Context limiting BLAS threads (threadpoolctl). The fit does many small dense solves: on a shared
+    2-core machine a multi-threaded BLAS spends far more time spinning than computing (measured 100x
+    slower under load), so the fits run single-threaded by default (``FitConfig.blas_threads``)."""
+    if n is None:
+        return contextlib.nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: without it the BLAS default applies
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=n, user_api="blas")
 
 
 # ============================================================================ data and options
@@ -148,6 +162,7 @@ class FitConfig:
     max_nfev: int = 60
     tol: float = 1e-10
     verbose: int = 0
+    blas_threads: int | None = 1
 
     def to_json(self) -> dict:
         d = {k: getattr(self, k) for k in ("orders", "groups", "terms", "degree", "breakpoints", "knots",
@@ -611,6 +626,11 @@ def _make_db(data, st, basis, co, metrics, prov):
 def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
     """The global VarPro fit (see the module docstring). Returns the database and a report."""
     cfg = cfg or FitConfig()
+    with blas_threads(cfg.blas_threads):
+        return _fit_global(data, cfg)
+
+
+def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)
@@ -727,6 +747,11 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str
     if realisation not in ("balanced", "minimal", "modal"):
         raise ValueError(f"fit_sequential: realisation must be 'balanced', 'minimal' or 'modal', got {realisation!r}")
     cfg = cfg or FitConfig()
+    with blas_threads(cfg.blas_threads):
+        return _fit_sequential(data, cfg, realisation)
+
+
+def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResult:
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)
@@ -806,15 +831,22 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str
     return FitResult(db=db, report={"metrics": m, "loci_init": loci})
 
 
-def select_order(data: FRFData, candidates, holdout_every: int = 5, terms=(True, True, True), vf_iterations=12):
+def select_order(data: FRFData, candidates, holdout_every: int = 5, terms=(True, True, True), vf_iterations=12,
+                 J_floor: float = 1.0):
     """Model-order selection by per-condition vector fitting (rotor-models.md §6.4).
 
     Every ``holdout_every``-th frequency is held out; for each candidate (n_real, n_complex) of one shared
     pole group, J_ave is reported on the training and on the held-out frequencies (averaged over pairs and
-    conditions). The chosen order is the first after which one more candidate lowers held-out J_ave by
-    less than 10 %. Returns {"table": [...], "chosen": (n_real, n_complex)}.
+    conditions). The chosen order is the first whose held-out J_ave is below ``J_floor`` (default 1, far
+    below CIFER's "indistinguishable" 50: noise-free data keep improving with order) or after which one
+    more candidate lowers held-out J_ave by less than 10 %. Returns {"table": [...], "chosen": (n_real, n_complex)}.
     """
     data.validate()
+    with blas_threads(1):
+        return _select_order(data, candidates, holdout_every, terms, vf_iterations, J_floor)
+
+
+def _select_order(data, candidates, holdout_every, terms, vf_iterations, J_floor):
     H = np.asarray(data.H, dtype=np.complex128)
     L, no, ni, nf = H.shape
     W = data.omega_per_input()
@@ -846,7 +878,7 @@ def select_order(data: FRFData, candidates, holdout_every: int = 5, terms=(True,
                       "J_ave_train": float(np.mean(Jt)), "J_ave_holdout": float(np.mean(Jh))})
     chosen = (table[-1]["n_real"], table[-1]["n_complex"])
     for a, b in zip(table[:-1], table[1:]):
-        if a["J_ave_holdout"] <= 0 or (a["J_ave_holdout"] - b["J_ave_holdout"]) < 0.1 * a["J_ave_holdout"]:
+        if a["J_ave_holdout"] <= J_floor or (a["J_ave_holdout"] - b["J_ave_holdout"]) < 0.1 * a["J_ave_holdout"]:
             chosen = (a["n_real"], a["n_complex"])
             break
     return {"table": table, "chosen": chosen, "holdout_every": holdout_every}

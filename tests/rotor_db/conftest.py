@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from rotor_db.fit import FitConfig, fit_global
+from rotor_db.fit import FitConfig, blas_threads, fit_global
 from rotor_db.synthetic import SyntheticSystem
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _single_thread_blas():
+    """Small dense algebra everywhere here: a threaded BLAS only spins on the shared 2-core machine."""
+    with blas_threads(1):
+        yield
 
 
 @pytest.fixture(scope="session")
