@@ -216,7 +216,7 @@ def _phi12(z):
         p1 = 0j
         p2 = 0j
         term = 1.0 + 0j  # z^k / k!
-        for k in range(16):
+        for k in range(12):  # |z| < 0.1: truncation below 1e-20
             # phi1 = sum z^k/(k+1)!, phi2 = sum z^k/(k+2)!
             p1 += term / (k + 1)
             p2 += term / ((k + 1) * (k + 2))

@@ -175,3 +175,23 @@ def test_frfdata_names_default(synthetic_data):
     d = FRFData(points=synthetic_data.points, omega=synthetic_data.omega, H=synthetic_data.H)
     d.validate()
     assert d.names()[2][0] == "u0"
+
+
+def test_per_input_pole_groups_and_interior_knots():
+    """Per-input pole sets, non-uniform interior knots and both roughness penalties on a small system."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=3, seed=4)
+    P = np.array([(x, y) for x in (0.0, 0.05, 0.15, 0.27, 0.4) for y in np.linspace(-0.1, 0.1, 5)])
+    d = sy.data(points=P)
+    cfg = FitConfig(orders=((1, 2),), groups="per-input", breakpoints=[[0.0, 0.1, 0.4], None],
+                    penalty_linear=1e-8, penalty_poles=1e-8)
+    res = fit_global(d, cfg)
+    db = res.db
+    assert db.structure.n_groups == 2 and db.structure.n_states == 10 and db.basis.n_total == 5 * 4
+    Pt = np.array([[0.02, 0.01], [0.2, -0.07], [0.33, 0.08]])
+    Ht = sy.frequency_response(Pt, d.omega)
+    e = _rel(db.frequency_response(Pt, d.omega), Ht)
+    print(f"\n[per-input groups, interior knot] off-grid rel err {e.max():.2e}, nfev {db.metrics['nfev']}")
+    assert e.max() < 1e-3
+    assert np.all(db.poles(sy.grid(21, 21)).real < 0)
