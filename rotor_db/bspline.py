@@ -63,19 +63,23 @@ def validate_knots(knots, degree: int, where: str = "knots") -> np.ndarray:
     if k < 0:
         raise ValueError(f"{where}: degree must be >= 0, got {degree}")
     if t.size < 2 * (k + 1):
-        raise ValueError(f"{where}: a degree-{k} clamped knot vector needs >= {2 * (k + 1)} knots, got {t.size}")
+        raise ValueError(
+            f"{where}: a degree-{k} clamped knot vector needs >= {2 * (k + 1)} knots, got {t.size}"
+        )
     if not np.all(np.isfinite(t)):
         raise ValueError(f"{where}: knots must be finite")
     if np.any(np.diff(t) < 0.0):
         raise ValueError(f"{where}: knots must be non-decreasing, got {t.tolist()}")
-    if np.any(t[: k + 1] != t[0]) or np.any(t[-(k + 1):] != t[-1]):
+    if np.any(t[: k + 1] != t[0]) or np.any(t[-(k + 1) :] != t[-1]):
         raise ValueError(f"{where}: knots must be clamped (first and last repeated {k + 1} times)")
     if t[-1] <= t[0]:
         raise ValueError(f"{where}: empty knot span [{t[0]}, {t[-1]}]")
     # an interior knot of multiplicity > k would make the spline discontinuous
-    vals, counts = np.unique(t[k + 1: t.size - k - 1], return_counts=True)
+    vals, counts = np.unique(t[k + 1 : t.size - k - 1], return_counts=True)
     if vals.size and (np.any(counts > max(k, 1)) or np.any(vals <= t[0]) or np.any(vals >= t[-1])):
-        raise ValueError(f"{where}: interior knots must lie strictly inside and have multiplicity <= {max(k, 1)}")
+        raise ValueError(
+            f"{where}: interior knots must lie strictly inside and have multiplicity <= {max(k, 1)}"
+        )
     return t
 
 
@@ -228,7 +232,7 @@ class TensorBasis(NamedTuple):
         return int(self.degree.shape[0])
 
     def knot_vector(self, d: int) -> np.ndarray:
-        return self.knots[self.knot_off[d]: self.knot_off[d + 1]]
+        return self.knots[self.knot_off[d] : self.knot_off[d + 1]]
 
 
 def make_tensor_basis(knot_vectors, degrees) -> TensorBasis:
@@ -241,13 +245,13 @@ def make_tensor_basis(knot_vectors, degrees) -> TensorBasis:
         degs = degs * len(kv)
     if len(degs) != len(kv):
         raise ValueError(f"tensor basis: {len(kv)} knot vectors but {len(degs)} degrees")
-    kv = [validate_knots(k, d, where=f"knots[{i}]") for i, (k, d) in enumerate(zip(kv, degs))]
+    kv = [validate_knots(k, d, where=f"knots[{i}]") for i, (k, d) in enumerate(zip(kv, degs, strict=False))]
     off = np.zeros(len(kv) + 1, dtype=np.int64)
     off[1:] = np.cumsum([k.size for k in kv])
-    nb = np.array([k.size - d - 1 for k, d in zip(kv, degs)], dtype=np.int64)
+    nb = np.array([k.size - d - 1 for k, d in zip(kv, degs, strict=False)], dtype=np.int64)
     deg = np.array(degs, dtype=np.int64)
-    lo = np.array([k[d] for k, d in zip(kv, degs)])
-    hi = np.array([k[k.size - d - 1] for k, d in zip(kv, degs)])
+    lo = np.array([k[d] for k, d in zip(kv, degs, strict=False)])
+    hi = np.array([k[k.size - d - 1] for k, d in zip(kv, degs, strict=False)])
     return TensorBasis(
         knots=np.concatenate(kv),
         knot_off=off,

@@ -35,8 +35,10 @@ def to_statespace(db: RotorDatabase, p, derivative_inputs: bool = True):
     M = db.matrices(p)
     if np.any(M["clamped"]):
         names = [db.param_names[d] for d in np.flatnonzero(M["clamped"])]
-        raise ValueError(f"to_statespace: p = {np.asarray(p).tolist()} is outside the envelope in {names} "
-                         f"(envelope {db.envelope.tolist()}); refusing to extrapolate")
+        raise ValueError(
+            f"to_statespace: p = {np.asarray(p).tolist()} is outside the envelope in {names} "
+            f"(envelope {db.envelope.tolist()}); refusing to extrapolate"
+        )
     A, B, C = M["A"], M["B"], M["C"]
     ni = B.shape[1]
     inputs = list(db.input_names)
@@ -60,10 +62,14 @@ def to_mat(db: RotorDatabase, path, points=None) -> None:
     P = np.atleast_2d(np.asarray(points, dtype=np.float64))
     mats = [db.matrices(p) for p in P]
     out = {
-        "param_names": np.array(db.param_names, dtype=object), "param_units": np.array(db.param_units, dtype=object),
-        "input_names": np.array(db.input_names, dtype=object), "input_units": np.array(db.input_units, dtype=object),
-        "output_names": np.array(db.output_names, dtype=object), "output_units": np.array(db.output_units, dtype=object),
-        "points": P, "degree": db.basis.degree.astype(np.float64),
+        "param_names": np.array(db.param_names, dtype=object),
+        "param_units": np.array(db.param_units, dtype=object),
+        "input_names": np.array(db.input_names, dtype=object),
+        "input_units": np.array(db.input_units, dtype=object),
+        "output_names": np.array(db.output_names, dtype=object),
+        "output_units": np.array(db.output_units, dtype=object),
+        "points": P,
+        "degree": db.basis.degree.astype(np.float64),
         "knots": np.array([db.basis.knot_vector(d) for d in range(db.basis.n_params)], dtype=object),
     }
     for n, a in db.coefs.as_dict().items():

@@ -31,12 +31,27 @@ from scipy.linalg import solve_triangular
 from scipy.optimize import least_squares, linear_sum_assignment
 
 from rotor_db import metrics as _metrics
-from rotor_db.bspline import TensorBasis, clamped_knots, make_tensor_basis, second_difference_penalty, tensor_design
-from rotor_db.model import TERMS, ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
+from rotor_db.bspline import (
+    TensorBasis,
+    clamped_knots,
+    make_tensor_basis,
+    second_difference_penalty,
+    tensor_design,
+)
+from rotor_db.model import ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
 from rotor_db.store import RotorDatabase
 
-__all__ = ["FRFData", "FitConfig", "FitResult", "fit_global", "fit_sequential", "vector_fit",
-           "track_poles", "select_order", "make_basis"]
+__all__ = [
+    "FRFData",
+    "FitConfig",
+    "FitResult",
+    "fit_global",
+    "fit_sequential",
+    "vector_fit",
+    "track_poles",
+    "select_order",
+    "make_basis",
+]
 
 
 def blas_threads(n: int | None = 1):
@@ -86,7 +101,9 @@ class FRFData:
             raise ValueError("FRFData.points: no flight parameters (shape (L, 0))")
         H = np.asarray(self.H)
         if H.ndim != 4:
-            raise ValueError(f"FRFData.H must be 4-D (n_conditions, n_out, n_in, n_freq), got shape {H.shape}")
+            raise ValueError(
+                f"FRFData.H must be 4-D (n_conditions, n_out, n_in, n_freq), got shape {H.shape}"
+            )
         L, no, ni, nf = H.shape
         if L != P.shape[0]:
             raise ValueError(f"FRFData.H has {L} conditions but FRFData.points has {P.shape[0]}")
@@ -94,14 +111,18 @@ class FRFData:
             raise ValueError(f"FRFData.H has an empty axis: shape {H.shape}")
         w = np.asarray(self.omega)
         if not (w.shape == (nf,) or w.shape == (ni, nf)):
-            raise ValueError(f"FRFData.omega has shape {w.shape}, expected ({nf},) or ({ni}, {nf}) to match H")
+            raise ValueError(
+                f"FRFData.omega has shape {w.shape}, expected ({nf},) or ({ni}, {nf}) to match H"
+            )
         for name, arr in (("points", P), ("omega", w), ("H", H)):
             bad = ~np.isfinite(arr)
             if np.any(bad):
                 idx = np.argwhere(bad)[0].tolist()
                 raise ValueError(f"FRFData.{name} has a non-finite value (NaN/inf) at index {idx}")
         if np.any(w <= 0.0):
-            raise ValueError(f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}")
+            raise ValueError(
+                f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}"
+            )
         for name, arr, n in (("x0", self.x0, ni), ("f0", self.f0, no)):
             if arr is None:
                 continue
@@ -109,10 +130,18 @@ class FRFData:
             if a.shape != (L, n):
                 raise ValueError(f"FRFData.{name} has shape {a.shape}, expected ({L}, {n})")
             if not np.all(np.isfinite(a)):
-                raise ValueError(f"FRFData.{name} has a non-finite value at index {np.argwhere(~np.isfinite(a))[0].tolist()}")
-        for name, vals, n in (("param_names", self.param_names, P.shape[1]), ("param_units", self.param_units, P.shape[1]),
-                              ("input_names", self.input_names, ni), ("input_units", self.input_units, ni),
-                              ("output_names", self.output_names, no), ("output_units", self.output_units, no)):
+                raise ValueError(
+                    f"FRFData.{name} has a non-finite value at index "
+                    f"{np.argwhere(~np.isfinite(a))[0].tolist()}"
+                )
+        for name, vals, n in (
+            ("param_names", self.param_names, P.shape[1]),
+            ("param_units", self.param_units, P.shape[1]),
+            ("input_names", self.input_names, ni),
+            ("input_units", self.input_units, ni),
+            ("output_names", self.output_names, no),
+            ("output_units", self.output_units, no),
+        ):
             if vals and len(vals) != n:
                 raise ValueError(f"FRFData.{name} has {len(vals)} entries, expected {n}")
         if len({tuple(r) for r in P.tolist()}) != L:
@@ -130,11 +159,18 @@ class FRFData:
     def names(self):
         L, no, ni, nf = self.shape
         npar = np.asarray(self.points).shape[1]
+
         def dflt(v, n, pre):
             return tuple(v) if v else tuple(f"{pre}{k}" for k in range(n))
-        return (dflt(self.param_names, npar, "p"), dflt(self.param_units, npar, "-") if self.param_units else ("-",) * npar,
-                dflt(self.input_names, ni, "u"), tuple(self.input_units) if self.input_units else ("-",) * ni,
-                dflt(self.output_names, no, "y"), tuple(self.output_units) if self.output_units else ("-",) * no)
+
+        return (
+            dflt(self.param_names, npar, "p"),
+            dflt(self.param_units, npar, "-") if self.param_units else ("-",) * npar,
+            dflt(self.input_names, ni, "u"),
+            tuple(self.input_units) if self.input_units else ("-",) * ni,
+            dflt(self.output_names, no, "y"),
+            tuple(self.output_units) if self.output_units else ("-",) * no,
+        )
 
 
 @dataclass
@@ -165,8 +201,22 @@ class FitConfig:
     blas_threads: int | None = 1
 
     def to_json(self) -> dict:
-        d = {k: getattr(self, k) for k in ("orders", "groups", "terms", "degree", "breakpoints", "knots",
-                                            "penalty_linear", "penalty_poles", "vf_iterations", "max_nfev", "tol")}
+        d = {
+            k: getattr(self, k)
+            for k in (
+                "orders",
+                "groups",
+                "terms",
+                "degree",
+                "breakpoints",
+                "knots",
+                "penalty_linear",
+                "penalty_poles",
+                "vf_iterations",
+                "max_nfev",
+                "tol",
+            )
+        }
         d["envelope"] = None if self.envelope is None else np.asarray(self.envelope).tolist()
         return d
 
@@ -188,22 +238,34 @@ def make_basis(data: FRFData, cfg: FitConfig) -> TensorBasis:
             raise ValueError(f"FitConfig.knots has {len(cfg.knots)} vectors, data have {npar} parameters")
         basis = make_tensor_basis(cfg.knots, degs)
     else:
-        env = np.stack([P.min(0), P.max(0)], 1) if cfg.envelope is None else np.asarray(cfg.envelope, dtype=float)
+        env = (
+            np.stack([P.min(0), P.max(0)], 1)
+            if cfg.envelope is None
+            else np.asarray(cfg.envelope, dtype=float)
+        )
         if env.shape != (npar, 2):
             raise ValueError(f"FitConfig.envelope has shape {env.shape}, expected ({npar}, 2)")
         kv = []
         for d in range(npar):
             if env[d, 1] <= env[d, 0]:
-                raise ValueError(f"parameter {d}: envelope [{env[d, 0]}, {env[d, 1]}] is empty "
-                                 "(all conditions share one value?)")
-            bp = [env[d, 0], env[d, 1]] if cfg.breakpoints is None or cfg.breakpoints[d] is None else cfg.breakpoints[d]
+                raise ValueError(
+                    f"parameter {d}: envelope [{env[d, 0]}, {env[d, 1]}] is empty "
+                    "(all conditions share one value?)"
+                )
+            bp = (
+                [env[d, 0], env[d, 1]]
+                if cfg.breakpoints is None or cfg.breakpoints[d] is None
+                else cfg.breakpoints[d]
+            )
             kv.append(clamped_knots(bp, degs[d]))
         basis = make_tensor_basis(kv, degs)
     outside = (P < basis.lo - 1e-12 * (1 + abs(basis.lo))) | (P > basis.hi + 1e-12 * (1 + abs(basis.hi)))
     if np.any(outside):
         l, d = np.argwhere(outside)[0]
-        raise ValueError(f"condition {l}: parameter {d} = {P[l, d]} is outside the spline envelope "
-                         f"[{basis.lo[d]}, {basis.hi[d]}]")
+        raise ValueError(
+            f"condition {l}: parameter {d} = {P[l, d]} is outside the spline envelope "
+            f"[{basis.lo[d]}, {basis.hi[d]}]"
+        )
     return basis
 
 
@@ -223,8 +285,10 @@ def _structure(data: FRFData, cfg: FitConfig) -> ModelStructure:
     for g in range(st.n_groups):
         ncol = st.group_states(g) * 2 + sum(st.terms)
         if 2 * nf < ncol:
-            raise ValueError(f"pole group {g}: {nf} frequencies give {2 * nf} real equations per pair, fewer than "
-                             f"the {ncol} unknowns of vector fitting; lower the order or add frequencies")
+            raise ValueError(
+                f"pole group {g}: {nf} frequencies give {2 * nf} real equations per pair, fewer than "
+                f"the {ncol} unknowns of vector fitting; lower the order or add frequencies"
+            )
     return st
 
 
@@ -243,12 +307,18 @@ def _group_columns(st: ModelStructure, g: int):
 
 def _state_columns(s, sigma, omega, cplx_g, cols_local):
     """phi (L, F, n_st) complex: s (F,), sigma/omega (L, Kg)."""
-    phi = pole_basis(s[None, :, None], sigma[:, None, :], omega[:, None, :], cplx_g[None, None, :])  # L,F,Kg,2
+    phi = pole_basis(
+        s[None, :, None], sigma[:, None, :], omega[:, None, :], cplx_g[None, None, :]
+    )  # L,F,Kg,2
     return np.stack([phi[:, :, k, m] for k, m in cols_local], axis=-1)
 
 
 def _poly_columns(s, terms):
-    return np.stack([s**d for d in range(3) if terms[d]], axis=-1) if any(terms) else np.zeros((s.size, 0), complex)
+    return (
+        np.stack([s**d for d in range(3) if terms[d]], axis=-1)
+        if any(terms)
+        else np.zeros((s.size, 0), complex)
+    )
 
 
 def _linear_design(phi, poly, N, pen):
@@ -312,7 +382,7 @@ def _coerce(eigs, n_real, n_cplx):
         re.sort()
         i = int(np.argmin(np.diff(re)))
         a, b = re[i], re[i + 1]
-        del re[i: i + 2]
+        del re[i : i + 2]
         cp.append((0.5 * (a + b), max(0.5 * abs(b - a), 1e-3 * abs(a + b) + 1e-12)))
     while len(re) > n_real:
         re.pop(int(np.argmin(np.abs(re))))
@@ -334,7 +404,7 @@ def _block_matrices(sig, om, n_real):
             b[i] = 1.0
             i += 1
         else:
-            A[i: i + 2, i: i + 2] = [[sig[k], om[k]], [-om[k], sig[k]]]
+            A[i : i + 2, i : i + 2] = [[sig[k], om[k]], [-om[k], sig[k]]]
             b[i] = 2.0
             i += 2
     return A, b
@@ -379,7 +449,9 @@ def vector_fit(H, omega, n_real, n_cplx, terms=(True, True, True), n_iter=12, po
         A, b = _block_matrices(sig, om, n_real)
         eigs = np.linalg.eigvals(A - np.outer(b, ct))
         sig_new, om_new = _coerce(eigs, n_real, n_cplx)
-        done = np.allclose(np.sort_complex(sig_new + 1j * om_new), np.sort_complex(sig + 1j * om), rtol=1e-12, atol=0)
+        done = np.allclose(
+            np.sort_complex(sig_new + 1j * om_new), np.sort_complex(sig + 1j * om), rtol=1e-12, atol=0
+        )
         sig, om = sig_new, om_new
         if done:
             break
@@ -449,7 +521,9 @@ class _VarPro:
         rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=(0, 3)))  # no, ni
         rms[rms == 0.0] = 1.0
         self.rms = rms
-        self.Y = [np.transpose(H[:, :, j, :] / rms[None, :, j, None], (0, 2, 1)) for j in range(self.ni)]  # L,F,no
+        self.Y = [
+            np.transpose(H[:, :, j, :] / rms[None, :, j, None], (0, 2, 1)) for j in range(self.ni)
+        ]  # L,F,no
         D2 = second_difference_penalty(basis)
         self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
         self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))
@@ -473,7 +547,7 @@ class _VarPro:
             a = alpha[self.alpha_slices[g]]
             beta = a[: (nr + nc) * self.Q].reshape(nr + nc, self.Q)
             om = np.zeros_like(beta)
-            om[nr:] = a[(nr + nc) * self.Q:].reshape(nc, self.Q)
+            om[nr:] = a[(nr + nc) * self.Q :].reshape(nc, self.Q)
             out.append((beta, om))
         return out
 
@@ -485,7 +559,7 @@ class _VarPro:
         return np.concatenate(parts)
 
     def _evaluate(self, alpha, want_jac):
-        st, N, Q = self.st, self.N, self.Q
+        st, N, _Q = self.st, self.N, self.Q
         res_parts, jac_rows, coefs = [], [], {}
         for g, (beta, om_c) in enumerate(self.unpack(alpha)):
             cols_local, k0, k1 = _group_columns(st, g)
@@ -534,7 +608,9 @@ class _VarPro:
         Kg = sig_l.shape[1]
         n_st = len(cols_local)
         Cres = np.einsum("lq,mqo->lmo", N, c[: n_st * Q].reshape(n_st, Q, -1))  # L, n_st, no (residue values)
-        dS, dW = pole_basis_derivs(s[None, :, None], sig_l[:, None, :], om_l[:, None, :], cplx_g[None, None, :])
+        dS, dW = pole_basis_derivs(
+            s[None, :, None], sig_l[:, None, :], om_l[:, None, :], cplx_g[None, None, :]
+        )
         Gs = np.zeros((Kg, L, s.size, self.no), complex)
         Gw = np.zeros_like(Gs)
         for col, (k, m) in enumerate(cols_local):
@@ -566,8 +642,8 @@ class _VarPro:
         beta = np.zeros((st.n_poles, Q))
         omega = np.zeros((st.n_poles, Q))
         for g, (b, o) in enumerate(self.unpack(alpha)):
-            beta[st.pole_offset[g]: st.pole_offset[g + 1]] = b
-            omega[st.pole_offset[g]: st.pole_offset[g + 1]] = o
+            beta[st.pole_offset[g] : st.pole_offset[g + 1]] = b
+            omega[st.pole_offset[g] : st.pole_offset[g + 1]] = o
         C = np.zeros((st.n_outputs, st.n_states, Q))
         Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
         for j, c in coefs.items():
@@ -575,7 +651,7 @@ class _VarPro:
             n_st = st.group_states(g)
             cc = c.reshape(-1, Q, st.n_outputs) * self.rms[None, None, :, j]  # ncol, Q, no
             s0 = int(st.state_offset[j])
-            C[:, s0: s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
+            C[:, s0 : s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
             col = n_st
             for d in range(3):
                 if st.terms[d]:
@@ -613,14 +689,29 @@ def _train_metrics(db: RotorDatabase, data: FRFData) -> dict:
     H = np.asarray(data.H)
     J = _metrics.cifer_cost(Hf, H)
     eps = _metrics.relative_error(Hf, H)
-    return {"J_ave": float(np.mean(J)), "J_max": float(np.max(J)), "rel_err_mean": float(np.mean(eps)),
-            "rel_err_max": float(np.max(eps))}
+    return {
+        "J_ave": float(np.mean(J)),
+        "J_max": float(np.max(J)),
+        "rel_err_mean": float(np.mean(eps)),
+        "rel_err_max": float(np.max(eps)),
+    }
 
 
 def _make_db(data, st, basis, co, metrics, prov):
     pn, pu, inn, iu, on, ou = data.names()
-    return RotorDatabase(basis=basis, structure=st, coefs=co, param_names=pn, param_units=pu, input_names=inn,
-                         input_units=iu, output_names=on, output_units=ou, metrics=metrics, provenance=prov)
+    return RotorDatabase(
+        basis=basis,
+        structure=st,
+        coefs=co,
+        param_names=pn,
+        param_units=pu,
+        input_names=inn,
+        input_units=iu,
+        output_names=on,
+        output_units=ou,
+        metrics=metrics,
+        provenance=prov,
+    )
 
 
 def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
@@ -646,20 +737,42 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
         omegas.append(_spline_ls(N, om, pen_fit))
     alpha0 = vp.pack(betas, omegas)
     r0 = vp.fun(alpha0)
-    sol = least_squares(vp.fun, alpha0, jac=vp.jac, method="lm" if r0.size >= alpha0.size else "trf",
-                        x_scale="jac", ftol=cfg.tol, xtol=cfg.tol, gtol=cfg.tol, max_nfev=cfg.max_nfev,
-                        verbose=cfg.verbose)
+    sol = least_squares(
+        vp.fun,
+        alpha0,
+        jac=vp.jac,
+        method="lm" if r0.size >= alpha0.size else "trf",
+        x_scale="jac",
+        ftol=cfg.tol,
+        xtol=cfg.tol,
+        gtol=cfg.tol,
+        max_nfev=cfg.max_nfev,
+        verbose=cfg.verbose,
+    )
     beta, omega, C, A0, A1, A2 = vp.coefficients(sol.x)
     x0, f0 = _trim_coefs(data, N, vp.pen_lin)
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
     t_fit = time.perf_counter() - t0
-    prov = {"method": "global variable projection (Gori et al. 2014, Eq. 2, App. A)", "config": cfg.to_json(),
-            "n_conditions": int(data.shape[0]), "n_frequencies": int(data.shape[3])}
+    prov = {
+        "method": "global variable projection (Gori et al. 2014, Eq. 2, App. A)",
+        "config": cfg.to_json(),
+        "n_conditions": int(data.shape[0]),
+        "n_frequencies": int(data.shape[3]),
+    }
     db = _make_db(data, st, basis, co, {}, prov)
     m = _train_metrics(db, data)
-    m.update({"cost_initial": float(0.5 * r0 @ r0), "cost_final": float(sol.cost), "nfev": int(sol.nfev),
-              "n_alpha": int(alpha0.size), "n_linear_per_pair": int((st.n_states // st.n_inputs + sum(st.terms)) * vp.Q),
-              "status": int(sol.status), "fit_time_s": t_fit, "init_time_s": t_init})
+    m.update(
+        {
+            "cost_initial": float(0.5 * r0 @ r0),
+            "cost_final": float(sol.cost),
+            "nfev": int(sol.nfev),
+            "n_alpha": int(alpha0.size),
+            "n_linear_per_pair": int((st.n_states // st.n_inputs + sum(st.terms)) * vp.Q),
+            "status": int(sol.status),
+            "fit_time_s": t_fit,
+            "init_time_s": t_init,
+        }
+    )
     db.metrics = m
     return FitResult(db=db, report={"metrics": m, "message": sol.message, "loci_init": loci})
 
@@ -696,15 +809,18 @@ class SequentialStateSpaceModel:
         for l in range(N.shape[0]):
             A, B, C = self.A @ N[l], self.B @ N[l], self.C @ N[l]
             for j in range(st.n_inputs):
-                X = np.linalg.solve(S[j][:, None, None] * np.eye(n)[None] - A[None], np.broadcast_to(B[:, j], (S.shape[1], n))[..., None])
-                out[l, :, j, :] += (C @ X[..., 0].T)
+                X = np.linalg.solve(
+                    S[j][:, None, None] * np.eye(n)[None] - A[None],
+                    np.broadcast_to(B[:, j], (S.shape[1], n))[..., None],
+                )
+                out[l, :, j, :] += C @ X[..., 0].T
         return out
 
 
 def _gilbert_realisation(poles, residues, tol=1e-8):
     """Real minimal realisation of sum_k R_k/(s - l_k) (+ conj for complex l_k): (A, B, C)."""
     Ab, Bb, Cb = [], [], []
-    for lk, Rk in zip(poles, residues):
+    for lk, Rk in zip(poles, residues, strict=False):
         U, sv, Vh = np.linalg.svd(Rk, full_matrices=False)
         r = max(1, int(np.sum(sv > tol * sv[0])))
         c = U[:, :r] * np.sqrt(sv[:r])
@@ -719,12 +835,14 @@ def _gilbert_realisation(poles, residues, tol=1e-8):
             Bb.append(np.stack([b.real, b.imag], axis=1).reshape(2 * r, -1))
             Cb.append(np.stack([2 * c.real, -2 * c.imag], axis=2).reshape(c.shape[0], 2 * r))
     from scipy.linalg import block_diag
+
     return block_diag(*Ab), np.vstack(Bb), np.hstack(Cb)
 
 
 def _balance(A, B, C):
     """Square-root balanced realisation (Laub et al. 1987)."""
     from scipy.linalg import cholesky, solve_continuous_lyapunov, svd
+
     Wc = solve_continuous_lyapunov(A, -B @ B.T)
     Wo = solve_continuous_lyapunov(A.T, -C.T @ C)
     Lc = cholesky(Wc, lower=True)
@@ -745,7 +863,9 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str
     :mod:`rotor_db.model` (fixed B, tracked poles), so only the objective differs from the global fit;
     ``FitResult.db`` is then a :class:`RotorDatabase`."""
     if realisation not in ("balanced", "minimal", "modal"):
-        raise ValueError(f"fit_sequential: realisation must be 'balanced', 'minimal' or 'modal', got {realisation!r}")
+        raise ValueError(
+            f"fit_sequential: realisation must be 'balanced', 'minimal' or 'modal', got {realisation!r}"
+        )
     cfg = cfg or FitConfig()
     with blas_threads(cfg.blas_threads):
         return _fit_sequential(data, cfg, realisation)
@@ -786,7 +906,7 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
                 c, *_ = np.linalg.lstsq(As, _real_rhs(Y, 0), rcond=None)
                 c = c / scale[:, None]
                 s0 = int(st.state_offset[j])
-                C_l[l, :, s0: s0 + n_st] = c[:n_st].T
+                C_l[l, :, s0 : s0 + n_st] = c[:n_st].T
                 col = n_st
                 for d in range(3):
                     if st.terms[d]:
@@ -815,15 +935,20 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
         Cm = fitm([r[2] for r in real]).reshape(st.n_outputs, n, Q)
         model = SequentialStateSpaceModel(basis, st, Am, Bm, Cm, *Ad, realisation=realisation)
         Hf = model.frequency_response(data.points, data.omega)
-        m = {"J_ave": float(np.mean(_metrics.cifer_cost(Hf, H))),
-             "rel_err_max": float(np.max(_metrics.relative_error(Hf, H))), "fit_time_s": time.perf_counter() - t0,
-             "n_states_minimal": int(n)}
+        m = {
+            "J_ave": float(np.mean(_metrics.cifer_cost(Hf, H))),
+            "rel_err_max": float(np.max(_metrics.relative_error(Hf, H))),
+            "fit_time_s": time.perf_counter() - t0,
+            "n_states_minimal": int(n),
+        }
         return FitResult(db=model, report={"metrics": m, "loci_init": loci})
     C = _spline_ls(N, C_l.reshape(L, -1), pen).reshape(st.n_outputs, st.n_states, Q)
     x0, f0 = _trim_coefs(data, N, pen)
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
-    prov = {"method": "sequential: per-condition vector fitting, then b-spline fit of the matrices",
-            "config": cfg.to_json()}
+    prov = {
+        "method": "sequential: per-condition vector fitting, then b-spline fit of the matrices",
+        "config": cfg.to_json(),
+    }
     db = _make_db(data, st, basis, co, {}, prov)
     m = _train_metrics(db, data)
     m["fit_time_s"] = time.perf_counter() - t0
@@ -831,15 +956,22 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
     return FitResult(db=db, report={"metrics": m, "loci_init": loci})
 
 
-def select_order(data: FRFData, candidates, holdout_every: int = 5, terms=(True, True, True), vf_iterations=12,
-                 J_floor: float = 1.0):
+def select_order(
+    data: FRFData,
+    candidates,
+    holdout_every: int = 5,
+    terms=(True, True, True),
+    vf_iterations=12,
+    J_floor: float = 1.0,
+):
     """Model-order selection by per-condition vector fitting (rotor-models.md §6.4).
 
     Every ``holdout_every``-th frequency is held out; for each candidate (n_real, n_complex) of one shared
     pole group, J_ave is reported on the training and on the held-out frequencies (averaged over pairs and
     conditions). The chosen order is the first whose held-out J_ave is below ``J_floor`` (default 1, far
     below CIFER's "indistinguishable" 50: noise-free data keep improving with order) or after which one
-    more candidate lowers held-out J_ave by less than 10 %. Returns {"table": [...], "chosen": (n_real, n_complex)}.
+    more candidate lowers held-out J_ave by less than 10 %.
+    Returns {"table": [...], "chosen": (n_real, n_complex)}.
     """
     data.validate()
     with blas_threads(1):
@@ -852,7 +984,7 @@ def _select_order(data, candidates, holdout_every, terms, vf_iterations, J_floor
     W = data.omega_per_input()
     mask = np.ones(nf, bool)
     if holdout_every > 1:
-        mask[holdout_every // 2:: holdout_every] = False
+        mask[holdout_every // 2 :: holdout_every] = False
     table = []
     for nr, nc in candidates:
         Jt, Jh = [], []
@@ -873,12 +1005,26 @@ def _select_order(data, candidates, holdout_every, terms, vf_iterations, J_floor
                 Hf[:, j, :] = (full @ c).T
             J = _metrics.cifer_cost(Hf, H[l])
             Jt.append(np.mean(_metrics.cifer_cost(Hf[..., mask], H[l][..., mask])))
-            Jh.append(np.mean(_metrics.cifer_cost(Hf[..., ~mask], H[l][..., ~mask])) if np.any(~mask) else np.mean(J))
-        table.append({"n_real": nr, "n_complex": nc, "n_states_per_input": nr + 2 * nc,
-                      "J_ave_train": float(np.mean(Jt)), "J_ave_holdout": float(np.mean(Jh))})
+            Jh.append(
+                np.mean(_metrics.cifer_cost(Hf[..., ~mask], H[l][..., ~mask]))
+                if np.any(~mask)
+                else np.mean(J)
+            )
+        table.append(
+            {
+                "n_real": nr,
+                "n_complex": nc,
+                "n_states_per_input": nr + 2 * nc,
+                "J_ave_train": float(np.mean(Jt)),
+                "J_ave_holdout": float(np.mean(Jh)),
+            }
+        )
     chosen = (table[-1]["n_real"], table[-1]["n_complex"])
-    for a, b in zip(table[:-1], table[1:]):
-        if a["J_ave_holdout"] <= J_floor or (a["J_ave_holdout"] - b["J_ave_holdout"]) < 0.1 * a["J_ave_holdout"]:
+    for a, b in zip(table[:-1], table[1:], strict=False):
+        if (
+            a["J_ave_holdout"] <= J_floor
+            or (a["J_ave_holdout"] - b["J_ave_holdout"]) < 0.1 * a["J_ave_holdout"]
+        ):
             chosen = (a["n_real"], a["n_complex"])
             break
     return {"table": table, "chosen": chosen, "holdout_every": holdout_every}

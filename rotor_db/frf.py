@@ -25,8 +25,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MultisineDesign", "window_length", "design_multisine", "extract_frf", "linearity_check",
-           "schroeder_phases", "crest_factor"]
+__all__ = [
+    "MultisineDesign",
+    "window_length",
+    "design_multisine",
+    "extract_frf",
+    "linearity_check",
+    "schroeder_phases",
+    "crest_factor",
+]
 
 
 @dataclass(frozen=True)
@@ -85,7 +92,9 @@ def window_length(omega_min, n_inputs, rel_tol=0.05, fundamental_period=None, dt
     return float(T)
 
 
-def design_multisine(n_inputs, omega_targets, T, dt, amplitude=1.0, fundamental_period=None) -> MultisineDesign:
+def design_multisine(
+    n_inputs, omega_targets, T, dt, amplitude=1.0, fundamental_period=None
+) -> MultisineDesign:
     """Multisine with each input on its own lines near each target [rad/s] (see the module docstring).
 
     ``T`` must be a whole number of samples ``dt`` (and of ``fundamental_period`` if given); the highest
@@ -101,8 +110,10 @@ def design_multisine(n_inputs, omega_targets, T, dt, amplitude=1.0, fundamental_
     if fundamental_period is not None:
         per = T / fundamental_period
         if abs(per - round(per)) > 1e-9 * per:
-            raise ValueError(f"design_multisine: T = {T} s is not a whole multiple of the fundamental period "
-                             f"{fundamental_period} s")
+            raise ValueError(
+                f"design_multisine: T = {T} s is not a whole multiple of the fundamental period "
+                f"{fundamental_period} s"
+            )
         per = int(round(per))
     lines = np.zeros((n_inputs, w.size), dtype=np.int64)
     for j in range(n_inputs):
@@ -117,16 +128,22 @@ def design_multisine(n_inputs, omega_targets, T, dt, amplitude=1.0, fundamental_
                 raise ValueError(f"design_multisine: no free line for input {j} near {wt} rad/s; lengthen T")
             k = min(cands, key=lambda k: abs(k - k0))
             if abs(k - k0) / k0 > 0.5:
-                raise ValueError(f"design_multisine: input {j}: nearest free line to {wt:.4g} rad/s is "
-                                 f"{2 * np.pi * k / T:.4g} rad/s; lengthen T (T = {T} s)")
+                raise ValueError(
+                    f"design_multisine: input {j}: nearest free line to {wt:.4g} rad/s is "
+                    f"{2 * np.pi * k / T:.4g} rad/s; lengthen T (T = {T} s)"
+                )
             used.add(k)
             lines[j, i] = k
     if lines.max() >= N // 2:
-        raise ValueError(f"design_multisine: highest line {2 * np.pi * lines.max() / T:.4g} rad/s is not below the "
-                         f"Nyquist frequency {np.pi / dt:.4g} rad/s; reduce dt")
+        raise ValueError(
+            f"design_multisine: highest line {2 * np.pi * lines.max() / T:.4g} rad/s is not below the "
+            f"Nyquist frequency {np.pi / dt:.4g} rad/s; reduce dt"
+        )
     phases = np.tile(schroeder_phases(w.size), (n_inputs, 1))
     amp = np.broadcast_to(np.asarray(amplitude, dtype=float), (n_inputs,)).copy()
-    d0 = MultisineDesign(T=float(T), dt=float(dt), lines=lines, phases=phases, amplitude=amp, scale=np.ones(n_inputs))
+    d0 = MultisineDesign(
+        T=float(T), dt=float(dt), lines=lines, phases=phases, amplitude=amp, scale=np.ones(n_inputs)
+    )
     u = d0.signal(np.arange(N) * dt)
     scale = amp / np.max(np.abs(u), axis=1)
     return MultisineDesign(T=float(T), dt=float(dt), lines=lines, phases=phases, amplitude=amp, scale=scale)
@@ -151,27 +168,37 @@ def extract_frf(design: MultisineDesign, u, y, n_discard: int = 1) -> tuple[np.n
         raise ValueError(f"extract_frf: u has {u.shape[1]} samples but y has {y.shape[1]}")
     for name, a in (("u", u), ("y", y)):
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"extract_frf: {name} has a non-finite value at index {np.argwhere(~np.isfinite(a))[0].tolist()}")
+            raise ValueError(
+                f"extract_frf: {name} has a non-finite value at index "
+                f"{np.argwhere(~np.isfinite(a))[0].tolist()}"
+            )
     n_win = u.shape[1] // N - n_discard
     if n_win < 1:
-        raise ValueError(f"extract_frf: {u.shape[1]} samples hold {u.shape[1] // N} windows of {N}; need more than "
-                         f"n_discard = {n_discard}")
+        raise ValueError(
+            f"extract_frf: {u.shape[1]} samples hold {u.shape[1] // N} windows of {N}; need more than "
+            f"n_discard = {n_discard}"
+        )
     s0 = n_discard * N
-    U = np.fft.rfft(u[:, s0: s0 + n_win * N].reshape(ni, n_win, N), axis=2) * (2.0 / N)
-    Y = np.fft.rfft(y[:, s0: s0 + n_win * N].reshape(y.shape[0], n_win, N), axis=2) * (2.0 / N)
+    U = np.fft.rfft(u[:, s0 : s0 + n_win * N].reshape(ni, n_win, N), axis=2) * (2.0 / N)
+    Y = np.fft.rfft(y[:, s0 : s0 + n_win * N].reshape(y.shape[0], n_win, N), axis=2) * (2.0 / N)
     Ul = np.take_along_axis(U, design.lines[:, None, :], axis=2)  # ni, n_win, nl
     Yl = Y[:, :, design.lines]  # no, n_win, ni, nl
     Hw = Yl / Ul.transpose(1, 0, 2)[None]  # no, n_win, ni, nl
     H = np.mean(Yl, axis=1) / np.mean(Ul, axis=1)[None]
-    spread = float(np.max(np.abs(Hw - H[:, None]) / np.maximum(np.abs(H[:, None]), 1e-300))) if n_win > 1 else 0.0
+    spread = (
+        float(np.max(np.abs(Hw - H[:, None]) / np.maximum(np.abs(H[:, None]), 1e-300))) if n_win > 1 else 0.0
+    )
     Pu = np.mean(np.abs(U[:, :, 1:]) ** 2, axis=1)
     Py = np.mean(np.abs(Y[:, :, 1:]) ** 2, axis=1)
     excited = np.zeros(Py.shape[1], bool)
     excited[design.lines.ravel() - 1] = True
     own = np.array([np.sum(Pu[j, design.lines[j] - 1]) for j in range(ni)])
-    diag = {"excited_energy_fraction": np.sum(Py[:, excited], axis=1) / np.maximum(np.sum(Py, axis=1), 1e-300),
-            "input_purity": own / np.maximum(np.sum(Pu, axis=1), 1e-300), "window_spread": spread,
-            "n_windows": int(n_win)}
+    diag = {
+        "excited_energy_fraction": np.sum(Py[:, excited], axis=1) / np.maximum(np.sum(Py, axis=1), 1e-300),
+        "input_purity": own / np.maximum(np.sum(Pu, axis=1), 1e-300),
+        "window_spread": spread,
+        "n_windows": int(n_win),
+    }
     return H, diag
 
 
@@ -182,4 +209,8 @@ def linearity_check(H_a, H_b, amplitude_a, amplitude_b) -> dict:
     if Ha.shape != Hb.shape:
         raise ValueError(f"linearity_check: shapes differ {Ha.shape} vs {Hb.shape}")
     rel = np.max(np.abs(Ha - Hb), axis=-1) / np.maximum(np.max(np.abs(Hb), axis=-1), 1e-300)
-    return {"rel_diff": rel, "max_rel_diff": float(np.max(rel)), "amplitudes": (float(amplitude_a), float(amplitude_b))}
+    return {
+        "rel_diff": rel,
+        "max_rel_diff": float(np.max(rel)),
+        "amplitudes": (float(amplitude_a), float(amplitude_b)),
+    }

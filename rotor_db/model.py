@@ -36,8 +36,15 @@ import numpy as np
 
 from rotor_db.bspline import TensorBasis, clamp_points, tensor_design
 
-__all__ = ["ModelStructure", "ModelCoefficients", "pole_basis", "pole_basis_derivs", "evaluate_matrices",
-           "frequency_response", "poles_at"]
+__all__ = [
+    "ModelStructure",
+    "ModelCoefficients",
+    "pole_basis",
+    "pole_basis_derivs",
+    "evaluate_matrices",
+    "frequency_response",
+    "poles_at",
+]
 
 TERMS = ("A0", "A1", "A2")
 
@@ -64,19 +71,25 @@ class ModelStructure:
 
     def __post_init__(self):
         if self.n_inputs <= 0 or self.n_outputs <= 0:
-            raise ValueError(f"model structure: need >= 1 input and output, got {self.n_inputs}, {self.n_outputs}")
+            raise ValueError(
+                f"model structure: need >= 1 input and output, got {self.n_inputs}, {self.n_outputs}"
+            )
         if len(self.groups) != len(self.orders) or not self.groups:
             raise ValueError(f"model structure: {len(self.groups)} pole groups but {len(self.orders)} orders")
         seen = np.full(self.n_inputs, -1, dtype=np.int64)
         for g, members in enumerate(self.groups):
             for j in members:
                 if not 0 <= j < self.n_inputs:
-                    raise ValueError(f"model structure: group {g} names input {j}, only {self.n_inputs} exist")
+                    raise ValueError(
+                        f"model structure: group {g} names input {j}, only {self.n_inputs} exist"
+                    )
                 if seen[j] >= 0:
                     raise ValueError(f"model structure: input {j} is in groups {seen[j]} and {g}")
                 seen[j] = g
         if np.any(seen < 0):
-            raise ValueError(f"model structure: inputs {np.flatnonzero(seen < 0).tolist()} are in no pole group")
+            raise ValueError(
+                f"model structure: inputs {np.flatnonzero(seen < 0).tolist()} are in no pole group"
+            )
         for g, (nr, nc) in enumerate(self.orders):
             if nr < 0 or nc < 0 or nr + nc == 0:
                 raise ValueError(f"model structure: group {g} order (n_real={nr}, n_complex={nc}) is invalid")
@@ -91,8 +104,13 @@ class ModelStructure:
     @staticmethod
     def shared(n_inputs, n_outputs, n_real, n_complex, terms=(True, True, True)) -> ModelStructure:
         """One pole set common to all inputs (each input its own copy of the states)."""
-        return ModelStructure(n_inputs, n_outputs, (tuple(range(n_inputs)),), ((n_real, n_complex),),
-                              tuple(bool(t) for t in terms))
+        return ModelStructure(
+            n_inputs,
+            n_outputs,
+            (tuple(range(n_inputs)),),
+            ((n_real, n_complex),),
+            tuple(bool(t) for t in terms),
+        )
 
     def group_states(self, g: int) -> int:
         nr, nc = self.orders[g]
@@ -112,8 +130,8 @@ class ModelStructure:
 
     def pole_is_complex(self) -> np.ndarray:
         out = np.zeros(self.n_poles, dtype=bool)
-        for g, (nr, nc) in enumerate(self.orders):
-            out[self.pole_offset[g] + nr: self.pole_offset[g + 1]] = True
+        for g, (nr, _nc) in enumerate(self.orders):
+            out[self.pole_offset[g] + nr : self.pole_offset[g + 1]] = True
         return out
 
     def blocks(self) -> np.ndarray:
@@ -129,14 +147,23 @@ class ModelStructure:
         return np.array(rows, dtype=np.int64).reshape(-1, 4)
 
     def to_json(self) -> dict:
-        return {"n_inputs": self.n_inputs, "n_outputs": self.n_outputs,
-                "groups": [list(map(int, g)) for g in self.groups],
-                "orders": [[int(a), int(b)] for a, b in self.orders], "terms": [bool(t) for t in self.terms]}
+        return {
+            "n_inputs": self.n_inputs,
+            "n_outputs": self.n_outputs,
+            "groups": [list(map(int, g)) for g in self.groups],
+            "orders": [[int(a), int(b)] for a, b in self.orders],
+            "terms": [bool(t) for t in self.terms],
+        }
 
     @staticmethod
     def from_json(d: dict) -> ModelStructure:
-        return ModelStructure(int(d["n_inputs"]), int(d["n_outputs"]), tuple(tuple(int(v) for v in g) for g in d["groups"]),
-                              tuple((int(a), int(b)) for a, b in d["orders"]), tuple(bool(t) for t in d["terms"]))
+        return ModelStructure(
+            int(d["n_inputs"]),
+            int(d["n_outputs"]),
+            tuple(tuple(int(v) for v in g) for g in d["groups"]),
+            tuple((int(a), int(b)) for a, b in d["orders"]),
+            tuple(bool(t) for t in d["terms"]),
+        )
 
 
 @dataclass
@@ -168,8 +195,16 @@ class ModelCoefficients:
 
 def expected_shapes(st: ModelStructure, Q: int) -> dict:
     no, ni = st.n_outputs, st.n_inputs
-    return {"beta": (st.n_poles, Q), "omega": (st.n_poles, Q), "C": (no, st.n_states, Q), "A0": (no, ni, Q),
-            "A1": (no, ni, Q), "A2": (no, ni, Q), "f0": (no, Q), "x0": (ni, Q)}
+    return {
+        "beta": (st.n_poles, Q),
+        "omega": (st.n_poles, Q),
+        "C": (no, st.n_states, Q),
+        "A0": (no, ni, Q),
+        "A1": (no, ni, Q),
+        "A2": (no, ni, Q),
+        "f0": (no, Q),
+        "x0": (ni, Q),
+    }
 
 
 def pole_basis(s, sigma, omega, is_complex):
@@ -222,16 +257,29 @@ def evaluate_matrices(basis: TensorBasis, st: ModelStructure, co: ModelCoefficie
     B = np.zeros((ns, st.n_inputs))
     for j, k, s0, cx in st.blocks():
         if cx:
-            A[s0:s0 + 2, s0:s0 + 2] = [[sigma[k], omega[k]], [-omega[k], sigma[k]]]
+            A[s0 : s0 + 2, s0 : s0 + 2] = [[sigma[k], omega[k]], [-omega[k], sigma[k]]]
             B[s0, j] = 2.0
         else:
             A[s0, s0] = sigma[k]
             B[s0, j] = 1.0
-    return {"A": A, "B": B, "C": co.C @ N, "A0": co.A0 @ N, "A1": co.A1 @ N, "A2": co.A2 @ N,
-            "f0": co.f0 @ N, "x0": co.x0 @ N, "clamped": mask[0], "sigma": sigma, "omega": omega}
+    return {
+        "A": A,
+        "B": B,
+        "C": co.C @ N,
+        "A0": co.A0 @ N,
+        "A1": co.A1 @ N,
+        "A2": co.A2 @ N,
+        "f0": co.f0 @ N,
+        "x0": co.x0 @ N,
+        "clamped": mask[0],
+        "sigma": sigma,
+        "omega": omega,
+    }
 
 
-def frequency_response(basis: TensorBasis, st: ModelStructure, co: ModelCoefficients, points, s) -> np.ndarray:
+def frequency_response(
+    basis: TensorBasis, st: ModelStructure, co: ModelCoefficients, points, s
+) -> np.ndarray:
     """H(s; p) for points (n_pts, n_par) and s (n_f,) or (n_in, n_f): returns (n_pts, n_out, n_in, n_f).
 
     Uses the residue form (no matrix inverse). Points are clamped to the envelope.
@@ -242,7 +290,7 @@ def frequency_response(basis: TensorBasis, st: ModelStructure, co: ModelCoeffici
     S = np.broadcast_to(s if s.ndim == 2 else s[None, :], (st.n_inputs, s.shape[-1]))
     sigma = -np.exp(N @ co.beta.T)  # (n_pts, n_poles)
     omega = N @ co.omega.T
-    cplx = st.pole_is_complex()
+    st.pole_is_complex()
     Cp = np.einsum("osq,lq->los", co.C, N)
     out = np.zeros((P.shape[0], st.n_outputs, st.n_inputs, S.shape[1]), dtype=np.complex128)
     for d, name in enumerate(TERMS):

@@ -29,8 +29,19 @@ import numpy as np
 from rotor_db.bspline import basis_funs, find_span
 from rotor_db.jit import njit
 
-__all__ = ["QueryModel", "QueryWork", "make_query", "query", "step", "output", "query_and_step",
-           "STATUS_NAN_P", "STATUS_BAD_DT", "STATUS_BAD_INPUT", "status_message"]
+__all__ = [
+    "QueryModel",
+    "QueryWork",
+    "make_query",
+    "query",
+    "step",
+    "output",
+    "query_and_step",
+    "STATUS_NAN_P",
+    "STATUS_BAD_DT",
+    "STATUS_BAD_INPUT",
+    "status_message",
+]
 
 STATUS_NAN_P = -1
 STATUS_BAD_DT = -2
@@ -102,9 +113,19 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     parts = [co.beta, co.omega, co.C, co.A0, co.A1, co.A2, co.f0, co.x0]
     coefT = c(np.concatenate([a.reshape(-1, Q) for a in parts], axis=0).T)
     m = QueryModel(
-        knots=c(b.knots), knot_off=c(b.knot_off), degree=c(b.degree), n_basis=c(b.n_basis), lo=c(b.lo), hi=c(b.hi),
-        strides=strides, coefT=coefT, pole_cplx=st.pole_is_complex().astype(np.int64),
-        blk_input=c(blocks[:, 0]), blk_pole=c(blocks[:, 1]), blk_state=c(blocks[:, 2]))
+        knots=c(b.knots),
+        knot_off=c(b.knot_off),
+        degree=c(b.degree),
+        n_basis=c(b.n_basis),
+        lo=c(b.lo),
+        hi=c(b.hi),
+        strides=strides,
+        coefT=coefT,
+        pole_cplx=st.pole_is_complex().astype(np.int64),
+        blk_input=c(blocks[:, 0]),
+        blk_pole=c(blocks[:, 1]),
+        blk_state=c(blocks[:, 2]),
+    )
     kmax = int(b.degree.max()) + 1
     no, ni, ns, npo = st.n_outputs, st.n_inputs, st.n_states, st.n_poles
     vals = np.zeros(coefT.shape[1])
@@ -112,14 +133,36 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     off = 0
     for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,)):
         n = int(np.prod(shape))
-        views.append(vals[off: off + n].reshape(shape))
+        views.append(vals[off : off + n].reshape(shape))
         off += n
     z = np.zeros
-    w = QueryWork(left=z(kmax), right=z(kmax), bvals=z((npar, kmax)), span=z(npar, np.int64), ctr=z(npar, np.int64),
-                  nz_idx=z(b.n_nonzero, np.int64), nz_w=z(b.n_nonzero), p=z(npar), vals=vals, sigma=views[0],
-                  omega=views[1], C=views[2], A0=views[3], A1=views[4], A2=views[5], f0=views[6], x0=views[7],
-                  e_re=z(npo), e_im=z(npo), g0_re=z(npo), g0_im=z(npo), g1_re=z(npo), g1_im=z(npo),
-                  dx0=z(ni), dx1=z(ni))
+    w = QueryWork(
+        left=z(kmax),
+        right=z(kmax),
+        bvals=z((npar, kmax)),
+        span=z(npar, np.int64),
+        ctr=z(npar, np.int64),
+        nz_idx=z(b.n_nonzero, np.int64),
+        nz_w=z(b.n_nonzero),
+        p=z(npar),
+        vals=vals,
+        sigma=views[0],
+        omega=views[1],
+        C=views[2],
+        A0=views[3],
+        A1=views[4],
+        A2=views[5],
+        f0=views[6],
+        x0=views[7],
+        e_re=z(npo),
+        e_im=z(npo),
+        g0_re=z(npo),
+        g0_im=z(npo),
+        g1_re=z(npo),
+        g1_im=z(npo),
+        dx0=z(ni),
+        dx1=z(ni),
+    )
     return m, w
 
 
@@ -153,7 +196,7 @@ def _tensor_weights(m, w, p):
             x = m.hi[d]
             status |= 1 << d
         w.p[d] = x
-        kd = m.knots[m.knot_off[d]: m.knot_off[d + 1]]
+        kd = m.knots[m.knot_off[d] : m.knot_off[d + 1]]
         deg = m.degree[d]
         sp = find_span(kd, deg, x)
         w.span[d] = sp

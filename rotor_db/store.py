@@ -62,16 +62,22 @@ class RotorDatabase:
     # ------------------------------------------------------------------ checks
     def validate(self, where: str = "RotorDatabase") -> None:
         st, b = self.structure, self.basis
-        for name, vals, n in (("param_names", self.param_names, b.n_params), ("param_units", self.param_units, b.n_params),
-                              ("input_names", self.input_names, st.n_inputs), ("input_units", self.input_units, st.n_inputs),
-                              ("output_names", self.output_names, st.n_outputs),
-                              ("output_units", self.output_units, st.n_outputs)):
+        for name, vals, n in (
+            ("param_names", self.param_names, b.n_params),
+            ("param_units", self.param_units, b.n_params),
+            ("input_names", self.input_names, st.n_inputs),
+            ("input_units", self.input_units, st.n_inputs),
+            ("output_names", self.output_names, st.n_outputs),
+            ("output_units", self.output_units, st.n_outputs),
+        ):
             if len(vals) != n:
                 raise ValueError(f"{where}: {name} has {len(vals)} entries, expected {n}")
         for name, shape in expected_shapes(st, b.n_total).items():
             a = getattr(self.coefs, name)
             if not isinstance(a, np.ndarray) or a.dtype != np.float64:
-                raise ValueError(f"{where}: array {name!r} must be float64, got {getattr(a, 'dtype', type(a))}")
+                raise ValueError(
+                    f"{where}: array {name!r} must be float64, got {getattr(a, 'dtype', type(a))}"
+                )
             if a.shape != shape:
                 raise ValueError(f"{where}: array {name!r} has shape {a.shape}, expected {shape}")
             if not np.all(np.isfinite(a)):
@@ -89,8 +95,12 @@ class RotorDatabase:
         return _model.evaluate_matrices(self.basis, self.structure, self.coefs, p)
 
     def frequency_response(self, points, omega) -> np.ndarray:
-        """H(i omega; p): points (n_pts, n_par), omega [rad/s] (n_f,) or (n_in, n_f) -> (n_pts, n_out, n_in, n_f)."""
-        return _model.frequency_response(self.basis, self.structure, self.coefs, points, 1j * np.asarray(omega))
+        """H(i omega; p): points (n_pts, n_par), omega [rad/s] (n_f,) or (n_in, n_f).
+
+        Returns (n_pts, n_out, n_in, n_f) complex."""
+        return _model.frequency_response(
+            self.basis, self.structure, self.coefs, points, 1j * np.asarray(omega)
+        )
 
     def poles(self, points) -> np.ndarray:
         """Poles (n_pts, n_poles), upper member of each complex pair."""
@@ -101,15 +111,31 @@ class RotorDatabase:
         b, st = self.basis, self.structure
         params = []
         for d in range(b.n_params):
-            params.append({"name": self.param_names[d], "unit": self.param_units[d], "degree": int(b.degree[d]),
-                           "knots": [float(v) for v in b.knot_vector(d)],
-                           "envelope": [float(b.lo[d]), float(b.hi[d])]})
+            params.append(
+                {
+                    "name": self.param_names[d],
+                    "unit": self.param_units[d],
+                    "degree": int(b.degree[d]),
+                    "knots": [float(v) for v in b.knot_vector(d)],
+                    "envelope": [float(b.lo[d]), float(b.hi[d])],
+                }
+            )
         arrays = {n: {"shape": list(a.shape), "dtype": str(a.dtype)} for n, a in self.coefs.as_dict().items()}
-        return {"format": FORMAT, "version": VERSION, "parameters": params,
-                "inputs": [{"name": n, "unit": u} for n, u in zip(self.input_names, self.input_units)],
-                "outputs": [{"name": n, "unit": u} for n, u in zip(self.output_names, self.output_units)],
-                "structure": st.to_json(), "arrays": arrays, "metrics": _jsonable(self.metrics),
-                "provenance": _jsonable(self.provenance)}
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "parameters": params,
+            "inputs": [
+                {"name": n, "unit": u} for n, u in zip(self.input_names, self.input_units, strict=True)
+            ],
+            "outputs": [
+                {"name": n, "unit": u} for n, u in zip(self.output_names, self.output_units, strict=True)
+            ],
+            "structure": st.to_json(),
+            "arrays": arrays,
+            "metrics": _jsonable(self.metrics),
+            "provenance": _jsonable(self.provenance),
+        }
 
     def save(self, path) -> Path:
         """Write atomically to ``path`` (.npz). Returns the path. Adds ``created_utc`` and the hash."""
@@ -136,12 +162,16 @@ class RotorDatabase:
         if not path.exists():
             raise FileNotFoundError(f"{path}: no such rotor database file")
         if not zipfile.is_zipfile(path):
-            raise ValueError(f"{path}: not a rotor database: not a .npz (zip) archive (truncated or another file type)")
+            raise ValueError(
+                f"{path}: not a rotor database: not a .npz (zip) archive (truncated or another file type)"
+            )
         try:
             with np.load(path, allow_pickle=False) as z:
                 contents = {k: z[k] for k in z.files}
         except (zipfile.BadZipFile, OSError, EOFError, ValueError, KeyError) as e:
-            raise ValueError(f"{path}: not a readable rotor database (.npz archive): {type(e).__name__}: {e}") from None
+            raise ValueError(
+                f"{path}: not a readable rotor database (.npz archive): {type(e).__name__}: {e}"
+            ) from None
         if "header" not in contents:
             raise ValueError(f"{path}: missing the 'header' array (not a rotor database file)")
         try:
@@ -149,10 +179,14 @@ class RotorDatabase:
         except (UnicodeDecodeError, json.JSONDecodeError) as e:
             raise ValueError(f"{path}: header is not valid UTF-8 JSON: {e}") from None
         if not isinstance(hdr, dict) or hdr.get("format") != FORMAT:
-            raise ValueError(f"{path}: header 'format' is {hdr.get('format') if isinstance(hdr, dict) else hdr!r}, "
-                             f"expected {FORMAT!r}")
+            raise ValueError(
+                f"{path}: header 'format' is {hdr.get('format') if isinstance(hdr, dict) else hdr!r}, "
+                f"expected {FORMAT!r}"
+            )
         if hdr.get("version") != VERSION:
-            raise ValueError(f"{path}: header 'version' is {hdr.get('version')!r}; this code reads version {VERSION}")
+            raise ValueError(
+                f"{path}: header 'version' is {hdr.get('version')!r}; this code reads version {VERSION}"
+            )
         try:
             params = hdr["parameters"]
             basis = make_tensor_basis([p["knots"] for p in params], [p["degree"] for p in params])
@@ -174,28 +208,49 @@ class RotorDatabase:
             if a.dtype != np.float64:
                 raise ValueError(f"{path}: array {n!r} has dtype {a.dtype}, expected float64")
             if a.shape != shape or list(a.shape) != list(declared.get(n, {}).get("shape", [])):
-                raise ValueError(f"{path}: array {n!r} has shape {a.shape}; header declares "
-                                 f"{declared.get(n, {}).get('shape')} and the structure needs {shape}")
+                raise ValueError(
+                    f"{path}: array {n!r} has shape {a.shape}; header declares "
+                    f"{declared.get(n, {}).get('shape')} and the structure needs {shape}"
+                )
         hdr_wo = {k: v for k, v in hdr.items() if k != "content_sha256"}
         actual = content_hash(hdr_wo, contents)
         if actual != stored_hash:
-            raise ValueError(f"{path}: content hash mismatch (stored {str(stored_hash)[:16]}..., "
-                             f"computed {actual[:16]}...): the file is corrupt or was edited")
+            raise ValueError(
+                f"{path}: content hash mismatch (stored {str(stored_hash)[:16]}..., "
+                f"computed {actual[:16]}...): the file is corrupt or was edited"
+            )
         co = ModelCoefficients(**{n: contents[n] for n in ModelCoefficients.NAMES})
-        return cls(basis=basis, structure=st, coefs=co,
-                   param_names=tuple(p["name"] for p in params), param_units=tuple(p["unit"] for p in params),
-                   input_names=tuple(i["name"] for i in inputs), input_units=tuple(i["unit"] for i in inputs),
-                   output_names=tuple(o["name"] for o in outputs), output_units=tuple(o["unit"] for o in outputs),
-                   metrics=hdr.get("metrics", {}), provenance=hdr.get("provenance", {}))
+        return cls(
+            basis=basis,
+            structure=st,
+            coefs=co,
+            param_names=tuple(p["name"] for p in params),
+            param_units=tuple(p["unit"] for p in params),
+            input_names=tuple(i["name"] for i in inputs),
+            input_units=tuple(i["unit"] for i in inputs),
+            output_names=tuple(o["name"] for o in outputs),
+            output_units=tuple(o["unit"] for o in outputs),
+            metrics=hdr.get("metrics", {}),
+            provenance=hdr.get("provenance", {}),
+        )
 
     def summary(self) -> dict:
         """A JSON-able summary (what ``helisim db inspect`` prints)."""
         h = self.header()
         st = self.structure
-        return {"format": FORMAT, "version": VERSION, "parameters": h["parameters"], "inputs": h["inputs"],
-                "outputs": h["outputs"], "n_states": st.n_states, "n_poles": st.n_poles,
-                "structure": st.to_json(), "n_basis": int(self.basis.n_total),
-                "metrics": h["metrics"], "provenance": h["provenance"]}
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "parameters": h["parameters"],
+            "inputs": h["inputs"],
+            "outputs": h["outputs"],
+            "n_states": st.n_states,
+            "n_poles": st.n_poles,
+            "structure": st.to_json(),
+            "n_basis": int(self.basis.n_total),
+            "metrics": h["metrics"],
+            "provenance": h["provenance"],
+        }
 
 
 def content_hash(header_without_hash: dict, arrays: dict) -> str:

@@ -58,8 +58,14 @@ class SyntheticSystem:
     def residues(self, P) -> np.ndarray:
         """(n_pts, 3, n_out, n_in) complex residues (modal, rank one per pole)."""
         u, v = self._uv(P)
-        c = self._c[None] * (1 + 0.2 * np.sin(0.6 * u))[:, None, None] + self._dc[None] * (0.15 * np.sin(0.6 * v))[:, None, None]
-        b = self._b[None] * (1 + 0.1 * u * v)[:, None, None] + self._db[None] * (0.1 * np.cos(0.6 * u))[:, None, None]
+        c = (
+            self._c[None] * (1 + 0.2 * np.sin(0.6 * u))[:, None, None]
+            + self._dc[None] * (0.15 * np.sin(0.6 * v))[:, None, None]
+        )
+        b = (
+            self._b[None] * (1 + 0.1 * u * v)[:, None, None]
+            + self._db[None] * (0.1 * np.cos(0.6 * u))[:, None, None]
+        )
         scale = np.abs(self.poles(P))[:, :, None, None]
         return 0.5 * scale * c[:, :, :, None] * b[:, :, None, :]
 
@@ -78,7 +84,12 @@ class SyntheticSystem:
             H = H + R[:, k, :, :, None] / (s - lk) + np.conj(R[:, k, :, :, None]) / (s - np.conj(lk))
         if self.extra_mode:
             le = (-6.0 * (1 + 0.2 * u) + 1j * 60.0 * (1 + 0.15 * u - 0.1 * v))[:, None, None, None]
-            Re = self.extra_mode * 30.0 * (self._c[1][:, None] * self._b[2][None, :])[None, :, :, None] * (1 + 0.3 * v)[:, None, None, None]
+            Re = (
+                self.extra_mode
+                * 30.0
+                * (self._c[1][:, None] * self._b[2][None, :])[None, :, :, None]
+                * (1 + 0.3 * v)[:, None, None, None]
+            )
             H = H + Re / (s - le) + np.conj(Re) / (s - np.conj(le))
         return H
 
@@ -97,8 +108,16 @@ class SyntheticSystem:
         P = self.grid() if points is None else np.atleast_2d(points)
         w = np.geomspace(0.5, 40.0, 20) if omega is None else np.asarray(omega, dtype=float)
         x0, f0 = self.trim(P)
-        return FRFData(points=P, omega=w, H=self.frequency_response(P, w), x0=x0, f0=f0,
-                       param_names=("mu", "alpha"), param_units=("-", "rad"),
-                       input_names=tuple(f"u{j}" for j in range(self.n_inputs)), input_units=("-",) * self.n_inputs,
-                       output_names=tuple(f"y{i}" for i in range(self.n_outputs)),
-                       output_units=("-",) * self.n_outputs)
+        return FRFData(
+            points=P,
+            omega=w,
+            H=self.frequency_response(P, w),
+            x0=x0,
+            f0=f0,
+            param_names=("mu", "alpha"),
+            param_units=("-", "rad"),
+            input_names=tuple(f"u{j}" for j in range(self.n_inputs)),
+            input_units=("-",) * self.n_inputs,
+            output_names=tuple(f"y{i}" for i in range(self.n_outputs)),
+            output_units=("-",) * self.n_outputs,
+        )

@@ -39,11 +39,21 @@ def _random_db(n_states_per_input=6, n_break=5, seed=0):
     shapes = expected_shapes(st, basis.n_total)
     arr = {k: rng.normal(size=s) * 0.1 for k, s in shapes.items()}
     arr["beta"] += np.log(np.geomspace(0.5, 5, st.n_poles))[:, None]
-    arr["omega"] = np.where(st.pole_is_complex()[:, None], np.geomspace(2, 60, st.n_poles)[:, None], 0.0) + 0 * arr["omega"]
-    return RotorDatabase(basis=basis, structure=st, coefs=ModelCoefficients(**arr), param_names=("mu", "alpha"),
-                         param_units=("-", "rad"), input_names=tuple(f"u{j}" for j in range(9)),
-                         input_units=("-",) * 9, output_names=tuple(f"y{i}" for i in range(6)),
-                         output_units=("-",) * 6)
+    arr["omega"] = (
+        np.where(st.pole_is_complex()[:, None], np.geomspace(2, 60, st.n_poles)[:, None], 0.0)
+        + 0 * arr["omega"]
+    )
+    return RotorDatabase(
+        basis=basis,
+        structure=st,
+        coefs=ModelCoefficients(**arr),
+        param_names=("mu", "alpha"),
+        param_units=("-", "rad"),
+        input_names=tuple(f"u{j}" for j in range(9)),
+        input_units=("-",) * 9,
+        output_names=tuple(f"y{i}" for i in range(6)),
+        output_units=("-",) * 6,
+    )
 
 
 def _bench_query(db, repeats, n_steps):
@@ -78,11 +88,18 @@ def _bench_query(db, repeats, n_steps):
         for k in range(n_py):
             query_and_step(m, w, P[k], x, x, x, x, r, dt, f)
         pyc.append((time.perf_counter() - t0) / n_py * 1e6)
-    return {"n_states": ns, "n_inputs": ni, "n_outputs": no, "n_basis": int(db.basis.n_total),
-            "n_nonzero_basis": int(db.basis.n_nonzero), "degree": db.basis.degree.tolist(),
-            "kernel_us": {"median": float(np.median(kern)), "min": float(np.min(kern)), "all": kern},
-            "python_call_us": {"median": float(np.median(pyc)), "min": float(np.min(pyc))},
-            "steps_per_repeat": n_steps, "repeats": repeats}
+    return {
+        "n_states": ns,
+        "n_inputs": ni,
+        "n_outputs": no,
+        "n_basis": int(db.basis.n_total),
+        "n_nonzero_basis": int(db.basis.n_nonzero),
+        "degree": db.basis.degree.tolist(),
+        "kernel_us": {"median": float(np.median(kern)), "min": float(np.min(kern)), "all": kern},
+        "python_call_us": {"median": float(np.median(pyc)), "min": float(np.min(pyc))},
+        "steps_per_repeat": n_steps,
+        "repeats": repeats,
+    }
 
 
 def main(argv=None) -> int:
@@ -104,10 +121,16 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         fit_sequential(data, FitConfig(orders=((1, 2),), degree=3))
         t_seq = time.perf_counter() - t0
-        out["fit"] = {"case": "synthetic 5x5 grid, 9 inputs, 6 outputs, 20 frequencies, 1 real + 2 pairs, cubic 4x4",
-                      "global_fit_s": t_fit, "init_vf_s": res.db.metrics["init_time_s"],
-                      "nfev": res.db.metrics["nfev"], "sequential_fit_s": t_seq, "target_s": 60.0,
-                      "train_J_ave": res.db.metrics["J_ave"], "train_rel_err_max": res.db.metrics["rel_err_max"]}
+        out["fit"] = {
+            "case": "synthetic 5x5 grid, 9 inputs, 6 outputs, 20 frequencies, 1 real + 2 pairs, cubic 4x4",
+            "global_fit_s": t_fit,
+            "init_vf_s": res.db.metrics["init_time_s"],
+            "nfev": res.db.metrics["nfev"],
+            "sequential_fit_s": t_seq,
+            "target_s": 60.0,
+            "train_J_ave": res.db.metrics["J_ave"],
+            "train_rel_err_max": res.db.metrics["rel_err_max"],
+        }
         db_a = res.db
     else:
         db_a = _random_db(5, 2)

@@ -25,14 +25,18 @@ def run(args) -> int:
         print(f"{args.file}: {summ['format']} version {summ['version']}")
         for p in summ["parameters"]:
             lo, hi = p["envelope"]
-            print(f"  parameter {p['name']} [{p['unit']}]: envelope [{lo:g}, {hi:g}], degree {p['degree']}, "
-                  f"{len(p['knots'])} knots")
+            print(
+                f"  parameter {p['name']} [{p['unit']}]: envelope [{lo:g}, {hi:g}], degree {p['degree']}, "
+                f"{len(p['knots'])} knots"
+            )
         print("  inputs:  " + ", ".join(f"{i['name']} [{i['unit']}]" for i in summ["inputs"]))
         print("  outputs: " + ", ".join(f"{o['name']} [{o['unit']}]" for o in summ["outputs"]))
         st = summ["structure"]
-        terms = [n for n, t in zip(("A0", "A1", "A2"), st["terms"]) if t]
-        print(f"  states: {summ['n_states']} ({summ['n_poles']} poles in {len(st['groups'])} group(s), orders "
-              f"{st['orders']} (n_real, n_complex)); polynomial terms: {', '.join(terms) or 'none'}")
+        terms = [n for n, t in zip(("A0", "A1", "A2"), st["terms"], strict=False) if t]
+        print(
+            f"  states: {summ['n_states']} ({summ['n_poles']} poles in {len(st['groups'])} group(s), orders "
+            f"{st['orders']} (n_real, n_complex)); polynomial terms: {', '.join(terms) or 'none'}"
+        )
         print(f"  spline basis functions per quantity: {summ['n_basis']}")
         for k, v in summ["metrics"].items():
             print(f"  metric {k}: {v}")

@@ -6,8 +6,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
-from rotor_db.bspline import (basis_funs, basis_matrix, clamp_points, clamped_knots, find_span, make_tensor_basis,
-                              second_difference_penalty, tensor_design, validate_knots)
+from rotor_db.bspline import (
+    basis_funs,
+    basis_matrix,
+    clamp_points,
+    clamped_knots,
+    find_span,
+    make_tensor_basis,
+    second_difference_penalty,
+    tensor_design,
+    validate_knots,
+)
 
 
 @st.composite
@@ -78,7 +87,7 @@ def test_kernel_span_and_values(case, f):
     out = np.zeros(degree + 1)
     basis_funs(t, degree, span, x, np.zeros(degree + 1), np.zeros(degree + 1), out)
     dense = basis_matrix(t, degree, [x])[0]
-    assert np.allclose(out, dense[span - degree: span + 1], atol=1e-13)
+    assert np.allclose(out, dense[span - degree : span + 1], atol=1e-13)
 
 
 @settings(max_examples=25, deadline=None)
@@ -111,11 +120,14 @@ def test_penalty_annihilates_linear_functions():
     assert D.shape[0] > 0
 
 
-@pytest.mark.parametrize("bad, msg", [
-    (([0.0, 1.0, 1.0], 1), "strictly increasing"),
-    (([0.0], 3), "at least 2"),
-    (([0.0, np.nan], 3), "finite"),
-])
+@pytest.mark.parametrize(
+    "bad, msg",
+    [
+        (([0.0, 1.0, 1.0], 1), "strictly increasing"),
+        (([0.0], 3), "at least 2"),
+        (([0.0, np.nan], 3), "finite"),
+    ],
+)
 def test_bad_breakpoints(bad, msg):
     with pytest.raises(ValueError, match=msg):
         clamped_knots(*bad)

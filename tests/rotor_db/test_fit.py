@@ -6,8 +6,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rotor_db.fit import FitConfig, FRFData, _VarPro, _structure, fit_global, fit_sequential, make_basis, \
-    select_order, track_poles, vector_fit
+from rotor_db.fit import (
+    FitConfig,
+    FRFData,
+    _structure,
+    _VarPro,
+    fit_global,
+    fit_sequential,
+    make_basis,
+    select_order,
+    track_poles,
+    vector_fit,
+)
 from rotor_db.metrics import cifer_cost, pole_locus_smoothness, relative_error
 
 
@@ -17,7 +27,9 @@ def _rel(Hf, Ht):
     return np.linalg.norm((Hf - Ht).reshape(n, -1), axis=1) / np.linalg.norm(Ht.reshape(n, -1), axis=1)
 
 
-def test_global_fit_reproduces_offgrid_and_beats_sequential(synthetic, synthetic_data, global_fit, offgrid_points):
+def test_global_fit_reproduces_offgrid_and_beats_sequential(
+    synthetic, synthetic_data, global_fit, offgrid_points
+):
     db = global_fit.db
     w = synthetic_data.omega
     Ht = synthetic.frequency_response(offgrid_points, w)
@@ -28,12 +40,16 @@ def test_global_fit_reproduces_offgrid_and_beats_sequential(synthetic, synthetic
         seq = fit_sequential(synthetic_data, FitConfig(orders=((1, 2),), degree=3), realisation=realisation)
         res[realisation] = _rel(seq.db.frequency_response(offgrid_points, w), Ht)
     J_glob = cifer_cost(db.frequency_response(offgrid_points, w), Ht)
-    print(f"\n[synthetic 5x5, 9 in, 6 out, 20 freq] global VarPro fit: {db.metrics['fit_time_s']:.2f} s, "
-          f"nfev {db.metrics['nfev']}, train J_ave {db.metrics['J_ave']:.3g}, train rel_err_max "
-          f"{db.metrics['rel_err_max']:.3g}")
+    print(
+        f"\n[synthetic 5x5, 9 in, 6 out, 20 freq] global VarPro fit: {db.metrics['fit_time_s']:.2f} s, "
+        f"nfev {db.metrics['nfev']}, train J_ave {db.metrics['J_ave']:.3g}, train rel_err_max "
+        f"{db.metrics['rel_err_max']:.3g}"
+    )
     print(f"  off-grid ({len(offgrid_points)} points) relative error, max over points (all pairs and freqs):")
-    print(f"    global                       {e_glob.max():.3e}  (worst single pair {pair_glob.max():.3e}, "
-          f"J_ave {J_glob.mean():.3g})")
+    print(
+        f"    global                       {e_glob.max():.3e}  (worst single pair {pair_glob.max():.3e}, "
+        f"J_ave {J_glob.mean():.3g})"
+    )
     for k, v in res.items():
         print(f"    sequential ({k:8s})        {v.max():.3e}  (ratio to global {v.max() / e_glob.max():.3g})")
     assert e_glob.max() <= 1e-3
@@ -52,8 +68,10 @@ def test_poles_stable_and_smooth_on_dense_grid(db, synthetic):
     true = synthetic.poles(P)
     # match each true pole to its nearest fitted one (sorting is ambiguous: equal real parts)
     err = np.max(np.min(np.abs(poles[:, :, None] - true[:, None, :]), axis=1) / np.abs(true))
-    print(f"\n[41x41 grid] max Re(pole) = {poles.real.max():.4g}; locus smoothness {smooth}; "
-          f"max relative pole error vs truth {err:.2e}")
+    print(
+        f"\n[41x41 grid] max Re(pole) = {poles.real.max():.4g}; locus smoothness {smooth}; "
+        f"max relative pole error vs truth {err:.2e}"
+    )
     assert np.all(poles.real < 0.0)
     assert smooth["max_rel_d1_axis0"] < 0.05 and smooth["max_rel_d1_axis1"] < 0.05
     assert err < 1e-2
@@ -79,7 +97,9 @@ def test_kaufman_jacobian_matches_finite_differences(synthetic):
     alpha = vp.pack([beta], [om]) + 0.01 * rng.normal(size=vp.n_alpha)
     J = vp.jac(alpha)
     h = 1e-6
-    Jfd = np.column_stack([(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)])
+    Jfd = np.column_stack(
+        [(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)]
+    )
     rel = np.linalg.norm(J - Jfd) / np.linalg.norm(Jfd)
     print(f"\n[Kaufman Jacobian] relative difference to finite differences: {rel:.3e}")
     assert rel < 0.05
@@ -100,7 +120,10 @@ def test_global_fit_recovers_from_perturbed_start(synthetic_data, global_fit):
     c_start = 0.5 * np.sum(vp.fun(a0) ** 2)
     sol = least_squares(vp.fun, a0, jac=vp.jac, method="lm", x_scale="jac", max_nfev=40)
     c_opt = 0.5 * np.sum(vp.fun(a_opt) ** 2)
-    print(f"\n[perturbed start] cost {c_start:.3e} -> {sol.cost:.3e} (optimum {c_opt:.3e}) in {sol.nfev} evaluations")
+    print(
+        f"\n[perturbed start] cost {c_start:.3e} -> {sol.cost:.3e} (optimum {c_opt:.3e}) "
+        f"in {sol.nfev} evaluations"
+    )
     assert sol.cost <= 1.05 * c_opt
 
 
@@ -146,16 +169,28 @@ def test_order_selection_reports_table(synthetic_data):
     assert rep["chosen"] == (1, 2)
 
 
-@pytest.mark.parametrize("mutate, msg", [
-    (lambda d: dataclasses.replace(d, H=d.H[:, :, :, :-1]), r"omega has shape"),
-    (lambda d: dataclasses.replace(d, points=d.points[:-1]), r"H has 25 conditions but FRFData.points has 24"),
-    (lambda d: dataclasses.replace(d, points=d.points[:0], H=d.H[:0], x0=None, f0=None), r"grid .* is empty"),
-    (lambda d: dataclasses.replace(d, H=np.where(np.arange(20) == 7, np.nan, d.H)), r"FRFData.H has a non-finite "
-     r"value .* at index \[0, 0, 0, 7\]"),
-    (lambda d: dataclasses.replace(d, x0=d.x0[:, :3]), r"x0 has shape \(25, 3\), expected \(25, 9\)"),
-    (lambda d: dataclasses.replace(d, omega=-d.omega), r"omega must be > 0"),
-    (lambda d: dataclasses.replace(d, input_names=("a",)), r"input_names has 1 entries, expected 9"),
-])
+@pytest.mark.parametrize(
+    "mutate, msg",
+    [
+        (lambda d: dataclasses.replace(d, H=d.H[:, :, :, :-1]), r"omega has shape"),
+        (
+            lambda d: dataclasses.replace(d, points=d.points[:-1]),
+            r"H has 25 conditions but FRFData.points has 24",
+        ),
+        (
+            lambda d: dataclasses.replace(d, points=d.points[:0], H=d.H[:0], x0=None, f0=None),
+            r"grid .* is empty",
+        ),
+        (
+            lambda d: dataclasses.replace(d, H=np.where(np.arange(20) == 7, np.nan, d.H)),
+            r"FRFData.H has a non-finite "
+            r"value .* at index \[0, 0, 0, 7\]",
+        ),
+        (lambda d: dataclasses.replace(d, x0=d.x0[:, :3]), r"x0 has shape \(25, 3\), expected \(25, 9\)"),
+        (lambda d: dataclasses.replace(d, omega=-d.omega), r"omega must be > 0"),
+        (lambda d: dataclasses.replace(d, input_names=("a",)), r"input_names has 1 entries, expected 9"),
+    ],
+)
 def test_bad_input_is_named(synthetic_data, mutate, msg):
     with pytest.raises(ValueError, match=msg):
         fit_global(mutate(synthetic_data))
@@ -165,8 +200,10 @@ def test_bad_config_is_named(synthetic_data):
     with pytest.raises(ValueError, match=r"condition 0: parameter 0 = 0.0 is outside the spline envelope"):
         fit_global(synthetic_data, FitConfig(envelope=np.array([[0.1, 0.4], [-0.1, 0.1]])))
     with pytest.raises(ValueError, match=r"fewer than the .* unknowns"):
-        fit_global(dataclasses.replace(synthetic_data, H=synthetic_data.H[..., :5], omega=synthetic_data.omega[:5]),
-                   FitConfig(orders=((2, 4),)))
+        fit_global(
+            dataclasses.replace(synthetic_data, H=synthetic_data.H[..., :5], omega=synthetic_data.omega[:5]),
+            FitConfig(orders=((2, 4),)),
+        )
     with pytest.raises(ValueError, match=r"group 0 order"):
         fit_global(synthetic_data, FitConfig(orders=((0, 0),)))
 
@@ -184,8 +221,13 @@ def test_per_input_pole_groups_and_interior_knots():
     sy = SyntheticSystem(n_inputs=2, n_outputs=3, seed=4)
     P = np.array([(x, y) for x in (0.0, 0.05, 0.15, 0.27, 0.4) for y in np.linspace(-0.1, 0.1, 5)])
     d = sy.data(points=P)
-    cfg = FitConfig(orders=((1, 2),), groups="per-input", breakpoints=[[0.0, 0.1, 0.4], None],
-                    penalty_linear=1e-8, penalty_poles=1e-8)
+    cfg = FitConfig(
+        orders=((1, 2),),
+        groups="per-input",
+        breakpoints=[[0.0, 0.1, 0.4], None],
+        penalty_linear=1e-8,
+        penalty_poles=1e-8,
+    )
     res = fit_global(d, cfg)
     db = res.db
     assert db.structure.n_groups == 2 and db.structure.n_states == 10 and db.basis.n_total == 5 * 4

@@ -27,7 +27,9 @@ def _response(design, t, quad=0.0, transient=5.0):
 def design():
     dt = 0.01
     T = window_length(1.0, 3, rel_tol=0.05, fundamental_period=0.2, dt=dt)
-    return design_multisine(3, np.geomspace(1.0, 30.0, 8), T, dt, amplitude=[1.0, 2.0, 0.5], fundamental_period=0.2)
+    return design_multisine(
+        3, np.geomspace(1.0, 30.0, 8), T, dt, amplitude=[1.0, 2.0, 0.5], fundamental_period=0.2
+    )
 
 
 def test_design_lines(design):
@@ -65,13 +67,22 @@ def test_extraction_is_exact_after_transient(design):
 
 def test_nonlinearity_is_detected(design):
     t = np.arange(2 * design.n_samples) * design.dt
-    H1, d1 = extract_frf(design, design.signal(t), _response(design, t, quad=0.05, transient=0.0), n_discard=0)
-    H2, d2 = extract_frf(design, 2 * design.signal(t), 2 * _response(design, t, quad=0.0, transient=0.0) +
-                         0.05 * (2 * _response(design, t, transient=0.0)) ** 2, n_discard=0)
+    H1, d1 = extract_frf(
+        design, design.signal(t), _response(design, t, quad=0.05, transient=0.0), n_discard=0
+    )
+    H2, d2 = extract_frf(
+        design,
+        2 * design.signal(t),
+        2 * _response(design, t, quad=0.0, transient=0.0)
+        + 0.05 * (2 * _response(design, t, transient=0.0)) ** 2,
+        n_discard=0,
+    )
     assert np.all(1.0 - d1["excited_energy_fraction"] > 1e-4)  # distortion energy off the excited lines
     lin = linearity_check(H1, H2, 1.0, 2.0)
-    print(f"\n[linearity] energy fractions {d1['excited_energy_fraction']}, two-amplitude max diff "
-          f"{lin['max_rel_diff']:.3g}")
+    print(
+        f"\n[linearity] energy fractions {d1['excited_energy_fraction']}, two-amplitude max diff "
+        f"{lin['max_rel_diff']:.3g}"
+    )
     assert lin["max_rel_diff"] > 0.01
     Hl, _ = extract_frf(design, design.signal(t), _response(design, t, transient=0.0), n_discard=0)
     assert linearity_check(Hl, Hl, 1.0, 2.0)["max_rel_diff"] == 0.0

@@ -9,8 +9,17 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from rotor_db.query import (STATUS_BAD_DT, STATUS_BAD_INPUT, STATUS_NAN_P, make_query, query, query_and_step,
-                            simulate, status_message, step)
+from rotor_db.query import (
+    STATUS_BAD_DT,
+    STATUS_BAD_INPUT,
+    STATUS_NAN_P,
+    make_query,
+    query,
+    query_and_step,
+    simulate,
+    status_message,
+    step,
+)
 
 
 def _twin_step(A, B, r, u0, u1, dt):
@@ -18,10 +27,10 @@ def _twin_step(A, B, r, u0, u1, dt):
     n, m = B.shape
     M = np.zeros((n + 2 * m, n + 2 * m))
     M[:n, :n] = A
-    M[:n, n:n + m] = B
-    M[n:n + m, n + m:] = np.eye(m)
+    M[:n, n : n + m] = B
+    M[n : n + m, n + m :] = np.eye(m)
     E = expm(M * dt)
-    return E[:n, :n] @ r + E[:n, n:n + m] @ u0 + E[:n, n + m:] @ ((u1 - u0) / dt)
+    return E[:n, :n] @ r + E[:n, n : n + m] @ u0 + E[:n, n + m :] @ ((u1 - u0) / dt)
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +49,12 @@ def test_query_matches_numpy_twin(db, qm):
         M = db.matrices(p)
         for key in ("C", "A0", "A1", "A2", "f0", "x0", "sigma"):
             worst = max(worst, np.max(np.abs(getattr(w, key) - M[key])) / max(1.0, np.max(np.abs(M[key]))))
-        assert np.allclose(np.where(db.structure.pole_is_complex(), w.omega, 0.0),
-                           np.where(db.structure.pole_is_complex(), M["omega"], 0.0), rtol=1e-13, atol=1e-13)
+        assert np.allclose(
+            np.where(db.structure.pole_is_complex(), w.omega, 0.0),
+            np.where(db.structure.pole_is_complex(), M["omega"], 0.0),
+            rtol=1e-13,
+            atol=1e-13,
+        )
     print(f"\n[query vs NumPy twin] max relative difference {worst:.2e}")
     assert worst < 1e-12
 
@@ -114,7 +127,9 @@ def test_query_and_step_output_terms(db, qm):
     assert query_and_step(m, w, p, x, xn, xd, xdd, r, 0.02, f) == 0
     want = M["f0"] + M["A0"] @ (x - M["x0"]) + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ r0
     assert np.allclose(f, want, rtol=1e-12, atol=1e-12)
-    assert np.allclose(r, _twin_step(M["A"], M["B"], r0, x - M["x0"], xn - M["x0"], 0.02), rtol=1e-10, atol=1e-12)
+    assert np.allclose(
+        r, _twin_step(M["A"], M["B"], r0, x - M["x0"], xn - M["x0"], 0.02), rtol=1e-10, atol=1e-12
+    )
 
 
 def test_kernel_status_codes(qm):
