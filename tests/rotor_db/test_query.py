@@ -169,3 +169,31 @@ print("ok")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_no_allocation_per_step(tmp_path, db):
+    """NRT allocation counter: a 10-step and a 1000-step ``simulate`` call allocate the same (only the
+    argument boxing at entry), so ``query_and_step`` allocates nothing per frame inside compiled code."""
+    path = tmp_path / "db.npz"
+    db.save(path)
+    code = f"""
+import numpy as np
+from numba.core.runtime import rtsys
+from rotor_db.store import RotorDatabase
+from rotor_db.query import make_query, simulate
+db = RotorDatabase.load({str(path)!r}); m, w = make_query(db)
+def run(n, count=True):
+    P = np.tile([0.1, 0.0], (n, 1)); P[:, 0] += np.linspace(0, 0.25, n)
+    X = np.zeros((n, 9)); F = np.zeros((n, 6)); r = np.zeros(45)
+    a = rtsys.get_allocation_stats().alloc if count else 0
+    simulate(m, w, P, X, X, X, r, 0.01, F)
+    return rtsys.get_allocation_stats().alloc - a
+run(3, count=False)  # the runtime (and its counters) start with the first compiled call
+print(run(10), run(1000))
+"""
+    env = dict(os.environ, NUMBA_NRT_STATS="1", PYTHONPATH=os.getcwd())
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    n10, n1000 = map(int, out.stdout.split())
+    print(f"\n[allocations] simulate(10 steps): {n10}, simulate(1000 steps): {n1000}")
+    assert n10 == n1000
