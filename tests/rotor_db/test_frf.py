@@ -105,3 +105,45 @@ def test_bad_inputs(design):
         design_multisine(3, [1.0, 2.0], 10.0, 0.01, fundamental_period=0.3)
     with pytest.raises(ValueError, match="Nyquist"):
         design_multisine(3, [1.0, 400.0], 100.0, 0.01)
+
+
+def test_round_trip_through_the_rom_kernel():
+    """Excite a 2-input ROM (stepped by the real-time kernel) with a multisine, extract H, compare with
+    the model's own H(i w; p). The kernel holds inputs linearly between samples, so the residual is the
+    FOH error of a smooth signal, O((w dt)^2 / 12)."""
+    from rotor_db.bspline import clamped_knots, make_tensor_basis
+    from rotor_db.model import ModelCoefficients, ModelStructure, expected_shapes
+    from rotor_db.query import make_query, simulate
+    from rotor_db.store import RotorDatabase
+
+    st = ModelStructure.shared(2, 2, 1, 1, terms=(True, False, False))
+    basis = make_tensor_basis([clamped_knots([0.0, 1.0], 1)], [1])
+    shp = expected_shapes(st, 2)
+    rng = np.random.default_rng(2)
+    co = {k: rng.normal(size=s) for k, s in shp.items()}
+    co["beta"] = np.log([[1.5, 1.5], [0.8, 0.8]])
+    co["omega"] = np.array([[0.0, 0.0], [6.0, 6.0]])
+    co["A1"] = np.zeros(shp["A1"])
+    co["A2"] = np.zeros(shp["A2"])
+    db = RotorDatabase(basis=basis, structure=st, coefs=ModelCoefficients(**co), param_names=("p",),
+                       param_units=("-",), input_names=("a", "b"), input_units=("-", "-"),
+                       output_names=("y", "z"), output_units=("-", "-"))
+    dt = 2e-3
+    T = window_length(2.0, 2, rel_tol=0.1, dt=dt)
+    des = design_multisine(2, np.geomspace(2.0, 20.0, 8), T, dt, amplitude=0.1)
+    n = 3 * des.n_samples
+    t = np.arange(n) * dt
+    u = des.signal(t)
+    M = db.matrices([0.4])
+    X = u.T + M["x0"][None, :]
+    zeros = np.zeros_like(X)
+    F = np.zeros((n, 2))
+    m, w = make_query(db)
+    assert simulate(m, w, np.full((n, 1), 0.4), X, zeros, zeros, np.zeros(st.n_states), dt, F) == 0
+    H, diag = extract_frf(des, u, (F - M["f0"][None, :]).T, n_discard=1)
+    Hm = db.frequency_response([[0.4]], des.omega)[0]
+    err = np.max(np.abs(H - Hm) / np.abs(Hm))
+    print(f"\n[ROM multisine round trip] T = {T:.1f} s, max relative error {err:.2e}, "
+          f"excited energy fraction {diag['excited_energy_fraction']}")
+    assert err < 1e-3
+    assert np.all(diag["excited_energy_fraction"] > 0.999)
