@@ -125,9 +125,17 @@ def test_round_trip_through_the_rom_kernel():
     co["omega"] = np.array([[0.0, 0.0], [6.0, 6.0]])
     co["A1"] = np.zeros(shp["A1"])
     co["A2"] = np.zeros(shp["A2"])
-    db = RotorDatabase(basis=basis, structure=st, coefs=ModelCoefficients(**co), param_names=("p",),
-                       param_units=("-",), input_names=("a", "b"), input_units=("-", "-"),
-                       output_names=("y", "z"), output_units=("-", "-"))
+    db = RotorDatabase(
+        basis=basis,
+        structure=st,
+        coefs=ModelCoefficients(**co),
+        param_names=("p",),
+        param_units=("-",),
+        input_names=("a", "b"),
+        input_units=("-", "-"),
+        output_names=("y", "z"),
+        output_units=("-", "-"),
+    )
     dt = 2e-3
     T = window_length(2.0, 2, rel_tol=0.1, dt=dt)
     des = design_multisine(2, np.geomspace(2.0, 20.0, 8), T, dt, amplitude=0.1)
@@ -143,7 +151,9 @@ def test_round_trip_through_the_rom_kernel():
     H, diag = extract_frf(des, u, (F - M["f0"][None, :]).T, n_discard=1)
     Hm = db.frequency_response([[0.4]], des.omega)[0]
     err = np.max(np.abs(H - Hm) / np.abs(Hm))
-    print(f"\n[ROM multisine round trip] T = {T:.1f} s, max relative error {err:.2e}, "
-          f"excited energy fraction {diag['excited_energy_fraction']}")
+    print(
+        f"\n[ROM multisine round trip] T = {T:.1f} s, max relative error {err:.2e}, "
+        f"excited energy fraction {diag['excited_energy_fraction']}"
+    )
     assert err < 1e-3
     assert np.all(diag["excited_energy_fraction"] > 0.999)

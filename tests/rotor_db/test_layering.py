@@ -1,4 +1,4 @@
-"""rotor_db is pure mathematics: it imports nothing from ``sim`` (dependency direction tools -> sim -> rotor_db)."""
+"""rotor_db is pure mathematics: it imports nothing from ``sim`` (tools -> sim -> rotor_db)."""
 
 import ast
 from pathlib import Path
