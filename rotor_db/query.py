@@ -235,12 +235,16 @@ def query(m, w, p):
     n_nz = w.nz_idx.shape[0]
     cT = m.coefT
     t = 0
-    while t + 4 <= n_nz:  # four rows per pass: a quarter of the loads/stores of vals
+    while t + 8 <= n_nz:  # eight rows per pass: fewer loads/stores of vals (2-D cubic: 16 rows = 2 passes)
         i0, i1, i2, i3 = w.nz_idx[t], w.nz_idx[t + 1], w.nz_idx[t + 2], w.nz_idx[t + 3]
+        i4, i5, i6, i7 = w.nz_idx[t + 4], w.nz_idx[t + 5], w.nz_idx[t + 6], w.nz_idx[t + 7]
         w0, w1, w2, w3 = w.nz_w[t], w.nz_w[t + 1], w.nz_w[t + 2], w.nz_w[t + 3]
+        w4, w5, w6, w7 = w.nz_w[t + 4], w.nz_w[t + 5], w.nz_w[t + 6], w.nz_w[t + 7]
         for v in range(nv):
-            vals[v] += w0 * cT[i0, v] + w1 * cT[i1, v] + w2 * cT[i2, v] + w3 * cT[i3, v]
-        t += 4
+            vals[v] += (w0 * cT[i0, v] + w1 * cT[i1, v] + w2 * cT[i2, v] + w3 * cT[i3, v]) + (
+                w4 * cT[i4, v] + w5 * cT[i5, v] + w6 * cT[i6, v] + w7 * cT[i7, v]
+            )
+        t += 8
     while t < n_nz:
         i0 = w.nz_idx[t]
         w0 = w.nz_w[t]
@@ -270,19 +274,43 @@ def _phi12(z):
 
 
 @njit
+def _phi12_real(z):
+    if abs(z) < 0.1:
+        p1 = 0.0
+        p2 = 0.0
+        term = 1.0
+        for k in range(12):
+            p1 += term / (k + 1)
+            p2 += term / ((k + 1) * (k + 2))
+            term = term * z / (k + 1)
+        return p1, p2
+    ez = np.exp(z)
+    return (ez - 1.0) / z, (ez - 1.0 - z) / (z * z)
+
+
+@njit
 def discretise(m, w, dt):
     """Per-pole exact exponential and FOH input gains for step dt (uses w.sigma, w.omega)."""
     for k in range(w.sigma.shape[0]):
-        mu = complex(w.sigma[k], -w.omega[k] if m.pole_cplx[k] else 0.0)
-        z = mu * dt
-        e = np.exp(z)
-        p1, p2 = _phi12(z)
-        w.e_re[k] = e.real
-        w.e_im[k] = e.imag
-        w.g0_re[k] = dt * p1.real
-        w.g0_im[k] = dt * p1.imag
-        w.g1_re[k] = dt * p2.real
-        w.g1_im[k] = dt * p2.imag
+        if m.pole_cplx[k]:
+            z = complex(w.sigma[k] * dt, -w.omega[k] * dt)
+            e = np.exp(z)
+            p1, p2 = _phi12(z)
+            w.e_re[k] = e.real
+            w.e_im[k] = e.imag
+            w.g0_re[k] = dt * p1.real
+            w.g0_im[k] = dt * p1.imag
+            w.g1_re[k] = dt * p2.real
+            w.g1_im[k] = dt * p2.imag
+        else:
+            x = w.sigma[k] * dt
+            q1, q2 = _phi12_real(x)
+            w.e_re[k] = np.exp(x)
+            w.e_im[k] = 0.0
+            w.g0_re[k] = dt * q1
+            w.g0_im[k] = 0.0
+            w.g1_re[k] = dt * q2
+            w.g1_im[k] = 0.0
 
 
 @njit
