@@ -690,6 +690,7 @@ def _train_metrics(db: RotorDatabase, data: FRFData) -> dict:
     J = _metrics.cifer_cost(Hf, H)
     eps = _metrics.relative_error(Hf, H)
     return {
+        "J_pair_max": np.max(J, axis=0).tolist(),  # (n_out, n_in): worst condition per pair
         "J_ave": float(np.mean(J)),
         "J_max": float(np.max(J)),
         "rel_err_mean": float(np.mean(eps)),

@@ -39,7 +39,13 @@ def run(args) -> int:
         )
         print(f"  spline basis functions per quantity: {summ['n_basis']}")
         for k, v in summ["metrics"].items():
-            print(f"  metric {k}: {v}")
+            if isinstance(v, list):  # per-pair tables: their worst entry (full table with --json)
+                import numpy as np
+
+                a = np.asarray(v, dtype=float)
+                print(f"  metric {k}: shape {list(a.shape)}, max {a.max():.4g}")
+            else:
+                print(f"  metric {k}: {v}")
         prov = summ["provenance"]
         for k in ("method", "code_version", "created_utc"):
             if k in prov:
