@@ -32,6 +32,7 @@ from rotor_db.jit import njit
 __all__ = [
     "QueryModel",
     "QueryWork",
+    "RotorQuery",
     "make_query",
     "query",
     "step",
@@ -425,3 +426,48 @@ def _last_step(m, w, p, x, xd, xdd, r, dt, f):
     discretise(m, w, dt)
     advance(m, w, r)
     return status
+
+
+class RotorQuery:
+    """Python-side wrapper of the kernels: checks shapes once per call and turns status codes into
+    errors (the kernels themselves never raise). For per-frame use inside compiled code call
+    :func:`query_and_step` with ``self.model`` and ``self.work`` directly.
+    """
+
+    def __init__(self, db):
+        self.db = db
+        self.model, self.work = make_query(db)
+        st = db.structure
+        self.n_in, self.n_out, self.n_states, self.n_par = (
+            st.n_inputs,
+            st.n_outputs,
+            st.n_states,
+            db.basis.n_params,
+        )
+
+    def _vec(self, name, v, n):
+        a = np.ascontiguousarray(v, dtype=np.float64)
+        if a.shape != (n,):
+            raise ValueError(f"RotorQuery: {name} has shape {a.shape}, expected ({n},)")
+        return a
+
+    def _check(self, status, where):
+        if status < 0:
+            raise ValueError(f"RotorQuery.{where}: {status_message(status, self.db.param_names)}")
+        return status
+
+    def query(self, p) -> int:
+        """Evaluate at p; returns the clamp mask (0 inside the envelope). Results in ``self.work``."""
+        return self._check(query(self.model, self.work, self._vec("p", p, self.n_par)), "query")
+
+    def query_and_step(self, p, x, x_next, xd, xdd, r, dt, f) -> int:
+        """One frame (see :func:`query_and_step`); ``r`` and ``f`` are updated in place."""
+        if not (isinstance(r, np.ndarray) and r.dtype == np.float64 and r.shape == (self.n_states,)):
+            raise ValueError(f"RotorQuery: state r must be a float64 array of shape ({self.n_states},)")
+        if not (isinstance(f, np.ndarray) and f.dtype == np.float64 and f.shape == (self.n_out,)):
+            raise ValueError(f"RotorQuery: output f must be a float64 array of shape ({self.n_out},)")
+        args = [
+            self._vec(n, v, self.n_in) for n, v in (("x", x), ("x_next", x_next), ("xd", xd), ("xdd", xdd))
+        ]
+        st = query_and_step(self.model, self.work, self._vec("p", p, self.n_par), *args, r, float(dt), f)
+        return self._check(st, "query_and_step")

@@ -197,3 +197,23 @@ print(run(10), run(1000))
     n10, n1000 = map(int, out.stdout.split())
     print(f"\n[allocations] simulate(10 steps): {n10}, simulate(1000 steps): {n1000}")
     assert n10 == n1000
+
+
+def test_python_wrapper_turns_status_into_errors(db):
+    from rotor_db.query import RotorQuery
+
+    q = RotorQuery(db)
+    assert q.query([0.1, 0.0]) == 0
+    assert q.query([0.1, 1.0]) == 0b10
+    with pytest.raises(ValueError, match="p has shape \\(3,\\), expected \\(2,\\)"):
+        q.query([0.1, 0.0, 0.0])
+    with pytest.raises(ValueError, match="parameter point contains NaN"):
+        q.query([np.nan, 0.0])
+    r, f, x = np.zeros(45), np.zeros(6), np.zeros(9)
+    with pytest.raises(ValueError, match="time step dt must be finite and > 0"):
+        q.query_and_step([0.1, 0.0], x, x, x, x, r, -0.01, f)
+    with pytest.raises(ValueError, match="state r must be a float64 array of shape \\(45,\\)"):
+        q.query_and_step([0.1, 0.0], x, x, x, x, np.zeros(44), 0.01, f)
+    with pytest.raises(ValueError, match="xd has shape \\(8,\\), expected \\(9,\\)"):
+        q.query_and_step([0.1, 0.0], x, x, x[:8], x, r, 0.01, f)
+    assert q.query_and_step([0.1, 0.0], x, x, x, x, r, 0.01, f) == 0

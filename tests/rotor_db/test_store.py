@@ -135,24 +135,20 @@ def test_failed_write_leaves_nothing_behind(tmp_path, db, monkeypatch):
     assert zipfile.is_zipfile(dest)
 
 
-def test_failed_serialisation_midway(tmp_path, db, monkeypatch):
-    """An exception while the archive is being written (after some bytes went out)."""
-    import numpy.lib._npyio_impl as npyio
+def test_failed_serialisation_midway(tmp_path, saved):
+    """The writer dies after half of a real archive went out: nothing is left at the destination."""
+    from rotor_db.store import atomic_write
 
-    real = npyio._savez
-    calls = {"n": 0}
+    raw = saved.read_bytes()
 
-    def partial(file, args, kwds, compress, **kw):
-        file.write(b"PK\x03\x04partial")
-        calls["n"] += 1
+    def half_then_die(f):
+        f.write(raw[: len(raw) // 2])
         raise RuntimeError("killed midway")
 
-    monkeypatch.setattr(npyio, "_savez", partial)
+    dest = tmp_path / "x.npz"
     with pytest.raises(RuntimeError, match="killed midway"):
-        db.save(tmp_path / "x.npz")
-    monkeypatch.setattr(npyio, "_savez", real)
-    assert calls["n"] == 1
-    assert list(tmp_path.iterdir()) == []
+        atomic_write(dest, half_then_die)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rotor.npz"]
 
 
 def test_cli_inspect(saved, tmp_path, capsys):
