@@ -237,3 +237,23 @@ def test_per_input_pole_groups_and_interior_knots():
     print(f"\n[per-input groups, interior knot] off-grid rel err {e.max():.2e}, nfev {db.metrics['nfev']}")
     assert e.max() < 1e-3
     assert np.all(db.poles(sy.grid(21, 21)).real < 0)
+
+
+def test_per_input_frequency_lines():
+    """Multisine data put each input on its own lines: omega of shape (n_in, n_f)."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=3, n_outputs=2, seed=5)
+    base = np.geomspace(0.5, 40, 20)
+    W = np.stack([base * (1 + 0.01 * j) for j in range(3)])
+    P = sy.grid(5, 5)
+    H = np.stack([sy.frequency_response(P, W[j])[:, :, j, :] for j in range(3)], axis=2)
+    x0, f0 = sy.trim(P)
+    d = FRFData(points=P, omega=W, H=H, x0=x0, f0=f0)
+    res = fit_global(d, FitConfig(orders=((1, 2),)))
+    Pt = np.array([[0.11, 0.03], [0.29, -0.06]])
+    Ht = np.stack([sy.frequency_response(Pt, W[j])[:, :, j, :] for j in range(3)], axis=2)
+    e = _rel(res.db.frequency_response(Pt, W), Ht)
+    print(f"\n[per-input lines] off-grid rel err {e.max():.2e}")
+    assert e.max() < 1e-3
+    assert np.allclose(res.db.matrices(P[7])["x0"], x0[7], atol=1e-3)
