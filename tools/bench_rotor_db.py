@@ -134,7 +134,8 @@ def main(argv=None) -> int:
         db_a = res.db
     else:
         db_a = _random_db(5, 2)
-    out["query_step_fitted"] = _bench_query(db_a, args.repeats, args.steps)
+    key_a = "query_step_fitted_45_states_4x4" if not args.no_fit else "query_step_random_45_states_4x4"
+    out[key_a] = _bench_query(db_a, args.repeats, args.steps)
     out["query_step_54_states_7x7"] = _bench_query(_random_db(6, 5), args.repeats, args.steps)
     out["target_kernel_us"] = 5.0
     text = json.dumps(out, indent=2)
