@@ -6,7 +6,8 @@
   they are eliminated by a linear least-squares solve over all conditions and frequencies at once (a
   block-Kronecker design: column = (frequency basis) x (tensor b-spline of p)). Because B is fixed and
   block-diagonal by input, every input-output pair decouples given the poles and all pairs of one input
-  share one design matrix: one SVD per input, all outputs as right-hand sides. The pole coefficients
+  share one design matrix: one QR per input (SVD if rank-deficient), all outputs as right-hand sides.
+  Per-channel normalisation leaves each pair's linear solution unchanged. The pole coefficients
   (beta of sigma = -exp(beta), and omega) are solved by ``scipy.optimize.least_squares`` with Kaufman's
   approximate Jacobian J ~ -P_perp (dPhi/dalpha) c.
 * Per-channel normalisation: each input-output pair is divided by its RMS over all frequencies and
@@ -16,7 +17,14 @@
   common pole set per group), poles tracked across conditions by Hungarian assignment
   (``scipy.optimize.linear_sum_assignment``), b-splines fitted to the tracked loci.
 * :func:`fit_sequential` — the baseline Gori et al. argue against: fit every condition on its own, then
-  fit the same b-splines to the per-condition matrices.
+  fit the same b-splines to the per-condition matrices. Measured on the synthetic case (tests): with
+  per-condition realisations that have their own A, B, C (balanced, as a per-condition identification
+  delivers) it is ~1000x worse off-grid than the global fit; with the unique fixed-B realisation of this
+  package it is about as good as the global fit on noise-free (and on 1 %-noise) data. The unique
+  realisation removes most of the problem; the global fit adds the right objective and one smooth
+  pole set.
+* Limitations: data weights are per pair (RMS normalisation); per-frequency coherence weights W_gamma
+  are not applied in the fit (noise-free simulated data: W_gamma ~ 1).
 * :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
 """
 
