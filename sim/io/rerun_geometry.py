@@ -21,6 +21,7 @@ __all__ = [
     "bo105_geometry",
     "geometry_from_aircraft",
     "quat_mul_xyzw",
+    "rotor_quat_xyzw",
     "shaft_to_body_quat_xyzw",
     "tpp_normal_shaft",
     "tpp_quat_xyzw",
@@ -124,6 +125,29 @@ def tpp_quat_xyzw(beta1c, beta1s) -> np.ndarray:
     w = 1.0 - n[..., 2]  # 1 + e.n = 1 - n_z
     q = np.stack([ex, ey, np.zeros_like(ex), w], axis=-1)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def rotor_quat_xyzw(beta1c: np.ndarray, beta1s: np.ndarray, shaft_tilt_forward: float) -> np.ndarray:
+    """Tip-path-plane axes -> body axes rotation (xyzw), shape (n, 4), for 1-D flapping arrays.
+
+    Equal to ``quat_mul_xyzw(shaft_to_body_quat_xyzw(tilt), tpp_quat_xyzw(beta1c, beta1s))`` written
+    out (the shaft rotation is about y only and the TPP rotation has no z part): cheaper for the few
+    rows of one telemetry batch.
+    """
+    tx, ty = np.tan(beta1c), -np.tan(beta1s)  # normal ~ (tx, ty, -1)
+    inv = 1.0 / np.sqrt(tx * tx + ty * ty + 1.0)
+    nx, ny, nz = tx * inv, ty * inv, -inv
+    bx, by, bw = ny, -nx, 1.0 - nz
+    inv_q = 1.0 / np.sqrt(bx * bx + by * by + bw * bw)
+    bx, by, bw = bx * inv_q, by * inv_q, bw * inv_q
+    h = -0.5 * shaft_tilt_forward
+    sy, cy = math.sin(h), math.cos(h)
+    out = np.empty((len(bx), 4))
+    out[:, 0] = cy * bx
+    out[:, 1] = cy * by + sy * bw
+    out[:, 2] = -sy * bx
+    out[:, 3] = cy * bw - sy * by
+    return out
 
 
 def disc_ring(radius: float, n: int = 48) -> np.ndarray:

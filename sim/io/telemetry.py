@@ -45,9 +45,8 @@ from sim.io.rerun_geometry import (
     HeliGeometry,
     bo105_geometry,
     log_static_shapes,
-    quat_mul_xyzw,
+    rotor_quat_xyzw,
     shaft_to_body_quat_xyzw,
-    tpp_quat_xyzw,
 )
 
 __all__ = [
@@ -381,11 +380,25 @@ class _Batch:
         if self._index is None:
             import rerun as rr
 
+            # copies: Arrow may wrap numpy memory without copying, and Rerun encodes chunks later on
+            # its own threads, after this buffer has been reused
             self._index = [
-                rr.TimeColumn("sim_time", duration=self.rows[:, t_col]),
-                rr.TimeColumn("frame", sequence=self.frames),
+                rr.TimeColumn("sim_time", duration=self.rows[:, t_col].copy()),
+                rr.TimeColumn("frame", sequence=self.frames.copy()),
             ]
         return self._index
+
+
+class _ArrowBatch:
+    """Minimal ComponentBatchLike around a ready Arrow array (for ``rr.ComponentColumn``)."""
+
+    __slots__ = ("array",)
+
+    def __init__(self, array):
+        self.array = array
+
+    def as_arrow_array(self):
+        return self.array
 
 
 class _Streams:
@@ -529,6 +542,8 @@ class RerunSink:
         self._frames_since_close = 0
         self._pending_events: list[tuple[float, int, str, str]] = []
         self._closed = False
+        self._offsets: dict[tuple[int, int], np.ndarray] = {}
+        self._desc = None
 
         if share is not None:
             self._streams = share._streams
@@ -559,6 +574,16 @@ class RerunSink:
             self._owner = True
         self.recording_id = self._streams.recording_id
         self._log_static(rr)
+        self._pending_events.insert(
+            0,
+            (
+                math.nan,
+                -1,
+                f"telemetry {self.root}: {n} channels, every {self.decimation}. frame, "
+                f"batches of {self.batch_period:g} s",
+                "INFO",
+            ),
+        )
 
     # ------------------------------------------------------------------ setup
 
@@ -801,6 +826,8 @@ class RerunSink:
         if self._wall_col >= 0:
             tasks.append(lambda: self._send_timing(batch))
         tasks.append(lambda: self._send_transforms(batch))
+        if self._flap_cols is not None:
+            tasks.append(lambda: self._send_rotor_transform(batch))
         tasks.append(lambda: self._send_trail(batch))
         if self._pending_events:
             ev, self._pending_events = self._pending_events, []
@@ -818,58 +845,68 @@ class RerunSink:
         for rec in self._streams.all:
             rec.send_columns(path, indexes=idx, columns=columns)
 
-    def _send_scalars(self, batch: _Batch, path: str, cols: np.ndarray) -> None:
+    def _scalars_column(self, y: np.ndarray):
+        """A ``Scalars:scalars`` column of ``y`` (n rows x k series) built directly in Arrow.
+
+        Same data as ``rr.Scalars.columns(scalars=y).partition([k] * n)``, about 5x cheaper (the
+        archetype path validates and converts through several Python layers per call).
+        """
+        import pyarrow as pa
         import rerun as rr
 
-        if len(cols) == 1:
-            c = rr.Scalars.columns(scalars=batch.rows[:, cols[0]])
-        else:
-            y = batch.rows[:, cols]
-            c = rr.Scalars.columns(scalars=y).partition(np.full(len(y), len(cols)))
-        self._send(path, batch, c)
+        n, k = y.shape
+        key = (n, k)
+        off = self._offsets.get(key)
+        if off is None:
+            off = self._offsets[key] = np.arange(0, (n + 1) * k, k, dtype=np.int32)
+        if self._desc is None:
+            self._desc = rr.Scalars.descriptor_scalars()
+        # always a fresh copy (see _Batch.index): the buffer rows are reused
+        values = pa.array(np.array(y, dtype=np.float64, order="C").reshape(-1), type=pa.float64())
+        return [rr.ComponentColumn(self._desc, _ArrowBatch(values), offsets=off)]
+
+    def _send_scalars(self, batch: _Batch, path: str, cols: np.ndarray) -> None:
+        self._send(path, batch, self._scalars_column(batch.rows[:, cols]))
 
     def _send_envelope(self, batch: _Batch, name: str) -> None:
-        import rerun as rr
-
         lo, hi = self.envelope[name]
         v = batch.rows[:, self.schema.index(name)]
         y = np.column_stack([v, np.full_like(v, lo), np.full_like(v, hi)])
-        self._send(
-            f"{self.root}/telemetry/envelope/{name}",
-            batch,
-            rr.Scalars.columns(scalars=y).partition(np.full(len(v), 3)),
-        )
+        self._send(f"{self.root}/telemetry/envelope/{name}", batch, self._scalars_column(y))
 
     def _send_timing(self, batch: _Batch) -> None:
-        import rerun as rr
-
         v = batch.rows[:, self._wall_col]
         y = np.column_stack([v, np.full_like(v, self.frame_budget)])
-        self._send(
-            f"{self.root}/telemetry/timing/frame_time",
-            batch,
-            rr.Scalars.columns(scalars=y).partition(np.full(len(v), 2)),
-        )
+        self._send(f"{self.root}/telemetry/timing/frame_time", batch, self._scalars_column(y))
 
     def _send_transforms(self, batch: _Batch) -> None:
         import rerun as rr
 
         rows = batch.rows
-        self._send(
-            f"{self._world}/heli",
-            batch,
-            rr.Transform3D.columns(translation=rows[:, self._pos_cols], quaternion=rows[:, self._quat_cols]),
-        )
-        if self._flap_cols is not None:
-            geo = self.geometry
-            q = quat_mul_xyzw(
-                shaft_to_body_quat_xyzw(geo.shaft_tilt_forward),
-                tpp_quat_xyzw(rows[:, self._flap_cols[0]], rows[:, self._flap_cols[1]]),
-            )
-            hub = np.broadcast_to(np.asarray(geo.hub, float), (len(rows), 3))
-            self._send(
-                f"{self._world}/heli/main_rotor", batch, rr.Transform3D.columns(translation=hub, quaternion=q)
-            )
+        # built directly from component batches: the Transform3D.columns path costs about 2x more
+        pos = np.ascontiguousarray(rows[:, self._pos_cols])
+        quat = np.ascontiguousarray(rows[:, self._quat_cols])
+        cols = [
+            rr.ComponentColumn(
+                rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(pos)
+            ),
+            rr.ComponentColumn(rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(quat)),
+        ]
+        self._send(f"{self._world}/heli", batch, cols)
+
+    def _send_rotor_transform(self, batch: _Batch) -> None:
+        import rerun as rr
+
+        rows, geo = batch.rows, self.geometry
+        q = rotor_quat_xyzw(rows[:, self._flap_cols[0]], rows[:, self._flap_cols[1]], geo.shaft_tilt_forward)
+        hub = np.broadcast_to(np.asarray(geo.hub, float), (len(rows), 3))
+        cols = [
+            rr.ComponentColumn(
+                rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(hub)
+            ),
+            rr.ComponentColumn(rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(q)),
+        ]
+        self._send(f"{self._world}/heli/main_rotor", batch, cols)
 
     def _send_trail(self, batch: _Batch) -> None:
         import rerun as rr
@@ -880,11 +917,14 @@ class RerunSink:
         self._last_pos = pts[-1].copy()
         if len(pts) < 2:
             return
-        t, f = float(batch.rows[-1, self._t_col]), int(batch.frames[-1])
+        # one strip (this batch's segment, joined to the previous one) at the batch's last time
+        idx = [
+            rr.TimeColumn("sim_time", duration=batch.rows[-1:, self._t_col].copy()),
+            rr.TimeColumn("frame", sequence=batch.frames[-1:].copy()),
+        ]
+        col = [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch([pts]))]
         for rec in self._streams.all:
-            rec.set_time("sim_time", duration=t)
-            rec.set_time("frame", sequence=f)
-            rec.log(f"{self._world}/trail", rr.LineStrips3D([pts]))
+            rec.send_columns(f"{self._world}/trail", indexes=idx, columns=col)
 
     def _log_events(self, events) -> None:
         import rerun as rr
