@@ -385,3 +385,140 @@ def test_docs_list_every_entity_path():
         if "/telemetry/rotor/" in rel and rel.rsplit("/", 1)[1] not in ("power",):
             continue  # extras are grouped by rule; the rule is documented
         assert rel in doc, rel
+
+
+# ------------------------------------------------------------------------------------------ live
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses (hex, as in /proc/net/tcp) listening on ``port``."""
+    out = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            addr, p = f[1].rsplit(":", 1)
+            if int(p, 16) == port and f[3] == "0A":
+                out.add(addr)
+    return out
+
+
+@pytest.mark.network
+def test_serve_binds_loopback_only(tmp_path):
+    if not Path("/proc/net/tcp").exists():
+        pytest.skip("needs /proc/net/tcp")
+    port = closed_port()
+    sink = RerunSink(vehicle_schema(), targets=[str(tmp_path / "f.rrd"), f"serve=127.0.0.1:{port}"])
+    try:
+        assert sink.live_uris == [f"rerun+http://127.0.0.1:{port}/proxy"]
+        deadline = time.monotonic() + 3.0
+        while not _listening(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _listening(port) == {"0100007F"}  # 127.0.0.1, not 00000000 (0.0.0.0)
+    finally:
+        sink.close()
+
+
+@pytest.mark.network
+def test_live_viewer_gets_the_same_flight_as_the_file(tmp_path):
+    """A headless `rerun --serve-grpc --save` (bound to 127.0.0.1) stands in for the viewer."""
+    import shutil
+    import signal
+    import subprocess
+
+    exe = shutil.which("rerun")
+    if exe is None:
+        pytest.skip("rerun CLI not on PATH")
+    port = closed_port()
+    via = tmp_path / "via_viewer.rrd"
+    srv = subprocess.Popen(
+        [exe, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(via)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), 0.1).close()
+                break
+            except OSError:
+                time.sleep(0.05)
+        rows = flight_rows(SCHEMA, seconds=1.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a reachable viewer: no warning at all
+            sink = RerunSink(
+                SCHEMA,
+                targets=[str(tmp_path / "f.rrd"), f"connect=rerun+http://127.0.0.1:{port}/proxy"],
+                recording_id="live",
+            )
+            fly(sink, rows)
+            sink.close()
+        assert sink.live_uris and not sink.warnings
+    finally:
+        srv.send_signal(signal.SIGINT)
+        try:
+            srv.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            srv.kill()
+            srv.wait()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # files saved by the CLI have no footer; stream() reads them
+        live = read_store(via)
+        assert [r.recording_id for r in RrdReader(str(via)).recordings()] == ["live"]
+        assert len(RrdReader(str(via)).blueprints()) == 1
+    _, f_live, v_live = temporal(live, "/sim/telemetry/flight/altitude", "Scalars:scalars")
+    _, f_file, v_file = temporal(
+        read_store(tmp_path / "f.rrd"), "/sim/telemetry/flight/altitude", "Scalars:scalars"
+    )
+    assert list(f_live) == list(f_file) == list(range(0, len(rows), 4))
+    assert v_live == v_file
+
+
+@pytest.mark.network
+def test_viewer_lost_mid_flight_does_not_block_and_the_file_is_complete(tmp_path):
+    import shutil
+    import subprocess
+
+    exe = shutil.which("rerun")
+    if exe is None:
+        pytest.skip("rerun CLI not on PATH")
+    port = closed_port()
+    srv = subprocess.Popen(
+        [exe, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(tmp_path / "v.rrd")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", port), 0.1).close()
+                break
+            except OSError:
+                time.sleep(0.05)
+        rows = flight_rows(SCHEMA, seconds=2.0)
+        sink = RerunSink(
+            SCHEMA, targets=[str(tmp_path / "f.rrd"), f"connect=rerun+http://127.0.0.1:{port}/proxy"]
+        )
+        assert sink.live_uris
+        t0 = time.monotonic()
+        fly(sink, rows[:200])
+        srv.kill()  # the viewer disappears (link loss)
+        srv.wait()
+        fly(sink, rows[200:])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sink.close(timeout=2.0)
+        assert time.monotonic() - t0 < 8.0
+    finally:
+        if srv.poll() is None:
+            srv.kill()
+            srv.wait()
+    _, frames, _ = temporal(
+        read_store(tmp_path / "f.rrd"), "/sim/telemetry/flight/altitude", "Scalars:scalars"
+    )
+    assert list(frames) == list(range(0, len(rows), 4))
