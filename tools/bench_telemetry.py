@@ -5,6 +5,10 @@ Flies a synthetic 200 Hz flight (analytic climbing turn, vehicle channels plus r
 ``write`` call. ``write`` includes the spread ``send_columns`` of the batches, so its mean is the
 amortised logging cost per frame; it is compared with the frame budget (target <= 5 %).
 
+Wall-clock times on a shared 2-core machine include preemption by other processes (the far tail), so
+the CPU time of the loop thread per ``write`` and the CPU time of the whole process (Rerun encodes and
+writes on its own threads) per frame are reported as well, with the load average.
+
     python tools/bench_telemetry.py [--seconds 20] [--rate 200] [--decimation 4] [--extra 12]
 """
 
@@ -87,12 +91,25 @@ def main(argv=None) -> int:
         )
         t_init = time.perf_counter() - t0
         times = np.empty(n)
-        clock = time.perf_counter_ns
+        cpu = np.empty(n)
+        clock, tclock = time.perf_counter_ns, time.thread_time_ns
+        p0 = time.process_time_ns()
         for i in range(n):
             row = rows[i]
-            c0 = clock()
+            c0, k0 = clock(), tclock()
             sink.write(row)
-            times[i] = clock() - c0
+            k1, c1 = tclock(), clock()
+            times[i] = c1 - c0
+            cpu[i] = k1 - k0
+        # CPU of all threads (Rerun encodes and writes on its own threads) over the loop, minus the
+        # bench's own row loop (measured below without the sink)
+        p_loop = time.process_time_ns() - p0
+        q0 = time.process_time_ns()
+        for i in range(n):
+            row = rows[i]
+            c0, k0 = clock(), tclock()
+            k1, c1 = tclock(), clock()
+        p_loop -= time.process_time_ns() - q0
         t0 = time.perf_counter()
         sink.close()
         t_close = time.perf_counter() - t0
@@ -115,8 +132,18 @@ def main(argv=None) -> int:
             "max": round(float(us.max()), 1),
             "mean_amortised": round(mean, 2),
         },
+        "write_thread_cpu_us": {
+            "p50": round(float(np.percentile(cpu / 1e3, 50)), 2),
+            "p99": round(float(np.percentile(cpu / 1e3, 99)), 2),
+            "max": round(float(cpu.max() / 1e3), 1),
+            "mean_amortised": round(float(cpu.mean() / 1e3), 2),
+        },
+        "process_cpu_us_per_frame (all threads)": round(p_loop / 1e3 / n, 2),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "budget_us": budget * 1e6,
         "amortised_fraction_of_budget": round(mean / (budget * 1e6), 4),
+        "amortised_cpu_fraction_of_budget (loop thread)": round(float(cpu.mean()) / 1e3 / (budget * 1e6), 4),
+        "process_cpu_fraction_of_budget (all threads)": round(p_loop / 1e3 / n / (budget * 1e6), 4),
         "p99_fraction_of_budget": round(float(np.percentile(us, 99)) / (budget * 1e6), 4),
         "max_fraction_of_budget": round(float(us.max()) / (budget * 1e6), 4),
         "target_fraction": 0.05,

@@ -51,6 +51,8 @@ from sim.io.rerun_geometry import (
 
 __all__ = [
     "RerunSink",
+    "add_rerun_arguments",
+    "sink_from_args",
     "Target",
     "compare_blueprint",
     "compare_recording",
@@ -447,7 +449,8 @@ class RerunSink:
         Prefix of the series names (used to tell runs apart in a comparison).
     share : RerunSink, optional
         Log into the recording streams of another sink (same recording, another root); this sink then
-        does not own the streams and its ``close()`` only sends its own data.
+        does not own the streams and its ``close()`` only sends its own data. Close it before the
+        owner (data sent after the owner's ``close()`` are dropped).
     blueprint : bool or Blueprint
         ``True``: store :func:`default_blueprint` in the recording; ``False``: none; or a blueprint.
     probe_timeout, close_timeout : float
@@ -1019,3 +1022,36 @@ def compare_recording(
     for s in reversed(sinks):  # the owner last
         s.close()
     return list(roots.values())
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+
+
+def add_rerun_arguments(parser) -> None:
+    """Add ``--rerun TARGET[,TARGET...]``, ``--rerun-decimation`` and ``--rerun-batch`` to a verb's parser."""
+    parser.add_argument(
+        "--rerun",
+        metavar="TARGET",
+        default=None,
+        help="telemetry to Rerun: spawn[=PORT] | connect[=URL] | serve[=HOST:PORT] (default 127.0.0.1:9876) "
+        "| FILE.rrd; several separated by commas (e.g. out.rrd,connect)",
+    )
+    parser.add_argument(
+        "--rerun-decimation", type=int, default=4, metavar="N", help="log every N-th frame (default 4)"
+    )
+    parser.add_argument(
+        "--rerun-batch", type=float, default=0.1, metavar="S", help="sim seconds per batch sent (default 0.1)"
+    )
+
+
+def sink_from_args(args, schema: FrameSchema, **kwargs) -> RerunSink | None:
+    """The sink asked for by :func:`add_rerun_arguments` options, or None without ``--rerun``."""
+    if not getattr(args, "rerun", None):
+        return None
+    return RerunSink(
+        schema,
+        args.rerun,
+        decimation=args.rerun_decimation,
+        batch_period=args.rerun_batch,
+        **kwargs,
+    )

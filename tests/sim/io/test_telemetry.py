@@ -31,10 +31,12 @@ from sim.io.rerun_geometry import (
 from sim.io.telemetry import (
     RerunSink,
     Target,
+    add_rerun_arguments,
     compare_recording,
     entity_table,
     parse_target,
     parse_targets,
+    sink_from_args,
 )
 
 DT = 0.005  # 200 Hz
@@ -329,6 +331,23 @@ def test_parse_targets():
     ):
         with pytest.raises(ValueError, match="Rerun target"):
             parse_targets(bad)
+
+
+def test_cli_options_make_a_tee_sink(tmp_path):
+    import argparse
+
+    ap = argparse.ArgumentParser()
+    add_rerun_arguments(ap)
+    assert sink_from_args(ap.parse_args([]), vehicle_schema()) is None
+    out = tmp_path / "cli.rrd"
+    args = ap.parse_args(["--rerun", f"{out}", "--rerun-decimation", "2", "--rerun-batch", "0.05"])
+    sink = sink_from_args(args, vehicle_schema())
+    assert (sink.decimation, sink.batch_period, sink.files) == (2, 0.05, [str(out)])
+    rows = flight_rows(vehicle_schema(), seconds=0.5)
+    fly(sink, rows)
+    sink.close()
+    _, frames, _ = temporal(read_store(out), "/sim/telemetry/flight/altitude", "Scalars:scalars")
+    assert list(frames) == list(range(0, len(rows), 2))
 
 
 # ------------------------------------------------------------------------------------------ geometry
