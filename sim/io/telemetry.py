@@ -160,6 +160,21 @@ def _url_host_port(url: str, what: str) -> tuple[str, int]:
     return parts.hostname, port
 
 
+def rerun_executable() -> str | None:
+    """Path of the Rerun CLI/viewer binary shipped with rerun-sdk (not a shell shim), else from PATH."""
+    import shutil
+
+    try:
+        import rerun_cli
+
+        exe = Path(rerun_cli.__file__).with_name("rerun")
+        if exe.is_file() and os.access(exe, os.X_OK):
+            return str(exe)
+    except ImportError:
+        pass
+    return shutil.which("rerun")
+
+
 def _probe(host: str, port: int, timeout: float) -> str | None:
     """None if something accepts TCP connections at host:port, else the error text."""
     try:
@@ -625,7 +640,7 @@ class RerunSink:
                     )
             elif t.kind == "spawn":
                 url = f"rerun+http://{DEFAULT_HOST}:{t.arg}/proxy"
-                err = self._spawn(rr, int(t.arg), spawn_timeout, mem)
+                err = self._spawn(int(t.arg), spawn_timeout, mem)
                 if err is None:
                     live.append(rr.GrpcSink(url))
                     st.live_uris.append(url)
@@ -651,23 +666,42 @@ class RerunSink:
         self._warn(f"Rerun viewer at {url} is unreachable ({err}); flying without the live view{where}")
 
     @staticmethod
-    def _spawn(rr, port: int, timeout: float, mem: str) -> str | None:
+    def _spawn(port: int, timeout: float, mem: str) -> str | None:
+        """Start a local viewer bound to 127.0.0.1:port (``rr.spawn`` would bind 0.0.0.0 and wait 6 s).
+
+        None when the viewer listens, else the reason. The viewer runs in its own session so it outlives
+        the flight; without a display it exits at once and we notice it within ``timeout``.
+        """
+        import subprocess
         import time
 
         if _probe(DEFAULT_HOST, port, 0.2) is None:
             return None  # a viewer is already listening there
+        exe = rerun_executable()
+        if exe is None:
+            return "no rerun executable (rerun-sdk's rerun_cli) found"
         try:
-            tmp = rr.RecordingStream("helisim-spawn")
-            tmp.spawn(port=port, connect=False, memory_limit=mem)
-        except Exception as e:  # no viewer binary, no display...
-            return f"{type(e).__name__}: {e}"
+            proc = subprocess.Popen(
+                [exe, "--port", str(port), "--bind", DEFAULT_HOST, "--memory-limit", mem],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        except OSError as e:
+            return f"cannot start {exe}: {e}"
         deadline = time.monotonic() + timeout
         err = "timeout"
         while time.monotonic() < deadline:
+            code = proc.poll()
+            if code is not None:
+                return f"the viewer exited with code {code} (no display?)"
             err = _probe(DEFAULT_HOST, port, 0.2)
             if err is None:
                 return None
             time.sleep(0.1)
+        proc.kill()  # ours, and useless: do not leave it behind
+        proc.wait()
         return err
 
     def _log_static(self, rr) -> None:

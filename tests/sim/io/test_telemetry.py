@@ -36,6 +36,7 @@ from sim.io.telemetry import (
     entity_table,
     parse_target,
     parse_targets,
+    rerun_executable,
     sink_from_args,
 )
 
@@ -444,13 +445,12 @@ def test_serve_binds_loopback_only(tmp_path):
 @pytest.mark.network
 def test_live_viewer_gets_the_same_flight_as_the_file(tmp_path):
     """A headless `rerun --serve-grpc --save` (bound to 127.0.0.1) stands in for the viewer."""
-    import shutil
     import signal
     import subprocess
 
-    exe = shutil.which("rerun")
+    exe = rerun_executable()  # the binary itself: killing a shell shim would leave the server running
     if exe is None:
-        pytest.skip("rerun CLI not on PATH")
+        pytest.skip("no rerun CLI")
     port = closed_port()
     via = tmp_path / "via_viewer.rrd"
     srv = subprocess.Popen(
@@ -499,12 +499,11 @@ def test_live_viewer_gets_the_same_flight_as_the_file(tmp_path):
 
 @pytest.mark.network
 def test_viewer_lost_mid_flight_does_not_block_and_the_file_is_complete(tmp_path):
-    import shutil
     import subprocess
 
-    exe = shutil.which("rerun")
+    exe = rerun_executable()  # the binary itself: killing a shell shim would leave the server running
     if exe is None:
-        pytest.skip("rerun CLI not on PATH")
+        pytest.skip("no rerun CLI")
     port = closed_port()
     srv = subprocess.Popen(
         [exe, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(tmp_path / "v.rrd")],
@@ -541,3 +540,20 @@ def test_viewer_lost_mid_flight_does_not_block_and_the_file_is_complete(tmp_path
         read_store(tmp_path / "f.rrd"), "/sim/telemetry/flight/altitude", "Scalars:scalars"
     )
     assert list(frames) == list(range(0, len(rows), 4))
+
+
+@pytest.mark.network
+def test_spawn_without_a_display_warns_once_and_records(tmp_path):
+    import os
+
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or rerun_executable() is None:
+        pytest.skip("needs a headless machine with the rerun CLI (a display would open a viewer)")
+    t0 = time.monotonic()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sink = RerunSink(vehicle_schema(), targets=[str(tmp_path / "s.rrd"), f"spawn={closed_port()}"])
+        fly(sink, flight_rows(vehicle_schema(), seconds=0.2))
+        sink.close()
+    assert time.monotonic() - t0 < 5.0
+    assert len([w for w in caught if "unreachable" in str(w.message)]) == 1
+    assert (tmp_path / "s.rrd").exists()
