@@ -104,6 +104,25 @@ def temporal(store, entity: str, component: str):
     return np.asarray(ts)[order], np.asarray(fs)[order], [vs[i] for i in order]
 
 
+def blueprint_views(path) -> list[dict]:
+    """Views of the blueprint stored in an .rrd: class, origin, name and contents queries."""
+    r = RrdReader(str(path))
+    (bp,) = r.blueprints()
+    chunks = list(r.stream(store=bp).collect().stream().to_chunks())
+    views: dict[str, dict] = {}
+    for c in chunks:
+        parts = c.entity_path.split("/")
+        if len(parts) < 3 or parts[1] != "view":
+            continue
+        v = views.setdefault(parts[2], {})
+        b = c.to_record_batch()
+        for k in b.schema.names:
+            if ":" in k:
+                val = b.column(k).to_pylist()[0]
+                v[k.split(":", 1)[1]] = val[0] if isinstance(val, list) and len(val) == 1 else val
+    return list(views.values())
+
+
 def entities(store) -> set[str]:
     return {c.entity_path for c in store.stream().to_chunks()}
 
@@ -144,6 +163,17 @@ def test_file_is_in_place_and_has_recording_and_blueprint(flight_file):
     assert recs[0].application_id == "helisim"
     assert len(RrdReader(str(path)).blueprints()) == 1
     RrdReader(str(path)).store()  # the lazy store needs the footer: the file was closed properly
+
+
+def test_default_blueprint_lays_out_every_panel(flight_file):
+    path, _, _ = flight_file
+    views = blueprint_views(path)
+    by_origin = {v["space_origin"]: v for v in views}
+    assert by_origin["/sim/world"]["class_identifier"] == "3D"
+    assert by_origin["/sim/events"]["class_identifier"] == "TextLog"
+    series = {p for p, _ in entity_table(SCHEMA, "/sim", {"mu_x": (0.0, 0.35)}) if "/telemetry/" in p}
+    ts = {v["space_origin"] for v in views if v["class_identifier"] == "TimeSeries"}
+    assert ts == series
 
 
 def test_every_documented_entity_is_in_the_recording(flight_file):
@@ -247,7 +277,12 @@ def test_compare_recording_has_both_roots(tmp_path):
         _, _, vals = temporal(store, f"{root}/telemetry/flight/altitude", "Scalars:scalars")
         np.testing.assert_array_equal([v[0] for v in vals], rows[::4, SCHEMA.index("alt")])
     assert [r.recording_id for r in RrdReader(str(path)).recordings()] == ["cmp"]
-    assert len(RrdReader(str(path)).blueprints()) == 1
+    views = blueprint_views(path)
+    (alt,) = [v for v in views if v.get("display_name") == "Altitude"]
+    assert alt["class_identifier"] == "TimeSeries"
+    assert set(alt["query"]) == {"/rom/telemetry/flight/altitude", "/full/telemetry/flight/altitude"}
+    (space,) = [v for v in views if v["class_identifier"] == "3D"]
+    assert space["space_origin"] == "/"
 
 
 # ------------------------------------------------------------------------------------------ bad input
