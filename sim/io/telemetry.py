@@ -472,6 +472,8 @@ class RerunSink:
         Bounds [s] on the reachability probe of a live target at start and on the waits at ``close()``.
     auto_events : bool
         Log an event when ``out_of_envelope`` switches on or off.
+    trail_period : float
+        Sim time [s] between trajectory segments (each is one LineStrip of the points since the last).
     """
 
     def __init__(
@@ -498,6 +500,7 @@ class RerunSink:
         server_memory_limit: str = "256MiB",
         buffer_rows: int = 1024,
         auto_events: bool = True,
+        trail_period: float = 0.5,
     ):
         import rerun as rr
 
@@ -553,7 +556,11 @@ class RerunSink:
         self._frame = 0
         self._t_batch0 = 0.0
         self._t_last = math.nan  # sim time of the last recorded row
-        self._last_pos: np.ndarray | None = None  # last trail point of the previous batch
+        self.trail_period = float(trail_period)
+        self._trail = np.empty((256, 3))  # points since the last trail segment (grows if needed)
+        self._n_trail = 0
+        self._t_trail0 = -math.inf
+        self._trail_end = (0.0, 0)  # (t, frame) of the last collected trail point
         self._oe_state = 0.0
         self._tasks: list = []
         self._per_write = 1
@@ -803,6 +810,8 @@ class RerunSink:
             self._close_batch()
         while self._tasks:
             self._tasks.pop()()
+        if self._n_trail > 1:  # the partial trail segment
+            self._trail_task()()
 
     def close(self, timeout: float | None = None) -> None:
         """Send the rest, then close the sinks with bounded waits; rename the files into place."""
@@ -865,7 +874,15 @@ class RerunSink:
         tasks.append(lambda: self._send_transforms(batch))
         if self._flap_cols is not None:
             tasks.append(lambda: self._send_rotor_transform(batch))
-        tasks.append(lambda: self._send_trail(batch))
+        # the trail is drawn from segments: collect this batch's points, send one segment per trail_period
+        m = self._n_trail + n
+        if m > len(self._trail):
+            self._trail = np.concatenate([self._trail, np.empty_like(self._trail)])
+        self._trail[self._n_trail : m] = batch.rows[:, self._pos_cols]
+        self._n_trail = m
+        self._trail_end = (float(batch.rows[-1, self._t_col]), int(batch.frames[-1]))
+        if self._trail_end[0] - self._t_trail0 >= self.trail_period - 1e-9:
+            tasks.append(self._trail_task())
         if self._pending_events:
             ev, self._pending_events = self._pending_events, []
             t0, f0 = float(batch.rows[0, self._t_col]), int(batch.frames[0])
@@ -945,19 +962,23 @@ class RerunSink:
         ]
         self._send(f"{self._world}/heli/main_rotor", batch, cols)
 
-    def _send_trail(self, batch: _Batch) -> None:
+    def _trail_task(self):
+        """Take the points collected since the last segment; the task sends them as one segment."""
+        seg = self._trail[: self._n_trail].copy()
+        t_end, f_end = self._trail_end
+        self._trail[0] = seg[-1]  # the next segment starts where this one ends
+        self._n_trail = 1
+        self._t_trail0 = t_end
+        return lambda: self._send_trail(seg, t_end, f_end)
+
+    def _send_trail(self, pts: np.ndarray, t: float, frame: int) -> None:
         import rerun as rr
 
-        pts = batch.rows[:, self._pos_cols]
-        if self._last_pos is not None:
-            pts = np.vstack([self._last_pos, pts])
-        self._last_pos = pts[-1].copy()
         if len(pts) < 2:
             return
-        # one strip (this batch's segment, joined to the previous one) at the batch's last time
         idx = [
-            rr.TimeColumn("sim_time", duration=batch.rows[-1:, self._t_col].copy()),
-            rr.TimeColumn("frame", sequence=batch.frames[-1:].copy()),
+            rr.TimeColumn("sim_time", duration=np.array([t])),
+            rr.TimeColumn("frame", sequence=np.array([frame], np.int64)),
         ]
         col = [rr.ComponentColumn(rr.LineStrips3D.descriptor_strips(), rr.components.LineStrip3DBatch([pts]))]
         for rec in self._streams.all:
