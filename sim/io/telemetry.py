@@ -604,8 +604,8 @@ class RerunSink:
             (
                 math.nan,
                 -1,
-                f"telemetry {self.root}: {n} channels, every {self.decimation}. frame, "
-                f"batches of {self.batch_period:g} s",
+                f"telemetry {self.root}: {n} channels, 1 frame in {self.decimation} kept, "
+                f"sent in batches of {self.batch_period:g} s",
                 "INFO",
             ),
         )
@@ -758,24 +758,36 @@ class RerunSink:
                     ),
                     static=True,
                 )
-        # build (not send) one column of each kind so that the first batch does not pay the imports
-        rr.Scalars.columns(scalars=np.zeros((2, 2))).partition([2, 2])
+        # build (not send) one column of each kind so that the first batch does not pay lazy imports
+        self._scalars_column(np.zeros((2, 2)))
         rr.TimeColumn("sim_time", duration=np.zeros(2))
+        rr.TimeColumn("frame", sequence=np.zeros(2, np.int64))
+        rr.components.Translation3DBatch(np.zeros((2, 3)))
+        rr.components.RotationQuatBatch(np.zeros((2, 4)))
+        rr.components.LineStrip3DBatch([np.zeros((2, 3))])
 
     # ------------------------------------------------------------------ loop side
 
     def write(self, row: np.ndarray) -> None:
         """Record one frame row (``len(schema)`` float64 values in schema order). Cheap; see module doc."""
+        if self._closed:
+            raise RuntimeError("RerunSink.write after close()")
         i = self._frame
         self._frame = i + 1
         self._frames_since_close += 1
         if self._tasks:
             for _ in range(min(self._per_write, len(self._tasks))):
                 self._tasks.pop()()
+        if self._oe_col >= 0 and self.auto_events:  # every frame: a short excursion is not decimated away
+            oe = row[self._oe_col]
+            if oe != self._oe_state and oe == oe:  # changed, and not NaN
+                self._oe_state = oe
+                txt = (
+                    "out of the rotor database envelope (clamped)" if oe > 0.5 else "back inside the envelope"
+                )
+                self._pending_events.append((float(row[self._t_col]), i, txt, "WARN" if oe > 0.5 else "INFO"))
         if i % self.decimation:
             return
-        if self._closed:
-            raise RuntimeError("RerunSink.write after close()")
         k = self._n
         buf = self._bufs[self._cur]
         if k == 0 and row.shape != (buf.shape[1],):
@@ -783,14 +795,6 @@ class RerunSink:
         buf[k] = row
         self._fbufs[self._cur][k] = i
         self._n = k + 1
-        if self._oe_col >= 0 and self.auto_events:
-            oe = row[self._oe_col]
-            if oe != self._oe_state and oe == oe:  # not NaN
-                self._oe_state = oe
-                txt = (
-                    "out of the rotor database envelope (clamped)" if oe > 0.5 else "back inside the envelope"
-                )
-                self._pending_events.append((row[self._t_col], i, txt, "WARN" if oe > 0.5 else "INFO"))
         t = row[self._t_col]
         if k == 0:
             self._t_batch0 = t

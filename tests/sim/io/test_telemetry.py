@@ -261,6 +261,23 @@ def test_events_and_envelope_transitions_are_logged(flight_file):
     assert "back inside the envelope" in texts
 
 
+def test_a_one_frame_envelope_excursion_between_kept_rows_is_reported(tmp_path):
+    rows = flight_rows(vehicle_schema(), seconds=0.5)
+    oe = vehicle_schema().index("out_of_envelope")
+    rows[:, oe] = 0.0
+    rows[41, oe] = 1.0  # frame 41 is not kept with decimation 4
+    sink = RerunSink(vehicle_schema(), str(tmp_path / "x.rrd"))
+    fly(sink, rows)
+    sink.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        sink.write(rows[0])
+    t_ns, frames, texts = temporal(read_store(tmp_path / "x.rrd"), "/sim/events", "TextLog:text")
+    texts = [t[0] if isinstance(t, list) else t for t in texts]
+    i = texts.index("out of the rotor database envelope (clamped)")
+    assert frames[i] == 41 and abs(t_ns[i] - 41 * DT * 1e9) <= 1
+    assert frames[texts.index("back inside the envelope")] == 42
+
+
 # ------------------------------------------------------------------------------------------ comparison
 
 
