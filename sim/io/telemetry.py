@@ -474,6 +474,10 @@ class RerunSink:
         Log an event when ``out_of_envelope`` switches on or off.
     trail_period : float
         Sim time [s] between trajectory segments (each is one LineStrip of the points since the last).
+    file_footer : bool
+        Write the ``.rrd`` footer (chunk manifest; needed by ``RrdReader.store()``). Rerun keeps the
+        manifest in memory until the end (about 200 chunks per second of flight): for flights of hours
+        pass False and run ``rerun rrd optimize`` on the file afterwards.
     """
 
     def __init__(
@@ -501,6 +505,7 @@ class RerunSink:
         buffer_rows: int = 1024,
         auto_events: bool = True,
         trail_period: float = 0.5,
+        file_footer: bool = True,
     ):
         import rerun as rr
 
@@ -595,6 +600,7 @@ class RerunSink:
                 probe_timeout,
                 spawn_timeout,
                 server_memory_limit,
+                file_footer,
             )
             self._owner = True
         self.recording_id = self._streams.recording_id
@@ -620,7 +626,7 @@ class RerunSink:
         warnings.warn(msg, RuntimeWarning, stacklevel=3)
         self._pending_events.append((math.nan, -1, msg, "WARN"))
 
-    def _open(self, rr, targets, recording_id, application_id, bp, probe_timeout, spawn_timeout, mem):
+    def _open(self, rr, targets, recording_id, application_id, bp, probe_timeout, spawn_timeout, mem, footer):
         st = _Streams(application_id, recording_id)
         files = [t for t in targets if t.kind == "file"]
         live = []
@@ -660,7 +666,7 @@ class RerunSink:
                 final = os.fspath(Path(f.arg))
                 Path(final).parent.mkdir(parents=True, exist_ok=True)
                 tmp = final + ".partial"
-                sinks.append(rr.FileSink(tmp))
+                sinks.append(rr.FileSink(tmp, write_footer=footer))
                 st.partial.append((tmp, final))
             st.file.set_sinks(*sinks, default_blueprint=bp)
         if live:
