@@ -283,16 +283,19 @@ def test_a_one_frame_envelope_excursion_between_kept_rows_is_reported(tmp_path):
 
 def test_compare_recording_has_both_roots(tmp_path):
     path = tmp_path / "compare.rrd"
-    rom = flight_rows(SCHEMA, seconds=1.0, climb=2.0)
+    rom_schema = vehicle_schema().extended((Channel("x_rom0", "-", "ROM state 0"),))  # runs differ in extras
+    rom = flight_rows(rom_schema, seconds=1.0, climb=2.0)
     full = flight_rows(SCHEMA, seconds=1.0, climb=2.5)
-    roots = compare_recording(path, {"rom": (SCHEMA, rom), "full": (SCHEMA, full)}, recording_id="cmp")
+    runs = {"rom": (rom_schema, rom), "full": (SCHEMA, full)}
+    roots = compare_recording(path, runs, recording_id="cmp")
     assert roots == ["/rom", "/full"]
     store = read_store(path)
     have = entities(store)
-    for root, rows in (("/rom", rom), ("/full", full)):
-        assert {p for p, _ in entity_table(SCHEMA, root)} <= have
+    for (schema, rows), root in zip(runs.values(), roots, strict=True):
+        assert {p for p, _ in entity_table(schema, root)} <= have
         _, _, vals = temporal(store, f"{root}/telemetry/flight/altitude", "Scalars:scalars")
-        np.testing.assert_array_equal([v[0] for v in vals], rows[::4, SCHEMA.index("alt")])
+        np.testing.assert_array_equal([v[0] for v in vals], rows[::4, schema.index("alt")])
+    assert "/rom/telemetry/rotor/flapping" not in have and "/full/telemetry/rotor/flapping" in have
     assert [r.recording_id for r in RrdReader(str(path)).recordings()] == ["cmp"]
     views = blueprint_views(path)
     (alt,) = [v for v in views if v.get("display_name") == "Altitude"]
