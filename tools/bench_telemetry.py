@@ -62,6 +62,7 @@ def main(argv=None) -> int:
     ap.add_argument("--decimation", type=int, default=4)
     ap.add_argument("--batch-period", type=float, default=0.1)
     ap.add_argument("--extra", type=int, default=12, help="number of extra rotor state channels")
+    ap.add_argument("--burst", action="store_true", help="send each batch at once (spread=False)")
     ap.add_argument("--live", default=None, help="also tee to this live target (e.g. serve=127.0.0.1:9877)")
     a = ap.parse_args(argv)
 
@@ -87,6 +88,7 @@ def main(argv=None) -> int:
             decimation=a.decimation,
             batch_period=a.batch_period,
             frame_budget=budget,
+            spread=not a.burst,
             envelope={"mu_x": (0.0, 0.4), "mu_z": (-0.1, 0.1)},
         )
         t_init = time.perf_counter() - t0
@@ -123,6 +125,7 @@ def main(argv=None) -> int:
         "rate_hz": a.rate,
         "decimation": a.decimation,
         "batch_period_s": a.batch_period,
+        "spread": not a.burst,
         "channels": len(schema),
         "targets": ["file"] + ([a.live] if a.live else []),
         "write_us": {

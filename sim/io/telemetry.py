@@ -474,6 +474,10 @@ class RerunSink:
         Log an event when ``out_of_envelope`` switches on or off.
     trail_period : float
         Sim time [s] between trajectory segments (each is one LineStrip of the points since the last).
+    spread : bool
+        True: the sends of a closed batch run a few per ``write`` over the next frames (bounded cost per
+        frame). False: all at once in the ``write`` that closes the batch (one burst per batch, the same
+        total).
     file_footer : bool
         Write the ``.rrd`` footer (chunk manifest; needed by ``RrdReader.store()``). Rerun keeps the
         manifest in memory until the end (about 200 chunks per second of flight): for flights of hours
@@ -506,6 +510,7 @@ class RerunSink:
         auto_events: bool = True,
         trail_period: float = 0.5,
         file_footer: bool = True,
+        spread: bool = True,
     ):
         import rerun as rr
 
@@ -521,6 +526,7 @@ class RerunSink:
         self.close_timeout = float(close_timeout)
         self.label = label
         self.auto_events = auto_events
+        self.spread = bool(spread)
         self.warnings: list[str] = []  # the warnings this sink issued (each also a Python warning)
         self.envelope = {}
         for name, bounds in (envelope or {}).items():
@@ -900,6 +906,10 @@ class RerunSink:
             tasks.append(lambda: self._log_events(ev))
         tasks.reverse()  # pop() from the end runs them in order
         self._tasks = tasks
+        if not self.spread:
+            while self._tasks:
+                self._tasks.pop()()
+            return
         # spread over the frames of one batch period (measured on the last one)
         self._per_write = max(1, math.ceil(len(tasks) / max(1, self._frames_since_close - 1)))
         self._frames_since_close = 0

@@ -194,6 +194,18 @@ def test_altitude_equals_the_rows_at_the_same_times_after_decimation(flight_file
     np.testing.assert_array_equal(alt, kept[:, SCHEMA.index("alt")])
 
 
+def test_burst_sending_records_the_same_data(flight_file, tmp_path):
+    path, rows, _ = flight_file
+    other = tmp_path / "burst.rrd"
+    sink = RerunSink(SCHEMA, str(other), spread=False, envelope={"mu_x": (0.0, 0.35)})
+    fly(sink, rows)
+    sink.close()
+    for entity in ("/sim/telemetry/flight/altitude", "/sim/telemetry/hub/forces"):
+        a = temporal(read_store(path), entity, "Scalars:scalars")
+        b = temporal(read_store(other), entity, "Scalars:scalars")
+        assert list(a[1]) == list(b[1]) and a[2] == b[2]
+
+
 def test_vector_series_keep_si_values_and_order(flight_file):
     path, rows, sink = flight_file
     store = read_store(path)
