@@ -178,7 +178,8 @@ def log_static_shapes(rec, world: str, geo: HeliGeometry, color=(200, 200, 210))
     )
     tail_x0 = cabin_c[0] - 0.6 * cabin_half[0]
     tail_x1 = geo.tail_rotor[0]
-    boom_z = 0.5 * (cabin_c[2] - 0.3 * cabin_half[2] + geo.tail_rotor[2])
+    # the boom runs from the back of the cabin into the lower part of the fin (tailplane on the boom)
+    boom_z = geo.fin[2] + 0.35 * geo.fin_height
     boom_c = (0.5 * (tail_x0 + tail_x1), 0.0, boom_z)
     boom_h = (0.5 * abs(tail_x0 - tail_x1), 0.12, 0.15)
     tp_c = (geo.tailplane_x, 0.0, boom_z)
