@@ -53,6 +53,7 @@ __all__ = [
     "RerunSink",
     "add_rerun_arguments",
     "sink_from_args",
+    "write_recording",
     "Target",
     "compare_blueprint",
     "compare_recording",
@@ -1028,6 +1029,30 @@ def _bounded(fn, timeout: float) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- comparing
+
+
+def write_recording(
+    path: str | os.PathLike,
+    schema: FrameSchema,
+    rows: np.ndarray,
+    *,
+    events: Sequence[tuple[float, str, str]] = (),
+    **sink_kwargs,
+) -> str:
+    """Write a finished flight (rows of shape (n_frames, len(schema))) to ``path`` (.rrd) offline.
+
+    ``events``: (t [s], text, level) logged at their times. Same content as a live sink would record.
+    """
+    rows = np.asarray(rows, float)
+    if rows.ndim != 2 or rows.shape[1] != len(schema):
+        raise ValueError(f"write_recording: rows shape {rows.shape}, schema has {len(schema)} channels")
+    sink = RerunSink(schema, os.fspath(path), **sink_kwargs)
+    for t, text, level in events:
+        sink.event(t, text, level)
+    for row in rows:
+        sink.write(row)
+    sink.close()
+    return sink.files[0]
 
 
 def compare_recording(

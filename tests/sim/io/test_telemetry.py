@@ -38,6 +38,7 @@ from sim.io.telemetry import (
     parse_targets,
     rerun_executable,
     sink_from_args,
+    write_recording,
 )
 
 DT = 0.005  # 200 Hz
@@ -288,6 +289,26 @@ def test_a_one_frame_envelope_excursion_between_kept_rows_is_reported(tmp_path):
     i = texts.index("out of the rotor database envelope (clamped)")
     assert frames[i] == 41 and abs(t_ns[i] - 41 * DT * 1e9) <= 1
     assert frames[texts.index("back inside the envelope")] == 42
+
+
+def test_write_recording_offline(tmp_path):
+    rows = flight_rows(SCHEMA, seconds=0.5)
+    out = write_recording(
+        tmp_path / "off.rrd",
+        SCHEMA,
+        rows,
+        events=[(0.25, "phase: hover", "INFO")],
+        decimation=1,
+        recording_id="offline",
+    )
+    _, frames, vals = temporal(read_store(out), "/sim/telemetry/flight/altitude", "Scalars:scalars")
+    assert list(frames) == list(range(len(rows)))
+    np.testing.assert_array_equal([v[0] for v in vals], rows[:, SCHEMA.index("alt")])
+    t_ns, _, texts = temporal(read_store(out), "/sim/events", "TextLog:text")
+    (i,) = [k for k, t in enumerate(texts) if (t[0] if isinstance(t, list) else t) == "phase: hover"]
+    assert t_ns[i] == 250_000_000
+    with pytest.raises(ValueError, match="rows shape"):
+        write_recording(tmp_path / "bad.rrd", SCHEMA, rows[:, :3])
 
 
 # ------------------------------------------------------------------------------------------ comparison
