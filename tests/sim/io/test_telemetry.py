@@ -556,7 +556,7 @@ def test_live_viewer_gets_the_same_flight_as_the_file(tmp_path):
                 time.sleep(0.05)
         rows = flight_rows(SCHEMA, seconds=1.0)
         with warnings.catch_warnings():
-            warnings.simplefilter("error")  # a reachable viewer: no warning at all
+            warnings.simplefilter("error", RuntimeWarning)  # a reachable viewer: no warning of ours
             sink = RerunSink(
                 SCHEMA,
                 targets=[str(tmp_path / "f.rrd"), f"connect=rerun+http://127.0.0.1:{port}/proxy"],
