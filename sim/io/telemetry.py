@@ -65,6 +65,7 @@ __all__ = [
 
 DEFAULT_PORT = 9876
 DEFAULT_HOST = "127.0.0.1"
+SPAWN_GRACE = 0.5  # s a spawned viewer must survive after opening its port
 
 # (entity path below {root}/telemetry, channels, panel title). Only the channels present are used.
 VEHICLE_GROUPS: tuple[tuple[str, tuple[str, ...], str], ...] = (
@@ -718,6 +719,12 @@ class RerunSink:
                 return f"the viewer exited with code {code} (no display?)"
             err = _probe(DEFAULT_HOST, port, 0.2)
             if err is None:
+                # the viewer opens its port before it opens a window: without a display it listens for
+                # some 50 ms, then exits. Only a viewer still alive after a grace period counts.
+                time.sleep(SPAWN_GRACE)
+                code = proc.poll()
+                if code is not None:
+                    return f"the viewer exited with code {code} (no display?)"
                 return None
             time.sleep(0.1)
         proc.kill()  # ours, and useless: do not leave it behind
