@@ -32,14 +32,13 @@ from sim.core import state as S
 from sim.core.airframe import (
     D_AIRSPEED,
     D_TR_POWER,
-    N_DIAG,
     STATUS_OK,
     airframe_derivs,
     airframe_step,
     airframe_work,
     hub_motion_kernel,
 )
-from sim.io.frame import Channel, FrameSchema, vehicle_schema
+from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
@@ -48,7 +47,7 @@ __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
 class FlightDiverged(RuntimeError):
     """The flight stopped because a model diverged; ``result`` holds what was flown (already written)."""
 
-    def __init__(self, message: str, result: "FlightResult"):
+    def __init__(self, message: str, result: FlightResult):
         super().__init__(message)
         self.result = result
 
@@ -110,13 +109,16 @@ class Flight:
     rotor : "full" | "rom" (default: the scenario's, else "full")
     dt : frame length [s] (default: the scenario's)
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
-    sinks : objects with ``write(row)`` and ``close()`` (telemetry)
-    input_source : optional object with ``poll(t) -> (4,) inceptors or None`` (a ground station); when it
-        returns inceptors they replace the scenario's for that frame
+    sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
+        have it receives the events (phases, warnings)
+    ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; its pilot input
+        replaces the scenario's on the axes it controls (the schedule stays on the others); in its SAS mode
+        the pilot model stays on and the ground-station deflections are added to its commands; every frame
+        row is offered to its telemetry streams
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
-                 sinks=(), input_source=None, rotor_model=None):
+                 sinks=(), ground_station=None, rotor_model=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -147,10 +149,17 @@ class Flight:
             self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors, altitude0=ini.altitude,
                                        wind_ned=self.wind)
         self.sinks = list(sinks)
-        self.input_source = input_source
+        self.gcs = None
+        if ground_station is not None:
+            self.attach_ground_station(ground_station)
         rotor_channels = tuple(self.rotor.state_channels)
         self.schema = _VS.extended(rotor_channels)
         self.n_vehicle = len(_VS)
+
+    def attach_ground_station(self, endpoint) -> None:
+        """Fly with a MAVLink ground station (its failsafe holds this flight's trim)."""
+        endpoint.set_trim(*self.trim_inceptors)
+        self.gcs = endpoint
 
     # ------------------------------------------------------------------ the loop
     def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None) -> FlightResult:
@@ -180,20 +189,29 @@ class Flight:
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
+        self._gcs_state = (False, False)
+        if pacer is not None:
+            pacer.start()
         wall0 = time.perf_counter()
         bar = _progress(n_frames, progress, sc.name)
         try:
             for k in range(n_frames):
                 t = self.times[k]
                 f0 = time.perf_counter()
-                inc = None
-                if self.input_source is not None:
-                    inc = self.input_source.poll(t)
-                if inc is None:
-                    if self.autopilot is not None:
-                        inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
-                    else:
-                        inc = self.trim_inceptors + inc_sched[k]
+                gi = None
+                if self.gcs is not None:
+                    self.gcs.poll()
+                    gi = self.gcs.pilot_input()
+                    self._gcs_events(gi, t, events)
+                if self.autopilot is not None and (gi is None or not any(gi.active) or gi.augment):
+                    inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
+                    if gi is not None and any(gi.active):  # SAS: ground-station deflections on top
+                        g = gi.merge(*self.trim_inceptors)
+                        inc = inc + (np.asarray(g) - self.trim_inceptors)
+                else:
+                    inc = self.trim_inceptors + inc_sched[k]
+                    if gi is not None and any(gi.active):
+                        inc = np.asarray(gi.merge(*inc))
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
                 pitch += pitch_inc[k]
@@ -219,6 +237,8 @@ class Flight:
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
+                if self.gcs is not None:
+                    self.gcs.send_due(t1, rows[k + 1])
                 reason = self._stop_condition(rows[k + 1])
                 if reason:
                     stop_reason = reason
@@ -235,6 +255,12 @@ class Flight:
             if bar is not None:
                 bar.close()
             for s in self.sinks:
+                for ev in events:
+                    if hasattr(s, "event"):
+                        try:
+                            s.event(ev["t"], ev["event"], "WARN" if "diverged" in ev["event"] else "INFO")
+                        except Exception:  # noqa: BLE001 - telemetry must never stop the flight record
+                            pass
                 try:
                     s.close()
                 except Exception as e:  # noqa: BLE001 - a sink must never lose the flight record
@@ -247,7 +273,8 @@ class Flight:
             scenario=sc.name, duration=float(self.times[k_done]), frames=k_done, dt=self.dt, wall_time=wall,
             end_state=end, events=events, error=error, status=status,
             extra={"rotor": self.rotor_kind, "trim": self.trim.as_user_dict(), "aircraft": self.cfg.name,
-                   "pacing": pacer.stats() if pacer is not None and hasattr(pacer, "stats") else None})
+                   "pacing": pacer.stats() if pacer is not None and hasattr(pacer, "stats") else None,
+                   "mavlink": self.gcs.stats() if self.gcs is not None else None})
         result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events)
         if out_dir is not None:
             result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
@@ -285,6 +312,20 @@ class Flight:
                 float(getattr(self.rotor, "out_of_envelope", 0.0)), frame_wall)
         row[: self.n_vehicle] = vals
         row[self.n_vehicle:] = self.rotor.state_values()
+
+    def _gcs_events(self, gi, t, events) -> None:
+        """Log ground-station control taken/released and link-loss failsafe transitions."""
+        state = (any(gi.active), gi.failsafe)
+        if state == self._gcs_state:
+            return
+        was_active, was_fs = self._gcs_state
+        if state[1] and not was_fs:
+            events.append({"t": float(t), "event": "link loss: failsafe, holding trim"})
+        elif was_fs and not state[1]:
+            events.append({"t": float(t), "event": "ground-station link recovered"})
+        if state[0] and not was_active:
+            events.append({"t": float(t), "event": f"ground station in control ({gi.source})"})
+        self._gcs_state = state
 
     def _stop_condition(self, row) -> str | None:
         stop = self.scenario.stop
@@ -330,7 +371,7 @@ def _load_gains(path):
 
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None, duration: float | None = None,
-        progress: bool = False, sinks=(), input_source=None, pacer=None) -> FlightResult:
+        progress: bool = False, sinks=(), ground_station=None, pacer=None) -> FlightResult:
     """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
-    flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks, input_source=input_source)
+    flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks, ground_station=ground_station)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)

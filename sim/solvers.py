@@ -7,8 +7,8 @@ expensive residual (each evaluation may run a rotor to periodic steady state).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 

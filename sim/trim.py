@@ -82,7 +82,7 @@ class FlightCondition:
     @classmethod
     def from_user(cls, speed_kn: float = 0.0, climb_fpm: float = 0.0, turn_rate_deg_s: float = 0.0,
                   sideslip_deg: float = 0.0, altitude_m: float = 0.0, heading_deg: float = 0.0,
-                  flight_path_deg: float | None = None) -> "FlightCondition":
+                  flight_path_deg: float | None = None) -> FlightCondition:
         """From user units (knots, ft/min, deg/s, deg, m)."""
         return cls(speed=speed_kn * KT, climb_rate=climb_fpm * FPM,
                    flight_path_angle=None if flight_path_deg is None else math.radians(flight_path_deg),
