@@ -91,13 +91,15 @@ def test_divergence_stops_with_message_and_keeps_the_flight(tmp_path):
     assert read_npz(tmp_path / "history.npz").data.shape[0] == res.n_rows
 
 
-def _check(sc, r):
+def _check(sc, r, shortened=False):
     rec = r.data
     names = r.schema.names
     t = rec[:, names.index("t")]
     failures = []
     for ex in sc.expect:
         if ex.window[1] > t[-1] + 1e-9:
+            if not shortened:
+                failures.append(f"{ex.description}: the flight ended at t = {t[-1]:.2f} s, before its window")
             continue  # shortened run: only the expectations inside the flown window
         val, ok = ex.check(t, rec[:, names.index(ex.channel)])
         print(f"  {sc.name}: {ex.description}: {val} in [{ex.lo}, {ex.hi}] -> {ok}")
