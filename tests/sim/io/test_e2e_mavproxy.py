@@ -139,7 +139,9 @@ def _wait(cond, timeout, what, *procs):
             if not p.running() and not cond():
                 pytest.fail(f"{what}: process exited early ({p.proc.returncode}):\n{p.tail()}")
         time.sleep(0.05)
-    pytest.fail(f"timed out ({timeout:.0f} s) waiting for {what}:\n" + "\n---\n".join(p.tail() for p in procs))
+    pytest.fail(
+        f"timed out ({timeout:.0f} s) waiting for {what}:\n" + "\n---\n".join(p.tail() for p in procs)
+    )
 
 
 def _row_at(t_rec, t):
@@ -153,23 +155,46 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     fly = _Proc(
-        [sys.executable, "-m", "sim.cli", "fly", str(REPO / "scenarios" / "gcs_hover.toml"), "--realtime",
-         "--mavlink", f"udpout:127.0.0.1:{port}", "--duration-s", str(FLIGHT_S), "--out", str(out),
-         "--no-progress"],
-        cwd=REPO, env=env,
+        [
+            sys.executable,
+            "-m",
+            "sim.cli",
+            "fly",
+            str(REPO / "scenarios" / "gcs_hover.toml"),
+            "--realtime",
+            "--mavlink",
+            f"udpout:127.0.0.1:{port}",
+            "--duration-s",
+            str(FLIGHT_S),
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        cwd=REPO,
+        env=env,
     )
-    mp = _Proc([MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--no-state", "--cmd=set param_ftp 0"],
-               cwd=tmp_path, stdin=True)
+    mp = _Proc(
+        [MAVPROXY, f"--master=udpin:127.0.0.1:{port}", "--no-state", "--cmd=set param_ftp 0"],
+        cwd=tmp_path,
+        stdin=True,
+    )
     try:
         _wait(lambda: mp.said(r"Detected vehicle 1:1"), STARTUP_TIMEOUT_S, "the vehicle's heartbeat", fly, mp)
         t_connected = time.monotonic()
         # one-shot commands only now that MAVProxy has the vehicle's address
         mp.send("param fetch", "mode 1")
-        _wait(lambda: mp.said(r"Received (\d+) parameters"), STEP_TIMEOUT_S, "the parameter download", fly, mp)
+        _wait(
+            lambda: mp.said(r"Received (\d+) parameters"), STEP_TIMEOUT_S, "the parameter download", fly, mp
+        )
         _wait(lambda: mp.said(r"DO_SET_MODE: ACCEPTED"), STEP_TIMEOUT_S, "the mode change", fly, mp)
         mp.send("status ATTITUDE", "status GLOBAL_POSITION_INT")
-        _wait(lambda: mp.said(r"GLOBAL_POSITION_INT \{") and mp.said(r"ATTITUDE \{"), STEP_TIMEOUT_S,
-              "attitude and position", fly, mp)
+        _wait(
+            lambda: mp.said(r"GLOBAL_POSITION_INT \{") and mp.said(r"ATTITUDE \{"),
+            STEP_TIMEOUT_S,
+            "attitude and position",
+            fly,
+            mp,
+        )
         time.sleep(1.0)  # a stretch of hover before the stick input, visible in the record
         mp.send(f"rc 3 {COLLECTIVE_PWM}")
         t_stick = time.monotonic()
@@ -195,8 +220,10 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     # MAVProxy's numbers are the simulator's attitude at that simulated time (float32 on the wire)
     for name, val in zip(("phi", "theta", "psi"), att.groups()[1:], strict=True):
         assert float(val) == pytest.approx(rec[name][k], abs=2e-4), (name, val, rec[name][k])
-    gpi = mp.said(r"GLOBAL_POSITION_INT \{time_boot_ms : (\d+), lat : (-?\d+), lon : (-?\d+), alt : (-?\d+), "
-                  r"relative_alt : (-?\d+)")
+    gpi = mp.said(
+        r"GLOBAL_POSITION_INT \{time_boot_ms : (\d+), lat : (-?\d+), lon : (-?\d+), alt : (-?\d+), "
+        r"relative_alt : (-?\d+)"
+    )
     assert gpi, mp.tail()
     k = _row_at(t, int(gpi.group(1)) / 1000.0)
     lat, lon, alt_mm, rel_mm = (int(x) for x in gpi.groups()[1:])
@@ -210,7 +237,7 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     t_in = ev[0]["t"]
     assert 1.0 < t_in < FLIGHT_S - 4.0, t_in
     col, alt = rec["collective"], rec["alt"]
-    before = (t < t_in)
+    before = t < t_in
     after = t > t_in + 1.0
     assert np.ptp(col[before]) < 1e-9 and 0.8 < col[0] < 0.95  # the trim collective (row 0) until then
     assert col[after] == pytest.approx(np.full(after.sum(), COLLECTIVE_PWM / 1000.0 - 1.0), abs=1e-3)
@@ -218,9 +245,11 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     k_in = _row_at(t, t_in)
     climb = alt[-1] - alt[k_in]
     climb_rate_end = -rec["vd"][-1]
-    print(f"RECORD: override at t = {t_in:.3f} s; collective {col[k_in - 1]:.4f} -> {col[-1]:.4f}; "
-          f"alt {alt[k_in]:.2f} m -> {alt[-1]:.2f} m at t = {t[-1]:.2f} s (+{climb:.2f} m), "
-          f"climb rate at the end {climb_rate_end:.2f} m/s")
+    print(
+        f"RECORD: override at t = {t_in:.3f} s; collective {col[k_in - 1]:.4f} -> {col[-1]:.4f}; "
+        f"alt {alt[k_in]:.2f} m -> {alt[-1]:.2f} m at t = {t[-1]:.2f} s (+{climb:.2f} m), "
+        f"climb rate at the end {climb_rate_end:.2f} m/s"
+    )
     assert climb > 3.0 and climb_rate_end > 1.0
     assert np.all(np.diff(alt[after]) > -1e-3)  # climbing throughout, no sink back
 
@@ -234,7 +263,9 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     assert n_over >= 0.5 * 10.0 * flown_after, (n_over, flown_after)  # MAVProxy's 10 Hz override stream
     assert ml["failsafe_events"] == 0  # the link never dropped during the flight
     assert summary["pacing"]["frames"] == summary["frames"]
-    print(f"SUMMARY: {n_params} parameters fetched, {n_over} RC_CHANNELS_OVERRIDE accepted, "
-          f"rx {ml['rx_messages']}, pacing overruns {summary['pacing']['overruns']} "
-          f"of {summary['pacing']['frames']} frames")
+    print(
+        f"SUMMARY: {n_params} parameters fetched, {n_over} RC_CHANNELS_OVERRIDE accepted, "
+        f"rx {ml['rx_messages']}, pacing overruns {summary['pacing']['overruns']} "
+        f"of {summary['pacing']['frames']} frames"
+    )
     assert math.isfinite(summary["real_time_factor"])
