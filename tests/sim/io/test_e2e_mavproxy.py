@@ -169,6 +169,10 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
             "--out",
             str(out),
             "--no-progress",
+            # a 2 s failsafe time: a stall of MAVProxy's 10 Hz override on a loaded machine must not trip the
+            # failsafe in this test (the failsafe itself is tested in test_mavproxy.py and test_mavlink.py)
+            "--mavlink-param",
+            "IN_FS_TIME=2.0",
         ],
         cwd=REPO,
         env=env,
