@@ -111,10 +111,10 @@ class Flight:
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
     sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
         have it receives the events (phases, warnings)
-    ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; its pilot input
-        replaces the scenario's on the axes it controls (the schedule stays on the others); in its SAS mode
-        the pilot model stays on and the ground-station deflections are added to its commands; every frame
-        row is offered to its telemetry streams
+    ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; in its direct
+        mode its pilot input replaces the commands on the axes it controls (the pilot model or schedule
+        keeps the others); in its SAS mode the pilot model stays on and the ground-station deflections from
+        trim are added to its commands; every frame row is offered to its telemetry streams
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
@@ -203,14 +203,16 @@ class Flight:
                     self.gcs.poll()
                     gi = self.gcs.pilot_input()
                     self._gcs_events(gi, t, events)
-                if self.autopilot is not None and (gi is None or not any(gi.active) or gi.augment):
+                if self.autopilot is not None:
                     inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
-                    if gi is not None and any(gi.active):  # SAS: ground-station deflections on top
-                        g = gi.merge(*self.trim_inceptors)
-                        inc = inc + (np.asarray(g) - self.trim_inceptors)
                 else:
                     inc = self.trim_inceptors + inc_sched[k]
-                    if gi is not None and any(gi.active):
+                if gi is not None and any(gi.active):
+                    if gi.augment and self.autopilot is not None:
+                        # SAS: the ground station's deflections from trim on top of the pilot model
+                        inc = inc + (np.asarray(gi.merge(*self.trim_inceptors)) - self.trim_inceptors)
+                    else:
+                        # direct: the ground station flies the axes it controls, the rest as before
                         inc = np.asarray(gi.merge(*inc))
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
