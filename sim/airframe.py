@@ -10,8 +10,13 @@ The rigid body integrated by the airframe is therefore the vehicle WITHOUT the m
   124.3 kg);
 - rigid-body mass ``m_vehicle - m_b``; its CG sits at ``c = -m_b r_hub / (m_vehicle - m_b)`` from the
   vehicle CG O (so that the whole vehicle's CG stays at O with the blades' mass centred at the hub);
-- with ``subtract_blade_inertia`` (default) also the blades' inertia about O is removed from the vehicle
-  inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the in-plane axes,
+- the blades' rotational inertia stays in the rigid body by default (``subtract_blade_inertia=False``),
+  and the flight loop gives the rotor the hub motion WITHOUT the angular acceleration (``sim/loop.py``):
+  the rotor's inertial reaction to the hub angular acceleration is an added inertia that an explicit,
+  one-frame-lagged coupling cannot carry when it exceeds the remaining body inertia (in roll the blades
+  reflect about 780 kg m^2 against 649 kg m^2 left in the body: a growing high-frequency roll-yaw
+  oscillation). With ``subtract_blade_inertia=True`` also the blades' inertia about O is removed from
+  the vehicle inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the in-plane axes,
   ``J = integral of m r^2 dr``) plus the parallel-axis term ``m_b (|r_hub|^2 1 - r_hub r_hub^T)``. Pass
   ``subtract_blades=False`` for a rotor model whose loads exclude the blade inertia (e.g. a quasi-static
   actuator disc): then the rigid body is the whole vehicle.
@@ -81,7 +86,7 @@ def blade_mass_properties(cfg, n: int = 4001) -> BladeMass:
     return BladeMass(mb, nb * mb, s1, J, I_b)
 
 
-def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia: bool = True,
+def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia: bool = False,
                     tail_downwash: float = 0.0, fuselage_downwash: float = 0.0, tr_dynamic: bool = True,
                     tr_spin: float = 1.0, altitude0: float = 0.0, dT: float = 0.0, g: float = G0,
                     fuselage_kw: dict | None = None, surface_kw: dict | None = None) -> AirframeParams:

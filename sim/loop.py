@@ -176,6 +176,7 @@ class Flight:
         wk = airframe_work()
         gust = np.zeros(3)
         hm = np.empty(14)
+        xdot_hub = np.empty(S.N_STATE)
         omega = self.cfg.main_rotor.omega
         events: list[dict] = []
         stop_reason = None
@@ -217,7 +218,11 @@ class Flight:
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
                 pitch += pitch_inc[k]
-                hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
+                # the hub motion without the angular acceleration: the blades' rotational inertia is carried
+                # by the rigid body (see sim/airframe.py); the explicit coupling would otherwise be unstable
+                xdot_hub[:] = xdot
+                xdot_hub[S.I_P:S.I_R + 1] = 0.0
+                hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
                 hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
                                 float(hm[12]), float(hm[13]))
                 try:

@@ -35,7 +35,11 @@ def test_blade_mass_bookkeeping():
     # the whole vehicle's CG stays at the reference point, its inertia is the published one
     np.testing.assert_allclose(rb.mass * rb.cg + bm.mass * AP.r_hub, 0.0, atol=1e-12)
     I_vehicle = np.array([[1433.0, 0, -660.0], [0, 4973.0, 0], [-660.0, 0, 4099.0]])
-    np.testing.assert_allclose(rb.inertia + bm.inertia_body, I_vehicle, atol=1e-9)
+    # default: the blades' rotational inertia stays in the rigid body (the loop gives the rotor no angular
+    # acceleration); optionally it is removed and left to the rotor's hub loads
+    np.testing.assert_allclose(rb.inertia, I_vehicle, atol=1e-9)
+    rb_sub = airframe_params(CFG, subtract_blade_inertia=True).rb
+    np.testing.assert_allclose(rb_sub.inertia + bm.inertia_body, I_vehicle, atol=1e-9)
     full = airframe_params(CFG, subtract_blades=False)
     assert full.rb.mass == 2200.0 and np.all(full.rb.cg == 0.0)
     np.testing.assert_allclose(full.rb.inertia, I_vehicle)
