@@ -44,7 +44,9 @@ def test_euler_quat_round_trip(phi, theta, psi):
     np.testing.assert_allclose(q, C.euler_to_quat(phi, theta, psi), atol=1e-15)
     assert abs(np.linalg.norm(q) - 1.0) < 1e-14
     e = K.quat_to_euler(*q)
-    np.testing.assert_allclose(e, C.quat_to_euler(q), atol=1e-12)
+    # the twins agree up to the +-pi branch of atan2 (both name the same angle)
+    de = (np.array(e) - np.array(C.quat_to_euler(q)) + math.pi) % (2 * math.pi) - math.pi
+    np.testing.assert_allclose(de, 0.0, atol=1e-12)
     # round trip through the DCM: the rotation is the same (angles equal up to wrapping)
     np.testing.assert_allclose(C.euler_to_dcm(*e), C.euler_to_dcm(phi, theta, psi), atol=1e-12)
     d = (np.array(e) - np.array([phi, theta, psi]) + math.pi) % (2 * math.pi) - math.pi
