@@ -175,6 +175,14 @@ class Flight:
         loads = np.asarray(self.trim.hub_loads, dtype=float).copy()
         wk = airframe_work()
         gust = np.zeros(3)
+        turb = getattr(sc, "turbulence", None)
+        if turb is not None:
+            from sim.core.wind import dryden_noise, dryden_step, milf8785c_low_altitude
+
+            # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
+            dryden = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
+            noise = dryden_noise(turb.seed, n_frames)
+            xturb = np.zeros(noise.shape[1])
         hm = np.empty(14)
         xdot_hub = np.empty(S.N_STATE)
         omega = self.cfg.main_rotor.omega
@@ -232,6 +240,8 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
                 except RuntimeError as e:  # RotorDivergence
                     raise _Stop(f"main rotor diverged: {e}") from None
+                if turb is not None:  # Dryden gust for this frame, deterministic given the seed
+                    dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
                 st = airframe_step(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk, diag, xdot)
                 st2 = airframe_derivs(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, xdot, diag,
                                       wk.scratch)

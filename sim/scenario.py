@@ -471,6 +471,15 @@ class Expectation:
 
 
 @dataclass(frozen=True)
+class Turbulence:
+    """Dryden turbulence (MIL-F-8785C low-altitude intensities from the wind at 20 ft, ``wind_20ft`` [m/s]),
+    deterministic given ``seed`` (see :mod:`sim.core.wind`)."""
+
+    wind_20ft: float
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated scenario (SI, radians). Build with :func:`load_scenario`."""
 
@@ -489,6 +498,7 @@ class Scenario:
     outputs: Outputs = Outputs()
     expect: tuple[Expectation, ...] = ()
     wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    turbulence: Turbulence | None = None
 
     def frame_times(self) -> np.ndarray:
         """Start times [s] of every frame, ``i * dt`` up to the duration."""
@@ -876,9 +886,15 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
     initial = _initial(top.table("initial", required=True))
     env = top.table("environment")
     wind = (0.0, 0.0, 0.0)
+    turbulence = None
     if env is not None:
         ws = env.number("wind_speed", "kn", 0.0, ge=0.0, le=80.0)
         wf = env.number("wind_from", "deg", 0.0, ge=-360.0, le=360.0)
+        model = env.string("turbulence", "none", choices=("none", "dryden"))
+        w20 = env.number("turbulence_wind_20ft", "kn", 15.0, ge=0.0, le=100.0)
+        seed = env.number("turbulence_seed", "", 0, ge=0, integer=True) if env.has("turbulence_seed") else 0
+        if model == "dryden":
+            turbulence = Turbulence(w20, int(seed))
         env.finish()
         # the wind blows FROM wf: air moves towards wf + 180 deg
         wind = (-ws * math.cos(wf), -ws * math.sin(wf), 0.0)
@@ -909,6 +925,7 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
         outputs,
         expect,
         wind,
+        turbulence,
     )
 
 

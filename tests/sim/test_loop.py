@@ -117,3 +117,17 @@ def test_every_shipped_scenario_flies_its_manoeuvre(path):
     assert r.summary["status"] in ("completed", "stopped"), r.summary
     failures = _check(sc, r)
     assert not failures, failures
+
+
+def test_turbulence_is_seeded_and_deterministic():
+    """[environment] turbulence = "dryden": the same seed flies the same gusts, another seed others."""
+    from sim.scenario import Turbulence
+
+    sc = load_scenario(scenarios_dir() / "hover.toml")
+    runs = {}
+    for seed in (1, 1, 2):
+        s = dataclasses.replace(sc, turbulence=Turbulence(wind_20ft=15 * KT, seed=seed))
+        runs.setdefault(seed, []).append(fly(s, rotor="full", duration=1.0).channel("q"))
+    assert np.array_equal(runs[1][0], runs[1][1])
+    assert not np.array_equal(runs[1][0], runs[2][0])
+    assert np.std(runs[1][0]) > 1e-5  # the gusts move the helicopter
