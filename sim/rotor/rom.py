@@ -1,0 +1,400 @@
+"""The reduced-order (ROM) main rotor: a rotor database (``rotor_db``) behind the rotor contract.
+
+Every frame (:meth:`RomRotor.step`):
+
+1. flight parameters from the hub motion (velocity of the hub relative to the air in shaft axes, rotor
+   speed Omega from the controls): in hub-wind axes ``mu = |v_xy| / (Omega R)`` and ``mu_z = -v_z /
+   (Omega R)`` (positive down through the disc), and the wind azimuth ``beta = atan2(v_y, v_x)``;
+2. the 9 inputs rotated into hub-wind axes (rotation by beta about the shaft: velocities and rates
+   ``(a_x, a_y) -> (a_x cos b + a_y sin b, -a_x sin b + a_y cos b)``; cyclic pitch referred to the wind
+   azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
+   sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
+   database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
+3. one compiled database query + exact state step (``rotor_db.query.query_and_step``) and the output
+   (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
+   with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
+   (as the full model does) and the loads returned are those at the end of the step;
+4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
+
+Input rates dx': the angular rates' derivatives are the hub angular acceleration ``alpha`` of the
+HubMotion; the velocities' and controls' derivatives are backward differences of consecutive frames
+(zero on the first frame after a reset): HubMotion carries the specific force, not gravity, so dv/dt
+cannot be recovered from it without the attitude. dx'' (only if the database has A2 terms): backward
+differences of dx'.
+
+Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
+logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
+``out_of_envelope`` are set. A database whose provenance names another aircraft, another rotor
+configuration, another ROM interface, or a different version of the full model (hash of its sources,
+:func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
+Limitations: the database holds one rotor speed and one air density (those of its build, see its
+provenance); changes of either are only seen through mu and mu_z.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+
+from sim.io.frame import Channel
+from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
+
+log = logging.getLogger("helisim.rom")
+
+__all__ = ["RomRotor", "ROM_INTERFACE", "rotor_config_hash", "aeroelastic_model_version", "to_wind",
+           "from_wind", "flight_parameters", "fly_history", "short_flight", "DatabaseMismatch",
+           "DEFAULT_DATABASE"]
+
+ROM_INTERFACE = ("helisim-rom-1: parameters (mu, mu_z) in hub-wind axes; inputs u v w [m/s] p q r [rad/s] "
+                 "theta0 theta1s theta1c [rad] in hub-wind shaft axes; outputs X Y Z [N] L M N [N m] on the "
+                 "airframe at the hub in hub-wind shaft axes")
+INPUT_NAMES = ("u", "v", "w", "p", "q", "r", "theta0", "theta1s", "theta1c")
+OUTPUT_NAMES = HUB_LOAD_NAMES
+DEFAULT_DATABASE = Path(__file__).resolve().parents[2] / "rotor_db" / "data" / "bo105_default.npz"
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+class DatabaseMismatch(ValueError):
+    """The database does not belong to this aircraft / model version / ROM interface."""
+
+
+def _canon(obj):
+    if dataclasses.is_dataclass(obj):
+        return {f.name: _canon(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, np.ndarray):
+        return [_canon(v) for v in obj.tolist()]
+    if isinstance(obj, (list, tuple)):
+        return [_canon(v) for v in obj]
+    if isinstance(obj, float):
+        return repr(obj)
+    return obj
+
+
+def rotor_config_hash(aircraft) -> str:
+    """SHA-256 of what the rotor database depends on in an ``AircraftConfig``: its name, the main rotor,
+    blade and airfoil sections, and the vehicle mass (the thrust target of the build)."""
+    doc = {"name": aircraft.name, "main_rotor": _canon(aircraft.main_rotor), "blade": _canon(aircraft.blade),
+           "airfoil": _canon(aircraft.airfoil), "mass": repr(float(aircraft.vehicle.mass))}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def aeroelastic_model_version() -> str:
+    """``aeroelastic-<16 hex>``: SHA-256 over the sources of the full model (``sim/rotor/aeroelastic/*.py``)
+    and the rotor contract, in sorted repo-relative order."""
+    files = sorted(list((_ROOT / "sim" / "rotor" / "aeroelastic").glob("*.py")) + [_ROOT / "sim" / "rotor" / "contract.py"])
+    h = hashlib.sha256()
+    for p in files:
+        h.update(str(p.relative_to(_ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
+    return "aeroelastic-" + h.hexdigest()[:16]
+
+
+def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
+    """(mu, mu_z, beta) of a hub velocity relative to the air ``vel`` (3,) [m/s] in shaft axes, rotor
+    speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 at
+    hover)."""
+    vr = omega * radius
+    vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
+    mu = math.hypot(vx, vy) / vr
+    beta = math.atan2(vy, vx) if (vx != 0.0 or vy != 0.0) else 0.0
+    return mu, -vz / vr, beta
+
+
+def to_wind(x: np.ndarray, beta: float, out: np.ndarray) -> np.ndarray:
+    """The 9 inputs (u v w p q r theta0 theta1s theta1c) from shaft to hub-wind axes (see module doc)."""
+    c, s = math.cos(beta), math.sin(beta)
+    out[0] = c * x[0] + s * x[1]
+    out[1] = -s * x[0] + c * x[1]
+    out[2] = x[2]
+    out[3] = c * x[3] + s * x[4]
+    out[4] = -s * x[3] + c * x[4]
+    out[5] = x[5]
+    out[6] = x[6]
+    out[7] = c * x[7] + s * x[8]
+    out[8] = -s * x[7] + c * x[8]
+    return out
+
+
+def from_wind(f: np.ndarray, beta: float, out: np.ndarray) -> np.ndarray:
+    """Hub loads (X Y Z L M N) from hub-wind to shaft axes."""
+    c, s = math.cos(beta), math.sin(beta)
+    out[0] = c * f[0] - s * f[1]
+    out[1] = s * f[0] + c * f[1]
+    out[2] = f[2]
+    out[3] = c * f[3] - s * f[4]
+    out[4] = s * f[3] + c * f[4]
+    out[5] = f[5]
+    return out
+
+
+class RomRotor:
+    """The ROM rotor (see the module docstring).
+
+    Parameters
+    ----------
+    database : path to a rotor database file (default: ``rotor_db/data/bo105_default.npz``) or a
+        loaded ``RotorDatabase``.
+    config : the ``AircraftConfig`` flown (default: the shipped Bo-105) -- checked against the provenance.
+    check_model_version : refuse a database built from other sources of the full model (default True).
+    """
+
+    def __init__(self, database=None, config=None, check_model_version: bool = True):
+        from rotor_db.query import make_query
+        from rotor_db.store import RotorDatabase
+        from sim.config.aircraft import load_aircraft
+
+        if config is None or isinstance(config, (str, bytes)) or hasattr(config, "__fspath__"):
+            config = load_aircraft(config)
+        self.config = config
+        if database is None:
+            database = DEFAULT_DATABASE
+        if isinstance(database, RotorDatabase):
+            db, where = database, "the given database"
+        else:
+            if not Path(database).exists():
+                raise FileNotFoundError(
+                    f"{database}: no rotor database; build one with "
+                    f"`helisim build-db rotor_db/data/bo105_default.toml` (or bo105_ci.toml for a coarse one)")
+            db, where = RotorDatabase.load(database), str(database)
+        self._check(db, where, check_model_version)
+        self.db = db
+        self.where = where
+        self._m, self._w = make_query(db)
+        st = db.structure
+        self.n_states = int(st.n_states)
+        self.radius = float(config.main_rotor.radius)
+        self.omega_design = float(config.main_rotor.omega)
+        self.envelope = db.envelope.copy()
+        self.param_names = tuple(db.param_names)
+        self.has_a2 = bool(st.terms[2])
+        self.r = np.zeros(self.n_states)
+        self._p = np.zeros(2)
+        self._xs = np.zeros(9)
+        self._x = np.zeros(9)
+        self._xprev = np.zeros(9)
+        self._xd = np.zeros(9)
+        self._xdprev = np.zeros(9)
+        self._xdd = np.zeros(9)
+        self._alpha_w = np.zeros(9)
+        self._f0 = np.zeros(6)
+        self._fw = np.zeros(6)
+        self._loads = np.zeros(6)
+        self._omega = self.omega_design
+        self._have_prev = False
+        self.out_of_envelope = False
+        self.status = 0
+        self.mu = 0.0
+        self.mu_z = 0.0
+        self.beta = 0.0
+        self.excursions = 0
+
+    # ------------------------------------------------------------------ checks
+    def _check(self, db, where, check_model_version):
+        prov = db.provenance or {}
+        rebuild = "rebuild it with `helisim build-db rotor_db/data/bo105_default.toml`"
+        if prov.get("rom_interface") != ROM_INTERFACE:
+            raise DatabaseMismatch(
+                f"{where}: not a helisim ROM rotor database for this code (provenance rom_interface is "
+                f"{str(prov.get('rom_interface'))[:40]!r}..., expected {ROM_INTERFACE[:40]!r}...); {rebuild}")
+        if tuple(db.input_names) != INPUT_NAMES or tuple(db.output_names) != OUTPUT_NAMES or \
+                tuple(db.param_names) != ("mu", "mu_z"):
+            raise DatabaseMismatch(f"{where}: inputs {db.input_names} / outputs {db.output_names} / parameters "
+                                   f"{db.param_names} are not those of the ROM rotor; {rebuild}")
+        ac = prov.get("aircraft", {})
+        if ac.get("name") != self.config.name:
+            raise DatabaseMismatch(f"{where}: database built for aircraft {ac.get('name')!r}, but the aircraft "
+                                   f"flown is {self.config.name!r} ({self.config.path})")
+        h = rotor_config_hash(self.config)
+        if ac.get("rotor_config_sha256") != h:
+            raise DatabaseMismatch(
+                f"{where}: database built for another rotor configuration of {self.config.name} (rotor config "
+                f"hash {str(ac.get('rotor_config_sha256'))[:12]}..., {self.config.path} gives {h[:12]}...: the "
+                f"[main_rotor], [blade], [airfoil] sections or the mass differ); {rebuild}")
+        if check_model_version:
+            mv = aeroelastic_model_version()
+            if prov.get("model_version") != mv:
+                raise DatabaseMismatch(
+                    f"{where}: stale database: built from full-model version {prov.get('model_version')!r}, the "
+                    f"current sources are {mv!r} (sim/rotor/aeroelastic changed); {rebuild}, or pass "
+                    f"check_model_version=False to fly it anyway")
+
+    # ------------------------------------------------------------------ contract
+    def reset(self, trim_state=None) -> None:
+        """States to zero (``None``), to a given state vector (n_states,), or to the steady state of a
+        ``(HubMotion, RotorControls)`` pair."""
+        self._have_prev = False
+        self._xd[:] = 0.0
+        self._xdd[:] = 0.0
+        self._loads[:] = 0.0
+        self.out_of_envelope = False
+        if trim_state is None:
+            self.r[:] = 0.0
+            return
+        if isinstance(trim_state, tuple) and len(trim_state) == 2 and isinstance(trim_state[0], HubMotion):
+            hub, controls = trim_state
+            self.r[:] = self._steady(hub, controls)[1]
+            return
+        r = np.asarray(trim_state, dtype=float)
+        if r.shape != (self.n_states,) or not np.all(np.isfinite(r)):
+            raise ValueError(f"RomRotor.reset: state must be {self.n_states} finite values, got shape {r.shape}")
+        self.r[:] = r
+
+    def _inputs(self, hub: HubMotion, controls: RotorControls):
+        om = float(controls.omega)
+        if not (math.isfinite(om) and om > 0.0):
+            raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
+        mu, mu_z, beta = flight_parameters(hub.vel, om, self.radius)
+        xs = self._xs
+        xs[0:3] = hub.vel
+        xs[3:6] = hub.omega_b
+        xs[6] = controls.theta0
+        xs[7] = controls.theta1s
+        xs[8] = controls.theta1c
+        if not np.all(np.isfinite(xs)):
+            raise ValueError(f"RomRotor: non-finite hub motion or controls: {xs}")
+        return mu, mu_z, beta, om
+
+    def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
+        """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
+        airframe in shaft axes at the end of the step."""
+        from rotor_db.query import output, query_and_step, status_message
+
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
+        mu, mu_z, beta, om = self._inputs(hub, controls)
+        self.mu, self.mu_z, self.beta, self._omega = mu, mu_z, beta, om
+        to_wind(self._xs, beta, self._x)
+        a = np.asarray(hub.alpha, dtype=float)
+        to_wind(np.array([0.0, 0.0, 0.0, a[0], a[1], a[2], 0.0, 0.0, 0.0]), beta, self._alpha_w)
+        if self._have_prev:
+            np.subtract(self._x, self._xprev, out=self._xd)
+            self._xd /= dt
+        else:
+            self._xd[:] = 0.0
+        self._xd[3:6] = self._alpha_w[3:6]
+        if self.has_a2 and self._have_prev:
+            np.subtract(self._xd, self._xdprev, out=self._xdd)
+            self._xdd /= dt
+        else:
+            self._xdd[:] = 0.0
+        self._p[0], self._p[1] = mu, mu_z
+        st = query_and_step(self._m, self._w, self._p, self._x, self._x, self._xd, self._xdd, self.r, dt, self._f0)
+        if st < 0:
+            raise ValueError(f"RomRotor.step: database query failed: {status_message(st, self.param_names)} "
+                             f"(mu = {mu!r}, mu_z = {mu_z!r})")
+        output(self._m, self._w, self.r, self._w.dx0, self._xd, self._xdd, self._fw)
+        from_wind(self._fw, beta, self._loads)
+        self._flag(st, mu, mu_z)
+        self._xprev[:] = self._x
+        self._xdprev[:] = self._xd
+        self._have_prev = True
+        return self._loads.copy()
+
+    def _flag(self, status: int, mu: float, mu_z: float) -> None:
+        self.status = int(status)
+        out = status > 0
+        if out and not self.out_of_envelope:
+            self.excursions += 1
+            lo, hi = self.envelope[:, 0], self.envelope[:, 1]
+            log.warning("ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
+                        "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
+                        "out_of_envelope set until back inside)", mu, mu_z, lo[0], hi[0], lo[1], hi[1], self.where)
+        elif not out and self.out_of_envelope:
+            log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
+        self.out_of_envelope = out
+
+    def _steady(self, hub: HubMotion, controls: RotorControls):
+        """(loads in shaft axes, steady ROM state) at constant inputs: r = -A^-1 B dx."""
+        mu, mu_z, beta, om = self._inputs(hub, controls)
+        mats = self.db.matrices(np.array([mu, mu_z]))
+        x = to_wind(self._xs, beta, np.zeros(9))
+        dx = x - mats["x0"]
+        r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
+        fw = mats["f0"] + mats["A0"] @ dx + mats["C"] @ r
+        return from_wind(fw, beta, np.zeros(6)), r
+
+    def periodic_mean(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
+        """Mean hub loads (6,) at a steady condition: the ROM's steady state ``f0 + (A0 - C A^-1 B) dx``."""
+        return self._steady(hub, controls)[0]
+
+    @property
+    def loads(self) -> np.ndarray:
+        return self._loads.copy()
+
+    @property
+    def torque(self) -> float:
+        return float(self._loads[5])
+
+    @property
+    def power(self) -> float:
+        return float(self._loads[5] * self._omega)
+
+    @property
+    def state_channels(self) -> tuple:
+        ch = [Channel("rom_mu", "-", "ROM flight parameter: in-plane advance ratio (hub-wind axes)"),
+              Channel("rom_mu_z", "-", "ROM flight parameter: axial velocity ratio, positive down through the disc"),
+              Channel("rom_wind_azimuth", "rad", "azimuth of the in-plane wind in shaft axes"),
+              Channel("out_of_envelope", "-", "1 when the flight condition is outside the database envelope (clamped)")]
+        ch += [Channel(f"rom_r{k}", "-", f"ROM state {k} (units of the database)") for k in range(self.n_states)]
+        return tuple(ch)
+
+    def state_values(self) -> np.ndarray:
+        return np.concatenate(([self.mu, self.mu_z, self.beta, 1.0 if self.out_of_envelope else 0.0], self.r))
+
+    @property
+    def hub_load_names(self):
+        return HUB_LOAD_NAMES
+
+    def trim_controls(self, mu: float, mu_z: float) -> RotorControls:
+        """The trim controls x0(p) of the database at (mu, mu_z) (wind along +x), design rotor speed."""
+        x0 = self.db.matrices(np.array([mu, mu_z]))["x0"]
+        return RotorControls(float(x0[6]), float(x0[7]), float(x0[8]), self.omega_design)
+
+
+def fly_history(rotor, hubs, controls, dt: float) -> dict:
+    """Step ``rotor`` through the sequences ``hubs`` (HubMotion) and ``controls`` (RotorControls) with
+    step ``dt`` [s]; returns ``t`` (n,), ``loads`` (n, 6) and ``out_of_envelope`` (n,) bool."""
+    n = len(hubs)
+    loads = np.empty((n, 6))
+    flag = np.zeros(n, dtype=bool)
+    for k in range(n):
+        loads[k] = rotor.step(hubs[k], controls[k], dt)
+        flag[k] = bool(getattr(rotor, "out_of_envelope", False))
+    return {"t": (np.arange(n) + 1) * dt, "loads": loads, "out_of_envelope": flag}
+
+
+def short_flight(rotor: RomRotor, duration: float = 2.0, dt: float = 0.005, speed_max: float | None = None):
+    """A short hover -> forward-flight history with the ROM rotor: hover at the database trim for the
+    first quarter, then the hub accelerates at constant rate to ``speed_max`` (default: 80% of the
+    envelope's mu) with the shaft level, controls following the database trim schedule plus a small
+    lateral-cyclic doublet; 1 g specific force. Returns :func:`fly_history`'s dict plus ``mu``."""
+    from sim.conventions import G0
+
+    omega_r = rotor.omega_design * rotor.radius
+    mu_hi = float(rotor.envelope[0, 1])
+    vmax = 0.8 * mu_hi * omega_r if speed_max is None else float(speed_max)
+    mz = float(np.clip(0.0, rotor.envelope[1, 0], rotor.envelope[1, 1]))
+    n = int(round(duration / dt))
+    t = (np.arange(n) + 1) * dt
+    t_acc = 0.25 * duration
+    acc_x = vmax / (duration - t_acc)
+    hubs, ctrls, mus = [], [], []
+    for tk in t:
+        V = 0.0 if tk < t_acc else acc_x * (tk - t_acc)
+        ax = 0.0 if tk < t_acc else acc_x
+        hubs.append(HubMotion(vel=np.array([V, 0.0, -mz * omega_r]), omega_b=np.zeros(3),
+                              acc=np.array([ax, 0.0, -G0]), alpha=np.zeros(3), rho=1.225, a=340.294))
+        c = rotor.trim_controls(V / omega_r, mz)
+        d = math.radians(0.5) * (1.0 if 0.4 * duration < tk < 0.5 * duration else
+                                 -1.0 if 0.5 * duration <= tk < 0.6 * duration else 0.0)
+        ctrls.append(c._replace(theta1c=c.theta1c + d))
+        mus.append(V / omega_r)
+    rotor.reset()
+    out = fly_history(rotor, hubs, ctrls, dt)
+    out["mu"] = np.array(mus)
+    return out

@@ -1,0 +1,161 @@
+"""One job of the database build: one flight condition (mu, mu_z) with the full aeroelastic rotor.
+
+``run_job(spec) -> dict`` (plain dicts in and out, so any ``concurrent.futures`` executor or Dask can
+ship them):
+
+1. the hub motion of steady flight at the condition: hub velocity relative to the air in shaft (=
+   hub-wind) axes ``(mu, 0, -mu_z) Omega R``, no rotation, 1 g specific force along the shaft tilted by
+   the shaft angle of that velocity (``sim.rotor.contract.steady_hub_motion``);
+2. the rotor trimmed from rest (cold start: a job's result never depends on which job ran before it on
+   the same worker) with ``sim.rotor.aeroelastic.trim.trim_rotor`` to the thrust target and hub roll and
+   pitch moments. Until a vehicle trim exists, the thrust target is ``load_factor * m g`` (m from the
+   aircraft config) or an explicit ``thrust_N``, and the moments are ``roll_moment_N_m``,
+   ``pitch_moment_N_m`` (default 0) -- see the ``[trim]`` table of the build config;
+3. for each amplitude ratio, from the trimmed periodic state: a multisine on all 9 inputs
+   (``tools/excitation.py``) marched for ``settle_revs`` + ``revs_per_period`` revolutions; the last
+   ``revs_per_period`` revolutions, minus the periodic trim response f0(psi) of the trimmed revolution,
+   give the 0th-harmonic FRFs.
+
+Hub kinematics of the excitation (shaft axes, perturbations d of velocity dv and rates dw about the
+steady condition with v0, zero rotation): velocity ``v0 + dv``, angular velocity ``dw``, angular
+acceleration ``d(dw)/dt``, specific force ``acc0 + d(dv)/dt + dw x (v0 + dv)`` (the rigid-body
+kinematics of a frame moving with velocity v and rotating at w through still air); gravity is kept at
+its trim direction (attitude is not a ROM input).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+from tools.excitation import design_multisine, frf_from_run, input_signals, linearity_metrics, significant_pairs
+
+__all__ = ["run_job", "hub_at", "job_spec"]
+
+_ROTORS: dict = {}
+
+
+def _rotor(aircraft, model_opts: dict):
+    """The aeroelastic rotor of this process for (aircraft, options), built once (the modes are not free)."""
+    from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+
+    key = (aircraft, tuple(sorted(model_opts.items())))
+    if key not in _ROTORS:
+        _ROTORS[key] = AeroelasticRotor(aircraft, **model_opts)
+    return _ROTORS[key]
+
+
+def hub_at(mu: float, mu_z: float, omega_r: float, rho: float, a: float):
+    """Steady hub motion with hub-wind flight parameters (mu, mu_z) (see the module docstring)."""
+    from sim.rotor.contract import HubMotion, steady_hub_motion
+    from tools.buildplan import flight_to_steady
+
+    V, alpha = flight_to_steady(mu, mu_z, omega_r)
+    h = steady_hub_motion(V, alpha, rho=rho, a=a)
+    vel = np.array([mu * omega_r, 0.0, -mu_z * omega_r])  # exact (no round trip through V, alpha)
+    return HubMotion(vel=vel, omega_b=np.zeros(3), acc=h.acc, alpha=np.zeros(3), rho=h.rho, a=h.a)
+
+
+def job_spec(cfg, index: int, mu: float, mu_z: float) -> dict:
+    """The plain-dict job of condition ``index`` (everything the job needs; also its cache identity)."""
+    return {"index": int(index), "mu": float(mu), "mu_z": float(mu_z), "aircraft": cfg.aircraft,
+            "model": dict(cfg.model), "trim": dict(cfg.trim), "excitation": dict(cfg.excitation),
+            "amplitudes": list(cfg.amplitudes)}
+
+
+def _rows(rotor, hub, controls, des, n_steps, dt, scale):
+    """Input rows (n_steps + 1, 18) of the multisine at the step boundaries and the perturbations."""
+    from sim.rotor.aeroelastic import dynamics as dyn
+    from sim.rotor.aeroelastic.rotor import input_row
+
+    t = np.arange(n_steps + 1) * dt
+    x, xd = input_signals(des, t, scale)
+    rows = np.repeat(input_row(hub, controls)[None, :], n_steps + 1, axis=0)
+    dv, dw = x[:, 0:3], x[:, 3:6]
+    vel = hub.vel[None, :] + dv
+    rows[:, dyn.IN_VEL:dyn.IN_VEL + 3] = vel
+    rows[:, dyn.IN_OMEGA_HUB:dyn.IN_OMEGA_HUB + 3] = dw
+    rows[:, dyn.IN_ACC:dyn.IN_ACC + 3] = hub.acc[None, :] + xd[:, 0:3] + np.cross(dw, vel)
+    rows[:, dyn.IN_ALPHA_HUB:dyn.IN_ALPHA_HUB + 3] = xd[:, 3:6]
+    rows[:, dyn.IN_THETA0] += x[:, 6]
+    rows[:, dyn.IN_THETA1S] += x[:, 7]
+    rows[:, dyn.IN_THETA1C] += x[:, 8]
+    return rows
+
+
+def run_job(spec: dict) -> dict:
+    """Trim, excite and extract the FRFs at one condition (see the module docstring).
+
+    Returns a dict: ``status`` ("ok" or "failed"), ``message``; when ok: ``H`` (6, 9, n_l) complex at
+    the first amplitude ratio, ``H_all`` (n_ratios, 6, 9, n_l), ``omega`` (9, n_l) [rad/s], ``x0`` (9,)
+    trim inputs (hub-wind u, v, w, p, q, r, theta0, theta1s, theta1c), ``f0`` (6,) trim mean hub loads,
+    ``coherence`` (n_ratios, 6), ``linearity_max``, ``linearity_frac_above_5pct``, ``flapping`` (3,)
+    [rad], ``trim_iterations``, ``wall_s``, ``steps``, ``pid``.
+    """
+    from sim.rotor.aeroelastic.rotor import RotorDivergence
+    from sim.rotor.aeroelastic.trim import TrimError, trim_rotor
+    t_start = time.perf_counter()
+    rotor = _rotor(spec["aircraft"], spec["model"])
+    m = rotor.model
+    omega, R = m.omega, m.radius
+    tr_cfg, ex = spec["trim"], spec["excitation"]
+    hub = hub_at(spec["mu"], spec["mu_z"], omega * R, tr_cfg["rho_kg_m3"], tr_cfg["sound_speed_m_s"])
+    thrust = tr_cfg.get("thrust_N") or tr_cfg["load_factor"] * rotor.config.vehicle.mass * 9.80665
+    out = {"index": spec["index"], "mu": spec["mu"], "mu_z": spec["mu_z"], "pid": os.getpid(),
+           "thrust_target_N": float(thrust)}
+    rotor.reset()
+    try:
+        tr = trim_rotor(rotor, hub, thrust, (tr_cfg["roll_moment_N_m"], tr_cfg["pitch_moment_N_m"]),
+                        tol=tr_cfg["tol"], max_iter=tr_cfg["max_iter"])
+    except (TrimError, RotorDivergence, ValueError) as e:
+        out.update(status="failed", message=f"trim: {e}", wall_s=time.perf_counter() - t_start)
+        return out
+    c = tr.controls
+    n_rev = rotor.steps_per_rev
+    dt = rotor.dpsi / omega
+    des = design_multisine(omega, n_rev, ex["revs_per_period"], ex["f_min_rad_s"], ex["f_max_rad_s"],
+                           ex["lines_per_input"], spec["amplitudes"], ex["seed"])
+    n_settle = ex["settle_revs"] * n_rev
+    n_win = des.revs * n_rev
+    n_steps = n_settle + n_win
+    trim_rev = tr.periodic.rev.hub  # (n_rev, 6): loads after steps 1..n_rev of the trimmed revolution
+    H_all, coh_all = [], []
+    for scale in ex["amplitude_ratios"]:
+        rotor.set_state(tr.state)
+        rows = _rows(rotor, hub, c, des, n_steps, dt, scale)
+        try:
+            res = rotor.run_rows(rows, n_steps, dt)
+        except (RotorDivergence, ValueError) as e:
+            out.update(status="failed", message=f"excitation (amplitude ratio {scale}): {e}",
+                       wall_s=time.perf_counter() - t_start, controls=[c.theta0, c.theta1s, c.theta1c])
+            return out
+        # sample k of the run is after step k + 1 at time (k + 1) dt from the start; same azimuth phase as
+        # sample k of the trimmed revolution (the run starts where that revolution ended)
+        k = np.arange(n_settle, n_steps)
+        t = (k + 1) * dt
+        y = res.hub[n_settle:] - trim_rev[k % n_rev]
+        H, coh = frf_from_run(des, t, y, scale, f_band=ex["f_max_rad_s"])
+        H_all.append(H)
+        coh_all.append(coh)
+    H_all = np.array(H_all)
+    scaled = H_all[0] * np.asarray(spec["amplitudes"])[None, :, None]
+    sig = significant_pairs(scaled)
+    if len(H_all) > 1:
+        lin = [linearity_metrics(H_all[0], Hb, sig) for Hb in H_all[1:]]
+        lin_max = max(v["max"] for v in lin)
+        lin_frac = max(v["frac_above_5pct"] for v in lin)
+    else:
+        lin_max, lin_frac = float("nan"), float("nan")
+    x0 = np.array([hub.vel[0], hub.vel[1], hub.vel[2], 0.0, 0.0, 0.0, c.theta0, c.theta1s, c.theta1c])
+    out.update(status="ok", message="", H=H_all[0], H_all=H_all, omega=des.omega, x0=x0,
+               f0=tr.periodic.mean.copy(), coherence=np.array(coh_all), significant=sig,
+               linearity_max=float(lin_max), linearity_frac_above_5pct=float(lin_frac),
+               flapping=np.array(tr.flapping, dtype=float), trim_iterations=int(tr.iterations),
+               trim_residual=np.asarray(tr.residual, dtype=float), steps=int(n_steps * len(H_all)),
+               wall_s=time.perf_counter() - t_start, controls=[c.theta0, c.theta1s, c.theta1c],
+               omega_rotor=float(omega), radius=float(R), period_s=float(des.period))
+    return out
+

@@ -1,0 +1,260 @@
+"""Build configuration and sampling plan of the rotor database (``helisim build-db CONFIG``).
+
+The database is parametrised by flight parameters that are smooth through hover (DESIGN.md, "The rotor
+database"): in hub-wind axes, the in-plane advance ratio ``mu = |v_inplane| / (Omega R)`` (>= 0) and the
+axial velocity ratio ``mu_z = -v_z / (Omega R)`` (air through the disc along the shaft, positive DOWN
+through the disc: climb gives mu_z > 0; same sign as the Pitt–Peters inflow, ``sim/rotor/aeroelastic/
+inflow.py``), with ``v`` the hub velocity relative to the air in shaft axes. The plan is a tensor grid of
+(mu, mu_z) with non-uniform points (denser near hover); it is also reported as (V [kn], shaft angle [deg])
+of steady flight: ``V = Omega R sqrt(mu^2 + mu_z^2)``, ``alpha_s = -atan2(mu_z, mu)`` (positive nose up /
+disc aft, the ``steady_hub_motion`` convention; level flight: the shaft angle; with a climb the same (mu,
+mu_z) is any combination with the same velocity through the disc).
+
+Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/bo105_default.toml``::
+
+    [aircraft]      config = "bo105" | path      (default: the shipped Bo-105)
+    [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
+    [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
+    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter
+    [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input,
+                    amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
+    [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
+                    penalty_linear, penalty_poles, max_nfev, vf_iterations
+    [output]        file (relative to the config file)
+
+Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
+the file, the table and the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BuildConfig", "load_build_config", "plan_points", "plan_table", "INPUT_NAMES", "INPUT_UNITS",
+           "OUTPUT_NAMES", "OUTPUT_UNITS", "PARAM_NAMES", "PARAM_UNITS", "flight_to_steady", "KN"]
+
+KN = 0.514444  # m/s per knot
+
+# the 9 ROM inputs (hub motion in hub-wind shaft axes and the blade-pitch controls) and 6 outputs
+INPUT_NAMES = ("u", "v", "w", "p", "q", "r", "theta0", "theta1s", "theta1c")
+INPUT_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "rad", "rad", "rad")
+OUTPUT_NAMES = ("X", "Y", "Z", "L", "M", "N")
+OUTPUT_UNITS = ("N", "N", "N", "N m", "N m", "N m")
+PARAM_NAMES = ("mu", "mu_z")
+PARAM_UNITS = ("-", "-")
+
+# per-input amplitude keys of [excitation] (user units) and their conversion to SI
+_AMP_KEYS = (("u_m_s", 1.0), ("v_m_s", 1.0), ("w_m_s", 1.0), ("p_deg_s", math.pi / 180),
+             ("q_deg_s", math.pi / 180), ("r_deg_s", math.pi / 180), ("theta0_deg", math.pi / 180),
+             ("theta1s_deg", math.pi / 180), ("theta1c_deg", math.pi / 180))
+
+_SCHEMA = {
+    "aircraft": {"config": str},
+    "model": {"dpsi_deg": float, "n_flap": int, "n_lag": int, "n_torsion": int, "n_elements": int,
+              "n_aero": int, "tip_loss_B": float},
+    "plan": {"mu": list, "mu_z": list, "description": str},
+    "trim": {"load_factor": float, "thrust_N": float, "roll_moment_N_m": float, "pitch_moment_N_m": float,
+             "tol": float, "max_iter": int, "rho_kg_m3": float, "sound_speed_m_s": float, "note": str},
+    "excitation": {"revs_per_period": int, "settle_revs": int, "f_min_rad_s": float, "f_max_rad_s": float,
+                   "lines_per_input": int, "amplitude_ratios": list, "seed": int,
+                   **{k: float for k, _ in _AMP_KEYS}},
+    "identification": {"orders": list, "groups": str, "terms": list, "degree_mu": int, "degree_mu_z": int,
+                       "breakpoints_mu": list, "breakpoints_mu_z": list, "penalty_linear": float,
+                       "penalty_poles": float, "max_nfev": int, "vf_iterations": int},
+    "output": {"file": str},
+}
+
+
+@dataclass(frozen=True)
+class BuildConfig:
+    """A validated build configuration (SI, radians). ``raw`` is the parsed TOML, ``path`` its file."""
+
+    path: str
+    raw: dict
+    aircraft: str | None
+    model: dict
+    mu: tuple
+    mu_z: tuple
+    trim: dict
+    excitation: dict
+    amplitudes: tuple  # (9,) per-line amplitude of each input, SI
+    identification: dict
+    output_file: str | None
+    extra: dict = field(default_factory=dict)
+
+    def section_hash(self, *names) -> str:
+        """SHA-256 (hex) of the canonical JSON of the named raw sections (what a job depends on)."""
+        doc = {n: self.raw.get(n, {}) for n in names}
+        return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+    def to_json(self) -> dict:
+        return {"path": self.path, "raw": self.raw}
+
+
+def _err(path, table, key, msg):
+    return ValueError(f"{path}: [{table}] {key}: {msg}")
+
+
+def _check_types(path, raw):
+    for table, val in raw.items():
+        if table not in _SCHEMA:
+            raise ValueError(f"{path}: unknown table [{table}] (known: {', '.join(_SCHEMA)})")
+        if not isinstance(val, dict):
+            raise ValueError(f"{path}: [{table}] must be a table")
+        for key, v in val.items():
+            if key not in _SCHEMA[table]:
+                raise _err(path, table, key, f"unknown key (known: {', '.join(_SCHEMA[table])})")
+            typ = _SCHEMA[table][key]
+            ok = (isinstance(v, (int, float)) and not isinstance(v, bool)) if typ is float else \
+                (isinstance(v, int) and not isinstance(v, bool)) if typ is int else isinstance(v, typ)
+            if not ok:
+                raise _err(path, table, key, f"expected {typ.__name__}, got {v!r}")
+            if typ is float and not math.isfinite(v):
+                raise _err(path, table, key, f"must be finite, got {v!r}")
+
+
+def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
+    try:
+        a = [float(x) for x in v]
+    except (TypeError, ValueError):
+        raise _err(path, table, key, f"expected a list of numbers, got {v!r}") from None
+    if len(a) < n_min:
+        raise _err(path, table, key, f"need at least {n_min} values, got {len(a)}")
+    if not all(math.isfinite(x) for x in a):
+        raise _err(path, table, key, f"values must be finite, got {a}")
+    if increasing and any(b <= x for x, b in zip(a, a[1:])):
+        raise _err(path, table, key, f"values must be strictly increasing, got {a}")
+    if lo is not None and min(a) < lo:
+        raise _err(path, table, key, f"values must be >= {lo}, got {min(a)}")
+    if hi is not None and max(a) > hi:
+        raise _err(path, table, key, f"values must be <= {hi}, got {max(a)}")
+    return tuple(a)
+
+
+def load_build_config(path) -> BuildConfig:
+    """Read and validate a build config TOML (see the module docstring)."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such build config")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not valid TOML: {e}") from None
+    _check_types(path, raw)
+    plan = raw.get("plan", {})
+    if "mu" not in plan or "mu_z" not in plan:
+        raise ValueError(f"{path}: [plan] needs both 'mu' and 'mu_z' (lists of sample points)")
+    mu = _floats(path, "plan", "mu", plan["mu"], 2, True, lo=0.0, hi=0.6)
+    mu_z = _floats(path, "plan", "mu_z", plan["mu_z"], 2, True, lo=-0.2, hi=0.2)
+
+    tr = {"load_factor": 1.0, "thrust_N": None, "roll_moment_N_m": 0.0, "pitch_moment_N_m": 0.0,
+          "tol": 1e-3, "max_iter": 12, "rho_kg_m3": 1.225, "sound_speed_m_s": 340.294}
+    tr.update({k: v for k, v in raw.get("trim", {}).items() if k != "note"})
+    for k in ("load_factor", "rho_kg_m3", "sound_speed_m_s", "tol"):
+        if not tr[k] > 0:
+            raise _err(path, "trim", k, f"must be > 0, got {tr[k]!r}")
+    if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
+        raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
+
+    ex = {"revs_per_period": 90, "settle_revs": 15, "f_min_rad_s": 0.5, "f_max_rad_s": 40.0,
+          "lines_per_input": 6, "amplitude_ratios": [1.0, 0.5], "seed": 0}
+    exr = dict(raw.get("excitation", {}))
+    amps = []
+    for (k, conv) in _AMP_KEYS:
+        v = exr.pop(k, None)
+        default = {"u_m_s": 0.3, "v_m_s": 0.3, "w_m_s": 0.3}.get(k, 0.5 if k.endswith("deg_s") else 0.15)
+        v = default if v is None else v
+        if not v > 0:
+            raise _err(path, "excitation", k, f"amplitude must be > 0, got {v!r}")
+        amps.append(float(v) * conv)
+    ex.update(exr)
+    for k in ("revs_per_period", "lines_per_input"):
+        if ex[k] < 1:
+            raise _err(path, "excitation", k, f"must be >= 1, got {ex[k]!r}")
+    if ex["settle_revs"] < 0:
+        raise _err(path, "excitation", "settle_revs", f"must be >= 0, got {ex['settle_revs']!r}")
+    if not 0 < ex["f_min_rad_s"] < ex["f_max_rad_s"]:
+        raise _err(path, "excitation", "f_min_rad_s", f"need 0 < f_min_rad_s < f_max_rad_s, got "
+                   f"{ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}")
+    ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=1e-3, hi=10.0)
+    if len(set(ratios)) != len(ratios):
+        raise _err(path, "excitation", "amplitude_ratios", f"values must differ, got {list(ratios)}")
+    ex["amplitude_ratios"] = list(ratios)
+
+    idr = {"orders": [[1, 1]], "groups": "shared", "terms": [True, True, False], "degree_mu": 3,
+           "degree_mu_z": 3, "breakpoints_mu": None, "breakpoints_mu_z": None, "penalty_linear": 0.0,
+           "penalty_poles": 0.0, "max_nfev": 60, "vf_iterations": 12}
+    idr.update(raw.get("identification", {}))
+    try:
+        orders = [tuple(int(v) for v in o) for o in idr["orders"]]
+        if not orders or any(len(o) != 2 or min(o) < 0 or sum(o) < 1 for o in orders):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise _err(path, "identification", "orders", "expected a list of [n_real, n_complex] pairs, got "
+                   f"{idr['orders']!r}") from None
+    idr["orders"] = [list(o) for o in orders]
+    if idr["groups"] not in ("shared", "per-input"):
+        raise _err(path, "identification", "groups", f"must be 'shared' or 'per-input', got {idr['groups']!r}")
+    if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
+        raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    for k, pts in (("mu", mu), ("mu_z", mu_z)):
+        d = idr[f"degree_{k}"]
+        if not 1 <= d <= 5:
+            raise _err(path, "identification", f"degree_{k}", f"must be 1..5, got {d!r}")
+        bp = idr[f"breakpoints_{k}"]
+        if bp is not None:
+            bp = _floats(path, "identification", f"breakpoints_{k}", bp, 2, True)
+            if abs(bp[0] - pts[0]) > 1e-12 or abs(bp[-1] - pts[-1]) > 1e-12:
+                raise _err(path, "identification", f"breakpoints_{k}",
+                           f"must start and end at the plan's ends {pts[0]}, {pts[-1]}, got {list(bp)}")
+            nb = len(bp) - 1 + d
+        else:
+            nb = 1 + d
+        if nb > len(pts):
+            raise _err(path, "identification", f"degree_{k}",
+                       f"{nb} b-spline coefficients need at least as many sample points; the plan has "
+                       f"{len(pts)} values of {k} (lower the degree or use fewer breakpoints)")
+        idr[f"breakpoints_{k}"] = None if bp is None else list(bp)
+    model = dict(raw.get("model", {}))
+    aircraft = raw.get("aircraft", {}).get("config")
+    if aircraft in (None, "bo105", "default"):
+        aircraft = None  # the shipped Bo-105 (sim/config/bo105.toml)
+    else:
+        ap = (path.parent / aircraft).resolve()
+        if not ap.exists():
+            raise _err(path, "aircraft", "config", f"aircraft file {ap} not found")
+        aircraft = str(ap)
+    out = raw.get("output", {}).get("file")
+    if out is not None:
+        out = str((path.parent / out).resolve())
+    return BuildConfig(path=str(path.resolve()), raw=raw, aircraft=aircraft, model=model, mu=mu, mu_z=mu_z,
+                       trim=tr, excitation=ex, amplitudes=tuple(amps), identification=idr, output_file=out)
+
+
+def plan_points(cfg: BuildConfig) -> np.ndarray:
+    """The (L, 2) flight conditions (mu, mu_z) of the plan, mu-major order."""
+    return np.array([(m, z) for m in cfg.mu for z in cfg.mu_z], dtype=np.float64)
+
+
+def flight_to_steady(mu: float, mu_z: float, omega_r: float) -> tuple[float, float]:
+    """(speed [m/s], shaft angle [rad]) of the steady condition with hub-wind (mu, mu_z): the hub velocity
+    in shaft axes is (mu, 0, -mu_z) Omega R (``steady_hub_motion`` with climb 0 gives exactly that)."""
+    V = omega_r * math.hypot(mu, mu_z)
+    alpha = -math.atan2(mu_z, mu) if V > 0 else 0.0
+    return V, alpha
+
+
+def plan_table(cfg: BuildConfig, omega_r: float) -> list[dict]:
+    """The plan in both parametrisations: rows of mu, mu_z, speed_kn, shaft_angle_deg."""
+    rows = []
+    for m, z in plan_points(cfg):
+        V, a = flight_to_steady(float(m), float(z), omega_r)
+        rows.append({"mu": float(m), "mu_z": float(z), "speed_kn": V / KN, "shaft_angle_deg": math.degrees(a)})
+    return rows

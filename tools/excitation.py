@@ -1,0 +1,154 @@
+"""Multisine excitation of the 9 rotor inputs and extraction of the 0th-harmonic transfer functions.
+
+(Written here because ``rotor_db.frf`` was not yet available on the ``rotordb`` branch when the build
+tool was written; the maths is generic: a periodic multisine on a frequency grid, DFT projection.)
+
+Design (rotor-models.md §4.5–4.6, §6.4): the analysis window holds ``M`` whole rotor revolutions, so
+the base frequency is ``w_f = Omega / M`` and every excitation line is a harmonic ``k w_f`` of it; the
+window therefore holds whole periods of every line AND of the rotor revolution (no leakage; the
+periodic trim response f0(psi) and its N_b/rev harmonics fall on multiples of ``M`` and are removed
+exactly). Each input gets its own lines (nominally log-spaced from ``f_min`` to ``f_max``; a line taken
+by another input is moved to the nearest free harmonic), so one run excites all 9 inputs without them
+aliasing each other; Schroeder phases keep the crest factor low. The response of an LTP rotor to a line
+at w appears at w and at w +- k N_b Omega; the ROM's H(i w) is the component at w (the 0th harmonic
+transfer function); with ``f_max < N_b Omega / 2`` the sidebands fall outside the band.
+
+Linearity checks: (1) two (or more) amplitudes: ``|H_a - H_b|`` relative to the peak of the pair;
+(2) a coherence-like measure per output: in-band power at the excited lines over all in-band power
+after removing the periodic trim response (nonlinear distortion and residual transients show up on the
+non-excited lines).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["MultisineDesign", "design_multisine", "input_signals", "project", "frf_from_run",
+           "linearity_metrics"]
+
+
+class MultisineDesign(NamedTuple):
+    """``k`` (n_in, n_lines) harmonic indices of the lines of each input, ``omega`` (n_in, n_lines)
+    [rad/s] = k w_f, ``phase`` (n_in, n_lines) [rad], ``amp`` (n_in,) amplitude per line (SI),
+    ``w_f`` base frequency [rad/s], ``period`` [s] = 2 pi / w_f, ``revs`` = M, ``steps_per_rev``."""
+
+    k: np.ndarray
+    omega: np.ndarray
+    phase: np.ndarray
+    amp: np.ndarray
+    w_f: float
+    period: float
+    revs: int
+    steps_per_rev: int
+
+
+def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: float, f_max: float,
+                     lines_per_input: int, amplitudes, seed: int = 0) -> MultisineDesign:
+    """Lines and phases of the multisine (see the module docstring). Raises ``ValueError`` if the band
+    does not hold enough free harmonics or reaches N_b/rev territory."""
+    amp = np.asarray(amplitudes, dtype=np.float64)
+    n_in = amp.size
+    w_f = omega_rotor / revs
+    k_max = int(math.floor(f_max / w_f + 1e-9))
+    k_min = max(1, int(math.ceil(f_min / w_f - 1e-9)))
+    free = [k for k in range(k_min, k_max + 1) if k % revs != 0]
+    need = n_in * lines_per_input
+    if len(free) < need:
+        raise ValueError(
+            f"excitation: {need} lines ({n_in} inputs x {lines_per_input}) need as many free harmonics of "
+            f"w_f = Omega/revs_per_period = {w_f:.4g} rad/s between f_min = {f_min:g} and f_max = {f_max:g} "
+            f"rad/s, only {len(free)} exist: raise revs_per_period or lower lines_per_input"
+        )
+    nominal = np.geomspace(f_min, f_max, lines_per_input) if lines_per_input > 1 else np.array([f_min])
+    taken: set[int] = set()
+    k = np.zeros((n_in, lines_per_input), dtype=np.int64)
+    lo_free, hi_free = free[0], free[-1]
+    for i, f in enumerate(nominal):
+        for j in range(n_in):
+            k0 = int(round(f / w_f))
+            # nearest free harmonic, searching upward first (keeps the lowest lines near f_min)
+            for d in range(0, k_max + 1):
+                cands = (k0 + d, k0 - d) if d else (k0,)
+                hit = next((c for c in cands if lo_free <= c <= hi_free and c % revs and c not in taken), None)
+                if hit is not None:
+                    break
+            else:  # pragma: no cover - guarded by the count check above
+                raise ValueError("excitation: ran out of free harmonics")
+            taken.add(hit)
+            k[j, i] = hit
+    k.sort(axis=1)
+    n = lines_per_input
+    rng = np.random.default_rng(seed)
+    idx = np.arange(1, n + 1)
+    phase = np.empty((n_in, n))
+    for j in range(n_in):
+        # Schroeder phases plus a per-input random offset (the inputs are not in phase with each other)
+        phase[j] = -math.pi * idx * (idx - 1) / n + rng.uniform(0.0, 2.0 * math.pi)
+    return MultisineDesign(k=k, omega=k * w_f, phase=phase, amp=amp, w_f=w_f, period=2 * math.pi / w_f,
+                           revs=int(revs), steps_per_rev=int(steps_per_rev))
+
+
+def input_signals(des: MultisineDesign, t: np.ndarray, scale: float = 1.0):
+    """Perturbations of the inputs at times ``t`` (n,): ``(x, xd)`` each (n, n_in), with
+    ``x_j(t) = scale amp_j sum_i cos(omega_ji t + phase_ji)`` and its exact time derivative."""
+    t = np.asarray(t, dtype=np.float64)
+    arg = des.omega[None, :, :] * t[:, None, None] + des.phase[None, :, :]
+    a = scale * des.amp[None, :, None]
+    x = (a * np.cos(arg)).sum(axis=2)
+    xd = (-a * des.omega[None, :, :] * np.sin(arg)).sum(axis=2)
+    return x, xd
+
+
+def project(y: np.ndarray, t: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Complex amplitudes Y (n_out, *omega.shape) of samples ``y`` (n, n_out) at times ``t`` (n,)
+    uniformly covering whole periods: ``y(t) ~ Re(Y e^{i omega t})`` (Fourier projection)."""
+    n = t.shape[0]
+    w = np.asarray(omega).ravel()
+    E = np.exp(-1j * np.outer(t, w))  # (n, n_w)
+    Y = (2.0 / n) * (np.asarray(y).T @ E)  # (n_out, n_w)
+    return Y.reshape((y.shape[1],) + np.asarray(omega).shape)
+
+
+def frf_from_run(des: MultisineDesign, t: np.ndarray, y: np.ndarray, scale: float = 1.0,
+                 f_band: float | None = None):
+    """0th-harmonic FRFs from one analysis window: ``t`` (n,) times of the samples measured from the
+    start of the excitation, ``y`` (n, n_out) outputs with the periodic trim response removed.
+
+    Returns ``(H, coherence)``: ``H`` (n_out, n_in, n_lines) complex = Y(omega_ji) / X_j(omega_ji), and
+    per output the fraction of in-band power (1 .. f_band) that sits on the excited lines."""
+    n_in, n_l = des.k.shape
+    Y = project(y, t, des.omega)  # (n_out, n_in, n_l)
+    X = scale * des.amp[:, None] * np.exp(1j * des.phase)  # (n_in, n_l)
+    H = Y / X[None, :, :]
+    f_band = float(des.omega.max()) if f_band is None else f_band
+    k_all = np.arange(1, int(f_band / des.w_f) + 1)
+    k_all = k_all[k_all % des.revs != 0]
+    Yall = project(y, t, k_all * des.w_f)  # (n_out, n_k)
+    p_all = (np.abs(Yall) ** 2).sum(axis=1)
+    p_ex = (np.abs(Y) ** 2).reshape(Y.shape[0], -1).sum(axis=1)
+    coh = np.where(p_all > 0, p_ex / np.maximum(p_all, 1e-300), 1.0)
+    return H, coh
+
+
+def linearity_metrics(H_a: np.ndarray, H_b: np.ndarray, significant: np.ndarray | None = None) -> dict:
+    """Two-amplitude check: ``rel`` (n_out, n_in, n_l) = |H_a - H_b| / max over the lines of |H_a| of
+    that pair; the maximum and the fraction above 5% over the significant pairs."""
+    peak = np.abs(H_a).max(axis=2, keepdims=True)
+    rel = np.abs(H_a - H_b) / np.maximum(peak, 1e-300)
+    if significant is None:
+        significant = np.ones(H_a.shape[:2], dtype=bool)
+    r = rel[significant]
+    return {"rel": rel, "max": float(r.max()) if r.size else 0.0,
+            "frac_above_5pct": float(np.mean(r > 0.05)) if r.size else 0.0}
+
+
+def significant_pairs(H: np.ndarray, db_below: float = 30.0) -> np.ndarray:
+    """(n_out, n_in) mask: pairs whose peak |H| in normalised units is within ``db_below`` dB of the
+    largest pair of its output row (rotor-models.md §6.1), with inputs normalised by their amplitude
+    scale -- callers pass H already scaled by the input amplitudes."""
+    peak = np.abs(H).max(axis=2)
+    row = peak.max(axis=1, keepdims=True)
+    return peak >= row * 10 ** (-db_below / 20.0)

@@ -1,0 +1,126 @@
+"""On-disk cache of finished build jobs, so an interrupted build resumes without recomputing.
+
+A job's key is the SHA-256 of the canonical JSON of (the job spec -- condition, trim, excitation and model
+options, aircraft --, the aircraft file's content hash, the model version, the job-code version), see
+:func:`job_key`. The model version is a hash of the source files of the full aeroelastic model and the
+rotor contract; the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``: editing
+any of them invalidates the cache (a stale result is never reused).
+
+Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
+scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
+``os.replace``): a build killed mid-write leaves either no entry or a complete one. An unreadable entry
+(e.g. truncated by a full disk) is treated as missing and recomputed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version"]
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+def source_hash(paths) -> str:
+    """SHA-256 (hex) over the (repo-relative name, bytes) of the files, in sorted order."""
+    h = hashlib.sha256()
+    for p in sorted(Path(p) for p in paths):
+        try:
+            rel = p.resolve().relative_to(_ROOT)
+        except ValueError:
+            rel = p.name
+        h.update(str(rel).encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def model_version() -> str:
+    """Version string of the full model: ``aeroelastic-<16 hex>`` over ``sim/rotor/aeroelastic/*.py``
+    and ``sim/rotor/contract.py``."""
+    from sim.rotor.rom import aeroelastic_model_version
+
+    return aeroelastic_model_version()
+
+
+def job_code_version() -> str:
+    files = [_ROOT / "tools" / "buildjob.py", _ROOT / "tools" / "excitation.py"]
+    return "buildjob-" + source_hash(files)[:16]
+
+
+def file_hash(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def job_key(spec: dict, aircraft_sha256: str, model_ver: str, code_ver: str) -> str:
+    doc = {"spec": spec, "aircraft_sha256": aircraft_sha256, "model_version": model_ver, "job_code": code_ver}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def _split(result: dict):
+    arrays, meta = {}, {}
+    for k, v in result.items():
+        if isinstance(v, np.ndarray):
+            arrays[k] = v
+        else:
+            meta[k] = v
+    return arrays, meta
+
+
+class JobCache:
+    """A directory of finished jobs (see the module docstring)."""
+
+    def __init__(self, directory):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+
+    def path(self, key: str) -> Path:
+        return self.dir / f"{key}.npz"
+
+    def has(self, key: str) -> bool:
+        return self.load(key) is not None
+
+    def load(self, key: str) -> dict | None:
+        """The cached result of ``key`` or None (missing or unreadable)."""
+        p = self.path(key)
+        if not p.exists():
+            return None
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+            meta = json.loads(bytes(data.pop("meta").astype(np.uint8)).decode())
+        except Exception:  # noqa: BLE001 - any damage means "not cached"
+            return None
+        if meta.pop("_key", None) != key:
+            return None
+        meta.pop("_inputs", None)
+        meta.update(data)
+        return meta
+
+    def save(self, key: str, result: dict, inputs: dict | None = None) -> Path:
+        """Atomically store ``result`` (arrays + JSON-able scalars) under ``key``."""
+        arrays, meta = _split(result)
+        meta = dict(meta, _key=key, _inputs=inputs or {})
+        raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
+        dest = self.path(key)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=self.dir)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, meta=raw, **arrays)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, dest)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        return dest
+
+    def entries(self) -> list[Path]:
+        return sorted(self.dir.glob("*.npz"))
