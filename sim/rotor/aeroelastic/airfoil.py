@@ -27,16 +27,18 @@ From textbooks (formulae, no tuning):
 - Prandtl-Glauert: lift slope a(M) = a0 / sqrt(1 - M^2) for M <= Mdd and held at its Mdd value above
   (the linear theory is not valid there; the bound keeps the table finite up to M = 1)
   (Anderson, *Fundamentals of Aerodynamics*, ch. 11; Leishman, *Principles of Helicopter
-  Aerodynamics*, 2nd ed., sec. 7.6).
+  Aerodynamics*, 2nd ed., ch. 7).
 - Lock's fourth-power drag-rise law: cd_wave = 20 (M - Mcr)^4 for M > Mcr, with
   Mcr = Mdd - (0.1/80)^(1/3) so that d cd/dM = 0.1 at Mdd (the Boeing definition of drag divergence)
-  (Lock, 1951; as used by Mason, *Configuration Aerodynamics*, ch. 7 and in the Korn-equation method).
+  (Lock's empirical law, as used with the Korn equation in Mason's *Configuration Aerodynamics* notes).
 - Flat plate in fully separated flow: normal force cn = cd90 sin(alpha), so cl = cn cos(alpha) =
   (cd90/2) sin(2 alpha), cd = cd_min cos^2(alpha) + cd90 sin^2(alpha), with cd90 = 2.0 (Hoerner,
-  *Fluid-Dynamic Drag*, 1965, ch. 3: 1.98 for a 2-D plate normal to the flow), valid over the whole
-  +-180 deg range; the centre of pressure moves from the quarter chord towards mid-chord:
-  x_cp/c = 0.5 - 0.25 cos(alpha) (0.25 at 0, 0.5 at 90 deg, 0.75 at 180 deg, i.e. the quarter chord
-  measured from the trailing edge when the trailing edge leads), cm = -cn (x_cp/c - 0.25).
+  *Fluid-Dynamic Drag*, 1965: about 2 for a 2-D plate normal to the flow), valid over the whole
+  +-180 deg range.
+- Pitching moment about the quarter chord from the normal force cn = cl cos(alpha) + cd sin(alpha)
+  at the centre of pressure x_cp: cm = -cn (x_cp/c - 0.25); in attached flow x_cp = c/4 (cm = the
+  configured cm_quarter_chord), in reversed attached flow x_cp = 3c/4 (the quarter chord seen from the
+  leading trailing edge; thin-airfoil theory), in separated flow see below.
 
 Modelling choices (not data; module constants below, change them here):
 
@@ -44,7 +46,7 @@ Modelling choices (not data; module constants below, change them here):
   at the configured stall angle (C1; x1 = 2 cl_max/a - x_stall follows from those two conditions).
 - Negative stall: the cambered section stalls earlier at negative lift; cl_min = -NEG_STALL_RATIO
   cl_max at NEG_STALL_RATIO times the positive stall angle (both measured from alpha0).
-- cl_max falls with Mach (measured trend of NACA 0012/23012 sections, Leishman sec. 7.6): constant up
+- cl_max falls with Mach (measured trend of NACA 0012/23012 sections, Leishman ch. 7): constant up
   to CLMAX_MACH_START = 0.3, linearly down to CLMAX_MACH_FACTOR_DD = 0.55 of its low-speed value at Mdd,
   constant above. The stall angle (from alpha0) scales with cl_max(M)/a(M), so the shape of the lift
   curve is the same at every Mach number.
@@ -58,11 +60,17 @@ Modelling choices (not data; module constants below, change them here):
   zero-lift offset (camber keeps its sign under a front-back mirror), cl_max_rev = 0.6 reached at
   REV_STALL_DEG = 10 deg, blend width REV_BLEND_DEG = 10 deg, minimum drag REV_CD_FACTOR = 3 cd_min
   (blunt base facing downstream), same Mach scaling as the forward branch.
+- Separated-flow centre of pressure: moves linearly with |alpha| from X_CP_STALL = 0.325 c at
+  alpha = 0 to mid-chord at 90 deg and to 0.675 c at 180 deg (symmetric about 90 deg; mid-chord at
+  90 deg is the flat-plate value). With the blend weights this gives the "moment stall" (cm about
+  -0.1 at 25-30 deg) and -cd90/4 = -0.5 at 90 deg.
+- The three regimes are blended with the weights w_f (forward attached), w_r (reversed attached) and
+  1 - w_f - w_r (flat plate), for cl, cd and cm alike.
 - Compressibility acts on the slopes and stall (Prandtl-Glauert, cl_max(M)) and on the drag (wave drag
   added at every angle of attack); the flat-plate coefficients themselves do not depend on Mach.
 
-The result is continuous in alpha and Mach, periodic at +-180 deg, and C1 in alpha except at the
-(C1-matched) seams of the piecewise formulae.
+The result is C1 in alpha (every seam of the piecewise formulae is slope-matched, and the blend weights
+are flat where |alpha| enters), periodic at +-180 deg, and continuous (piecewise smooth) in Mach.
 """
 
 from __future__ import annotations
@@ -99,6 +107,7 @@ REV_CL_MAX = 0.6
 REV_STALL_DEG = 10.0
 REV_BLEND_DEG = 10.0
 REV_CD_FACTOR = 3.0
+X_CP_STALL = 0.325
 
 _DEG = math.pi / 180.0
 
@@ -161,7 +170,9 @@ def _check_params(af):
     xs_rev = REV_STALL_DEG * _DEG
     a_rev = REV_SLOPE_RATIO * a0
     if not (REV_CL_MAX / a_rev < xs_rev < 2.0 * REV_CL_MAX / a_rev):
-        raise ValueError("airfoil: reversed-flow constants REV_CL_MAX/REV_STALL_DEG/REV_SLOPE_RATIO inconsistent")
+        raise ValueError(
+            "airfoil: reversed-flow constants REV_CL_MAX, REV_STALL_DEG, REV_SLOPE_RATIO inconsistent"
+        )
 
 
 def naca23012_coeffs(airfoil_cfg, alpha, mach):
@@ -181,7 +192,9 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     mdd = af.drag_divergence_mach
     m_pg = np.clip(mach, 0.0, mdd)
     beta = np.sqrt(1.0 - m_pg * m_pg)
-    f_clmax = 1.0 - (1.0 - CLMAX_MACH_FACTOR_DD) * np.clip((mach - CLMAX_MACH_START) / (mdd - CLMAX_MACH_START), 0.0, 1.0)
+    f_clmax = 1.0 - (1.0 - CLMAX_MACH_FACTOR_DD) * np.clip(
+        (mach - CLMAX_MACH_START) / (mdd - CLMAX_MACH_START), 0.0, 1.0
+    )
     shape = beta * f_clmax  # stall angles scale with cl_max(M)/a(M)
     m_cr = mdd - (0.1 / (4.0 * LOCK_COEFF)) ** (1.0 / 3.0)
     cd_wave = LOCK_COEFF * np.clip(mach - m_cr, 0.0, None) ** 4
@@ -191,7 +204,9 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     xs_pos = (af.stall_angle - af.zero_lift_angle) * shape
     xs_neg = NEG_STALL_RATIO * (af.stall_angle - af.zero_lift_angle) * shape
     x_f = _wrap(a_w - af.zero_lift_angle)
-    cl_f = _rounded_lift(x_f, a_fwd, xs_pos, af.cl_max * f_clmax, xs_neg, NEG_STALL_RATIO * af.cl_max * f_clmax)
+    cl_f = _rounded_lift(
+        x_f, a_fwd, xs_pos, af.cl_max * f_clmax, xs_neg, NEG_STALL_RATIO * af.cl_max * f_clmax
+    )
     cd_f = af.cd_min + DRAG_QUAD * a_w * a_w
     w_f = _attached_weight(x_f, xs_pos, xs_neg, STALL_BLEND_DEG * _DEG)
 
@@ -213,13 +228,16 @@ def naca23012_coeffs(airfoil_cfg, alpha, mach):
     w_p = 1.0 - w_f - w_r
     cl = w_f * cl_f + w_r * cl_r + w_p * cl_p
     cd = w_f * cd_f + w_r * cd_r + w_p * cd_p + cd_wave
+    # moment about c/4 from the normal force at the centre of pressure (module docstring)
     cn = cl * c + cd * s
-    x_cp = 0.5 - 0.25 * c
-    cm = w_f * af.cm_quarter_chord + (1.0 - w_f) * (-cn * (x_cp - 0.25))
+    x_cp_sep = 0.5 - (0.5 - X_CP_STALL) * (1.0 - 2.0 * np.abs(a_w) / np.pi)
+    cm = w_f * af.cm_quarter_chord + w_r * (-cn * 0.5) + w_p * (-cn * (x_cp_sep - 0.25))
     return cl, cd, cm
 
 
-def build_naca23012_table(airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0.05, mach_max: float = 1.0) -> AirfoilTable:
+def build_naca23012_table(
+    airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0.05, mach_max: float = 1.0
+) -> AirfoilTable:
     """Sample the NACA 23012 model (module docstring) on a uniform grid over [-180, 180] deg x [0, mach_max].
 
     ``airfoil_cfg`` is ``load_aircraft().airfoil`` (SI, radians). ``dalpha_deg`` must divide 360.
@@ -229,7 +247,9 @@ def build_naca23012_table(airfoil_cfg, dalpha_deg: float = 0.5, dmach: float = 0
         raise ValueError(f"build_naca23012_table: dalpha_deg = {dalpha_deg} must be positive and divide 180")
     n_m = mach_max / dmach
     if dmach <= 0.0 or abs(n_m - round(n_m)) > 1e-9:
-        raise ValueError(f"build_naca23012_table: dmach = {dmach} must be positive and divide mach_max = {mach_max}")
+        raise ValueError(
+            f"build_naca23012_table: dmach = {dmach} must be > 0 and divide mach_max = {mach_max}"
+        )
     n_alpha = 2 * int(round(n_half)) + 1
     n_mach = int(round(n_m)) + 1
     alpha = np.linspace(-np.pi, np.pi, n_alpha)
