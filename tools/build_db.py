@@ -208,6 +208,8 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
     fit = fit_global(data, fcfg)
     t_fit = time.perf_counter() - t1
     db = fit.db
+    # timings out of the file (they go to the report): the file must be reproducible bit for bit
+    fit_times = {k: db.metrics.pop(k) for k in ("fit_time_s", "init_time_s") if k in db.metrics}
     plan = bp.plan_table(cfg, omega_r)
     db.provenance.update({
         "builder": "tools/build_db.py (helisim build-db)",
@@ -246,7 +248,7 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
         "jobs": {"total": len(specs), "cached": n_cached, "computed": len(computed), "failed": len(failed),
                  "computed_indices": sorted(computed)},
         "engine": engine,
-        "timing_s": {"total": time.perf_counter() - t0, "jobs": t_jobs, "fit": t_fit,
+        "timing_s": {"total": time.perf_counter() - t0, "jobs": t_jobs, "fit": t_fit, **{f"fit_{k}": v for k, v in fit_times.items()},
                      "job_wall_mean": float(walls.mean()), "job_wall_max": float(walls.max()),
                      "job_wall_sum": float(walls.sum())},
         "fit": {k: v for k, v in db.metrics.items()},
@@ -338,6 +340,8 @@ def run(args) -> int:
     from tools import buildplan as bp
 
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    for name in ("distributed", "dask"):
+        logging.getLogger(name).setLevel(logging.WARNING)
     if args.plan_only:
         from sim.config.aircraft import load_aircraft
 
@@ -348,9 +352,11 @@ def run(args) -> int:
             print(json.dumps(rows, indent=1))
         else:
             print(f"{len(rows)} conditions ({len(cfg.mu)} mu x {len(cfg.mu_z)} mu_z)")
-            print(f"{'mu':>8} {'mu_z':>8} {'V [kn]':>8} {'alpha_s [deg]':>14}")
+            print(f"{'mu':>8} {'mu_z':>8} {'V [kn]':>8} {'alpha_s [deg]':>14} {'in-plane [kn]':>14} "
+                  f"{'through disc [m/s]':>19}")
             for r in rows:
-                print(f"{r['mu']:8.4f} {r['mu_z']:8.4f} {r['speed_kn']:8.2f} {r['shaft_angle_deg']:14.2f}")
+                print(f"{r['mu']:8.4f} {r['mu_z']:8.4f} {r['speed_kn']:8.2f} {r['shaft_angle_deg']:14.2f} "
+                      f"{r['inplane_speed_kn']:14.2f} {r['through_disc_m_s']:19.2f}")
         return 0
     rep = build(args.config, args.out, args.workers, args.scheduler, args.cache, progress=not args.no_progress)
     if args.json:

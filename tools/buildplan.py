@@ -252,9 +252,12 @@ def flight_to_steady(mu: float, mu_z: float, omega_r: float) -> tuple[float, flo
 
 
 def plan_table(cfg: BuildConfig, omega_r: float) -> list[dict]:
-    """The plan in both parametrisations: rows of mu, mu_z, speed_kn, shaft_angle_deg."""
+    """The plan in both parametrisations: rows of mu, mu_z, speed_kn, shaft_angle_deg (of steady
+    flight at that hub velocity; +-90 deg = purely axial flow), plus the in-plane speed [kn] and the
+    axial velocity through the disc [m/s] (positive down through the disc = climb)."""
     rows = []
     for m, z in plan_points(cfg):
         V, a = flight_to_steady(float(m), float(z), omega_r)
-        rows.append({"mu": float(m), "mu_z": float(z), "speed_kn": V / KN, "shaft_angle_deg": math.degrees(a)})
+        rows.append({"mu": float(m), "mu_z": float(z), "speed_kn": V / KN, "shaft_angle_deg": math.degrees(a),
+                     "inplane_speed_kn": float(m) * omega_r / KN, "through_disc_m_s": float(z) * omega_r})
     return rows

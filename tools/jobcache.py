@@ -77,6 +77,9 @@ class JobCache:
     def __init__(self, directory):
         self.dir = Path(directory)
         self.dir.mkdir(parents=True, exist_ok=True)
+        # temporary files of a build that was killed mid-write (one build per cache directory at a time)
+        for p in self.dir.glob("*.npz.tmp-*"):
+            p.unlink(missing_ok=True)
 
     def path(self, key: str) -> Path:
         return self.dir / f"{key}.npz"
@@ -107,7 +110,7 @@ class JobCache:
         meta = dict(meta, _key=key, _inputs=inputs or {})
         raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
         dest = self.path(key)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=self.dir)
+        fd, tmp = tempfile.mkstemp(prefix=f"{key}.npz.tmp-", dir=self.dir)
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, meta=raw, **arrays)
@@ -123,4 +126,4 @@ class JobCache:
         return dest
 
     def entries(self) -> list[Path]:
-        return sorted(self.dir.glob("*.npz"))
+        return sorted(p for p in self.dir.glob("*.npz") if len(p.stem) == 64)

@@ -1,0 +1,251 @@
+"""The ROM rotor (sim/rotor/rom.py) on a hand-made database with known matrices.
+
+The database has one real pole and one complex pair per input, coefficients linear in (mu, mu_z), a
+trim reference consistent with the flight parameters; the tests compare against a slow NumPy twin
+(matrix exponential of the assembled A), the analytic steady state, and check the envelope handling and
+the provenance checks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rotor_db.bspline import clamped_knots, make_tensor_basis
+from rotor_db.model import ModelCoefficients, ModelStructure
+from rotor_db.store import RotorDatabase
+from sim.config.aircraft import load_aircraft
+from sim.rotor import rom as R
+from sim.rotor.contract import HubMotion, RotorControls
+
+CFG = load_aircraft()
+OMR = CFG.main_rotor.omega * CFG.main_rotor.radius
+ENV = ((0.0, 0.3), (-0.02, 0.06))
+
+
+def make_db(seed=0, a2=False):
+    rng = np.random.default_rng(seed)
+    basis = make_tensor_basis([clamped_knots(ENV[0], 1), clamped_knots(ENV[1], 1)], [1, 1])
+    stc = ModelStructure(9, 6, (tuple(range(9)),), ((1, 1),), (True, True, a2))
+    Q = basis.n_total
+    assert Q == 4
+    corners = [(m, z) for m in ENV[0] for z in ENV[1]]  # index = i_mu * 2 + i_muz (last fastest)
+    beta = np.log(rng.uniform(2.0, 8.0, (2, Q)))
+    omega = np.zeros((2, Q))
+    omega[1] = rng.uniform(5.0, 15.0, Q)
+    C = rng.normal(0.0, 1.0, (6, stc.n_states, Q)) * 1e3
+    A0 = rng.normal(0.0, 1.0, (6, 9, Q)) * 1e3
+    A1 = rng.normal(0.0, 1.0, (6, 9, Q)) * 1e2
+    A2 = rng.normal(0.0, 1.0, (6, 9, Q)) * 1e1 if a2 else np.zeros((6, 9, Q))
+    f0 = np.zeros((6, Q))
+    x0 = np.zeros((9, Q))
+    for q, (m, z) in enumerate(corners):
+        f0[:, q] = [100 * m, -50 * z, -21000 - 1000 * m, 10 * z, 20 * m, 7000 + 3000 * m]
+        x0[:, q] = [m * OMR, 0.0, -z * OMR, 0, 0, 0, 0.23 + 0.5 * z, -0.1 * m, 0.05 * m]
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
+    prov = {"rom_interface": R.ROM_INTERFACE, "model_version": R.aeroelastic_model_version(),
+            "aircraft": {"name": CFG.name, "rotor_config_sha256": R.rotor_config_hash(CFG)}}
+    return RotorDatabase(basis=basis, structure=stc, coefs=co, param_names=("mu", "mu_z"), param_units=("-", "-"),
+                         input_names=R.INPUT_NAMES, input_units=("-",) * 9, output_names=R.OUTPUT_NAMES,
+                         output_units=("-",) * 6, provenance=prov)
+
+
+def hub(u=0.0, v=0.0, w=0.0, p=0.0, q=0.0, r=0.0, alpha=(0.0, 0.0, 0.0)):
+    return HubMotion(vel=np.array([u, v, w]), omega_b=np.array([p, q, r]), acc=np.array([0.0, 0.0, -9.80665]),
+                     alpha=np.array(alpha, dtype=float), rho=1.225, a=340.294)
+
+
+class Twin:
+    """Slow NumPy twin of the ROM step: assembled A, B from evaluate_matrices, ZOH by expm."""
+
+    def __init__(self, db):
+        self.db = db
+        self.r = np.zeros(db.structure.n_states)
+        self.xprev = None
+        self.xdprev = None
+
+    def step(self, h, c, dt):
+        mu, mu_z, b = R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)
+        M = self.db.matrices(np.array([mu, mu_z]))
+        xs = np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c]
+        x = R.to_wind(xs, b, np.zeros(9))
+        aw = R.to_wind(np.r_[0, 0, 0, h.alpha, 0, 0, 0], b, np.zeros(9))
+        xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
+        xd[3:6] = aw[3:6]
+        xdd = np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
+        dx = x - M["x0"]
+        n = self.r.size
+        big = np.zeros((n + 9, n + 9))
+        big[:n, :n] = M["A"] * dt
+        big[:n, n:] = M["B"] * dt
+        E = sla.expm(big)
+        self.r = E[:n, :n] @ self.r + E[:n, n:] @ dx
+        fw = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ self.r
+        self.xprev, self.xdprev = x, xd
+        return R.from_wind(fw, b, np.zeros(6))
+
+
+@pytest.fixture(scope="module")
+def dbfile(tmp_path_factory):
+    p = tmp_path_factory.mktemp("rom") / "synthetic.npz"
+    make_db().save(p)
+    return p
+
+
+def history(n, seed=1):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 0.005
+    hubs, ctrls = [], []
+    for k, tk in enumerate(t):
+        u = 20.0 + 10.0 * math.sin(0.7 * tk)
+        v = 5.0 * math.sin(1.3 * tk + 0.2)
+        hubs.append(hub(u, v, -2.0 + math.sin(2 * tk), 0.05 * math.sin(3 * tk), 0.03 * math.cos(2 * tk), 0.01,
+                        alpha=(0.15 * math.cos(3 * tk), -0.06 * math.sin(2 * tk), 0.0)))
+        ctrls.append(RotorControls(0.22 + 0.01 * math.sin(tk), -0.02 + 0.01 * rng.normal(), 0.01, CFG.main_rotor.omega))
+    return hubs, ctrls
+
+
+@pytest.mark.parametrize("a2", [False, True])
+def test_step_matches_numpy_twin(tmp_path, a2):
+    p = tmp_path / "db.npz"
+    make_db(seed=3, a2=a2).save(p)
+    rom = R.RomRotor(p)
+    twin = Twin(RotorDatabase.load(p))
+    hubs, ctrls = history(200)
+    for h, c in zip(hubs, ctrls):
+        f = rom.step(h, c, 0.005)
+        g = twin.step(h, c, 0.005)
+        np.testing.assert_allclose(f, g, rtol=1e-9, atol=1e-6 * np.abs(g).max())
+    assert not rom.out_of_envelope
+    np.testing.assert_allclose(rom.loads, f)
+    assert rom.torque == f[5]
+
+
+def test_constant_inputs_converge_to_periodic_mean(dbfile):
+    rom = R.RomRotor(dbfile)
+    h, c = hub(30.0, 4.0, -3.0, 0.01, -0.02, 0.0), RotorControls(0.25, -0.03, 0.02, CFG.main_rotor.omega)
+    for _ in range(2000):  # 10 s, slowest pole exp(-2 t)
+        f = rom.step(h, c, 0.005)
+    np.testing.assert_allclose(f, rom.periodic_mean(h, c), rtol=1e-8, atol=1e-6)
+    # at the trim reference of the condition the loads are f0(p) (trim reference follows the condition)
+    mu, mu_z = 30.0 / OMR, 3.0 / OMR
+    M = rom.db.matrices(np.array([mu, mu_z]))
+    ht = hub(M["x0"][0], 0.0, M["x0"][2])
+    ct = RotorControls(*M["x0"][6:9], CFG.main_rotor.omega)
+    np.testing.assert_allclose(rom.periodic_mean(ht, ct), M["f0"], rtol=1e-12, atol=1e-8)
+    rom.reset((ht, ct))
+    np.testing.assert_allclose(rom.step(ht, ct, 0.005), M["f0"], rtol=1e-9, atol=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-1, 1), st.floats(-1, 1), st.floats(0, 2 * math.pi))
+def test_wind_axes_rotation(beta, t1s, t1c, psi):
+    """Cyclic pitch referred to the wind azimuth psi_w = psi + beta is the same blade pitch; the
+    velocity rotation makes the wind lie along +x; loads rotate back by the inverse rotation."""
+    x = np.array([3.0, -2.0, 1.0, 0.1, 0.2, 0.3, 0.2, t1s, t1c])
+    xw = R.to_wind(x, beta, np.zeros(9))
+    psi_w = psi + beta
+    assert math.isclose(t1s * math.sin(psi) + t1c * math.cos(psi),
+                        xw[7] * math.sin(psi_w) + xw[8] * math.cos(psi_w), abs_tol=1e-12)
+    # blade span unit vector e_r = (-cos psi, sin psi) in shaft axes has wind-axes form (-cos psi_w, sin psi_w)
+    er = np.array([-math.cos(psi), math.sin(psi), 0, 0, 0, 0, 0, 0, 0])
+    erw = R.to_wind(er, beta, np.zeros(9))
+    np.testing.assert_allclose(erw[:2], [-math.cos(psi_w), math.sin(psi_w)], atol=1e-12)
+    # a velocity along the wind direction becomes pure +x
+    v = np.array([math.cos(beta), math.sin(beta), 0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(R.to_wind(v, beta, np.zeros(9))[:2], [1.0, 0.0], atol=1e-12)
+    f = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    fw = np.array([f[0], f[1], f[2], f[3], f[4], f[5]])
+    xx = R.to_wind(np.r_[f[:2], 0, f[3:5], 0, 0, 0, 0], beta, np.zeros(9))
+    fw = np.array([xx[0], xx[1], f[2], xx[3], xx[4], f[5]])
+    np.testing.assert_allclose(R.from_wind(fw, beta, np.zeros(6)), f, atol=1e-12)
+
+
+def test_sideslip_is_the_rotated_forward_flight(dbfile):
+    """Flying with the wind from the side gives the loads of the same flight with the wind along x,
+    rotated (the isolated rotor is symmetric about its shaft)."""
+    rom = R.RomRotor(dbfile)
+    b = math.radians(70.0)
+    c = RotorControls(0.24, -0.02, 0.03, CFG.main_rotor.omega)
+    V = 35.0
+    f_side = rom.periodic_mean(hub(V * math.cos(b), V * math.sin(b), -1.0), c._replace(
+        theta1s=c.theta1s * math.cos(b) - c.theta1c * math.sin(b), theta1c=c.theta1s * math.sin(b) + c.theta1c * math.cos(b)))
+    f_fwd = rom.periodic_mean(hub(V, 0.0, -1.0), c)
+    np.testing.assert_allclose(f_side[[2, 5]], f_fwd[[2, 5]], rtol=1e-12)
+    np.testing.assert_allclose(f_side[:2], [f_fwd[0] * math.cos(b) - f_fwd[1] * math.sin(b),
+                                            f_fwd[0] * math.sin(b) + f_fwd[1] * math.cos(b)], rtol=1e-10)
+
+
+def test_out_of_envelope_clamps_warns_once_and_flags(dbfile, caplog):
+    rom = R.RomRotor(dbfile)
+    names = [ch.name for ch in rom.state_channels]
+    i_flag = names.index("out_of_envelope")
+    assert len(names) == rom.state_values().size
+    c = RotorControls(0.24, 0.0, 0.0, CFG.main_rotor.omega)
+    fast = hub(0.45 * OMR)  # mu 0.45 > 0.3
+    with caplog.at_level(logging.WARNING, logger="helisim.rom"):
+        for _ in range(5):
+            f_out = rom.step(fast, c, 0.005)
+        assert rom.out_of_envelope and rom.state_values()[i_flag] == 1.0
+        assert len([r for r in caplog.records if "outside the database envelope" in r.message]) == 1
+        rom.step(hub(0.2 * OMR), c, 0.005)
+        assert not rom.out_of_envelope and rom.state_values()[i_flag] == 0.0
+        rom.step(fast, c, 0.005)  # a second excursion warns again
+        assert len([r for r in caplog.records if "outside the database envelope" in r.message]) == 2
+    assert rom.excursions == 2
+    assert np.all(np.isfinite(f_out))
+    # clamped: the matrices are those at the edge mu = 0.3 (no extrapolation of the spline)
+    M = rom.db.matrices(np.array([0.3, 0.0]))
+    np.testing.assert_allclose(rom._w.x0, M["x0"], rtol=1e-12, atol=1e-12)
+
+
+def test_refuses_other_aircraft_stale_model_and_wrong_files(tmp_path):
+    p = tmp_path / "db.npz"
+    make_db().save(p)
+    other = dataclasses.replace(CFG, name="EC-135")
+    with pytest.raises(R.DatabaseMismatch, match="built for aircraft 'Bo-105'.*EC-135"):
+        R.RomRotor(p, config=other)
+    heavier = dataclasses.replace(CFG, vehicle=dataclasses.replace(CFG.vehicle, mass=2500.0))
+    with pytest.raises(R.DatabaseMismatch, match="another rotor configuration"):
+        R.RomRotor(p, config=heavier)
+    db = make_db()
+    db.provenance["model_version"] = "aeroelastic-0000000000000000"
+    db.save(tmp_path / "stale.npz")
+    with pytest.raises(R.DatabaseMismatch, match="stale database.*aeroelastic-0000000000000000"):
+        R.RomRotor(tmp_path / "stale.npz")
+    R.RomRotor(tmp_path / "stale.npz", check_model_version=False)  # explicitly allowed
+    db = make_db()
+    db.provenance.pop("rom_interface")
+    db.save(tmp_path / "foreign.npz")
+    with pytest.raises(R.DatabaseMismatch, match="not a helisim ROM rotor database"):
+        R.RomRotor(tmp_path / "foreign.npz")
+    with pytest.raises(FileNotFoundError, match="helisim build-db"):
+        R.RomRotor(tmp_path / "missing.npz")
+
+
+def test_bad_inputs_have_clear_errors(dbfile):
+    rom = R.RomRotor(dbfile)
+    c = RotorControls(0.24, 0.0, 0.0, CFG.main_rotor.omega)
+    with pytest.raises(ValueError, match="dt must be positive"):
+        rom.step(hub(), c, 0.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        rom.step(hub(u=math.nan), c, 0.005)
+    with pytest.raises(ValueError, match="rotor speed"):
+        rom.step(hub(), c._replace(omega=0.0), 0.005)
+    with pytest.raises(ValueError, match="state must be"):
+        rom.reset(np.zeros(3))
+
+
+def test_contract_protocol(dbfile):
+    from sim.rotor.contract import Rotor
+
+    rom = R.RomRotor(dbfile)
+    assert isinstance(rom, Rotor)
+    assert rom.n_states == rom.db.structure.n_states

@@ -1,0 +1,244 @@
+"""The database build (tools/build_db.py and its parts) with the real full aeroelastic model.
+
+* plan and config parsing (both parametrisations, clear errors);
+* the multisine design and FRF projection against an analytic LTI response;
+* the job cache;
+* the CI database built from scratch on a local Dask cluster: it loads and flies in the ROM rotor;
+* a tiny build killed midway (SIGKILL) and resumed: nothing finished is recomputed and the file is the
+  same as an uninterrupted build (same content hash).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tools import buildplan as bp
+from tools import excitation as ex
+from tools.jobcache import JobCache, job_key
+
+ROOT = Path(__file__).resolve().parents[2]
+CI_CONFIG = ROOT / "rotor_db" / "data" / "bo105_ci.toml"
+DEFAULT_CONFIG = ROOT / "rotor_db" / "data" / "bo105_default.toml"
+
+MICRO = """
+[model]
+dpsi_deg = 10.0
+[plan]
+mu = [0.0, 0.04, 0.08]
+mu_z = [0.0, 0.02]
+[trim]
+tol = 2e-3
+[excitation]
+revs_per_period = 30
+settle_revs = 4
+f_min_rad_s = 1.0
+f_max_rad_s = 40.0
+lines_per_input = 3
+amplitude_ratios = [1.0, 0.5]
+[identification]
+orders = [[1, 0]]
+terms = [true, true, false]
+degree_mu = 1
+degree_mu_z = 1
+max_nfev = 10
+vf_iterations = 4
+"""
+
+
+# ----------------------------------------------------------------------------- plan and config
+def test_configs_parse_and_plan_in_both_parametrisations():
+    from sim.config.aircraft import load_aircraft
+    from sim.rotor.contract import steady_hub_motion
+
+    ac = load_aircraft()
+    omr = ac.main_rotor.omega * ac.main_rotor.radius
+    for path in (CI_CONFIG, DEFAULT_CONFIG):
+        cfg = bp.load_build_config(path)
+        rows = bp.plan_table(cfg, omr)
+        assert len(rows) == len(cfg.mu) * len(cfg.mu_z)
+        for r in rows:
+            V, a = r["speed_kn"] * bp.KN, math.radians(r["shaft_angle_deg"])
+            h = steady_hub_motion(V, a)
+            np.testing.assert_allclose(h.vel, [r["mu"] * omr, 0.0, -r["mu_z"] * omr], atol=1e-9)
+    d = bp.load_build_config(DEFAULT_CONFIG)
+    rows = bp.plan_table(d, omr)
+    # the paper's envelope (0..80 kn, shaft -21..+3 deg) lies inside the default (mu, mu_z) box
+    for V_kn in (20.0, 50.0, 80.0):
+        for a_deg in (-21.0, -7.5, 3.0):
+            V, a = V_kn * bp.KN, math.radians(a_deg)
+            mu, mu_z = V * math.cos(a) / omr, -V * math.sin(a) / omr
+            assert d.mu[0] <= mu <= d.mu[-1] and d.mu_z[0] <= mu_z <= d.mu_z[-1], (V_kn, a_deg)
+    assert max(r["speed_kn"] for r in rows) >= 140.0
+    # knots concentrated near hover: the first mu spacing is the smallest
+    assert np.argmin(np.diff(d.mu)) == 0
+
+
+@pytest.mark.parametrize("text, match", [
+    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nfoo = 1\n", r"\[excitation\] foo: unknown key"),
+    ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"\[plan\] mu: values must be strictly increasing"),
+    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 3\n",
+     r"\[identification\] degree_mu: 4 b-spline coefficients need"),
+    ("[plan]\nmu = [0.0, 0.1]\n", r"\[plan\] needs both"),
+    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\nload_factor = -1.0\n", r"\[trim\] load_factor: must be > 0"),
+    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n", r"\[excitation\] u_m_s: expected float"),
+])
+def test_bad_config_names_file_table_and_key(tmp_path, text, match):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises(ValueError, match=match) as e:
+        bp.load_build_config(p)
+    assert str(p) in str(e.value)
+
+
+# ----------------------------------------------------------------------------- excitation
+def test_multisine_lines_and_projection_against_analytic_response():
+    omega_rot, n_rev, revs = 44.4, 36, 60
+    amps = np.linspace(0.1, 0.9, 9)
+    des = ex.design_multisine(omega_rot, n_rev, revs, 0.8, 40.0, 4, amps, seed=3)
+    k = des.k.ravel()
+    assert len(set(k.tolist())) == k.size  # each input on its own lines
+    assert np.all(k % revs != 0) and des.omega.max() <= 40.0
+    assert math.isclose(des.period, revs * 2 * math.pi / omega_rot)
+    # response of y = H x per input with H_j(s) = g_j / (s + a_j): steady state of the periodic input
+    dt = 2 * math.pi / (omega_rot * n_rev)
+    t = (np.arange(revs * n_rev) + 1) * dt
+    g, a = np.arange(1.0, 10.0), np.linspace(0.5, 20.0, 9)
+    Htrue = g[:, None] / (1j * des.omega + a[:, None])
+    y = np.zeros((t.size, 2))
+    for j in range(9):
+        for i in range(4):
+            X = amps[j] * np.exp(1j * des.phase[j, i])
+            y[:, 0] += np.real(Htrue[j, i] * X * np.exp(1j * des.omega[j, i] * t))
+    y[:, 1] = 5.0 + np.cos(4 * omega_rot * t)  # periodic rotor content: must not leak into the FRF
+    H, coh = ex.frf_from_run(des, t, y, 1.0)
+    np.testing.assert_allclose(H[0], Htrue, rtol=1e-10)
+    assert np.abs(H[1]).max() < 1e-10
+    assert coh[0] > 1 - 1e-12
+    x, xd = ex.input_signals(des, np.array([0.3]))
+    h = 1e-6
+    xp, _ = ex.input_signals(des, np.array([0.3 + h]))
+    xm, _ = ex.input_signals(des, np.array([0.3 - h]))
+    np.testing.assert_allclose(xd, (xp - xm) / (2 * h), rtol=1e-6, atol=1e-8)
+    with pytest.raises(ValueError, match="free harmonics"):
+        ex.design_multisine(omega_rot, n_rev, 10, 0.8, 40.0, 4, amps)
+
+
+# ----------------------------------------------------------------------------- cache
+def test_job_cache_atomic_and_keyed(tmp_path):
+    c = JobCache(tmp_path / "c")
+    spec = {"mu": 0.1, "mu_z": 0.0}
+    k1 = job_key(spec, "acft", "aeroelastic-1", "job-1")
+    assert k1 != job_key(spec, "acft", "aeroelastic-2", "job-1")
+    assert k1 != job_key(dict(spec, mu=0.2), "acft", "aeroelastic-1", "job-1")
+    assert c.load(k1) is None
+    res = {"status": "ok", "H": np.array([[1 + 2j, 3.0]]), "wall_s": 1.5, "message": ""}
+    c.save(k1, res, inputs=spec)
+    back = c.load(k1)
+    assert back["status"] == "ok" and back["wall_s"] == 1.5
+    np.testing.assert_array_equal(back["H"], res["H"])
+    assert [p.name for p in c.entries()] == [f"{k1}.npz"]  # no temporary file left
+    c.path(k1).write_bytes(c.path(k1).read_bytes()[:50])  # truncated entry = not cached
+    assert c.load(k1) is None
+
+
+# ----------------------------------------------------------------------------- the CI database
+@pytest.fixture(scope="module")
+def ci_build(tmp_path_factory):
+    from tools.build_db import build
+
+    out = tmp_path_factory.mktemp("ci") / "bo105_ci.npz"
+    t0 = time.perf_counter()
+    rep = build(CI_CONFIG, out, workers=2, progress=False)
+    rep["_wall"] = time.perf_counter() - t0
+    return out, rep
+
+
+def test_ci_database_builds_loads_and_flies(ci_build):
+    from rotor_db.store import RotorDatabase
+    from sim.config.aircraft import load_aircraft
+    from sim.rotor.rom import RomRotor, short_flight
+
+    out, rep = ci_build
+    print(json.dumps({"ci_build_wall_s": rep["_wall"], "jobs": rep["jobs"], "timing_s": rep["timing_s"],
+                      "J": rep["J_significant"]}, default=float))
+    assert rep["jobs"]["total"] == 6 and rep["jobs"]["computed"] == 6 and rep["jobs"]["failed"] == 0
+    assert rep["engine"].startswith("dask LocalCluster")
+    assert rep["poles"]["n_unstable"] == 0
+    for suffix in (".report.json", ".tf.png", ".poles.png"):
+        assert out.with_name(out.stem + suffix).stat().st_size > 0
+    db = RotorDatabase.load(out)
+    prov = db.provenance
+    assert prov["build_config"]["file"] == "bo105_ci.toml" and prov["model_version"].startswith("aeroelastic-")
+    assert prov["aircraft"]["name"] == "Bo-105" and prov["created_utc"] is None
+    rom = RomRotor(out)
+    fl = short_flight(rom, duration=2.0, dt=0.005)
+    L = fl["loads"]
+    assert np.all(np.isfinite(L)) and not fl["out_of_envelope"].any()
+    W = load_aircraft().vehicle.mass * 9.80665
+    hover = L[: int(0.2 * len(L))]
+    # trimmed to thrust = weight with zero hub moments (build config [trim]); the hover loads are that trim
+    np.testing.assert_allclose(-hover[-1, 2], W, rtol=0.02)
+    assert np.abs(hover[-1, 3:5]).max() < 0.02 * W * rom.radius
+    assert fl["mu"][-1] > 0.5 * rom.envelope[0, 1]
+    # the lateral-cyclic doublet moves the roll moment
+    assert np.ptp(L[:, 3]) > 100.0
+
+
+# ----------------------------------------------------------------------------- kill and resume
+def _entries(cache):
+    """Finished entries (not the temporary file of a write in progress)."""
+    return [p for p in cache.glob("*.npz") if len(p.stem) == 64]
+
+
+def _cli_build(cfg, out, cache, **popen):
+    cmd = [sys.executable, "-m", "sim.cli", "build-db", str(cfg), "--out", str(out), "--cache", str(cache),
+           "--workers", "0", "--no-progress"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
+
+
+def test_killed_build_resumes_without_recomputing_and_gives_the_same_file(tmp_path):
+    from tools.build_db import build
+
+    cfg = tmp_path / "micro.toml"
+    cfg.write_text(MICRO)
+    cache = tmp_path / "cache"
+    out = tmp_path / "micro.npz"
+    proc = _cli_build(cfg, out, cache, start_new_session=True)
+    t0 = time.time()
+    try:
+        while time.time() - t0 < 240:
+            done = _entries(cache) if cache.exists() else []
+            if len(done) >= 2 or proc.poll() is not None:
+                break
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)  # the process group of the build we started
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, proc.stdout.read().decode()[-2000:]
+    assert not out.exists()
+    done = {p.name: p.stat().st_mtime_ns for p in _entries(cache)}
+    assert 2 <= len(done) < 6
+    rep = build(cfg, out, workers=0, cache_dir=cache, progress=False)
+    assert rep["jobs"]["cached"] == len(done)
+    assert rep["jobs"]["computed"] == 6 - len(done)
+    assert {p.name: p.stat().st_mtime_ns for p in JobCache(cache).entries() if p.name in done} == done
+    assert len(JobCache(cache).entries()) == 6 and not list(cache.glob("*.tmp-*"))
+    # an uninterrupted build from scratch (new cache) gives the same file
+    ref = build(cfg, tmp_path / "ref.npz", workers=0, cache_dir=tmp_path / "cache2", progress=False)
+    assert ref["jobs"]["computed"] == 6
+    assert ref["content_sha256"] == rep["content_sha256"]
+    # and a rebuild with everything cached computes nothing
+    again = build(cfg, out, workers=0, cache_dir=cache, progress=False)
+    assert again["jobs"]["computed"] == 0 and again["content_sha256"] == rep["content_sha256"]
