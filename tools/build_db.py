@@ -14,9 +14,9 @@ dashboard_address=None)`` with ``NUMBA_NUM_THREADS=1`` in the workers; ``--sched
 uses an existing Dask cluster (its workers need this package importable and a writable numba cache);
 ``--workers 0`` runs in-process. Each finished job (also a failed trim: deterministic) is cached under
 ``--cache DIR`` (default ``<out>.cache/``) keyed by its inputs and the model version
-(``tools/jobcache.py``), so an interrupted build resumes without recomputing. Before fanning out, the
-first job to compute runs in the driver (it compiles or loads the numba cache once, so workers only
-read the cache).
+(``tools/jobcache.py``), so an interrupted build resumes without recomputing. Before fanning out, a tiny
+run of the same model in the driver (``buildjob.warm_up``) compiles or loads the numba cache once, so
+workers only read the cache.
 
 The database file is reproducible: it holds no time stamp (``created_utc`` is null; times are in the
 report), so rebuilding from the same cache gives the same content hash.
@@ -46,16 +46,25 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("config", metavar="CONFIG", help="build config TOML (e.g. rotor_db/data/bo105_default.toml)")
+    parser.add_argument(
+        "config", metavar="CONFIG", help="build config TOML (e.g. rotor_db/data/bo105_default.toml)"
+    )
     parser.add_argument("--out", metavar="FILE", help="database file (default: [output] file of the config)")
-    parser.add_argument("--scheduler", metavar="ADDR",
-                        help="address of an existing Dask scheduler (tcp://host:port), or 'serial'")
-    parser.add_argument("--workers", type=int, default=2,
-                        help="local Dask workers (default 2; 0 = in-process, no Dask)")
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="address of an existing Dask scheduler (tcp://host:port), or 'serial'",
+    )
+    parser.add_argument(
+        "--workers", type=int, default=2, help="local Dask workers (default 2; 0 = in-process, no Dask)"
+    )
     parser.add_argument("--cache", metavar="DIR", help="job cache directory (default: <out>.cache)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--plan-only", action="store_true",
-                        help="print the sampling plan (mu, mu_z and V kn, shaft angle deg) and exit")
+    parser.add_argument(
+        "--plan-only",
+        action="store_true",
+        help="print the sampling plan (mu, mu_z and V kn, shaft angle deg) and exit",
+    )
     parser.add_argument("--json", action="store_true", help="print the build summary as JSON")
 
 
@@ -80,17 +89,34 @@ def make_executor(workers: int, scheduler: str | None):
         return
     from dask.distributed import Client, LocalCluster
 
+    for name in ("distributed", "dask"):  # after the import: distributed configures its loggers on import
+        logging.getLogger(name).setLevel(logging.WARNING)
+
     if scheduler:
         with Client(scheduler) as client:
             yield client.get_executor(pure=False), f"dask {scheduler}"
         return
-    env = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-           "PYTHONPATH": os.pathsep.join([str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
+    env = {
+        "NUMBA_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "PYTHONPATH": os.pathsep.join(
+            [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+        ),
+    }
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # inherited by the spawned worker processes
     try:
-        with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None, processes=True,
-                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        with (
+            LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                dashboard_address=None,
+                processes=True,
+                silence_logs=logging.ERROR,
+            ) as cluster,
+            Client(cluster) as client,
+        ):
             yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
     finally:
         for k, v in old.items():
@@ -105,8 +131,12 @@ def code_version() -> str:
     from sim import __version__
 
     try:
-        rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"], capture_output=True,
-                             text=True, timeout=5).stdout.strip()
+        rev = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         rev = ""
     return f"helisim {__version__}" + (f" ({rev})" if rev else "")
@@ -116,12 +146,18 @@ def fit_config_of(cfg):
     from rotor_db.fit import FitConfig
 
     idr = cfg.identification
-    return FitConfig(orders=tuple(tuple(o) for o in idr["orders"]), groups=idr["groups"],
-                     terms=tuple(idr["terms"]), degree=[idr["degree_mu"], idr["degree_mu_z"]],
-                     breakpoints=[idr["breakpoints_mu"], idr["breakpoints_mu_z"]],
-                     envelope=np.array([[cfg.mu[0], cfg.mu[-1]], [cfg.mu_z[0], cfg.mu_z[-1]]]),
-                     penalty_linear=idr["penalty_linear"], penalty_poles=idr["penalty_poles"],
-                     max_nfev=idr["max_nfev"], vf_iterations=idr["vf_iterations"])
+    return FitConfig(
+        orders=tuple(tuple(o) for o in idr["orders"]),
+        groups=idr["groups"],
+        terms=tuple(idr["terms"]),
+        degree=[idr["degree_mu"], idr["degree_mu_z"]],
+        breakpoints=[idr["breakpoints_mu"], idr["breakpoints_mu_z"]],
+        envelope=np.array([[cfg.mu[0], cfg.mu[-1]], [cfg.mu_z[0], cfg.mu_z[-1]]]),
+        penalty_linear=idr["penalty_linear"],
+        penalty_poles=idr["penalty_poles"],
+        max_nfev=idr["max_nfev"],
+        vf_iterations=idr["vf_iterations"],
+    )
 
 
 class BuildResult(dict):
@@ -129,14 +165,20 @@ class BuildResult(dict):
 
 
 # ============================================================================ the build
-def build(config_path, out=None, workers: int = 2, scheduler: str | None = None, cache_dir=None,
-          progress: bool = True) -> BuildResult:
+def build(
+    config_path,
+    out=None,
+    workers: int = 2,
+    scheduler: str | None = None,
+    cache_dir=None,
+    progress: bool = True,
+) -> BuildResult:
     """Build the database of ``config_path``; returns the summary (see the module docstring)."""
     from rotor_db.fit import FRFData, fit_global
     from sim.config.aircraft import load_aircraft
     from sim.rotor.rom import ROM_INTERFACE, rotor_config_hash
     from tools import buildplan as bp
-    from tools.buildjob import job_spec, run_job
+    from tools.buildjob import job_spec, run_job, warm_up
     from tools.jobcache import JobCache, job_code_version, job_key, model_version
 
     t0 = time.perf_counter()
@@ -157,7 +199,13 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
     n_cached = len(results)
     todo = [i for i in range(len(specs)) if i not in results]
     computed: list[int] = []
-    log.info("build-db: %d conditions, %d cached, %d to compute; cache %s", len(specs), n_cached, len(todo), cache.dir)
+    log.info(
+        "build-db: %d conditions, %d cached, %d to compute; cache %s",
+        len(specs),
+        n_cached,
+        len(todo),
+        cache.dir,
+    )
 
     bar = None
     if progress:
@@ -173,36 +221,53 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
             bar.update(1)
 
     engine = "none (all cached)"
+    t_warm = 0.0
     if todo:
-        # warm the numba cache in the driver with the first job to compute (real work, cached like the rest)
-        i0 = todo.pop(0)
-        finish(i0, run_job(specs[i0]))
-        if todo:
-            with make_executor(workers, scheduler) as (ex, engine):
-                futs = {ex.submit(run_job, specs[i]): i for i in todo}
-                for f in as_completed(futs):
-                    finish(futs[f], f.result())
-        else:
-            engine = "driver"
+        # warm the numba cache in the driver with a tiny run of the same model before fanning out
+        t_warm = warm_up(specs[todo[0]])
+        with make_executor(workers, scheduler) as (ex, engine):
+            futs = {ex.submit(run_job, specs[i]): i for i in todo}
+            for f in as_completed(futs):
+                finish(futs[f], f.result())
     if bar is not None:
         bar.close()
     t_jobs = time.perf_counter() - t0
 
     # assemble from the cache entries in plan order (identical bytes whether computed now or resumed)
     ok = [i for i in range(len(specs)) if results[i]["status"] == "ok"]
-    failed = [{"index": i, "mu": specs[i]["mu"], "mu_z": specs[i]["mu_z"], "message": results[i]["message"]}
-              for i in range(len(specs)) if results[i]["status"] != "ok"]
+    failed = [
+        {"index": i, "mu": specs[i]["mu"], "mu_z": specs[i]["mu_z"], "message": results[i]["message"]}
+        for i in range(len(specs))
+        if results[i]["status"] != "ok"
+    ]
     for f in failed:
-        log.warning("build-db: condition %d (mu %.4f, mu_z %.4f) failed: %s", f["index"], f["mu"], f["mu_z"], f["message"])
+        log.warning(
+            "build-db: condition %d (mu %.4f, mu_z %.4f) failed: %s",
+            f["index"],
+            f["mu"],
+            f["mu_z"],
+            f["message"],
+        )
     if len(ok) < 2:
-        raise ValueError(f"{cfg.path}: only {len(ok)} of {len(specs)} conditions succeeded; cannot identify "
-                         f"a database (first failure: {failed[0]['message'] if failed else '-'})")
+        raise ValueError(
+            f"{cfg.path}: only {len(ok)} of {len(specs)} conditions succeeded; cannot identify "
+            f"a database (first failure: {failed[0]['message'] if failed else '-'})"
+        )
     R = [results[i] for i in ok]
     omega = R[0]["omega"]
-    data = FRFData(points=points[ok], omega=omega, H=np.array([r["H"] for r in R]),
-                   x0=np.array([r["x0"] for r in R]), f0=np.array([r["f0"] for r in R]),
-                   param_names=bp.PARAM_NAMES, param_units=bp.PARAM_UNITS, input_names=bp.INPUT_NAMES,
-                   input_units=bp.INPUT_UNITS, output_names=bp.OUTPUT_NAMES, output_units=bp.OUTPUT_UNITS)
+    data = FRFData(
+        points=points[ok],
+        omega=omega,
+        H=np.array([r["H"] for r in R]),
+        x0=np.array([r["x0"] for r in R]),
+        f0=np.array([r["f0"] for r in R]),
+        param_names=bp.PARAM_NAMES,
+        param_units=bp.PARAM_UNITS,
+        input_names=bp.INPUT_NAMES,
+        input_units=bp.INPUT_UNITS,
+        output_names=bp.OUTPUT_NAMES,
+        output_units=bp.OUTPUT_UNITS,
+    )
     fcfg = fit_config_of(cfg)
     t1 = time.perf_counter()
     fit = fit_global(data, fcfg)
@@ -211,29 +276,39 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
     # timings out of the file (they go to the report): the file must be reproducible bit for bit
     fit_times = {k: db.metrics.pop(k) for k in ("fit_time_s", "init_time_s") if k in db.metrics}
     plan = bp.plan_table(cfg, omega_r)
-    db.provenance.update({
-        "builder": "tools/build_db.py (helisim build-db)",
-        "build_config": {"file": Path(cfg.path).name, "contents": cfg.raw},
-        "code_version": code_version(),
-        "model_version": mv,
-        "job_code_version": cv,
-        "rom_interface": ROM_INTERFACE,
-        "aircraft": {"name": ac.name, "rotor_config_sha256": ach},
-        "flight_parameters": "hub-wind axes: mu = |v_inplane|/(Omega R), mu_z = -v_z/(Omega R) (down through the disc)",
-        "inputs_frame": "hub-wind shaft axes (x along the in-plane wind), cyclic pitch referred to that azimuth",
-        "omega_rad_s": float(ac.main_rotor.omega), "radius_m": float(ac.main_rotor.radius),
-        "rho_kg_m3": float(cfg.trim["rho_kg_m3"]),
-        "trim_target": ("thrust = load_factor * m g" if not cfg.trim.get("thrust_N") else "thrust = thrust_N")
-                       + ", hub roll/pitch moments from [trim] (vehicle trim not yet used)",
-        "plan": plan, "failed_conditions": failed,
-        "created_utc": None,  # reproducible file: build times are in the report
-    })
+    db.provenance.update(
+        {
+            "builder": "tools/build_db.py (helisim build-db)",
+            "build_config": {"file": Path(cfg.path).name, "contents": cfg.raw},
+            "code_version": code_version(),
+            "model_version": mv,
+            "job_code_version": cv,
+            "rom_interface": ROM_INTERFACE,
+            "aircraft": {"name": ac.name, "rotor_config_sha256": ach},
+            "flight_parameters": "hub-wind axes: mu = |v_inplane|/(Omega R), "
+            "mu_z = -v_z/(Omega R) (down through the disc)",
+            "inputs_frame": "hub-wind shaft axes (x along the in-plane wind), "
+            "cyclic pitch referred to that azimuth",
+            "omega_rad_s": float(ac.main_rotor.omega),
+            "radius_m": float(ac.main_rotor.radius),
+            "rho_kg_m3": float(cfg.trim["rho_kg_m3"]),
+            "trim_target": (
+                "thrust = load_factor * m g" if not cfg.trim.get("thrust_N") else "thrust = thrust_N"
+            )
+            + ", hub roll/pitch moments from [trim] (vehicle trim not yet used)",
+            "plan": plan,
+            "failed_conditions": failed,
+            "created_utc": None,  # reproducible file: build times are in the report
+        }
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     db.save(out)
     from rotor_db.store import RotorDatabase
 
     saved = RotorDatabase.load(out)
-    content = json.loads(bytes(np.load(out, allow_pickle=False)["header"].astype(np.uint8)).decode())["content_sha256"]
+    content = json.loads(bytes(np.load(out, allow_pickle=False)["header"].astype(np.uint8)).decode())[
+        "content_sha256"
+    ]
 
     # ---------------------------------------------------------------- report
     walls = np.array([results[i]["wall_s"] for i in range(len(specs))])
@@ -243,29 +318,60 @@ def build(config_path, out=None, workers: int = 2, scheduler: str | None = None,
     Jc = M.cifer_cost(Hf, data.H)  # (L, n_out, n_in)
     sig = np.array([r["significant"] for r in R])
     poles_grid = saved.poles(_grid(cfg, 21))
-    report = BuildResult({
-        "database": str(out), "content_sha256": content, "config": cfg.path,
-        "jobs": {"total": len(specs), "cached": n_cached, "computed": len(computed), "failed": len(failed),
-                 "computed_indices": sorted(computed)},
-        "engine": engine,
-        "timing_s": {"total": time.perf_counter() - t0, "jobs": t_jobs, "fit": t_fit, **{f"fit_{k}": v for k, v in fit_times.items()},
-                     "job_wall_mean": float(walls.mean()), "job_wall_max": float(walls.max()),
-                     "job_wall_sum": float(walls.sum())},
-        "fit": {k: v for k, v in db.metrics.items()},
-        "J_significant": {"J_ave": float(Jc[sig].mean()), "J_max": float(Jc[sig].max()),
-                          "n_pairs": int(sig.sum())},
-        "per_condition": [{"mu": float(points[i][0]), "mu_z": float(points[i][1]),
-                           "J_ave_significant": float(Jc[n][sig[n]].mean()),
-                           "linearity_max": results[i]["linearity_max"],
-                           "linearity_frac_above_5pct": results[i]["linearity_frac_above_5pct"],
-                           "coherence_min": float(np.min(results[i]["coherence"])),
-                           "controls_deg": [math.degrees(v) for v in results[i]["controls"]],
-                           "wall_s": results[i]["wall_s"]} for n, i in enumerate(ok)],
-        "poles": {"grid": [21, 21], "max_real": float(poles_grid.real.max()),
-                  "n_unstable": int((poles_grid.real >= 0).sum())},
-        "failed": failed, "plan": plan, "frequencies_rad_s": omega.tolist(),
-        "model_version": mv, "code_version": code_version(),
-    })
+    report = BuildResult(
+        {
+            "database": str(out),
+            "content_sha256": content,
+            "config": cfg.path,
+            "jobs": {
+                "total": len(specs),
+                "cached": n_cached,
+                "computed": len(computed),
+                "failed": len(failed),
+                "computed_indices": sorted(computed),
+            },
+            "engine": engine,
+            "timing_s": {
+                "total": time.perf_counter() - t0,
+                "jobs": t_jobs,
+                "warm_up": t_warm,
+                "fit": t_fit,
+                **{f"fit_{k}": v for k, v in fit_times.items()},
+                "job_wall_mean": float(walls.mean()),
+                "job_wall_max": float(walls.max()),
+                "job_wall_sum": float(walls.sum()),
+            },
+            "fit": {k: v for k, v in db.metrics.items()},
+            "J_significant": {
+                "J_ave": float(Jc[sig].mean()),
+                "J_max": float(Jc[sig].max()),
+                "n_pairs": int(sig.sum()),
+            },
+            "per_condition": [
+                {
+                    "mu": float(points[i][0]),
+                    "mu_z": float(points[i][1]),
+                    "J_ave_significant": float(Jc[n][sig[n]].mean()),
+                    "linearity_max": results[i]["linearity_max"],
+                    "linearity_frac_above_5pct": results[i]["linearity_frac_above_5pct"],
+                    "coherence_min": float(np.min(results[i]["coherence"])),
+                    "controls_deg": [math.degrees(v) for v in results[i]["controls"]],
+                    "wall_s": results[i]["wall_s"],
+                }
+                for n, i in enumerate(ok)
+            ],
+            "poles": {
+                "grid": [21, 21],
+                "max_real": float(poles_grid.real.max()),
+                "n_unstable": int((poles_grid.real >= 0).sum()),
+            },
+            "failed": failed,
+            "plan": plan,
+            "frequencies_rad_s": omega.tolist(),
+            "model_version": mv,
+            "code_version": code_version(),
+        }
+    )
     rep_path = out.with_name(out.stem + ".report.json")
     _atomic_text(rep_path, json.dumps(report, indent=1, default=float))
     try:
@@ -303,7 +409,7 @@ def _plots(out: Path, db, data, cfg) -> None:
     for c, (o, j, name) in enumerate(pairs):
         for n, l in enumerate(conds):
             col = f"C{n}"
-            Hd = db.frequency_response(data.points[l:l + 1], wd)[0, o, j]
+            Hd = db.frequency_response(data.points[l : l + 1], wd)[0, o, j]
             lab = f"mu {data.points[l, 0]:.3f}, mu_z {data.points[l, 1]:.3f}"
             axes[0, c].loglog(wd, np.abs(Hd), col, label=lab)
             axes[0, c].loglog(data.omega[j], np.abs(data.H[l, o, j]), col + "o")
@@ -352,22 +458,48 @@ def run(args) -> int:
             print(json.dumps(rows, indent=1))
         else:
             print(f"{len(rows)} conditions ({len(cfg.mu)} mu x {len(cfg.mu_z)} mu_z)")
-            print(f"{'mu':>8} {'mu_z':>8} {'V [kn]':>8} {'alpha_s [deg]':>14} {'in-plane [kn]':>14} "
-                  f"{'through disc [m/s]':>19}")
+            print(
+                f"{'mu':>8} {'mu_z':>8} {'V [kn]':>8} {'alpha_s [deg]':>14} {'in-plane [kn]':>14} "
+                f"{'through disc [m/s]':>19}"
+            )
             for r in rows:
-                print(f"{r['mu']:8.4f} {r['mu_z']:8.4f} {r['speed_kn']:8.2f} {r['shaft_angle_deg']:14.2f} "
-                      f"{r['inplane_speed_kn']:14.2f} {r['through_disc_m_s']:19.2f}")
+                print(
+                    f"{r['mu']:8.4f} {r['mu_z']:8.4f} {r['speed_kn']:8.2f} {r['shaft_angle_deg']:14.2f} "
+                    f"{r['inplane_speed_kn']:14.2f} {r['through_disc_m_s']:19.2f}"
+                )
         return 0
-    rep = build(args.config, args.out, args.workers, args.scheduler, args.cache, progress=not args.no_progress)
+    rep = build(
+        args.config, args.out, args.workers, args.scheduler, args.cache, progress=not args.no_progress
+    )
     if args.json:
-        print(json.dumps({k: rep[k] for k in ("database", "content_sha256", "jobs", "engine", "timing_s", "fit",
-                                              "J_significant", "poles", "failed")}, indent=1, default=float))
+        print(
+            json.dumps(
+                {
+                    k: rep[k]
+                    for k in (
+                        "database",
+                        "content_sha256",
+                        "jobs",
+                        "engine",
+                        "timing_s",
+                        "fit",
+                        "J_significant",
+                        "poles",
+                        "failed",
+                    )
+                },
+                indent=1,
+                default=float,
+            )
+        )
     else:
         j = rep["jobs"]
-        print(f"wrote {rep['database']} (sha256 {rep['content_sha256'][:16]}...): {j['total']} conditions, "
-              f"{j['computed']} computed, {j['cached']} from cache, {j['failed']} failed; "
-              f"J_ave {rep['J_significant']['J_ave']:.1f}, J_max {rep['J_significant']['J_max']:.1f}; "
-              f"{rep['timing_s']['total']:.1f} s")
+        print(
+            f"wrote {rep['database']} (sha256 {rep['content_sha256'][:16]}...): {j['total']} conditions, "
+            f"{j['computed']} computed, {j['cached']} from cache, {j['failed']} failed; "
+            f"J_ave {rep['J_significant']['J_ave']:.1f}, J_max {rep['J_significant']['J_max']:.1f}; "
+            f"{rep['timing_s']['total']:.1f} s"
+        )
     return 0
 
 

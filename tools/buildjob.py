@@ -25,15 +25,20 @@ its trim direction (attitude is not a ROM input).
 
 from __future__ import annotations
 
-import math
 import os
 import time
 
 import numpy as np
 
-from tools.excitation import design_multisine, frf_from_run, input_signals, linearity_metrics, significant_pairs
+from tools.excitation import (
+    design_multisine,
+    frf_from_run,
+    input_signals,
+    linearity_metrics,
+    significant_pairs,
+)
 
-__all__ = ["run_job", "hub_at", "job_spec"]
+__all__ = ["run_job", "hub_at", "job_spec", "warm_up"]
 
 _ROTORS: dict = {}
 
@@ -57,6 +62,33 @@ def hub_at(mu: float, mu_z: float, omega_r: float, rho: float, a: float):
     h = steady_hub_motion(V, alpha, rho=rho, a=a)
     vel = np.array([mu * omega_r, 0.0, -mu_z * omega_r])  # exact (no round trip through V, alpha)
     return HubMotion(vel=vel, omega_b=np.zeros(3), acc=h.acc, alpha=np.zeros(3), rho=h.rho, a=h.a)
+
+
+def warm_up(spec: dict) -> float:
+    """Compile (first time) or load from the numba cache every kernel a job uses, with a tiny run of
+    the same rotor model: two revolutions at constant inputs (trim path) and one with input rows
+    (excitation path). Returns the wall time [s]. Run once in the driver before fanning out, so that
+    workers only read the cache (concurrent first-time cache writes crash numba, ecosystem.md §3)."""
+    from sim.rotor.aeroelastic.trim import periodic_state
+    from sim.rotor.contract import RotorControls
+
+    t0 = time.perf_counter()
+    rotor = _rotor(spec["aircraft"], spec["model"])
+    m = rotor.model
+    hub = hub_at(0.05, 0.0, m.omega * m.radius, 1.225, 340.294)
+    c = RotorControls(0.5 * (m.control_range[0][0] + m.control_range[0][1]), 0.0, 0.0, m.omega)
+    rotor.reset()
+    try:
+        periodic_state(rotor, hub, c, max_revs=2, min_revs=1)
+    except Exception:  # noqa: BLE001 - not converging in 2 revolutions is expected; the kernels are loaded
+        pass
+    n = rotor.steps_per_rev
+    from sim.rotor.aeroelastic.rotor import input_row
+
+    rows = np.repeat(input_row(hub, c)[None, :], n + 1, axis=0)
+    rotor.run_rows(rows, n, rotor.dpsi / m.omega)
+    rotor.reset()
+    return time.perf_counter() - t0
 
 
 def job_spec(cfg, index: int, mu: float, mu_z: float) -> dict:

@@ -37,8 +37,20 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BuildConfig", "load_build_config", "plan_points", "plan_table", "INPUT_NAMES", "INPUT_UNITS",
-           "OUTPUT_NAMES", "OUTPUT_UNITS", "PARAM_NAMES", "PARAM_UNITS", "flight_to_steady", "KN"]
+__all__ = [
+    "BuildConfig",
+    "load_build_config",
+    "plan_points",
+    "plan_table",
+    "INPUT_NAMES",
+    "INPUT_UNITS",
+    "OUTPUT_NAMES",
+    "OUTPUT_UNITS",
+    "PARAM_NAMES",
+    "PARAM_UNITS",
+    "flight_to_steady",
+    "KN",
+]
 
 KN = 0.514444  # m/s per knot
 
@@ -51,23 +63,64 @@ PARAM_NAMES = ("mu", "mu_z")
 PARAM_UNITS = ("-", "-")
 
 # per-input amplitude keys of [excitation] (user units) and their conversion to SI
-_AMP_KEYS = (("u_m_s", 1.0), ("v_m_s", 1.0), ("w_m_s", 1.0), ("p_deg_s", math.pi / 180),
-             ("q_deg_s", math.pi / 180), ("r_deg_s", math.pi / 180), ("theta0_deg", math.pi / 180),
-             ("theta1s_deg", math.pi / 180), ("theta1c_deg", math.pi / 180))
+_AMP_KEYS = (
+    ("u_m_s", 1.0),
+    ("v_m_s", 1.0),
+    ("w_m_s", 1.0),
+    ("p_deg_s", math.pi / 180),
+    ("q_deg_s", math.pi / 180),
+    ("r_deg_s", math.pi / 180),
+    ("theta0_deg", math.pi / 180),
+    ("theta1s_deg", math.pi / 180),
+    ("theta1c_deg", math.pi / 180),
+)
 
 _SCHEMA = {
     "aircraft": {"config": str},
-    "model": {"dpsi_deg": float, "n_flap": int, "n_lag": int, "n_torsion": int, "n_elements": int,
-              "n_aero": int, "tip_loss_B": float},
+    "model": {
+        "dpsi_deg": float,
+        "n_flap": int,
+        "n_lag": int,
+        "n_torsion": int,
+        "n_elements": int,
+        "n_aero": int,
+        "tip_loss_B": float,
+    },
     "plan": {"mu": list, "mu_z": list, "description": str},
-    "trim": {"load_factor": float, "thrust_N": float, "roll_moment_N_m": float, "pitch_moment_N_m": float,
-             "tol": float, "max_iter": int, "rho_kg_m3": float, "sound_speed_m_s": float, "note": str},
-    "excitation": {"revs_per_period": int, "settle_revs": int, "f_min_rad_s": float, "f_max_rad_s": float,
-                   "lines_per_input": int, "amplitude_ratios": list, "seed": int,
-                   **{k: float for k, _ in _AMP_KEYS}},
-    "identification": {"orders": list, "groups": str, "terms": list, "degree_mu": int, "degree_mu_z": int,
-                       "breakpoints_mu": list, "breakpoints_mu_z": list, "penalty_linear": float,
-                       "penalty_poles": float, "max_nfev": int, "vf_iterations": int},
+    "trim": {
+        "load_factor": float,
+        "thrust_N": float,
+        "roll_moment_N_m": float,
+        "pitch_moment_N_m": float,
+        "tol": float,
+        "max_iter": int,
+        "rho_kg_m3": float,
+        "sound_speed_m_s": float,
+        "note": str,
+    },
+    "excitation": {
+        "revs_per_period": int,
+        "settle_revs": int,
+        "f_min_rad_s": float,
+        "f_max_rad_s": float,
+        "lines_per_input": int,
+        "amplitude_ratios": list,
+        "seed": int,
+        **{k: float for k, _ in _AMP_KEYS},
+    },
+    "identification": {
+        "orders": list,
+        "groups": str,
+        "terms": list,
+        "degree_mu": int,
+        "degree_mu_z": int,
+        "breakpoints_mu": list,
+        "breakpoints_mu_z": list,
+        "penalty_linear": float,
+        "penalty_poles": float,
+        "max_nfev": int,
+        "vf_iterations": int,
+    },
     "output": {"file": str},
 }
 
@@ -112,8 +165,13 @@ def _check_types(path, raw):
             if key not in _SCHEMA[table]:
                 raise _err(path, table, key, f"unknown key (known: {', '.join(_SCHEMA[table])})")
             typ = _SCHEMA[table][key]
-            ok = (isinstance(v, (int, float)) and not isinstance(v, bool)) if typ is float else \
-                (isinstance(v, int) and not isinstance(v, bool)) if typ is int else isinstance(v, typ)
+            ok = (
+                (isinstance(v, (int, float)) and not isinstance(v, bool))
+                if typ is float
+                else (isinstance(v, int) and not isinstance(v, bool))
+                if typ is int
+                else isinstance(v, typ)
+            )
             if not ok:
                 raise _err(path, table, key, f"expected {typ.__name__}, got {v!r}")
             if typ is float and not math.isfinite(v):
@@ -129,7 +187,7 @@ def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
         raise _err(path, table, key, f"need at least {n_min} values, got {len(a)}")
     if not all(math.isfinite(x) for x in a):
         raise _err(path, table, key, f"values must be finite, got {a}")
-    if increasing and any(b <= x for x, b in zip(a, a[1:])):
+    if increasing and any(b <= x for x, b in zip(a[:-1], a[1:], strict=True)):
         raise _err(path, table, key, f"values must be strictly increasing, got {a}")
     if lo is not None and min(a) < lo:
         raise _err(path, table, key, f"values must be >= {lo}, got {min(a)}")
@@ -154,8 +212,16 @@ def load_build_config(path) -> BuildConfig:
     mu = _floats(path, "plan", "mu", plan["mu"], 2, True, lo=0.0, hi=0.6)
     mu_z = _floats(path, "plan", "mu_z", plan["mu_z"], 2, True, lo=-0.2, hi=0.2)
 
-    tr = {"load_factor": 1.0, "thrust_N": None, "roll_moment_N_m": 0.0, "pitch_moment_N_m": 0.0,
-          "tol": 1e-3, "max_iter": 12, "rho_kg_m3": 1.225, "sound_speed_m_s": 340.294}
+    tr = {
+        "load_factor": 1.0,
+        "thrust_N": None,
+        "roll_moment_N_m": 0.0,
+        "pitch_moment_N_m": 0.0,
+        "tol": 1e-3,
+        "max_iter": 12,
+        "rho_kg_m3": 1.225,
+        "sound_speed_m_s": 340.294,
+    }
     tr.update({k: v for k, v in raw.get("trim", {}).items() if k != "note"})
     for k in ("load_factor", "rho_kg_m3", "sound_speed_m_s", "tol"):
         if not tr[k] > 0:
@@ -163,11 +229,18 @@ def load_build_config(path) -> BuildConfig:
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 
-    ex = {"revs_per_period": 90, "settle_revs": 15, "f_min_rad_s": 0.5, "f_max_rad_s": 40.0,
-          "lines_per_input": 6, "amplitude_ratios": [1.0, 0.5], "seed": 0}
+    ex = {
+        "revs_per_period": 90,
+        "settle_revs": 15,
+        "f_min_rad_s": 0.5,
+        "f_max_rad_s": 40.0,
+        "lines_per_input": 6,
+        "amplitude_ratios": [1.0, 0.5],
+        "seed": 0,
+    }
     exr = dict(raw.get("excitation", {}))
     amps = []
-    for (k, conv) in _AMP_KEYS:
+    for k, conv in _AMP_KEYS:
         v = exr.pop(k, None)
         default = {"u_m_s": 0.3, "v_m_s": 0.3, "w_m_s": 0.3}.get(k, 0.5 if k.endswith("deg_s") else 0.15)
         v = default if v is None else v
@@ -181,27 +254,47 @@ def load_build_config(path) -> BuildConfig:
     if ex["settle_revs"] < 0:
         raise _err(path, "excitation", "settle_revs", f"must be >= 0, got {ex['settle_revs']!r}")
     if not 0 < ex["f_min_rad_s"] < ex["f_max_rad_s"]:
-        raise _err(path, "excitation", "f_min_rad_s", f"need 0 < f_min_rad_s < f_max_rad_s, got "
-                   f"{ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}")
+        raise _err(
+            path,
+            "excitation",
+            "f_min_rad_s",
+            f"need 0 < f_min_rad_s < f_max_rad_s, got {ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}",
+        )
     ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=1e-3, hi=10.0)
     if len(set(ratios)) != len(ratios):
         raise _err(path, "excitation", "amplitude_ratios", f"values must differ, got {list(ratios)}")
     ex["amplitude_ratios"] = list(ratios)
 
-    idr = {"orders": [[1, 1]], "groups": "shared", "terms": [True, True, False], "degree_mu": 3,
-           "degree_mu_z": 3, "breakpoints_mu": None, "breakpoints_mu_z": None, "penalty_linear": 0.0,
-           "penalty_poles": 0.0, "max_nfev": 60, "vf_iterations": 12}
+    idr = {
+        "orders": [[1, 1]],
+        "groups": "shared",
+        "terms": [True, True, False],
+        "degree_mu": 3,
+        "degree_mu_z": 3,
+        "breakpoints_mu": None,
+        "breakpoints_mu_z": None,
+        "penalty_linear": 0.0,
+        "penalty_poles": 0.0,
+        "max_nfev": 60,
+        "vf_iterations": 12,
+    }
     idr.update(raw.get("identification", {}))
     try:
         orders = [tuple(int(v) for v in o) for o in idr["orders"]]
         if not orders or any(len(o) != 2 or min(o) < 0 or sum(o) < 1 for o in orders):
             raise ValueError
     except (TypeError, ValueError):
-        raise _err(path, "identification", "orders", "expected a list of [n_real, n_complex] pairs, got "
-                   f"{idr['orders']!r}") from None
+        raise _err(
+            path,
+            "identification",
+            "orders",
+            f"expected a list of [n_real, n_complex] pairs, got {idr['orders']!r}",
+        ) from None
     idr["orders"] = [list(o) for o in orders]
     if idr["groups"] not in ("shared", "per-input"):
-        raise _err(path, "identification", "groups", f"must be 'shared' or 'per-input', got {idr['groups']!r}")
+        raise _err(
+            path, "identification", "groups", f"must be 'shared' or 'per-input', got {idr['groups']!r}"
+        )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
     for k, pts in (("mu", mu), ("mu_z", mu_z)):
@@ -212,15 +305,23 @@ def load_build_config(path) -> BuildConfig:
         if bp is not None:
             bp = _floats(path, "identification", f"breakpoints_{k}", bp, 2, True)
             if abs(bp[0] - pts[0]) > 1e-12 or abs(bp[-1] - pts[-1]) > 1e-12:
-                raise _err(path, "identification", f"breakpoints_{k}",
-                           f"must start and end at the plan's ends {pts[0]}, {pts[-1]}, got {list(bp)}")
+                raise _err(
+                    path,
+                    "identification",
+                    f"breakpoints_{k}",
+                    f"must start and end at the plan's ends {pts[0]}, {pts[-1]}, got {list(bp)}",
+                )
             nb = len(bp) - 1 + d
         else:
             nb = 1 + d
         if nb > len(pts):
-            raise _err(path, "identification", f"degree_{k}",
-                       f"{nb} b-spline coefficients need at least as many sample points; the plan has "
-                       f"{len(pts)} values of {k} (lower the degree or use fewer breakpoints)")
+            raise _err(
+                path,
+                "identification",
+                f"degree_{k}",
+                f"{nb} b-spline coefficients need at least as many sample points; the plan has "
+                f"{len(pts)} values of {k} (lower the degree or use fewer breakpoints)",
+            )
         idr[f"breakpoints_{k}"] = None if bp is None else list(bp)
     model = dict(raw.get("model", {}))
     aircraft = raw.get("aircraft", {}).get("config")
@@ -234,8 +335,19 @@ def load_build_config(path) -> BuildConfig:
     out = raw.get("output", {}).get("file")
     if out is not None:
         out = str((path.parent / out).resolve())
-    return BuildConfig(path=str(path.resolve()), raw=raw, aircraft=aircraft, model=model, mu=mu, mu_z=mu_z,
-                       trim=tr, excitation=ex, amplitudes=tuple(amps), identification=idr, output_file=out)
+    return BuildConfig(
+        path=str(path.resolve()),
+        raw=raw,
+        aircraft=aircraft,
+        model=model,
+        mu=mu,
+        mu_z=mu_z,
+        trim=tr,
+        excitation=ex,
+        amplitudes=tuple(amps),
+        identification=idr,
+        output_file=out,
+    )
 
 
 def plan_points(cfg: BuildConfig) -> np.ndarray:
@@ -258,6 +370,14 @@ def plan_table(cfg: BuildConfig, omega_r: float) -> list[dict]:
     rows = []
     for m, z in plan_points(cfg):
         V, a = flight_to_steady(float(m), float(z), omega_r)
-        rows.append({"mu": float(m), "mu_z": float(z), "speed_kn": V / KN, "shaft_angle_deg": math.degrees(a),
-                     "inplane_speed_kn": float(m) * omega_r / KN, "through_disc_m_s": float(z) * omega_r})
+        rows.append(
+            {
+                "mu": float(m),
+                "mu_z": float(z),
+                "speed_kn": V / KN,
+                "shaft_angle_deg": math.degrees(a),
+                "inplane_speed_kn": float(m) * omega_r / KN,
+                "through_disc_m_s": float(z) * omega_r,
+            }
+        )
     return rows

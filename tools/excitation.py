@@ -72,7 +72,8 @@ def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: f
             # nearest free harmonic, searching upward first (keeps the lowest lines near f_min)
             for d in range(0, k_max + 1):
                 cands = (k0 + d, k0 - d) if d else (k0,)
-                hit = next((c for c in cands if lo_free <= c <= hi_free and c % revs and c not in taken), None)
+                ok = (c for c in cands if lo_free <= c <= hi_free and c % revs and c not in taken)
+                hit = next(ok, None)
                 if hit is not None:
                     break
             else:  # pragma: no cover - guarded by the count check above

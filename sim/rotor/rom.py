@@ -47,13 +47,25 @@ from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
 log = logging.getLogger("helisim.rom")
 
-__all__ = ["RomRotor", "ROM_INTERFACE", "rotor_config_hash", "aeroelastic_model_version", "to_wind",
-           "from_wind", "flight_parameters", "fly_history", "short_flight", "DatabaseMismatch",
-           "DEFAULT_DATABASE"]
+__all__ = [
+    "RomRotor",
+    "ROM_INTERFACE",
+    "rotor_config_hash",
+    "aeroelastic_model_version",
+    "to_wind",
+    "from_wind",
+    "flight_parameters",
+    "fly_history",
+    "short_flight",
+    "DatabaseMismatch",
+    "DEFAULT_DATABASE",
+]
 
-ROM_INTERFACE = ("helisim-rom-1: parameters (mu, mu_z) in hub-wind axes; inputs u v w [m/s] p q r [rad/s] "
-                 "theta0 theta1s theta1c [rad] in hub-wind shaft axes; outputs X Y Z [N] L M N [N m] on the "
-                 "airframe at the hub in hub-wind shaft axes")
+ROM_INTERFACE = (
+    "helisim-rom-1: parameters (mu, mu_z) in hub-wind axes; inputs u v w [m/s] p q r [rad/s] "
+    "theta0 theta1s theta1c [rad] in hub-wind shaft axes; outputs X Y Z [N] L M N [N m] on the "
+    "airframe at the hub in hub-wind shaft axes"
+)
 INPUT_NAMES = ("u", "v", "w", "p", "q", "r", "theta0", "theta1s", "theta1c")
 OUTPUT_NAMES = HUB_LOAD_NAMES
 DEFAULT_DATABASE = Path(__file__).resolve().parents[2] / "rotor_db" / "data" / "bo105_default.npz"
@@ -79,15 +91,23 @@ def _canon(obj):
 def rotor_config_hash(aircraft) -> str:
     """SHA-256 of what the rotor database depends on in an ``AircraftConfig``: its name, the main rotor,
     blade and airfoil sections, and the vehicle mass (the thrust target of the build)."""
-    doc = {"name": aircraft.name, "main_rotor": _canon(aircraft.main_rotor), "blade": _canon(aircraft.blade),
-           "airfoil": _canon(aircraft.airfoil), "mass": repr(float(aircraft.vehicle.mass))}
+    doc = {
+        "name": aircraft.name,
+        "main_rotor": _canon(aircraft.main_rotor),
+        "blade": _canon(aircraft.blade),
+        "airfoil": _canon(aircraft.airfoil),
+        "mass": repr(float(aircraft.vehicle.mass)),
+    }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
 def aeroelastic_model_version() -> str:
     """``aeroelastic-<16 hex>``: SHA-256 over the sources of the full model (``sim/rotor/aeroelastic/*.py``)
     and the rotor contract, in sorted repo-relative order."""
-    files = sorted(list((_ROOT / "sim" / "rotor" / "aeroelastic").glob("*.py")) + [_ROOT / "sim" / "rotor" / "contract.py"])
+    files = sorted(
+        list((_ROOT / "sim" / "rotor" / "aeroelastic").glob("*.py"))
+        + [_ROOT / "sim" / "rotor" / "contract.py"]
+    )
     h = hashlib.sha256()
     for p in files:
         h.update(str(p.relative_to(_ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
@@ -159,7 +179,8 @@ class RomRotor:
             if not Path(database).exists():
                 raise FileNotFoundError(
                     f"{database}: no rotor database; build one with "
-                    f"`helisim build-db rotor_db/data/bo105_default.toml` (or bo105_ci.toml for a coarse one)")
+                    f"`helisim build-db rotor_db/data/bo105_default.toml` (or bo105_ci.toml for a coarse one)"
+                )
             db, where = RotorDatabase.load(database), str(database)
         self._check(db, where, check_model_version)
         self.db = db
@@ -200,28 +221,40 @@ class RomRotor:
         if prov.get("rom_interface") != ROM_INTERFACE:
             raise DatabaseMismatch(
                 f"{where}: not a helisim ROM rotor database for this code (provenance rom_interface is "
-                f"{str(prov.get('rom_interface'))[:40]!r}..., expected {ROM_INTERFACE[:40]!r}...); {rebuild}")
-        if tuple(db.input_names) != INPUT_NAMES or tuple(db.output_names) != OUTPUT_NAMES or \
-                tuple(db.param_names) != ("mu", "mu_z"):
-            raise DatabaseMismatch(f"{where}: inputs {db.input_names} / outputs {db.output_names} / parameters "
-                                   f"{db.param_names} are not those of the ROM rotor; {rebuild}")
+                f"{str(prov.get('rom_interface'))[:40]!r}..., expected {ROM_INTERFACE[:40]!r}...); {rebuild}"
+            )
+        if (
+            tuple(db.input_names) != INPUT_NAMES
+            or tuple(db.output_names) != OUTPUT_NAMES
+            or tuple(db.param_names) != ("mu", "mu_z")
+        ):
+            raise DatabaseMismatch(
+                f"{where}: inputs {db.input_names} / outputs {db.output_names} / parameters "
+                f"{db.param_names} are not those of the ROM rotor; {rebuild}"
+            )
         ac = prov.get("aircraft", {})
         if ac.get("name") != self.config.name:
-            raise DatabaseMismatch(f"{where}: database built for aircraft {ac.get('name')!r}, but the aircraft "
-                                   f"flown is {self.config.name!r} ({self.config.path})")
+            raise DatabaseMismatch(
+                f"{where}: database built for aircraft {ac.get('name')!r}, but the aircraft "
+                f"flown is {self.config.name!r} ({self.config.path})"
+            )
         h = rotor_config_hash(self.config)
         if ac.get("rotor_config_sha256") != h:
             raise DatabaseMismatch(
-                f"{where}: database built for another rotor configuration of {self.config.name} (rotor config "
-                f"hash {str(ac.get('rotor_config_sha256'))[:12]}..., {self.config.path} gives {h[:12]}...: the "
-                f"[main_rotor], [blade], [airfoil] sections or the mass differ); {rebuild}")
+                f"{where}: database built for another rotor configuration of {self.config.name} "
+                f"(rotor config hash {str(ac.get('rotor_config_sha256'))[:12]}..., {self.config.path} gives "
+                f"{h[:12]}...: the "
+                f"[main_rotor], [blade], [airfoil] sections or the mass differ); {rebuild}"
+            )
         if check_model_version:
             mv = aeroelastic_model_version()
             if prov.get("model_version") != mv:
                 raise DatabaseMismatch(
-                    f"{where}: stale database: built from full-model version {prov.get('model_version')!r}, the "
-                    f"current sources are {mv!r} (sim/rotor/aeroelastic changed); {rebuild}, or pass "
-                    f"check_model_version=False to fly it anyway")
+                    f"{where}: stale database: built from full-model version "
+                    f"{prov.get('model_version')!r}, the current sources are {mv!r} "
+                    f"(sim/rotor/aeroelastic changed); {rebuild}, or pass check_model_version=False "
+                    f"to fly it anyway"
+                )
 
     # ------------------------------------------------------------------ contract
     def reset(self, trim_state=None) -> None:
@@ -241,7 +274,9 @@ class RomRotor:
             return
         r = np.asarray(trim_state, dtype=float)
         if r.shape != (self.n_states,) or not np.all(np.isfinite(r)):
-            raise ValueError(f"RomRotor.reset: state must be {self.n_states} finite values, got shape {r.shape}")
+            raise ValueError(
+                f"RomRotor.reset: state must be {self.n_states} finite values, got shape {r.shape}"
+            )
         self.r[:] = r
 
     def _inputs(self, hub: HubMotion, controls: RotorControls):
@@ -283,10 +318,14 @@ class RomRotor:
         else:
             self._xdd[:] = 0.0
         self._p[0], self._p[1] = mu, mu_z
-        st = query_and_step(self._m, self._w, self._p, self._x, self._x, self._xd, self._xdd, self.r, dt, self._f0)
+        st = query_and_step(
+            self._m, self._w, self._p, self._x, self._x, self._xd, self._xdd, self.r, dt, self._f0
+        )
         if st < 0:
-            raise ValueError(f"RomRotor.step: database query failed: {status_message(st, self.param_names)} "
-                             f"(mu = {mu!r}, mu_z = {mu_z!r})")
+            raise ValueError(
+                f"RomRotor.step: database query failed: {status_message(st, self.param_names)} "
+                f"(mu = {mu!r}, mu_z = {mu_z!r})"
+            )
         output(self._m, self._w, self.r, self._w.dx0, self._xd, self._xdd, self._fw)
         from_wind(self._fw, beta, self._loads)
         self._flag(st, mu, mu_z)
@@ -301,9 +340,18 @@ class RomRotor:
         if out and not self.out_of_envelope:
             self.excursions += 1
             lo, hi = self.envelope[:, 0], self.envelope[:, 1]
-            log.warning("ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
-                        "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
-                        "out_of_envelope set until back inside)", mu, mu_z, lo[0], hi[0], lo[1], hi[1], self.where)
+            log.warning(
+                "ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
+                "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
+                "out_of_envelope set until back inside)",
+                mu,
+                mu_z,
+                lo[0],
+                hi[0],
+                lo[1],
+                hi[1],
+                self.where,
+            )
         elif not out and self.out_of_envelope:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
@@ -336,11 +384,21 @@ class RomRotor:
 
     @property
     def state_channels(self) -> tuple:
-        ch = [Channel("rom_mu", "-", "ROM flight parameter: in-plane advance ratio (hub-wind axes)"),
-              Channel("rom_mu_z", "-", "ROM flight parameter: axial velocity ratio, positive down through the disc"),
-              Channel("rom_wind_azimuth", "rad", "azimuth of the in-plane wind in shaft axes"),
-              Channel("out_of_envelope", "-", "1 when the flight condition is outside the database envelope (clamped)")]
-        ch += [Channel(f"rom_r{k}", "-", f"ROM state {k} (units of the database)") for k in range(self.n_states)]
+        ch = [
+            Channel("rom_mu", "-", "ROM flight parameter: in-plane advance ratio (hub-wind axes)"),
+            Channel(
+                "rom_mu_z", "-", "ROM flight parameter: axial velocity ratio, positive down through the disc"
+            ),
+            Channel("rom_wind_azimuth", "rad", "azimuth of the in-plane wind in shaft axes"),
+            Channel(
+                "out_of_envelope",
+                "-",
+                "1 when the flight condition is outside the database envelope (clamped)",
+            ),
+        ]
+        ch += [
+            Channel(f"rom_r{k}", "-", f"ROM state {k} (units of the database)") for k in range(self.n_states)
+        ]
         return tuple(ch)
 
     def state_values(self) -> np.ndarray:
@@ -387,11 +445,24 @@ def short_flight(rotor: RomRotor, duration: float = 2.0, dt: float = 0.005, spee
     for tk in t:
         V = 0.0 if tk < t_acc else acc_x * (tk - t_acc)
         ax = 0.0 if tk < t_acc else acc_x
-        hubs.append(HubMotion(vel=np.array([V, 0.0, -mz * omega_r]), omega_b=np.zeros(3),
-                              acc=np.array([ax, 0.0, -G0]), alpha=np.zeros(3), rho=1.225, a=340.294))
+        hubs.append(
+            HubMotion(
+                vel=np.array([V, 0.0, -mz * omega_r]),
+                omega_b=np.zeros(3),
+                acc=np.array([ax, 0.0, -G0]),
+                alpha=np.zeros(3),
+                rho=1.225,
+                a=340.294,
+            )
+        )
         c = rotor.trim_controls(V / omega_r, mz)
-        d = math.radians(0.5) * (1.0 if 0.4 * duration < tk < 0.5 * duration else
-                                 -1.0 if 0.5 * duration <= tk < 0.6 * duration else 0.0)
+        d = math.radians(0.5) * (
+            1.0
+            if 0.4 * duration < tk < 0.5 * duration
+            else -1.0
+            if 0.5 * duration <= tk < 0.6 * duration
+            else 0.0
+        )
         ctrls.append(c._replace(theta1c=c.theta1c + d))
         mus.append(V / omega_r)
     rotor.reset()

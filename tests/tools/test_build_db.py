@@ -83,15 +83,29 @@ def test_configs_parse_and_plan_in_both_parametrisations():
     assert np.argmin(np.diff(d.mu)) == 0
 
 
-@pytest.mark.parametrize("text, match", [
-    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nfoo = 1\n", r"\[excitation\] foo: unknown key"),
-    ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"\[plan\] mu: values must be strictly increasing"),
-    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 3\n",
-     r"\[identification\] degree_mu: 4 b-spline coefficients need"),
-    ("[plan]\nmu = [0.0, 0.1]\n", r"\[plan\] needs both"),
-    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\nload_factor = -1.0\n", r"\[trim\] load_factor: must be > 0"),
-    ("[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n", r"\[excitation\] u_m_s: expected float"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nfoo = 1\n",
+            r"\[excitation\] foo: unknown key",
+        ),
+        ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"\[plan\] mu: values must be strictly increasing"),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 3\n",
+            r"\[identification\] degree_mu: 4 b-spline coefficients need",
+        ),
+        ("[plan]\nmu = [0.0, 0.1]\n", r"\[plan\] needs both"),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\nload_factor = -1.0\n",
+            r"\[trim\] load_factor: must be > 0",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n",
+            r"\[excitation\] u_m_s: expected float",
+        ),
+    ],
+)
 def test_bad_config_names_file_table_and_key(tmp_path, text, match):
     p = tmp_path / "bad.toml"
     p.write_text(text)
@@ -169,8 +183,17 @@ def test_ci_database_builds_loads_and_flies(ci_build):
     from sim.rotor.rom import RomRotor, short_flight
 
     out, rep = ci_build
-    print(json.dumps({"ci_build_wall_s": rep["_wall"], "jobs": rep["jobs"], "timing_s": rep["timing_s"],
-                      "J": rep["J_significant"]}, default=float))
+    print(
+        json.dumps(
+            {
+                "ci_build_wall_s": rep["_wall"],
+                "jobs": rep["jobs"],
+                "timing_s": rep["timing_s"],
+                "J": rep["J_significant"],
+            },
+            default=float,
+        )
+    )
     assert rep["jobs"]["total"] == 6 and rep["jobs"]["computed"] == 6 and rep["jobs"]["failed"] == 0
     assert rep["engine"].startswith("dask LocalCluster")
     assert rep["poles"]["n_unstable"] == 0
@@ -178,7 +201,9 @@ def test_ci_database_builds_loads_and_flies(ci_build):
         assert out.with_name(out.stem + suffix).stat().st_size > 0
     db = RotorDatabase.load(out)
     prov = db.provenance
-    assert prov["build_config"]["file"] == "bo105_ci.toml" and prov["model_version"].startswith("aeroelastic-")
+    assert prov["build_config"]["file"] == "bo105_ci.toml" and prov["model_version"].startswith(
+        "aeroelastic-"
+    )
     assert prov["aircraft"]["name"] == "Bo-105" and prov["created_utc"] is None
     rom = RomRotor(out)
     fl = short_flight(rom, duration=2.0, dt=0.005)
@@ -201,8 +226,20 @@ def _entries(cache):
 
 
 def _cli_build(cfg, out, cache, **popen):
-    cmd = [sys.executable, "-m", "sim.cli", "build-db", str(cfg), "--out", str(out), "--cache", str(cache),
-           "--workers", "0", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sim.cli",
+        "build-db",
+        str(cfg),
+        "--out",
+        str(out),
+        "--cache",
+        str(cache),
+        "--workers",
+        "0",
+        "--no-progress",
+    ]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
 

@@ -50,16 +50,34 @@ def make_db(seed=0, a2=False):
         f0[:, q] = [100 * m, -50 * z, -21000 - 1000 * m, 10 * z, 20 * m, 7000 + 3000 * m]
         x0[:, q] = [m * OMR, 0.0, -z * OMR, 0, 0, 0, 0.23 + 0.5 * z, -0.1 * m, 0.05 * m]
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
-    prov = {"rom_interface": R.ROM_INTERFACE, "model_version": R.aeroelastic_model_version(),
-            "aircraft": {"name": CFG.name, "rotor_config_sha256": R.rotor_config_hash(CFG)}}
-    return RotorDatabase(basis=basis, structure=stc, coefs=co, param_names=("mu", "mu_z"), param_units=("-", "-"),
-                         input_names=R.INPUT_NAMES, input_units=("-",) * 9, output_names=R.OUTPUT_NAMES,
-                         output_units=("-",) * 6, provenance=prov)
+    prov = {
+        "rom_interface": R.ROM_INTERFACE,
+        "model_version": R.aeroelastic_model_version(),
+        "aircraft": {"name": CFG.name, "rotor_config_sha256": R.rotor_config_hash(CFG)},
+    }
+    return RotorDatabase(
+        basis=basis,
+        structure=stc,
+        coefs=co,
+        param_names=("mu", "mu_z"),
+        param_units=("-", "-"),
+        input_names=R.INPUT_NAMES,
+        input_units=("-",) * 9,
+        output_names=R.OUTPUT_NAMES,
+        output_units=("-",) * 6,
+        provenance=prov,
+    )
 
 
 def hub(u=0.0, v=0.0, w=0.0, p=0.0, q=0.0, r=0.0, alpha=(0.0, 0.0, 0.0)):
-    return HubMotion(vel=np.array([u, v, w]), omega_b=np.array([p, q, r]), acc=np.array([0.0, 0.0, -9.80665]),
-                     alpha=np.array(alpha, dtype=float), rho=1.225, a=340.294)
+    return HubMotion(
+        vel=np.array([u, v, w]),
+        omega_b=np.array([p, q, r]),
+        acc=np.array([0.0, 0.0, -9.80665]),
+        alpha=np.array(alpha, dtype=float),
+        rho=1.225,
+        a=340.294,
+    )
 
 
 class Twin:
@@ -79,7 +97,9 @@ class Twin:
         aw = R.to_wind(np.r_[0, 0, 0, h.alpha, 0, 0, 0], b, np.zeros(9))
         xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
         xd[3:6] = aw[3:6]
-        xdd = np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
+        xdd = (
+            np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
+        )
         dx = x - M["x0"]
         n = self.r.size
         big = np.zeros((n + 9, n + 9))
@@ -103,12 +123,23 @@ def history(n, seed=1):
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 0.005
     hubs, ctrls = [], []
-    for k, tk in enumerate(t):
+    for tk in t:
         u = 20.0 + 10.0 * math.sin(0.7 * tk)
         v = 5.0 * math.sin(1.3 * tk + 0.2)
-        hubs.append(hub(u, v, -2.0 + math.sin(2 * tk), 0.05 * math.sin(3 * tk), 0.03 * math.cos(2 * tk), 0.01,
-                        alpha=(0.15 * math.cos(3 * tk), -0.06 * math.sin(2 * tk), 0.0)))
-        ctrls.append(RotorControls(0.22 + 0.01 * math.sin(tk), -0.02 + 0.01 * rng.normal(), 0.01, CFG.main_rotor.omega))
+        hubs.append(
+            hub(
+                u,
+                v,
+                -2.0 + math.sin(2 * tk),
+                0.05 * math.sin(3 * tk),
+                0.03 * math.cos(2 * tk),
+                0.01,
+                alpha=(0.15 * math.cos(3 * tk), -0.06 * math.sin(2 * tk), 0.0),
+            )
+        )
+        ctrls.append(
+            RotorControls(0.22 + 0.01 * math.sin(tk), -0.02 + 0.01 * rng.normal(), 0.01, CFG.main_rotor.omega)
+        )
     return hubs, ctrls
 
 
@@ -119,7 +150,7 @@ def test_step_matches_numpy_twin(tmp_path, a2):
     rom = R.RomRotor(p)
     twin = Twin(RotorDatabase.load(p))
     hubs, ctrls = history(200)
-    for h, c in zip(hubs, ctrls):
+    for h, c in zip(hubs, ctrls, strict=True):
         f = rom.step(h, c, 0.005)
         g = twin.step(h, c, 0.005)
         np.testing.assert_allclose(f, g, rtol=1e-9, atol=1e-6 * np.abs(g).max())
@@ -152,9 +183,12 @@ def test_wind_axes_rotation(beta, t1s, t1c, psi):
     x = np.array([3.0, -2.0, 1.0, 0.1, 0.2, 0.3, 0.2, t1s, t1c])
     xw = R.to_wind(x, beta, np.zeros(9))
     psi_w = psi + beta
-    assert math.isclose(t1s * math.sin(psi) + t1c * math.cos(psi),
-                        xw[7] * math.sin(psi_w) + xw[8] * math.cos(psi_w), abs_tol=1e-12)
-    # blade span unit vector e_r = (-cos psi, sin psi) in shaft axes has wind-axes form (-cos psi_w, sin psi_w)
+    assert math.isclose(
+        t1s * math.sin(psi) + t1c * math.cos(psi),
+        xw[7] * math.sin(psi_w) + xw[8] * math.cos(psi_w),
+        abs_tol=1e-12,
+    )
+    # blade span unit vector e_r = (-cos psi, sin psi) in shaft axes is (-cos psi_w, sin psi_w) in wind axes
     er = np.array([-math.cos(psi), math.sin(psi), 0, 0, 0, 0, 0, 0, 0])
     erw = R.to_wind(er, beta, np.zeros(9))
     np.testing.assert_allclose(erw[:2], [-math.cos(psi_w), math.sin(psi_w)], atol=1e-12)
@@ -162,7 +196,6 @@ def test_wind_axes_rotation(beta, t1s, t1c, psi):
     v = np.array([math.cos(beta), math.sin(beta), 0, 0, 0, 0, 0, 0, 0])
     np.testing.assert_allclose(R.to_wind(v, beta, np.zeros(9))[:2], [1.0, 0.0], atol=1e-12)
     f = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
-    fw = np.array([f[0], f[1], f[2], f[3], f[4], f[5]])
     xx = R.to_wind(np.r_[f[:2], 0, f[3:5], 0, 0, 0, 0], beta, np.zeros(9))
     fw = np.array([xx[0], xx[1], f[2], xx[3], xx[4], f[5]])
     np.testing.assert_allclose(R.from_wind(fw, beta, np.zeros(6)), f, atol=1e-12)
@@ -175,12 +208,20 @@ def test_sideslip_is_the_rotated_forward_flight(dbfile):
     b = math.radians(70.0)
     c = RotorControls(0.24, -0.02, 0.03, CFG.main_rotor.omega)
     V = 35.0
-    f_side = rom.periodic_mean(hub(V * math.cos(b), V * math.sin(b), -1.0), c._replace(
-        theta1s=c.theta1s * math.cos(b) - c.theta1c * math.sin(b), theta1c=c.theta1s * math.sin(b) + c.theta1c * math.cos(b)))
+    f_side = rom.periodic_mean(
+        hub(V * math.cos(b), V * math.sin(b), -1.0),
+        c._replace(
+            theta1s=c.theta1s * math.cos(b) - c.theta1c * math.sin(b),
+            theta1c=c.theta1s * math.sin(b) + c.theta1c * math.cos(b),
+        ),
+    )
     f_fwd = rom.periodic_mean(hub(V, 0.0, -1.0), c)
     np.testing.assert_allclose(f_side[[2, 5]], f_fwd[[2, 5]], rtol=1e-12)
-    np.testing.assert_allclose(f_side[:2], [f_fwd[0] * math.cos(b) - f_fwd[1] * math.sin(b),
-                                            f_fwd[0] * math.sin(b) + f_fwd[1] * math.cos(b)], rtol=1e-10)
+    np.testing.assert_allclose(
+        f_side[:2],
+        [f_fwd[0] * math.cos(b) - f_fwd[1] * math.sin(b), f_fwd[0] * math.sin(b) + f_fwd[1] * math.cos(b)],
+        rtol=1e-10,
+    )
 
 
 def test_out_of_envelope_clamps_warns_once_and_flags(dbfile, caplog):
