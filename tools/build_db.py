@@ -226,9 +226,13 @@ def build(
         # warm the numba cache in the driver with a tiny run of the same model before fanning out
         t_warm = warm_up(specs[todo[0]])
         with make_executor(workers, scheduler) as (ex, engine):
-            futs = {ex.submit(run_job, specs[i]): i for i in todo}
-            for f in as_completed(futs):
-                finish(futs[f], f.result())
+            if isinstance(ex, SerialExecutor):  # one at a time, each cached as soon as it is done
+                for i in todo:
+                    finish(i, ex.submit(run_job, specs[i]).result())
+            else:
+                futs = {ex.submit(run_job, specs[i]): i for i in todo}
+                for f in as_completed(futs):
+                    finish(futs[f], f.result())
     if bar is not None:
         bar.close()
     t_jobs = time.perf_counter() - t0
@@ -360,6 +364,15 @@ def build(
                 }
                 for n, i in enumerate(ok)
             ],
+            "linearity": {
+                "two_amplitude_max": float(np.nanmax([results[i]["linearity_max"] for i in ok])),
+                "two_amplitude_frac_above_5pct_max": float(
+                    np.nanmax([results[i]["linearity_frac_above_5pct"] for i in ok])
+                ),
+                "coherence_min": float(min(np.min(results[i]["coherence"]) for i in ok)),
+                "note": "two-amplitude check: |H_a - H_b| / peak |H_a| of the pair over significant pairs "
+                "(rotor-models.md 6.4 asks <= 5%); coherence: in-band power on the excited lines",
+            },
             "poles": {
                 "grid": [21, 21],
                 "max_real": float(poles_grid.real.max()),
