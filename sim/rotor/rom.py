@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rotor_db.query import output as _output
+from rotor_db.query import query_and_step as _query_and_step
 from sim.io.frame import Channel
 from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
@@ -297,42 +299,71 @@ class RomRotor:
     def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
         """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
         airframe in shaft axes at the end of the step."""
-        from rotor_db.query import output, query_and_step, status_message
-
-        if not (math.isfinite(dt) and dt > 0.0):
+        # scalar Python around two compiled calls: this runs every frame
+        if not (0.0 < dt < math.inf):
             raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
-        mu, mu_z, beta, om = self._inputs(hub, controls)
-        self.mu, self.mu_z, self.beta, self._omega = mu, mu_z, beta, om
-        to_wind(self._xs, beta, self._x)
-        a = np.asarray(hub.alpha, dtype=float)
-        to_wind(np.array([0.0, 0.0, 0.0, a[0], a[1], a[2], 0.0, 0.0, 0.0]), beta, self._alpha_w)
+        om = controls.omega
+        if not (0.0 < om < math.inf):
+            raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
+        v, w, al = hub.vel, hub.omega_b, hub.alpha
+        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+        vr = om * self.radius
+        vxy = math.hypot(vx, vy)
+        if vxy > 0.0:
+            c, s = vx / vxy, vy / vxy
+        else:
+            c, s = 1.0, 0.0
+        mu, mu_z = vxy / vr, -vz / vr
+        x, xd, xdd = self._x, self._xd, self._xdd
+        x[0] = c * vx + s * vy
+        x[1] = -s * vx + c * vy
+        x[2] = vz
+        p, q = float(w[0]), float(w[1])
+        x[3] = c * p + s * q
+        x[4] = -s * p + c * q
+        x[5] = float(w[2])
+        t1s, t1c = controls.theta1s, controls.theta1c
+        x[6] = controls.theta0
+        x[7] = c * t1s + s * t1c
+        x[8] = -s * t1s + c * t1c
         if self._have_prev:
-            np.subtract(self._x, self._xprev, out=self._xd)
-            self._xd /= dt
+            np.subtract(x, self._xprev, out=xd)
+            xd *= 1.0 / dt
         else:
-            self._xd[:] = 0.0
-        self._xd[3:6] = self._alpha_w[3:6]
+            xd[:] = 0.0
+        a0, a1 = float(al[0]), float(al[1])
+        xd[3] = c * a0 + s * a1
+        xd[4] = -s * a0 + c * a1
+        xd[5] = float(al[2])
         if self.has_a2 and self._have_prev:
-            np.subtract(self._xd, self._xdprev, out=self._xdd)
-            self._xdd /= dt
-        else:
-            self._xdd[:] = 0.0
-        self._p[0], self._p[1] = mu, mu_z
-        st = query_and_step(
-            self._m, self._w, self._p, self._x, self._x, self._xd, self._xdd, self.r, dt, self._f0
-        )
+            np.subtract(xd, self._xdprev, out=xdd)
+            xdd *= 1.0 / dt
+        self._p[0] = mu
+        self._p[1] = mu_z
+        st = _query_and_step(self._m, self._w, self._p, x, x, xd, xdd, self.r, dt, self._f0)
         if st < 0:
+            from rotor_db.query import status_message
+
             raise ValueError(
-                f"RomRotor.step: database query failed: {status_message(st, self.param_names)} "
-                f"(mu = {mu!r}, mu_z = {mu_z!r})"
+                f"RomRotor.step: {status_message(st, self.param_names)} (mu = {mu!r}, mu_z = {mu_z!r}, "
+                f"hub velocity {vx, vy, vz}, rates {tuple(w)}, controls {tuple(controls)})"
             )
-        output(self._m, self._w, self.r, self._w.dx0, self._xd, self._xdd, self._fw)
-        from_wind(self._fw, beta, self._loads)
-        self._flag(st, mu, mu_z)
-        self._xprev[:] = self._x
-        self._xdprev[:] = self._xd
+        fw, f = self._fw, self._loads
+        _output(self._m, self._w, self.r, self._w.dx0, xd, xdd, fw)
+        f[0] = c * fw[0] - s * fw[1]
+        f[1] = s * fw[0] + c * fw[1]
+        f[2] = fw[2]
+        f[3] = c * fw[3] - s * fw[4]
+        f[4] = s * fw[3] + c * fw[4]
+        f[5] = fw[5]
+        self.mu, self.mu_z, self._omega = mu, mu_z, om
+        self.beta = math.atan2(s, c)
+        if st > 0 or self.out_of_envelope:
+            self._flag(st, mu, mu_z)
+        self._xprev[:] = x
+        self._xdprev[:] = xd
         self._have_prev = True
-        return self._loads.copy()
+        return f.copy()
 
     def _flag(self, status: int, mu: float, mu_z: float) -> None:
         self.status = int(status)

@@ -276,8 +276,12 @@ def test_bad_inputs_have_clear_errors(dbfile):
     c = RotorControls(0.24, 0.0, 0.0, CFG.main_rotor.omega)
     with pytest.raises(ValueError, match="dt must be positive"):
         rom.step(hub(), c, 0.0)
-    with pytest.raises(ValueError, match="non-finite"):
+    with pytest.raises(ValueError, match="contains NaN"):
         rom.step(hub(u=math.nan), c, 0.005)
+    with pytest.raises(ValueError, match="not finite"):
+        rom.step(hub(p=math.inf), c, 0.005)
+    with pytest.raises(ValueError, match="not finite"):
+        rom.step(hub(), c._replace(theta1c=math.nan), 0.005)
     with pytest.raises(ValueError, match="rotor speed"):
         rom.step(hub(), c._replace(omega=0.0), 0.005)
     with pytest.raises(ValueError, match="state must be"):
