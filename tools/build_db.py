@@ -11,7 +11,8 @@ identified) and ``<name>.poles.png`` (pole loci).
 Distributed engine: the jobs are independent; they run on any ``concurrent.futures.Executor``:
 ``--workers N`` (default 2) starts a Dask ``LocalCluster(n_workers=N, threads_per_worker=1,
 dashboard_address=None)`` with ``NUMBA_NUM_THREADS=1`` in the workers; ``--scheduler tcp://host:port``
-uses an existing Dask cluster (its workers need this package importable and a writable numba cache);
+uses an existing Dask cluster (its scheduler and workers need this package importable -- the tasks
+are ``tools.buildjob.run_job`` -- and the workers a writable numba cache);
 ``--workers 0`` runs in-process. Each finished job (also a failed trim: deterministic) is cached under
 ``--cache DIR`` (default ``<out>.cache/``) keyed by its inputs and the model version
 (``tools/jobcache.py``), so an interrupted build resumes without recomputing. Before fanning out, a tiny
