@@ -4,8 +4,8 @@
 ship them):
 
 1. the hub motion of steady flight at the condition: hub velocity relative to the air in shaft (=
-   hub-wind) axes ``(mu, 0, -mu_z) Omega R``, no rotation, 1 g specific force along the shaft tilted by
-   the shaft angle of that velocity (``sim.rotor.contract.steady_hub_motion``);
+   hub-wind) axes ``(mu, 0, -mu_z) Omega R``, no rotation, 1 g specific force along the shaft
+   (:func:`hub_at`);
 2. the rotor trimmed from rest (cold start: a job's result never depends on which job ran before it on
    the same worker) with ``sim.rotor.aeroelastic.trim.trim_rotor`` to the thrust target and hub roll and
    pitch moments. Until a vehicle trim exists, the thrust target is ``load_factor * m g`` (m from the
@@ -54,14 +54,20 @@ def _rotor(aircraft, model_opts: dict):
 
 
 def hub_at(mu: float, mu_z: float, omega_r: float, rho: float, a: float):
-    """Steady hub motion with hub-wind flight parameters (mu, mu_z) (see the module docstring)."""
-    from sim.rotor.contract import HubMotion, steady_hub_motion
-    from tools.buildplan import flight_to_steady
+    """Steady hub motion with hub-wind flight parameters (mu, mu_z): velocity ``(mu, 0, -mu_z) Omega R``
+    in shaft axes and a specific force of 1 g along the shaft, ``(0, 0, -g)``, at every condition.
 
-    V, alpha = flight_to_steady(mu, mu_z, omega_r)
-    h = steady_hub_motion(V, alpha, rho=rho, a=a)
-    vel = np.array([mu * omega_r, 0.0, -mu_z * omega_r])  # exact (no round trip through V, alpha)
-    return HubMotion(vel=vel, omega_b=np.zeros(3), acc=h.acc, alpha=np.zeros(3), rho=h.rho, a=h.a)
+    A (mu, mu_z) point stands for every combination of airspeed, shaft tilt and climb rate with that
+    velocity at the disc; taking the specific force along the shaft (the direction of the thrust that
+    carries the weight at load factor 1) keeps the blade-weight loads the same at every condition and
+    smooth through hover. (Reading (mu, mu_z) as level flight instead would put the shaft at +-90 deg
+    at axial flow and flip 1 g of blade weight in-plane across mu_z = 0.)"""
+    from sim.conventions import G0
+    from sim.rotor.contract import HubMotion
+
+    vel = np.array([mu * omega_r, 0.0, -mu_z * omega_r])
+    return HubMotion(vel=vel, omega_b=np.zeros(3), acc=np.array([0.0, 0.0, -G0]), alpha=np.zeros(3),
+                     rho=float(rho), a=float(a))
 
 
 def warm_up(spec: dict) -> float:
