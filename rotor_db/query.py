@@ -29,8 +29,20 @@ import numpy as np
 from rotor_db.bspline import basis_funs, find_span
 from rotor_db.jit import njit
 
-__all__ = ["QueryModel", "QueryWork", "make_query", "query", "step", "output", "query_and_step",
-           "STATUS_NAN_P", "STATUS_BAD_DT", "STATUS_BAD_INPUT", "status_message"]
+__all__ = [
+    "QueryModel",
+    "QueryWork",
+    "RotorQuery",
+    "make_query",
+    "query",
+    "step",
+    "output",
+    "query_and_step",
+    "STATUS_NAN_P",
+    "STATUS_BAD_DT",
+    "STATUS_BAD_INPUT",
+    "status_message",
+]
 
 STATUS_NAN_P = -1
 STATUS_BAD_DT = -2
@@ -102,9 +114,19 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     parts = [co.beta, co.omega, co.C, co.A0, co.A1, co.A2, co.f0, co.x0]
     coefT = c(np.concatenate([a.reshape(-1, Q) for a in parts], axis=0).T)
     m = QueryModel(
-        knots=c(b.knots), knot_off=c(b.knot_off), degree=c(b.degree), n_basis=c(b.n_basis), lo=c(b.lo), hi=c(b.hi),
-        strides=strides, coefT=coefT, pole_cplx=st.pole_is_complex().astype(np.int64),
-        blk_input=c(blocks[:, 0]), blk_pole=c(blocks[:, 1]), blk_state=c(blocks[:, 2]))
+        knots=c(b.knots),
+        knot_off=c(b.knot_off),
+        degree=c(b.degree),
+        n_basis=c(b.n_basis),
+        lo=c(b.lo),
+        hi=c(b.hi),
+        strides=strides,
+        coefT=coefT,
+        pole_cplx=st.pole_is_complex().astype(np.int64),
+        blk_input=c(blocks[:, 0]),
+        blk_pole=c(blocks[:, 1]),
+        blk_state=c(blocks[:, 2]),
+    )
     kmax = int(b.degree.max()) + 1
     no, ni, ns, npo = st.n_outputs, st.n_inputs, st.n_states, st.n_poles
     vals = np.zeros(coefT.shape[1])
@@ -112,14 +134,36 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     off = 0
     for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,)):
         n = int(np.prod(shape))
-        views.append(vals[off: off + n].reshape(shape))
+        views.append(vals[off : off + n].reshape(shape))
         off += n
     z = np.zeros
-    w = QueryWork(left=z(kmax), right=z(kmax), bvals=z((npar, kmax)), span=z(npar, np.int64), ctr=z(npar, np.int64),
-                  nz_idx=z(b.n_nonzero, np.int64), nz_w=z(b.n_nonzero), p=z(npar), vals=vals, sigma=views[0],
-                  omega=views[1], C=views[2], A0=views[3], A1=views[4], A2=views[5], f0=views[6], x0=views[7],
-                  e_re=z(npo), e_im=z(npo), g0_re=z(npo), g0_im=z(npo), g1_re=z(npo), g1_im=z(npo),
-                  dx0=z(ni), dx1=z(ni))
+    w = QueryWork(
+        left=z(kmax),
+        right=z(kmax),
+        bvals=z((npar, kmax)),
+        span=z(npar, np.int64),
+        ctr=z(npar, np.int64),
+        nz_idx=z(b.n_nonzero, np.int64),
+        nz_w=z(b.n_nonzero),
+        p=z(npar),
+        vals=vals,
+        sigma=views[0],
+        omega=views[1],
+        C=views[2],
+        A0=views[3],
+        A1=views[4],
+        A2=views[5],
+        f0=views[6],
+        x0=views[7],
+        e_re=z(npo),
+        e_im=z(npo),
+        g0_re=z(npo),
+        g0_im=z(npo),
+        g1_re=z(npo),
+        g1_im=z(npo),
+        dx0=z(ni),
+        dx1=z(ni),
+    )
     return m, w
 
 
@@ -153,7 +197,7 @@ def _tensor_weights(m, w, p):
             x = m.hi[d]
             status |= 1 << d
         w.p[d] = x
-        kd = m.knots[m.knot_off[d]: m.knot_off[d + 1]]
+        kd = m.knots[m.knot_off[d] : m.knot_off[d + 1]]
         deg = m.degree[d]
         sp = find_span(kd, deg, x)
         w.span[d] = sp
@@ -192,12 +236,16 @@ def query(m, w, p):
     n_nz = w.nz_idx.shape[0]
     cT = m.coefT
     t = 0
-    while t + 4 <= n_nz:  # four rows per pass: a quarter of the loads/stores of vals
+    while t + 8 <= n_nz:  # eight rows per pass: fewer loads/stores of vals (2-D cubic: 16 rows = 2 passes)
         i0, i1, i2, i3 = w.nz_idx[t], w.nz_idx[t + 1], w.nz_idx[t + 2], w.nz_idx[t + 3]
+        i4, i5, i6, i7 = w.nz_idx[t + 4], w.nz_idx[t + 5], w.nz_idx[t + 6], w.nz_idx[t + 7]
         w0, w1, w2, w3 = w.nz_w[t], w.nz_w[t + 1], w.nz_w[t + 2], w.nz_w[t + 3]
+        w4, w5, w6, w7 = w.nz_w[t + 4], w.nz_w[t + 5], w.nz_w[t + 6], w.nz_w[t + 7]
         for v in range(nv):
-            vals[v] += w0 * cT[i0, v] + w1 * cT[i1, v] + w2 * cT[i2, v] + w3 * cT[i3, v]
-        t += 4
+            vals[v] += (w0 * cT[i0, v] + w1 * cT[i1, v] + w2 * cT[i2, v] + w3 * cT[i3, v]) + (
+                w4 * cT[i4, v] + w5 * cT[i5, v] + w6 * cT[i6, v] + w7 * cT[i7, v]
+            )
+        t += 8
     while t < n_nz:
         i0 = w.nz_idx[t]
         w0 = w.nz_w[t]
@@ -216,8 +264,23 @@ def _phi12(z):
         p1 = 0j
         p2 = 0j
         term = 1.0 + 0j  # z^k / k!
-        for k in range(16):
+        for k in range(12):  # |z| < 0.1: truncation below 1e-20
             # phi1 = sum z^k/(k+1)!, phi2 = sum z^k/(k+2)!
+            p1 += term / (k + 1)
+            p2 += term / ((k + 1) * (k + 2))
+            term = term * z / (k + 1)
+        return p1, p2
+    ez = np.exp(z)
+    return (ez - 1.0) / z, (ez - 1.0 - z) / (z * z)
+
+
+@njit
+def _phi12_real(z):
+    if abs(z) < 0.1:
+        p1 = 0.0
+        p2 = 0.0
+        term = 1.0
+        for k in range(12):
             p1 += term / (k + 1)
             p2 += term / ((k + 1) * (k + 2))
             term = term * z / (k + 1)
@@ -230,16 +293,25 @@ def _phi12(z):
 def discretise(m, w, dt):
     """Per-pole exact exponential and FOH input gains for step dt (uses w.sigma, w.omega)."""
     for k in range(w.sigma.shape[0]):
-        mu = complex(w.sigma[k], -w.omega[k] if m.pole_cplx[k] else 0.0)
-        z = mu * dt
-        e = np.exp(z)
-        p1, p2 = _phi12(z)
-        w.e_re[k] = e.real
-        w.e_im[k] = e.imag
-        w.g0_re[k] = dt * p1.real
-        w.g0_im[k] = dt * p1.imag
-        w.g1_re[k] = dt * p2.real
-        w.g1_im[k] = dt * p2.imag
+        if m.pole_cplx[k]:
+            z = complex(w.sigma[k] * dt, -w.omega[k] * dt)
+            e = np.exp(z)
+            p1, p2 = _phi12(z)
+            w.e_re[k] = e.real
+            w.e_im[k] = e.imag
+            w.g0_re[k] = dt * p1.real
+            w.g0_im[k] = dt * p1.imag
+            w.g1_re[k] = dt * p2.real
+            w.g1_im[k] = dt * p2.imag
+        else:
+            x = w.sigma[k] * dt
+            q1, q2 = _phi12_real(x)
+            w.e_re[k] = np.exp(x)
+            w.e_im[k] = 0.0
+            w.g0_re[k] = dt * q1
+            w.g0_im[k] = 0.0
+            w.g1_re[k] = dt * q2
+            w.g1_im[k] = 0.0
 
 
 @njit
@@ -354,3 +426,48 @@ def _last_step(m, w, p, x, xd, xdd, r, dt, f):
     discretise(m, w, dt)
     advance(m, w, r)
     return status
+
+
+class RotorQuery:
+    """Python-side wrapper of the kernels: checks shapes once per call and turns status codes into
+    errors (the kernels themselves never raise). For per-frame use inside compiled code call
+    :func:`query_and_step` with ``self.model`` and ``self.work`` directly.
+    """
+
+    def __init__(self, db):
+        self.db = db
+        self.model, self.work = make_query(db)
+        st = db.structure
+        self.n_in, self.n_out, self.n_states, self.n_par = (
+            st.n_inputs,
+            st.n_outputs,
+            st.n_states,
+            db.basis.n_params,
+        )
+
+    def _vec(self, name, v, n):
+        a = np.ascontiguousarray(v, dtype=np.float64)
+        if a.shape != (n,):
+            raise ValueError(f"RotorQuery: {name} has shape {a.shape}, expected ({n},)")
+        return a
+
+    def _check(self, status, where):
+        if status < 0:
+            raise ValueError(f"RotorQuery.{where}: {status_message(status, self.db.param_names)}")
+        return status
+
+    def query(self, p) -> int:
+        """Evaluate at p; returns the clamp mask (0 inside the envelope). Results in ``self.work``."""
+        return self._check(query(self.model, self.work, self._vec("p", p, self.n_par)), "query")
+
+    def query_and_step(self, p, x, x_next, xd, xdd, r, dt, f) -> int:
+        """One frame (see :func:`query_and_step`); ``r`` and ``f`` are updated in place."""
+        if not (isinstance(r, np.ndarray) and r.dtype == np.float64 and r.shape == (self.n_states,)):
+            raise ValueError(f"RotorQuery: state r must be a float64 array of shape ({self.n_states},)")
+        if not (isinstance(f, np.ndarray) and f.dtype == np.float64 and f.shape == (self.n_out,)):
+            raise ValueError(f"RotorQuery: output f must be a float64 array of shape ({self.n_out},)")
+        args = [
+            self._vec(n, v, self.n_in) for n, v in (("x", x), ("x_next", x_next), ("xd", xd), ("xdd", xdd))
+        ]
+        st = query_and_step(self.model, self.work, self._vec("p", p, self.n_par), *args, r, float(dt), f)
+        return self._check(st, "query_and_step")
