@@ -25,6 +25,7 @@ its trim direction (attitude is not a ROM input).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -97,6 +98,27 @@ def warm_up(spec: dict) -> float:
     return time.perf_counter() - t0
 
 
+def trim_guess(rotor, mu: float, mu_z: float, thrust: float, rho: float):
+    """Starting controls of the rotor trim at (mu, mu_z): momentum inflow
+    ``lambda_i = C_T / (2 sqrt(mu^2 + (mu_z + lambda_i)^2))`` (fixed point), collective from blade-element
+    theory ``theta_75 = (6 C_T / (sigma a) + 1.5 (mu_z + lambda_i)) / (1 + 1.5 mu^2)`` (a = 5.7 / rad),
+    forward longitudinal cyclic ``theta1s = -0.3 mu`` and ``theta1c = 0.05 mu`` [rad] (the Newton trim
+    from theta1s = 0 runs into the cyclic limits above about 100 kn). Clipped to the control ranges."""
+    from sim.rotor.contract import RotorControls
+
+    m = rotor.model
+    R, om = m.radius, m.omega
+    ct = thrust / (rho * math.pi * R * R * (om * R) ** 2)
+    lam = math.sqrt(max(ct, 1e-6) / 2.0)
+    for _ in range(50):
+        lam = 0.5 * lam + 0.5 * ct / (2.0 * math.sqrt(mu * mu + (mu_z + lam) ** 2))
+    t75 = (6.0 * ct / (m.solidity * 5.7) + 1.5 * (mu_z + lam)) / (1.0 + 1.5 * mu * mu)
+    x = (t75 - 0.75 * m.params.twist, -0.3 * mu, 0.05 * mu)
+    lo_hi = m.control_range
+    x = [min(max(v, lo + 1e-6), hi - 1e-6) for v, (lo, hi) in zip(x, lo_hi, strict=True)]
+    return RotorControls(float(x[0]), float(x[1]), float(x[2]), om)
+
+
 def job_spec(cfg, index: int, mu: float, mu_z: float) -> dict:
     """The plain-dict job of condition ``index`` (everything the job needs; also its cache identity)."""
     return {"index": int(index), "mu": float(mu), "mu_z": float(mu_z), "aircraft": cfg.aircraft,
@@ -144,12 +166,20 @@ def run_job(spec: dict) -> dict:
     thrust = tr_cfg.get("thrust_N") or tr_cfg["load_factor"] * rotor.config.vehicle.mass * 9.80665
     out = {"index": spec["index"], "mu": spec["mu"], "mu_z": spec["mu_z"], "pid": os.getpid(),
            "thrust_target_N": float(thrust)}
-    rotor.reset()
-    try:
-        tr = trim_rotor(rotor, hub, thrust, (tr_cfg["roll_moment_N_m"], tr_cfg["pitch_moment_N_m"]),
-                        tol=tr_cfg["tol"], max_iter=tr_cfg["max_iter"])
-    except (TrimError, RotorDivergence, ValueError) as e:
-        out.update(status="failed", message=f"trim: {e}", wall_s=time.perf_counter() - t_start)
+    moments = (tr_cfg["roll_moment_N_m"], tr_cfg["pitch_moment_N_m"])
+    tr, errors = None, []
+    # first from a forward-flight guess, then from the trim's own hover guess (both deterministic)
+    for guess in (trim_guess(rotor, spec["mu"], spec["mu_z"], thrust, hub.rho), None):
+        rotor.reset()
+        try:
+            tr = trim_rotor(rotor, hub, thrust, moments, tol=tr_cfg["tol"], max_iter=tr_cfg["max_iter"],
+                            controls0=guess)
+            break
+        except (TrimError, RotorDivergence, ValueError) as e:
+            errors.append(str(e))
+    if tr is None:
+        out.update(status="failed", message="trim: " + " | then from the hover guess: ".join(errors),
+                   wall_s=time.perf_counter() - t_start)
         return out
     c = tr.controls
     n_rev = rotor.steps_per_rev
