@@ -185,7 +185,7 @@ def run_job(spec: dict) -> dict:
     n_rev = rotor.steps_per_rev
     dt = rotor.dpsi / omega
     des = design_multisine(omega, n_rev, ex["revs_per_period"], ex["f_min_rad_s"], ex["f_max_rad_s"],
-                           ex["lines_per_input"], spec["amplitudes"], ex["seed"])
+                           ex["lines_per_input"], spec["amplitudes"], ex["seed"], ex["odd_harmonics"])
     n_settle = ex["settle_revs"] * n_rev
     n_win = des.revs * n_rev
     n_steps = n_settle + n_win

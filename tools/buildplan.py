@@ -16,7 +16,7 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
     [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter
-    [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input,
+    [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
                     penalty_linear, penalty_poles, max_nfev, vf_iterations
@@ -106,6 +106,7 @@ _SCHEMA = {
         "lines_per_input": int,
         "amplitude_ratios": list,
         "seed": int,
+        "odd_harmonics": bool,
         **{k: float for k, _ in _AMP_KEYS},
     },
     "identification": {
@@ -237,6 +238,7 @@ def load_build_config(path) -> BuildConfig:
         "lines_per_input": 6,
         "amplitude_ratios": [1.0, 0.5],
         "seed": 0,
+        "odd_harmonics": False,
     }
     exr = dict(raw.get("excitation", {}))
     amps = []

@@ -46,15 +46,19 @@ class MultisineDesign(NamedTuple):
 
 
 def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: float, f_max: float,
-                     lines_per_input: int, amplitudes, seed: int = 0) -> MultisineDesign:
+                     lines_per_input: int, amplitudes, seed: int = 0, odd: bool = False) -> MultisineDesign:
     """Lines and phases of the multisine (see the module docstring). Raises ``ValueError`` if the band
-    does not hold enough free harmonics or reaches N_b/rev territory."""
+    does not hold enough free harmonics or reaches N_b/rev territory.
+
+    ``odd``: use odd harmonics of w_f only, so that every even-order intermodulation product
+    (k_i +- k_j even) falls on a non-excited line and cannot bias an FRF (a quadratic nonlinearity
+    otherwise shows up as a response at another input's line that scales with the amplitude squared)."""
     amp = np.asarray(amplitudes, dtype=np.float64)
     n_in = amp.size
     w_f = omega_rotor / revs
     k_max = int(math.floor(f_max / w_f + 1e-9))
     k_min = max(1, int(math.ceil(f_min / w_f - 1e-9)))
-    free = [k for k in range(k_min, k_max + 1) if k % revs != 0]
+    free = [k for k in range(k_min, k_max + 1) if k % revs != 0 and (not odd or k % 2 == 1)]
     need = n_in * lines_per_input
     if len(free) < need:
         raise ValueError(
@@ -72,7 +76,8 @@ def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: f
             # nearest free harmonic, searching upward first (keeps the lowest lines near f_min)
             for d in range(0, k_max + 1):
                 cands = (k0 + d, k0 - d) if d else (k0,)
-                ok = (c for c in cands if lo_free <= c <= hi_free and c % revs and c not in taken)
+                ok = (c for c in cands if lo_free <= c <= hi_free and c % revs and c not in taken
+                      and (not odd or c % 2 == 1))
                 hit = next(ok, None)
                 if hit is not None:
                     break

@@ -279,3 +279,24 @@ def test_killed_build_resumes_without_recomputing_and_gives_the_same_file(tmp_pa
     # and a rebuild with everything cached computes nothing
     again = build(cfg, out, workers=0, cache_dir=cache, progress=False)
     assert again["jobs"]["computed"] == 0 and again["content_sha256"] == rep["content_sha256"]
+
+
+def test_odd_harmonic_design_keeps_quadratic_distortion_off_the_lines():
+    """With odd harmonics only, a quadratic nonlinearity y = x_a x_b of two inputs puts nothing on any
+    excited line (sums and differences of odd harmonics are even); the default design does."""
+    omega_rot, n_rev, revs = 44.4, 36, 120
+    amps = np.ones(9)
+    dt = 2 * math.pi / (omega_rot * n_rev)
+    t = (np.arange(revs * n_rev) + 1) * dt
+    leaks = {}
+    for odd in (False, True):
+        des = ex.design_multisine(omega_rot, n_rev, revs, 0.8, 40.0, 4, amps, seed=2, odd=odd)
+        assert np.all(des.k % 2 == 1) or not odd
+        x, _ = ex.input_signals(des, t)
+        y = np.zeros((t.size, 1))
+        for a in range(9):
+            for b in range(a, 9):
+                y[:, 0] += x[:, a] * x[:, b]
+        H, _ = ex.frf_from_run(des, t, y, 1.0)
+        leaks[odd] = np.abs(H).max()
+    assert leaks[True] < 1e-10 < 1e-3 < leaks[False]
