@@ -441,7 +441,7 @@ def _plots(out: Path, db, data, cfg) -> None:
     mus = np.linspace(cfg.mu[0], cfg.mu[-1], 41)
     for n, mz in enumerate(cfg.mu_z):
         P = db.poles(np.column_stack([mus, np.full_like(mus, mz)]))
-        ax[0].plot(P.real, P.imag, ".", ms=2, color=f"C{n % 10}", label=f"mu_z {mz:.3f}")
+        ax[0].plot(P.real.ravel(), P.imag.ravel(), ".", ms=2, color=f"C{n % 10}", label=f"mu_z {mz:.3f}")
         for k in range(P.shape[1]):
             ax[1].plot(mus, np.abs(P[:, k]), color=f"C{n % 10}", lw=0.8)
     ax[0].set_xlabel("Re [1/s]")
