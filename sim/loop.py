@@ -111,6 +111,9 @@ class Flight:
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
     sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
         have it receives the events (phases, warnings)
+    rotor_model : an already built main rotor (instead of ``make_rotor(rotor)``)
+    trim : a :class:`sim.trim.VehicleTrim` of the scenario's initial condition solved before with this rotor
+        (skips the trim; the rotor is set to the trim's periodic state)
     ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; its pilot input
         replaces the scenario's on the axes it controls (the schedule stays on the others); in its SAS mode
         the pilot model stays on and the ground-station deflections are added to its commands; every frame
@@ -118,7 +121,7 @@ class Flight:
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
-                 sinks=(), ground_station=None, rotor_model=None):
+                 sinks=(), ground_station=None, rotor_model=None, trim=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -137,7 +140,12 @@ class Flight:
         self.wind = np.asarray(scenario.wind_ned, dtype=float)
         cond = FlightCondition(speed=ini.speed, climb_rate=ini.climb_rate, turn_rate=ini.turn_rate,
                                sideslip=ini.sideslip, altitude=ini.altitude, heading=ini.heading)
-        self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
+        if trim is None:
+            self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
+        else:  # a trim of this condition solved before (e.g. shared by several runs): start the rotor in it
+            self.trim = trim
+            if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
+                self.rotor.set_state(trim.rotor_state)
         self.cp = control_params(self.cfg)
         self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
         self.actuators = Actuators(self.cp, pitch=self.trim.controls)
@@ -367,6 +375,10 @@ def _progress(n: int, enabled: bool, name: str):
 def _load_gains(path):
     from sim.pilot import PilotGains
 
+    if path == "designed":  # the LQR table of sim.gains (issue 9)
+        from sim.gains import designed_gains
+
+        return designed_gains()
     return PilotGains.load(path)
 
 

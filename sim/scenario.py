@@ -16,7 +16,7 @@ File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` fo
     [environment]  wind_speed_kn, wind_from_deg
     [[inputs]]     channel, kind (step | doublet | 3211 | multistep | sine | sweep | ramp | table | file),
                    start_s and the shape's keys (amplitude or amplitude_deg, pulse_s, frequency_rad_s, ...)
-    [pilot]        enabled, gains ("default" or a .npz written by PilotGains.save)
+    [pilot]        enabled, gains ("default", "designed" (sim.gains) or a .npz written by PilotGains.save)
     [[pilot.phases]] start_s, name, hold = [...], open_loop = [...], sas, attitude,
                    targets speed_kn, lateral_speed_kn, altitude_m, climb_fpm, flight_path_deg, heading_deg,
                    yaw_rate_deg_s, roll_deg, pitch_deg, each with an optional <quantity>_ramp_s, or as a
@@ -340,13 +340,17 @@ class InitialCondition:
 
 @dataclass(frozen=True)
 class PilotSpec:
-    """The pilot model of a scenario: ``enabled``, ``gains`` ("default" or a path), ``phases``."""
+    """The pilot model of a scenario: ``enabled``, ``gains`` ("default", "designed" or a path), ``phases``."""
 
     enabled: bool = True
     gains: str = "default"
     phases: tuple[Phase, ...] = (Phase(),)
 
     def load_gains(self) -> PilotGains:
+        if self.gains == "designed":
+            from sim.gains import designed_gains
+
+            return designed_gains()
         return default_gains() if self.gains == "default" else PilotGains.load(self.gains)
 
     def autopilot(self, trim_inceptors, altitude0: float = 0.0, wind_ned=(0.0, 0.0, 0.0)) -> Autopilot:
@@ -752,7 +756,12 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
 def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     enabled = tb.boolean("enabled", True)
     gains = tb.string("gains", "default")
-    if gains != "default":
+    if gains == "designed":  # the LQR table designed from the linear models (sim.gains)
+        from sim.gains import DESIGNED_GAINS_PATH
+
+        if not DESIGNED_GAINS_PATH.is_file():
+            raise tb.error("gains", f"designed gains {str(DESIGNED_GAINS_PATH)!r} not found (python -m sim.gains)")
+    elif gains != "default":
         gp = Path(gains) if Path(gains).is_absolute() else base_dir / gains
         if not gp.is_file():
             raise tb.error("gains", f'gains file {str(gp)!r} not found (or use "default")')

@@ -1,0 +1,69 @@
+"""``helisim linearize``: linear model, modes and participation about trim.
+
+Prints the reduced (Padfield 8-state) model's eigenvalues with damping, frequency and mode names, the
+convergence check (relative change of the eigenvalues when the perturbations are halved) and, with
+``--json``, the matrices (keys ``states``, ``inputs``, ``A``, ``B``, ``eigenvalues`` as [re, im] pairs,
+``modes``; ``reduced`` and ``full`` for both models). ``--mat`` writes a MATLAB file (atomic);
+``--plot-poles`` a pole map (PNG).
+"""
+
+from __future__ import annotations
+
+import json
+
+
+def add_arguments(p):
+    p.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
+    p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
+    p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
+    p.add_argument("--rotor", choices=("full", "rom"), default="full",
+                   help="main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
+                        "linear model with the ROM's rotor states)")
+    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    p.add_argument("--no-check", action="store_true", help="skip the half-step convergence check")
+    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    p.add_argument("--mat", default=None, metavar="FILE.mat", help="write the matrices to a MATLAB .mat file")
+    p.add_argument("--plot-poles", default=None, metavar="FILE.png", help="pole map of the reduced model (PNG)")
+
+
+def run(args) -> int:
+    from sim.config.aircraft import load_aircraft
+    from sim.linearize import linearize_vehicle
+    from sim.loop import make_rotor
+    from sim.trim import FlightCondition
+
+    if args.mat is not None and not str(args.mat).lower().endswith(".mat"):
+        raise ValueError(f"--mat {args.mat!r}: expected a FILE.mat")
+    if args.plot_poles is not None and not str(args.plot_poles).lower().endswith(".png"):
+        raise ValueError(f"--plot-poles {args.plot_poles!r}: expected a FILE.png")
+    cfg = load_aircraft(args.config)
+    try:
+        rotor = make_rotor(args.rotor, cfg)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm, altitude_m=args.altitude_m)
+    lm = linearize_vehicle(cfg, rotor, cond, rotor_states=(args.rotor == "rom"), check=not args.no_check)
+    if args.mat:
+        lm.save_mat(args.mat)
+    if args.plot_poles:
+        from sim.gains import plot_pole_map
+
+        plot_pole_map([lm], args.plot_poles)
+    if args.json:
+        d = lm.as_dict()
+        d["rotor"] = args.rotor
+        print(json.dumps(d, indent=2))
+        return 0
+    print(f"{cfg.name} linearized at {args.speed_kn:g} kn ({args.rotor} rotor, {lm.method}; "
+          f"full model {lm.full.nstates} states, reduced {lm.reduced.nstates})")
+    print(f"  {'mode':24s} {'eigenvalue [1/s]':>24s} {'damping':>8s} {'wn [rad/s]':>10s}  dominant states")
+    for m in lm.modes:
+        dom = sorted(m.participation.items(), key=lambda kv: -kv[1])[:3]
+        lam = m.eigenvalue
+        ev = f"{lam.real:9.4f} {'+-' if lam.imag else '  '} {abs(lam.imag):8.4f}j"
+        print(f"  {m.name:24s} {ev:>24s} {m.damping:8.3f} {m.frequency:10.4f}  "
+              + ", ".join(f"{k} {v:.2f}" for k, v in dom))
+    if lm.convergence:
+        print(f"  convergence: max relative eigenvalue change with half the perturbations "
+              f"{lm.convergence['max_relative_change']:.2e}")
+    return 0

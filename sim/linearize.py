@@ -1,0 +1,648 @@
+"""Numerical linearization of the helicopter about trim, modes and participation factors.
+
+State and control order (Padfield, *Helicopter Flight Dynamics*, 2nd ed., 2007, Sec. 4.3, Eq. 4.43)::
+
+    x = [u w q theta v p phi r]    (m/s, m/s, rad/s, rad, m/s, rad/s, rad, rad/s)
+    u = [theta0 theta1s theta1c theta0_tail]   (rad)
+
+``u, v, w`` are body-axis velocities relative to the earth (no wind), ``p, q, r`` body rates, ``phi,
+theta`` Euler angles (3-2-1). The heading ``psi`` and the position are left out as in Padfield's 8-state
+model: without wind they do not feed back into the forces (altitude only through the density, neglected),
+so they would only add zero eigenvalues. The gain design (:mod:`sim.gains`) appends the heading and the
+altitude kinematics itself.
+
+Two rotor treatments, chosen by what the rotor offers:
+
+* **quasi-static** (any rotor of the contract, e.g. the full aeroelastic rotor): the rotor states are
+  residualised, the classical reduction. The main-rotor hub loads are the revolution means of the
+  periodic steady state (``rotor.periodic_mean``) at the perturbed hub motion and controls. The
+  expensive part is the 6 x 15 Jacobian of the hub loads with respect to the 12 hub-motion components
+  (shaft-axes velocity, angular velocity, specific force, angular acceleration) and the 3 blade pitches,
+  by central differences; the airframe (``sim.core.airframe``) and the hub kinematics are cheap and are
+  differenced directly. The blades are not part of the airframe rigid body (``sim.airframe`` docstring):
+  their inertia enters through the hub loads' dependence on the hub accelerations, which depend on the
+  state derivative. The model is therefore implicit, ``E xdot = A' x + B' u`` with
+  ``E = I - F_L L_h H_xdot``, and is solved for ``xdot``.
+  ``.full`` has 9 states (the 8 above plus the tail-rotor inflow ``lam_tr``), ``.reduced`` the 8 with
+  the tail-rotor inflow residualised too.
+* **rotor states** (a rotor with ``linear_model(hub, controls) -> (A, B, C, D)``, e.g. the ROM): the rotor's
+  own linear dynamics ``z' = A z + B [h; c]``, ``dL = C z + D [h; c]`` (``h`` the 12 hub-motion
+  components in the order of :data:`HUB_COMPONENTS`, ``c`` the 3 blade pitches) are appended:
+  ``.full`` = 8 rigid-body + tail-rotor inflow + rotor states, ``.reduced`` its quasi-static reduction
+  (all non-rigid states residualised).
+
+Convergence check: the rotor Jacobian is computed with the perturbation sizes ``steps`` and with half of
+them; :attr:`LinearModel.convergence` reports the relative change of every eigenvalue (matched by
+assignment) between the two.
+
+Mode names (:func:`name_modes`), from the participation factors ``p_ki = |v_ki w_ik|`` (right and left
+eigenvectors, normalised to sum 1 per mode; Perez-Arriaga et al., IEEE Trans. PAS-101, 1982; they are
+independent of the state units):
+
+1. a mode in which non-rigid states (tail-rotor inflow, rotor, inflow) take more than half of the
+   participation is "tail-rotor inflow", "rotor inflow" (states named ``lam*``/``inflow*``) or
+   "rotor (<dominant state>)";
+2. a rigid-body mode is longitudinal when u, w, q, theta take more participation than v, p, phi, r, else
+   lateral;
+3. an oscillatory rigid-body pair in which p and q each take at least 0.25 is the
+   "roll-pitch subsidence (coupled)" (the roll and pitch subsidences merged by the hingeless rotor's
+   cross-coupling, found at 80 kn and above with the quasi-static Bo-105 model);
+   otherwise the lowest-frequency longitudinal pair is the "phugoid", other longitudinal pairs
+   "short period"; the lowest-frequency lateral pair is the "Dutch roll" at 15 kn and above and the
+   "lateral phugoid" (the hover sway-roll oscillation) below, other lateral pairs "lateral oscillation";
+4. real: "roll subsidence" is the lateral real mode with the largest participation of p, "heave
+   subsidence" the longitudinal one with the largest w, "pitch subsidence" the longitudinal one with the
+   largest q (each assigned once, in that order, and only to a mode in which that state takes at least
+   0.25); a remaining lateral real mode is the "spiral" at 15 kn
+   and above, the "yaw subsidence" below; any other real mode is "<longitudinal|lateral> subsidence
+   (<dominant state>)".
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.airframe import airframe_params, derivs, hub_motion_array
+from sim.conventions import KT, euler_to_quat
+from sim.core import state as S
+from sim.rotor.contract import HubMotion, RotorControls
+
+__all__ = [
+    "STATES", "STATE_UNITS", "INPUTS", "INPUT_UNITS", "HUB_COMPONENTS", "DEFAULT_ROTOR_STEPS",
+    "Mode", "LinearModel", "RotorLinearError", "linearize_vehicle", "linearize_at", "rotor_load_jacobian",
+    "residualise", "participation", "name_modes", "modes_of", "match_eigenvalues",
+]
+
+STATES = ("u", "w", "q", "theta", "v", "p", "phi", "r")
+STATE_UNITS = ("m/s", "m/s", "rad/s", "rad", "m/s", "rad/s", "rad", "rad/s")
+INPUTS = ("theta0", "theta1s", "theta1c", "theta0_tail")
+INPUT_UNITS = ("rad",) * 4
+_X9 = STATES + ("lam_tr",)
+HUB_COMPONENTS = ("vel_x", "vel_y", "vel_z", "p_s", "q_s", "r_s", "acc_x", "acc_y", "acc_z",
+                  "dp_s", "dq_s", "dr_s")
+"""The hub-motion components (shaft axes) the rotor loads are differentiated with respect to."""
+
+DEFAULT_ROTOR_STEPS = np.array([0.25, 0.25, 0.25,          # hub velocity [m/s]
+                                0.01, 0.01, 0.01,          # angular velocity [rad/s]
+                                0.1, 0.1, 0.1,             # specific force [m/s^2]
+                                0.05, 0.05, 0.05,          # angular acceleration [rad/s^2]
+                                math.radians(0.1), math.radians(0.1), math.radians(0.1)])  # pitches [rad]
+"""Central-difference half-steps of the rotor-load Jacobian, per variable (hub components, then theta0,
+theta1s, theta1c). Small against the trim values, large against the periodic-state tolerance."""
+
+COUPLED_ROLL_PITCH = "roll-pitch subsidence (coupled)"
+"""Name of the fast oscillatory pair into which roll and pitch subsidence merge when p and q both take
+at least a quarter of the participation (strong rotor cross-coupling L_q, M_p)."""
+
+_LON = (0, 1, 2, 3)
+_LAT = (4, 5, 6, 7)
+
+
+class RotorLinearError(ValueError):
+    """The rotor offers no linear state model (``linear_model``) but one was asked for."""
+
+
+# ----------------------------------------------------------------------------------------------------
+# airframe around the trim point
+# ----------------------------------------------------------------------------------------------------
+def _packed(trim, xa) -> np.ndarray:
+    """Packed airframe state from the 9-state perturbation vector ``xa`` (absolute values)."""
+    st = np.array(trim.state, dtype=float)
+    u, w, q, th, v, p, ph, r, lam = xa
+    st[S.I_U], st[S.I_V], st[S.I_W] = u, v, w
+    st[S.I_P], st[S.I_Q], st[S.I_R] = p, q, r
+    st[S.QUAT] = euler_to_quat(ph, th, trim.psi)
+    st[S.I_LAM_TR] = lam
+    return st
+
+
+def _x9_of(trim) -> np.ndarray:
+    st = trim.state
+    return np.array([st[S.I_U], st[S.I_W], st[S.I_Q], trim.theta, st[S.I_V], st[S.I_P], trim.phi, st[S.I_R],
+                     st[S.I_LAM_TR]])
+
+
+def _airframe_f(ap, trim, xa, loads, th0t) -> np.ndarray:
+    """d(xa)/dt: the airframe kernel plus the Euler-angle kinematics (Padfield Eq. 3.43)."""
+    xd, _ = derivs(ap, _packed(trim, xa), loads, th0t)
+    _, _, q, th, _, p, ph, r, _ = xa
+    phidot = p + math.tan(th) * (q * math.sin(ph) + r * math.cos(ph))
+    thdot = q * math.cos(ph) - r * math.sin(ph)
+    return np.array([xd[S.I_U], xd[S.I_W], xd[S.I_Q], thdot, xd[S.I_V], xd[S.I_P], phidot, xd[S.I_R],
+                     xd[S.I_LAM_TR]])
+
+
+def _hub12(ap, trim, xa, xad) -> np.ndarray:
+    """The 12 hub-motion components at the state ``xa`` with state derivative ``xad``."""
+    st = _packed(trim, xa)
+    xd = np.zeros(S.N_STATE)
+    xd[S.I_U], xd[S.I_W], xd[S.I_Q] = xad[0], xad[1], xad[2]
+    xd[S.I_V], xd[S.I_P], xd[S.I_R] = xad[4], xad[5], xad[7]
+    return hub_motion_array(ap, st, xd)[:12]
+
+
+def _hub_motion(h12, rho, a) -> HubMotion:
+    return HubMotion(vel=h12[0:3].copy(), omega_b=h12[3:6].copy(), acc=h12[6:9].copy(), alpha=h12[9:12].copy(),
+                     rho=float(rho), a=float(a))
+
+
+def _jac(fun, x0, steps) -> np.ndarray:
+    """Central-difference Jacobian of ``fun`` at ``x0``."""
+    cols = []
+    for i, h in enumerate(steps):
+        xp, xm = x0.copy(), x0.copy()
+        xp[i] += h
+        xm[i] -= h
+        cols.append((fun(xp) - fun(xm)) / (2 * h))
+    return np.array(cols).T
+
+
+_AF_STEPS = np.array([1e-3, 1e-3, 1e-5, 1e-6, 1e-3, 1e-5, 1e-6, 1e-5, 1e-6])
+
+
+def airframe_jacobians(ap, trim, loads0=None, th0t=None):
+    """Cheap Jacobians at trim: ``Fx`` (9x9), ``FL`` (9x6), ``Ft`` (9x1) of the airframe derivative, and
+    ``Hx`` (12x9), ``Hxd`` (12x9) of the hub motion."""
+    x0 = _x9_of(trim)
+    L0 = np.asarray(trim.hub_loads if loads0 is None else loads0, dtype=float)
+    t0 = float(trim.controls[3] if th0t is None else th0t)
+    Fx = _jac(lambda x: _airframe_f(ap, trim, x, L0, t0), x0, _AF_STEPS)
+    FL = _jac(lambda L: _airframe_f(ap, trim, x0, L, t0), L0.copy(), np.array([10.0, 10, 10, 10, 10, 10]))
+    Ft = _jac(lambda t: _airframe_f(ap, trim, x0, L0, t[0]), np.array([t0]), np.array([1e-5]))
+    z9 = np.zeros(9)
+    Hx = _jac(lambda x: _hub12(ap, trim, x, z9), x0, _AF_STEPS)
+    Hxd = _jac(lambda xd: _hub12(ap, trim, x0, xd), z9, np.full(9, 1e-3))
+    return Fx, FL, Ft, Hx, Hxd
+
+
+# ----------------------------------------------------------------------------------------------------
+# the rotor
+# ----------------------------------------------------------------------------------------------------
+def _pm_kwargs(rotor, periodic_tol):
+    params = inspect.signature(rotor.periodic_mean).parameters
+    return {"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {}
+
+
+def rotor_load_jacobian(rotor, hub0: np.ndarray, controls0: RotorControls, rho: float, a: float,
+                        steps=DEFAULT_ROTOR_STEPS, rotor_state=None, periodic_tol: float = 1e-8) -> np.ndarray:
+    """(6, 15) Jacobian of the periodic-mean hub loads with respect to the 12 hub-motion components
+    (:data:`HUB_COMPONENTS`) and (theta0, theta1s, theta1c), by central differences with half-steps
+    ``steps`` (15,). Every evaluation starts from ``rotor_state`` (the trim's periodic state) when the
+    rotor supports ``set_state``, so the result does not depend on the evaluation order."""
+    steps = np.asarray(steps, dtype=float)
+    if steps.shape != (15,) or not np.all(steps > 0):
+        raise ValueError(f"rotor_load_jacobian: steps must be 15 positive numbers, got {steps}")
+    kw = _pm_kwargs(rotor, periodic_tol)
+    c0 = np.array([controls0.theta0, controls0.theta1s, controls0.theta1c])
+    omega = controls0.omega
+
+    def loads(v):
+        if rotor_state is not None and hasattr(rotor, "set_state"):
+            rotor.set_state(rotor_state)
+        return np.asarray(rotor.periodic_mean(_hub_motion(v[:12], rho, a),
+                                              RotorControls(float(v[12]), float(v[13]), float(v[14]), omega),
+                                              **kw), dtype=float)
+
+    J = _jac(loads, np.concatenate([hub0, c0]), steps)
+    if rotor_state is not None and hasattr(rotor, "set_state"):
+        rotor.set_state(rotor_state)
+    return J
+
+
+# ----------------------------------------------------------------------------------------------------
+# linear algebra
+# ----------------------------------------------------------------------------------------------------
+def residualise(A, B, keep, fast):
+    """Quasi-static reduction: set the derivatives of the ``fast`` states to zero and eliminate them,
+    ``A_r = A_kk - A_kf A_ff^-1 A_fk``, ``B_r = B_k - A_kf A_ff^-1 B_f``."""
+    keep, fast = list(keep), list(fast)
+    A, B = np.asarray(A, float), np.asarray(B, float)
+    if not fast:
+        return A[np.ix_(keep, keep)].copy(), B[keep].copy()
+    Aff = A[np.ix_(fast, fast)]
+    X = np.linalg.solve(Aff, np.hstack([A[np.ix_(fast, keep)], B[fast]]))
+    nk = len(keep)
+    Akf = A[np.ix_(keep, fast)]
+    return A[np.ix_(keep, keep)] - Akf @ X[:, :nk], B[keep] - Akf @ X[:, nk:]
+
+
+def participation(A) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues and participation factors ``P[k, i] = |v_ki w_ik|`` normalised per mode (columns sum
+    to 1): the share of state k in mode i."""
+    lam, V = np.linalg.eig(np.asarray(A, float))
+    W = np.linalg.inv(V)
+    P = np.abs(V * W.T)
+    P = P / np.maximum(P.sum(axis=0, keepdims=True), 1e-300)
+    return lam, P
+
+
+def match_eigenvalues(a, b) -> np.ndarray:
+    """Indices ``j[i]`` so that ``b[j[i]]`` is the eigenvalue of ``b`` matched to ``a[i]`` (minimum total
+    distance assignment)."""
+    from scipy.optimize import linear_sum_assignment
+
+    a, b = np.asarray(a), np.asarray(b)
+    cost = np.abs(a[:, None] - b[None, :])
+    _, j = linear_sum_assignment(cost)
+    return j
+
+
+@dataclass
+class Mode:
+    """One mode: ``name``, ``eigenvalue`` (complex, the one with im >= 0 of a pair), ``damping`` ratio,
+    ``frequency`` (undamped natural frequency |lambda| [rad/s]), ``participation`` {state: share},
+    ``index`` into the eigenvalue array."""
+
+    name: str
+    eigenvalue: complex
+    damping: float
+    frequency: float
+    participation: dict
+    index: int = 0
+
+    @property
+    def oscillatory(self) -> bool:
+        return abs(self.eigenvalue.imag) > 1e-9
+
+    @property
+    def stable(self) -> bool:
+        return self.eigenvalue.real < 0
+
+    def as_dict(self) -> dict:
+        lam = self.eigenvalue
+        d = {"name": self.name, "eigenvalue": [float(lam.real), float(lam.imag)], "damping_ratio": self.damping,
+             "frequency_rad_s": self.frequency, "stable": bool(self.stable),
+             "participation": {k: float(v) for k, v in self.participation.items()}}
+        if self.oscillatory:
+            d["period_s"] = 2 * math.pi / abs(lam.imag)
+        elif abs(lam.real) > 1e-12:
+            d["time_constant_s"] = -1.0 / lam.real
+        return d
+
+
+def name_modes(lam, P, state_names, speed_kn: float) -> list[Mode]:
+    """Named modes (module docstring, "Mode names") from eigenvalues ``lam`` and participation ``P``
+    (states x modes) of a model whose first 8 states are :data:`STATES`."""
+    names = list(state_names)
+    n = len(lam)
+    fwd = speed_kn >= 15.0
+    # one representative per complex pair (im >= 0)
+    idx = [i for i in range(n) if lam[i].imag >= -1e-12 * max(1.0, abs(lam[i]))]
+    seen = []
+    reps = []
+    for i in idx:
+        if lam[i].imag > 1e-9 and any(abs(lam[i] - lam[j]) < 1e-9 * max(1.0, abs(lam[i])) for j in seen):
+            continue
+        seen.append(i)
+        reps.append(i)
+    label: dict[int, str] = {}
+
+    def part(i, k):
+        return P[k, i] if not lam[i].imag else P[k, i] + P[k, _conj_index(lam, i)]
+
+    rigid_modes = []
+    for i in reps:
+        share_rigid = float(sum(P[k, i] for k in range(min(8, len(names)))))
+        if share_rigid < 0.5:
+            extra = [k for k in range(8, len(names))]
+            kdom = max(extra, key=lambda k: P[k, i])
+            nm = names[kdom]
+            if nm == "lam_tr":
+                label[i] = "tail-rotor inflow"
+            elif nm.startswith("lam") or nm.startswith("inflow"):
+                label[i] = "rotor inflow"
+            else:
+                label[i] = f"rotor ({nm})"
+        else:
+            rigid_modes.append(i)
+    ip, iq = names.index("p"), names.index("q")
+    for i in rigid_modes:  # roll and pitch subsidence merged into one fast pair by the rotor's cross-coupling
+        if lam[i].imag > 1e-9 and P[ip, i] >= 0.25 and P[iq, i] >= 0.25:
+            label[i] = COUPLED_ROLL_PITCH
+    rigid_modes = [i for i in rigid_modes if i not in label]
+    lon = [i for i in rigid_modes if sum(P[k, i] for k in _LON) >= sum(P[k, i] for k in _LAT)]
+    lat = [i for i in rigid_modes if i not in lon]
+    for group, first, other in ((lon, "phugoid", "short period"),
+                                (lat, "Dutch roll" if fwd else "lateral phugoid", "lateral oscillation")):
+        osc = sorted((i for i in group if lam[i].imag > 1e-9), key=lambda i: abs(lam[i]))
+        for j, i in enumerate(osc):
+            label[i] = first if j == 0 else other
+    real_lon = [i for i in lon if i not in label]
+    real_lat = [i for i in lat if i not in label]
+    for pool, nm, key in ((real_lat, "roll subsidence", "p"), (real_lon, "heave subsidence", "w"),
+                          (real_lon, "pitch subsidence", "q")):
+        k = names.index(key)
+        free = [i for i in pool if i not in label and P[k, i] >= 0.25]
+        if free:
+            label[max(free, key=lambda i: P[k, i])] = nm
+    free = sorted((i for i in real_lat if i not in label), key=lambda i: abs(lam[i]))
+    if free:
+        label[free[0]] = "spiral" if fwd else "yaw subsidence"
+    for i in reps:
+        if i not in label:
+            kdom = max(range(8), key=lambda k: P[k, i])
+            grp = "longitudinal" if i in lon else "lateral"
+            label[i] = f"{grp} subsidence ({names[kdom]})"
+    modes = []
+    for i in reps:
+        lam_i = complex(lam[i])
+        wn = abs(lam_i)
+        zeta = -lam_i.real / wn if wn > 0 else 1.0
+        share = {names[k]: float(part(i, k) / (2.0 if lam_i.imag else 1.0)) for k in range(len(names))}
+        modes.append(Mode(label[i], lam_i, float(zeta), float(wn), share, i))
+    modes.sort(key=lambda m: (-m.frequency))
+    return modes
+
+
+def _conj_index(lam, i):
+    c = np.conj(lam[i])
+    return int(np.argmin(np.abs(lam - c)))
+
+
+def modes_of(A, state_names, speed_kn) -> list[Mode]:
+    lam, P = participation(A)
+    return name_modes(lam, P, state_names, speed_kn)
+
+
+# ----------------------------------------------------------------------------------------------------
+# the linear model
+# ----------------------------------------------------------------------------------------------------
+@dataclass
+class LinearModel:
+    """A linearization about a trim.
+
+    ``full`` and ``reduced`` are python-control ``StateSpace`` objects (outputs = states); ``modes`` the
+    named modes of ``reduced``, ``full_modes`` those of ``full``; ``method`` "quasi-static" or
+    "rotor-states"; ``trim`` the :class:`~sim.trim.VehicleTrim`; ``convergence`` the half-step check
+    (``max_relative_change``, ``per_eigenvalue``); ``rotor_jacobian`` (6x15) (quasi-static) and the
+    perturbation ``steps`` used.
+    """
+
+    full: object
+    reduced: object
+    modes: list
+    full_modes: list
+    method: str
+    trim: object
+    speed_kn: float
+    convergence: dict = field(default_factory=dict)
+    rotor_jacobian: np.ndarray | None = None
+    steps: np.ndarray | None = None
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.reduced.A)
+
+    def mode(self, name: str) -> Mode | None:
+        return next((m for m in self.modes if m.name == name), None)
+
+    def as_dict(self) -> dict:
+        def sys_dict(sys, modes):
+            lam = np.linalg.eigvals(sys.A)
+            lam = lam[np.lexsort((lam.imag, lam.real))]
+            return {"states": list(sys.state_labels), "inputs": list(sys.input_labels),
+                    "A": np.asarray(sys.A).tolist(), "B": np.asarray(sys.B).tolist(),
+                    "eigenvalues": [[float(v.real), float(v.imag)] for v in lam],
+                    "modes": [m.as_dict() for m in modes]}
+
+        d = sys_dict(self.reduced, self.modes)
+        d.update({"speed_kn": self.speed_kn, "method": self.method,
+                  "state_units": list(STATE_UNITS), "input_units": list(INPUT_UNITS),
+                  "trim": self.trim.as_user_dict() if hasattr(self.trim, "as_user_dict") else None,
+                  "convergence": self.convergence, "reduced": sys_dict(self.reduced, self.modes),
+                  "full": sys_dict(self.full, self.full_modes)})
+        return d
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.as_dict(), **kw)
+
+    def save_mat(self, path) -> None:
+        """Write A, B (reduced and full), eigenvalues and names to a MATLAB ``.mat`` (atomic)."""
+        import io
+
+        from scipy.io import savemat
+
+        from sim.io.record import atomic_write_bytes
+
+        buf = io.BytesIO()
+        savemat(buf, {
+            "A": np.asarray(self.reduced.A), "B": np.asarray(self.reduced.B),
+            "states": np.array(list(self.reduced.state_labels), dtype=object),
+            "inputs": np.array(list(self.reduced.input_labels), dtype=object),
+            "A_full": np.asarray(self.full.A), "B_full": np.asarray(self.full.B),
+            "states_full": np.array(list(self.full.state_labels), dtype=object),
+            "eigenvalues": np.linalg.eigvals(self.reduced.A),
+            "eigenvalues_full": np.linalg.eigvals(self.full.A),
+            "mode_names": np.array([m.name for m in self.modes], dtype=object),
+            "mode_eigenvalues": np.array([m.eigenvalue for m in self.modes]),
+            "speed_kn": float(self.speed_kn),
+        })
+        from pathlib import Path
+
+        atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def _ss(A, B, states):
+    import control as ct
+
+    n = len(states)
+    return ct.ss(A, B, np.eye(n), np.zeros((n, B.shape[1])), states=list(states), inputs=list(INPUTS),
+                 outputs=list(states))
+
+
+def _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J):
+    Lh, Lc = J[:, :12], J[:, 12:]
+    M = np.eye(9) - FL @ Lh @ Hxd
+    A = np.linalg.solve(M, Fx + FL @ Lh @ Hx)
+    B = np.linalg.solve(M, np.hstack([FL @ Lc, Ft]))
+    return A, B
+
+
+def _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr):
+    """Full model [x9, z] with the rotor's linear state model (module docstring)."""
+    nz = Ar.shape[0]
+    Brh, Brc = Br[:, :12], Br[:, 12:]
+    Drh, Drc = Dr[:, :12], Dr[:, 12:]
+    M = np.eye(9) - FL @ Drh @ Hxd
+    Minv = np.linalg.inv(M)
+    # xdot = Ax x + Az z + Bu u
+    Ax = Minv @ (Fx + FL @ Drh @ Hx)
+    Az = Minv @ (FL @ Cr)
+    Bu = Minv @ np.hstack([FL @ Drc, Ft])
+    # z' = Ar z + Brh (Hx x + Hxd xdot) + Brc c
+    Zx = Brh @ Hx + Brh @ Hxd @ Ax
+    Zz = Ar + Brh @ Hxd @ Az
+    Zu = np.hstack([Brc, np.zeros((nz, 1))]) + Brh @ Hxd @ Bu
+    A = np.block([[Ax, Az], [Zx, Zz]])
+    B = np.vstack([Bu, Zu])
+    return A, B
+
+
+def linearize_at(cfg, rotor, trim, *, ap=None, steps=None, rotor_states: str | bool = "auto",
+                 check: bool = True, periodic_tol: float = 1e-8, rotor_jacobian=None) -> LinearModel:
+    """Linearize about an existing trim (:class:`~sim.trim.VehicleTrim`); see :func:`linearize_vehicle`.
+
+    ``rotor_jacobian`` (6, 15): reuse a quasi-static rotor-load Jacobian computed before at this trim
+    (:attr:`LinearModel.rotor_jacobian`) instead of recomputing it (no convergence check then)."""
+    cond = trim.condition
+    ap = ap if ap is not None else airframe_params(cfg, altitude0=cond.altitude)
+    speed_kn = cond.speed / KT
+    has_lin = hasattr(rotor, "linear_model")
+    if rotor_states is True and not has_lin:
+        raise RotorLinearError(f"the {type(rotor).__name__} main rotor offers no linear state model "
+                               "(method linear_model(hub, controls) -> A, B, C, D); use the quasi-static "
+                               "model (rotor_states=False)")
+    use_states = has_lin if rotor_states == "auto" else bool(rotor_states)
+    Fx, FL, Ft, Hx, Hxd = airframe_jacobians(ap, trim)
+    st = trim.state
+    hub14 = hub_motion_array(ap, st, np.zeros(S.N_STATE))
+    hub0 = hub14[:12].copy()
+    rho, a = float(hub14[12]), float(hub14[13])
+    controls = RotorControls(float(trim.controls[0]), float(trim.controls[1]), float(trim.controls[2]),
+                             float(cfg.main_rotor.omega))
+    steps = DEFAULT_ROTOR_STEPS.copy() if steps is None else np.asarray(steps, float)
+    full_names = list(_X9)
+    convergence = {}
+    J = None
+    if use_states:
+        Ar, Br, Cr, Dr = (np.asarray(m, float) for m in rotor.linear_model(_hub_motion(hub0, rho, a), controls))
+        nz = Ar.shape[0]
+        if Br.shape != (nz, 15) or Cr.shape != (6, nz) or Dr.shape != (6, 15):
+            raise ValueError(f"{type(rotor).__name__}.linear_model: expected A (nz,nz), B (nz,15), C (6,nz), "
+                             f"D (6,15); got {Ar.shape}, {Br.shape}, {Cr.shape}, {Dr.shape}")
+        A, B = _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr)
+        znames = list(getattr(rotor, "linear_state_names", None) or [f"rotor_{i}" for i in range(nz)])
+        full_names += znames
+        method = "rotor-states"
+    else:
+        rs = trim.rotor_state
+        if rotor_jacobian is not None:
+            J = np.asarray(rotor_jacobian, dtype=float)
+            if J.shape != (6, 15):
+                raise ValueError(f"rotor_jacobian must have shape (6, 15), got {J.shape}")
+            check = False
+        else:
+            J = rotor_load_jacobian(rotor, hub0, controls, rho, a, steps, rotor_state=rs,
+                                    periodic_tol=periodic_tol)
+        A, B = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J)
+        method = "quasi-static"
+        if check:
+            J2 = rotor_load_jacobian(rotor, hub0, controls, rho, a, 0.5 * steps, rotor_state=rs,
+                                     periodic_tol=periodic_tol)
+            A2, B2 = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J2)
+            Ar1, _ = residualise(A, B, range(8), [8])
+            Ar2, _ = residualise(A2, B2, range(8), [8])
+            l1, l2 = np.linalg.eigvals(Ar1), np.linalg.eigvals(Ar2)
+            j = match_eigenvalues(l1, l2)
+            scale = np.maximum(np.abs(l1), 0.05)  # near-zero eigenvalues: change relative to 0.05 1/s
+            rel = np.abs(l2[j] - l1) / scale
+            convergence = {"step_ratio": 0.5, "max_relative_change": float(rel.max()),
+                           "per_eigenvalue": [{"eigenvalue": [float(a_.real), float(a_.imag)],
+                                               "half_step": [float(b_.real), float(b_.imag)],
+                                               "relative_change": float(r_)}
+                                              for a_, b_, r_ in zip(l1, l2[j], rel, strict=True)],
+                           "max_relative_change_B": float(np.max(np.abs(B2 - B)) / np.max(np.abs(B)))}
+    Ared, Bred = residualise(A, B, range(8), range(8, A.shape[0]))
+    full = _ss(A, B, full_names)
+    reduced = _ss(Ared, Bred, STATES)
+    return LinearModel(full=full, reduced=reduced, modes=modes_of(Ared, STATES, speed_kn),
+                       full_modes=modes_of(A, full_names, speed_kn), method=method, trim=trim,
+                       speed_kn=speed_kn, convergence=convergence, rotor_jacobian=J, steps=steps)
+
+
+def linearize_vehicle(cfg, rotor, cond, *, x0=None, steps=None, rotor_states: str | bool = "auto",
+                      check: bool = True, ap=None) -> LinearModel:
+    """Trim the helicopter at ``cond`` (:class:`~sim.trim.FlightCondition`) and linearize about it.
+
+    ``steps`` (15,): rotor-Jacobian half-steps (:data:`DEFAULT_ROTOR_STEPS`); ``rotor_states``: "auto" (use
+    the rotor's ``linear_model`` when it has one), True (require it: :class:`RotorLinearError` if absent) or
+    False (quasi-static); ``check``: repeat with half the steps and report the eigenvalue change;
+    ``x0``: trim warm start. Returns a :class:`LinearModel` (``.full``, ``.reduced``, ``.modes``).
+    """
+    from sim.trim import trim_vehicle
+
+    if rotor_states is True and not hasattr(rotor, "linear_model"):
+        raise RotorLinearError(f"the {type(rotor).__name__} main rotor offers no linear state model "
+                               "(method linear_model(hub, controls) -> A, B, C, D); use the quasi-static "
+                               "model (rotor_states=False)")
+    ap = ap if ap is not None else airframe_params(cfg, altitude0=cond.altitude)
+    trim = trim_vehicle(cfg, rotor, cond, ap=ap, x0=x0)
+    return linearize_at(cfg, rotor, trim, ap=ap, steps=steps, rotor_states=rotor_states, check=check)
+
+
+# ----------------------------------------------------------------------------------------------------
+# check against the nonlinear model
+# ----------------------------------------------------------------------------------------------------
+ON_AXIS = {"theta0": ("w",), "theta1s": ("q", "theta"), "theta1c": ("p", "phi"), "theta0_tail": ("r",)}
+"""The states a control mainly drives (the on-axis responses of the 2 % check)."""
+
+
+@dataclass
+class ResponseCheck:
+    """Linear against nonlinear response to one control input from trim: ``t`` [s], ``nonlinear`` and
+    ``linear`` (n, 8) perturbations of :data:`STATES`, ``errors`` {state: max |lin - nl| / max |nl|}
+    over the run, ``peaks`` {state: max |nl|}."""
+
+    control: str
+    amplitude: float
+    t: np.ndarray
+    nonlinear: np.ndarray
+    linear: np.ndarray
+    errors: dict
+    peaks: dict
+
+    def on_axis_error(self) -> float:
+        return max(self.errors[s] for s in ON_AXIS[self.control])
+
+
+def response_check(lm: LinearModel, control: str, amplitude: float, *, duration: float = 2.0, dt: float = 0.005,
+                   kind: str = "step", pulse: float = 0.5, rotor=None, cfg_path=None) -> ResponseCheck:
+    """Fly the nonlinear vehicle open loop (``sim.loop``, pilot off) from the trim of ``lm`` with a
+    ``kind`` ("step" or "doublet" of ``pulse`` [s]) of ``amplitude`` [rad] on the blade pitch ``control``
+    (added after the actuators, so not rate limited), and the linear model ``lm.reduced`` with the same
+    input; compare the perturbations of the 8 states over ``duration`` [s]."""
+    import control as ct
+
+    from sim.loop import Flight
+    from sim.scenario import parse_scenario
+
+    if control not in INPUTS:
+        raise ValueError(f"response_check: control {control!r} is not one of {INPUTS}")
+    cond = lm.trim.condition
+    inp = {"channel": control, "kind": kind, "start_s": 0.0, "amplitude_deg": math.degrees(amplitude)}
+    if kind == "doublet":
+        inp["pulse_s"] = pulse
+    doc = {"name": f"linear-check-{control}", "description": "open-loop input from trim (sim.linearize)",
+           "duration_s": float(duration), "dt_s": float(dt),
+           "initial": {"speed_kn": cond.speed / KT, "altitude_m": cond.altitude,
+                       "heading_deg": math.degrees(cond.heading)},
+           "inputs": [inp], "pilot": {"enabled": False}}
+    if cfg_path is not None:
+        doc["aircraft"] = str(cfg_path)
+    sc = parse_scenario(doc, "<linear check>")
+    fl = Flight(sc, rotor_model=rotor, trim=lm.trim)
+    res = fl.run()
+    t = res.channel("t")
+    nl = np.column_stack([res.channel(s) for s in STATES])
+    nl = nl - nl[0]
+    u_sched = np.zeros((4, len(t)))
+    from sim.pilot import precompute_inputs
+
+    plan = precompute_inputs(sc.inputs, t)
+    # row k of the flight is the state at the END of frame k-1, whose input was applied over [t_{k-1}, t_k)
+    k = INPUTS.index(control)
+    u_sched[k, 1:] = plan.pitches[:-1, k]
+    u_sched[k, 0] = plan.pitches[0, k]
+    resp = ct.forced_response(lm.reduced, T=t, U=u_sched)
+    lin = np.asarray(resp.states).T
+    errors, peaks = {}, {}
+    for j, s in enumerate(STATES):
+        pk = float(np.max(np.abs(nl[:, j])))
+        peaks[s] = pk
+        errors[s] = float(np.max(np.abs(lin[:, j] - nl[:, j])) / pk) if pk > 0 else 0.0
+    return ResponseCheck(control, float(amplitude), t, nl, lin, errors, peaks)
