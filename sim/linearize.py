@@ -53,8 +53,11 @@ independent of the state units):
 4. real: "roll subsidence" is the lateral real mode with the largest participation of p, "heave
    subsidence" the longitudinal one with the largest w, "pitch subsidence" the longitudinal one with the
    largest q (each assigned once, in that order, and only to a mode in which that state takes at least
-   0.25); a remaining lateral real mode is the "spiral" at 15 kn
-   and above, the "yaw subsidence" below; any other real mode is "<longitudinal|lateral> subsidence
+   0.25) — a name identifies the mode, its stability is in ``Mode.stable`` (at 120 kn the Bo-105 model's
+   "heave subsidence" is unstable: M_w > 0 couples it with pitch); a remaining lateral real mode is the "spiral" at 15 kn
+   and above, the "yaw subsidence" below; when there is no phugoid pair, a remaining longitudinal real
+   mode in which u and theta take at least half is a "phugoid (aperiodic)" (found at 120 kn); any other
+   real mode is "<longitudinal|lateral> subsidence
    (<dominant state>)".
 """
 
@@ -343,6 +346,11 @@ def name_modes(lam, P, state_names, speed_kn: float) -> list[Mode]:
     free = sorted((i for i in real_lat if i not in label), key=lambda i: abs(lam[i]))
     if free:
         label[free[0]] = "spiral" if fwd else "yaw subsidence"
+    if "phugoid" not in label.values():  # the phugoid split into two real modes (speed and pitch attitude)
+        iu, ith = names.index("u"), names.index("theta")
+        for i in real_lon:
+            if i not in label and P[iu, i] + P[ith, i] >= 0.5:
+                label[i] = "phugoid (aperiodic)"
     for i in reps:
         if i not in label:
             kdom = max(range(8), key=lambda k: P[k, i])
