@@ -10,7 +10,8 @@ Design (per speed, on the quasi-static reduced model of :mod:`sim.linearize`):
    (psi' = (q sin phi + r cos phi) / cos theta, h' = -v_down), differenced at trim: 10 states x;
 2. the inputs are converted from blade pitches to inceptor travel with the linear mapping of
    :mod:`sim.core.actuators` (``d theta0 / d collective = hi - lo``, ``d theta1s / d stick_lon =
-   -(hi - lo) / 2``, ``d theta1c / d stick_lat = -(hi - lo) / 2``, ``d theta0_tail / d pedal = -(hi - lo)/2``),
+   -(hi - lo) / 2``, ``d theta1c / d stick_lat = -(hi - lo) / 2``,
+   ``d theta0_tail / d pedal = -(hi - lo) / 2``),
    so the gains are in inceptor travel per SI unit of error, the unit of :class:`sim.pilot.PilotGains`;
 3. the pilot model's outputs y = C x over :data:`sim.pilot.ERROR_CHANNELS` (vx, vy, climb, alt, phi, theta,
    psi, p, q, r) are differenced from :func:`sim.pilot.measure`; C is square and invertible;
@@ -36,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.conventions import KT, euler_to_quat, quat_to_dcm
-from sim.pilot import ERROR_CHANNELS, INCEPTOR_CHANNELS, PilotGains, default_gains, measure
+from sim.conventions import euler_to_quat, quat_to_dcm
+from sim.pilot import ERROR_CHANNELS, PilotGains, default_gains, measure
 
 __all__ = ["DESIGNED_GAINS_PATH", "MAX_DEVIATION", "MAX_INCEPTOR", "designed_gains", "design_model",
            "inceptor_matrix", "lqr_gains", "design_gains", "closed_loop_poles", "phase_stability",
@@ -50,11 +51,11 @@ DESIGN_STATES = ("u", "w", "q", "theta", "v", "p", "phi", "r", "psi", "h")
 _E = {n: i for i, (n, _, _) in enumerate(ERROR_CHANNELS)}
 N_ERR = len(ERROR_CHANNELS)
 
-MAX_DEVIATION = {"u": 1.5, "w": 1.0, "q": 0.15, "theta": 0.06, "v": 1.5, "p": 0.15, "phi": 0.06, "r": 0.12,
+MAX_DEVIATION = {"u": 1.5, "w": 1.0, "q": 1.0, "theta": 0.1, "v": 1.5, "p": 1.0, "phi": 0.1, "r": 0.5,
                  "psi": 0.1, "h": 1.5, "int_vx": 4.0, "int_vy": 4.0, "int_alt": 6.0, "int_psi": 0.4,
                  "int_phi": 0.3, "int_theta": 0.3}
 """Bryson's-rule maximum deviations of the design states (SI, rad) and integrals (unit x s)."""
-MAX_INCEPTOR = np.array([0.08, 0.08, 0.06, 0.1])
+MAX_INCEPTOR = np.array([0.06, 0.05, 0.06, 0.1])
 """Bryson's-rule maximum feedback travel of (stick_lat, stick_lon, collective, pedal)."""
 
 
@@ -262,7 +263,8 @@ def plot_pole_map(models, path, title: str | None = None) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.gains", description=__doc__.split("\n\n")[0])
-    p.add_argument("--speeds-kn", default="0,20,40,80,120", help="design speeds [kn] (comma list or A:B:STEP)")
+    p.add_argument("--speeds-kn", default="0,20,40,80,120",
+                   help="design speeds [kn] (comma list or A:B:STEP)")
     p.add_argument("--out", default=str(DESIGNED_GAINS_PATH), help="gain table to write (.npz)")
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     p.add_argument("--plot-poles", default=None, metavar="FILE.png", help="pole map over the design speeds")

@@ -54,11 +54,10 @@ independent of the state units):
    subsidence" the longitudinal one with the largest w, "pitch subsidence" the longitudinal one with the
    largest q (each assigned once, in that order, and only to a mode in which that state takes at least
    0.25) — a name identifies the mode, its stability is in ``Mode.stable`` (at 120 kn the Bo-105 model's
-   "heave subsidence" is unstable: M_w > 0 couples it with pitch); a remaining lateral real mode is the "spiral" at 15 kn
-   and above, the "yaw subsidence" below; when there is no phugoid pair, a remaining longitudinal real
-   mode in which u and theta take at least half is a "phugoid (aperiodic)" (found at 120 kn); any other
-   real mode is "<longitudinal|lateral> subsidence
-   (<dominant state>)".
+   "heave subsidence" is unstable: M_w > 0 couples it with pitch); a remaining lateral real mode is the
+   "spiral" at 15 kn and above, the "yaw subsidence" below; when there is no phugoid pair, a remaining
+   longitudinal real mode in which u and theta take at least half is a "phugoid (aperiodic)" (found at
+   120 kn); any other real mode is "<longitudinal|lateral> subsidence (<dominant state>)".
 """
 
 from __future__ import annotations
@@ -150,7 +149,8 @@ def _hub12(ap, trim, xa, xad) -> np.ndarray:
 
 
 def _hub_motion(h12, rho, a) -> HubMotion:
-    return HubMotion(vel=h12[0:3].copy(), omega_b=h12[3:6].copy(), acc=h12[6:9].copy(), alpha=h12[9:12].copy(),
+    return HubMotion(vel=h12[0:3].copy(), omega_b=h12[3:6].copy(), acc=h12[6:9].copy(),
+                     alpha=h12[9:12].copy(),
                      rho=float(rho), a=float(a))
 
 
@@ -192,7 +192,8 @@ def _pm_kwargs(rotor, periodic_tol):
 
 
 def rotor_load_jacobian(rotor, hub0: np.ndarray, controls0: RotorControls, rho: float, a: float,
-                        steps=DEFAULT_ROTOR_STEPS, rotor_state=None, periodic_tol: float = 1e-8) -> np.ndarray:
+                        steps=DEFAULT_ROTOR_STEPS, rotor_state=None,
+                        periodic_tol: float = 1e-8) -> np.ndarray:
     """(6, 15) Jacobian of the periodic-mean hub loads with respect to the 12 hub-motion components
     (:data:`HUB_COMPONENTS`) and (theta0, theta1s, theta1c), by central differences with half-steps
     ``steps`` (15,). Every evaluation starts from ``rotor_state`` (the trim's periodic state) when the
@@ -278,7 +279,8 @@ class Mode:
 
     def as_dict(self) -> dict:
         lam = self.eigenvalue
-        d = {"name": self.name, "eigenvalue": [float(lam.real), float(lam.imag)], "damping_ratio": self.damping,
+        d = {"name": self.name, "eigenvalue": [float(lam.real), float(lam.imag)],
+             "damping_ratio": self.damping,
              "frequency_rad_s": self.frequency, "stable": bool(self.stable),
              "participation": {k: float(v) for k, v in self.participation.items()}}
         if self.oscillatory:
@@ -518,7 +520,8 @@ def linearize_at(cfg, rotor, trim, *, ap=None, steps=None, rotor_states: str | b
     convergence = {}
     J = None
     if use_states:
-        Ar, Br, Cr, Dr = (np.asarray(m, float) for m in rotor.linear_model(_hub_motion(hub0, rho, a), controls))
+        mats = rotor.linear_model(_hub_motion(hub0, rho, a), controls)
+        Ar, Br, Cr, Dr = (np.asarray(m, float) for m in mats)
         nz = Ar.shape[0]
         if Br.shape != (nz, 15) or Cr.shape != (6, nz) or Dr.shape != (6, 15):
             raise ValueError(f"{type(rotor).__name__}.linear_model: expected A (nz,nz), B (nz,15), C (6,nz), "
@@ -608,7 +611,8 @@ class ResponseCheck:
         return max(self.errors[s] for s in ON_AXIS[self.control])
 
 
-def response_check(lm: LinearModel, control: str, amplitude: float, *, duration: float = 2.0, dt: float = 0.005,
+def response_check(lm: LinearModel, control: str, amplitude: float, *, duration: float = 2.0,
+                   dt: float = 0.005,
                    kind: str = "step", pulse: float = 0.5, rotor=None, cfg_path=None) -> ResponseCheck:
     """Fly the nonlinear vehicle open loop (``sim.loop``, pilot off) from the trim of ``lm`` with a
     ``kind`` ("step" or "doublet" of ``pulse`` [s]) of ``amplitude`` [rad] on the blade pitch ``control``

@@ -760,7 +760,8 @@ def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
         from sim.gains import DESIGNED_GAINS_PATH
 
         if not DESIGNED_GAINS_PATH.is_file():
-            raise tb.error("gains", f"designed gains {str(DESIGNED_GAINS_PATH)!r} not found (python -m sim.gains)")
+            raise tb.error("gains", f"designed gains {str(DESIGNED_GAINS_PATH)!r} not found "
+                                    "(python -m sim.gains)")
     elif gains != "default":
         gp = Path(gains) if Path(gains).is_absolute() else base_dir / gains
         if not gp.is_file():

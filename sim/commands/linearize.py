@@ -23,7 +23,8 @@ def add_arguments(p):
     p.add_argument("--no-check", action="store_true", help="skip the half-step convergence check")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
     p.add_argument("--mat", default=None, metavar="FILE.mat", help="write the matrices to a MATLAB .mat file")
-    p.add_argument("--plot-poles", default=None, metavar="FILE.png", help="pole map of the reduced model (PNG)")
+    p.add_argument("--plot-poles", default=None, metavar="FILE.png",
+                   help="pole map of the reduced model (PNG)")
 
 
 def run(args) -> int:
@@ -41,7 +42,8 @@ def run(args) -> int:
         rotor = make_rotor(args.rotor, cfg)
     except ImportError as e:
         raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
-    cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm, altitude_m=args.altitude_m)
+    cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
+                                     altitude_m=args.altitude_m)
     lm = linearize_vehicle(cfg, rotor, cond, rotor_states=(args.rotor == "rom"), check=not args.no_check)
     if args.mat:
         lm.save_mat(args.mat)

@@ -35,7 +35,8 @@ def parse_speeds(text: str) -> list[float]:
         else:
             out = [float(p) for p in text.split(",") if p.strip()]
     except ValueError:
-        raise ValueError(f"--speeds-kn {text!r}: expected START:STOP:STEP (STEP > 0) or a comma list") from None
+        raise ValueError(f"--speeds-kn {text!r}: expected START:STOP:STEP (STEP > 0) "
+                         "or a comma list") from None
     if not out or any(not math.isfinite(v) or v < 0 for v in out):
         raise ValueError(f"--speeds-kn {text!r}: speeds must be finite and >= 0 kn")
     return out
@@ -118,7 +119,8 @@ def plot_trim_curves(points: list[dict], path, title: str = "trim curves") -> No
 
 
 def add_arguments(p):
-    p.add_argument("--speeds-kn", default="0:140:10", help="START:STOP:STEP (stop included) or a list A,B,C [kn]")
+    p.add_argument("--speeds-kn", default="0:140:10",
+                   help="START:STOP:STEP (stop included) or a list A,B,C [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")

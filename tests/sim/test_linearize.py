@@ -87,7 +87,34 @@ def test_mode_names_of_a_decoupled_textbook_hover_model():
     assert names["yaw subsidence"].eigenvalue.real == pytest.approx(-0.4)
     # the same model named at speed: the lateral pair is the Dutch roll, the slow lateral real mode the spiral
     fwd = {m.name for m in modes_of(A, STATES, 80.0)}
-    assert fwd == {"phugoid", "Dutch roll", "heave subsidence", "pitch subsidence", "roll subsidence", "spiral"}
+    assert fwd == {"phugoid", "Dutch roll", "heave subsidence", "pitch subsidence", "roll subsidence",
+                   "spiral"}
+
+
+def test_rotor_state_model_reduces_to_the_quasi_static_one():
+    """A rotor with linear state dynamics (the ROM path): residualising its states must give exactly the
+    quasi-static model built from its steady-state load Jacobian D - C A^-1 B (blade-inertia coupling
+    through the hub accelerations included)."""
+    from sim.linearize import _assemble_quasi_static, _assemble_rotor_states
+
+    rng = np.random.default_rng(7)
+    Fx = rng.standard_normal((9, 9))
+    FL = 1e-3 * rng.standard_normal((9, 6))
+    Ft = rng.standard_normal((9, 1))
+    Hx = rng.standard_normal((12, 9))
+    Hxd = rng.standard_normal((12, 9))
+    nz = 7
+    Ar = -20.0 * np.eye(nz) + rng.standard_normal((nz, nz))
+    Br = rng.standard_normal((nz, 15))
+    Cr = 50.0 * rng.standard_normal((6, nz))
+    Dr = 50.0 * rng.standard_normal((6, 15))
+    A, B = _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr)
+    assert A.shape == (9 + nz, 9 + nz) and B.shape == (9 + nz, 4)
+    Ared, Bred = residualise(A, B, range(9), range(9, 9 + nz))
+    J = Dr - Cr @ np.linalg.solve(Ar, Br)
+    Aq, Bq = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J)
+    assert np.allclose(Ared, Aq, rtol=1e-9, atol=1e-9)
+    assert np.allclose(Bred, Bq, rtol=1e-9, atol=1e-9)
 
 
 # -------------------------------------------------------------------------------- gains, pure parts
@@ -247,7 +274,8 @@ def test_linear_model_json_and_mat(hover, tmp_path):
     assert np.array(d["A"]).shape == (8, 8) and np.array(d["B"]).shape == (8, 4)
     ev = np.array(d["eigenvalues"])
     assert ev.shape == (8, 2)
-    assert np.allclose(np.sort_complex(ev[:, 0] + 1j * ev[:, 1]), np.sort_complex(np.linalg.eigvals(lm.reduced.A)))
+    assert np.allclose(np.sort_complex(ev[:, 0] + 1j * ev[:, 1]),
+                       np.sort_complex(np.linalg.eigvals(lm.reduced.A)))
     m0 = d["modes"][0]
     assert {"name", "eigenvalue", "damping_ratio", "frequency_rad_s"} <= set(m0)
     p = tmp_path / "hover.mat"
@@ -310,3 +338,35 @@ def test_forward_flight_linear_response(hover):
     lm = linearize_at(cfg, rotor, tr, check=False)
     rc = response_check(lm, "theta0", math.radians(0.5), rotor=rotor)
     assert rc.errors["w"] < 0.1, rc.errors
+
+
+def test_pole_map_png(hover, tmp_path):
+    from sim.gains import plot_pole_map
+
+    p = tmp_path / "poles.png"
+    plot_pole_map([hover[2]], p)
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_trim_curves_png(tmp_path):
+    from sim.commands.trim_sweep import plot_trim_curves
+
+    pts = [{"speed_kn": v, "converged": True, "theta0_deg": 14 - 0.05 * v, "theta0_tail_deg": 10 - 0.05 * v,
+            "theta1s_deg": -0.03 * v, "theta1c_deg": 0.01 * v, "pitch_deg": 2 - 0.05 * v, "roll_deg": -2.5,
+            "power_kw": 350 - v, "power_tail_kw": 20 - 0.1 * v} for v in (0.0, 40.0, 80.0)]
+    pts.append({"speed_kn": 200.0, "converged": False})  # not plotted
+    p = tmp_path / "trim.png"
+    plot_trim_curves(pts, p)
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_trim_sweep_cli_json_and_plot(tmp_path, capsys):
+    from sim.cli import main
+
+    png = tmp_path / "sweep.png"
+    assert main(["trim-sweep", "--speeds-kn", "0,20", "--json", "--plot", str(png)]) == 0
+    pts = json.loads(capsys.readouterr().out)
+    assert [d["speed_kn"] for d in pts] == [0.0, 20.0] and all(d["converged"] for d in pts)
+    assert pts[1]["power_kw"] < pts[0]["power_kw"]  # power bucket: less power at 20 kn than in hover
+    assert png.is_file()
