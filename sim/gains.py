@@ -294,13 +294,18 @@ def main(argv=None) -> int:
     gains = design_gains(models, cfg, note=f"LQR with integral action on the quasi-static linear models at "
                                           f"{', '.join(f'{v:g}' for v in speeds)} kn (python -m sim.gains)")
     phases = [ph for path in shipped_scenarios() for ph in load_scenario(path).pilot.phases]
-    worst = -math.inf
+    worst, worst_open = -math.inf, -math.inf
     for lm in models:
         A, B, C = design_model(lm, cfg)
         K, Ki = gains.at(lm.trim.condition.speed)
         for ph in phases:
-            worst = max(worst, phase_stability(A, B, C, K, Ki, ph))
-    print(f"largest closed-loop real part over the design speeds and every shipped phase: {worst:.4f} 1/s")
+            s = phase_stability(A, B, C, K, Ki, ph)
+            if ph.open_loop:  # an inceptor deliberately left open: the bare vehicle's modes on that axis
+                worst_open = max(worst_open, s)
+            else:
+                worst = max(worst, s)
+    print(f"largest closed-loop real part over the design speeds and every closed-loop shipped phase: "
+          f"{worst:.4f} 1/s (phases with open-loop inceptors: {worst_open:.4f} 1/s)")
     gains.save(args.out)
     print(f"wrote {args.out}")
     if args.plot_poles:

@@ -13,7 +13,11 @@ import json
 
 
 def add_arguments(p):
-    p.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--speed-kn", type=float, help="airspeed [kn]")
+    g.add_argument("--speeds-kn", default=None,
+                   help="several speeds (START:STOP:STEP or A,B,C) [kn], warm-started: a JSON list and one "
+                        "pole map over speed")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full",
@@ -42,6 +46,8 @@ def run(args) -> int:
         rotor = make_rotor(args.rotor, cfg)
     except ImportError as e:
         raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    if args.speeds_kn is not None:
+        return _sweep(args, cfg, rotor)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      altitude_m=args.altitude_m)
     lm = linearize_vehicle(cfg, rotor, cond, rotor_states=(args.rotor == "rom"), check=not args.no_check)
@@ -56,7 +62,37 @@ def run(args) -> int:
         d["rotor"] = args.rotor
         print(json.dumps(d, indent=2))
         return 0
-    print(f"{cfg.name} linearized at {args.speed_kn:g} kn ({args.rotor} rotor, {lm.method}; "
+    _print_model(cfg, lm, args)
+    return 0
+
+
+def _sweep(args, cfg, rotor) -> int:
+    from sim.commands.trim_sweep import parse_speeds, trim_unknowns
+    from sim.linearize import linearize_at
+    from sim.trim import FlightCondition, trim_vehicle
+
+    if args.mat:
+        raise ValueError("--mat writes one model: use it with --speed-kn")
+    models, x0 = [], None
+    for v in parse_speeds(args.speeds_kn):
+        cond = FlightCondition.from_user(speed_kn=v, climb_fpm=args.climb_fpm, altitude_m=args.altitude_m)
+        tr = trim_vehicle(cfg, rotor, cond, x0=x0)
+        x0 = trim_unknowns(tr)
+        lm = linearize_at(cfg, rotor, tr, rotor_states=(args.rotor == "rom"), check=not args.no_check)
+        models.append(lm)
+        if not args.json:
+            _print_model(cfg, lm, args)
+    if args.plot_poles:
+        from sim.gains import plot_pole_map
+
+        plot_pole_map(models, args.plot_poles)
+    if args.json:
+        print(json.dumps([dict(lm.as_dict(), rotor=args.rotor) for lm in models], indent=2))
+    return 0
+
+
+def _print_model(cfg, lm, args) -> None:
+    print(f"{cfg.name} linearized at {lm.speed_kn:g} kn ({args.rotor} rotor, {lm.method}; "
           f"full model {lm.full.nstates} states, reduced {lm.reduced.nstates})")
     print(f"  {'mode':24s} {'eigenvalue [1/s]':>24s} {'damping':>8s} {'wn [rad/s]':>10s}  dominant states")
     for m in lm.modes:
@@ -68,4 +104,3 @@ def run(args) -> int:
     if lm.convergence:
         print(f"  convergence: max relative eigenvalue change with half the perturbations "
               f"{lm.convergence['max_relative_change']:.2e}")
-    return 0
