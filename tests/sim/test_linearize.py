@@ -373,3 +373,37 @@ def test_trim_sweep_cli_json_and_plot(tmp_path, capsys):
     assert [d["speed_kn"] for d in pts] == [0.0, 20.0] and all(d["converged"] for d in pts)
     assert pts[1]["power_kw"] < pts[0]["power_kw"]  # power bucket: less power at 20 kn than in hover
     assert png.is_file()
+
+
+def _expectation_failures(sc, r):
+    names = r.schema.names
+    t = r.data[:, names.index("t")]
+    out = []
+    for ex in sc.expect:
+        if ex.window[1] > t[-1] + 1e-9:
+            out.append(f"{ex.description}: not reached (run ended at {t[-1]:.1f} s)")
+            continue
+        val, ok = ex.check(t, r.data[:, names.index(ex.channel)])
+        if not ok:
+            out.append(f"{ex.description}: got {val}")
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["hover", "3211_longitudinal", "accel_decel", "decelerated_descent",
+                                  "lateral_cyclic_40kn", "pedal_turn"])
+def test_designed_gains_fly_every_shipped_scenario(name):
+    """Issue 9 acceptance: the LQR-scheduled pilot model flies every shipped scenario and meets its
+    [[expect]] claims, with no hand-tuned gain. At a 2.5 ms frame: at the scenarios' 5 ms frame the pilot
+    model's feedback excites a ~78 rad/s (1.76/rev) oscillation, with the hand-set default gains too
+    (docs/linearize.md)."""
+    import dataclasses
+
+    from sim.loop import Flight
+    from sim.scenario import load_scenario, scenarios_dir
+
+    sc = load_scenario(scenarios_dir() / f"{name}.toml")
+    sc = dataclasses.replace(sc, pilot=dataclasses.replace(sc.pilot, gains="designed"))
+    r = Flight(sc, rotor="full", dt=0.0025).run()
+    assert r.summary["status"] == "completed", r.summary["events"]
+    assert not _expectation_failures(sc, r)
