@@ -137,7 +137,10 @@ def run(args) -> int:
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot {args.plot!r}: the trim curves are written as PNG (FILE.png)")
     cfg = load_aircraft(args.config)
-    rotor = make_rotor(args.rotor, cfg)
+    try:
+        rotor = make_rotor(args.rotor, cfg)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
 
     def progress(d):
         if not args.json:
