@@ -315,11 +315,11 @@ def test_hover_linear_response_matches_the_nonlinear_flight(hover):
 @pytest.mark.slow
 @pytest.mark.parametrize("speed_kn", [40.0, 80.0, 120.0])
 def test_classical_modes_in_forward_flight(hover, speed_kn):
-    from sim.commands.trim_sweep import trim_unknowns
     from sim.trim import FlightCondition, trim_vehicle
 
-    cfg, rotor, lm0 = hover
-    tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=speed_kn), x0=trim_unknowns(lm0.trim))
+    cfg, rotor, _ = hover
+    # cold start: the hover solution is a poor first guess at 120 kn (the trim then fails to converge)
+    tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=speed_kn))
     lm = linearize_at(cfg, rotor, tr, check=False)
     names = [m.name for m in lm.modes]
     assert "Dutch roll" in names and "spiral" in names, names
@@ -330,11 +330,10 @@ def test_classical_modes_in_forward_flight(hover, speed_kn):
 
 @pytest.mark.slow
 def test_forward_flight_linear_response(hover):
-    from sim.commands.trim_sweep import trim_unknowns
     from sim.trim import FlightCondition, trim_vehicle
 
-    cfg, rotor, lm0 = hover
-    tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=80.0), x0=trim_unknowns(lm0.trim))
+    cfg, rotor, _ = hover
+    tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=80.0))
     lm = linearize_at(cfg, rotor, tr, check=False)
     # measured at 80 kn: theta 1.3 % (theta1s), phi 0.8 % (theta1c), r 3.3 % (tail collective); the small
     # heave-velocity response to collective (0.25 m/s peak) is off by 30 % (inflow dynamics residualised)
