@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.airframe import airframe_params, derivs
-from sim.conventions import KT, quat_to_euler
+from sim.conventions import KT, dcm_to_euler, quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import (
     D_AIRSPEED,
@@ -82,7 +82,7 @@ def make_rotor(kind: str, cfg, **kw):
     if kind == "rom":
         from sim.rotor.rom import RomRotor
 
-        return RomRotor(cfg, **kw)
+        return RomRotor(config=cfg, **kw)
     raise ValueError(f"unknown rotor model {kind!r}: use 'full' or 'rom'")
 
 
@@ -155,6 +155,7 @@ class Flight:
         rotor_channels = tuple(self.rotor.state_channels)
         self.schema = _VS.extended(rotor_channels)
         self.n_vehicle = len(_VS)
+        self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
 
     def attach_ground_station(self, endpoint) -> None:
         """Fly with a MAVLink ground station (its failsafe holds this flight's trim)."""
@@ -185,7 +186,10 @@ class Flight:
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0)
+        # _fill computes the hub motion of the state it records into ``hm``: that is the hub motion the next
+        # frame starts from (same x, xdot, wind, zero gust), so each frame evaluates it once
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0,
+                   gust, hm)
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
@@ -215,7 +219,7 @@ class Flight:
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
                 pitch += pitch_inc[k]
-                hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
+                # hm: the hub motion at (x, xdot) of the frame start, computed by _fill of the last row
                 hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
                                 float(hm[12]), float(hm[13]))
                 try:
@@ -233,7 +237,8 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall,
+                           gust, hm)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
@@ -285,12 +290,12 @@ class Flight:
         return result
 
     # ------------------------------------------------------------------ helpers
-    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall):
+    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, gust, hm):
+        """Write the record row of state ``x`` (with derivative ``xdot``); leaves the hub motion of that
+        state in ``hm`` (the next frame's)."""
         q = x[S.QUAT]
-        phi, theta, psi = quat_to_euler(q)
-        from sim.conventions import quat_to_dcm
-
         R = quat_to_dcm(q)
+        phi, theta, psi = dcm_to_euler(R)  # = quat_to_euler(q), without a second DCM
         v_ned = R @ x[S.VEL]
         # specific force in body axes: a - g (accelerometer)
         u, v, w = x[S.VEL]
@@ -298,10 +303,9 @@ class Flight:
         ax = xdot[S.I_U] + qq * w - r * v
         ay = xdot[S.I_V] + r * u - p * w
         az = xdot[S.I_W] + p * v - qq * u
-        g_b = R.T @ np.array([0.0, 0.0, self.ap.rb.g])
-        mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
-        hm = np.empty(14)
-        hub_motion_kernel(x, xdot, self.wind, np.zeros(3), self.ap, hm)
+        g_b = R[2] * self.ap.rb.g  # = R.T @ (0, 0, g)
+        mu_scale = self._mu_scale
+        hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
         vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
                 q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
                 ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],
