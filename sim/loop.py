@@ -153,7 +153,11 @@ class Flight:
         if ground_station is not None:
             self.attach_ground_station(ground_station)
         rotor_channels = tuple(self.rotor.state_channels)
-        self.schema = _VS.extended(rotor_channels)
+        # a rotor channel the vehicle schema already has (the ROM's out_of_envelope) is recorded once, in
+        # the vehicle part
+        keep = [i for i, c in enumerate(rotor_channels) if c.name not in _VS.names]
+        self._rotor_keep = None if len(keep) == len(rotor_channels) else np.array(keep, dtype=np.intp)
+        self.schema = _VS.extended(tuple(rotor_channels[i] for i in keep))
         self.n_vehicle = len(_VS)
         self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
 
@@ -190,6 +194,7 @@ class Flight:
         # frame starts from (same x, xdot, wind, zero gust), so each frame evaluates it once
         self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0,
                    gust, hm)
+        self._start_rotor(hm)
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
@@ -290,6 +295,21 @@ class Flight:
         return result
 
     # ------------------------------------------------------------------ helpers
+    def _start_rotor(self, hm) -> None:
+        """Put the main rotor in its trim state before a run. A time-marching rotor (``get_state``) is left
+        in its periodic trim state by the trim itself (first run) and is set back to it (later runs); any
+        other rotor is reset to its steady state at the trim hub motion ``hm`` and trim controls."""
+        runs = getattr(self, "_runs", 0)
+        self._runs = runs + 1
+        if hasattr(self.rotor, "get_state") and self.trim.rotor_state is not None:
+            if runs:
+                self.rotor.set_state(self.trim.rotor_state)
+            return
+        hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]),
+                        float(hm[13]))
+        c = self.trim.controls
+        self.rotor.reset((hub, RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)))
+
     def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, gust, hm):
         """Write the record row of state ``x`` (with derivative ``xdot``); leaves the hub motion of that
         state in ``hm`` (the next frame's)."""
@@ -315,7 +335,8 @@ class Flight:
                 hm[0] * mu_scale, hm[1] * mu_scale, -hm[2] * mu_scale,
                 float(getattr(self.rotor, "out_of_envelope", 0.0)), frame_wall)
         row[: self.n_vehicle] = vals
-        row[self.n_vehicle:] = self.rotor.state_values()
+        rv = self.rotor.state_values()
+        row[self.n_vehicle:] = rv if self._rotor_keep is None else rv[self._rotor_keep]
 
     def _gcs_events(self, gi, t, events) -> None:
         """Log ground-station control taken/released and link-loss failsafe transitions."""
