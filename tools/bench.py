@@ -162,21 +162,22 @@ class _Stamp:
 
 
 class Bench:
-    """One trimmed :class:`sim.loop.Flight` re-flown with different durations, pilot and I/O; the rotor is
-    rewound to its post-trim state before each run, so every run starts from the same trim."""
+    """One trimmed :class:`sim.loop.Flight` re-flown with different durations, pilot and I/O (every run
+    starts from the trim: :meth:`Flight.run` puts the rotor in its trim state)."""
 
     def __init__(self, scenario, rotor_kind: str, rotor_model=None):
         from sim.loop import Flight
 
         self.flight = Flight(scenario, rotor=rotor_kind, dt=DT, duration=1.0, rotor_model=rotor_model)
         self.autopilot = self.flight.autopilot
-        self._snap = _snapshot(self.flight.rotor)
+        self.error = None
 
     def fly(self, duration: float, pilot: bool, sinks=(), gcs=None, pacer=None):
+        """Fly ``duration`` s; a divergence is kept in ``self.error`` and what was flown is returned."""
+        from sim.loop import FlightDiverged
         from sim.pilot import frame_times, precompute_inputs
 
         f = self.flight
-        _restore(f.rotor, self._snap)
         f.duration = duration
         f.times = frame_times(duration, f.dt)
         f.plan = precompute_inputs(f.scenario.inputs, f.times)
@@ -185,7 +186,11 @@ class Bench:
         f.gcs = None
         if gcs is not None:
             f.attach_ground_station(gcs)
-        return f.run(pacer=pacer)
+        try:
+            return f.run(pacer=pacer)
+        except FlightDiverged as e:
+            self.error = str(e)
+            return e.result
 
     def frames(self, duration: float, pilot: bool, sinks=(), gcs=None, pacer=None):
         """(physics frame times [s], whole-iteration times [s], result) of a run after a short warm-up."""
@@ -197,24 +202,34 @@ class Bench:
         return phys, loop, res
 
 
-def _snapshot(rotor) -> dict:
-    """The rotor's array and scalar attributes (its state), for :func:`_restore`."""
-    snap = {}
-    for k, v in vars(rotor).items():
-        if isinstance(v, np.ndarray):
-            snap[k] = v.copy()
-        elif isinstance(v, (bool, int, float)):
-            snap[k] = v
-    return snap
+def rom_step(bench: Bench, n: int) -> dict | None:
+    """``RomRotor.step`` alone at the trim hub motion and controls (constant inputs), per call [us]."""
+    from sim.rotor.contract import HubMotion, RotorControls
 
+    f = bench.flight
+    hm = np.empty(14)
+    from sim.airframe import derivs
+    from sim.core.airframe import hub_motion_kernel
 
-def _restore(rotor, snap: dict) -> None:
-    for k, v in snap.items():
-        cur = getattr(rotor, k)
-        if isinstance(v, np.ndarray) and isinstance(cur, np.ndarray) and cur.shape == v.shape:
-            cur[...] = v
-        else:
-            setattr(rotor, k, v)
+    x = f.trim.state.copy()
+    xdot, _ = derivs(f.ap, x, f.trim.hub_loads, f.trim.controls[3], f.wind)
+    hub_motion_kernel(x, xdot, f.wind, np.zeros(3), f.ap, hm)
+    hub = HubMotion(
+        hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]), float(hm[13])
+    )
+    c = f.trim.controls
+    ctl = RotorControls(float(c[0]), float(c[1]), float(c[2]), f.cfg.main_rotor.omega)
+    rot = f.rotor
+    rot.reset((hub, ctl))
+    for _ in range(10):
+        rot.step(hub, ctl, DT)
+    times = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        t0 = clock()
+        rot.step(hub, ctl, DT)
+        times[k] = clock() - t0
+    return percentiles(times, 1e-3)
 
 
 def _us(samples_s) -> dict | None:
@@ -344,8 +359,13 @@ def start_probe(rom_db: str | None) -> float:
     rotor = None
     if rom_db:
         rotor, _ = make_rom(load_aircraft(sc.aircraft), Path(rom_db))
+    from sim.loop import FlightDiverged
+
     f = Flight(sc, rotor="rom" if rotor is not None else "full", dt=DT, duration=DT, rotor_model=rotor)
-    f.run()
+    try:
+        f.run()
+    except FlightDiverged:  # the frame was computed; only its result was non-finite
+        pass
     return time.perf_counter()
 
 
@@ -517,7 +537,7 @@ def bench(args) -> dict:
         try:
             rotor, info = make_rom(cfg, rom_path)
             rom = Bench(sc, "rom", rotor_model=rotor)
-            rom_info = {"available": True, "source": why, **info}
+            rom_info = {"available": True, "flown": True, "source": why, **info}
         except Exception as e:  # noqa: BLE001 - reported, the other figures still run
             rom_info = {"available": False, "reason": f"{rom_path}: {type(e).__name__}: {e}"}
     out["rom"] = rom_info
@@ -525,13 +545,22 @@ def bench(args) -> dict:
 
     # physics frames
     rom_phys = None
+    out["rom_frame_us"] = None
     if rom is not None:
-        rom_phys, rom_loop_nopilot, rres = rom.frames(plan["frames_s"], pilot=False)
-        out["rom_frame_us"] = _us(rom_phys)
-        out["rom_frames"] = int(len(rom_phys))
-        out["rom_flight_status"] = rres.summary["status"]
-    else:
-        out["rom_frame_us"] = None
+        phys, _, rres = rom.frames(plan["frames_s"], pilot=False)
+        rom_info["flight_status"] = rres.summary["status"]
+        rom_info["frames"] = int(len(phys))
+        rom_info["step_us"] = rom_step(rom, plan["query_calls"] // 4)
+        if rom.error is None:
+            rom_phys = phys
+            out["rom_frame_us"] = _us(rom_phys)
+        else:
+            # a ROM that diverges in the loop is not timed over a few frames: its figures are null
+            rom_info["flight_error"] = rom.error
+            rom_info["partial_frame_us"] = _us(phys)
+            rom_info["reason"] = f"the ROM flight diverged, the ROM loop figures are absent: {rom.error}"
+            rom_info["flown"] = False
+    _progress(args, "rom frames", t_all)
     full = Bench(sc, "full")
     _progress(args, "full trim", t_all)
     full_phys, _, fres = full.frames(plan["full_s"], pilot=False)
@@ -549,8 +578,8 @@ def bench(args) -> dict:
     _progress(args, "frames", t_all)
 
     # the loop as flown (ROM if any): without and with I/O
-    loop = rom if rom is not None else full
-    loop_kind = "rom" if rom is not None else "full"
+    loop = rom if rom_phys is not None else full
+    loop_kind = "rom" if rom_phys is not None else "full"
     _, loop_it, _ = loop.frames(plan["io_s"], pilot=True)
     out["loop_frame_us"] = _us(loop_it)
     io = io_run(loop, plan["io_s"])
@@ -617,7 +646,7 @@ def bench(args) -> dict:
         }
     else:
         out["start_s"] = start_times(
-            rom_path if rom is not None else None, cold=not args.quick, timeout=args.start_timeout
+            rom_path if loop_kind == "rom" else None, cold=not args.quick, timeout=args.start_timeout
         )
     _progress(args, "start", t_all)
 
