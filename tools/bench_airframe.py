@@ -58,11 +58,10 @@ def main(argv=None) -> int:
     actuator_step(inc, pitch, 0.005, cp, cmd)
     warm = time.perf_counter() - t0
 
+    from tools.benchlib import per_call_us
+
     def timeit(fn):
-        t = time.perf_counter()
-        for _ in range(args.n):
-            fn()
-        return (time.perf_counter() - t) / args.n * 1e6
+        return per_call_us(fn, args.n)
 
     xs = x.copy()
     res = {

@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from sim.io.frame import Channel, vehicle_schema  # noqa: E402
 from sim.io.telemetry import RerunSink  # noqa: E402
+from tools.benchlib import percentiles  # noqa: E402
 
 
 def synthetic_rows(schema, n: int, dt: float) -> np.ndarray:
@@ -128,13 +129,7 @@ def main(argv=None) -> int:
         "spread": not a.burst,
         "channels": len(schema),
         "targets": ["file"] + ([a.live] if a.live else []),
-        "write_us": {
-            "p50": round(float(np.percentile(us, 50)), 2),
-            "p90": round(float(np.percentile(us, 90)), 2),
-            "p99": round(float(np.percentile(us, 99)), 2),
-            "max": round(float(us.max()), 1),
-            "mean_amortised": round(mean, 2),
-        },
+        "write_us": {**percentiles(us), "mean_amortised": round(mean, 2)},
         "write_thread_cpu_us": {
             "p50": round(float(np.percentile(cpu / 1e3, 50)), 2),
             "p99": round(float(np.percentile(cpu / 1e3, 99)), 2),
