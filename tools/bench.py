@@ -83,6 +83,13 @@ WARMUP_S = 0.05  # frames flown before each measured run (first calls, lazy impo
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the JSON result on stdout")
+    p.add_argument("--markdown", action="store_true", help="print the README table of the result")
+    p.add_argument(
+        "--from-json",
+        metavar="FILE",
+        default=None,
+        help="do not measure: print the table (or --json) of an earlier result FILE",
+    )
     p.add_argument(
         "--quick", action="store_true", help="short runs (about a minute: realtime 5 s, no cold start)"
     )
@@ -666,13 +673,19 @@ def run(args) -> int:
     if not hasattr(args, "_argv"):
         cli = len(sys.argv) > 1 and sys.argv[1] == "bench"
         args._argv = sys.argv[2:] if cli else sys.argv[1:]
-    res = bench(args)
-    write_json_atomic(args.out, res)
+    if args.from_json:
+        res = json.loads(Path(args.from_json).read_text())
+    else:
+        res = bench(args)
+        write_json_atomic(args.out, res)
     if args.json:
         print(json.dumps(res, indent=2, default=str))
+    elif args.markdown:
+        print(markdown(res))
     else:
         print(_table(res))
-        print(f"written: {args.out}")
+        if not args.from_json:
+            print(f"written: {args.out}")
     return 0
 
 
@@ -699,6 +712,65 @@ def _table(res: dict) -> str:
         f"realtime ({rt['rotor']}, {rt['seconds']:g} s): {rt['overruns']} overruns, jitter {rt['jitter_us']}"
     )
     lines.append(f"start_s: cold {res['start_s']['cold']} warm {res['start_s']['warm']}")
+    return "\n".join(lines)
+
+
+def markdown(res: dict) -> str:
+    """The README table of a result: ratios first (this machine is noisy), then the frames [us], the
+    budget fractions, real time and starts, with the command and the machine."""
+
+    def r(key):
+        v = res.get(key)
+        return "absent" if v is None else f"{v:g}"
+
+    def pct(key, d=None):
+        d = res.get(key) if d is None else d
+        return (
+            "absent | | | " if d is None else " | ".join(f"{d[k]:.1f}" for k in ("p50", "p90", "p99", "max"))
+        )
+
+    m = res["machine"]
+    rt, st = res["realtime"], res["start_s"]
+    bf = res["budget_fraction"]["200_hz"]
+    lines = [
+        f"`{res['command']}` on {m['cpu']} ({m['cores']} cores), load average {m['load_average_start']} at "
+        f"start, {m['load_average_end']} at the end; Python {m['python']}, numpy {m['numpy']}, "
+        f"numba {m['numba']}.",
+        "",
+        "| ratio (same run, medians except full/ROM: per simulated second) | value |",
+        "| --- | --- |",
+        f"| full / ROM | {r('full_over_rom')} |",
+        f"| ROM / JSBSim AH-1S | {r('rom_over_jsbsim')} |",
+        f"| full / JSBSim AH-1S | {r('full_over_jsbsim')} |",
+        "",
+        "| per frame [us] | p50 | p90 | p99 | max |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for key, label in (
+        ("rom_frame_us", "physics frame, ROM rotor"),
+        ("full_frame_us", "physics frame, full rotor"),
+        ("loop_frame_us", f"loop iteration ({res['io']['rotor']} rotor, pilot model)"),
+        ("io_frame_us", f"loop iteration with MAVLink + Rerun ({res['io']['rotor']} rotor)"),
+        ("query_step_us", f"database query + step ({res['query_step']['database'].split(' (')[0]})"),
+        ("jsbsim_frame_us", "JSBSim AH-1S fdm.run()"),
+    ):
+        lines.append(f"| {label} | {pct(key)} |")
+    if res["rom"].get("step_us") is not None:
+        lines.append(f"| RomRotor.step alone | {pct(None, res['rom']['step_us'])} |")
+
+    def frac(d):
+        return "absent" if d is None else f"{100 * d['p50']:.2f} % (p99 {100 * d['p99']:.2f} %)"
+
+    lines += [
+        "",
+        f"200 Hz budget: ROM physics frame {frac(bf['rom'])}, frame with I/O {frac(bf['io'])}. "
+        f"Real time ({rt['rotor']} loop with I/O, {rt['seconds']:g} s at {rt['rate_hz']:g} Hz): "
+        f"{rt['overruns']} overruns in {rt['frames']} frames, wake jitter p50/p99 "
+        f"{rt['jitter_us']['p50']}/{rt['jitter_us']['p99']} us. Start to the first frame "
+        f"({st['rotor']} loop): cold {st['cold']} s, warm {st['warm']} s.",
+    ]
+    if not res["rom"].get("flown", False):
+        lines += ["", f"ROM: {res['rom']['reason']}"]
     return "\n".join(lines)
 
 
