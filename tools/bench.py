@@ -327,20 +327,29 @@ def query_step(db=None, n_calls: int = 20000) -> dict:
     query_and_step(m, w, P[0], X[0], X[1], xd, xd, r, DT, f)  # compile or load from the cache
     times = np.empty(n_calls)
     clock = time.perf_counter_ns
-    bad = 0
+    ok = np.ones(n_calls, dtype=bool)
+    clamped = 0
     for k in range(n_calls):
         t0 = clock()
         st_ = query_and_step(m, w, P[k], X[k], X[k + 1], xd, xd, r, DT, f)
         times[k] = clock() - t0
-        bad += st_ != 0
+        if st_ < 0:
+            # an error status returns early (a non-finite state of a database with an unstable or
+            # overflowing pole): not a timing of the query; the state is restarted from zero
+            ok[k] = False
+            r[:] = 0.0
+        elif st_ > 0:
+            clamped += 1
     return {
-        "us": percentiles(times, 1e-3),
+        "us": percentiles(times[ok], 1e-3),
         "database": which,
         "n_states": int(ns),
         "n_inputs": int(ni),
         "n_outputs": int(no),
         "calls": n_calls,
-        "nonzero_status": int(bad),
+        "calls_timed": int(ok.sum()),
+        "calls_error_status": int((~ok).sum()),
+        "calls_clamped": clamped,
     }
 
 
@@ -726,7 +735,9 @@ def markdown(res: dict) -> str:
     def pct(key, d=None):
         d = res.get(key) if d is None else d
         return (
-            "absent | | | " if d is None else " | ".join(f"{d[k]:.1f}" for k in ("p50", "p90", "p99", "max"))
+            "absent | - | - | -"
+            if d is None
+            else " | ".join(f"{d[k]:.1f}" for k in ("p50", "p90", "p99", "max"))
         )
 
     m = res["machine"]
