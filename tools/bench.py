@@ -136,19 +136,30 @@ def rom_database(path: str | None = None) -> tuple[Path | None, str]:
 
 
 def make_rom(cfg, path: Path) -> tuple[object, dict]:
-    """A RomRotor on ``path`` for aircraft ``cfg``; a database from other full-model sources (stale) is
-    still flown for timing (the cost does not depend on the coefficients) and reported as such."""
+    """A RomRotor on ``path`` for aircraft ``cfg``. A database whose provenance names other full-model
+    sources (stale) or another rotor configuration of the same aircraft is still flown, for timing only
+    (the cost of a frame does not depend on the coefficients), and reported as such; any other mismatch
+    (aircraft, ROM interface) is refused."""
     from sim.rotor.rom import DatabaseMismatch, RomRotor
 
-    info = {"database": str(path), "model_version_current": True}
-    try:
-        rotor = RomRotor(path, cfg)
-    except DatabaseMismatch as e:
-        if "stale" not in str(e):
-            raise
-        rotor = RomRotor(path, cfg, check_model_version=False)
-        info["model_version_current"] = False
-        info["note"] = "stale database (built from other full-model sources): flown for timing only"
+    class TimingRom(RomRotor):
+        """The ROM rotor, unchanged, except that a stale or other-configuration provenance is recorded
+        in ``provenance_note`` instead of refused."""
+
+        provenance_note = None
+
+        def _check(self, db, where, check_model_version):
+            try:
+                super()._check(db, where, check_model_version)
+            except DatabaseMismatch as e:
+                if "stale" not in str(e) and "another rotor configuration" not in str(e):
+                    raise
+                self.provenance_note = str(e)
+
+    rotor = TimingRom(path, cfg)
+    info = {"database": str(path), "provenance_ok": rotor.provenance_note is None}
+    if rotor.provenance_note is not None:
+        info["note"] = "flown for timing only: " + rotor.provenance_note
     info["n_states"] = int(rotor.n_states)
     return rotor, info
 
