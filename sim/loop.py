@@ -33,8 +33,7 @@ from sim.core.airframe import (
     D_AIRSPEED,
     D_TR_POWER,
     STATUS_OK,
-    airframe_derivs,
-    airframe_step,
+    airframe_frame,
     airframe_work,
     hub_motion_kernel,
 )
@@ -190,10 +189,10 @@ class Flight:
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        # _fill computes the hub motion of the state it records into ``hm``: that is the hub motion the next
-        # frame starts from (same x, xdot, wind, zero gust), so each frame evaluates it once
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0,
-                   gust, hm)
+        # hm: the hub motion at (x, xdot), what the next frame starts from; airframe_frame updates it with
+        # the state (one compiled call per frame for the airframe)
+        hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm)
         self._start_rotor(hm)
         for s in self.sinks:
             s.write(rows[0])
@@ -224,7 +223,7 @@ class Flight:
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
                 pitch += pitch_inc[k]
-                # hm: the hub motion at (x, xdot) of the frame start, computed by _fill of the last row
+                # hm: the hub motion at (x, xdot) of the frame start (from the last airframe_frame)
                 hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
                                 float(hm[12]), float(hm[13]))
                 try:
@@ -234,16 +233,16 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
                 except RuntimeError as e:  # RotorDivergence
                     raise _Stop(f"main rotor diverged: {e}") from None
-                st = airframe_step(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk, diag, xdot)
-                st2 = airframe_derivs(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, xdot, diag,
-                                      wk.scratch)
-                if st != STATUS_OK or st2 != STATUS_OK or not np.all(np.isfinite(x)):
+                # RK4 step, derivative at the new state (next hub motion, accelerometers), its hub motion
+                st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk,
+                                         diag, xdot, hm)
+                # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
+                if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall,
-                           gust, hm)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall, hm)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
@@ -310,9 +309,8 @@ class Flight:
         c = self.trim.controls
         self.rotor.reset((hub, RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)))
 
-    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, gust, hm):
-        """Write the record row of state ``x`` (with derivative ``xdot``); leaves the hub motion of that
-        state in ``hm`` (the next frame's)."""
+    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, hm):
+        """Write the record row of state ``x`` (with derivative ``xdot`` and hub motion ``hm``)."""
         q = x[S.QUAT]
         R = quat_to_dcm(q)
         phi, theta, psi = dcm_to_euler(R)  # = quat_to_euler(q), without a second DCM
@@ -325,7 +323,6 @@ class Flight:
         az = xdot[S.I_W] + p * v - qq * u
         g_b = R[2] * self.ap.rb.g  # = R.T @ (0, 0, g)
         mu_scale = self._mu_scale
-        hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
         vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
                 q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
                 ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],

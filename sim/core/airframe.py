@@ -31,6 +31,7 @@ from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 
 __all__ = [
     "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "airframe_advance",
+    "airframe_frame",
     "hub_motion_kernel", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
     "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE",
 ]
@@ -378,3 +379,16 @@ def momentum_induced_velocity(thrust, u_s, v_s, w_s, rho, radius):
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+@njit
+def airframe_frame(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot, hm):
+    """One frame of the flight loop in one compiled call (each call from Python pays ~10 us of argument
+    unboxing for ``ap``): :func:`airframe_step` over ``h``, then the derivative at the new state into
+    ``xdot``/``diag`` (:func:`airframe_derivs`), then the hub motion at the new state into ``hm``
+    (:func:`hub_motion_kernel`, (N_HUB_MOTION,)). Bit-identical to the three calls. Returns the statuses
+    ``(step, derivative)``."""
+    st = airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot)
+    st2 = airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, xdot, diag, wk.scratch)
+    hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, hm)
+    return st, st2
