@@ -110,10 +110,10 @@ class Flight:
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
     sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
         have it receives the events (phases, warnings)
-    ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; its pilot input
-        replaces the scenario's on the axes it controls (the schedule stays on the others); in its SAS mode
-        the pilot model stays on and the ground-station deflections are added to its commands; every frame
-        row is offered to its telemetry streams
+    ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; in its direct
+        mode its pilot input replaces the commands on the axes it controls (the pilot model or schedule
+        keeps the others); in its SAS mode the pilot model stays on and the ground-station deflections from
+        trim are added to its commands; every frame row is offered to its telemetry streams
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
@@ -179,7 +179,16 @@ class Flight:
         loads = np.asarray(self.trim.hub_loads, dtype=float).copy()
         wk = airframe_work()
         gust = np.zeros(3)
+        turb = getattr(sc, "turbulence", None)
+        if turb is not None:
+            from sim.core.wind import dryden_noise, dryden_step, milf8785c_low_altitude
+
+            # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
+            dryden = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
+            noise = dryden_noise(turb.seed, n_frames)
+            xturb = np.zeros(noise.shape[1])
         hm = np.empty(14)
+        xdot_hub = np.empty(S.N_STATE)
         omega = self.cfg.main_rotor.omega
         events: list[dict] = []
         stop_reason = None
@@ -189,11 +198,13 @@ class Flight:
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        # hm: the hub motion at (x, xdot), what the next frame starts from; airframe_frame updates it with
-        # the state (one compiled call per frame for the airframe)
-        hub_motion_kernel(x, xdot, self.wind, gust, self.ap, hm)
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm)
-        self._start_rotor(hm)
+        # hm_rec: the hub motion of the recorded state (x, xdot, no gust) for the record's mu channels;
+        # airframe_frame updates it with the state (one compiled call per frame for the airframe)
+        zero3 = np.zeros(3)
+        hm_rec = np.empty(14)
+        hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
+        self._start_rotor(x, xdot, gust)
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
@@ -211,19 +222,25 @@ class Flight:
                     self.gcs.poll()
                     gi = self.gcs.pilot_input()
                     self._gcs_events(gi, t, events)
-                if self.autopilot is not None and (gi is None or not any(gi.active) or gi.augment):
+                if self.autopilot is not None:
                     inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
-                    if gi is not None and any(gi.active):  # SAS: ground-station deflections on top
-                        g = gi.merge(*self.trim_inceptors)
-                        inc = inc + (np.asarray(g) - self.trim_inceptors)
                 else:
                     inc = self.trim_inceptors + inc_sched[k]
-                    if gi is not None and any(gi.active):
+                if gi is not None and any(gi.active):
+                    if gi.augment and self.autopilot is not None:
+                        # SAS: the ground station's deflections from trim on top of the pilot model
+                        inc = inc + (np.asarray(gi.merge(*self.trim_inceptors)) - self.trim_inceptors)
+                    else:
+                        # direct: the ground station flies the axes it controls, the rest as before
                         inc = np.asarray(gi.merge(*inc))
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
                 pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
                 pitch += pitch_inc[k]
-                # hm: the hub motion at (x, xdot) of the frame start (from the last airframe_frame)
+                # the hub motion without the angular acceleration: the blades' rotational inertia is carried
+                # by the rigid body (see sim/airframe.py); the explicit coupling would otherwise be unstable
+                xdot_hub[:] = xdot
+                xdot_hub[S.I_P:S.I_R + 1] = 0.0
+                hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
                 hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
                                 float(hm[12]), float(hm[13]))
                 try:
@@ -233,16 +250,18 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
                 except RuntimeError as e:  # RotorDivergence
                     raise _Stop(f"main rotor diverged: {e}") from None
-                # RK4 step, derivative at the new state (next hub motion, accelerometers), its hub motion
+                if turb is not None:  # Dryden gust for this frame, deterministic given the seed
+                    dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
+                # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub motion
                 st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk,
-                                         diag, xdot, hm)
+                                         diag, xdot, zero3, hm_rec)
                 # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
                 if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall, hm)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall, hm_rec)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
@@ -294,23 +313,27 @@ class Flight:
         return result
 
     # ------------------------------------------------------------------ helpers
-    def _start_rotor(self, hm) -> None:
+    def _start_rotor(self, x, xdot, gust) -> None:
         """Put the main rotor in its trim state before a run. A time-marching rotor (``get_state``) is left
         in its periodic trim state by the trim itself (first run) and is set back to it (later runs); any
-        other rotor is reset to its steady state at the trim hub motion ``hm`` and trim controls."""
+        other rotor is reset to its steady state at the first frame's hub motion and the trim controls."""
         runs = getattr(self, "_runs", 0)
         self._runs = runs + 1
         if hasattr(self.rotor, "get_state") and self.trim.rotor_state is not None:
             if runs:
                 self.rotor.set_state(self.trim.rotor_state)
             return
+        xdot_hub = xdot.copy()
+        xdot_hub[S.I_P:S.I_R + 1] = 0.0  # as the loop: no angular acceleration in the hub motion
+        hm = np.empty(14)
+        hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
         hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]),
                         float(hm[13]))
         c = self.trim.controls
         self.rotor.reset((hub, RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)))
 
     def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, hm):
-        """Write the record row of state ``x`` (with derivative ``xdot`` and hub motion ``hm``)."""
+        """Write the record row of state ``x`` (derivative ``xdot``, hub motion without gust ``hm``)."""
         q = x[S.QUAT]
         R = quat_to_dcm(q)
         phi, theta, psi = dcm_to_euler(R)  # = quat_to_euler(q), without a second DCM

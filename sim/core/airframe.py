@@ -382,13 +382,14 @@ def momentum_induced_velocity(thrust, u_s, v_s, w_s, rho, radius):
 
 
 @njit
-def airframe_frame(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot, hm):
+def airframe_frame(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot, gust_rec, hm):
     """One frame of the flight loop in one compiled call (each call from Python pays ~10 us of argument
-    unboxing for ``ap``): :func:`airframe_step` over ``h``, then the derivative at the new state into
-    ``xdot``/``diag`` (:func:`airframe_derivs`), then the hub motion at the new state into ``hm``
-    (:func:`hub_motion_kernel`, (N_HUB_MOTION,)). Bit-identical to the three calls. Returns the statuses
+    unboxing for ``ap``): :func:`airframe_step` over ``h`` with ``gust_body``, then the derivative at the new
+    state into ``xdot``/``diag`` (:func:`airframe_derivs`), then the hub motion of the new state and its
+    derivative with the gust ``gust_rec`` into ``hm`` (:func:`hub_motion_kernel`, (N_HUB_MOTION,); the
+    loop records it with no gust). Bit-identical to the three calls. Returns the statuses
     ``(step, derivative)``."""
     st = airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot)
     st2 = airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, xdot, diag, wk.scratch)
-    hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, hm)
+    hub_motion_kernel(x, xdot, wind_ned, gust_rec, ap, hm)
     return st, st2
