@@ -180,8 +180,9 @@ class _Stamp:
 
 
 class Bench:
-    """One trimmed :class:`sim.loop.Flight` re-flown with different durations, pilot and I/O (every run
-    starts from the trim: :meth:`Flight.run` puts the rotor in its trim state)."""
+    """One trimmed :class:`sim.loop.Flight` re-flown with different durations, pilot and I/O (each run
+    starts from the trim state; :meth:`Flight.run` puts the rotor in its trim state; the actuator and
+    pilot-model states carry over, which changes nothing in the cost of a frame)."""
 
     def __init__(self, scenario, rotor_kind: str, rotor_model=None):
         from sim.loop import Flight
