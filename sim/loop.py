@@ -253,15 +253,16 @@ class Flight:
                 if turb is not None:  # Dryden gust for this frame, deterministic given the seed
                     dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
                 # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub motion
-                st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk,
-                                         diag, xdot, zero3, hm_rec)
+                st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt,
+                                         wk, diag, xdot, zero3, hm_rec)
                 # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
                 if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall, hm_rec)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall,
+                           hm_rec)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
@@ -330,7 +331,8 @@ class Flight:
         hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]),
                         float(hm[13]))
         c = self.trim.controls
-        self.rotor.reset((hub, RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)))
+        trim_controls = RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)
+        self.rotor.reset((hub, trim_controls))
 
     def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, hm):
         """Write the record row of state ``x`` (derivative ``xdot``, hub motion without gust ``hm``)."""

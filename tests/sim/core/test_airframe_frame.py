@@ -29,7 +29,8 @@ def test_airframe_frame_is_bit_identical_to_step_derivs_hub_motion():
         st2 = airframe_derivs(x, hub, 0.15, wind, gust, 0.0, ap, xdot, diag, wk.scratch)
         hub_motion_kernel(x, xdot, wind, np.zeros(3), ap, hm)
         x, xdot, diag, hm, wk = b
-        assert airframe_frame(x, hub, 0.15, wind, gust, 0.0, ap, 0.005, wk, diag, xdot, np.zeros(3), hm) == (st, st2)
+        sts = airframe_frame(x, hub, 0.15, wind, gust, 0.0, ap, 0.005, wk, diag, xdot, np.zeros(3), hm)
+        assert sts == (st, st2)
         for u, v in zip(a[:4], b[:4], strict=True):
             assert np.array_equal(u, v)
     assert not np.array_equal(a[0], x0)  # it moved
