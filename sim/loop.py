@@ -27,14 +27,13 @@ from pathlib import Path
 import numpy as np
 
 from sim.airframe import airframe_params, derivs
-from sim.conventions import KT, quat_to_euler
+from sim.conventions import KT, dcm_to_euler, quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import (
     D_AIRSPEED,
     D_TR_POWER,
     STATUS_OK,
-    airframe_derivs,
-    airframe_step,
+    airframe_frame,
     airframe_work,
     hub_motion_kernel,
 )
@@ -82,7 +81,7 @@ def make_rotor(kind: str, cfg, **kw):
     if kind == "rom":
         from sim.rotor.rom import RomRotor
 
-        return RomRotor(cfg, **kw)
+        return RomRotor(config=cfg, **kw)
     raise ValueError(f"unknown rotor model {kind!r}: use 'full' or 'rom'")
 
 
@@ -161,8 +160,13 @@ class Flight:
         if ground_station is not None:
             self.attach_ground_station(ground_station)
         rotor_channels = tuple(self.rotor.state_channels)
-        self.schema = _VS.extended(rotor_channels)
+        # a rotor channel the vehicle schema already has (the ROM's out_of_envelope) is recorded once, in
+        # the vehicle part
+        keep = [i for i, c in enumerate(rotor_channels) if c.name not in _VS.names]
+        self._rotor_keep = None if len(keep) == len(rotor_channels) else np.array(keep, dtype=np.intp)
+        self.schema = _VS.extended(tuple(rotor_channels[i] for i in keep))
         self.n_vehicle = len(_VS)
+        self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
 
     def attach_ground_station(self, endpoint) -> None:
         """Fly with a MAVLink ground station (its failsafe holds this flight's trim)."""
@@ -202,7 +206,13 @@ class Flight:
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0)
+        # hm_rec: the hub motion of the recorded state (x, xdot, no gust) for the record's mu channels;
+        # airframe_frame updates it with the state (one compiled call per frame for the airframe)
+        zero3 = np.zeros(3)
+        hm_rec = np.empty(14)
+        hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
+        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
+        self._start_rotor(x, xdot, gust)
         for s in self.sinks:
             s.write(rows[0])
         k_done = 0
@@ -250,15 +260,17 @@ class Flight:
                     raise _Stop(f"main rotor diverged: {e}") from None
                 if turb is not None:  # Dryden gust for this frame, deterministic given the seed
                     dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                st = airframe_step(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt, wk, diag, xdot)
-                st2 = airframe_derivs(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, xdot, diag,
-                                      wk.scratch)
-                if st != STATUS_OK or st2 != STATUS_OK or not np.all(np.isfinite(x)):
+                # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub motion
+                st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt,
+                                         wk, diag, xdot, zero3, hm_rec)
+                # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
+                if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall)
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall,
+                           hm_rec)
                 k_done = k + 1
                 for s in self.sinks:
                     s.write(rows[k + 1])
@@ -310,12 +322,31 @@ class Flight:
         return result
 
     # ------------------------------------------------------------------ helpers
-    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall):
-        q = x[S.QUAT]
-        phi, theta, psi = quat_to_euler(q)
-        from sim.conventions import quat_to_dcm
+    def _start_rotor(self, x, xdot, gust) -> None:
+        """Put the main rotor in its trim state before a run. A time-marching rotor (``get_state``) is left
+        in its periodic trim state by the trim itself (first run) and is set back to it (later runs); any
+        other rotor is reset to its steady state at the first frame's hub motion and the trim controls."""
+        runs = getattr(self, "_runs", 0)
+        self._runs = runs + 1
+        if hasattr(self.rotor, "get_state") and self.trim.rotor_state is not None:
+            if runs:
+                self.rotor.set_state(self.trim.rotor_state)
+            return
+        xdot_hub = xdot.copy()
+        xdot_hub[S.I_P:S.I_R + 1] = 0.0  # as the loop: no angular acceleration in the hub motion
+        hm = np.empty(14)
+        hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
+        hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]),
+                        float(hm[13]))
+        c = self.trim.controls
+        trim_controls = RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)
+        self.rotor.reset((hub, trim_controls))
 
+    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, hm):
+        """Write the record row of state ``x`` (derivative ``xdot``, hub motion without gust ``hm``)."""
+        q = x[S.QUAT]
         R = quat_to_dcm(q)
+        phi, theta, psi = dcm_to_euler(R)  # = quat_to_euler(q), without a second DCM
         v_ned = R @ x[S.VEL]
         # specific force in body axes: a - g (accelerometer)
         u, v, w = x[S.VEL]
@@ -323,10 +354,8 @@ class Flight:
         ax = xdot[S.I_U] + qq * w - r * v
         ay = xdot[S.I_V] + r * u - p * w
         az = xdot[S.I_W] + p * v - qq * u
-        g_b = R.T @ np.array([0.0, 0.0, self.ap.rb.g])
-        mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
-        hm = np.empty(14)
-        hub_motion_kernel(x, xdot, self.wind, np.zeros(3), self.ap, hm)
+        g_b = R[2] * self.ap.rb.g  # = R.T @ (0, 0, g)
+        mu_scale = self._mu_scale
         vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
                 q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
                 ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],
@@ -336,7 +365,8 @@ class Flight:
                 hm[0] * mu_scale, hm[1] * mu_scale, -hm[2] * mu_scale,
                 float(getattr(self.rotor, "out_of_envelope", 0.0)), frame_wall)
         row[: self.n_vehicle] = vals
-        row[self.n_vehicle:] = self.rotor.state_values()
+        rv = self.rotor.state_values()
+        row[self.n_vehicle:] = rv if self._rotor_keep is None else rv[self._rotor_keep]
 
     def _gcs_events(self, gi, t, events) -> None:
         """Log ground-station control taken/released and link-loss failsafe transitions."""
