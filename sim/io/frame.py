@@ -107,7 +107,7 @@ class FrameSchema:
         except KeyError:
             raise KeyError(f"no channel {name!r} in the frame schema") from None
 
-    def extended(self, extra: tuple[Channel, ...]) -> "FrameSchema":
+    def extended(self, extra: tuple[Channel, ...]) -> FrameSchema:
         return FrameSchema(self.channels + tuple(extra))
 
     def empty_rows(self, n: int) -> np.ndarray:

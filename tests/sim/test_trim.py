@@ -71,7 +71,6 @@ def test_bad_condition_rejected(bad):
 
 @pytest.mark.slow
 def test_trim_converges_from_0_to_140_kn(cfg, rotor):
-    x0 = None
     for v in range(0, 150, 10):
         tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=float(v)))
         assert tr.converged and tr.residual <= 1e-6, v
