@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import sys
 
 # verb -> (module, one-line help). The CLI is the outermost shell: it may dispatch to `tools`.
