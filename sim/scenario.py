@@ -16,7 +16,8 @@ File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` fo
     [environment]  wind_speed_kn, wind_from_deg
     [[inputs]]     channel, kind (step | doublet | 3211 | multistep | sine | sweep | ramp | table | file),
                    start_s and the shape's keys (amplitude or amplitude_deg, pulse_s, frequency_rad_s, ...)
-    [pilot]        enabled, gains ("default", "designed" (sim.gains) or a .npz written by PilotGains.save)
+    [pilot]        enabled, gains ("designed" (default: LQR, sim.gains), "default" (hand-set) or a .npz
+                   written by PilotGains.save)
     [[pilot.phases]] start_s, name, hold = [...], open_loop = [...], sas, attitude,
                    targets speed_kn, lateral_speed_kn, altitude_m, climb_fpm, flight_path_deg, heading_deg,
                    yaw_rate_deg_s, roll_deg, pitch_deg, each with an optional <quantity>_ramp_s, or as a
@@ -343,7 +344,7 @@ class PilotSpec:
     """The pilot model of a scenario: ``enabled``, ``gains`` ("default", "designed" or a path), ``phases``."""
 
     enabled: bool = True
-    gains: str = "default"
+    gains: str = "designed"
     phases: tuple[Phase, ...] = (Phase(),)
 
     def load_gains(self) -> PilotGains:
@@ -765,7 +766,7 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
 
 def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     enabled = tb.boolean("enabled", True)
-    gains = tb.string("gains", "default")
+    gains = tb.string("gains", "designed")
     if gains == "designed":  # the LQR table designed from the linear models (sim.gains)
         from sim.gains import DESIGNED_GAINS_PATH
 
