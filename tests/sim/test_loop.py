@@ -80,8 +80,8 @@ def test_divergence_stops_with_message_and_keeps_the_flight(tmp_path):
     from sim.pilot import ScheduledInput, Step
 
     sc = load_scenario(scenarios_dir() / "hover.toml")
-    sc = dataclasses.replace(sc, pilot=dataclasses.replace(sc.pilot, enabled=False),
-                             inputs=(ScheduledInput("theta0", Step(start=0.5, amplitude=math.radians(10.0))),))
+    step = ScheduledInput("theta0", Step(start=0.5, amplitude=math.radians(10.0)))
+    sc = dataclasses.replace(sc, pilot=dataclasses.replace(sc.pilot, enabled=False), inputs=(step,))
     with pytest.raises(FlightDiverged, match=r"t = 0\.50\d s: main rotor: control theta0") as e:
         fly(sc, rotor="full", duration=2.0, out_dir=tmp_path)
     res = e.value.result

@@ -63,7 +63,9 @@ def test_impossible_trim_fails_clearly(cfg, rotor):
         trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=250.0), max_iter=8)
 
 
-@pytest.mark.parametrize("bad", [dict(speed=float("nan")), dict(speed=-1.0), dict(speed=10.0, climb_rate=20.0)])
+@pytest.mark.parametrize(
+    "bad", [dict(speed=float("nan")), dict(speed=-1.0), dict(speed=10.0, climb_rate=20.0)]
+)
 def test_bad_condition_rejected(bad):
     with pytest.raises(ValueError, match="flight condition|climb rate"):
         FlightCondition(**bad)
