@@ -31,6 +31,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -190,7 +191,10 @@ class FitConfig:
     ``degree``: b-spline degree (int or per parameter); ``breakpoints``: per-parameter breakpoints
     (None: just the envelope ends, i.e. one polynomial piece) or ``knots`` (explicit clamped vectors).
     ``envelope``: (n_par, 2) lo/hi (default: the data's range). ``penalty_linear``/``penalty_poles``:
-    weights of the second-difference roughness penalties (in RMS-normalised units).
+    weights of the second-difference roughness penalties (in RMS-normalised units). ``sigma_min``
+    [1/s]: damping floor, every pole has ``Re <= -sigma_min`` everywhere in the envelope (a bound on the
+    b-spline coefficients of beta = log(-sigma): the basis is a non-negative partition of unity, so the
+    bound on the coefficients bounds beta(p) at every p); 0 = no floor.
     """
 
     orders: tuple = ((1, 2),)
@@ -202,6 +206,7 @@ class FitConfig:
     envelope: np.ndarray | None = None
     penalty_linear: float = 0.0
     penalty_poles: float = 0.0
+    sigma_min: float = 0.0
     vf_iterations: int = 12
     max_nfev: int = 60
     tol: float = 1e-10
@@ -220,6 +225,7 @@ class FitConfig:
                 "knots",
                 "penalty_linear",
                 "penalty_poles",
+                "sigma_min",
                 "vf_iterations",
                 "max_nfev",
                 "tol",
@@ -741,16 +747,30 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     loci = _per_condition_poles(data, st, cfg)
     t_init = time.perf_counter() - t0
     betas, omegas = [], []
+    floor = float(cfg.sigma_min)
+    if not (math.isfinite(floor) and floor >= 0.0):
+        raise ValueError(f"FitConfig.sigma_min must be finite and >= 0, got {cfg.sigma_min!r}")
     for sig, om in loci:
-        betas.append(_spline_ls(N, np.log(-sig), pen_fit))
+        betas.append(_spline_ls(N, np.log(np.maximum(-sig, 1.05 * floor)), pen_fit))
         omegas.append(_spline_ls(N, om, pen_fit))
+    lower = np.full(vp.n_alpha, -np.inf)
+    if floor > 0.0:
+        bmin = math.log(floor)
+        for b in betas:
+            np.maximum(b, bmin + 0.05, out=b)
+        for g in range(st.n_groups):
+            nr, nc = st.orders[g]
+            sl = vp.alpha_slices[g]
+            lower[sl.start : sl.start + (nr + nc) * vp.Q] = bmin
     alpha0 = vp.pack(betas, omegas)
     r0 = vp.fun(alpha0)
+    bounded = floor > 0.0
     sol = least_squares(
         vp.fun,
         alpha0,
         jac=vp.jac,
-        method="lm" if r0.size >= alpha0.size else "trf",
+        bounds=(lower, np.inf) if bounded else (-np.inf, np.inf),
+        method="trf" if bounded or r0.size < alpha0.size else "lm",
         x_scale="jac",
         ftol=cfg.tol,
         xtol=cfg.tol,

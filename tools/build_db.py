@@ -156,6 +156,7 @@ def fit_config_of(cfg):
         envelope=np.array([[cfg.mu[0], cfg.mu[-1]], [cfg.mu_z[0], cfg.mu_z[-1]]]),
         penalty_linear=idr["penalty_linear"],
         penalty_poles=idr["penalty_poles"],
+        sigma_min=idr["sigma_min_1_s"],
         max_nfev=idr["max_nfev"],
         vf_iterations=idr["vf_iterations"],
     )

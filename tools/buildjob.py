@@ -8,7 +8,9 @@ ship them):
    (:func:`hub_at`);
 2. the rotor trimmed from rest (cold start: a job's result never depends on which job ran before it on
    the same worker) with ``sim.rotor.aeroelastic.trim.trim_rotor`` to the thrust target and hub roll and
-   pitch moments. Until a vehicle trim exists, the thrust target is ``load_factor * m g`` (m from the
+   pitch moments, with the collective range widened by ``collective_margin_deg`` (the database needs a
+   reference point at every condition of its box, also where the aircraft itself would run out of
+   collective, e.g. a fast climb in hover; the flown controls are limited by the loop). The thrust target is ``load_factor * m g`` (m from the
    aircraft config) or an explicit ``thrust_N``, and the moments are ``roll_moment_N_m``,
    ``pitch_moment_N_m`` (default 0) -- see the ``[trim]`` table of the build config;
 3. for each amplitude ratio, from the trimmed periodic state: a multisine on all 9 inputs
@@ -17,10 +19,18 @@ ship them):
    give the 0th-harmonic FRFs.
 
 Hub kinematics of the excitation (shaft axes, perturbations d of velocity dv and rates dw about the
-steady condition with v0, zero rotation): velocity ``v0 + dv``, angular velocity ``dw``, angular
-acceleration ``d(dw)/dt``, specific force ``acc0 + d(dv)/dt + dw x (v0 + dv)`` (the rigid-body
-kinematics of a frame moving with velocity v and rotating at w through still air); gravity is kept at
-its trim direction (attitude is not a ROM input).
+steady condition with v0, zero rotation): velocity ``v0 + dv``, angular velocity ``dw``, specific force
+``acc0 + d(dv)/dt + dw x (v0 + dv)`` (the rigid-body kinematics of a frame moving with velocity v and
+rotating at w through still air); gravity is kept at its trim direction (attitude is not a ROM input).
+The hub angular acceleration is NOT applied (zero), exactly as the flight loop couples the rotor
+(``sim/loop.py``: the blades' rotational inertia stays in the rigid body, the rotor sees the hub motion
+without angular acceleration): the database must describe the rotor as the loop drives it.
+
+Deterministic content that does not scale with the excitation (the slowly decaying residual of the
+lightly damped lag modes left by the periodic trim, even-order nonlinearity) is cancelled by pairs of
+runs of opposite sign: when the amplitude ratios hold ``+a`` and ``-a`` (the first ratio and its
+negative), ``H = (y(+a) - y(-a)) / (2 a)`` and every other ratio b gives ``H_b = (y(b) - n) / b`` with
+``n = (y(+a) + y(-a)) / 2``, for the two-amplitude linearity check.
 """
 
 from __future__ import annotations
@@ -44,14 +54,21 @@ __all__ = ["run_job", "hub_at", "job_spec", "warm_up"]
 _ROTORS: dict = {}
 
 
-def _rotor(aircraft, model_opts: dict):
-    """The aeroelastic rotor of this process for (aircraft, options), built once (the modes are not free)."""
+def _rotor(aircraft, model_opts: dict, collective_margin: float = 0.0):
+    """The aeroelastic rotor of this process for (aircraft, options), built once (the modes are not free);
+    ``collective_margin`` [rad] widens its collective range on both sides (database trim only)."""
     from sim.rotor.aeroelastic.rotor import AeroelasticRotor
 
     key = (aircraft, tuple(sorted(model_opts.items())))
     if key not in _ROTORS:
         _ROTORS[key] = AeroelasticRotor(aircraft, **model_opts)
-    return _ROTORS[key]
+    rotor = _ROTORS[key]
+    if not hasattr(rotor, "_range0"):
+        rotor._range0 = rotor.model.control_range
+    (lo, hi), cyc_s, cyc_c = rotor._range0
+    rotor.model = rotor.model._replace(
+        control_range=((lo - collective_margin, hi + collective_margin), cyc_s, cyc_c))
+    return rotor
 
 
 def hub_at(mu: float, mu_z: float, omega_r: float, rho: float, a: float):
@@ -139,7 +156,7 @@ def _rows(rotor, hub, controls, des, n_steps, dt, scale):
     rows[:, dyn.IN_VEL:dyn.IN_VEL + 3] = vel
     rows[:, dyn.IN_OMEGA_HUB:dyn.IN_OMEGA_HUB + 3] = dw
     rows[:, dyn.IN_ACC:dyn.IN_ACC + 3] = hub.acc[None, :] + xd[:, 0:3] + np.cross(dw, vel)
-    rows[:, dyn.IN_ALPHA_HUB:dyn.IN_ALPHA_HUB + 3] = xd[:, 3:6]
+    rows[:, dyn.IN_ALPHA_HUB:dyn.IN_ALPHA_HUB + 3] = 0.0  # as the loop couples the rotor (module doc)
     rows[:, dyn.IN_THETA0] += x[:, 6]
     rows[:, dyn.IN_THETA1S] += x[:, 7]
     rows[:, dyn.IN_THETA1C] += x[:, 8]
@@ -158,7 +175,8 @@ def run_job(spec: dict) -> dict:
     from sim.rotor.aeroelastic.rotor import RotorDivergence
     from sim.rotor.aeroelastic.trim import TrimError, trim_rotor
     t_start = time.perf_counter()
-    rotor = _rotor(spec["aircraft"], spec["model"])
+    rotor = _rotor(spec["aircraft"], spec["model"],
+                   math.radians(spec["trim"].get("collective_margin_deg", 0.0)))
     m = rotor.model
     omega, R = m.omega, m.radius
     tr_cfg, ex = spec["trim"], spec["excitation"]
@@ -190,8 +208,9 @@ def run_job(spec: dict) -> dict:
     n_win = des.revs * n_rev
     n_steps = n_settle + n_win
     trim_rev = tr.periodic.rev.hub  # (n_rev, 6): loads after steps 1..n_rev of the trimmed revolution
-    H_all, coh_all = [], []
-    for scale in ex["amplitude_ratios"]:
+    ratios = [float(v) for v in ex["amplitude_ratios"]]
+    Y, coh_all = {}, []
+    for scale in ratios:
         rotor.set_state(tr.state)
         rows = _rows(rotor, hub, c, des, n_steps, dt, scale)
         try:
@@ -204,10 +223,23 @@ def run_job(spec: dict) -> dict:
         # sample k of the trimmed revolution (the run starts where that revolution ended)
         k = np.arange(n_settle, n_steps)
         t = (k + 1) * dt
-        y = res.hub[n_settle:] - trim_rev[k % n_rev]
-        H, coh = frf_from_run(des, t, y, scale, f_band=ex["f_max_rad_s"])
-        H_all.append(H)
-        coh_all.append(coh)
+        Y[scale] = res.hub[n_settle:] - trim_rev[k % n_rev]
+    a = ratios[0]
+    if -a in Y:  # antisymmetric pair: the unscaled deterministic content n cancels (module doc)
+        n_det = 0.5 * (Y[a] + Y[-a])
+        H, coh = frf_from_run(des, t, 0.5 * (Y[a] - Y[-a]), a, f_band=ex["f_max_rad_s"])
+        H_all, coh_all = [H], [coh]
+        for b in ratios[1:]:
+            if b != -a:
+                Hb, cb = frf_from_run(des, t, Y[b] - n_det, b, f_band=ex["f_max_rad_s"])
+                H_all.append(Hb)
+                coh_all.append(cb)
+    else:
+        H_all, coh_all = [], []
+        for b in ratios:
+            Hb, cb = frf_from_run(des, t, Y[b], b, f_band=ex["f_max_rad_s"])
+            H_all.append(Hb)
+            coh_all.append(cb)
     H_all = np.array(H_all)
     scaled = H_all[0] * np.asarray(spec["amplitudes"])[None, :, None]
     sig = significant_pairs(scaled)

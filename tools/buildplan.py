@@ -15,11 +15,13 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [aircraft]      config = "bo105" | path      (default: the shipped Bo-105)
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
-    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter
+    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
+                    collective_margin_deg (widens the collective range of the database trim only)
     [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
-                    penalty_linear, penalty_poles, max_nfev, vf_iterations
+                    penalty_linear, penalty_poles, sigma_min_1_s (pole damping floor),
+                    max_nfev, vf_iterations
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
@@ -94,6 +96,7 @@ _SCHEMA = {
         "pitch_moment_N_m": float,
         "tol": float,
         "max_iter": int,
+        "collective_margin_deg": float,
         "rho_kg_m3": float,
         "sound_speed_m_s": float,
         "note": str,
@@ -119,6 +122,7 @@ _SCHEMA = {
         "breakpoints_mu_z": list,
         "penalty_linear": float,
         "penalty_poles": float,
+        "sigma_min_1_s": float,
         "max_nfev": int,
         "vf_iterations": int,
     },
@@ -220,6 +224,7 @@ def load_build_config(path) -> BuildConfig:
         "pitch_moment_N_m": 0.0,
         "tol": 1e-3,
         "max_iter": 12,
+        "collective_margin_deg": 0.0,
         "rho_kg_m3": 1.225,
         "sound_speed_m_s": 340.294,
     }
@@ -227,6 +232,8 @@ def load_build_config(path) -> BuildConfig:
     for k in ("load_factor", "rho_kg_m3", "sound_speed_m_s", "tol"):
         if not tr[k] > 0:
             raise _err(path, "trim", k, f"must be > 0, got {tr[k]!r}")
+    if not 0.0 <= tr["collective_margin_deg"] <= 10.0:
+        raise _err(path, "trim", "collective_margin_deg", f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 
@@ -262,9 +269,13 @@ def load_build_config(path) -> BuildConfig:
             "f_min_rad_s",
             f"need 0 < f_min_rad_s < f_max_rad_s, got {ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}",
         )
-    ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=1e-3, hi=10.0)
+    ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=-10.0, hi=10.0)
     if len(set(ratios)) != len(ratios):
         raise _err(path, "excitation", "amplitude_ratios", f"values must differ, got {list(ratios)}")
+    if min(abs(r) for r in ratios) < 1e-3 or ratios[0] <= 0.0:
+        raise _err(path, "excitation", "amplitude_ratios",
+                   f"need |ratio| >= 1e-3 and a positive first ratio (a negative one, -first, makes the "
+                   f"antisymmetric pair), got {list(ratios)}")
     ex["amplitude_ratios"] = list(ratios)
 
     idr = {
@@ -277,6 +288,7 @@ def load_build_config(path) -> BuildConfig:
         "breakpoints_mu_z": None,
         "penalty_linear": 0.0,
         "penalty_poles": 0.0,
+        "sigma_min_1_s": 0.0,
         "max_nfev": 60,
         "vf_iterations": 12,
     }
@@ -299,6 +311,9 @@ def load_build_config(path) -> BuildConfig:
         )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s"):
+        if not (math.isfinite(idr[k]) and idr[k] >= 0.0):
+            raise _err(path, "identification", k, f"must be finite and >= 0, got {idr[k]!r}")
     for k, pts in (("mu", mu), ("mu_z", mu_z)):
         d = idr[f"degree_{k}"]
         if not 1 <= d <= 5:

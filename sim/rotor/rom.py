@@ -16,11 +16,21 @@ Every frame (:meth:`RomRotor.step`):
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
 
-Input rates dx': the angular rates' derivatives are the hub angular acceleration ``alpha`` of the
-HubMotion; the velocities' and controls' derivatives are backward differences of consecutive frames
-(zero on the first frame after a reset): HubMotion carries the specific force, not gravity, so dv/dt
-cannot be recovered from it without the attitude. dx'' (only if the database has A2 terms): backward
-differences of dx'.
+Input rates dx': backward differences of consecutive frames for all 9 inputs (zero on the first frame
+after a reset). The hub angular acceleration ``alpha`` of the HubMotion is not used: the database is
+identified with the hub angular acceleration off, as the flight loop couples the rotor (the blades'
+rotational inertia stays in the rigid body, ``sim/airframe.py``; ``tools/buildjob.py``), so the rates'
+derivative terms A1 hold only what the rotor feels of a changing rate without that inertial part.
+HubMotion carries the specific force, not gravity, so dv/dt cannot be recovered from it without the
+attitude either. dx'' (only if the database has A2 terms): backward differences of dx'.
+
+Scheduling (``param_time_constant`` tau [s], default 0): the database is queried at the flight
+parameters p_s low-passed with time constant tau (first order, exact discretisation, started at the
+current p after a reset), ``dx = x - x0(p_s)``. With tau = 0, p_s = p and the hub velocity perturbation
+dx[u, w] is zero by construction (p is computed from that velocity): the rotor then answers a velocity
+change only quasi-steadily, through f0(p) and the trim schedule x0(p). With tau > 0, fast velocity
+changes (gusts, heave) go through the identified dynamics (inflow lag) and slow ones through the
+schedule; at a steady condition both give the same loads.
 
 Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
 logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
@@ -163,9 +173,11 @@ class RomRotor:
         loaded ``RotorDatabase``.
     config : the ``AircraftConfig`` flown (default: the shipped Bo-105) -- checked against the provenance.
     check_model_version : refuse a database built from other sources of the full model (default True).
+    param_time_constant : tau [s] of the low-pass on the scheduling parameters (module doc; 0 = none).
     """
 
-    def __init__(self, database=None, config=None, check_model_version: bool = True):
+    def __init__(self, database=None, config=None, check_model_version: bool = True,
+                 param_time_constant: float = 0.0):
         from rotor_db.query import make_query
         from rotor_db.store import RotorDatabase
         from sim.config.aircraft import load_aircraft
@@ -185,6 +197,12 @@ class RomRotor:
                 )
             db, where = RotorDatabase.load(database), str(database)
         self._check(db, where, check_model_version)
+        tau = float(param_time_constant)
+        if not (math.isfinite(tau) and tau >= 0.0):
+            raise ValueError(f"RomRotor: param_time_constant must be finite and >= 0 s, got {param_time_constant!r}")
+        self.param_time_constant = tau
+        self._ps = np.zeros(2)
+        self._have_ps = False
         self.db = db
         self.where = where
         self._m, self._w = make_query(db)
@@ -263,6 +281,7 @@ class RomRotor:
         """States to zero (``None``), to a given state vector (n_states,), or to the steady state of a
         ``(HubMotion, RotorControls)`` pair."""
         self._have_prev = False
+        self._have_ps = False
         self._xd[:] = 0.0
         self._xdd[:] = 0.0
         self._loads[:] = 0.0
@@ -305,7 +324,7 @@ class RomRotor:
         om = controls.omega
         if not (0.0 < om < math.inf):
             raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
-        v, w, al = hub.vel, hub.omega_b, hub.alpha
+        v, w = hub.vel, hub.omega_b
         vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
         vr = om * self.radius
         vxy = math.hypot(vx, vy)
@@ -331,15 +350,20 @@ class RomRotor:
             xd *= 1.0 / dt
         else:
             xd[:] = 0.0
-        a0, a1 = float(al[0]), float(al[1])
-        xd[3] = c * a0 + s * a1
-        xd[4] = -s * a0 + c * a1
-        xd[5] = float(al[2])
         if self.has_a2 and self._have_prev:
             np.subtract(xd, self._xdprev, out=xdd)
             xdd *= 1.0 / dt
-        self._p[0] = mu
-        self._p[1] = mu_z
+        ps = self._ps
+        tau = self.param_time_constant
+        if tau > 0.0 and self._have_ps:
+            g = 1.0 - math.exp(-dt / tau)
+            ps[0] += g * (mu - ps[0])
+            ps[1] += g * (mu_z - ps[1])
+        else:
+            ps[0], ps[1] = mu, mu_z
+        self._have_ps = True
+        self._p[0] = ps[0]
+        self._p[1] = ps[1]
         st = _query_and_step(self._m, self._w, self._p, x, x, xd, xdd, self.r, dt, self._f0)
         if st < 0:
             from rotor_db.query import status_message

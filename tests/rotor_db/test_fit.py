@@ -257,3 +257,24 @@ def test_per_input_frequency_lines():
     print(f"\n[per-input lines] off-grid rel err {e.max():.2e}")
     assert e.max() < 1e-3
     assert np.allclose(res.db.matrices(P[7])["x0"], x0[7], atol=1e-3)
+
+
+def test_damping_floor_bounds_every_pole_and_keeps_accuracy():
+    """``sigma_min``: Re(pole) <= -sigma_min everywhere on a dense grid (the bound is on the b-spline
+    coefficients of beta = log(-sigma), a non-negative partition of unity); a floor below the true
+    poles' damping costs no accuracy, a floor above the least damped one is respected."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=6)
+    d = sy.data(points=sy.grid(5, 5))
+    grid = sy.grid(21, 21)
+    least = float(np.min(-sy.poles(grid).real))
+    loose = fit_global(d, FitConfig(orders=((1, 2),), sigma_min=0.3 * least))
+    Pt = np.array([[0.11, 0.03], [0.29, -0.06]])
+    e = _rel(loose.db.frequency_response(Pt, d.omega), sy.frequency_response(Pt, d.omega))
+    assert e.max() < 1e-3
+    assert np.all(loose.db.poles(grid).real <= -0.3 * least * (1 - 1e-12))
+    tight = fit_global(d, FitConfig(orders=((1, 2),), sigma_min=1.5 * least, max_nfev=15))
+    assert np.all(tight.db.poles(grid).real <= -1.5 * least * (1 - 1e-12))
+    with pytest.raises(ValueError, match="sigma_min"):
+        fit_global(d, FitConfig(orders=((1, 2),), sigma_min=-1.0))

@@ -83,20 +83,24 @@ def hub(u=0.0, v=0.0, w=0.0, p=0.0, q=0.0, r=0.0, alpha=(0.0, 0.0, 0.0)):
 class Twin:
     """Slow NumPy twin of the ROM step: assembled A, B from evaluate_matrices, ZOH by expm."""
 
-    def __init__(self, db):
+    def __init__(self, db, tau=0.0):
         self.db = db
+        self.tau = tau
         self.r = np.zeros(db.structure.n_states)
         self.xprev = None
         self.xdprev = None
+        self.ps = None
 
     def step(self, h, c, dt):
         mu, mu_z, b = R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)
-        M = self.db.matrices(np.array([mu, mu_z]))
+        p = np.array([mu, mu_z])
+        # scheduling parameters: first-order low-pass, exact for inputs held over the step
+        self.ps = p if self.ps is None or self.tau == 0 else p + (self.ps - p) * math.exp(-dt / self.tau)
+        M = self.db.matrices(self.ps)
         xs = np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c]
         x = R.to_wind(xs, b, np.zeros(9))
-        aw = R.to_wind(np.r_[0, 0, 0, h.alpha, 0, 0, 0], b, np.zeros(9))
+        # every input's derivative by backward difference (the hub angular acceleration is not an input)
         xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
-        xd[3:6] = aw[3:6]
         xdd = (
             np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
         )
@@ -143,12 +147,12 @@ def history(n, seed=1):
     return hubs, ctrls
 
 
-@pytest.mark.parametrize("a2", [False, True])
-def test_step_matches_numpy_twin(tmp_path, a2):
+@pytest.mark.parametrize("a2,tau", [(False, 0.0), (True, 0.0), (False, 0.7)])
+def test_step_matches_numpy_twin(tmp_path, a2, tau):
     p = tmp_path / "db.npz"
     make_db(seed=3, a2=a2).save(p)
-    rom = R.RomRotor(p)
-    twin = Twin(RotorDatabase.load(p))
+    rom = R.RomRotor(p, param_time_constant=tau)
+    twin = Twin(RotorDatabase.load(p), tau)
     hubs, ctrls = history(200)
     for h, c in zip(hubs, ctrls, strict=True):
         f = rom.step(h, c, 0.005)
