@@ -203,7 +203,8 @@ def run_job(spec: dict) -> dict:
     n_rev = rotor.steps_per_rev
     dt = rotor.dpsi / omega
     des = design_multisine(omega, n_rev, ex["revs_per_period"], ex["f_min_rad_s"], ex["f_max_rad_s"],
-                           ex["lines_per_input"], spec["amplitudes"], ex["seed"], ex["odd_harmonics"])
+                           ex["lines_per_input"], spec["amplitudes"], ex["seed"], ex["odd_harmonics"],
+                           ex.get("f_knee_rad_s"), ex.get("lines_below_knee", 0))
     n_settle = ex["settle_revs"] * n_rev
     n_win = des.revs * n_rev
     n_steps = n_settle + n_win

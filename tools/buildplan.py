@@ -18,6 +18,7 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
                     collective_margin_deg (widens the collective range of the database trim only)
     [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
+                    f_knee_rad_s + lines_below_knee (log then even line spacing),
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
                     penalty_linear, penalty_poles, sigma_min_1_s (pole damping floor),
@@ -110,6 +111,8 @@ _SCHEMA = {
         "amplitude_ratios": list,
         "seed": int,
         "odd_harmonics": bool,
+        "f_knee_rad_s": float,
+        "lines_below_knee": int,
         **{k: float for k, _ in _AMP_KEYS},
     },
     "identification": {
@@ -246,6 +249,8 @@ def load_build_config(path) -> BuildConfig:
         "amplitude_ratios": [1.0, 0.5],
         "seed": 0,
         "odd_harmonics": False,
+        "f_knee_rad_s": None,
+        "lines_below_knee": 0,
     }
     exr = dict(raw.get("excitation", {}))
     amps = []
@@ -269,6 +274,14 @@ def load_build_config(path) -> BuildConfig:
             "f_min_rad_s",
             f"need 0 < f_min_rad_s < f_max_rad_s, got {ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}",
         )
+    if ex["f_knee_rad_s"] is not None:
+        from tools.excitation import nominal_lines
+
+        try:
+            nominal_lines(ex["f_min_rad_s"], ex["f_max_rad_s"], ex["lines_per_input"], ex["f_knee_rad_s"],
+                          ex["lines_below_knee"])
+        except ValueError as e:
+            raise _err(path, "excitation", "f_knee_rad_s", str(e)) from None
     ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=-10.0, hi=10.0)
     if len(set(ratios)) != len(ratios):
         raise _err(path, "excitation", "amplitude_ratios", f"values must differ, got {list(ratios)}")

@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["MultisineDesign", "design_multisine", "input_signals", "project", "frf_from_run",
+__all__ = ["MultisineDesign", "design_multisine", "nominal_lines", "input_signals", "project", "frf_from_run",
            "linearity_metrics"]
 
 
@@ -45,14 +45,33 @@ class MultisineDesign(NamedTuple):
     steps_per_rev: int
 
 
+def nominal_lines(f_min: float, f_max: float, n: int, f_knee: float | None = None,
+                  n_below_knee: int = 0) -> np.ndarray:
+    """Nominal line frequencies [rad/s]: ``n`` log-spaced from ``f_min`` to ``f_max``, or, with a knee,
+    ``n_below_knee`` log-spaced from ``f_min`` up to (not including) ``f_knee`` and the rest evenly spaced
+    from ``f_knee`` to ``f_max`` (the lightly damped lag modes above the knee need an even, dense grid:
+    a log grid leaves a resonance between two lines unresolved)."""
+    if f_knee is None:
+        return np.geomspace(f_min, f_max, n) if n > 1 else np.array([f_min])
+    if not (f_min < f_knee < f_max and 0 <= n_below_knee < n - 1):
+        raise ValueError(
+            f"excitation: need f_min < f_knee < f_max and 0 <= lines below the knee < lines_per_input - 1, "
+            f"got f_min {f_min}, f_knee {f_knee}, f_max {f_max}, {n_below_knee} of {n} lines"
+        )
+    lo = np.geomspace(f_min, f_knee, n_below_knee + 1)[:-1] if n_below_knee else np.zeros(0)
+    return np.concatenate([lo, np.linspace(f_knee, f_max, n - n_below_knee)])
+
+
 def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: float, f_max: float,
-                     lines_per_input: int, amplitudes, seed: int = 0, odd: bool = False) -> MultisineDesign:
+                     lines_per_input: int, amplitudes, seed: int = 0, odd: bool = False,
+                     f_knee: float | None = None, n_below_knee: int = 0) -> MultisineDesign:
     """Lines and phases of the multisine (see the module docstring). Raises ``ValueError`` if the band
     does not hold enough free harmonics or reaches N_b/rev territory.
 
     ``odd``: use odd harmonics of w_f only, so that every even-order intermodulation product
     (k_i +- k_j even) falls on a non-excited line and cannot bias an FRF (a quadratic nonlinearity
-    otherwise shows up as a response at another input's line that scales with the amplitude squared)."""
+    otherwise shows up as a response at another input's line that scales with the amplitude squared).
+    ``f_knee``, ``n_below_knee``: log-then-even line spacing (:func:`nominal_lines`)."""
     amp = np.asarray(amplitudes, dtype=np.float64)
     n_in = amp.size
     w_f = omega_rotor / revs
@@ -66,7 +85,7 @@ def design_multisine(omega_rotor: float, steps_per_rev: int, revs: int, f_min: f
             f"w_f = Omega/revs_per_period = {w_f:.4g} rad/s between f_min = {f_min:g} and f_max = {f_max:g} "
             f"rad/s, only {len(free)} exist: raise revs_per_period or lower lines_per_input"
         )
-    nominal = np.geomspace(f_min, f_max, lines_per_input) if lines_per_input > 1 else np.array([f_min])
+    nominal = nominal_lines(f_min, f_max, lines_per_input, f_knee, n_below_knee)
     taken: set[int] = set()
     k = np.zeros((n_in, lines_per_input), dtype=np.int64)
     lo_free, hi_free = free[0], free[-1]

@@ -104,6 +104,18 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n",
             r"\[excitation\] u_m_s: expected float",
         ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nf_knee_rad_s = 50.0\n",
+            r"\[excitation\] f_knee_rad_s: .*f_min < f_knee < f_max",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\namplitude_ratios = [-1.0, 1.0]\n",
+            r"\[excitation\] amplitude_ratios: .*positive first ratio",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nsigma_min_1_s = -0.1\n",
+            r"\[identification\] sigma_min_1_s: must be finite and >= 0",
+        ),
     ],
 )
 def test_bad_config_names_file_table_and_key(tmp_path, text, match):
@@ -145,6 +157,16 @@ def test_multisine_lines_and_projection_against_analytic_response():
     np.testing.assert_allclose(xd, (xp - xm) / (2 * h), rtol=1e-6, atol=1e-8)
     with pytest.raises(ValueError, match="free harmonics"):
         ex.design_multisine(omega_rot, n_rev, 10, 0.8, 40.0, 4, amps)
+
+
+def test_knee_spacing_is_log_then_even():
+    w = ex.nominal_lines(0.3, 40.0, 28, 4.0, 6)
+    assert w.size == 28 and w[0] == 0.3 and w[-1] == 40.0
+    np.testing.assert_allclose(np.diff(np.log(w[:7])), np.log(4.0 / 0.3) / 6)
+    np.testing.assert_allclose(np.diff(w[6:]), (40.0 - 4.0) / 21)
+    np.testing.assert_allclose(ex.nominal_lines(0.3, 40.0, 5), np.geomspace(0.3, 40.0, 5))
+    with pytest.raises(ValueError, match="f_knee"):
+        ex.nominal_lines(0.3, 40.0, 5, 4.0, 4)
 
 
 # ----------------------------------------------------------------------------- cache
