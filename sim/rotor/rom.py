@@ -16,13 +16,19 @@ Every frame (:meth:`RomRotor.step`):
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
 
-Input rates dx': backward differences of consecutive frames for all 9 inputs (zero on the first frame
-after a reset). The hub angular acceleration ``alpha`` of the HubMotion is not used: the database is
-identified with the hub angular acceleration off, as the flight loop couples the rotor (the blades'
-rotational inertia stays in the rigid body, ``sim/airframe.py``; ``tools/buildjob.py``), so the rates'
-derivative terms A1 hold only what the rotor feels of a changing rate without that inertial part.
-HubMotion carries the specific force, not gravity, so dv/dt cannot be recovered from it without the
-attitude either. dx'' (only if the database has A2 terms): backward differences of dx'.
+Input rates dx' (what the database was identified with, ``tools/buildjob.py``):
+
+* velocities: ``acc - omega_b x vel - (0, 0, -g)`` from the HubMotion (specific force minus the transport
+  term minus the database's trim specific force, 1 g along the shaft), i.e. the hub acceleration relative
+  to the shaft frame minus the deviation of gravity from the shaft direction. In the build this is
+  exactly the time derivative of the velocity perturbation; in flight it also carries the tilt of gravity
+  in shaft axes and the load factor, so the blades' weight and inertia act as in the full model (which
+  is driven by the specific force) and not as if gravity turned with the shaft;
+* angular rates: the hub angular acceleration ``alpha`` (zero in the flight loop, which keeps the blades'
+  rotational inertia in the rigid body, and zero in the build);
+* blade pitches: backward differences of consecutive frames (zero on the first frame after a reset).
+
+dx'' (only if the database has A2 terms): backward differences of dx'.
 
 Scheduling (``param_time_constant`` tau [s], default 0): the database is queried at the flight
 parameters p_s low-passed with time constant tau (first order, exact discretisation, started at the
@@ -54,6 +60,7 @@ import numpy as np
 
 from rotor_db.query import output as _output
 from rotor_db.query import query_and_step as _query_and_step
+from sim.conventions import G0
 from sim.io.frame import Channel
 from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
@@ -324,7 +331,7 @@ class RomRotor:
         om = controls.omega
         if not (0.0 < om < math.inf):
             raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
-        v, w = hub.vel, hub.omega_b
+        v, w, acc, al = hub.vel, hub.omega_b, hub.acc, hub.alpha
         vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
         vr = om * self.radius
         vxy = math.hypot(vx, vy)
@@ -346,10 +353,23 @@ class RomRotor:
         x[7] = c * t1s + s * t1c
         x[8] = -s * t1s + c * t1c
         if self._have_prev:
-            np.subtract(x, self._xprev, out=xd)
-            xd *= 1.0 / dt
+            inv = 1.0 / dt
+            xd[6] = (x[6] - self._xprev[6]) * inv
+            xd[7] = (x[7] - self._xprev[7]) * inv
+            xd[8] = (x[8] - self._xprev[8]) * inv
         else:
-            xd[:] = 0.0
+            xd[6] = xd[7] = xd[8] = 0.0
+        # velocity rates from the specific force (module doc), rate rates = alpha, in hub-wind axes
+        wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+        ex = float(acc[0]) - (wy * vz - wz * vy)
+        ey = float(acc[1]) - (wz * vx - wx * vz)
+        xd[0] = c * ex + s * ey
+        xd[1] = -s * ex + c * ey
+        xd[2] = float(acc[2]) - (wx * vy - wy * vx) + G0
+        a0, a1 = float(al[0]), float(al[1])
+        xd[3] = c * a0 + s * a1
+        xd[4] = -s * a0 + c * a1
+        xd[5] = float(al[2])
         if self.has_a2 and self._have_prev:
             np.subtract(xd, self._xdprev, out=xdd)
             xdd *= 1.0 / dt
@@ -411,14 +431,23 @@ class RomRotor:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
 
+    def input_rates(self, hub: HubMotion) -> np.ndarray:
+        """The hub-motion part of dx' (9,) in shaft axes at a hub motion (module doc): velocities
+        ``acc - omega_b x vel - (0, 0, -g)``, rates ``alpha``, pitches 0."""
+        e = np.asarray(hub.acc, float) - np.cross(hub.omega_b, hub.vel) - np.array([0.0, 0.0, -G0])
+        return np.r_[e, np.asarray(hub.alpha, float), 0.0, 0.0, 0.0]
+
     def _steady(self, hub: HubMotion, controls: RotorControls):
-        """(loads in shaft axes, steady ROM state) at constant inputs: r = -A^-1 B dx."""
+        """(loads in shaft axes, steady ROM state) at constant inputs: r = -A^-1 B dx; the velocity-rate
+        terms A1 dx' stay (a steady hub motion in a tilted attitude or a turn has dx' != 0: blade weight
+        and inertia, module doc)."""
         mu, mu_z, beta, om = self._inputs(hub, controls)
         mats = self.db.matrices(np.array([mu, mu_z]))
         x = to_wind(self._xs, beta, np.zeros(9))
         dx = x - mats["x0"]
+        xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
-        fw = mats["f0"] + mats["A0"] @ dx + mats["C"] @ r
+        fw = mats["f0"] + mats["A0"] @ dx + mats["A1"] @ xd + mats["C"] @ r
         return from_wind(fw, beta, np.zeros(6)), r
 
     def periodic_mean(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:

@@ -99,8 +99,11 @@ class Twin:
         M = self.db.matrices(self.ps)
         xs = np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c]
         x = R.to_wind(xs, b, np.zeros(9))
-        # every input's derivative by backward difference (the hub angular acceleration is not an input)
+        # rates: velocities from the specific force minus transport minus 1 g along the shaft, angular
+        # rates from alpha, pitches by backward difference
         xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
+        e = h.acc - np.cross(h.omega_b, h.vel) - np.array([0.0, 0.0, -9.80665])
+        xd[0:6] = R.to_wind(np.r_[e, h.alpha, 0, 0, 0], b, np.zeros(9))[0:6]
         xdd = (
             np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
         )
