@@ -492,6 +492,84 @@ class RomRotor:
     def hub_load_names(self):
         return HUB_LOAD_NAMES
 
+    # ------------------------------------------------------------------ linear model (sim.linearize)
+    def _rates_loads(self, z, h, c, beta):
+        """Continuous-time ROM at state ``z`` = [r, p_s (if tau > 0)], hub motion ``h`` (12: vel, omega_b,
+        acc, alpha, shaft axes) and pitches ``c`` (3), wind azimuth frozen at ``beta``: (z', loads (6,))."""
+        n = self.n_states
+        vel, om, acc, al = h[0:3], h[3:6], h[6:9], h[9:12]
+        mu = math.hypot(vel[0], vel[1]) / (self.omega_design * self.radius)
+        mu_z = -vel[2] / (self.omega_design * self.radius)
+        tau = self.param_time_constant
+        ps = z[n:n + 2] if tau > 0.0 else np.array([mu, mu_z])
+        m = self.db.matrices(np.clip(ps, self.envelope[:, 0], self.envelope[:, 1]))
+        x = to_wind(np.r_[vel, om, c], beta, np.zeros(9))
+        dx = x - m["x0"]
+        hub = HubMotion(vel, om, acc, al, 1.225, 340.294)
+        xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
+        r = z[:n]
+        zd = m["A"] @ r + m["B"] @ dx
+        if tau > 0.0:
+            zd = np.r_[zd, (np.array([mu, mu_z]) - ps) / tau]
+        fw = m["f0"] + m["A0"] @ dx + m["A1"] @ xd + m["C"] @ r
+        return zd, from_wind(fw, beta, np.zeros(6))
+
+    @property
+    def linear_state_names(self) -> list:
+        names = [f"rom_r{k}" for k in range(self.n_states)]
+        return names + (["rom_mu_s", "rom_mu_z_s"] if self.param_time_constant > 0.0 else [])
+
+    def linear_model(self, hub: HubMotion, controls: RotorControls):
+        """Linear state model of the ROM about a steady condition, for :mod:`sim.linearize`:
+        ``z' = A z + B [h; c]``, ``dloads = C z + D [h; c]`` with ``h`` the 12 hub-motion components
+        (shaft-axes velocity, angular velocity, specific force, angular acceleration) and ``c`` the 3 blade
+        pitches; z = the ROM states (and the 2 low-passed scheduling parameters when tau > 0).
+
+        Central differences of the ROM's own equations (the A1 terms on the velocity and rate rates are
+        functions of the specific force and the angular acceleration, so they are part of D; the blade
+        pitches' rate terms are not representable in this form and are left out). The wind azimuth is
+        frozen at the condition's (at hover: the +x wind of the database), so the model is defined
+        through hover; at mu = 0 the central difference of |v_inplane| is zero (the rotor's loads are even
+        in the in-plane speed there)."""
+        mu, mu_z, beta, _ = self._inputs(hub, controls)
+        h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
+        c0 = np.array([controls.theta0, controls.theta1s, controls.theta1c], float)
+        n = self.n_states
+        tau = self.param_time_constant
+        nz = n + (2 if tau > 0.0 else 0)
+        z0 = np.zeros(nz)
+        z0[:n] = self._steady(hub, controls)[1]
+        if tau > 0.0:
+            z0[n:] = (mu, mu_z)
+        steps_h = np.r_[[0.05] * 3, [1e-3] * 3, [0.02] * 3, [1e-3] * 3]
+        steps_c = np.full(3, 1e-4)
+        A = np.zeros((nz, nz))
+        Cm = np.zeros((6, nz))
+        B = np.zeros((nz, 15))
+        D = np.zeros((6, 15))
+        for k in range(nz):
+            d = 1.0 if k < n else 1e-4  # linear in r: unit step is exact
+            zp, zm = z0.copy(), z0.copy()
+            zp[k] += d
+            zm[k] -= d
+            (ap_, fp), (am, fm) = self._rates_loads(zp, h0, c0, beta), self._rates_loads(zm, h0, c0, beta)
+            A[:, k] = (ap_ - am) / (2 * d)
+            Cm[:, k] = (fp - fm) / (2 * d)
+        for k in range(15):
+            hp, hm, cp, cm = h0.copy(), h0.copy(), c0.copy(), c0.copy()
+            if k < 12:
+                d = steps_h[k]
+                hp[k] += d
+                hm[k] -= d
+            else:
+                d = steps_c[k - 12]
+                cp[k - 12] += d
+                cm[k - 12] -= d
+            (ap_, fp), (am, fm) = self._rates_loads(z0, hp, cp, beta), self._rates_loads(z0, hm, cm, beta)
+            B[:, k] = (ap_ - am) / (2 * d)
+            D[:, k] = (fp - fm) / (2 * d)
+        return A, B, Cm, D
+
     def trim_controls(self, mu: float, mu_z: float) -> RotorControls:
         """The trim controls x0(p) of the database at (mu, mu_z) (wind along +x), design rotor speed."""
         x0 = self.db.matrices(np.array([mu, mu_z]))["x0"]

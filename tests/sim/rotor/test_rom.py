@@ -301,3 +301,45 @@ def test_contract_protocol(dbfile):
     rom = R.RomRotor(dbfile)
     assert isinstance(rom, Rotor)
     assert rom.n_states == rom.db.structure.n_states
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.4])
+def test_linear_model_matches_small_perturbation_response(tmp_path, tau):
+    """The ROM's linear state model (for sim.linearize) against the nonlinear ROM stepped from its steady
+    state after a small step of the collective, of the forward hub velocity and of the pitch rate."""
+    p = tmp_path / "db.npz"
+    make_db(seed=5).save(p)
+    rom = R.RomRotor(p, param_time_constant=tau)
+    h0 = hub(0.12 * OMR, 0.0, -0.01 * OMR)
+    c0 = RotorControls(0.24, -0.02, 0.01, CFG.main_rotor.omega)
+    A, B, C, D = rom.linear_model(h0, c0)
+    nz = rom.n_states + (2 if tau else 0)
+    assert A.shape == (nz, nz) and B.shape == (nz, 15) and C.shape == (6, nz) and D.shape == (6, 15)
+    assert np.all(np.linalg.eigvals(A).real < 0)
+    dt, n = 0.005, 300
+    z0 = np.zeros(nz)
+    f_ss = rom.periodic_mean(h0, c0)
+    for k, size in ((12, 2e-4), (0, 0.05), (3, 1e-3)):  # theta0, u, p
+        du = np.zeros(15)
+        du[k] = size
+        h1 = hub(*(np.r_[h0.vel, h0.omega_b] + du[:6]))
+        c1 = c0._replace(theta0=c0.theta0 + du[12])
+        rom.reset((h0, c0))
+        rom.step(h0, c0, dt)
+        nl = np.array([rom.step(h1, c1, dt) for _ in range(n)]) - f_ss
+        # linear: exact ZOH of z' = A z + B du, y = C z + D du
+        big = np.zeros((nz + 1, nz + 1))
+        big[:nz, :nz] = A * dt
+        big[:nz, nz] = B @ du * dt
+        E = sla.expm(big)
+        z = z0.copy()
+        lin = []
+        for _ in range(n):
+            z = E[:nz, :nz] @ z + E[:nz, nz]
+            lin.append(C @ z + D @ du)
+        # from the second step on: the first holds the pitch-rate spike A1 dtheta/dt of the nonlinear ROM
+        # (backward difference of the step), which the linear state model leaves out
+        lin, nl = np.array(lin)[1:], nl[1:]
+        scale = np.abs(nl).max(axis=0) + 1e-9 * np.abs(f_ss)
+        err = np.abs(lin - nl).max(axis=0) / scale
+        assert err.max() < 0.02, (k, err)
