@@ -738,8 +738,77 @@ def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
 
 def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     data.validate()
-    t0 = time.perf_counter()
     st = _structure(data, cfg)
+    if st.n_groups == 1:
+        return _fit_one(data, cfg, st)
+    return _fit_by_group(data, cfg, st)
+
+
+def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResult:
+    """Pole groups partition the inputs and the states of an input see only its group's poles, so the
+    problem separates: each group is fitted on its own inputs' responses (its own VarPro problem, the same
+    cost terms), and the coefficients are assembled. Identical optimum, far smaller Jacobians."""
+    t0 = time.perf_counter()
+    basis = make_basis(data, cfg)
+    Q = basis.n_total
+    beta = np.zeros((st.n_poles, Q))
+    omega = np.zeros((st.n_poles, Q))
+    C = np.zeros((st.n_outputs, st.n_states, Q))
+    Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
+    W = data.omega_per_input()
+    reports, cost0, cost1, nfev, status, n_alpha = [], 0.0, 0.0, 0, [], 0
+    t_init = 0.0
+    sub_cfg = None
+    for g in range(st.n_groups):
+        idx = list(st.groups[g])
+        sub = FRFData(points=data.points, omega=W[idx], H=np.asarray(data.H)[:, :, idx, :],
+                      x0=None, f0=None)
+        sub_cfg = FitConfig(**{**cfg.__dict__, "orders": (tuple(st.orders[g]),), "groups": "shared"})
+        sst = _structure(sub, sub_cfg)
+        res = _fit_one(sub, sub_cfg, sst)
+        co = res.db.coefs
+        k0, k1 = int(st.pole_offset[g]), int(st.pole_offset[g + 1])
+        beta[k0:k1] = co.beta
+        omega[k0:k1] = co.omega
+        n_g = st.group_states(g)
+        for m, j in enumerate(idx):
+            s0, ss = int(st.state_offset[j]), int(sst.state_offset[m])
+            C[:, s0:s0 + n_g, :] = co.C[:, ss:ss + n_g, :]
+            Ad[0, :, j], Ad[1, :, j], Ad[2, :, j] = co.A0[:, m], co.A1[:, m], co.A2[:, m]
+        mt = res.db.metrics
+        cost0 += mt["cost_initial"]
+        cost1 += mt["cost_final"]
+        nfev = max(nfev, mt["nfev"])
+        n_alpha += mt["n_alpha"]
+        status.append(mt["status"])
+        t_init += mt["init_time_s"]
+        reports.append({"group": g, "inputs": idx, "message": res.report["message"], "nfev": mt["nfev"],
+                        "cost_initial": mt["cost_initial"], "cost_final": mt["cost_final"]})
+    N = tensor_design(basis, data.points)
+    pen = np.sqrt(cfg.penalty_linear) * second_difference_penalty(basis) if cfg.penalty_linear > 0 else (
+        np.zeros((0, Q)))
+    x0, f0 = _trim_coefs(data, N, pen)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
+    prov = {
+        "method": "global variable projection (Gori et al. 2014, Eq. 2, App. A), one problem per pole group",
+        "config": cfg.to_json(),
+        "n_conditions": int(data.shape[0]),
+        "n_frequencies": int(data.shape[3]),
+    }
+    db = _make_db(data, st, basis, co, {}, prov)
+    m = _train_metrics(db, data)
+    m.update({"cost_initial": float(cost0), "cost_final": float(cost1), "nfev": int(nfev),
+              "n_alpha": int(n_alpha), "status": int(min(status)), "fit_time_s": time.perf_counter() - t0,
+              "init_time_s": t_init,
+              "n_linear_per_pair": int(max(st.group_states(g) for g in range(st.n_groups)) + sum(st.terms)) * Q})
+    db.metrics = m
+    return FitResult(db=db, report={"metrics": m, "message": "; ".join(r["message"] for r in reports),
+                                    "groups": reports})
+
+
+def _fit_one(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResult:
+    """The VarPro fit of one coupled problem (all groups of ``st`` together)."""
+    t0 = time.perf_counter()
     basis = make_basis(data, cfg)
     vp = _VarPro(data, st, basis, cfg)
     N = vp.N

@@ -10,6 +10,8 @@ Every frame (:meth:`RomRotor.step`):
    azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
    sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
    database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
+   below an in-plane speed of :data:`WIND_AZIMUTH_MIN_SPEED` the azimuth is held (undefined at mu = 0;
+   the database is nearly, not exactly, isotropic there, and a jumping frame would jump the loads);
 3. one compiled database query + exact state step (``rotor_db.query.query_and_step``) and the output
    (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
    with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
@@ -91,6 +93,10 @@ DEFAULT_DATABASE = Path(__file__).resolve().parents[2] / "rotor_db" / "data" / "
 _ROOT = Path(__file__).resolve().parents[2]
 
 
+WIND_AZIMUTH_MIN_SPEED = 0.05
+"""[m/s] In-plane hub speed below which the wind azimuth is held at its last value (0 after a reset)."""
+
+
 class DatabaseMismatch(ValueError):
     """The database does not belong to this aircraft / model version / ROM interface."""
 
@@ -135,13 +141,13 @@ def aeroelastic_model_version() -> str:
 
 def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
     """(mu, mu_z, beta) of a hub velocity relative to the air ``vel`` (3,) [m/s] in shaft axes, rotor
-    speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 at
-    hover)."""
+    speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 below
+    :data:`WIND_AZIMUTH_MIN_SPEED`)."""
     vr = omega * radius
     vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
-    mu = math.hypot(vx, vy) / vr
-    beta = math.atan2(vy, vx) if (vx != 0.0 or vy != 0.0) else 0.0
-    return mu, -vz / vr, beta
+    vxy = math.hypot(vx, vy)
+    beta = math.atan2(vy, vx) if vxy > WIND_AZIMUTH_MIN_SPEED else 0.0
+    return vxy / vr, -vz / vr, beta
 
 
 def to_wind(x: np.ndarray, beta: float, out: np.ndarray) -> np.ndarray:
@@ -227,6 +233,8 @@ class RomRotor:
         self._xprev = np.zeros(9)
         self._xd = np.zeros(9)
         self._xdprev = np.zeros(9)
+        self._cprev = np.zeros(3)
+        self._cb, self._sb = 1.0, 0.0
         self._xdd = np.zeros(9)
         self._alpha_w = np.zeros(9)
         self._f0 = np.zeros(6)
@@ -289,6 +297,7 @@ class RomRotor:
         ``(HubMotion, RotorControls)`` pair."""
         self._have_prev = False
         self._have_ps = False
+        self._cb, self._sb = 1.0, 0.0
         self._xd[:] = 0.0
         self._xdd[:] = 0.0
         self._loads[:] = 0.0
@@ -335,10 +344,11 @@ class RomRotor:
         vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
         vr = om * self.radius
         vxy = math.hypot(vx, vy)
-        if vxy > 0.0:
+        if vxy > WIND_AZIMUTH_MIN_SPEED:
             c, s = vx / vxy, vy / vxy
-        else:
-            c, s = 1.0, 0.0
+            self._cb, self._sb = c, s
+        else:  # near hover the wind azimuth is held (it is undefined at mu = 0; see the module doc)
+            c, s = self._cb, self._sb
         mu, mu_z = vxy / vr, -vz / vr
         x, xd, xdd = self._x, self._xd, self._xdd
         x[0] = c * vx + s * vy
@@ -352,13 +362,18 @@ class RomRotor:
         x[6] = controls.theta0
         x[7] = c * t1s + s * t1c
         x[8] = -s * t1s + c * t1c
+        # pitch rates differenced in shaft axes, then turned into the wind frame (a change of the wind
+        # azimuth is not a pitch rate)
+        cp = self._cprev
         if self._have_prev:
             inv = 1.0 / dt
-            xd[6] = (x[6] - self._xprev[6]) * inv
-            xd[7] = (x[7] - self._xprev[7]) * inv
-            xd[8] = (x[8] - self._xprev[8]) * inv
+            d1s, d1c = (t1s - cp[1]) * inv, (t1c - cp[2]) * inv
+            xd[6] = (controls.theta0 - cp[0]) * inv
+            xd[7] = c * d1s + s * d1c
+            xd[8] = -s * d1s + c * d1c
         else:
             xd[6] = xd[7] = xd[8] = 0.0
+        cp[0], cp[1], cp[2] = controls.theta0, t1s, t1c
         # velocity rates from the specific force (module doc), rate rates = alpha, in hub-wind axes
         wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
         ex = float(acc[0]) - (wy * vz - wz * vy)

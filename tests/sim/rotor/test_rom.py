@@ -101,9 +101,10 @@ class Twin:
         x = R.to_wind(xs, b, np.zeros(9))
         # rates: velocities from the specific force minus transport minus 1 g along the shaft, angular
         # rates from alpha, pitches by backward difference
-        xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
+        c3 = np.array([c.theta0, c.theta1s, c.theta1c])
+        cd = np.zeros(3) if self.xprev is None else (c3 - self.xprev) / dt  # in shaft axes, then turned
         e = h.acc - np.cross(h.omega_b, h.vel) - np.array([0.0, 0.0, -9.80665])
-        xd[0:6] = R.to_wind(np.r_[e, h.alpha, 0, 0, 0], b, np.zeros(9))[0:6]
+        xd = R.to_wind(np.r_[e, h.alpha, cd], b, np.zeros(9))
         xdd = (
             np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
         )
@@ -115,7 +116,7 @@ class Twin:
         E = sla.expm(big)
         self.r = E[:n, :n] @ self.r + E[:n, n:] @ dx
         fw = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ self.r
-        self.xprev, self.xdprev = x, xd
+        self.xprev, self.xdprev = c3, xd
         return R.from_wind(fw, b, np.zeros(6))
 
 
