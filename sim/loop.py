@@ -37,6 +37,7 @@ from sim.core.airframe import (
     airframe_work,
     hub_motion_kernel,
 )
+from sim.core.frame import rom_airframe_frame
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -197,6 +198,11 @@ class Flight:
             xturb = np.zeros(noise.shape[1])
         hm = np.empty(14)
         xdot_hub = np.empty(S.N_STATE)
+        pitch = np.empty(4)
+        # a rotor that can be stepped inside the compiled frame (the ROM): its arrays, else None
+        frame_arrays = getattr(self.rotor, "frame_arrays", None)
+        rom = frame_arrays() if frame_arrays is not None else None
+        gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
         omega = self.cfg.main_rotor.omega
         events: list[dict] = []
         stop_reason = None
@@ -242,27 +248,46 @@ class Flight:
                         # direct: the ground station flies the axes it controls, the rest as before
                         inc = np.asarray(gi.merge(*inc))
                 controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
-                pitch = np.array([controls.theta0, controls.theta1s, controls.theta1c, controls.theta0_tail])
+                pitch[0], pitch[1], pitch[2] = controls.theta0, controls.theta1s, controls.theta1c
+                pitch[3] = controls.theta0_tail
                 pitch += pitch_inc[k]
-                # the hub motion without the angular acceleration: the blades' rotational inertia is carried
-                # by the rigid body (see sim/airframe.py); the explicit coupling would otherwise be unstable
-                xdot_hub[:] = xdot
-                xdot_hub[S.I_P:S.I_R + 1] = 0.0
-                hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
-                hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
-                                float(hm[12]), float(hm[13]))
-                try:
-                    loads = self.rotor.step(hub, RotorControls(float(pitch[0]), float(pitch[1]), float(pitch[2]),
-                                                               omega), self.dt)
-                except ValueError as e:  # control out of range, non-finite hub motion
-                    raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
-                except RuntimeError as e:  # RotorDivergence
-                    raise _Stop(f"main rotor diverged: {e}") from None
-                if turb is not None:  # Dryden gust for this frame, deterministic given the seed
-                    dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub motion
-                st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap, self.dt,
-                                         wk, diag, xdot, zero3, hm_rec)
+                if rom is not None:
+                    # the ROM: hub motion (no angular acceleration, as below), rotor step, RK4, derivative
+                    # and recorded hub motion in one compiled call (sim/core/frame.py); same numbers
+                    if turb is not None:
+                        gust_hub[:] = gust
+                        dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
+                    st_r, st, st2 = rom_airframe_frame(x, xdot, xdot_hub, self.wind, gust_hub, gust, 0.0,
+                                                       self.ap, pitch, omega, self.dt, *rom, hm, wk, diag,
+                                                       zero3, hm_rec)
+                    loads = rom[-1]
+                    if st_r != 0 or self.rotor.out_of_envelope:
+                        try:
+                            self.rotor.frame_status(st_r, hm, (pitch[0], pitch[1], pitch[2], omega), self.dt)
+                        except ValueError as e:
+                            raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
+                else:
+                    # the hub motion without the angular acceleration: the blades' rotational inertia is
+                    # carried by the rigid body (see sim/airframe.py); the explicit coupling would otherwise
+                    # be unstable
+                    xdot_hub[:] = xdot
+                    xdot_hub[S.I_P:S.I_R + 1] = 0.0
+                    hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
+                    hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
+                                    float(hm[12]), float(hm[13]))
+                    try:
+                        loads = self.rotor.step(hub, RotorControls(float(pitch[0]), float(pitch[1]),
+                                                                   float(pitch[2]), omega), self.dt)
+                    except ValueError as e:  # control out of range, non-finite hub motion
+                        raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
+                    except RuntimeError as e:  # RotorDivergence
+                        raise _Stop(f"main rotor diverged: {e}") from None
+                    if turb is not None:  # Dryden gust for this frame, deterministic given the seed
+                        dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
+                    # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub
+                    # motion
+                    st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap,
+                                             self.dt, wk, diag, xdot, zero3, hm_rec)
                 # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
                 if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]

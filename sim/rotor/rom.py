@@ -10,11 +10,15 @@ Every frame (:meth:`RomRotor.step`):
    azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
    sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
    database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
-3. one compiled database query + exact state step (``rotor_db.query.query_and_step``) and the output
+3. the database query + exact state step (``rotor_db.query.query_and_step``) and the output
    (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
    with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
+
+All of it is one compiled call, :func:`sim.core.rom_step.rom_step` (this class wraps it, and the flight
+loop calls it inside its one compiled physics frame, ``sim.core.frame.rom_airframe_frame``, through
+:meth:`RomRotor.frame_arrays` / :meth:`RomRotor.frame_status`).
 
 Input rates dx' (what the database was identified with, ``tools/buildjob.py``):
 
@@ -58,9 +62,17 @@ from pathlib import Path
 
 import numpy as np
 
-from rotor_db.query import output as _output
-from rotor_db.query import query_and_step as _query_and_step
+from rotor_db.query import STATUS_BAD_DT
 from sim.conventions import G0
+from sim.core.rom_step import (
+    INFO_BETA,
+    INFO_MU,
+    INFO_MU_Z,
+    INFO_OMEGA,
+    STATUS_BAD_OMEGA,
+    rom_step,
+    rom_step_state,
+)
 from sim.io.frame import Channel
 from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
@@ -208,8 +220,6 @@ class RomRotor:
         if not (math.isfinite(tau) and tau >= 0.0):
             raise ValueError(f"RomRotor: param_time_constant must be finite and >= 0 s, got {param_time_constant!r}")
         self.param_time_constant = tau
-        self._ps = np.zeros(2)
-        self._have_ps = False
         self.db = db
         self.where = where
         self._m, self._w = make_query(db)
@@ -220,25 +230,14 @@ class RomRotor:
         self.envelope = db.envelope.copy()
         self.param_names = tuple(db.param_names)
         self.has_a2 = bool(st.terms[2])
-        self.r = np.zeros(self.n_states)
-        self._p = np.zeros(2)
+        # the state and work arrays of the compiled step (sim/core/rom_step.py)
+        self._s = rom_step_state(self.n_states, self.omega_design)
+        self.r = self._s.r
         self._xs = np.zeros(9)
-        self._x = np.zeros(9)
-        self._xprev = np.zeros(9)
-        self._xd = np.zeros(9)
-        self._xdprev = np.zeros(9)
-        self._xdd = np.zeros(9)
-        self._alpha_w = np.zeros(9)
-        self._f0 = np.zeros(6)
-        self._fw = np.zeros(6)
+        self._hm = np.zeros(14)
         self._loads = np.zeros(6)
-        self._omega = self.omega_design
-        self._have_prev = False
         self.out_of_envelope = False
         self.status = 0
-        self.mu = 0.0
-        self.mu_z = 0.0
-        self.beta = 0.0
         self.excursions = 0
 
     # ------------------------------------------------------------------ checks
@@ -287,10 +286,9 @@ class RomRotor:
     def reset(self, trim_state=None) -> None:
         """States to zero (``None``), to a given state vector (n_states,), or to the steady state of a
         ``(HubMotion, RotorControls)`` pair."""
-        self._have_prev = False
-        self._have_ps = False
-        self._xd[:] = 0.0
-        self._xdd[:] = 0.0
+        self._s.flags[:] = 0
+        self._s.xd[:] = 0.0
+        self._s.xdd[:] = 0.0
         self._loads[:] = 0.0
         self.out_of_envelope = False
         if trim_state is None:
@@ -324,90 +322,69 @@ class RomRotor:
 
     def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
         """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
-        airframe in shaft axes at the end of the step."""
-        # scalar Python around two compiled calls: this runs every frame
-        if not (0.0 < dt < math.inf):
-            raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
-        om = controls.omega
-        if not (0.0 < om < math.inf):
-            raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
-        v, w, acc, al = hub.vel, hub.omega_b, hub.acc, hub.alpha
-        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
-        vr = om * self.radius
-        vxy = math.hypot(vx, vy)
-        if vxy > 0.0:
-            c, s = vx / vxy, vy / vxy
-        else:
-            c, s = 1.0, 0.0
-        mu, mu_z = vxy / vr, -vz / vr
-        x, xd, xdd = self._x, self._xd, self._xdd
-        x[0] = c * vx + s * vy
-        x[1] = -s * vx + c * vy
-        x[2] = vz
-        p, q = float(w[0]), float(w[1])
-        x[3] = c * p + s * q
-        x[4] = -s * p + c * q
-        x[5] = float(w[2])
-        t1s, t1c = controls.theta1s, controls.theta1c
-        x[6] = controls.theta0
-        x[7] = c * t1s + s * t1c
-        x[8] = -s * t1s + c * t1c
-        if self._have_prev:
-            inv = 1.0 / dt
-            xd[6] = (x[6] - self._xprev[6]) * inv
-            xd[7] = (x[7] - self._xprev[7]) * inv
-            xd[8] = (x[8] - self._xprev[8]) * inv
-        else:
-            xd[6] = xd[7] = xd[8] = 0.0
-        # velocity rates from the specific force (module doc), rate rates = alpha, in hub-wind axes
-        wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
-        ex = float(acc[0]) - (wy * vz - wz * vy)
-        ey = float(acc[1]) - (wz * vx - wx * vz)
-        xd[0] = c * ex + s * ey
-        xd[1] = -s * ex + c * ey
-        xd[2] = float(acc[2]) - (wx * vy - wy * vx) + G0
-        a0, a1 = float(al[0]), float(al[1])
-        xd[3] = c * a0 + s * a1
-        xd[4] = -s * a0 + c * a1
-        xd[5] = float(al[2])
-        if self.has_a2 and self._have_prev:
-            np.subtract(xd, self._xdprev, out=xdd)
-            xdd *= 1.0 / dt
-        ps = self._ps
-        tau = self.param_time_constant
-        if tau > 0.0 and self._have_ps:
-            g = 1.0 - math.exp(-dt / tau)
-            ps[0] += g * (mu - ps[0])
-            ps[1] += g * (mu_z - ps[1])
-        else:
-            ps[0], ps[1] = mu, mu_z
-        self._have_ps = True
-        self._p[0] = ps[0]
-        self._p[1] = ps[1]
-        st = _query_and_step(self._m, self._w, self._p, x, x, xd, xdd, self.r, dt, self._f0)
-        if st < 0:
+        airframe in shaft axes at the end of the step. One compiled call
+        (:func:`sim.core.rom_step.rom_step`)."""
+        hm = self._hm
+        hm[0:3] = hub.vel
+        hm[3:6] = hub.omega_b
+        hm[6:9] = hub.acc
+        hm[9:12] = hub.alpha
+        st = rom_step(self._m, self._w, self._s, hm, float(controls.theta0), float(controls.theta1s),
+                      float(controls.theta1c), float(controls.omega), float(dt), self.radius,
+                      self.param_time_constant, self.has_a2, self._loads)
+        if st != 0 or self.out_of_envelope:
+            self.frame_status(st, hm, controls, dt)
+        return self._loads.copy()
+
+    def frame_arrays(self) -> tuple:
+        """What a compiled frame needs to step this rotor inside it (``sim.core.frame.rom_airframe_frame``):
+        ``(m, w, s, radius, tau, has_a2, loads)`` -- the query model and work, the :class:`RomStepState`,
+        the radius [m], the scheduling time constant [s], the A2 flag and the loads array (6,) the step
+        writes (this rotor's :attr:`loads`). After each compiled step call :meth:`frame_status` when the
+        status is not 0 or :attr:`out_of_envelope` is set."""
+        return (self._m, self._w, self._s, self.radius, self.param_time_constant, self.has_a2, self._loads)
+
+    def frame_status(self, status: int, hm, controls, dt: float) -> None:
+        """Act on the status of a compiled step (:func:`sim.core.rom_step.rom_step`) with the hub motion
+        ``hm`` (14,) and the ``controls`` (theta0, theta1s, theta1c, omega) it was given: a clear
+        ``ValueError`` for an error, the out-of-envelope flag, warning and count otherwise."""
+        if status < 0:
+            om = controls[3]
+            if status == STATUS_BAD_DT:
+                raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
+            if status == STATUS_BAD_OMEGA:
+                raise ValueError(
+                    f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0"
+                )
             from rotor_db.query import status_message
 
+            vel, rates = tuple(float(v) for v in hm[0:3]), tuple(float(v) for v in hm[3:6])
+            mu, mu_z, _ = flight_parameters(vel, om, self.radius)
             raise ValueError(
-                f"RomRotor.step: {status_message(st, self.param_names)} (mu = {mu!r}, mu_z = {mu_z!r}, "
-                f"hub velocity {vx, vy, vz}, rates {tuple(w)}, controls {tuple(controls)})"
+                f"RomRotor.step: {status_message(status, self.param_names)} (mu = {mu!r}, mu_z = {mu_z!r}, "
+                f"hub velocity {vel}, rates {rates}, controls {tuple(float(c) for c in controls)})"
             )
-        fw, f = self._fw, self._loads
-        _output(self._m, self._w, self.r, self._w.dx0, xd, xdd, fw)
-        f[0] = c * fw[0] - s * fw[1]
-        f[1] = s * fw[0] + c * fw[1]
-        f[2] = fw[2]
-        f[3] = c * fw[3] - s * fw[4]
-        f[4] = s * fw[3] + c * fw[4]
-        f[5] = fw[5]
-        self.mu, self.mu_z, self._omega = mu, mu_z, om
-        self.beta = math.atan2(s, c)
-        if st > 0 or self.out_of_envelope:
-            self._flag(st, mu, mu_z)
-        self._xprev[:] = x
-        self._xdprev[:] = xd
-        self._have_prev = True
-        return f.copy()
+        i = self._s.info
+        self._flag(status, float(i[INFO_MU]), float(i[INFO_MU_Z]))
+
+    @property
+    def mu(self) -> float:
+        """In-plane advance ratio of the last step (hub-wind axes) [-]."""
+        return float(self._s.info[INFO_MU])
+
+    @property
+    def mu_z(self) -> float:
+        """Axial velocity ratio of the last step, positive down through the disc [-]."""
+        return float(self._s.info[INFO_MU_Z])
+
+    @property
+    def beta(self) -> float:
+        """Wind azimuth of the last step [rad]."""
+        return float(self._s.info[INFO_BETA])
+
+    @property
+    def _omega(self) -> float:
+        return float(self._s.info[INFO_OMEGA])
 
     def _flag(self, status: int, mu: float, mu_z: float) -> None:
         self.status = int(status)

@@ -1,0 +1,66 @@
+"""The physics of one flight-loop frame with the ROM main rotor as one compiled call (DESIGN.md, One frame).
+
+:func:`rom_airframe_frame` = what :meth:`sim.loop.Flight.run` does per frame between the actuators and
+the record, for a :class:`sim.rotor.rom.RomRotor`:
+
+1. the hub motion of the current state with the angular-acceleration part zeroed
+   (:func:`sim.core.airframe.hub_motion_kernel` on ``xdot`` with ``p' = q' = r' = 0``: the blades'
+   rotational inertia is carried by the rigid body, see ``sim/airframe.py``, and the database is identified
+   without hub angular acceleration);
+2. the ROM rotor step (:func:`sim.core.rom_step.rom_step`) with the blade pitches held over the frame;
+3. :func:`sim.core.airframe.airframe_frame`: RK4 over the frame with those hub loads, the derivative at
+   the new state, the hub motion of the new state (the record's).
+
+Bit-identical to those calls made one by one (the kernels are the same; tested in
+``tests/sim/core/test_frame.py`` and ``tests/sim/test_loop_rom.py``). No allocation, no I/O, no raise.
+"""
+
+from __future__ import annotations
+
+from rotor_db.jit import njit
+from sim.core import state as S
+from sim.core.airframe import airframe_frame, hub_motion_kernel
+from sim.core.rom_step import rom_step
+
+__all__ = ["rom_airframe_frame"]
+
+
+@njit
+def rom_airframe_frame(x, xdot, xdot_hub, wind_ned, gust_hub, gust_body, v_i, ap, pitch, omega, dt,
+                       m, w, s, radius, tau, has_a2, loads, hm, wk, diag, gust_rec, hm_rec):
+    """One physics frame of length ``dt`` [s] with the ROM rotor (module docstring).
+
+    Parameters
+    ----------
+    x, xdot : (N_STATE,) airframe state and its derivative at the frame start (both updated: the state
+        and the derivative at the END of the frame).
+    xdot_hub : (N_STATE,) work: ``xdot`` with the angular accelerations zeroed.
+    wind_ned : (3,) steady wind, NED [m/s]; gust_hub / gust_body : (3,) turbulence velocity, body axes [m/s],
+        seen by the rotor (this frame's start) / by the airframe over the frame.
+    v_i : main-rotor mean induced velocity for the optional downwash [m/s].
+    ap : ``sim.core.airframe.AirframeParams``.
+    pitch : (4,) theta0, theta1s, theta1c, tail-rotor collective [rad], held over the frame.
+    omega : rotor speed [rad/s].
+    m, w, s, radius, tau, has_a2, loads : as :meth:`sim.rotor.rom.RomRotor.frame_arrays` (``loads`` (6,)
+        receives the hub loads on the airframe in shaft axes at the end of the step).
+    hm : (N_HUB_MOTION,) receives the hub motion given to the rotor.
+    wk, diag : airframe work (``airframe_work()``) and diagnostics (N_DIAG,) (updated).
+    gust_rec : (3,) gust of the recorded hub motion ``hm_rec`` (N_HUB_MOTION,) of the new state.
+
+    Returns
+    -------
+    (rotor status, airframe step status, airframe derivative status): the rotor's as
+    :func:`sim.core.rom_step.rom_step`; when it is negative the airframe is not stepped (statuses 0).
+    """
+    for i in range(x.shape[0]):
+        xdot_hub[i] = xdot[i]
+    xdot_hub[S.I_P] = 0.0
+    xdot_hub[S.I_Q] = 0.0
+    xdot_hub[S.I_R] = 0.0
+    hub_motion_kernel(x, xdot_hub, wind_ned, gust_hub, ap, hm)
+    st_r = rom_step(m, w, s, hm, pitch[0], pitch[1], pitch[2], omega, dt, radius, tau, has_a2, loads)
+    if st_r < 0:
+        return st_r, 0, 0
+    st, st2 = airframe_frame(x, loads, pitch[3], wind_ned, gust_body, v_i, ap, dt, wk, diag, xdot, gust_rec,
+                             hm_rec)
+    return st_r, st, st2

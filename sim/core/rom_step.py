@@ -1,0 +1,180 @@
+"""One frame of the ROM main rotor as one compiled kernel (numba zone: no I/O, no allocation, no raise).
+
+:func:`rom_step` is exactly what :meth:`sim.rotor.rom.RomRotor.step` does (that method is a thin wrapper
+around it; its module docstring is the reference for the model):
+
+1. flight parameters from the hub velocity relative to the air ``v`` (shaft axes) and the rotor speed
+   Omega: ``mu = |v_xy| / (Omega R)``, ``mu_z = -v_z / (Omega R)`` (positive down through the disc), wind
+   azimuth ``beta = atan2(v_y, v_x)`` (0 at hover);
+2. the 9 inputs (u v w p q r theta0 theta1s theta1c) rotated into hub-wind axes by beta about the shaft;
+3. input rates (what the database was identified with): velocities ``acc - omega_b x vel - (0, 0, -g)``
+   (specific force minus the transport term minus the trim specific force, 1 g along the shaft),
+   angular rates from the hub angular acceleration ``alpha``, blade pitches by backward differences of
+   consecutive frames (zero on the first frame after a reset); all rotated into hub-wind axes; and, if
+   the database has A2 terms, the backward differences of those rates;
+4. the scheduling parameters ``p_s`` low-passed with time constant ``tau`` [s] (first order, exact
+   discretisation ``p_s += (1 - exp(-dt/tau)) (p - p_s)``; ``p_s = p`` when tau = 0 or after a reset);
+5. ``rotor_db.query.query_and_step`` at ``p_s`` (query, output at the start, exact FOH state step; the
+   inputs are held, ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the
+   end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
+6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe).
+
+Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
+envelope and clamped), ``< 0`` an error (``rotor_db.query.STATUS_*``, plus :data:`STATUS_BAD_OMEGA`); on
+an error the loads and the previous-input memory are left untouched (as the Python method it replaces).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from rotor_db.jit import njit
+from rotor_db.query import STATUS_BAD_DT, output, query_and_step
+from sim.conventions import G0
+
+__all__ = [
+    "RomStepState", "rom_step_state", "rom_step", "STATUS_BAD_OMEGA",
+    "F_HAVE_PREV", "F_HAVE_PS", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA",
+]
+
+STATUS_BAD_OMEGA = -4
+"""The rotor speed is not finite and > 0 (nothing evaluated)."""
+
+F_HAVE_PREV, F_HAVE_PS = 0, 1
+"""Indices of ``flags``: the inputs of a previous frame are known / the scheduling state is started."""
+INFO_MU, INFO_MU_Z, INFO_BETA, INFO_OMEGA = 0, 1, 2, 3
+"""Indices of ``info`` (set by each successful step): mu, mu_z [-], wind azimuth beta [rad], Omega [rad/s]."""
+
+
+class RomStepState(NamedTuple):
+    """The ROM rotor's own state and work arrays (float64 unless said; make with :func:`rom_step_state`)."""
+
+    r: np.ndarray
+    """(n_states,) ROM states (units of the database)."""
+    x: np.ndarray
+    """(9,) inputs of this frame in hub-wind axes (u v w [m/s], p q r [rad/s], theta0 theta1s theta1c
+    [rad])."""
+    x_prev: np.ndarray
+    """(9,) inputs of the previous frame."""
+    xd: np.ndarray
+    """(9,) input rates of this frame (module docstring, item 3)."""
+    xd_prev: np.ndarray
+    """(9,) input rates of the previous frame."""
+    xdd: np.ndarray
+    """(9,) input second differences (only updated when the database has A2 terms)."""
+    p_s: np.ndarray
+    """(2,) scheduling parameters (mu, mu_z) after the low-pass: the point queried."""
+    f_start: np.ndarray
+    """(6,) loads in hub-wind axes at the start of the step (written by ``query_and_step``)."""
+    fw: np.ndarray
+    """(6,) loads in hub-wind axes at the end of the step."""
+    flags: np.ndarray
+    """(2,) int64: ``F_HAVE_PREV``, ``F_HAVE_PS`` (0/1)."""
+    info: np.ndarray
+    """(4,) ``INFO_MU``, ``INFO_MU_Z``, ``INFO_BETA``, ``INFO_OMEGA`` of the last successful step."""
+
+
+def rom_step_state(n_states: int, omega: float = 0.0) -> RomStepState:
+    """Zeroed :class:`RomStepState` for a database of ``n_states`` states (rotor speed ``omega`` in info)."""
+    z = np.zeros
+    info = z(4)
+    info[INFO_OMEGA] = omega
+    return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info)
+
+
+@njit
+def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_a2, loads):
+    """Advance the ROM rotor one frame of ``dt`` [s] with the inputs held (see the module docstring).
+
+    Parameters
+    ----------
+    m, w : ``rotor_db.query.QueryModel`` / ``QueryWork`` of the database (``make_query``).
+    s : :class:`RomStepState` (updated in place).
+    hm : (>= 12,) hub motion in the layout of ``sim.core.airframe.hub_motion_kernel``, shaft axes:
+        velocity of the hub relative to the air (0:3) [m/s], angular velocity (3:6) [rad/s], specific
+        force (6:9) [m/s^2], angular acceleration (9:12) [rad/s^2] (rho and a are not used).
+    theta0, theta1s, theta1c : blade pitch controls [rad] (Padfield); omega : rotor speed [rad/s].
+    dt : frame length [s]; radius : rotor radius [m]; tau : scheduling time constant [s] (0 = none);
+    has_a2 : the database has A2 (second-derivative) terms.
+    loads : (6,) receives the hub loads on the airframe in shaft axes at the end of the step.
+
+    Returns the status (module docstring).
+    """
+    if not (dt > 0.0 and dt < np.inf):
+        return STATUS_BAD_DT
+    if not (omega > 0.0 and omega < np.inf):
+        return STATUS_BAD_OMEGA
+    vx, vy, vz = hm[0], hm[1], hm[2]
+    vr = omega * radius
+    vxy = math.hypot(vx, vy)
+    if vxy > 0.0:
+        c, sn = vx / vxy, vy / vxy
+    else:
+        c, sn = 1.0, 0.0
+    mu, mu_z = vxy / vr, -vz / vr
+    x, xd, xdd = s.x, s.xd, s.xdd
+    x[0] = c * vx + sn * vy
+    x[1] = -sn * vx + c * vy
+    x[2] = vz
+    p, q = hm[3], hm[4]
+    x[3] = c * p + sn * q
+    x[4] = -sn * p + c * q
+    x[5] = hm[5]
+    x[6] = theta0
+    x[7] = c * theta1s + sn * theta1c
+    x[8] = -sn * theta1s + c * theta1c
+    have_prev = s.flags[F_HAVE_PREV] != 0
+    inv_dt = 1.0 / dt
+    if have_prev:
+        for j in range(6, 9):
+            xd[j] = (x[j] - s.x_prev[j]) * inv_dt
+    else:
+        for j in range(6, 9):
+            xd[j] = 0.0
+    # velocity rates from the specific force, rate rates = alpha, in hub-wind axes
+    wx, wy, wz = hm[3], hm[4], hm[5]
+    ex = hm[6] - (wy * vz - wz * vy)
+    ey = hm[7] - (wz * vx - wx * vz)
+    xd[0] = c * ex + sn * ey
+    xd[1] = -sn * ex + c * ey
+    xd[2] = hm[8] - (wx * vy - wy * vx) + G0
+    a0, a1 = hm[9], hm[10]
+    xd[3] = c * a0 + sn * a1
+    xd[4] = -sn * a0 + c * a1
+    xd[5] = hm[11]
+    if has_a2 and have_prev:
+        for j in range(9):
+            xdd[j] = (xd[j] - s.xd_prev[j]) * inv_dt
+    ps = s.p_s
+    if tau > 0.0 and s.flags[F_HAVE_PS] != 0:
+        g = 1.0 - math.exp(-dt / tau)
+        ps[0] += g * (mu - ps[0])
+        ps[1] += g * (mu_z - ps[1])
+    else:
+        ps[0] = mu
+        ps[1] = mu_z
+    s.flags[F_HAVE_PS] = 1
+    st = query_and_step(m, w, ps, x, x, xd, xdd, s.r, dt, s.f_start)
+    if st < 0:
+        return st
+    fw = s.fw
+    output(m, w, s.r, w.dx0, xd, xdd, fw)
+    loads[0] = c * fw[0] - sn * fw[1]
+    loads[1] = sn * fw[0] + c * fw[1]
+    loads[2] = fw[2]
+    loads[3] = c * fw[3] - sn * fw[4]
+    loads[4] = sn * fw[3] + c * fw[4]
+    loads[5] = fw[5]
+    s.info[INFO_MU] = mu
+    s.info[INFO_MU_Z] = mu_z
+    s.info[INFO_BETA] = math.atan2(sn, c)
+    s.info[INFO_OMEGA] = omega
+    for j in range(9):
+        s.x_prev[j] = x[j]
+        s.xd_prev[j] = xd[j]
+    s.flags[F_HAVE_PREV] = 1
+    return st
+
