@@ -12,6 +12,10 @@ One frame of length ``dt`` (default 5 ms, 200 Hz):
 5. record: one row of the frame schema (state at the END of the frame, the controls applied during it,
    the hub loads at its end) into a preallocated buffer; sinks get the row.
 
+With the ROM rotor (a rotor with ``frame_arrays()``), steps 3 and 4 and the hub motion are ONE compiled
+call, :func:`sim.core.frame.rom_airframe_frame`, on arrays prepared once per run (no HubMotion or
+RotorControls objects, no allocation per frame); the numbers are those of the separate calls, bit for bit.
+
 Deterministic: nothing depends on the wall clock, so the same scenario gives bit-identical output (real-time
 pacing only sleeps). A divergence (rotor or airframe) stops the run with a message naming the time and the
 quantity; everything flown so far is written before the error is raised.
@@ -37,7 +41,7 @@ from sim.core.airframe import (
     airframe_work,
     hub_motion_kernel,
 )
-from sim.core.frame import rom_airframe_frame
+from sim.core.frame import rom_airframe_frame, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -202,7 +206,6 @@ class Flight:
         # a rotor that can be stepped inside the compiled frame (the ROM): its arrays, else None
         frame_arrays = getattr(self.rotor, "frame_arrays", None)
         rom = frame_arrays() if frame_arrays is not None else None
-        gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
         omega = self.cfg.main_rotor.omega
         events: list[dict] = []
         stop_reason = None
@@ -217,6 +220,12 @@ class Flight:
         zero3 = np.zeros(3)
         hm_rec = np.empty(14)
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
+        if rom is not None:
+            # the arguments of the compiled ROM frame: the same objects every frame (updated in place)
+            gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
+            rom_args = (x, xdot, xdot_hub, self.wind, gust_hub, gust, 0.0, self.ap, pitch, float(omega),
+                        self.dt, *rom, hm, wk, diag, zero3, hm_rec)
+            rom_frame = specialised(rom_airframe_frame, *rom_args)
         self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
         self._start_rotor(x, xdot, gust)
         for s in self.sinks:
@@ -257,10 +266,9 @@ class Flight:
                     if turb is not None:
                         gust_hub[:] = gust
                         dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    st_r, st, st2 = rom_airframe_frame(x, xdot, xdot_hub, self.wind, gust_hub, gust, 0.0,
-                                                       self.ap, pitch, omega, self.dt, *rom, hm, wk, diag,
-                                                       zero3, hm_rec)
+                    st_r, st, st2 = rom_frame(*rom_args)  # st: also a non-finite new state
                     loads = rom[-1]
+                    finite = True
                     if st_r != 0 or self.rotor.out_of_envelope:
                         try:
                             self.rotor.frame_status(st_r, hm, (pitch[0], pitch[1], pitch[2], omega), self.dt)
@@ -288,8 +296,9 @@ class Flight:
                     # motion
                     st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap,
                                              self.dt, wk, diag, xdot, zero3, hm_rec)
-                # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
-                if st != STATUS_OK or st2 != STATUS_OK or not math.isfinite(x.sum()):
+                    # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
+                    finite = math.isfinite(x.sum())
+                if st != STATUS_OK or st2 != STATUS_OK or not finite:
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]

@@ -11,18 +11,25 @@ the record, for a :class:`sim.rotor.rom.RomRotor`:
 3. :func:`sim.core.airframe.airframe_frame`: RK4 over the frame with those hub loads, the derivative at
    the new state, the hub motion of the new state (the record's).
 
-Bit-identical to those calls made one by one (the kernels are the same; tested in
-``tests/sim/core/test_frame.py`` and ``tests/sim/test_loop_rom.py``). No allocation, no I/O, no raise.
+and a check that the new state is finite (folded into the step status). Bit-identical to those calls
+made one by one (the kernels are the same; tested in ``tests/sim/core/test_frame.py`` and
+``tests/sim/test_loop_rom.py``). No allocation, no I/O, no raise.
+
+:func:`specialised` gives the compiled kernel for a fixed set of argument objects, callable without
+numba's per-call type dispatch (the loop passes the same arrays every frame: typing them once per run
+instead of once per frame halves the cost of the call, most of which is argument handling).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from rotor_db.jit import njit
 from sim.core import state as S
-from sim.core.airframe import airframe_frame, hub_motion_kernel
+from sim.core.airframe import STATUS_NONFINITE, STATUS_OK, airframe_frame, hub_motion_kernel
 from sim.core.rom_step import rom_step
 
-__all__ = ["rom_airframe_frame"]
+__all__ = ["rom_airframe_frame", "specialised"]
 
 
 @njit
@@ -50,7 +57,8 @@ def rom_airframe_frame(x, xdot, xdot_hub, wind_ned, gust_hub, gust_body, v_i, ap
     Returns
     -------
     (rotor status, airframe step status, airframe derivative status): the rotor's as
-    :func:`sim.core.rom_step.rom_step`; when it is negative the airframe is not stepped (statuses 0).
+    :func:`sim.core.rom_step.rom_step`; when it is negative the airframe is not stepped (statuses 0). The
+    step status is ``STATUS_NONFINITE`` also when an element of the new state is not finite.
     """
     for i in range(x.shape[0]):
         xdot_hub[i] = xdot[i]
@@ -63,4 +71,21 @@ def rom_airframe_frame(x, xdot, xdot_hub, wind_ned, gust_hub, gust_body, v_i, ap
         return st_r, 0, 0
     st, st2 = airframe_frame(x, loads, pitch[3], wind_ned, gust_body, v_i, ap, dt, wk, diag, xdot, gust_rec,
                              hm_rec)
+    if st == STATUS_OK:
+        for i in range(x.shape[0]):
+            if not np.isfinite(x[i]):
+                st = STATUS_NONFINITE
+                break
     return st_r, st, st2
+
+
+def specialised(kernel, *args):
+    """The compiled ``kernel`` for the numba types of ``args`` (compiled or loaded from the cache now), as a
+    callable that skips the per-call type dispatch: call it only with objects of those same types (e.g. the
+    same arrays, updated in place). Under ``NUMBA_DISABLE_JIT=1`` the plain Python function."""
+    compile_ = getattr(kernel, "compile", None)
+    if compile_ is None:
+        return kernel
+    from numba import typeof
+
+    return compile_(tuple(typeof(a) for a in args))

@@ -32,7 +32,8 @@ WIND = np.array([2.0, -1.0, 0.3])
 def _start():
     x = S.new_state(vel_body=(25.0, 1.0, 1.5), rates=(0.05, -0.02, 0.1), lam_tr=0.05)
     xdot = np.zeros(S.N_STATE)
-    xdot[S.I_U], xdot[S.I_W], xdot[S.I_P], xdot[S.I_Q] = 0.3, -0.2, 0.4, -0.3  # alpha must not reach the rotor
+    # angular accelerations that must not reach the rotor
+    xdot[S.I_U], xdot[S.I_W], xdot[S.I_P], xdot[S.I_Q] = 0.3, -0.2, 0.4, -0.3
     return x, xdot
 
 
@@ -67,8 +68,8 @@ def _fused(rotor, n):
     xh = np.empty(S.N_STATE)
     out = []
     for k in range(n):
-        sts = rom_airframe_frame(x, xdot, xh, WIND, gh, gb, 0.0, AP, _pitch(k), OMEGA, DT, m, w, s, radius, tau,
-                                 a2, loads, hm, wk, diag, np.zeros(3), hm_rec)
+        sts = rom_airframe_frame(x, xdot, xh, WIND, gh, gb, 0.0, AP, _pitch(k), OMEGA, DT, m, w, s, radius,
+                                 tau, a2, loads, hm, wk, diag, np.zeros(3), hm_rec)
         out.append((tuple(sts), x.copy(), xdot.copy(), diag.copy(), hm.copy(), hm_rec.copy(), loads.copy(),
                     s.r.copy()))
     return out
@@ -124,7 +125,8 @@ np.save(__import__("sys").argv[1], np.array([np.concatenate([np.r_[f[0]], *f[1:]
 """
     path = os.path.join(os.environ.get("TMPDIR", "/tmp"), f"frame_nojit_{os.getpid()}.npy")
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=os.getcwd())
-    run = subprocess.run([sys.executable, "-c", code, path], capture_output=True, text=True, env=env, timeout=300)
+    run = subprocess.run([sys.executable, "-c", code, path], capture_output=True, text=True, env=env,
+                         timeout=300)
     assert run.returncode == 0, run.stderr
     slow = np.load(path)
     os.unlink(path)
