@@ -212,6 +212,7 @@ class Flight:
         error = None
         pitch_inc = self.plan.pitches
         inc_sched = self.plan.inceptors
+        inc_plan = self.trim_inceptors + inc_sched  # the inceptors of every frame without the pilot model
         if self.autopilot is not None:
             self.autopilot.reset(_pilot_state(x), 0.0)
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
@@ -248,7 +249,7 @@ class Flight:
                 if self.autopilot is not None:
                     inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
                 else:
-                    inc = self.trim_inceptors + inc_sched[k]
+                    inc = inc_plan[k]
                 if gi is not None and any(gi.active):
                     if gi.augment and self.autopilot is not None:
                         # SAS: the ground station's deflections from trim on top of the pilot model

@@ -22,11 +22,13 @@ class SeparateCalls(RomRotor):
     frame_arrays = None
 
 
-def _fly_both(sc, duration, db):
+def _fly_both(sc, duration, db, pilot=True):
     out = []
     for cls in (RomRotor, SeparateCalls):
         rotor = cls(db)
         fl = Flight(sc, rotor="rom", duration=duration, rotor_model=rotor)
+        if not pilot:
+            fl.autopilot = None  # as the benchmark flies it
         out.append((fl.run(), rotor))
     return out
 
@@ -56,9 +58,10 @@ def test_hover_with_pilot_model_and_turbulence_is_the_same_record(db):
     assert np.array_equal(ra.r, rb.r) and ra.mu == rb.mu and ra.beta == rb.beta
 
 
-def test_lateral_cyclic_40kn_is_the_same_record(db):
+@pytest.mark.parametrize("pilot", [True, False])
+def test_lateral_cyclic_40kn_is_the_same_record(db, pilot):
     sc = load_scenario(scenarios_dir() / "lateral_cyclic_40kn.toml")
-    (a, _), (b, _) = _fly_both(sc, 3.0, db)
+    (a, _), (b, _) = _fly_both(sc, 3.0, db, pilot)
     _same_record(a, b)
     assert a.summary["status"] == "completed"
     # the lateral cyclic from t = 2 s rolls the helicopter (the inputs reach the rotor)
