@@ -344,3 +344,24 @@ def test_linear_model_matches_small_perturbation_response(tmp_path, tau):
         scale = np.abs(nl).max(axis=0) + 1e-9 * np.abs(f_ss)
         err = np.abs(lin - nl).max(axis=0) / scale
         assert err.max() < 0.02, (k, err)
+
+
+def test_wind_azimuth_held_near_hover(tmp_path):
+    """Below WIND_AZIMUTH_MIN_SPEED the wind frame is held: a velocity of a few um/s in a new direction
+    (as the airframe integrator produces in hover) changes neither the frame nor, beyond its size, the
+    loads; the cyclic pitch rate is a rate of the pitch, not of the frame."""
+    p = tmp_path / "db.npz"
+    make_db(seed=2).save(p)
+    rom = R.RomRotor(p)
+    c = RotorControls(0.24, 0.01, -0.005, CFG.main_rotor.omega)
+    h0 = hub(0.0, 0.0, -0.001 * OMR)
+    rom.reset((h0, c))
+    f0 = rom.step(h0, c, 0.005)
+    for v in ((1e-6, 3e-6), (-4e-6, 1e-6), (2e-6, -5e-6)):
+        f = rom.step(hub(v[0], v[1], -0.001 * OMR), c, 0.005)
+        assert rom.beta == 0.0
+        np.testing.assert_allclose(f, f0, rtol=1e-6, atol=0.05)  # a turned frame moves them by ~100 N
+    rom.step(hub(3.0, 3.0, -0.001 * OMR), c, 0.005)
+    assert math.isclose(rom.beta, math.pi / 4)
+    f1 = rom.step(hub(0.01, 0.01, -0.001 * OMR), c, 0.005)  # slows below the threshold: frame kept
+    assert math.isclose(rom.beta, math.pi / 4) and np.all(np.isfinite(f1))
