@@ -194,7 +194,8 @@ class FitConfig:
     weights of the second-difference roughness penalties (in RMS-normalised units). ``sigma_min``
     [1/s]: damping floor, every pole has ``Re <= -sigma_min`` everywhere in the envelope (a bound on the
     b-spline coefficients of beta = log(-sigma): the basis is a non-negative partition of unity, so the
-    bound on the coefficients bounds beta(p) at every p); 0 = no floor.
+    bound on the coefficients bounds beta(p) at every p); 0 = no floor. ``workers``: processes for the
+    separate problems of disjoint pole groups (1 = in this process).
     """
 
     orders: tuple = ((1, 2),)
@@ -212,6 +213,7 @@ class FitConfig:
     tol: float = 1e-10
     verbose: int = 0
     blas_threads: int | None = 1
+    workers: int = 1
 
     def to_json(self) -> dict:
         d = {
@@ -744,6 +746,14 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     return _fit_by_group(data, cfg, st)
 
 
+def _fit_sub(job):
+    """One pole group's problem (module-level: picklable for a process pool)."""
+    sub, sub_cfg = job
+    with blas_threads(sub_cfg.blas_threads):
+        sst = _structure(sub, sub_cfg)
+        return sst, _fit_one(sub, sub_cfg, sst)
+
+
 def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResult:
     """Pole groups partition the inputs and the states of an input see only its group's poles, so the
     problem separates: each group is fitted on its own inputs' responses (its own VarPro problem, the same
@@ -758,14 +768,24 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
     W = data.omega_per_input()
     reports, cost0, cost1, nfev, status, n_alpha = [], 0.0, 0.0, 0, [], 0
     t_init = 0.0
-    sub_cfg = None
+    jobs = []
     for g in range(st.n_groups):
         idx = list(st.groups[g])
         sub = FRFData(points=data.points, omega=W[idx], H=np.asarray(data.H)[:, :, idx, :],
                       x0=None, f0=None)
-        sub_cfg = FitConfig(**{**cfg.__dict__, "orders": (tuple(st.orders[g]),), "groups": "shared"})
-        sst = _structure(sub, sub_cfg)
-        res = _fit_one(sub, sub_cfg, sst)
+        sub_cfg = FitConfig(**{**cfg.__dict__, "orders": (tuple(st.orders[g]),), "groups": "shared",
+                               "workers": 1})
+        jobs.append((sub, sub_cfg))
+    if cfg.workers > 1 and len(jobs) > 1:
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        with cf.ProcessPoolExecutor(max_workers=int(cfg.workers), mp_context=mp.get_context("spawn")) as ex:
+            results = list(ex.map(_fit_sub, jobs))
+    else:
+        results = [_fit_sub(j) for j in jobs]
+    for g, (sst, res) in enumerate(results):
+        idx = list(st.groups[g])
         co = res.db.coefs
         k0, k1 = int(st.pole_offset[g]), int(st.pole_offset[g + 1])
         beta[k0:k1] = co.beta

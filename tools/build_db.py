@@ -143,7 +143,7 @@ def code_version() -> str:
     return f"helisim {__version__}" + (f" ({rev})" if rev else "")
 
 
-def fit_config_of(cfg):
+def fit_config_of(cfg, workers: int = 1):
     from rotor_db.fit import FitConfig
 
     idr = cfg.identification
@@ -159,6 +159,7 @@ def fit_config_of(cfg):
         sigma_min=idr["sigma_min_1_s"],
         max_nfev=idr["max_nfev"],
         vf_iterations=idr["vf_iterations"],
+        workers=max(1, int(workers)),
     )
 
 
@@ -274,7 +275,7 @@ def build(
         output_names=bp.OUTPUT_NAMES,
         output_units=bp.OUTPUT_UNITS,
     )
-    fcfg = fit_config_of(cfg)
+    fcfg = fit_config_of(cfg, workers if scheduler is None else 1)
     t1 = time.perf_counter()
     fit = fit_global(data, fcfg)
     t_fit = time.perf_counter() - t1

@@ -278,3 +278,4 @@ def test_damping_floor_bounds_every_pole_and_keeps_accuracy():
     assert np.all(tight.db.poles(grid).real <= -1.5 * least * (1 - 1e-12))
     with pytest.raises(ValueError, match="sigma_min"):
         fit_global(d, FitConfig(orders=((1, 2),), sigma_min=-1.0))
+
