@@ -616,11 +616,16 @@ class ResponseCheck:
 
 def response_check(lm: LinearModel, control: str, amplitude: float, *, duration: float = 2.0,
                    dt: float = 0.005,
-                   kind: str = "step", pulse: float = 0.5, rotor=None, cfg_path=None) -> ResponseCheck:
+                   kind: str = "step", pulse: float = 0.5, rotor=None, cfg_path=None,
+                   model: str = "reduced") -> ResponseCheck:
     """Fly the nonlinear vehicle open loop (``sim.loop``, pilot off) from the trim of ``lm`` with a
     ``kind`` ("step" or "doublet" of ``pulse`` [s]) of ``amplitude`` [rad] on the blade pitch ``control``
-    (added after the actuators, so not rate limited), and the linear model ``lm.reduced`` with the same
-    input; compare the perturbations of the 8 states over ``duration`` [s]."""
+    (added after the actuators, so not rate limited), and the linear model ``lm.reduced`` (``model =
+    "reduced"``) or ``lm.full`` (``"full"``: with the tail-rotor inflow and the rotor's own states, when
+    the rotor offered them) with the same input; compare the perturbations of the 8 states over
+    ``duration`` [s]."""
+    if model not in ("reduced", "full"):
+        raise ValueError(f"response_check: model must be 'reduced' or 'full', got {model!r}")
     import control as ct
 
     from sim.loop import Flight
@@ -653,8 +658,9 @@ def response_check(lm: LinearModel, control: str, amplitude: float, *, duration:
     k = INPUTS.index(control)
     u_sched[k, 1:] = plan.pitches[:-1, k]
     u_sched[k, 0] = plan.pitches[0, k]
-    resp = ct.forced_response(lm.reduced, T=t, U=u_sched)
-    lin = np.asarray(resp.states).T
+    sys_ = lm.reduced if model == "reduced" else lm.full
+    resp = ct.forced_response(sys_, T=t, U=u_sched)
+    lin = np.asarray(resp.states).T[:, : len(STATES)]  # the full model's first states are STATES
     errors, peaks = {}, {}
     for j, s in enumerate(STATES):
         pk = float(np.max(np.abs(nl[:, j])))

@@ -5,8 +5,12 @@ around it; its module docstring is the reference for the model):
 
 1. flight parameters from the hub velocity relative to the air ``v`` (shaft axes) and the rotor speed
    Omega: ``mu = |v_xy| / (Omega R)``, ``mu_z = -v_z / (Omega R)`` (positive down through the disc), wind
-   azimuth ``beta = atan2(v_y, v_x)``, held at its last value (0 after a reset) while ``|v_xy|`` is below
-   :data:`WIND_AZIMUTH_MIN_SPEED` (undefined at hover; a jumping frame would jump the loads);
+   azimuth ``beta = atan2(v_y, v_x)``. Hover mode, while ``|v_xy|`` is below :data:`HOVER_SPEED`: the
+   wind azimuth is held at its last value (0 after a reset; it is undefined at hover, and the identified
+   database is nearly, not exactly, isotropic there, so a turning frame would move the loads) and the
+   database is queried at ``mu = 0``: the in-plane velocity, in the held frame, goes through the
+   identified dynamics (u and v columns at hover) instead of the schedule. Continuous to first order at
+   the switch (the schedule's slope at hover is the identified steady gain);
 2. the 9 inputs (u v w p q r theta0 theta1s theta1c) rotated into hub-wind axes by beta about the shaft;
 3. input rates (what the database was identified with): velocities ``acc - omega_b x vel - (0, 0, -g)``
    (specific force minus the transport term minus the trim specific force, 1 g along the shaft),
@@ -38,12 +42,13 @@ from rotor_db.query import STATUS_BAD_DT, output, query_and_step
 from sim.conventions import G0
 
 __all__ = [
-    "RomStepState", "rom_step_state", "rom_step", "STATUS_BAD_OMEGA", "WIND_AZIMUTH_MIN_SPEED",
+    "RomStepState", "rom_step_state", "rom_step", "STATUS_BAD_OMEGA", "HOVER_SPEED",
     "F_HAVE_PREV", "F_HAVE_PS", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA",
 ]
 
-WIND_AZIMUTH_MIN_SPEED = 0.05
-"""[m/s] In-plane hub speed below which the wind azimuth is held at its last value (0 after a reset)."""
+HOVER_SPEED = 1.0
+"""[m/s] In-plane hub speed below which the ROM is in its hover mode (module docstring, item 1): about
+2 kn, mu = 0.005 for the Bo-105."""
 
 STATUS_BAD_OMEGA = -4
 """The rotor speed is not finite and > 0 (nothing evaluated)."""
@@ -122,11 +127,13 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     vx, vy, vz = hm[0], hm[1], hm[2]
     vr = omega * radius
     vxy = math.hypot(vx, vy)
-    if vxy > WIND_AZIMUTH_MIN_SPEED:
+    if vxy > HOVER_SPEED:
         c, sn = vx / vxy, vy / vxy
+        mu = vxy / vr
     else:
         c, sn = s.azimuth[0], s.azimuth[1]
-    mu, mu_z = vxy / vr, -vz / vr
+        mu = 0.0
+    mu_z = -vz / vr
     x, xd, xdd = s.x, s.xd, s.xdd
     x[0] = c * vx + sn * vy
     x[1] = -sn * vx + c * vy

@@ -10,8 +10,9 @@ Every frame (:meth:`RomRotor.step`):
    azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
    sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
    database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
-   below an in-plane speed of :data:`WIND_AZIMUTH_MIN_SPEED` the azimuth is held (undefined at mu = 0;
-   the database is nearly, not exactly, isotropic there, and a jumping frame would jump the loads);
+   below an in-plane speed of :data:`HOVER_SPEED` (1 m/s) the hover mode of ``sim.core.rom_step``: the
+   azimuth is held and the database is queried at mu = 0, the in-plane velocity going through the
+   identified hover dynamics;
 3. the database query + exact state step (``rotor_db.query.query_and_step``) and the output
    (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
    with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
@@ -72,7 +73,7 @@ from sim.core.rom_step import (
     INFO_MU_Z,
     INFO_OMEGA,
     STATUS_BAD_OMEGA,
-    WIND_AZIMUTH_MIN_SPEED,
+    HOVER_SPEED,
     rom_step,
     rom_step_state,
 )
@@ -151,12 +152,13 @@ def aeroelastic_model_version() -> str:
 def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
     """(mu, mu_z, beta) of a hub velocity relative to the air ``vel`` (3,) [m/s] in shaft axes, rotor
     speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 below
-    :data:`WIND_AZIMUTH_MIN_SPEED`)."""
+    :data:`HOVER_SPEED`, where mu = 0 too: the hover mode of ``sim.core.rom_step``)."""
     vr = omega * radius
     vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
     vxy = math.hypot(vx, vy)
-    beta = math.atan2(vy, vx) if vxy > WIND_AZIMUTH_MIN_SPEED else 0.0
-    return vxy / vr, -vz / vr, beta
+    if vxy > HOVER_SPEED:
+        return vxy / vr, -vz / vr, math.atan2(vy, vx)
+    return 0.0, -vz / vr, 0.0
 
 
 def to_wind(x: np.ndarray, beta: float, out: np.ndarray) -> np.ndarray:
@@ -474,12 +476,16 @@ class RomRotor:
         return HUB_LOAD_NAMES
 
     # ------------------------------------------------------------------ linear model (sim.linearize)
-    def _rates_loads(self, z, h, c, beta):
+    def _rates_loads(self, z, h, c, beta_hold):
         """Continuous-time ROM at state ``z`` = [r, p_s (if tau > 0)], hub motion ``h`` (12: vel, omega_b,
-        acc, alpha, shaft axes) and pitches ``c`` (3), wind azimuth frozen at ``beta``: (z', loads (6,))."""
+        acc, alpha, shaft axes) and pitches ``c`` (3); the wind azimuth follows the velocity as in
+        :meth:`step` (hover mode below HOVER_SPEED: azimuth ``beta_hold``, mu = 0): (z', loads (6,))."""
         n = self.n_states
         vel, om, acc, al = h[0:3], h[3:6], h[6:9], h[9:12]
-        mu = math.hypot(vel[0], vel[1]) / (self.omega_design * self.radius)
+        vxy = math.hypot(vel[0], vel[1])
+        hover = vxy <= HOVER_SPEED
+        beta = beta_hold if hover else math.atan2(vel[1], vel[0])
+        mu = 0.0 if hover else vxy / (self.omega_design * self.radius)
         mu_z = -vel[2] / (self.omega_design * self.radius)
         tau = self.param_time_constant
         ps = z[n:n + 2] if tau > 0.0 else np.array([mu, mu_z])
@@ -508,10 +514,10 @@ class RomRotor:
 
         Central differences of the ROM's own equations (the A1 terms on the velocity and rate rates are
         functions of the specific force and the angular acceleration, so they are part of D; the blade
-        pitches' rate terms are not representable in this form and are left out). The wind azimuth is
-        frozen at the condition's (at hover: the +x wind of the database), so the model is defined
-        through hover; at mu = 0 the central difference of |v_inplane| is zero (the rotor's loads are even
-        in the in-plane speed there)."""
+        pitches' rate terms are not representable in this form and are left out), with the wind azimuth
+        following the perturbed velocity as in :meth:`step`; about hover (in-plane speed below
+        HOVER_SPEED) the ROM's hover mode is linear in the in-plane velocity, so the model is the
+        identified hover dynamics."""
         mu, mu_z, beta, _ = self._inputs(hub, controls)
         h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
         c0 = np.array([controls.theta0, controls.theta1s, controls.theta1c], float)
@@ -523,6 +529,9 @@ class RomRotor:
         if tau > 0.0:
             z0[n:] = (mu, mu_z)
         steps_h = np.r_[[0.05] * 3, [1e-3] * 3, [0.02] * 3, [1e-3] * 3]
+        hover = math.hypot(h0[0], h0[1]) <= HOVER_SPEED
+        if not hover:  # keep the in-plane steps out of the hover mode
+            steps_h[0:2] = min(0.05, 0.5 * (math.hypot(h0[0], h0[1]) - HOVER_SPEED))
         steps_c = np.full(3, 1e-4)
         A = np.zeros((nz, nz))
         Cm = np.zeros((6, nz))

@@ -284,7 +284,7 @@ def test_bad_inputs_have_clear_errors(dbfile):
     c = RotorControls(0.24, 0.0, 0.0, CFG.main_rotor.omega)
     with pytest.raises(ValueError, match="dt must be positive"):
         rom.step(hub(), c, 0.0)
-    with pytest.raises(ValueError, match="contains NaN"):
+    with pytest.raises(ValueError, match="not finite|contains NaN"):
         rom.step(hub(u=math.nan), c, 0.005)
     with pytest.raises(ValueError, match="not finite"):
         rom.step(hub(p=math.inf), c, 0.005)
@@ -347,7 +347,7 @@ def test_linear_model_matches_small_perturbation_response(tmp_path, tau):
 
 
 def test_wind_azimuth_held_near_hover(tmp_path):
-    """Below WIND_AZIMUTH_MIN_SPEED the wind frame is held: a velocity of a few um/s in a new direction
+    """Below HOVER_SPEED the wind frame is held (hover mode): a velocity of a few um/s in a new direction
     (as the airframe integrator produces in hover) changes neither the frame nor, beyond its size, the
     loads; the cyclic pitch rate is a rate of the pitch, not of the frame."""
     p = tmp_path / "db.npz"
