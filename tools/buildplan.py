@@ -40,6 +40,7 @@ import numpy as np
 __all__ = [
     "BuildConfig",
     "load_build_config",
+    "build_config_from_raw",
     "plan_points",
     "plan_table",
     "INPUT_NAMES",
@@ -206,6 +207,14 @@ def load_build_config(path) -> BuildConfig:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{path}: not valid TOML: {e}") from None
+    return build_config_from_raw(raw, path)
+
+
+def build_config_from_raw(raw: dict, path) -> BuildConfig:
+    """Validate an already parsed build config (e.g. the copy stored in a database's provenance,
+    ``provenance["build_config"]["contents"]``); ``path`` names it in messages, and relative aircraft and
+    output files are resolved against its directory."""
+    path = Path(path)
     _check_types(path, raw)
     plan = raw.get("plan", {})
     if "mu" not in plan or "mu_z" not in plan:

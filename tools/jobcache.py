@@ -74,8 +74,11 @@ def _split(result: dict):
 class JobCache:
     """A directory of finished jobs (see the module docstring)."""
 
-    def __init__(self, directory):
+    def __init__(self, directory, readonly: bool = False):
         self.dir = Path(directory)
+        self.readonly = bool(readonly)
+        if self.readonly:  # a reader (e.g. validate-db) must not touch the files of a build in progress
+            return
         self.dir.mkdir(parents=True, exist_ok=True)
         # temporary files of a build that was killed mid-write (one build per cache directory at a time)
         for p in self.dir.glob("*.npz.tmp-*"):
@@ -106,6 +109,8 @@ class JobCache:
 
     def save(self, key: str, result: dict, inputs: dict | None = None) -> Path:
         """Atomically store ``result`` (arrays + JSON-able scalars) under ``key``."""
+        if self.readonly:
+            raise PermissionError(f"{self.dir}: job cache opened read-only")
         arrays, meta = _split(result)
         meta = dict(meta, _key=key, _inputs=inputs or {})
         raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
