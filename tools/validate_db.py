@@ -1023,6 +1023,7 @@ def _fig():
 def _save(fig, path: Path) -> None:
     from rotor_db.store import atomic_write
 
+    path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=80))
 
 

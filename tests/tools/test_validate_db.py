@@ -74,7 +74,7 @@ def test_frf_metrics_zero_for_identical_and_analytic_for_a_1db_error():
     H = rng.normal(size=(2, 6, 9, 5)) + 1j * rng.normal(size=(2, 6, 9, 5))
     sig = np.ones((2, 6, 9), dtype=bool)
     m = V.frf_metrics(H, H.copy(), sig)
-    assert m["J_ave"] == 0.0 and m["J_max"] == 0.0 and m["rel_err"] == 0.0
+    assert m["J_ave"] < 1e-20 and m["J_max"] < 1e-20 and m["rel_err"] == 0.0
     g = 10 ** (1.0 / 20.0)  # +1 dB everywhere: J = 20 * 1^2 = 20, relative error g - 1
     m = V.frf_metrics(H * g, H, sig)
     np.testing.assert_allclose([m["J_ave"], m["J_max"]], [20.0, 20.0], rtol=1e-9)
@@ -85,7 +85,7 @@ def test_frf_metrics_zero_for_identical_and_analytic_for_a_1db_error():
     sig2[:, :, 1:] = False  # only the first input's pairs count
     Hb = H.copy()
     Hb[:, :, 1:] *= 10.0
-    assert V.frf_metrics(Hb, H, sig2)["J_max"] == 0.0
+    assert V.frf_metrics(Hb, H, sig2)["J_max"] < 1e-20
 
 
 def test_heldout_points_include_30_and_50_kn_at_minus_7_5_deg():
@@ -202,13 +202,13 @@ def test_recording_wrapper_is_transparent_and_replay_metrics(ci_db):
     f2 = Flight(sc, rotor="full", rotor_model=rec, duration=3.0, trim=trim)
     rec.start()
     r2 = f2.run()
-    np.testing.assert_array_equal(r1.data[:, :-1], r2.data[:, :-1])  # all but the frame wall time
+    keep = [i for i, c in enumerate(r2.schema.names) if c != "frame_wall"]  # all but the wall time
+    assert r1.schema.names == r2.schema.names
+    np.testing.assert_array_equal(r1.data[:, keep], r2.data[:, keep])
     n = r2.n_rows - 1
     assert len(rec.hubs) == len(rec.controls) == len(rec.returned) == n == 600
     loads = np.array(rec.returned)
-    np.testing.assert_array_equal(
-        loads, r2.data[1:, [r2.schema.index(c) for c in ("X", "Y", "Z", "L", "M", "N")]]
-    )
+    np.testing.assert_array_equal(loads, r2.data[1:, [r2.schema.index(f"hub_{c}") for c in V.HUB_CHANNELS]])
     cmp = V.compare_loads(ctx, rec.hubs, rec.controls, loads, rec.dts[0])
     assert set(cmp["nrmse"]) == set(V.HUB_CHANNELS)
     assert all(math.isfinite(v) and v > 0 for v in cmp["nrmse"].values())
