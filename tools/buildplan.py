@@ -15,11 +15,14 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [aircraft]      config = "bo105" | path      (default: the shipped Bo-105)
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
-    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter
+    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
+                    collective_margin_deg (widens the collective range of the database trim only)
     [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
+                    f_knee_rad_s + lines_below_knee (log then even line spacing),
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
-                    penalty_linear, penalty_poles, max_nfev, vf_iterations
+                    penalty_linear, penalty_poles, sigma_min_1_s (pole damping floor),
+                    max_nfev, vf_iterations
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
@@ -95,6 +98,7 @@ _SCHEMA = {
         "pitch_moment_N_m": float,
         "tol": float,
         "max_iter": int,
+        "collective_margin_deg": float,
         "rho_kg_m3": float,
         "sound_speed_m_s": float,
         "note": str,
@@ -108,6 +112,8 @@ _SCHEMA = {
         "amplitude_ratios": list,
         "seed": int,
         "odd_harmonics": bool,
+        "f_knee_rad_s": float,
+        "lines_below_knee": int,
         **{k: float for k, _ in _AMP_KEYS},
     },
     "identification": {
@@ -120,6 +126,7 @@ _SCHEMA = {
         "breakpoints_mu_z": list,
         "penalty_linear": float,
         "penalty_poles": float,
+        "sigma_min_1_s": float,
         "max_nfev": int,
         "vf_iterations": int,
     },
@@ -229,6 +236,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "pitch_moment_N_m": 0.0,
         "tol": 1e-3,
         "max_iter": 12,
+        "collective_margin_deg": 0.0,
         "rho_kg_m3": 1.225,
         "sound_speed_m_s": 340.294,
     }
@@ -236,6 +244,8 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     for k in ("load_factor", "rho_kg_m3", "sound_speed_m_s", "tol"):
         if not tr[k] > 0:
             raise _err(path, "trim", k, f"must be > 0, got {tr[k]!r}")
+    if not 0.0 <= tr["collective_margin_deg"] <= 10.0:
+        raise _err(path, "trim", "collective_margin_deg", f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 
@@ -248,6 +258,8 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "amplitude_ratios": [1.0, 0.5],
         "seed": 0,
         "odd_harmonics": False,
+        "f_knee_rad_s": None,
+        "lines_below_knee": 0,
     }
     exr = dict(raw.get("excitation", {}))
     amps = []
@@ -271,9 +283,21 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
             "f_min_rad_s",
             f"need 0 < f_min_rad_s < f_max_rad_s, got {ex['f_min_rad_s']!r}, {ex['f_max_rad_s']!r}",
         )
-    ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=1e-3, hi=10.0)
+    if ex["f_knee_rad_s"] is not None:
+        from tools.excitation import nominal_lines
+
+        try:
+            nominal_lines(ex["f_min_rad_s"], ex["f_max_rad_s"], ex["lines_per_input"], ex["f_knee_rad_s"],
+                          ex["lines_below_knee"])
+        except ValueError as e:
+            raise _err(path, "excitation", "f_knee_rad_s", str(e)) from None
+    ratios = _floats(path, "excitation", "amplitude_ratios", ex["amplitude_ratios"], 1, lo=-10.0, hi=10.0)
     if len(set(ratios)) != len(ratios):
         raise _err(path, "excitation", "amplitude_ratios", f"values must differ, got {list(ratios)}")
+    if min(abs(r) for r in ratios) < 1e-3 or ratios[0] <= 0.0:
+        raise _err(path, "excitation", "amplitude_ratios",
+                   f"need |ratio| >= 1e-3 and a positive first ratio (a negative one, -first, makes the "
+                   f"antisymmetric pair), got {list(ratios)}")
     ex["amplitude_ratios"] = list(ratios)
 
     idr = {
@@ -286,6 +310,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "breakpoints_mu_z": None,
         "penalty_linear": 0.0,
         "penalty_poles": 0.0,
+        "sigma_min_1_s": 0.0,
         "max_nfev": 60,
         "vf_iterations": 12,
     }
@@ -308,6 +333,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s"):
+        if not (math.isfinite(idr[k]) and idr[k] >= 0.0):
+            raise _err(path, "identification", k, f"must be finite and >= 0, got {idr[k]!r}")
     for k, pts in (("mu", mu), ("mu_z", mu_z)):
         d = idr[f"degree_{k}"]
         if not 1 <= d <= 5:
