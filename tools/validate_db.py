@@ -145,9 +145,10 @@ class Context:
         self.omega_r = float(aircraft.main_rotor.omega * aircraft.main_rotor.radius)
 
     def rom(self):
-        from sim.rotor.rom import RomRotor
+        from sim.loop import make_rotor
 
-        return RomRotor(self.path, config=self.aircraft)
+        # the ROM exactly as the flight loop builds it (its defaults), on this database
+        return make_rotor("rom", self.aircraft, database=self.path)
 
 
 def open_database(path, build_cache=None, cache=None) -> Context:
