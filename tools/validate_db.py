@@ -377,7 +377,15 @@ def frequency_domain(
         pts = np.array([[specs[n]["mu"], specs[n]["mu_z"]] for n in ok])
         H = np.array([res[n]["H"] for n in ok])
         om = res[ok[0]]["omega"]
-        sig = np.array([significant_pairs(res[n]["H"] * amps[None, :, None]) for n in ok])
+        # the job's own significant pairs (as the build report), else recomputed the same way
+        sig = np.array(
+            [
+                np.asarray(res[n]["significant"], dtype=bool)
+                if "significant" in res[n]
+                else significant_pairs(res[n]["H"] * amps[None, :, None])
+                for n in ok
+            ]
+        )
         Hid = db.frequency_response(pts, om)
         m = frf_metrics(Hid, H, sig)
         J = m.pop("_J")

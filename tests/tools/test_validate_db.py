@@ -311,7 +311,11 @@ def test_whole_validation_quick_on_the_ci_database(ci_db, tmp_path, capsys):
     tr = doc["trim"]
     assert tr["n_compared"] == 3 and doc["trim_rom_vs_full_max_deg"] >= 0.0
     assert doc["speed_full_over_rom"] > 0.0
-    assert doc["manoeuvre"]["status"] == {"full": "completed", "rom": "completed"}
+    mn = doc["manoeuvre"]
+    # the coarse CI database ends at 42 kn: its flight may hit a stop condition; the comparison is over
+    # the common part
+    assert mn["status"]["full"] == "completed" and mn["status"]["rom"] in ("completed", "stopped")
+    assert all(math.isfinite(v) for v in mn["rms_diff"].values()) and mn["duration_s"] > 0.0
     assert (
         json.loads(db.with_name(db.name + ".validation.json").read_text())["acceptance"] == doc["acceptance"]
     )
