@@ -280,8 +280,8 @@ def heldout_points(cfg, omega_r: float, envelope: np.ndarray, n_mid: int = 4):
     if n_mid > 0:
         ii = np.unique(np.round(np.linspace(0, len(mu) - 2, n_mid)).astype(int))
         jj = np.round(np.linspace(0, len(mz) - 2, len(ii))).astype(int)
-        if len(mz) > 2 and len(ii) > 1:  # spread over mu_z too: alternate the diagonal and anti-diagonal
-            jj = np.array([j if n % 2 == 0 else len(mz) - 2 - j for n, j in enumerate(jj)])
+        if len(ii) > 1:  # spread over mu_z too: the mu_z cells rotated by half (a Latin-square pattern)
+            jj = np.roll(jj, len(jj) // 2)
         for i, j in zip(ii, jj, strict=True):
             pts.append((0.5 * (mu[i] + mu[i + 1]), 0.5 * (mz[j] + mz[j + 1])))
             labels.append(f"mid-cell mu {pts[-1][0]:.4f}, mu_z {pts[-1][1]:.4f}")
