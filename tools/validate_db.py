@@ -463,9 +463,37 @@ def pole_loci(db, n: int = 41, plots=None) -> dict:
             rng = float(np.ptp(X))
             if rng <= 1e-9 * max(1.0, float(np.abs(X).max())):
                 continue  # constant (a real pole's imaginary part)
-            d = max(float(np.abs(np.diff(X, axis=0)).max()), float(np.abs(np.diff(X, axis=1)).max()))
-            jumps.append({"pole": k, "part": part, "max_jump": d, "range": rng, "rel": d / rng})
-    worst = max(jumps, key=lambda j: j["rel"]) if jumps else None
+            best = None
+            for ax in (0, 1):
+                D = np.abs(np.diff(X, axis=ax))
+                i, j = np.unravel_index(int(np.argmax(D)), D.shape)
+                if best is None or D[i, j] > best[0]:
+                    b = (i + 1, j) if ax == 0 else (i, j + 1)
+                    best = (float(D[i, j]), (int(i), int(j)), b)
+            d, a, b = best
+            jumps.append(
+                {
+                    "pole": k,
+                    "part": part,
+                    "max_jump": d,
+                    "range": rng,
+                    "rel": d / rng,
+                    "between": [[float(mus[a[0]]), float(mzs[a[1]])], [float(mus[b[0]]), float(mzs[b[1]])]],
+                }
+            )
+    jumps.sort(key=lambda j: -j["rel"])
+    # continuity: refine the largest jumps 16-fold; a continuous locus spreads the jump over the
+    # sub-steps (ratio ~1 for a locally linear one), a discontinuity keeps it in one (ratio 16)
+    n_ref = 16
+    cont = 0.0
+    for jmp in jumps[:8]:
+        (m0, z0), (m1, z1) = jmp["between"]
+        s_ = np.linspace(0.0, 1.0, n_ref + 1)
+        Pr = np.asarray(db.poles(np.column_stack([m0 + s_ * (m1 - m0), z0 + s_ * (z1 - z0)])))[:, jmp["pole"]]
+        Xr = Pr.real if jmp["part"] == "real" else Pr.imag
+        jmp["refined_ratio"] = float(np.abs(np.diff(Xr)).max() * n_ref / max(jmp["max_jump"], 1e-300))
+        cont = max(cont, jmp["refined_ratio"])
+    worst = jumps[0] if jumps else None
     out = {
         "grid": [n, n],
         "n_poles": int(P.shape[2]),
@@ -476,6 +504,8 @@ def pole_loci(db, n: int = 41, plots=None) -> dict:
         "max_abs": float(np.abs(P).max()),
         "max_jump_rel": worst["rel"] if worst else 0.0,
         "worst_jump": worst,
+        "continuity_ratio": cont,
+        "largest_jumps": jumps[:8],
         "smoothness": pole_locus_smoothness(P),
         "envelope": env.tolist(),
     }
@@ -707,6 +737,7 @@ def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
         "max_deg_in_envelope": float(max(inside)) if inside else None,
         "n_speeds": len(rows),
         "n_compared": len(diffs),
+        "n_failed": len(rows) - len(diffs),
         "altitude_m": altitude_m,
         "per_speed": rows,
     }
@@ -783,7 +814,7 @@ def _crit(name, value, threshold, op):
     return {"criterion": name, "threshold": f"{op} {threshold:g}", "value": value, "pass": ok}
 
 
-def acceptance(doc: dict, smooth_threshold: float = 0.1) -> list[dict]:
+def acceptance(doc: dict) -> list[dict]:
     """The criteria of issue 5 measured by validate-db, each with threshold, value and pass (None: not
     computed)."""
     g = lambda *ks: _get(doc, *ks)  # noqa: E731
@@ -804,9 +835,10 @@ def acceptance(doc: dict, smooth_threshold: float = 0.1) -> list[dict]:
             "==",
         ),
         _crit(
-            "pole loci smooth: largest neighbour jump / locus range (a linear locus on 41 points: 0.025)",
-            g("poles", "max_jump_rel"),
-            smooth_threshold,
+            "pole loci smooth: largest jump between 41 x 41 neighbours refined 16-fold, its largest sub-step "
+            "x 16 / the jump (1: locally linear, 16: a discontinuity)",
+            g("poles", "continuity_ratio"),
+            4.0,
             "<=",
         ),
     ]
@@ -829,6 +861,14 @@ def acceptance(doc: dict, smooth_threshold: float = 0.1) -> list[dict]:
             g("trim_rom_vs_full_max_deg"),
             0.3,
             "<=",
+        )
+    )
+    c.append(
+        _crit(
+            "every trim speed trimmed with both rotors (number of speeds where one failed)",
+            g("trim", "n_failed"),
+            0,
+            "==",
         )
     )
     c.append(

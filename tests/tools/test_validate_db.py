@@ -181,6 +181,11 @@ def test_pole_loci_grid_counts_and_smoothness(ci_db, tmp_path):
     assert p["n_unstable"] == int((P.real >= 0).sum()) and p["max_real"] == float(P.real.max())
     # a non-constant locus sampled at 41 points jumps by at least range / 40 somewhere
     assert 1.0 / 40.0 - 1e-12 <= p["max_jump_rel"] <= 1.0
+    # refined 16-fold, the sub-steps add up to at least the jump: ratio >= 1; continuous b-spline loci
+    # stay far from the 16 of a discontinuity
+    assert 1.0 - 1e-9 <= p["continuity_ratio"] < 8.0
+    w = p["largest_jumps"][0]
+    assert w["rel"] == p["max_jump_rel"] and len(w["between"]) == 2
     assert (tmp_path / "poles.png").stat().st_size > 0
 
 
@@ -234,7 +239,7 @@ def test_json_has_every_key_and_failures_are_recorded(ci_db, tmp_path):
     assert len(on_disk["database"]["content_sha256"]) == 64
     assert on_disk["database"]["model_version"].startswith("aeroelastic-")
     crit = {c["criterion"]: c for c in on_disk["acceptance"]}
-    assert len(crit) == 14
+    assert len(crit) == 15
     for c in crit.values():
         assert set(c) == {"criterion", "threshold", "value", "pass"}
     assert crit["held-out transfer functions: J_ave"]["pass"] is False  # the coarse CI database
