@@ -26,7 +26,9 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     its steady state at the first frame's hub motion and controls); hub loads of both low-passed by a
     zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``) with cutoff ``0.5 N_b Omega``
     (half the blade-passage frequency), and per channel NRMSE = RMS(rom - full) / (max - min of the full
-    low-passed signal) over the window after the first second (:func:`nrmse`);
+    low-passed signal) over the window after the first second (:func:`nrmse`); as a diagnostic also
+    with the mean ROM-minus-full difference of the first second (the trim point: the ROM's static gain)
+    removed (``nrmse_initial_offset_removed``);
 (d) the decelerated descent (``scenarios/decelerated_descent.toml``): the same procedure;
 (e) the whole vehicle: ``trim_vehicle`` with the ROM and with the full rotor at 0..140 kn every 20 kn
     (``--quick``: 0, 60, 120 kn); ``trim_rom_vs_full_max_deg`` = the largest absolute difference of the
@@ -613,11 +615,17 @@ def compare_loads(ctx: Context, hubs, controls, full_loads, dt: float, t_skip: f
     full_lp = lowpass(full, dt, cutoff)
     rom_lp = lowpass(fl["loads"], dt, cutoff)
     m = nrmse(full_lp, rom_lp, t, t_skip)
+    # diagnostic: the steady difference at the start (trim point: the ROM's static gain) removed
+    first = t <= t_skip
+    off = (rom_lp[first] - full_lp[first]).mean(axis=0) if first.any() else np.zeros(6)
+    m_off = nrmse(full_lp, rom_lp - off, t, t_skip)
     out = {
         "nrmse": {c: float(m["nrmse"][i]) for i, c in enumerate(HUB_CHANNELS)},
         "rms_error": {c: float(m["rms"][i]) for i, c in enumerate(HUB_CHANNELS)},
         "range_full": {c: float(m["range"][i]) for i, c in enumerate(HUB_CHANNELS)},
         "tic": {c: float(m["tic"][i]) for i, c in enumerate(HUB_CHANNELS)},
+        "initial_offset": {c: float(off[i]) for i, c in enumerate(HUB_CHANNELS)},
+        "nrmse_initial_offset_removed": {c: float(m_off["nrmse"][i]) for i, c in enumerate(HUB_CHANNELS)},
         "graded_max_nrmse": float(max(m["nrmse"][HUB_CHANNELS.index(c)] for c in GRADED)),
         "frames": int(len(t)),
         "duration_s": float(t[-1]),

@@ -218,6 +218,8 @@ def test_recording_wrapper_is_transparent_and_replay_metrics(ci_db):
     assert set(cmp["nrmse"]) == set(V.HUB_CHANNELS)
     assert all(math.isfinite(v) and v > 0 for v in cmp["nrmse"].values())
     assert abs(cmp["lowpass"]["cutoff_rad_s"] - 2.0 * ctx.aircraft.main_rotor.omega) < 1e-12
+    assert set(cmp["nrmse_initial_offset_removed"]) == set(V.HUB_CHANNELS)
+    assert all(math.isfinite(v) for v in cmp["initial_offset"].values())
     t = (np.arange(n) + 1) * rec.dts[0]
     lp = V.lowpass(loads, rec.dts[0], cmp["lowpass"]["cutoff_rad_s"])
     assert np.all(V.nrmse(lp, lp, t)["nrmse"] == 0.0)
