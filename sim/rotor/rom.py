@@ -10,19 +10,31 @@ Every frame (:meth:`RomRotor.step`):
    azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
    sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
    database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
-3. one compiled database query + exact state step (``rotor_db.query.query_and_step``) and the output
+   below an in-plane speed of :data:`WIND_AZIMUTH_MIN_SPEED` the azimuth is held (undefined at mu = 0;
+   the database is nearly, not exactly, isotropic there, and a jumping frame would jump the loads);
+3. the database query + exact state step (``rotor_db.query.query_and_step``) and the output
    (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
    with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
 
-Input rates dx': backward differences of consecutive frames for all 9 inputs (zero on the first frame
-after a reset). The hub angular acceleration ``alpha`` of the HubMotion is not used: the database is
-identified with the hub angular acceleration off, as the flight loop couples the rotor (the blades'
-rotational inertia stays in the rigid body, ``sim/airframe.py``; ``tools/buildjob.py``), so the rates'
-derivative terms A1 hold only what the rotor feels of a changing rate without that inertial part.
-HubMotion carries the specific force, not gravity, so dv/dt cannot be recovered from it without the
-attitude either. dx'' (only if the database has A2 terms): backward differences of dx'.
+All of it is one compiled call, :func:`sim.core.rom_step.rom_step` (this class wraps it, and the flight
+loop calls it inside its one compiled physics frame, ``sim.core.frame.rom_airframe_frame``, through
+:meth:`RomRotor.frame_arrays` / :meth:`RomRotor.frame_status`).
+
+Input rates dx' (what the database was identified with, ``tools/buildjob.py``):
+
+* velocities: ``acc - omega_b x vel - (0, 0, -g)`` from the HubMotion (specific force minus the transport
+  term minus the database's trim specific force, 1 g along the shaft), i.e. the hub acceleration relative
+  to the shaft frame minus the deviation of gravity from the shaft direction. In the build this is
+  exactly the time derivative of the velocity perturbation; in flight it also carries the tilt of gravity
+  in shaft axes and the load factor, so the blades' weight and inertia act as in the full model (which
+  is driven by the specific force) and not as if gravity turned with the shaft;
+* angular rates: the hub angular acceleration ``alpha`` (zero in the flight loop, which keeps the blades'
+  rotational inertia in the rigid body, and zero in the build);
+* blade pitches: backward differences of consecutive frames (zero on the first frame after a reset).
+
+dx'' (only if the database has A2 terms): backward differences of dx'.
 
 Scheduling (``param_time_constant`` tau [s], default 0): the database is queried at the flight
 parameters p_s low-passed with time constant tau (first order, exact discretisation, started at the
@@ -52,8 +64,18 @@ from pathlib import Path
 
 import numpy as np
 
-from rotor_db.query import output as _output
-from rotor_db.query import query_and_step as _query_and_step
+from rotor_db.query import STATUS_BAD_DT
+from sim.conventions import G0
+from sim.core.rom_step import (
+    INFO_BETA,
+    INFO_MU,
+    INFO_MU_Z,
+    INFO_OMEGA,
+    STATUS_BAD_OMEGA,
+    WIND_AZIMUTH_MIN_SPEED,
+    rom_step,
+    rom_step_state,
+)
 from sim.io.frame import Channel
 from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
@@ -128,13 +150,13 @@ def aeroelastic_model_version() -> str:
 
 def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
     """(mu, mu_z, beta) of a hub velocity relative to the air ``vel`` (3,) [m/s] in shaft axes, rotor
-    speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 at
-    hover)."""
+    speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 below
+    :data:`WIND_AZIMUTH_MIN_SPEED`)."""
     vr = omega * radius
     vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
-    mu = math.hypot(vx, vy) / vr
-    beta = math.atan2(vy, vx) if (vx != 0.0 or vy != 0.0) else 0.0
-    return mu, -vz / vr, beta
+    vxy = math.hypot(vx, vy)
+    beta = math.atan2(vy, vx) if vxy > WIND_AZIMUTH_MIN_SPEED else 0.0
+    return vxy / vr, -vz / vr, beta
 
 
 def to_wind(x: np.ndarray, beta: float, out: np.ndarray) -> np.ndarray:
@@ -201,8 +223,6 @@ class RomRotor:
         if not (math.isfinite(tau) and tau >= 0.0):
             raise ValueError(f"RomRotor: param_time_constant must be finite and >= 0 s, got {param_time_constant!r}")
         self.param_time_constant = tau
-        self._ps = np.zeros(2)
-        self._have_ps = False
         self.db = db
         self.where = where
         self._m, self._w = make_query(db)
@@ -213,25 +233,14 @@ class RomRotor:
         self.envelope = db.envelope.copy()
         self.param_names = tuple(db.param_names)
         self.has_a2 = bool(st.terms[2])
-        self.r = np.zeros(self.n_states)
-        self._p = np.zeros(2)
+        # the state and work arrays of the compiled step (sim/core/rom_step.py)
+        self._s = rom_step_state(self.n_states, self.omega_design)
+        self.r = self._s.r
         self._xs = np.zeros(9)
-        self._x = np.zeros(9)
-        self._xprev = np.zeros(9)
-        self._xd = np.zeros(9)
-        self._xdprev = np.zeros(9)
-        self._xdd = np.zeros(9)
-        self._alpha_w = np.zeros(9)
-        self._f0 = np.zeros(6)
-        self._fw = np.zeros(6)
+        self._hm = np.zeros(14)
         self._loads = np.zeros(6)
-        self._omega = self.omega_design
-        self._have_prev = False
         self.out_of_envelope = False
         self.status = 0
-        self.mu = 0.0
-        self.mu_z = 0.0
-        self.beta = 0.0
         self.excursions = 0
 
     # ------------------------------------------------------------------ checks
@@ -280,10 +289,10 @@ class RomRotor:
     def reset(self, trim_state=None) -> None:
         """States to zero (``None``), to a given state vector (n_states,), or to the steady state of a
         ``(HubMotion, RotorControls)`` pair."""
-        self._have_prev = False
-        self._have_ps = False
-        self._xd[:] = 0.0
-        self._xdd[:] = 0.0
+        self._s.flags[:] = 0
+        self._s.azimuth[0], self._s.azimuth[1] = 1.0, 0.0
+        self._s.xd[:] = 0.0
+        self._s.xdd[:] = 0.0
         self._loads[:] = 0.0
         self.out_of_envelope = False
         if trim_state is None:
@@ -317,77 +326,69 @@ class RomRotor:
 
     def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
         """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
-        airframe in shaft axes at the end of the step."""
-        # scalar Python around two compiled calls: this runs every frame
-        if not (0.0 < dt < math.inf):
-            raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
-        om = controls.omega
-        if not (0.0 < om < math.inf):
-            raise ValueError(f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0")
-        v, w = hub.vel, hub.omega_b
-        vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
-        vr = om * self.radius
-        vxy = math.hypot(vx, vy)
-        if vxy > 0.0:
-            c, s = vx / vxy, vy / vxy
-        else:
-            c, s = 1.0, 0.0
-        mu, mu_z = vxy / vr, -vz / vr
-        x, xd, xdd = self._x, self._xd, self._xdd
-        x[0] = c * vx + s * vy
-        x[1] = -s * vx + c * vy
-        x[2] = vz
-        p, q = float(w[0]), float(w[1])
-        x[3] = c * p + s * q
-        x[4] = -s * p + c * q
-        x[5] = float(w[2])
-        t1s, t1c = controls.theta1s, controls.theta1c
-        x[6] = controls.theta0
-        x[7] = c * t1s + s * t1c
-        x[8] = -s * t1s + c * t1c
-        if self._have_prev:
-            np.subtract(x, self._xprev, out=xd)
-            xd *= 1.0 / dt
-        else:
-            xd[:] = 0.0
-        if self.has_a2 and self._have_prev:
-            np.subtract(xd, self._xdprev, out=xdd)
-            xdd *= 1.0 / dt
-        ps = self._ps
-        tau = self.param_time_constant
-        if tau > 0.0 and self._have_ps:
-            g = 1.0 - math.exp(-dt / tau)
-            ps[0] += g * (mu - ps[0])
-            ps[1] += g * (mu_z - ps[1])
-        else:
-            ps[0], ps[1] = mu, mu_z
-        self._have_ps = True
-        self._p[0] = ps[0]
-        self._p[1] = ps[1]
-        st = _query_and_step(self._m, self._w, self._p, x, x, xd, xdd, self.r, dt, self._f0)
-        if st < 0:
+        airframe in shaft axes at the end of the step. One compiled call
+        (:func:`sim.core.rom_step.rom_step`)."""
+        hm = self._hm
+        hm[0:3] = hub.vel
+        hm[3:6] = hub.omega_b
+        hm[6:9] = hub.acc
+        hm[9:12] = hub.alpha
+        st = rom_step(self._m, self._w, self._s, hm, float(controls.theta0), float(controls.theta1s),
+                      float(controls.theta1c), float(controls.omega), float(dt), self.radius,
+                      self.param_time_constant, self.has_a2, self._loads)
+        if st != 0 or self.out_of_envelope:
+            self.frame_status(st, hm, controls, dt)
+        return self._loads.copy()
+
+    def frame_arrays(self) -> tuple:
+        """What a compiled frame needs to step this rotor inside it (``sim.core.frame.rom_airframe_frame``):
+        ``(m, w, s, radius, tau, has_a2, loads)`` -- the query model and work, the :class:`RomStepState`,
+        the radius [m], the scheduling time constant [s], the A2 flag and the loads array (6,) the step
+        writes (this rotor's :attr:`loads`). After each compiled step call :meth:`frame_status` when the
+        status is not 0 or :attr:`out_of_envelope` is set."""
+        return (self._m, self._w, self._s, self.radius, self.param_time_constant, self.has_a2, self._loads)
+
+    def frame_status(self, status: int, hm, controls, dt: float) -> None:
+        """Act on the status of a compiled step (:func:`sim.core.rom_step.rom_step`) with the hub motion
+        ``hm`` (14,) and the ``controls`` (theta0, theta1s, theta1c, omega) it was given: a clear
+        ``ValueError`` for an error, the out-of-envelope flag, warning and count otherwise."""
+        if status < 0:
+            om = controls[3]
+            if status == STATUS_BAD_DT:
+                raise ValueError(f"RomRotor.step: dt must be positive, got {dt!r} s")
+            if status == STATUS_BAD_OMEGA:
+                raise ValueError(
+                    f"RomRotor: rotor speed controls.omega = {om!r} rad/s must be finite and > 0"
+                )
             from rotor_db.query import status_message
 
+            vel, rates = tuple(float(v) for v in hm[0:3]), tuple(float(v) for v in hm[3:6])
+            mu, mu_z, _ = flight_parameters(vel, om, self.radius)
             raise ValueError(
-                f"RomRotor.step: {status_message(st, self.param_names)} (mu = {mu!r}, mu_z = {mu_z!r}, "
-                f"hub velocity {vx, vy, vz}, rates {tuple(w)}, controls {tuple(controls)})"
+                f"RomRotor.step: {status_message(status, self.param_names)} (mu = {mu!r}, mu_z = {mu_z!r}, "
+                f"hub velocity {vel}, rates {rates}, controls {tuple(float(c) for c in controls)})"
             )
-        fw, f = self._fw, self._loads
-        _output(self._m, self._w, self.r, self._w.dx0, xd, xdd, fw)
-        f[0] = c * fw[0] - s * fw[1]
-        f[1] = s * fw[0] + c * fw[1]
-        f[2] = fw[2]
-        f[3] = c * fw[3] - s * fw[4]
-        f[4] = s * fw[3] + c * fw[4]
-        f[5] = fw[5]
-        self.mu, self.mu_z, self._omega = mu, mu_z, om
-        self.beta = math.atan2(s, c)
-        if st > 0 or self.out_of_envelope:
-            self._flag(st, mu, mu_z)
-        self._xprev[:] = x
-        self._xdprev[:] = xd
-        self._have_prev = True
-        return f.copy()
+        i = self._s.info
+        self._flag(status, float(i[INFO_MU]), float(i[INFO_MU_Z]))
+
+    @property
+    def mu(self) -> float:
+        """In-plane advance ratio of the last step (hub-wind axes) [-]."""
+        return float(self._s.info[INFO_MU])
+
+    @property
+    def mu_z(self) -> float:
+        """Axial velocity ratio of the last step, positive down through the disc [-]."""
+        return float(self._s.info[INFO_MU_Z])
+
+    @property
+    def beta(self) -> float:
+        """Wind azimuth of the last step [rad]."""
+        return float(self._s.info[INFO_BETA])
+
+    @property
+    def _omega(self) -> float:
+        return float(self._s.info[INFO_OMEGA])
 
     def _flag(self, status: int, mu: float, mu_z: float) -> None:
         self.status = int(status)
@@ -411,14 +412,23 @@ class RomRotor:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
 
+    def input_rates(self, hub: HubMotion) -> np.ndarray:
+        """The hub-motion part of dx' (9,) in shaft axes at a hub motion (module doc): velocities
+        ``acc - omega_b x vel - (0, 0, -g)``, rates ``alpha``, pitches 0."""
+        e = np.asarray(hub.acc, float) - np.cross(hub.omega_b, hub.vel) - np.array([0.0, 0.0, -G0])
+        return np.r_[e, np.asarray(hub.alpha, float), 0.0, 0.0, 0.0]
+
     def _steady(self, hub: HubMotion, controls: RotorControls):
-        """(loads in shaft axes, steady ROM state) at constant inputs: r = -A^-1 B dx."""
+        """(loads in shaft axes, steady ROM state) at constant inputs: r = -A^-1 B dx; the velocity-rate
+        terms A1 dx' stay (a steady hub motion in a tilted attitude or a turn has dx' != 0: blade weight
+        and inertia, module doc)."""
         mu, mu_z, beta, om = self._inputs(hub, controls)
         mats = self.db.matrices(np.array([mu, mu_z]))
         x = to_wind(self._xs, beta, np.zeros(9))
         dx = x - mats["x0"]
+        xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
-        fw = mats["f0"] + mats["A0"] @ dx + mats["C"] @ r
+        fw = mats["f0"] + mats["A0"] @ dx + mats["A1"] @ xd + mats["C"] @ r
         return from_wind(fw, beta, np.zeros(6)), r
 
     def periodic_mean(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
@@ -462,6 +472,84 @@ class RomRotor:
     @property
     def hub_load_names(self):
         return HUB_LOAD_NAMES
+
+    # ------------------------------------------------------------------ linear model (sim.linearize)
+    def _rates_loads(self, z, h, c, beta):
+        """Continuous-time ROM at state ``z`` = [r, p_s (if tau > 0)], hub motion ``h`` (12: vel, omega_b,
+        acc, alpha, shaft axes) and pitches ``c`` (3), wind azimuth frozen at ``beta``: (z', loads (6,))."""
+        n = self.n_states
+        vel, om, acc, al = h[0:3], h[3:6], h[6:9], h[9:12]
+        mu = math.hypot(vel[0], vel[1]) / (self.omega_design * self.radius)
+        mu_z = -vel[2] / (self.omega_design * self.radius)
+        tau = self.param_time_constant
+        ps = z[n:n + 2] if tau > 0.0 else np.array([mu, mu_z])
+        m = self.db.matrices(np.clip(ps, self.envelope[:, 0], self.envelope[:, 1]))
+        x = to_wind(np.r_[vel, om, c], beta, np.zeros(9))
+        dx = x - m["x0"]
+        hub = HubMotion(vel, om, acc, al, 1.225, 340.294)
+        xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
+        r = z[:n]
+        zd = m["A"] @ r + m["B"] @ dx
+        if tau > 0.0:
+            zd = np.r_[zd, (np.array([mu, mu_z]) - ps) / tau]
+        fw = m["f0"] + m["A0"] @ dx + m["A1"] @ xd + m["C"] @ r
+        return zd, from_wind(fw, beta, np.zeros(6))
+
+    @property
+    def linear_state_names(self) -> list:
+        names = [f"rom_r{k}" for k in range(self.n_states)]
+        return names + (["rom_mu_s", "rom_mu_z_s"] if self.param_time_constant > 0.0 else [])
+
+    def linear_model(self, hub: HubMotion, controls: RotorControls):
+        """Linear state model of the ROM about a steady condition, for :mod:`sim.linearize`:
+        ``z' = A z + B [h; c]``, ``dloads = C z + D [h; c]`` with ``h`` the 12 hub-motion components
+        (shaft-axes velocity, angular velocity, specific force, angular acceleration) and ``c`` the 3 blade
+        pitches; z = the ROM states (and the 2 low-passed scheduling parameters when tau > 0).
+
+        Central differences of the ROM's own equations (the A1 terms on the velocity and rate rates are
+        functions of the specific force and the angular acceleration, so they are part of D; the blade
+        pitches' rate terms are not representable in this form and are left out). The wind azimuth is
+        frozen at the condition's (at hover: the +x wind of the database), so the model is defined
+        through hover; at mu = 0 the central difference of |v_inplane| is zero (the rotor's loads are even
+        in the in-plane speed there)."""
+        mu, mu_z, beta, _ = self._inputs(hub, controls)
+        h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
+        c0 = np.array([controls.theta0, controls.theta1s, controls.theta1c], float)
+        n = self.n_states
+        tau = self.param_time_constant
+        nz = n + (2 if tau > 0.0 else 0)
+        z0 = np.zeros(nz)
+        z0[:n] = self._steady(hub, controls)[1]
+        if tau > 0.0:
+            z0[n:] = (mu, mu_z)
+        steps_h = np.r_[[0.05] * 3, [1e-3] * 3, [0.02] * 3, [1e-3] * 3]
+        steps_c = np.full(3, 1e-4)
+        A = np.zeros((nz, nz))
+        Cm = np.zeros((6, nz))
+        B = np.zeros((nz, 15))
+        D = np.zeros((6, 15))
+        for k in range(nz):
+            d = 1.0 if k < n else 1e-4  # linear in r: unit step is exact
+            zp, zm = z0.copy(), z0.copy()
+            zp[k] += d
+            zm[k] -= d
+            (ap_, fp), (am, fm) = self._rates_loads(zp, h0, c0, beta), self._rates_loads(zm, h0, c0, beta)
+            A[:, k] = (ap_ - am) / (2 * d)
+            Cm[:, k] = (fp - fm) / (2 * d)
+        for k in range(15):
+            hp, hm, cp, cm = h0.copy(), h0.copy(), c0.copy(), c0.copy()
+            if k < 12:
+                d = steps_h[k]
+                hp[k] += d
+                hm[k] -= d
+            else:
+                d = steps_c[k - 12]
+                cp[k - 12] += d
+                cm[k - 12] -= d
+            (ap_, fp), (am, fm) = self._rates_loads(z0, hp, cp, beta), self._rates_loads(z0, hm, cm, beta)
+            B[:, k] = (ap_ - am) / (2 * d)
+            D[:, k] = (fp - fm) / (2 * d)
+        return A, B, Cm, D
 
     def trim_controls(self, mu: float, mu_z: float) -> RotorControls:
         """The trim controls x0(p) of the database at (mu, mu_z) (wind along +x), design rotor speed."""

@@ -99,8 +99,12 @@ class Twin:
         M = self.db.matrices(self.ps)
         xs = np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c]
         x = R.to_wind(xs, b, np.zeros(9))
-        # every input's derivative by backward difference (the hub angular acceleration is not an input)
-        xd = np.zeros(9) if self.xprev is None else (x - self.xprev) / dt
+        # rates: velocities from the specific force minus transport minus 1 g along the shaft, angular
+        # rates from alpha, pitches by backward difference
+        c3 = np.array([c.theta0, c.theta1s, c.theta1c])
+        cd = np.zeros(3) if self.xprev is None else (c3 - self.xprev) / dt  # in shaft axes, then turned
+        e = h.acc - np.cross(h.omega_b, h.vel) - np.array([0.0, 0.0, -9.80665])
+        xd = R.to_wind(np.r_[e, h.alpha, cd], b, np.zeros(9))
         xdd = (
             np.zeros(9) if self.xdprev is None or not self.db.structure.terms[2] else (xd - self.xdprev) / dt
         )
@@ -112,7 +116,7 @@ class Twin:
         E = sla.expm(big)
         self.r = E[:n, :n] @ self.r + E[:n, n:] @ dx
         fw = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ self.r
-        self.xprev, self.xdprev = x, xd
+        self.xprev, self.xdprev = c3, xd
         return R.from_wind(fw, b, np.zeros(6))
 
 
@@ -298,3 +302,66 @@ def test_contract_protocol(dbfile):
     rom = R.RomRotor(dbfile)
     assert isinstance(rom, Rotor)
     assert rom.n_states == rom.db.structure.n_states
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.4])
+def test_linear_model_matches_small_perturbation_response(tmp_path, tau):
+    """The ROM's linear state model (for sim.linearize) against the nonlinear ROM stepped from its steady
+    state after a small step of the collective, of the forward hub velocity and of the pitch rate."""
+    p = tmp_path / "db.npz"
+    make_db(seed=5).save(p)
+    rom = R.RomRotor(p, param_time_constant=tau)
+    h0 = hub(0.12 * OMR, 0.0, -0.01 * OMR)
+    c0 = RotorControls(0.24, -0.02, 0.01, CFG.main_rotor.omega)
+    A, B, C, D = rom.linear_model(h0, c0)
+    nz = rom.n_states + (2 if tau else 0)
+    assert A.shape == (nz, nz) and B.shape == (nz, 15) and C.shape == (6, nz) and D.shape == (6, 15)
+    assert np.all(np.linalg.eigvals(A).real < 0)
+    dt, n = 0.005, 300
+    z0 = np.zeros(nz)
+    f_ss = rom.periodic_mean(h0, c0)
+    for k, size in ((12, 2e-4), (0, 0.05), (3, 1e-3)):  # theta0, u, p
+        du = np.zeros(15)
+        du[k] = size
+        h1 = hub(*(np.r_[h0.vel, h0.omega_b] + du[:6]))
+        c1 = c0._replace(theta0=c0.theta0 + du[12])
+        rom.reset((h0, c0))
+        rom.step(h0, c0, dt)
+        nl = np.array([rom.step(h1, c1, dt) for _ in range(n)]) - f_ss
+        # linear: exact ZOH of z' = A z + B du, y = C z + D du
+        big = np.zeros((nz + 1, nz + 1))
+        big[:nz, :nz] = A * dt
+        big[:nz, nz] = B @ du * dt
+        E = sla.expm(big)
+        z = z0.copy()
+        lin = []
+        for _ in range(n):
+            z = E[:nz, :nz] @ z + E[:nz, nz]
+            lin.append(C @ z + D @ du)
+        # from the second step on: the first holds the pitch-rate spike A1 dtheta/dt of the nonlinear ROM
+        # (backward difference of the step), which the linear state model leaves out
+        lin, nl = np.array(lin)[1:], nl[1:]
+        scale = np.abs(nl).max(axis=0) + 1e-9 * np.abs(f_ss)
+        err = np.abs(lin - nl).max(axis=0) / scale
+        assert err.max() < 0.02, (k, err)
+
+
+def test_wind_azimuth_held_near_hover(tmp_path):
+    """Below WIND_AZIMUTH_MIN_SPEED the wind frame is held: a velocity of a few um/s in a new direction
+    (as the airframe integrator produces in hover) changes neither the frame nor, beyond its size, the
+    loads; the cyclic pitch rate is a rate of the pitch, not of the frame."""
+    p = tmp_path / "db.npz"
+    make_db(seed=2).save(p)
+    rom = R.RomRotor(p)
+    c = RotorControls(0.24, 0.01, -0.005, CFG.main_rotor.omega)
+    h0 = hub(0.0, 0.0, -0.001 * OMR)
+    rom.reset((h0, c))
+    f0 = rom.step(h0, c, 0.005)
+    for v in ((1e-6, 3e-6), (-4e-6, 1e-6), (2e-6, -5e-6)):
+        f = rom.step(hub(v[0], v[1], -0.001 * OMR), c, 0.005)
+        assert rom.beta == 0.0
+        np.testing.assert_allclose(f, f0, rtol=1e-6, atol=0.05)  # a turned frame moves them by ~100 N
+    rom.step(hub(3.0, 3.0, -0.001 * OMR), c, 0.005)
+    assert math.isclose(rom.beta, math.pi / 4)
+    f1 = rom.step(hub(0.01, 0.01, -0.001 * OMR), c, 0.005)  # slows below the threshold: frame kept
+    assert math.isclose(rom.beta, math.pi / 4) and np.all(np.isfinite(f1))
