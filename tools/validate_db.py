@@ -20,10 +20,16 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     over the grid (``max_jump_rel``; a locus linear in a parameter gives 1/40 = 0.025, a pole swapping
     identity gives ~1);
 (c) the 40 kn level flight with the periodic lateral cyclic of 1 deg at 1 rad/s
-    (``scenarios/lateral_cyclic_40kn.toml``) flown closed loop with the FULL rotor behind a recording
-    wrapper (:class:`RecordingRotor`: every HubMotion and RotorControls given to the rotor and the loads
-    it returned), then the same hub motion and controls replayed through the ROM (``RomRotor`` reset to
-    its steady state at the first frame's hub motion and controls); hub loads of both low-passed by a
+    (``scenarios/lateral_cyclic_40kn.toml``) flown closed loop with the ROM behind a recording wrapper
+    (:class:`RecordingRotor`: every HubMotion and RotorControls given to the rotor), which gives the hub
+    motion and blade pitches of the manoeuvre with its airframe motion; then the same hub motion and
+    controls prescribed to the full rotor (isolated, started in its periodic steady state at the first
+    frame) and to the ROM (reset to its steady state there) -- the method of seed 000, whose hub motion
+    came "from a flight dynamics solver with lower-order rotor aeroelastic modeling". (Flying the full
+    rotor in the loop instead is not a clean reference: with the explicit rotor-airframe coupling of the
+    loop its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, slowly grows in closed-loop flight;
+    ``full_in_loop`` reports that run's growth of the in-plane force above 60 rad/s.) Hub loads of both
+    low-passed by a
     zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``) with cutoff ``0.5 N_b Omega``
     (half the blade-passage frequency), and per channel NRMSE = RMS(rom - full) / (max - min of the full
     low-passed signal) over the window after the first second (:func:`nrmse`); as a diagnostic also
@@ -592,12 +598,15 @@ class RecordingRotor:
     def hub_load_names(self):
         return self.rotor.hub_load_names
 
-    # -- warm starts of a time-marching rotor
+    # -- warm starts of a time-marching rotor (absent, as for the ROM, when the wrapped rotor has none:
+    # the loop asks hasattr(rotor, "get_state"))
+    @property
     def get_state(self):
-        return self.rotor.get_state()
+        return self.rotor.get_state
 
-    def set_state(self, state) -> None:
-        self.rotor.set_state(state)
+    @property
+    def set_state(self):
+        return self.rotor.set_state
 
 
 def compare_loads(ctx: Context, hubs, controls, full_loads, dt: float, t_skip: float = T_SKIP) -> dict:
@@ -644,15 +653,16 @@ def compare_loads(ctx: Context, hubs, controls, full_loads, dt: float, t_skip: f
 def time_domain(
     ctx: Context, scenario, duration: float | None = None, plots=None, name: str | None = None
 ) -> dict:
-    """Parts (c)/(d): fly ``scenario`` (path) with the full rotor behind :class:`RecordingRotor`, replay
-    through the ROM, compare (see the module docstring). ``duration`` shortens the flight [s]."""
+    """Parts (c)/(d): fly ``scenario`` (path) with the ROM behind :class:`RecordingRotor`, prescribe the
+    recorded hub motion and controls to the isolated full rotor and to the ROM, compare (see the module
+    docstring). ``duration`` shortens the flight [s]."""
     from sim.loop import Flight, FlightDiverged, make_rotor
     from sim.scenario import load_scenario
 
     sc = load_scenario(scenario)
-    rec = RecordingRotor(make_rotor("full", ctx.aircraft))
+    rec = RecordingRotor(ctx.rom())
     t0 = time.perf_counter()
-    fl = Flight(sc, rotor="full", rotor_model=rec, duration=duration)
+    fl = Flight(sc, rotor="rom", rotor_model=rec, duration=duration)
     t_trim = time.perf_counter() - t0
     rec.start()
     flight_error = None
@@ -666,14 +676,23 @@ def time_domain(
         raise ValueError(f"{sc.name}: only {len(rec.hubs)} frames flown ({flight_error})")
     if len(set(rec.dts)) != 1:
         raise ValueError(f"{sc.name}: the frames have different lengths {sorted(set(rec.dts))[:3]}")
-    out = compare_loads(ctx, rec.hubs, rec.controls, np.array(rec.returned), rec.dts[0])
+    dt = rec.dts[0]
+    full = make_rotor("full", ctx.aircraft)
+    full.reset()
+    t1 = time.perf_counter()
+    full.periodic_mean(rec.hubs[0], rec.controls[0])  # leaves it in the periodic steady state
+    full_loads = np.array([full.step(h, c, dt) for h, c in zip(rec.hubs, rec.controls, strict=True)])
+    t_full = time.perf_counter() - t1
+    out = compare_loads(ctx, rec.hubs, rec.controls, full_loads, dt)
     series = out.pop("_series")
     out.update(
         scenario=sc.name,
+        hub_motion="flown closed loop with the ROM, prescribed to both rotors (seed 000)",
         flight_status=summary.get("status"),
         flight_error=flight_error,
         trim_wall_s=t_trim,
         flight_wall_s=summary.get("wall_time_s"),
+        full_replay_wall_s=t_full,
     )
     if plots is not None:
         try:
@@ -681,6 +700,32 @@ def time_domain(
         except Exception as e:  # noqa: BLE001
             out["plot_error"] = _err(e)
     return out
+
+
+def full_in_loop(ctx: Context, scenario, duration: float | None = None) -> dict:
+    """Diagnostic (module docstring, (c)): ``scenario`` flown closed loop with the FULL rotor; the RMS of
+    the in-plane hub force X above 60 rad/s (the progressing lag mode, about 77 rad/s) in consecutive 4 s
+    windows, and its growth rate [1/s] from the first to the last window."""
+    from scipy.signal import butter, sosfiltfilt
+
+    from sim.loop import Flight, FlightDiverged, make_rotor
+    from sim.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    rec = RecordingRotor(make_rotor("full", ctx.aircraft))
+    fl = Flight(sc, rotor="full", rotor_model=rec, duration=duration)
+    rec.start()
+    try:
+        fl.run()
+    except FlightDiverged:
+        pass
+    X = np.array(rec.returned)[:, 0]
+    dt = rec.dts[0]
+    hp = sosfiltfilt(butter(4, 60.0, "highpass", fs=2 * np.pi / dt, output="sos"), X)
+    n = int(round(4.0 / dt))
+    rms = [float(np.sqrt(np.mean(hp[k:k + n] ** 2))) for k in range(0, len(hp) - n + 1, n)]
+    growth = math.log(rms[-1] / rms[0]) / (4.0 * (len(rms) - 1)) if len(rms) > 1 and rms[0] > 0 else None
+    return {"scenario": sc.name, "x_above_60_rad_s_rms_per_4s_N": rms, "growth_rate_1_s": growth}
 
 
 # ============================================================================ (e) whole vehicle
@@ -998,6 +1043,9 @@ def validate(
                 "lateral_cyclic",
             ),
         )
+        if not quick:
+            doc["time_domain"]["full_in_loop"] = part(
+                "full_in_loop", lambda: full_in_loop(ctx, SCENARIOS / "lateral_cyclic_40kn.toml"))
     if "d" in parts:
         doc["time_domain"]["decelerated_descent"] = part(
             "decelerated_descent",

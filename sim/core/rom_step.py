@@ -23,7 +23,13 @@ around it; its module docstring is the reference for the model):
 5. ``rotor_db.query.query_and_step`` at ``p_s`` (query, output at the start, exact FOH state step; the
    inputs are held, ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the
    end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
-6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe).
+6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe);
+7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
+   of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
+   mu_z and pitches: same C_T, the loads go with rho (Omega R)^2; the second-order change of the Lock
+   number is left out), and the blades' weight and inertia, ``-m_b acc`` in the forces, are not:
+   ``F = sigma F_db + (1 - sigma) (-m_b acc)``, ``M = sigma M_db``. ``consts`` of the state holds
+   rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
 
 Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
 envelope and clamped), ``< 0`` an error (``rotor_db.query.STATUS_*``, plus :data:`STATUS_BAD_OMEGA`); on
@@ -89,17 +95,23 @@ class RomStepState(NamedTuple):
     """(2,) cos, sin of the held wind azimuth (1, 0 after a reset)."""
     pitch_prev: np.ndarray
     """(3,) blade pitches theta0, theta1s, theta1c [rad] of the previous frame, shaft axes."""
+    consts: np.ndarray
+    """(2,) the database's air density rho_db [kg/m^3] (0 = no density scaling) and the blades' mass [kg]
+    (module docstring, item 7)."""
 
 
-def rom_step_state(n_states: int, omega: float = 0.0) -> RomStepState:
-    """Zeroed :class:`RomStepState` for a database of ``n_states`` states (rotor speed ``omega`` in info)."""
+def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
+                   blade_mass: float = 0.0) -> RomStepState:
+    """Zeroed :class:`RomStepState` for a database of ``n_states`` states (rotor speed ``omega`` in info,
+    the database's air density ``rho_db`` [kg/m^3] and the blades' mass [kg] in consts)."""
     z = np.zeros
     info = z(4)
     info[INFO_OMEGA] = omega
     az = z(2)
     az[0] = 1.0
+    consts = np.array([float(rho_db), float(blade_mass)])
     return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
-                        az, z(3))
+                        az, z(3), consts)
 
 
 @njit
@@ -110,9 +122,10 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     ----------
     m, w : ``rotor_db.query.QueryModel`` / ``QueryWork`` of the database (``make_query``).
     s : :class:`RomStepState` (updated in place).
-    hm : (>= 12,) hub motion in the layout of ``sim.core.airframe.hub_motion_kernel``, shaft axes:
+    hm : (>= 13,) hub motion in the layout of ``sim.core.airframe.hub_motion_kernel``, shaft axes:
         velocity of the hub relative to the air (0:3) [m/s], angular velocity (3:6) [rad/s], specific
-        force (6:9) [m/s^2], angular acceleration (9:12) [rad/s^2] (rho and a are not used).
+        force (6:9) [m/s^2], angular acceleration (9:12) [rad/s^2], air density (12) [kg/m^3] (the speed
+        of sound (13) is not used).
     theta0, theta1s, theta1c : blade pitch controls [rad] (Padfield); omega : rotor speed [rad/s].
     dt : frame length [s]; radius : rotor radius [m]; tau : scheduling time constant [s] (0 = none);
     has_a2 : the database has A2 (second-derivative) terms.
@@ -191,6 +204,14 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     loads[3] = c * fw[3] - sn * fw[4]
     loads[4] = sn * fw[3] + c * fw[4]
     loads[5] = fw[5]
+    rho_db = s.consts[0]
+    if rho_db > 0.0:
+        sig = hm[12] / rho_db
+        mb = s.consts[1]
+        for i in range(3):
+            loads[i] = sig * loads[i] - (1.0 - sig) * mb * hm[6 + i]
+        for i in range(3, 6):
+            loads[i] *= sig
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

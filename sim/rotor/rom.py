@@ -68,12 +68,12 @@ import numpy as np
 from rotor_db.query import STATUS_BAD_DT
 from sim.conventions import G0
 from sim.core.rom_step import (
+    HOVER_SPEED,
     INFO_BETA,
     INFO_MU,
     INFO_MU_Z,
     INFO_OMEGA,
     STATUS_BAD_OMEGA,
-    HOVER_SPEED,
     rom_step,
     rom_step_state,
 )
@@ -236,7 +236,11 @@ class RomRotor:
         self.param_names = tuple(db.param_names)
         self.has_a2 = bool(st.terms[2])
         # the state and work arrays of the compiled step (sim/core/rom_step.py)
-        self._s = rom_step_state(self.n_states, self.omega_design)
+        from sim.airframe import blade_mass_properties
+
+        self.rho_db = float((db.provenance or {}).get("rho_kg_m3") or 0.0)
+        self.blade_mass = float(blade_mass_properties(config).mass)
+        self._s = rom_step_state(self.n_states, self.omega_design, self.rho_db, self.blade_mass)
         self.r = self._s.r
         self._xs = np.zeros(9)
         self._hm = np.zeros(14)
@@ -335,6 +339,8 @@ class RomRotor:
         hm[3:6] = hub.omega_b
         hm[6:9] = hub.acc
         hm[9:12] = hub.alpha
+        hm[12] = hub.rho
+        hm[13] = hub.a
         st = rom_step(self._m, self._w, self._s, hm, float(controls.theta0), float(controls.theta1s),
                       float(controls.theta1c), float(controls.omega), float(dt), self.radius,
                       self.param_time_constant, self.has_a2, self._loads)
@@ -414,6 +420,16 @@ class RomRotor:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
 
+    def _density_scaled(self, f, rho, acc) -> np.ndarray:
+        """The density scaling of ``sim.core.rom_step`` (its module docstring, item 7) on the loads ``f``
+        (6,) in shaft axes, at air density ``rho`` and specific force ``acc`` (shaft axes)."""
+        if self.rho_db <= 0.0:
+            return f
+        sig = float(rho) / self.rho_db
+        out = np.array(f, dtype=float) * sig
+        out[0:3] -= (1.0 - sig) * self.blade_mass * np.asarray(acc, float)
+        return out
+
     def input_rates(self, hub: HubMotion) -> np.ndarray:
         """The hub-motion part of dx' (9,) in shaft axes at a hub motion (module doc): velocities
         ``acc - omega_b x vel - (0, 0, -g)``, rates ``alpha``, pitches 0."""
@@ -431,10 +447,12 @@ class RomRotor:
         xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
         fw = mats["f0"] + mats["A0"] @ dx + mats["A1"] @ xd + mats["C"] @ r
-        return from_wind(fw, beta, np.zeros(6)), r
+        return self._density_scaled(from_wind(fw, beta, np.zeros(6)), hub.rho, hub.acc), r
 
-    def periodic_mean(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
-        """Mean hub loads (6,) at a steady condition: the ROM's steady state ``f0 + (A0 - C A^-1 B) dx``."""
+    def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float | None = None,
+                      per_tol: float | None = None) -> np.ndarray:
+        """Mean hub loads (6,) at a steady condition: the ROM's steady state ``f0 + (A0 - C A^-1 B) dx``
+        (exact: the tolerances of the time-marching rotor's version are accepted and not needed)."""
         return self._steady(hub, controls)[0]
 
     @property
@@ -476,7 +494,7 @@ class RomRotor:
         return HUB_LOAD_NAMES
 
     # ------------------------------------------------------------------ linear model (sim.linearize)
-    def _rates_loads(self, z, h, c, beta_hold):
+    def _rates_loads(self, z, h, c, beta_hold, rho=1.225):
         """Continuous-time ROM at state ``z`` = [r, p_s (if tau > 0)], hub motion ``h`` (12: vel, omega_b,
         acc, alpha, shaft axes) and pitches ``c`` (3); the wind azimuth follows the velocity as in
         :meth:`step` (hover mode below HOVER_SPEED: azimuth ``beta_hold``, mu = 0): (z', loads (6,))."""
@@ -492,14 +510,14 @@ class RomRotor:
         m = self.db.matrices(np.clip(ps, self.envelope[:, 0], self.envelope[:, 1]))
         x = to_wind(np.r_[vel, om, c], beta, np.zeros(9))
         dx = x - m["x0"]
-        hub = HubMotion(vel, om, acc, al, 1.225, 340.294)
+        hub = HubMotion(vel, om, acc, al, rho, 340.294)
         xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = z[:n]
         zd = m["A"] @ r + m["B"] @ dx
         if tau > 0.0:
             zd = np.r_[zd, (np.array([mu, mu_z]) - ps) / tau]
         fw = m["f0"] + m["A0"] @ dx + m["A1"] @ xd + m["C"] @ r
-        return zd, from_wind(fw, beta, np.zeros(6))
+        return zd, self._density_scaled(from_wind(fw, beta, np.zeros(6)), rho, acc)
 
     @property
     def linear_state_names(self) -> list:
@@ -519,6 +537,7 @@ class RomRotor:
         HOVER_SPEED) the ROM's hover mode is linear in the in-plane velocity, so the model is the
         identified hover dynamics."""
         mu, mu_z, beta, _ = self._inputs(hub, controls)
+        rho = float(hub.rho)
         h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
         c0 = np.array([controls.theta0, controls.theta1s, controls.theta1c], float)
         n = self.n_states
@@ -542,7 +561,7 @@ class RomRotor:
             zp, zm = z0.copy(), z0.copy()
             zp[k] += d
             zm[k] -= d
-            (ap_, fp), (am, fm) = self._rates_loads(zp, h0, c0, beta), self._rates_loads(zm, h0, c0, beta)
+            (ap_, fp), (am, fm) = self._rates_loads(zp, h0, c0, beta, rho), self._rates_loads(zm, h0, c0, beta, rho)
             A[:, k] = (ap_ - am) / (2 * d)
             Cm[:, k] = (fp - fm) / (2 * d)
         for k in range(15):
@@ -555,7 +574,7 @@ class RomRotor:
                 d = steps_c[k - 12]
                 cp[k - 12] += d
                 cm[k - 12] -= d
-            (ap_, fp), (am, fm) = self._rates_loads(z0, hp, cp, beta), self._rates_loads(z0, hm, cm, beta)
+            (ap_, fp), (am, fm) = self._rates_loads(z0, hp, cp, beta, rho), self._rates_loads(z0, hm, cm, beta, rho)
             B[:, k] = (ap_ - am) / (2 * d)
             D[:, k] = (fp - fm) / (2 * d)
         return A, B, Cm, D

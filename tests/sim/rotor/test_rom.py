@@ -26,11 +26,12 @@ from sim.rotor import rom as R
 from sim.rotor.contract import HubMotion, RotorControls
 
 CFG = load_aircraft()
+BLADE_MASS = __import__("sim.airframe", fromlist=["x"]).blade_mass_properties(CFG).mass  # about 124.3 kg
 OMR = CFG.main_rotor.omega * CFG.main_rotor.radius
 ENV = ((0.0, 0.3), (-0.02, 0.06))
 
 
-def make_db(seed=0, a2=False):
+def make_db(seed=0, a2=False, rho_db=None):
     rng = np.random.default_rng(seed)
     basis = make_tensor_basis([clamped_knots(ENV[0], 1), clamped_knots(ENV[1], 1)], [1, 1])
     stc = ModelStructure(9, 6, (tuple(range(9)),), ((1, 1),), (True, True, a2))
@@ -55,6 +56,8 @@ def make_db(seed=0, a2=False):
         "model_version": R.aeroelastic_model_version(),
         "aircraft": {"name": CFG.name, "rotor_config_sha256": R.rotor_config_hash(CFG)},
     }
+    if rho_db is not None:
+        prov["rho_kg_m3"] = rho_db
     return RotorDatabase(
         basis=basis,
         structure=stc,
@@ -69,13 +72,13 @@ def make_db(seed=0, a2=False):
     )
 
 
-def hub(u=0.0, v=0.0, w=0.0, p=0.0, q=0.0, r=0.0, alpha=(0.0, 0.0, 0.0)):
+def hub(u=0.0, v=0.0, w=0.0, p=0.0, q=0.0, r=0.0, alpha=(0.0, 0.0, 0.0), rho=1.225):
     return HubMotion(
         vel=np.array([u, v, w]),
         omega_b=np.array([p, q, r]),
         acc=np.array([0.0, 0.0, -9.80665]),
         alpha=np.array(alpha, dtype=float),
-        rho=1.225,
+        rho=rho,
         a=340.294,
     )
 
@@ -117,7 +120,14 @@ class Twin:
         self.r = E[:n, :n] @ self.r + E[:n, n:] @ dx
         fw = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ self.r
         self.xprev, self.xdprev = c3, xd
-        return R.from_wind(fw, b, np.zeros(6))
+        f = R.from_wind(fw, b, np.zeros(6))
+        rho_db = self.db.provenance.get("rho_kg_m3")
+        if rho_db:  # aerodynamic part with the density, the blades' weight and inertia -m_b acc without
+            sig = h.rho / rho_db
+            wb = -BLADE_MASS * h.acc
+            f[0:3] = sig * (f[0:3] - wb) + wb
+            f[3:6] *= sig
+        return f
 
 
 @pytest.fixture(scope="module")
@@ -365,3 +375,25 @@ def test_wind_azimuth_held_near_hover(tmp_path):
     assert math.isclose(rom.beta, math.pi / 4)
     f1 = rom.step(hub(0.01, 0.01, -0.001 * OMR), c, 0.005)  # slows below the threshold: frame kept
     assert math.isclose(rom.beta, math.pi / 4) and np.all(np.isfinite(f1))
+
+
+def test_density_scales_the_aerodynamic_loads_not_the_blade_weight(tmp_path):
+    """At another air density than the database's, the loads are sigma F + (1 - sigma)(-m_b acc) and
+    sigma M (sigma = rho / rho_db), in the step (against the twin), the steady state and the linear
+    model."""
+    assert abs(BLADE_MASS - 124.3) < 0.1  # the four Bo-105 blades
+    p = tmp_path / "db.npz"
+    make_db(seed=4, rho_db=1.225).save(p)
+    rom = R.RomRotor(p)
+    twin = Twin(RotorDatabase.load(p))
+    c = RotorControls(0.23, -0.01, 0.01, CFG.main_rotor.omega)
+    for k in range(50):
+        h = hub(20.0 + 0.1 * k, 1.0, -2.0, rho=1.0 + 0.002 * k)
+        np.testing.assert_allclose(rom.step(h, c, 0.005), twin.step(h, c, 0.005), rtol=1e-9, atol=1e-6)
+    h_sl, h_hi = hub(25.0, 0.0, -2.0), hub(25.0, 0.0, -2.0, rho=1.0)
+    f_sl, f_hi = rom.periodic_mean(h_sl, c), rom.periodic_mean(h_hi, c)
+    sig, wb = 1.0 / 1.225, -BLADE_MASS * h_sl.acc
+    np.testing.assert_allclose(f_hi[0:3], sig * (f_sl[0:3] - wb) + wb, rtol=1e-12)
+    np.testing.assert_allclose(f_hi[3:6], sig * f_sl[3:6], rtol=1e-12)
+    D_sl, D_hi = rom.linear_model(h_sl, c)[3], rom.linear_model(h_hi, c)[3]
+    np.testing.assert_allclose(D_hi[3:6, 12:], sig * D_sl[3:6, 12:], rtol=1e-6)
