@@ -406,3 +406,52 @@ def test_designed_gains_fly_every_shipped_scenario(name):
     r = Flight(sc, rotor="full", dt=0.0025).run()
     assert r.summary["status"] == "completed", r.summary["events"]
     assert not _expectation_failures(sc, r)
+
+
+# -------------------------------------------------------------------------------- the ROM rotor (shipped DB)
+
+
+@pytest.fixture(scope="module")
+def rom_models():
+    from sim.config.aircraft import load_aircraft
+    from sim.linearize import linearize_vehicle
+    from sim.loop import make_rotor
+    from sim.trim import FlightCondition
+
+    cfg = load_aircraft(None)
+    rotor = make_rotor("rom", cfg)
+    lms = {v: linearize_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=v), check=False)
+           for v in (0.0, 80.0)}
+    return cfg, rotor, lms
+
+
+@pytest.mark.parametrize("speed_kn", [0.0, 80.0])
+def test_rom_linear_model_with_rotor_states_matches_the_nonlinear_flight(rom_models, speed_kn):
+    """With the ROM the linear model keeps the rotor's own states (8 rigid-body + tail-rotor inflow + 99):
+    a 2 s open-loop step of each blade pitch from trim against the nonlinear ROM flight (sim.loop). The
+    on-axis errors are printed (`python -m pytest -s tests/sim/test_linearize.py -k rom_linear`); the
+    bounds are the measurements with margin. What is left: the ROM's pitch-rate terms A1 dtheta/dt act on
+    the step in the nonlinear flight (one frame of backward difference) and are not representable in the
+    linear state model."""
+    cfg, rotor, lms = rom_models
+    lm = lms[speed_kn]
+    assert lm.method == "rotor-states" and lm.full.A.shape[0] == 9 + rotor.n_states
+    amp = {"theta0": 0.5, "theta0_tail": 0.5, "theta1s": 0.25, "theta1c": 0.25}
+    bound = {"theta0": 0.15, "theta0_tail": 0.02, "theta1s": 0.05, "theta1c": 0.05}
+    errs = {}
+    for c in amp:
+        rc = response_check(lm, c, math.radians(amp[c]), rotor=rotor, model="full")
+        errs[c] = rc.on_axis_error()
+        assert max(rc.peaks[s] for s in ("w", "q", "p", "r")) > 1e-3  # not vacuous
+    print(f"\n[ROM {speed_kn:.0f} kn] on-axis max |lin - nl| / peak over 2 s: "
+          + ", ".join(f"{c} {e:.3f}" for c, e in errs.items()))
+    for c, e in errs.items():
+        assert e < bound[c], (c, errs)
+
+
+def test_rom_hover_modes(rom_models):
+    _, _, lms = rom_models
+    names = [m.name for m in lms[0.0].modes]
+    ph = lms[0.0].mode("phugoid")
+    assert "roll subsidence" in names and "pitch subsidence" in names and "heave subsidence" in names, names
+    assert ph is not None and ph.eigenvalue.real > 0  # the hingeless helicopter's unstable hover phugoid
