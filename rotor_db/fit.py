@@ -820,7 +820,7 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
     m.update({"cost_initial": float(cost0), "cost_final": float(cost1), "nfev": int(nfev),
               "n_alpha": int(n_alpha), "status": int(min(status)), "fit_time_s": time.perf_counter() - t0,
               "init_time_s": t_init,
-              "n_linear_per_pair": int(max(st.group_states(g) for g in range(st.n_groups)) + sum(st.terms)) * Q})
+              "n_linear_per_pair": (max(st.group_states(g) for g in range(st.n_groups)) + sum(st.terms)) * Q})
     db.metrics = m
     return FitResult(db=db, report={"metrics": m, "message": "; ".join(r["message"] for r in reports),
                                     "groups": reports})

@@ -104,6 +104,44 @@ _PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q
                          S.I_XN, S.I_YE, S.I_ZD])
 
 
+ROTOR_RATE_FILTER_RAD_S = 80.0
+"""[rad/s] Cutoff of the critically damped second-order low-pass on the body rates given to a
+time-marching main rotor (:class:`RotorRateFilter`)."""
+
+
+class RotorRateFilter:
+    """Critically damped second-order low-pass, ``y'' + 2 w y' + w^2 y = w^2 u`` (w =
+    :data:`ROTOR_RATE_FILTER_RAD_S`), on the three body rates of the hub motion given to the full rotor,
+    discretised exactly for inputs held over the frame (zero-order hold), started at the first input.
+
+    Why: the loop couples rotor and airframe explicitly (the rotor sees the hub motion at the start of
+    the frame, the airframe the rotor's loads of the end), and through the body rates that half-frame lag
+    drove the full rotor's progressing lag mode, (1 + 0.744) Omega = 77 rad/s, 1 % damped, unstable in
+    closed-loop flight (growth about 0.14 1/s at 40 kn, faster in the decelerated descent). The filter
+    halves the loop gain there and costs 2 atan(w / 80) of phase: 3 deg at 2 rad/s, 7 deg at 5 rad/s."""
+
+    def __init__(self, dt: float, cutoff: float = ROTOR_RATE_FILTER_RAD_S):
+        import scipy.linalg as sla
+
+        w = float(cutoff)
+        a = np.array([[0.0, 1.0], [-w * w, -2.0 * w]])
+        m = np.zeros((3, 3))
+        m[:2, :2] = a * dt
+        m[1, 2] = w * w * dt
+        e = sla.expm(m)
+        self.phi, self.gam = e[:2, :2].copy(), e[:2, 2].copy()
+        self.y = None  # (2, 3): value and rate of each axis
+
+    def apply(self, rates: np.ndarray) -> None:
+        """Filter ``rates`` (3,) in place: advance over the frame with this input held, return the value
+        at its end (no extra frame of delay)."""
+        if self.y is None:
+            self.y = np.zeros((2, 3))
+            self.y[0] = rates
+        self.y = self.phi @ self.y + np.outer(self.gam, rates)
+        rates[:] = self.y[0]
+
+
 class Flight:
     """A flight of a scenario: build with the scenario and a rotor kind, then :meth:`run`.
 
@@ -221,6 +259,8 @@ class Flight:
         zero3 = np.zeros(3)
         hm_rec = np.empty(14)
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
+        # the time-marching (full) rotor gets the body rates through a low-pass (RotorRateFilter)
+        rate_filter = RotorRateFilter(self.dt) if rom is None and hasattr(self.rotor, "get_state") else None
         if rom is not None:
             # the arguments of the compiled ROM frame: the same objects every frame (updated in place)
             gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
@@ -282,6 +322,8 @@ class Flight:
                     xdot_hub[:] = xdot
                     xdot_hub[S.I_P:S.I_R + 1] = 0.0
                     hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
+                    if rate_filter is not None:  # a time-marching rotor: its body rates low-passed
+                        rate_filter.apply(hm[3:6])
                     hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
                                     float(hm[12]), float(hm[13]))
                     try:

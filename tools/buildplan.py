@@ -245,7 +245,8 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         if not tr[k] > 0:
             raise _err(path, "trim", k, f"must be > 0, got {tr[k]!r}")
     if not 0.0 <= tr["collective_margin_deg"] <= 10.0:
-        raise _err(path, "trim", "collective_margin_deg", f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
+        raise _err(path, "trim", "collective_margin_deg",
+                   f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 

@@ -26,11 +26,11 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     controls prescribed to the full rotor (isolated, started in its periodic steady state at the first
     frame) and to the ROM (reset to its steady state there) -- the method of seed 000, whose hub motion
     came "from a flight dynamics solver with lower-order rotor aeroelastic modeling". (Flying the full
-    rotor in the loop instead is not a clean reference: with the explicit rotor-airframe coupling of the
-    loop its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, slowly grows in closed-loop flight;
-    ``full_in_loop`` reports that run's growth of the in-plane force above 60 rad/s.) Hub loads of both
-    low-passed by a
-    zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``) with cutoff ``0.5 N_b Omega``
+    rotor in the loop instead would measure the loop as well: through the explicit rotor-airframe
+    coupling its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, grew in closed-loop flight until
+    the loop gave the full rotor low-passed body rates, ``sim.loop.RotorRateFilter``; ``full_in_loop``
+    reports the in-plane force above 60 rad/s of such a flight window by window, and its growth rate.)
+    Hub loads of both low-passed by a zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``) with cutoff ``0.5 N_b Omega``
     (half the blade-passage frequency), and per channel NRMSE = RMS(rom - full) / (max - min of the full
     low-passed signal) over the window after the first second (:func:`nrmse`); as a diagnostic also
     with the mean ROM-minus-full difference of the first second (the trim point: the ROM's static gain)

@@ -19,8 +19,9 @@ def add_arguments(p):
     p.add_argument("scenario", nargs="?", default=None,
                    help="scenario TOML (default: the shipped hover scenario)")
     p.add_argument("--rotor", choices=("full", "rom"), default=None,
-                   help="main-rotor model: rom = the shipped rotor database (rotor_db/data/bo105_default.npz), "
-                        "full = the nonlinear aeroelastic model (default: the scenario's rotor key, else rom)")
+                   help="main-rotor model: rom = the shipped rotor database "
+                        "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
+                        "(default: the scenario's rotor key, else rom)")
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")

@@ -223,7 +223,8 @@ class RomRotor:
         self._check(db, where, check_model_version)
         tau = float(param_time_constant)
         if not (math.isfinite(tau) and tau >= 0.0):
-            raise ValueError(f"RomRotor: param_time_constant must be finite and >= 0 s, got {param_time_constant!r}")
+            raise ValueError(
+                f"RomRotor: param_time_constant must be finite and >= 0 s, got {param_time_constant!r}")
         self.param_time_constant = tau
         self.db = db
         self.where = where
@@ -561,7 +562,8 @@ class RomRotor:
             zp, zm = z0.copy(), z0.copy()
             zp[k] += d
             zm[k] -= d
-            (ap_, fp), (am, fm) = self._rates_loads(zp, h0, c0, beta, rho), self._rates_loads(zm, h0, c0, beta, rho)
+            ap_, fp = self._rates_loads(zp, h0, c0, beta, rho)
+            am, fm = self._rates_loads(zm, h0, c0, beta, rho)
             A[:, k] = (ap_ - am) / (2 * d)
             Cm[:, k] = (fp - fm) / (2 * d)
         for k in range(15):
@@ -574,7 +576,8 @@ class RomRotor:
                 d = steps_c[k - 12]
                 cp[k - 12] += d
                 cm[k - 12] -= d
-            (ap_, fp), (am, fm) = self._rates_loads(z0, hp, cp, beta, rho), self._rates_loads(z0, hm, cm, beta, rho)
+            ap_, fp = self._rates_loads(z0, hp, cp, beta, rho)
+            am, fm = self._rates_loads(z0, hm, cm, beta, rho)
             B[:, k] = (ap_ - am) / (2 * d)
             D[:, k] = (fp - fm) / (2 * d)
         return A, B, Cm, D

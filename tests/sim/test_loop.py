@@ -131,3 +131,32 @@ def test_turbulence_is_seeded_and_deterministic():
     assert np.array_equal(runs[1][0], runs[1][1])
     assert not np.array_equal(runs[1][0], runs[2][0])
     assert np.std(runs[1][0]) > 1e-5  # the gusts move the helicopter
+
+
+def test_rotor_rate_filter_is_the_critically_damped_second_order_low_pass():
+    """Step response 1 - (1 + w t) e^{-w t} (exact for a held input), steady input passed unchanged,
+    and the gain at the progressing lag frequency (77 rad/s) about 1 / (1 + (77/80)^2)."""
+    from sim.loop import ROTOR_RATE_FILTER_RAD_S as W
+    from sim.loop import RotorRateFilter
+
+    dt = 0.005
+    f = RotorRateFilter(dt)
+    r = np.zeros(3)
+    f.apply(r)
+    out = []
+    for _ in range(40):
+        r = np.array([1.0, -2.0, 0.5])
+        f.apply(r)
+        out.append(r.copy())
+    t = (np.arange(40) + 1) * dt
+    np.testing.assert_allclose(np.array(out)[:, 0], 1 - (1 + W * t) * np.exp(-W * t), atol=1e-12)
+    np.testing.assert_allclose(np.array(out)[:, 1], -2 * (1 - (1 + W * t) * np.exp(-W * t)), atol=1e-12)
+    g = RotorRateFilter(dt)
+    w = 77.0
+    ys = []
+    for k in range(4000):
+        x = np.array([math.sin(w * k * dt), 0.0, 0.0])
+        g.apply(x)
+        ys.append(x[0])
+    amp = np.abs(np.array(ys[2000:])).max()
+    assert abs(amp - 1.0 / (1.0 + (w / W) ** 2)) < 0.05
