@@ -50,8 +50,10 @@ logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetr
 ``out_of_envelope`` are set. A database whose provenance names another aircraft, another rotor
 configuration, another ROM interface, or a different version of the full model (hash of its sources,
 :func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
-Limitations: the database holds one rotor speed and one air density (those of its build, see its
-provenance); changes of either are only seen through mu and mu_z.
+Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
+hub motion's, the aerodynamic part only (``sim.core.rom_step``, item 7). Limitations: the database holds
+one rotor speed (that of its build); a change of it is only seen through mu and mu_z, and the density's
+second-order effect through the Lock number is left out.
 """
 
 from __future__ import annotations
