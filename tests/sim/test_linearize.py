@@ -296,10 +296,12 @@ def test_hover_linear_response_matches_the_nonlinear_flight(hover):
     Measured (hover, 0.5 deg collective / tail collective, 0.25 deg cyclic): heave velocity 2.6 %, yaw
     rate 1.2 %, attitudes 2.2-2.3 %, but the on-axis roll and pitch RATES 20-35 %: the rotor's own
     dynamics (flap and Pitt-Peters inflow lags, 0.05-0.3 s) that the quasi-static model residualises
-    change the first second of the rate response. The bounds below are those measurements with margin."""
+    change the first second of the rate response. The bounds below are those measurements with margin;
+    since the loop low-passes the body rates given to the full rotor (sim.loop.RotorRateFilter, not in
+    the quasi-static model) the attitudes are 4.1 % (pitch, longitudinal cyclic) and 4.2 % (roll)."""
     cfg, rotor, lm = hover
     bounds = {"theta0": {"w": 0.04}, "theta0_tail": {"r": 0.03},
-              "theta1s": {"theta": 0.04, "q": 0.35}, "theta1c": {"phi": 0.04, "p": 0.45}}
+              "theta1s": {"theta": 0.05, "q": 0.35}, "theta1c": {"phi": 0.05, "p": 0.45}}
     amp = {"theta0": 0.5, "theta0_tail": 0.5, "theta1s": 0.25, "theta1c": 0.25}
     for c, b in bounds.items():
         rc = response_check(lm, c, math.radians(amp[c]), rotor=rotor)
@@ -335,9 +337,11 @@ def test_forward_flight_linear_response(hover):
     cfg, rotor, _ = hover
     tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=80.0))
     lm = linearize_at(cfg, rotor, tr, check=False)
-    # measured at 80 kn: theta 1.3 % (theta1s), phi 0.8 % (theta1c), r 3.3 % (tail collective); the small
-    # heave-velocity response to collective (0.25 m/s peak) is off by 30 % (inflow dynamics residualised)
-    for c, s, tol in (("theta1s", "theta", 0.03), ("theta1c", "phi", 0.03), ("theta0_tail", "r", 0.05)):
+    # measured at 80 kn: theta 3.7 % (theta1s; 1.3 % before the loop low-passed the body rates given to the
+    # full rotor, sim.loop.RotorRateFilter, which the quasi-static model leaves out), phi 0.8 % (theta1c),
+    # r 3.3 % (tail collective); the small heave-velocity response to collective (0.25 m/s peak) is off by
+    # 30 % (inflow dynamics residualised)
+    for c, s, tol in (("theta1s", "theta", 0.045), ("theta1c", "phi", 0.03), ("theta0_tail", "r", 0.05)):
         rc = response_check(lm, c, math.radians(0.25 if c != "theta0_tail" else 0.5), rotor=rotor)
         assert rc.errors[s] < tol, (c, rc.errors)
 
