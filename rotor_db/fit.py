@@ -31,6 +31,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -773,8 +774,7 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
         idx = list(st.groups[g])
         sub = FRFData(points=data.points, omega=W[idx], H=np.asarray(data.H)[:, :, idx, :],
                       x0=None, f0=None)
-        sub_cfg = FitConfig(**{**cfg.__dict__, "orders": (tuple(st.orders[g]),), "groups": "shared",
-                               "workers": 1})
+        sub_cfg = dataclasses.replace(cfg, orders=(tuple(st.orders[g]),), groups="shared", workers=1)
         jobs.append((sub, sub_cfg))
     if cfg.workers > 1 and len(jobs) > 1:
         import concurrent.futures as cf

@@ -129,17 +129,21 @@ class RotorRateFilter:
         m[:2, :2] = a * dt
         m[1, 2] = w * w * dt
         e = sla.expm(m)
-        self.phi, self.gam = e[:2, :2].copy(), e[:2, 2].copy()
-        self.y = None  # (2, 3): value and rate of each axis
+        (self.p00, self.p01), (self.p10, self.p11) = e[:2, :2].tolist()
+        self.g0, self.g1 = e[:2, 2].tolist()
+        self.y = None  # value and rate of each axis, Python floats (per frame: no array allocation)
 
     def apply(self, rates: np.ndarray) -> None:
         """Filter ``rates`` (3,) in place: advance over the frame with this input held, return the value
         at its end (no extra frame of delay)."""
         if self.y is None:
-            self.y = np.zeros((2, 3))
-            self.y[0] = rates
-        self.y = self.phi @ self.y + np.outer(self.gam, rates)
-        rates[:] = self.y[0]
+            self.y = [[float(u), 0.0] for u in rates]
+        for i, yi in enumerate(self.y):
+            u = float(rates[i])
+            y0 = self.p00 * yi[0] + self.p01 * yi[1] + self.g0 * u
+            yi[1] = self.p10 * yi[0] + self.p11 * yi[1] + self.g1 * u
+            yi[0] = y0
+            rates[i] = y0
 
 
 class Flight:

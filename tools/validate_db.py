@@ -30,7 +30,8 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     coupling its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, grew in closed-loop flight until
     the loop gave the full rotor low-passed body rates, ``sim.loop.RotorRateFilter``; ``full_in_loop``
     reports the in-plane force above 60 rad/s of such a flight window by window, and its growth rate.)
-    Hub loads of both low-passed by a zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``) with cutoff ``0.5 N_b Omega``
+    Hub loads of both low-passed by a zero-phase Butterworth (4th order, ``scipy.signal.sosfiltfilt``)
+    with cutoff ``0.5 N_b Omega``
     (half the blade-passage frequency), and per channel NRMSE = RMS(rom - full) / (max - min of the full
     low-passed signal) over the window after the first second (:func:`nrmse`); as a diagnostic also
     with the mean ROM-minus-full difference of the first second (the trim point: the ROM's static gain)

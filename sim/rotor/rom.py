@@ -503,11 +503,9 @@ class RomRotor:
         :meth:`step` (hover mode below HOVER_SPEED: azimuth ``beta_hold``, mu = 0): (z', loads (6,))."""
         n = self.n_states
         vel, om, acc, al = h[0:3], h[3:6], h[6:9], h[9:12]
-        vxy = math.hypot(vel[0], vel[1])
-        hover = vxy <= HOVER_SPEED
-        beta = beta_hold if hover else math.atan2(vel[1], vel[0])
-        mu = 0.0 if hover else vxy / (self.omega_design * self.radius)
-        mu_z = -vel[2] / (self.omega_design * self.radius)
+        mu, mu_z, beta = flight_parameters(vel, self.omega_design, self.radius)
+        if mu == 0.0:  # hover mode: the frame is held
+            beta = beta_hold
         tau = self.param_time_constant
         ps = z[n:n + 2] if tau > 0.0 else np.array([mu, mu_z])
         m = self.db.matrices(np.clip(ps, self.envelope[:, 0], self.envelope[:, 1]))
