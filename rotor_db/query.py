@@ -22,6 +22,7 @@ O(n) per step instead of an O(n^3) matrix exponential. Status codes (returned, n
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -257,36 +258,59 @@ def query(m, w, p):
     return status
 
 
-@njit
-def _phi12(z):
-    """phi1(z) = (e^z - 1)/z, phi2(z) = (e^z - 1 - z)/z^2 for complex z (series near 0)."""
-    if abs(z) < 0.1:
-        p1 = 0j
-        p2 = 0j
-        term = 1.0 + 0j  # z^k / k!
-        for k in range(12):  # |z| < 0.1: truncation below 1e-20
-            # phi1 = sum z^k/(k+1)!, phi2 = sum z^k/(k+2)!
-            p1 += term / (k + 1)
-            p2 += term / ((k + 1) * (k + 2))
-            term = term * z / (k + 1)
-        return p1, p2
-    ez = np.exp(z)
-    return (ez - 1.0) / z, (ez - 1.0 - z) / (z * z)
+_N_SERIES = 12
+_C1 = tuple(1.0 / math.factorial(k + 1) for k in range(_N_SERIES))
+"""1/(k+1)!, k = 0..11: phi1(z) = sum_k z^k/(k+1)! (|z| < 0.1: truncation below 1e-20)."""
+_C2 = tuple(1.0 / math.factorial(k + 2) for k in range(_N_SERIES))
+"""1/(k+2)!: phi2(z) = sum_k z^k/(k+2)!."""
 
 
 @njit
-def _phi12_real(z):
-    if abs(z) < 0.1:
-        p1 = 0.0
-        p2 = 0.0
-        term = 1.0
-        for k in range(12):
-            p1 += term / (k + 1)
-            p2 += term / ((k + 1) * (k + 2))
-            term = term * z / (k + 1)
-        return p1, p2
-    ez = np.exp(z)
-    return (ez - 1.0) / z, (ez - 1.0 - z) / (z * z)
+def _phi12(a, b):
+    """e^z, phi1(z) = (e^z - 1)/z, phi2(z) = (e^z - 1 - z)/z^2 for z = a + i b, as real and imaginary parts
+    (six floats). Near 0 (|z| < 0.1) the series in Horner form and e^z = 1 + z phi1(z); else the closed
+    forms with phi2 = (phi1 - 1)/z. Real arithmetic only (no complex division, no allocation)."""
+    r2 = a * a + b * b
+    if r2 < 0.01:
+        p1r, p1i = _C1[_N_SERIES - 1], 0.0
+        p2r, p2i = _C2[_N_SERIES - 1], 0.0
+        for k in range(_N_SERIES - 2, -1, -1):
+            t = p1r * a - p1i * b + _C1[k]
+            p1i = p1r * b + p1i * a
+            p1r = t
+            t = p2r * a - p2i * b + _C2[k]
+            p2i = p2r * b + p2i * a
+            p2r = t
+        er = 1.0 + (a * p1r - b * p1i)
+        ei = a * p1i + b * p1r
+        return er, ei, p1r, p1i, p2r, p2i
+    ex = math.exp(a)
+    er = ex * math.cos(b)
+    ei = ex * math.sin(b)
+    # 1/z = conj(z) / |z|^2
+    ir, ii = a / r2, -b / r2
+    nr = er - 1.0
+    p1r = nr * ir - ei * ii
+    p1i = nr * ii + ei * ir
+    qr = p1r - 1.0
+    p2r = qr * ir - p1i * ii
+    p2i = qr * ii + p1i * ir
+    return er, ei, p1r, p1i, p2r, p2i
+
+
+@njit
+def _phi12_real(x):
+    """e^x, phi1(x), phi2(x) for real x (as :func:`_phi12`)."""
+    if abs(x) < 0.1:
+        p1 = _C1[_N_SERIES - 1]
+        p2 = _C2[_N_SERIES - 1]
+        for k in range(_N_SERIES - 2, -1, -1):
+            p1 = p1 * x + _C1[k]
+            p2 = p2 * x + _C2[k]
+        return 1.0 + x * p1, p1, p2
+    e = math.exp(x)
+    p1 = (e - 1.0) / x
+    return e, p1, (p1 - 1.0) / x
 
 
 @njit
@@ -294,19 +318,16 @@ def discretise(m, w, dt):
     """Per-pole exact exponential and FOH input gains for step dt (uses w.sigma, w.omega)."""
     for k in range(w.sigma.shape[0]):
         if m.pole_cplx[k]:
-            z = complex(w.sigma[k] * dt, -w.omega[k] * dt)
-            e = np.exp(z)
-            p1, p2 = _phi12(z)
-            w.e_re[k] = e.real
-            w.e_im[k] = e.imag
-            w.g0_re[k] = dt * p1.real
-            w.g0_im[k] = dt * p1.imag
-            w.g1_re[k] = dt * p2.real
-            w.g1_im[k] = dt * p2.imag
+            er, ei, p1r, p1i, p2r, p2i = _phi12(w.sigma[k] * dt, -w.omega[k] * dt)
+            w.e_re[k] = er
+            w.e_im[k] = ei
+            w.g0_re[k] = dt * p1r
+            w.g0_im[k] = dt * p1i
+            w.g1_re[k] = dt * p2r
+            w.g1_im[k] = dt * p2i
         else:
-            x = w.sigma[k] * dt
-            q1, q2 = _phi12_real(x)
-            w.e_re[k] = np.exp(x)
+            e, q1, q2 = _phi12_real(w.sigma[k] * dt)
+            w.e_re[k] = e
             w.e_im[k] = 0.0
             w.g0_re[k] = dt * q1
             w.g0_im[k] = 0.0

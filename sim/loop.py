@@ -271,6 +271,7 @@ class Flight:
             rom_args = (x, xdot, xdot_hub, self.wind, gust_hub, gust, 0.0, self.ap, pitch, float(omega),
                         self.dt, *rom, hm, wk, diag, zero3, hm_rec)
             rom_frame = specialised(rom_airframe_frame, *rom_args)
+            self._rom_call = (rom_frame, rom_args)
         self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
         self._start_rotor(x, xdot, gust)
         for s in self.sinks:
@@ -403,6 +404,11 @@ class Flight:
         return result
 
     # ------------------------------------------------------------------ helpers
+    def rom_frame_call(self):
+        """``(callable, args)`` of the compiled ROM frame of the last :meth:`run` (``callable(*args)`` is one
+        frame, as the loop calls it; for ``tools.profile_rom_frame``); None before a run or without a ROM."""
+        return getattr(self, "_rom_call", None)
+
     def _start_rotor(self, x, xdot, gust) -> None:
         """Put the main rotor in its trim state before a run. A time-marching rotor (``get_state``) is left
         in its periodic trim state by the trim itself (first run) and is set back to it (later runs); any

@@ -1,0 +1,177 @@
+"""Where the time of the ROM physics frame goes: prints JSON (never a timed test).
+
+    python -m tools.profile_rom_frame [--n 20000] [--rom-db FILE]
+
+On the flight of ``tools.bench`` (the shipped ``hover`` scenario, ROM rotor, 200 Hz), after a warm-up,
+each figure the median over ``--n`` calls [us]:
+
+``frame_wall``
+    The loop's own ``frame_wall`` channel over a flight of n frames (what ``helisim bench`` reports as
+    ``rom_frame_us``).
+``frame_call``
+    The loop's compiled frame as the loop calls it, arguments prepared (``Flight.rom_frame_call``).
+``frame_dispatcher``
+    The same kernel called through numba's dispatcher (per-call type dispatch) with the same arguments.
+``frame_compiled``
+    The compiled cost only: the frame kernel called ``n`` times inside one compiled loop (no boxing).
+``empty_call``
+    A compiled function that does nothing, given the frame's arguments as one tuple (their unboxing + the
+    call), typed once as the loop's call (``sim.core.frame.specialised``).
+``unbox_us``
+    Per argument group: an empty compiled function of that one argument (``ap``, ``m``, ``w``, ``s``,
+    one array, one float, no argument), each typed once.
+``query_step_compiled``, ``airframe_frame_compiled``
+    ``rotor_db.query.query_and_step`` / ``sim.core.airframe.airframe_frame`` in one compiled loop.
+``actuators_step``
+    ``sim.controls.Actuators.step`` from Python (what the loop called per frame before the actuators were
+    folded into the compiled frame).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from rotor_db.jit import njit
+from tools.benchlib import machine_info, percentiles
+
+DT = 0.005
+
+
+@njit
+def _empty0():
+    return 0
+
+
+@njit
+def _empty1(a):
+    return 0
+
+
+@njit
+def _loop_frame(n, args):
+    st = (0, 0, 0)
+    for _ in range(n):
+        st = __frame(*args)
+    return st
+
+
+@njit
+def _loop_query(n, m, w, p, x, xd, xdd, r, dt, f):
+    st = 0
+    for _ in range(n):
+        st = __query_and_step(m, w, p, x, x, xd, xdd, r, dt, f)
+    return st
+
+
+@njit
+def _loop_airframe(n, x0, x, loads, th, wind, gust, ap, dt, wk, diag, xdot, z3, hm):
+    st = (0, 0)
+    for _ in range(n):
+        for i in range(x.shape[0]):
+            x[i] = x0[i]
+        st = __airframe_frame(x, loads, th, wind, gust, 0.0, ap, dt, wk, diag, xdot, z3, hm)
+    return st
+
+
+from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
+from sim.core.frame import rom_airframe_frame as __frame  # noqa: E402
+from sim.core.frame import specialised  # noqa: E402
+from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
+
+
+def _time(fn, n: int) -> dict:
+    clock = time.perf_counter_ns
+    for _ in range(min(200, n)):
+        fn()
+    t = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        fn()
+        t[k] = clock() - t0
+    return percentiles(t, 1e-3)
+
+
+def _inner(fn, n: int, reps: int = 7) -> float:
+    """Median over ``reps`` of (wall time of one call doing n iterations) / n [us]."""
+    fn(1)
+    out = []
+    for _ in range(reps):
+        t0 = time.perf_counter_ns()
+        fn(n)
+        out.append((time.perf_counter_ns() - t0) / n * 1e-3)
+    return round(float(np.median(out)), 3)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, default=20000)
+    p.add_argument("--rom-db", default=None)
+    args = p.parse_args(argv)
+    from sim.core.frame import rom_airframe_frame
+    from sim.scenario import load_scenario, scenarios_dir
+    from tools.bench import SCENARIO, Bench, make_rom, rom_database
+
+    n = args.n
+    sc = load_scenario(scenarios_dir() / SCENARIO)
+    path, _ = rom_database(args.rom_db)
+    from sim.config.aircraft import load_aircraft
+
+    rotor, info = make_rom(load_aircraft(sc.aircraft), path)
+    bench = Bench(sc, "rom", rotor_model=rotor)
+    out = {"database": info, "n": n, "machine": machine_info()}
+    bench.fly(0.05, False)
+    res = bench.fly(n * DT, False)
+    out["frame_wall"] = percentiles(res.channel("frame_wall")[1:], 1e6)
+    f = bench.flight
+    call, fargs = f.rom_frame_call()
+    out["frame_call"] = _time(lambda: call(*fargs), n)
+    out["frame_dispatcher"] = _time(lambda: rom_airframe_frame(*fargs), n)
+    out["frame_compiled"] = _inner(lambda k: _loop_frame(k, fargs), n)
+    empty = specialised(_empty1, fargs)
+    out["empty_call"] = _time(lambda: empty(fargs), n)
+    rot = f.rotor
+    m, w, s = rot._m, rot._w, rot._s
+    ap = f.ap
+    a = np.zeros(3)
+
+    def one(v):
+        fn = specialised(_empty1, v)
+        return _time(lambda: fn(v), n)["p50"]
+
+    e0 = specialised(_empty0)
+    out["unbox_us"] = {"none": _time(e0, n)["p50"], "one_array": one(a), "one_float": one(0.5), "ap": one(ap),
+                       "query_model": one(m), "query_work": one(w), "rom_state": one(s)}
+    pp = np.array([0.01, 0.0])
+    x9 = np.zeros(9)
+    r = rot._s.r.copy()
+    f6 = np.zeros(6)
+    out["query_step_compiled"] = _inner(lambda k: _loop_query(k, m, w, pp, x9, x9, x9, r, DT, f6), n)
+    from sim.core import state as S
+    from sim.core.airframe import N_DIAG, airframe_work
+
+    x0 = f.trim.state.copy()
+    x = x0.copy()
+    loads = np.asarray(f.trim.hub_loads, float).copy()
+    wk = airframe_work()
+    diag = np.zeros(N_DIAG)
+    xdot = np.zeros(S.N_STATE)
+    hm = np.zeros(14)
+    z3 = np.zeros(3)
+    th = float(f.trim.controls[3])
+    out["airframe_frame_compiled"] = _inner(
+        lambda k: _loop_airframe(k, x0, x, loads, th, f.wind, z3, ap, DT, wk, diag, xdot, z3, hm), n)
+    from sim.controls import Actuators
+
+    act = Actuators(f.cp, pitch=f.trim.controls)
+    inc = f.trim_inceptors
+    out["actuators_step"] = _time(lambda: act.step(inc[0], inc[1], inc[2], inc[3], DT, t=0.0), n)
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
