@@ -39,6 +39,7 @@ __all__ = [
     "step",
     "output",
     "query_and_step",
+    "query_and_advance",
     "STATUS_NAN_P",
     "STATUS_BAD_DT",
     "STATUS_BAD_INPUT",
@@ -409,6 +410,31 @@ def query_and_step(m, w, p, x, x_next, xd, xdd, r, dt, f):
         if r[s] != r[s] or abs(r[s]) == np.inf:
             return STATUS_BAD_INPUT
     output(m, w, r, w.dx0, xd, xdd, f)
+    discretise(m, w, dt)
+    advance(m, w, r)
+    return status
+
+
+@njit
+def query_and_advance(m, w, p, x, x_next, xd, xdd, r, dt):
+    """:func:`query_and_step` without the output at the start of the step (for a caller that needs only
+    the output at its end, ``output(m, w, r, w.dx0, ...)`` after it): query at p, the same input checks,
+    then r advanced over dt (FOH from ``x - x0(p)`` to ``x_next - x0(p)``). Returns the status."""
+    if not (dt > 0.0) or dt == np.inf:
+        return STATUS_BAD_DT
+    status = query(m, w, p)
+    if status < 0:
+        return status
+    ni = x.shape[0]
+    for j in range(ni):
+        v = x[j] + x_next[j] + xd[j] + xdd[j]
+        if v != v or v == np.inf or v == -np.inf:
+            return STATUS_BAD_INPUT
+        w.dx0[j] = x[j] - w.x0[j]
+        w.dx1[j] = x_next[j] - w.x0[j]
+    for s in range(r.shape[0]):
+        if r[s] != r[s] or abs(r[s]) == np.inf:
+            return STATUS_BAD_INPUT
     discretise(m, w, dt)
     advance(m, w, r)
     return status

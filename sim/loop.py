@@ -41,7 +41,8 @@ from sim.core.airframe import (
     airframe_work,
     hub_motion_kernel,
 )
-from sim.core.frame import rom_airframe_frame, specialised
+from sim.core.actuators import STATUS_NAN
+from sim.core.frame import frame_buffer, rom_loop_frame, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -228,12 +229,21 @@ class Flight:
         sc = self.scenario
         n_frames = len(self.times) - 1
         rows = self.schema.empty_rows(n_frames + 1)
-        x = self.trim.state.copy()
+        # a rotor that can be stepped inside the compiled frame (the ROM): its arrays, else None
+        frame_arrays = getattr(self.rotor, "frame_arrays", None)
+        rom = frame_arrays() if frame_arrays is not None else None
+        omega = self.cfg.main_rotor.omega
+        # the per-frame arrays are views of one buffer (what the compiled ROM frame takes as one argument)
+        fbv = frame_buffer(self.wind, self.actuators.cp, omega, self.dt,
+                           *((rom[3], rom[4], rom[5]) if rom is not None else ()))
+        x = fbv.x
+        x[:] = self.trim.state
         # derivative at the trim point with the trim loads (should be ~0)
-        xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
+        xdot, diag = fbv.xdot, fbv.diag
+        xdot[:], diag[:] = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
         loads = np.asarray(self.trim.hub_loads, dtype=float).copy()
         wk = airframe_work()
-        gust = np.zeros(3)
+        gust = fbv.gust_body
         turb = getattr(sc, "turbulence", None)
         if turb is not None:
             from sim.core.wind import dryden_noise, dryden_step, milf8785c_low_altitude
@@ -242,13 +252,9 @@ class Flight:
             dryden = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
             noise = dryden_noise(turb.seed, n_frames)
             xturb = np.zeros(noise.shape[1])
-        hm = np.empty(14)
-        xdot_hub = np.empty(S.N_STATE)
-        pitch = np.empty(4)
-        # a rotor that can be stepped inside the compiled frame (the ROM): its arrays, else None
-        frame_arrays = getattr(self.rotor, "frame_arrays", None)
-        rom = frame_arrays() if frame_arrays is not None else None
-        omega = self.cfg.main_rotor.omega
+        hm = fbv.hm
+        xdot_hub = fbv.xdot_hub
+        pitch = fbv.pitch
         events: list[dict] = []
         stop_reason = None
         error = None
@@ -260,18 +266,25 @@ class Flight:
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
         # hm_rec: the hub motion of the recorded state (x, xdot, no gust) for the record's mu channels;
         # airframe_frame updates it with the state (one compiled call per frame for the airframe)
-        zero3 = np.zeros(3)
-        hm_rec = np.empty(14)
+        zero3 = fbv.gust_rec
+        hm_rec = fbv.hm_rec
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
         # the time-marching (full) rotor gets the body rates through a low-pass (RotorRateFilter)
         rate_filter = RotorRateFilter(self.dt) if rom is None and hasattr(self.rotor, "get_state") else None
         if rom is not None:
-            # the arguments of the compiled ROM frame: the same objects every frame (updated in place)
-            gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
-            rom_args = (x, xdot, xdot_hub, self.wind, gust_hub, gust, 0.0, self.ap, pitch, float(omega),
-                        self.dt, *rom, hm, wk, diag, zero3, hm_rec)
-            rom_frame = specialised(rom_airframe_frame, *rom_args)
+            # the arguments of the compiled ROM frame (actuators, hub motion, rotor, airframe): the same
+            # objects every frame, updated in place; the frame index in kbuf, the inceptors of frame k in
+            # inc_plan[k] (written there when the pilot model or a ground station makes them)
+            gust_hub = fbv.gust_hub  # the gust the rotor sees (this frame's start)
+            kbuf = np.zeros(1, dtype=np.int64)
+            inc_plan = np.ascontiguousarray(inc_plan)
+            pitch_inc = np.ascontiguousarray(pitch_inc, dtype=float)
+            m_, w_, s_, _, _, _, rom_loads = rom
+            rom_args = (kbuf, fbv.fb, inc_plan, pitch_inc, self.actuators.pitch, self.ap, m_, w_, s_, rom_loads,
+                        wk)
+            rom_frame = specialised(rom_loop_frame, *rom_args)
             self._rom_call = (rom_frame, rom_args)
+            fb_inc = fbv.inc
         self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
         self._start_rotor(x, xdot, gust)
         for s in self.sinks:
@@ -291,29 +304,32 @@ class Flight:
                     self.gcs.poll()
                     gi = self.gcs.pilot_input()
                     self._gcs_events(gi, t, events)
+                inc = None  # None: the plan's inceptors inc_plan[k]
                 if self.autopilot is not None:
                     inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
-                else:
-                    inc = inc_plan[k]
                 if gi is not None and any(gi.active):
                     if gi.augment and self.autopilot is not None:
                         # SAS: the ground station's deflections from trim on top of the pilot model
                         inc = inc + (np.asarray(gi.merge(*self.trim_inceptors)) - self.trim_inceptors)
                     else:
                         # direct: the ground station flies the axes it controls, the rest as before
-                        inc = np.asarray(gi.merge(*inc))
-                controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
-                pitch[0], pitch[1], pitch[2] = controls.theta0, controls.theta1s, controls.theta1c
-                pitch[3] = controls.theta0_tail
-                pitch += pitch_inc[k]
+                        inc = np.asarray(gi.merge(*(inc_plan[k] if inc is None else inc)))
                 if rom is not None:
-                    # the ROM: hub motion (no angular acceleration, as below), rotor step, RK4, derivative
-                    # and recorded hub motion in one compiled call (sim/core/frame.py); same numbers
+                    # the ROM: actuators, hub motion (no angular acceleration, as below), rotor step, RK4,
+                    # derivative and recorded hub motion in one compiled call (sim/core/frame.py); the
+                    # numbers of the separate calls
+                    if inc is not None:
+                        inc_plan[k] = inc
+                    kbuf[0] = k
                     if turb is not None:
                         gust_hub[:] = gust
                         dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    st_r, st, st2 = rom_frame(*rom_args)  # st: also a non-finite new state
-                    loads = rom[-1]
+                    st_a, st_r, st, st2 = rom_frame(*rom_args)  # st: also a non-finite new state
+                    if st_a == STATUS_NAN:  # the error of Actuators.step (pitches held, nothing stepped)
+                        i = inc_plan[k]
+                        self.actuators.step(i[0], i[1], i[2], i[3], self.dt, t=t)
+                    loads = rom_loads
+                    inceptors = fb_inc
                     finite = True
                     if st_r != 0 or self.rotor.out_of_envelope:
                         try:
@@ -321,6 +337,13 @@ class Flight:
                         except ValueError as e:
                             raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
                 else:
+                    if inc is None:
+                        inc = inc_plan[k]
+                    controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
+                    inceptors = controls.inceptors()
+                    pitch[0], pitch[1], pitch[2] = controls.theta0, controls.theta1s, controls.theta1c
+                    pitch[3] = controls.theta0_tail
+                    pitch += pitch_inc[k]
                     # the hub motion without the angular acceleration: the blades' rotational inertia is
                     # carried by the rigid body (see sim/airframe.py); the explicit coupling would otherwise
                     # be unstable
@@ -351,7 +374,7 @@ class Flight:
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = self.times[k + 1]
                 frame_wall = time.perf_counter() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, controls.inceptors(), pitch, frame_wall,
+                self._fill(rows[k + 1], t1, x, xdot, diag, loads, inceptors, pitch, frame_wall,
                            hm_rec)
                 k_done = k + 1
                 for s in self.sinks:

@@ -53,7 +53,7 @@ def _empty1(a):
 
 @njit
 def _loop_frame(n, args):
-    st = (0, 0, 0)
+    st = (0, 0, 0, 0)
     for _ in range(n):
         st = __frame(*args)
     return st
@@ -78,7 +78,7 @@ def _loop_airframe(n, x0, x, loads, th, wind, gust, ap, dt, wk, diag, xdot, z3, 
 
 
 from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
-from sim.core.frame import rom_airframe_frame as __frame  # noqa: E402
+from sim.core.frame import rom_loop_frame as __frame  # noqa: E402
 from sim.core.frame import specialised  # noqa: E402
 from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
 
@@ -111,7 +111,7 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=20000)
     p.add_argument("--rom-db", default=None)
     args = p.parse_args(argv)
-    from sim.core.frame import rom_airframe_frame
+    from sim.core.frame import rom_loop_frame
     from sim.scenario import load_scenario, scenarios_dir
     from tools.bench import SCENARIO, Bench, make_rom, rom_database
 
@@ -129,7 +129,7 @@ def main(argv=None) -> int:
     f = bench.flight
     call, fargs = f.rom_frame_call()
     out["frame_call"] = _time(lambda: call(*fargs), n)
-    out["frame_dispatcher"] = _time(lambda: rom_airframe_frame(*fargs), n)
+    out["frame_dispatcher"] = _time(lambda: rom_loop_frame(*fargs), n)
     out["frame_compiled"] = _inner(lambda k: _loop_frame(k, fargs), n)
     empty = specialised(_empty1, fargs)
     out["empty_call"] = _time(lambda: empty(fargs), n)

@@ -20,9 +20,8 @@ around it; its module docstring is the reference for the model):
    the database has A2 terms, the backward differences of those rates;
 4. the scheduling parameters ``p_s`` low-passed with time constant ``tau`` [s] (first order, exact
    discretisation ``p_s += (1 - exp(-dt/tau)) (p - p_s)``; ``p_s = p`` when tau = 0 or after a reset);
-5. ``rotor_db.query.query_and_step`` at ``p_s`` (query, output at the start, exact FOH state step; the
-   inputs are held, ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the
-   end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
+5. ``rotor_db.query.query_and_advance`` at ``p_s`` (query, exact FOH state step; the inputs are held,
+   ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
 6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe);
 7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
@@ -44,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rotor_db.jit import njit
-from rotor_db.query import STATUS_BAD_DT, output, query_and_step
+from rotor_db.query import STATUS_BAD_DT, output, query_and_advance
 from sim.conventions import G0
 
 __all__ = [
@@ -73,8 +72,6 @@ class RomStepState(NamedTuple):
     x: np.ndarray
     """(9,) inputs of this frame in hub-wind axes (u v w [m/s], p q r [rad/s], theta0 theta1s theta1c
     [rad])."""
-    x_prev: np.ndarray
-    """(9,) inputs of the previous frame."""
     xd: np.ndarray
     """(9,) input rates of this frame (module docstring, item 3)."""
     xd_prev: np.ndarray
@@ -83,8 +80,6 @@ class RomStepState(NamedTuple):
     """(9,) input second differences (only updated when the database has A2 terms)."""
     p_s: np.ndarray
     """(2,) scheduling parameters (mu, mu_z) after the low-pass: the point queried."""
-    f_start: np.ndarray
-    """(6,) loads in hub-wind axes at the start of the step (written by ``query_and_step``)."""
     fw: np.ndarray
     """(6,) loads in hub-wind axes at the end of the step."""
     flags: np.ndarray
@@ -110,7 +105,7 @@ def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
     az = z(2)
     az[0] = 1.0
     consts = np.array([float(rho_db), float(blade_mass)])
-    return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
+    return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(2), z(6), z(2, np.int64), info,
                         az, z(3), consts)
 
 
@@ -193,7 +188,7 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
         ps[0] = mu
         ps[1] = mu_z
     s.flags[F_HAVE_PS] = 1
-    st = query_and_step(m, w, ps, x, x, xd, xdd, s.r, dt, s.f_start)
+    st = query_and_advance(m, w, ps, x, x, xd, xdd, s.r, dt)
     if st < 0:
         return st
     fw = s.fw
@@ -217,7 +212,6 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     s.info[INFO_BETA] = math.atan2(sn, c)
     s.info[INFO_OMEGA] = omega
     for j in range(9):
-        s.x_prev[j] = x[j]
         s.xd_prev[j] = xd[j]
     pp[0], pp[1], pp[2] = theta0, theta1s, theta1c
     s.azimuth[0], s.azimuth[1] = c, sn
