@@ -42,7 +42,7 @@ from sim.core.airframe import (
     hub_motion_kernel,
 )
 from sim.core.actuators import STATUS_NAN
-from sim.core.frame import frame_buffer, rom_loop_frame, specialised
+from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -282,8 +282,9 @@ class Flight:
             m_, w_, s_, _, _, _, rom_loads = rom
             rom_args = (kbuf, fbv.fb, inc_plan, pitch_inc, self.actuators.pitch, self.ap, m_, w_, s_, rom_loads,
                         wk)
-            rom_frame = specialised(rom_loop_frame, *rom_args)
-            self._rom_call = (rom_frame, rom_args)
+            # one frame = one resume of the compiled generator (its arguments are unboxed once, here)
+            rom_frame = rom_loop_frames(*rom_args).__next__
+            self._rom_call = (specialised(rom_loop_frame, *rom_args), rom_args)
             fb_inc = fbv.inc
         self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
         self._start_rotor(x, xdot, gust)
@@ -324,7 +325,7 @@ class Flight:
                     if turb is not None:
                         gust_hub[:] = gust
                         dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    st_a, st_r, st, st2 = rom_frame(*rom_args)  # st: also a non-finite new state
+                    st_a, st_r, st, st2 = rom_frame()  # st: also a non-finite new state
                     if st_a == STATUS_NAN:  # the error of Actuators.step (pitches held, nothing stepped)
                         i = inc_plan[k]
                         self.actuators.step(i[0], i[1], i[2], i[3], self.dt, t=t)

@@ -9,7 +9,10 @@ each figure the median over ``--n`` calls [us]:
     The loop's own ``frame_wall`` channel over a flight of n frames (what ``helisim bench`` reports as
     ``rom_frame_us``).
 ``frame_call``
-    The loop's compiled frame as the loop calls it, arguments prepared (``Flight.rom_frame_call``).
+    The compiled frame kernel called from Python with its arguments prepared, typed once
+    (``Flight.rom_frame_call``: ``sim.core.frame.specialised``).
+``frame_generator``
+    One resume of the compiled generator ``sim.core.frame.rom_loop_frames`` (what the loop does per frame).
 ``frame_dispatcher``
     The same kernel called through numba's dispatcher (per-call type dispatch) with the same arguments.
 ``frame_compiled``
@@ -129,6 +132,10 @@ def main(argv=None) -> int:
     f = bench.flight
     call, fargs = f.rom_frame_call()
     out["frame_call"] = _time(lambda: call(*fargs), n)
+    from sim.core.frame import rom_loop_frames
+
+    gen = rom_loop_frames(*fargs).__next__
+    out["frame_generator"] = _time(gen, n)
     out["frame_dispatcher"] = _time(lambda: rom_loop_frame(*fargs), n)
     out["frame_compiled"] = _inner(lambda k: _loop_frame(k, fargs), n)
     empty = specialised(_empty1, fargs)

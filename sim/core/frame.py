@@ -39,7 +39,7 @@ from sim.core.airframe import (
 )
 from sim.core.rom_step import rom_step
 
-__all__ = ["rom_airframe_frame", "rom_loop_frame", "specialised", "FrameBuffer", "frame_buffer", "N_FB"]
+__all__ = ["rom_airframe_frame", "rom_loop_frame", "rom_loop_frames", "specialised", "FrameBuffer", "frame_buffer", "N_FB"]
 
 # Layout of the loop's frame buffer (one float64 array: the loop's per-frame arrays and scalars as views of
 # it, so the compiled frame unboxes one array instead of a dozen; see :func:`frame_buffer`).
@@ -206,6 +206,18 @@ def rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
         fb[FB_HM:FB_HM + N_HUB_MOTION], wk, fb[FB_DIAG:FB_DIAG + N_DIAG], fb[FB_GUST_REC:FB_GUST_REC + 3],
         fb[FB_HM_REC:FB_HM_REC + N_HUB_MOTION])
     return sta, st_r, st, st2
+
+
+@njit
+def rom_loop_frames(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
+    """:func:`rom_loop_frame` as a compiled generator: each ``next()`` is one frame (its four statuses),
+    on the arguments given once here (the same objects, updated in place; the frame index in ``ib[0]``).
+
+    Why: a call from Python unboxes every argument (about 100 arrays inside the NamedTuples: ~3 us, as much
+    as a quarter of the frame); a generator keeps them in its compiled state, so a frame costs one resume.
+    Endless: the loop stops calling it."""
+    while True:
+        yield rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk)
 
 
 def specialised(kernel, *args):
