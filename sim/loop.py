@@ -296,20 +296,23 @@ class Flight:
             pacer.start()
         wall0 = time.perf_counter()
         bar = _progress(n_frames, progress, sc.name)
+        # per-frame lookups hoisted (the frame is a few microseconds: attribute and array-scalar lookups count)
+        times = self.times.tolist()
+        gcs, autopilot, clock = self.gcs, self.autopilot, time.perf_counter
         try:
             for k in range(n_frames):
-                t = self.times[k]
-                f0 = time.perf_counter()
+                t = times[k]
+                f0 = clock()
                 gi = None
-                if self.gcs is not None:
-                    self.gcs.poll()
-                    gi = self.gcs.pilot_input()
+                if gcs is not None:
+                    gcs.poll()
+                    gi = gcs.pilot_input()
                     self._gcs_events(gi, t, events)
                 inc = None  # None: the plan's inceptors inc_plan[k]
-                if self.autopilot is not None:
-                    inc = self.autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
+                if autopilot is not None:
+                    inc = autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
                 if gi is not None and any(gi.active):
-                    if gi.augment and self.autopilot is not None:
+                    if gi.augment and autopilot is not None:
                         # SAS: the ground station's deflections from trim on top of the pilot model
                         inc = inc + (np.asarray(gi.merge(*self.trim_inceptors)) - self.trim_inceptors)
                     else:
@@ -373,8 +376,8 @@ class Flight:
                 if st != STATUS_OK or st2 != STATUS_OK or not finite:
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
                     raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
-                t1 = self.times[k + 1]
-                frame_wall = time.perf_counter() - f0
+                t1 = times[k + 1]
+                frame_wall = clock() - f0
                 self._fill(rows[k + 1], t1, x, xdot, diag, loads, inceptors, pitch, frame_wall,
                            hm_rec)
                 k_done = k + 1
