@@ -80,3 +80,19 @@ def test_out_of_envelope_flags_and_warnings_are_the_same(caplog):
     assert ra.excursions == rb.excursions >= 1 and ra.out_of_envelope and ra.status == rb.status > 0
     warned = [r for r in caplog.records if "outside the database envelope" in r.message]
     assert len(warned) == ra.excursions + rb.excursions
+
+
+def test_non_finite_inceptor_is_the_same_error(db):
+    """The actuators run inside the compiled frame: a non-finite inceptor still raises the error of
+    ``Actuators.step`` (source and time named), with the pitches held, as through the separate calls."""
+    sc = load_scenario(scenarios_dir() / "hover.toml")
+    msgs = []
+    for cls in (RomRotor, SeparateCalls):
+        fl = Flight(sc, rotor="rom", duration=0.1, rotor_model=cls(db))
+        fl.autopilot = None
+        fl.plan.inceptors[5, 2] = np.nan
+        with pytest.raises(ValueError, match="non-finite inceptor from 'scenario' at t = 0.025") as e:
+            fl.run()
+        msgs.append(str(e.value))
+        assert np.all(np.isfinite(fl.actuators.pitch))  # held, not NaN
+    assert msgs[0] == msgs[1]

@@ -174,3 +174,94 @@ print(run(10), run(500))
     assert out.returncode == 0, out.stderr
     n10, n500 = map(int, out.stdout.split())
     assert n10 == n500
+
+
+# ---------------------------------------------------------------------------- the loop's frame with actuators
+def _twin_actuators(inc, pitch, dt, cp):
+    """NumPy twin of the rate-limited actuators (sim/core/actuators.py docstring): clip the inceptors,
+    map linearly end stop to end stop, move each pitch at most rate*dt towards its command, keep it in
+    range. Returns (clipped inceptors, new pitches)."""
+    lim_lo = np.array([-1.0, -1.0, 0.0, -1.0])
+    c = np.clip(np.asarray(inc, float), lim_lo, 1.0)
+    # pitch order theta0 (collective), theta1s (stick_lon, forward -> low), theta1c (stick_lat), tail (pedal)
+    frac = np.array([c[2], 0.5 * (1.0 - c[1]), 0.5 * (1.0 - c[0]), 0.5 * (1.0 - c[3])])
+    cmd = cp.lo + frac * (cp.hi - cp.lo)
+    step = np.clip(cmd - pitch, -cp.rate * dt, cp.rate * dt)
+    return c, np.clip(pitch + step, cp.lo, cp.hi)
+
+
+def _loop_frames(rotor, n, incs, pitch_incs, generator):
+    """rom_loop_frame (or its generator) on a frame buffer: per frame the statuses and copies of the arrays."""
+    from sim.controls import control_params
+    from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames
+
+    m, w, s, radius, tau, a2, loads = rotor.frame_arrays()
+    cp = control_params(CFG)
+    fbv = frame_buffer(WIND, cp, OMEGA, DT, radius, tau, a2)
+    x, xdot = _start()
+    fbv.x[:], fbv.xdot[:] = x, xdot
+    fbv.gust_hub[:], fbv.gust_body[:] = (0.1, 0.0, -0.2), (0.2, 0.1, 0.0)
+    act = np.array([0.2, -0.01, 0.005, 0.1])
+    kb = np.zeros(1, np.int64)
+    args = (kb, fbv.fb, incs, pitch_incs, act, AP, m, w, s, loads, airframe_work())
+    nxt = rom_loop_frames(*args).__next__ if generator else (lambda: rom_loop_frame(*args))
+    out = []
+    for k in range(n):
+        kb[0] = k
+        sts = nxt()
+        out.append((tuple(sts), fbv.x.copy(), fbv.xdot.copy(), fbv.diag.copy(), fbv.hm.copy(), fbv.hm_rec.copy(),
+                    loads.copy(), s.r.copy(), act.copy(), fbv.pitch.copy(), fbv.inc.copy()))
+    return out, cp
+
+
+def _incs(n):
+    k = np.arange(n)[:, None]
+    inc = np.array([0.05, -0.1, 0.55, 0.02]) + 0.6 * np.sin(0.4 * k + np.array([0.0, 1.0, 2.0, 3.0]))
+    inc[3, 1] = 1.7  # out of range: clipped
+    return np.ascontiguousarray(inc), 1e-3 * np.cos(0.3 * k + np.array([0.5, 1.5, 2.5, 3.5]))
+
+
+@pytest.mark.parametrize("generator", [False, True])
+def test_loop_frame_is_the_actuators_then_the_frame(generator):
+    """rom_loop_frame = the actuator kernel (checked against its NumPy twin here), the pitch increments
+    added, then rom_airframe_frame: bit-identical to those separate calls; the generator gives the same."""
+    from sim.core.actuators import actuator_step
+
+    n = 20
+    incs, pinc = _incs(n)
+    db = make_flyable_db(seed=5, a2=True)
+    got, cp = _loop_frames(RomRotor(db, param_time_constant=0.3), n, incs, pinc, generator)
+    rotor = RomRotor(db, param_time_constant=0.3)
+    m, w, s, radius, tau, a2, loads = rotor.frame_arrays()
+    x, xdot = _start()
+    wk, diag, hm, hm_rec = airframe_work(), np.zeros(N_DIAG), np.zeros(N_HUB_MOTION), np.zeros(N_HUB_MOTION)
+    gh, gb = np.array([0.1, 0.0, -0.2]), np.array([0.2, 0.1, 0.0])
+    act = np.array([0.2, -0.01, 0.005, 0.1])
+    twin_act = act.copy()
+    for k in range(n):
+        c_twin, twin_act = _twin_actuators(incs[k], twin_act, DT, cp)
+        sta = actuator_step(incs[k], act, DT, cp, np.empty(4))
+        np.testing.assert_allclose(act, twin_act, rtol=0, atol=1e-15)
+        pitch = act + pinc[k]
+        sts = rom_airframe_frame(x, xdot, np.empty(S.N_STATE), WIND, gh, gb, 0.0, AP, pitch, OMEGA, DT, m, w, s,
+                                 radius, tau, a2, loads, hm, wk, diag, np.zeros(3), hm_rec)
+        want = ((sta, *sts), x, xdot, diag, hm, hm_rec, loads, s.r, act, pitch, c_twin)
+        g = got[k]
+        assert g[0] == want[0] and g[0][1:] == (0, 0, 0)
+        for u, v in zip(g[1:], want[1:], strict=True):
+            assert np.array_equal(u, v)
+    assert got[3][0][0] == 1 and got[3][10][1] == 1.0  # the clipped inceptor is recorded clipped
+    assert len({tuple(g[8]) for g in got}) > 10  # the actuators move (rate limited)
+
+
+def test_loop_frame_holds_on_a_non_finite_inceptor():
+    from sim.core.actuators import STATUS_NAN
+
+    incs, pinc = _incs(4)
+    incs[0, 2] = np.nan
+    got, _ = _loop_frames(RomRotor(make_flyable_db(seed=5)), 1, incs, pinc, True)
+    (sts, x, *_rest), = got
+    act, pitch = got[0][8], got[0][9]
+    assert sts == (STATUS_NAN, 0, 0, 0)
+    assert np.array_equal(act, [0.2, -0.01, 0.005, 0.1]) and np.all(pitch == 0.0)  # held, nothing stepped
+    assert np.array_equal(x, _start()[0])
