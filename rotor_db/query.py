@@ -81,7 +81,7 @@ class QueryWork(NamedTuple):
     bvals: np.ndarray  # (n_par, max_deg + 1)
     span: np.ndarray  # (n_par,) int64
     ctr: np.ndarray  # (n_par,) int64
-    nz_idx: np.ndarray  # (n_nonzero,) int64
+    nz_idx: np.ndarray  # (n_nonzero,) int64 (after a query: the rows of non-zero weight first)
     nz_w: np.ndarray  # (n_nonzero,)
     p: np.ndarray  # (n_par,) the clamped point
     vals: np.ndarray  # (n_values,) all evaluated quantities; the arrays below are views into it
@@ -235,7 +235,15 @@ def query(m, w, p):
     nv = vals.shape[0]
     for v in range(nv):
         vals[v] = 0.0
-    n_nz = w.nz_idx.shape[0]
+    # the rows of zero weight add nothing: drop them (nz_idx/nz_w keep the n_nz non-zero ones first). At
+    # the edge of the envelope a clamped spline has one non-zero basis function in that direction (the
+    # ROM's hover mode queries mu = 0: 4 of the 16 bicubic rows), elsewhere all rows stay.
+    n_nz = 0
+    for t in range(w.nz_idx.shape[0]):
+        if w.nz_w[t] != 0.0:
+            w.nz_idx[n_nz] = w.nz_idx[t]
+            w.nz_w[n_nz] = w.nz_w[t]
+            n_nz += 1
     cT = m.coefT
     t = 0
     while t + 8 <= n_nz:  # eight rows per pass: fewer loads/stores of vals (2-D cubic: 16 rows = 2 passes)
@@ -248,6 +256,12 @@ def query(m, w, p):
                 w4 * cT[i4, v] + w5 * cT[i5, v] + w6 * cT[i6, v] + w7 * cT[i7, v]
             )
         t += 8
+    while t + 4 <= n_nz:  # (the hover mode's 4 rows: one pass)
+        i0, i1, i2, i3 = w.nz_idx[t], w.nz_idx[t + 1], w.nz_idx[t + 2], w.nz_idx[t + 3]
+        w0, w1, w2, w3 = w.nz_w[t], w.nz_w[t + 1], w.nz_w[t + 2], w.nz_w[t + 3]
+        for v in range(nv):
+            vals[v] += w0 * cT[i0, v] + w1 * cT[i1, v] + w2 * cT[i2, v] + w3 * cT[i3, v]
+        t += 4
     while t < n_nz:
         i0 = w.nz_idx[t]
         w0 = w.nz_w[t]
