@@ -382,9 +382,27 @@ def output(m, w, r, dx, xd, xdd, f):
         acc = w.f0[i]
         for j in range(ni):
             acc += w.A0[i, j] * dx[j] + w.A1[i, j] * xd[j] + w.A2[i, j] * xdd[j]
-        for s in range(ns):
-            acc += w.C[i, s] * r[s]
         f[i] = acc
+    C = w.C
+    if no == 6:
+        # the six hub loads: six independent sums side by side in registers (one chain of 99 dependent
+        # additions per output otherwise); each still sums in the order s = 0, 1, ...: the same numbers
+        a0, a1, a2, a3, a4, a5 = f[0], f[1], f[2], f[3], f[4], f[5]
+        for s in range(ns):
+            rs = r[s]
+            a0 += C[0, s] * rs
+            a1 += C[1, s] * rs
+            a2 += C[2, s] * rs
+            a3 += C[3, s] * rs
+            a4 += C[4, s] * rs
+            a5 += C[5, s] * rs
+        f[0], f[1], f[2], f[3], f[4], f[5] = a0, a1, a2, a3, a4, a5
+    else:
+        for i in range(no):
+            acc = f[i]
+            for s in range(ns):
+                acc += C[i, s] * r[s]
+            f[i] = acc
 
 
 @njit
