@@ -273,10 +273,11 @@ class Flight:
         rate_filter = RotorRateFilter(self.dt) if rom is None and hasattr(self.rotor, "get_state") else None
         if rom is not None:
             # the arguments of the compiled ROM frame (actuators, hub motion, rotor, airframe): the same
-            # objects every frame, updated in place; the frame index in kbuf, the inceptors of frame k in
+            # objects every frame, updated in place; the frame index in kbuf[0] (advanced by the kernel), its
+            # statuses in kbuf[1:5]; the inceptors of frame k in
             # inc_plan[k] (written there when the pilot model or a ground station makes them)
             gust_hub = fbv.gust_hub  # the gust the rotor sees (this frame's start)
-            kbuf = np.zeros(1, dtype=np.int64)
+            kbuf = np.zeros(5, dtype=np.int64)
             inc_plan = np.ascontiguousarray(inc_plan)
             pitch_inc = np.ascontiguousarray(pitch_inc, dtype=float)
             m_, w_, s_, _, _, _, rom_loads = rom
@@ -298,6 +299,7 @@ class Flight:
         bar = _progress(n_frames, progress, sc.name)
         # per-frame lookups hoisted (the frame is a few microseconds: attribute and array-scalar lookups count)
         times = self.times.tolist()
+        rotor_flagged = bool(getattr(self.rotor, "out_of_envelope", False))
         gcs, autopilot, clock = self.gcs, self.autopilot, time.perf_counter
         try:
             for k in range(n_frames):
@@ -324,22 +326,27 @@ class Flight:
                     # numbers of the separate calls
                     if inc is not None:
                         inc_plan[k] = inc
-                    kbuf[0] = k
                     if turb is not None:
                         gust_hub[:] = gust
                         dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    st_a, st_r, st, st2 = rom_frame()  # st: also a non-finite new state
-                    if st_a == STATUS_NAN:  # the error of Actuators.step (pitches held, nothing stepped)
-                        i = inc_plan[k]
-                        self.actuators.step(i[0], i[1], i[2], i[3], self.dt, t=t)
+                    st = st2 = STATUS_OK
+                    # a status to act on (in kbuf[1:5]), or the rotor flagged out of its envelope (the flag
+                    # changes only in frame_status): else all is as usual
+                    if rom_frame() or rotor_flagged:
+                        st_a, st_r, st, st2 = kbuf[1:5].tolist()  # st: also a non-finite new state
+                        if st_a == STATUS_NAN:  # the error of Actuators.step (pitches held, nothing stepped)
+                            i = inc_plan[k]
+                            self.actuators.step(i[0], i[1], i[2], i[3], self.dt, t=t)
+                        if st_r != 0 or rotor_flagged:
+                            try:
+                                self.rotor.frame_status(st_r, hm, (pitch[0], pitch[1], pitch[2], omega),
+                                                        self.dt)
+                            except ValueError as e:
+                                raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
+                            rotor_flagged = self.rotor.out_of_envelope
                     loads = rom_loads
                     inceptors = fb_inc
                     finite = True
-                    if st_r != 0 or self.rotor.out_of_envelope:
-                        try:
-                            self.rotor.frame_status(st_r, hm, (pitch[0], pitch[1], pitch[2], omega), self.dt)
-                        except ValueError as e:
-                            raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
                 else:
                     if inc is None:
                         inc = inc_plan[k]

@@ -210,14 +210,20 @@ def rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
 
 @njit
 def rom_loop_frames(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
-    """:func:`rom_loop_frame` as a compiled generator: each ``next()`` is one frame (its four statuses),
-    on the arguments given once here (the same objects, updated in place; the frame index in ``ib[0]``).
+    """:func:`rom_loop_frame` as a compiled generator, for the loop: each ``next()`` flies frame ``ib[0]``,
+    then advances ``ib[0]`` by one and writes the four statuses of :func:`rom_loop_frame` into ``ib[1:5]``;
+    it yields 0 when they are all as usual (actuator status not ``STATUS_NAN``, rotor, step and derivative
+    statuses 0), else 1 (then read ``ib[1:5]``). ``ib`` is (5,) int64; the other arguments as
+    :func:`rom_loop_frame`, given once here (the same objects, updated in place).
 
-    Why: a call from Python unboxes every argument (about 100 arrays inside the NamedTuples: ~3 us, as much
-    as a quarter of the frame); a generator keeps them in its compiled state, so a frame costs one resume.
-    Endless: the loop stops calling it."""
+    Why: a call from Python unboxes every argument (about 100 arrays inside the NamedTuples: ~3 us, a
+    quarter of the frame); a generator keeps them in its compiled state, so a frame costs one resume, and
+    one small int back instead of a tuple. Endless: the loop stops calling it."""
     while True:
-        yield rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk)
+        sta, st_r, st, st2 = rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk)
+        ib[0] += 1
+        ib[1], ib[2], ib[3], ib[4] = sta, st_r, st, st2
+        yield 0 if (sta != STATUS_NAN and st_r == 0 and st == 0 and st2 == 0) else 1
 
 
 def specialised(kernel, *args):

@@ -202,13 +202,19 @@ def _loop_frames(rotor, n, incs, pitch_incs, generator):
     fbv.x[:], fbv.xdot[:] = x, xdot
     fbv.gust_hub[:], fbv.gust_body[:] = (0.1, 0.0, -0.2), (0.2, 0.1, 0.0)
     act = np.array([0.2, -0.01, 0.005, 0.1])
-    kb = np.zeros(1, np.int64)
+    kb = np.zeros(5, np.int64)
     args = (kb, fbv.fb, incs, pitch_incs, act, AP, m, w, s, loads, airframe_work())
-    nxt = rom_loop_frames(*args).__next__ if generator else (lambda: rom_loop_frame(*args))
+    nxt = rom_loop_frames(*args).__next__
     out = []
     for k in range(n):
-        kb[0] = k
-        sts = nxt()
+        if generator:  # it flies frame kb[0], advances it, statuses in kb[1:5], yields 0 when all as usual
+            assert kb[0] == k
+            flag = nxt()
+            sts = tuple(kb[1:5].tolist())
+            assert flag == (0 if sts[0] != 2 and sts[1:] == (0, 0, 0) else 1) and kb[0] == k + 1
+        else:
+            kb[0] = k
+            sts = rom_loop_frame(*args)
         out.append((tuple(sts), fbv.x.copy(), fbv.xdot.copy(), fbv.diag.copy(), fbv.hm.copy(), fbv.hm_rec.copy(),
                     loads.copy(), s.r.copy(), act.copy(), fbv.pitch.copy(), fbv.inc.copy()))
     return out, cp
