@@ -46,6 +46,11 @@ __all__ = [
     "status_message",
 ]
 
+# The per-frame kernels are inlined into their callers at the numba IR level (``inline="always"``): a
+# call between compiled functions passes every array of the QueryModel/QueryWork NamedTuples by value
+# (~40 arrays, a few hundred words each time); inlining the loop frame's call chain took about 1.6 us off
+# an 11 us frame (tools/profile_rom_frame.py, docs/benchmarks.md).
+
 STATUS_NAN_P = -1
 STATUS_BAD_DT = -2
 STATUS_BAD_INPUT = -3
@@ -183,7 +188,7 @@ def status_message(status: int, param_names=None) -> str:
     return "clamped to the envelope: " + ", ".join(names)
 
 
-@njit
+@njit(inline="always")
 def _tensor_weights(m, w, p):
     """Non-zero tensor basis indices and weights at p (clamped). Returns the clamp bit mask or -1."""
     npar = m.degree.shape[0]
@@ -225,7 +230,7 @@ def _tensor_weights(m, w, p):
     return status
 
 
-@njit
+@njit(inline="always")
 def query(m, w, p):
     """Evaluate sigma, omega, C, A0, A1, A2, f0, x0 at p into ``w``. Returns the status (see module)."""
     status = _tensor_weights(m, w, p)
@@ -328,7 +333,7 @@ def _phi12_real(x):
     return e, p1, (p1 - 1.0) / x
 
 
-@njit
+@njit(inline="always")
 def discretise(m, w, dt):
     """Per-pole exact exponential and FOH input gains for step dt (uses w.sigma, w.omega)."""
     for k in range(w.sigma.shape[0]):
@@ -350,7 +355,7 @@ def discretise(m, w, dt):
             w.g1_im[k] = 0.0
 
 
-@njit
+@njit(inline="always")
 def advance(m, w, r):
     """r <- r(dt) for the gains of :func:`discretise` and the inputs w.dx0 -> w.dx1 (in place)."""
     for b in range(m.blk_pole.shape[0]):
@@ -372,7 +377,7 @@ def advance(m, w, r):
             r[s0] = w.e_re[k] * r[s0] + w.g0_re[k] * u0 + w.g1_re[k] * du
 
 
-@njit
+@njit(inline="always")
 def output(m, w, r, dx, xd, xdd, f):
     """f = f0 + A0 dx + A1 xd + A2 xdd + C r (matrices of the last query)."""
     no = f.shape[0]
@@ -447,7 +452,7 @@ def query_and_step(m, w, p, x, x_next, xd, xdd, r, dt, f):
     return status
 
 
-@njit
+@njit(inline="always")
 def query_and_advance(m, w, p, x, x_next, xd, xdd, r, dt):
     """:func:`query_and_step` without the output at the start of the step (for a caller that needs only
     the output at its end, ``output(m, w, r, w.dx0, ...)`` after it): query at p, the same input checks,

@@ -243,7 +243,7 @@ def airframe_work() -> AirframeWork:
     return AirframeWork(np.zeros((5, S.N_STATE)), np.zeros(N_DIAG), np.zeros(12))
 
 
-@njit
+@njit(inline="always")  # as airframe_frame, hub_motion_kernel: no call passing all of ``ap`` by value
 def airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot):
     """One RK4 step of length ``h`` [s] in place on ``x`` with the inputs held, then quaternion
     renormalisation.
@@ -320,7 +320,7 @@ def tail_rotor_steady_inflow(x, theta0_tail, wind_ned, gust_body, ap):
     return steady_inflow(theta0_tail, math.sqrt(vx * vx + vz * vz) / vt, vy / vt, ap.tr)
 
 
-@njit
+@njit(inline="always")
 def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     """Hub motion for the rotor contract from the state and its derivative.
 
@@ -381,7 +381,7 @@ def momentum_induced_velocity(thrust, u_s, v_s, w_s, rho, radius):
     return 0.5 * (lo + hi)
 
 
-@njit
+@njit(inline="always")
 def airframe_frame(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot, gust_rec, hm):
     """One frame of the flight loop in one compiled call (each call from Python pays ~10 us of argument
     unboxing for ``ap``): :func:`airframe_step` over ``h`` with ``gust_body``, then the derivative at the new

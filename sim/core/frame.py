@@ -69,7 +69,7 @@ N_FB = FB_HAS_A2 + 1
 """Length of the frame buffer."""
 
 
-@njit
+@njit(inline="always")  # inlined at the numba IR level: no call passing ~100 arrays by value
 def rom_airframe_frame(x, xdot, xdot_hub, wind_ned, gust_hub, gust_body, v_i, ap, pitch, omega, dt,
                        m, w, s, radius, tau, has_a2, loads, hm, wk, diag, gust_rec, hm_rec):
     """One physics frame of length ``dt`` [s] with the ROM rotor (module docstring).
@@ -166,7 +166,7 @@ def frame_buffer(wind, cp: ControlParams, omega: float, dt: float, radius: float
                        v(FB_HM, N_HUB_MOTION), v(FB_HM_REC, N_HUB_MOTION), v(FB_DIAG, N_DIAG))
 
 
-@njit
+@njit(inline="always")  # inlined at the numba IR level: no call passing ~100 arrays by value
 def rom_loop_frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
     """The loop's whole physics frame with the ROM rotor: the actuators, then :func:`rom_airframe_frame`.
 

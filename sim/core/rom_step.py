@@ -109,7 +109,7 @@ def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
                         az, z(3), consts)
 
 
-@njit
+@njit(inline="always")  # inlined into the loop frame: no call passing the query arrays by value
 def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_a2, loads):
     """Advance the ROM rotor one frame of ``dt`` [s] with the inputs held (see the module docstring).
 
