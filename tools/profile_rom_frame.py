@@ -6,13 +6,14 @@ On the flight of ``tools.bench`` (the shipped ``hover`` scenario, ROM rotor, 200
 each figure the median over ``--n`` calls [us]:
 
 ``frame_wall``
-    The loop's own ``frame_wall`` channel over a flight of n frames (what ``helisim bench`` reports as
-    ``rom_frame_us``).
+    The loop's own ``frame_wall`` channel over 10 s of the hover without the pilot model (2000 frames:
+    what ``helisim bench`` reports as ``rom_frame_us``); the other figures start from its end state.
 ``frame_call``
     The compiled frame kernel called from Python with its arguments prepared, typed once
     (``Flight.rom_frame_call``: ``sim.core.frame.specialised``).
 ``frame_generator``
-    One resume of the compiled generator ``sim.core.frame.rom_loop_frames`` (what the loop does per frame).
+    One resume of the compiled generator ``sim.core.frame.rom_loop_frames`` (what the loop does per frame;
+    plus one store of the frame index).
 ``frame_dispatcher``
     The same kernel called through numba's dispatcher (per-call type dispatch) with the same arguments.
 ``frame_compiled``
@@ -24,10 +25,16 @@ each figure the median over ``--n`` calls [us]:
     Per argument group: an empty compiled function of that one argument (``ap``, ``m``, ``w``, ``s``,
     one array, one float, no argument), each typed once.
 ``query_step_compiled``, ``airframe_frame_compiled``
-    ``rotor_db.query.query_and_step`` / ``sim.core.airframe.airframe_frame`` in one compiled loop.
+    ``rotor_db.query.query_and_step`` / ``sim.core.airframe.airframe_frame`` in one compiled loop, at the
+    flight's last query point ``query_point`` (mu, mu_z) and inputs, the state reset every call.
 ``actuators_step``
     ``sim.controls.Actuators.step`` from Python (what the loop called per frame before the actuators were
     folded into the compiled frame).
+``rom_step_compiled``
+    ``sim.core.rom_step.rom_step`` alone in one compiled loop at the flight's last hub motion (the state
+    reset every call).
+
+All in one process, one after the other: on a shared machine compare figures of the same run.
 """
 
 from __future__ import annotations
@@ -55,17 +62,19 @@ def _empty1(a):
 
 
 @njit
-def _loop_frame(n, args):
+def _loop_frame(n, ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
     st = (0, 0, 0, 0)
     for _ in range(n):
-        st = __frame(*args)
+        st = __frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk)
     return st
 
 
 @njit
-def _loop_query(n, m, w, p, x, xd, xdd, r, dt, f):
+def _loop_query(n, m, w, p, x, xd, xdd, r0, r, dt, f):
     st = 0
     for _ in range(n):
+        for i in range(r0.shape[0]):
+            r[i] = r0[i]
         st = __query_and_step(m, w, p, x, x, xd, xdd, r, dt, f)
     return st
 
@@ -80,7 +89,18 @@ def _loop_airframe(n, x0, x, loads, th, wind, gust, ap, dt, wk, diag, xdot, z3, 
     return st
 
 
+@njit
+def _loop_rom(n, m, w, s, hm, pitch, r0, omega, dt, radius, tau, a2, loads):
+    st = 0
+    for _ in range(n):
+        for i in range(r0.shape[0]):
+            s.r[i] = r0[i]
+        st = __rom_step(m, w, s, hm, pitch[0], pitch[1], pitch[2], omega, dt, radius, tau, a2, loads)
+    return st
+
+
 from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
+from sim.core.rom_step import rom_step as __rom_step  # noqa: E402
 from sim.core.frame import rom_loop_frame as __frame  # noqa: E402
 from sim.core.frame import specialised  # noqa: E402
 from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
@@ -127,17 +147,24 @@ def main(argv=None) -> int:
     bench = Bench(sc, "rom", rotor_model=rotor)
     out = {"database": info, "n": n, "machine": machine_info()}
     bench.fly(0.05, False)
-    res = bench.fly(n * DT, False)
+    res = bench.fly(10.0, False)  # as tools.bench: 10 s of hover, 2000 frames
     out["frame_wall"] = percentiles(res.channel("frame_wall")[1:], 1e6)
     f = bench.flight
     call, fargs = f.rom_frame_call()
     out["frame_call"] = _time(lambda: call(*fargs), n)
     from sim.core.frame import rom_loop_frames
 
+    kb = fargs[0]
     gen = rom_loop_frames(*fargs).__next__
-    out["frame_generator"] = _time(gen, n)
+
+    def one_frame():  # frame 0 again (the generator advances the index; the plan has n rows)
+        kb[0] = 0
+        gen()
+
+    out["frame_generator"] = _time(one_frame, n)
+    kb[0] = 0
     out["frame_dispatcher"] = _time(lambda: rom_loop_frame(*fargs), n)
-    out["frame_compiled"] = _inner(lambda k: _loop_frame(k, fargs), n)
+    out["frame_compiled"] = _inner(lambda k: _loop_frame(k, *fargs), n)
     empty = specialised(_empty1, fargs)
     out["empty_call"] = _time(lambda: empty(fargs), n)
     rot = f.rotor
@@ -152,11 +179,14 @@ def main(argv=None) -> int:
     e0 = specialised(_empty0)
     out["unbox_us"] = {"none": _time(e0, n)["p50"], "one_array": one(a), "one_float": one(0.5), "ap": one(ap),
                        "query_model": one(m), "query_work": one(w), "rom_state": one(s)}
-    pp = np.array([0.01, 0.0])
-    x9 = np.zeros(9)
-    r = rot._s.r.copy()
+    pp = rot._s.p_s.copy()  # the point the flight queried last
+    x9 = rot._s.x.copy()
+    r0 = rot._s.r.copy()
+    r = r0.copy()
     f6 = np.zeros(6)
-    out["query_step_compiled"] = _inner(lambda k: _loop_query(k, m, w, pp, x9, x9, x9, r, DT, f6), n)
+    out["query_step_compiled"] = _inner(
+        lambda k: _loop_query(k, m, w, pp, x9, rot._s.xd, rot._s.xdd, r0, r, DT, f6), n)
+    out["query_point"] = pp.tolist()
     from sim.core import state as S
     from sim.core.airframe import N_DIAG, airframe_work
 
@@ -171,6 +201,15 @@ def main(argv=None) -> int:
     th = float(f.trim.controls[3])
     out["airframe_frame_compiled"] = _inner(
         lambda k: _loop_airframe(k, x0, x, loads, th, f.wind, z3, ap, DT, wk, diag, xdot, z3, hm), n)
+    from sim.core.frame import FB_HM, FB_PITCH
+    from sim.core.rom_step import rom_step
+
+    fb = fargs[1]
+    hm0, pitch0 = fb[FB_HM:FB_HM + 14].copy(), fb[FB_PITCH:FB_PITCH + 4].copy()
+    r0 = rot._s.r.copy()
+    out["rom_step_compiled"] = _inner(
+        lambda k: _loop_rom(k, m, w, s, hm0, pitch0, r0, float(f.cfg.main_rotor.omega), DT, rot.radius,
+                            rot.param_time_constant, rot.has_a2, np.zeros(6)), n)
     from sim.controls import Actuators
 
     act = Actuators(f.cp, pitch=f.trim.controls)
