@@ -12,9 +12,11 @@ One frame of length ``dt`` (default 5 ms, 200 Hz):
 5. record: one row of the frame schema (state at the END of the frame, the controls applied during it,
    the hub loads at its end) into a preallocated buffer; sinks get the row.
 
-With the ROM rotor (a rotor with ``frame_arrays()``), steps 3 and 4 and the hub motion are ONE compiled
-call, :func:`sim.core.frame.rom_airframe_frame`, on arrays prepared once per run (no HubMotion or
-RotorControls objects, no allocation per frame); the numbers are those of the separate calls, bit for bit.
+With the ROM rotor (a rotor with ``frame_arrays()``), steps 2 to 4 and the hub motion are ONE compiled
+call per frame, a resume of the generator :func:`sim.core.frame.rom_loop_frames` (actuators,
+:func:`sim.core.frame.rom_airframe_frame`) on arrays prepared once per run (the per-frame arrays are views
+of one buffer, :func:`sim.core.frame.frame_buffer`; no HubMotion, RotorControls or Controls objects, no
+allocation per frame); the numbers are those of the separate calls, bit for bit.
 
 Deterministic: nothing depends on the wall clock, so the same scenario gives bit-identical output (real-time
 pacing only sleeps). A divergence (rotor or airframe) stops the run with a message naming the time and the

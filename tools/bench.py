@@ -9,10 +9,10 @@ What is measured (each figure as ``{p50, p90, p99, max}`` in microseconds; ratio
     The physics frame of the flight loop (:class:`sim.loop.Flight`) with the ROM main rotor
     (:class:`sim.rotor.rom.RomRotor`): actuators, hub motion, ROM query + step, airframe RK4 with the tail
     rotor and empennage, the derivative at the new state, the checks. It is the ``frame_wall`` channel the
-    loop records itself (from the frame start to before the record row). Everything after the actuators
-    is one compiled call (:func:`sim.core.frame.rom_airframe_frame`); the actuators (rate limits, in
-    Python around a compiled step) are inside the figure, as the AH-1S's ``flight_control`` section is
-    inside JSBSim's frame. Pilot model off, no I/O, hover at 100 m (the shipped ``hover`` scenario),
+    loop records itself (from the frame start to before the record row). All of it, the actuators (rate
+    limits) included, is one resume of a compiled generator (:func:`sim.core.frame.rom_loop_frames`, the
+    arguments unboxed once per run), as the AH-1S's ``flight_control`` section is inside JSBSim's frame.
+    Pilot model off, no I/O, hover at 100 m (the shipped ``hover`` scenario),
     200 Hz. ``null`` when no ROM database is available
     (``rom.reason`` says why).
 ``full_frame_us``
