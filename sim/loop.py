@@ -35,6 +35,7 @@ import numpy as np
 from sim.airframe import airframe_params, derivs
 from sim.conventions import KT, dcm_to_euler, quat_to_dcm
 from sim.core import state as S
+from sim.core.actuators import STATUS_NAN
 from sim.core.airframe import (
     D_AIRSPEED,
     D_TR_POWER,
@@ -43,7 +44,6 @@ from sim.core.airframe import (
     airframe_work,
     hub_motion_kernel,
 )
-from sim.core.actuators import STATUS_NAN
 from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor.contract import HubMotion, RotorControls
@@ -283,8 +283,8 @@ class Flight:
             inc_plan = np.ascontiguousarray(inc_plan)
             pitch_inc = np.ascontiguousarray(pitch_inc, dtype=float)
             m_, w_, s_, _, _, _, rom_loads = rom
-            rom_args = (kbuf, fbv.fb, inc_plan, pitch_inc, self.actuators.pitch, self.ap, m_, w_, s_, rom_loads,
-                        wk)
+            rom_args = (kbuf, fbv.fb, inc_plan, pitch_inc, self.actuators.pitch, self.ap, m_, w_, s_,
+                        rom_loads, wk)
             # one frame = one resume of the compiled generator (its arguments are unboxed once, here)
             rom_frame = rom_loop_frames(*rom_args).__next__
             self._rom_call = (specialised(rom_loop_frame, *rom_args), rom_args)
@@ -299,7 +299,7 @@ class Flight:
             pacer.start()
         wall0 = time.perf_counter()
         bar = _progress(n_frames, progress, sc.name)
-        # per-frame lookups hoisted (the frame is a few microseconds: attribute and array-scalar lookups count)
+        # per-frame lookups hoisted (a frame is a few microseconds: attribute and array-scalar lookups count)
         times = self.times.tolist()
         rotor_flagged = bool(getattr(self.rotor, "out_of_envelope", False))
         gcs, autopilot, clock = self.gcs, self.autopilot, time.perf_counter

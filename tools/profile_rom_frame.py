@@ -100,10 +100,10 @@ def _loop_rom(n, m, w, s, hm, pitch, r0, omega, dt, radius, tau, a2, loads):
 
 
 from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
-from sim.core.rom_step import rom_step as __rom_step  # noqa: E402
+from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
 from sim.core.frame import rom_loop_frame as __frame  # noqa: E402
 from sim.core.frame import specialised  # noqa: E402
-from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
+from sim.core.rom_step import rom_step as __rom_step  # noqa: E402
 
 
 def _time(fn, n: int) -> dict:
@@ -202,7 +202,6 @@ def main(argv=None) -> int:
     out["airframe_frame_compiled"] = _inner(
         lambda k: _loop_airframe(k, x0, x, loads, th, f.wind, z3, ap, DT, wk, diag, xdot, z3, hm), n)
     from sim.core.frame import FB_HM, FB_PITCH
-    from sim.core.rom_step import rom_step
 
     fb = fargs[1]
     hm0, pitch0 = fb[FB_HM:FB_HM + 14].copy(), fb[FB_PITCH:FB_PITCH + 4].copy()

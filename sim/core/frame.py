@@ -39,7 +39,8 @@ from sim.core.airframe import (
 )
 from sim.core.rom_step import rom_step
 
-__all__ = ["rom_airframe_frame", "rom_loop_frame", "rom_loop_frames", "specialised", "FrameBuffer", "frame_buffer", "N_FB"]
+__all__ = ["rom_airframe_frame", "rom_loop_frame", "rom_loop_frames", "specialised", "FrameBuffer",
+           "frame_buffer", "N_FB"]
 
 # Layout of the loop's frame buffer (one float64 array: the loop's per-frame arrays and scalars as views of
 # it, so the compiled frame unboxes one array instead of a dozen; see :func:`frame_buffer`).

@@ -21,7 +21,8 @@ around it; its module docstring is the reference for the model):
 4. the scheduling parameters ``p_s`` low-passed with time constant ``tau`` [s] (first order, exact
    discretisation ``p_s += (1 - exp(-dt/tau)) (p - p_s)``; ``p_s = p`` when tau = 0 or after a reset);
 5. ``rotor_db.query.query_and_advance`` at ``p_s`` (query, exact FOH state step; the inputs are held,
-   ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
+   ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the end of the step,
+   ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
 6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe);
 7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,

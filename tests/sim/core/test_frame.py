@@ -191,7 +191,7 @@ def _twin_actuators(inc, pitch, dt, cp):
 
 
 def _loop_frames(rotor, n, incs, pitch_incs, generator):
-    """rom_loop_frame (or its generator) on a frame buffer: per frame the statuses and copies of the arrays."""
+    """rom_loop_frame (or its generator) on a frame buffer: per frame the statuses, copies of the arrays."""
     from sim.controls import control_params
     from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames
 
@@ -215,8 +215,9 @@ def _loop_frames(rotor, n, incs, pitch_incs, generator):
         else:
             kb[0] = k
             sts = rom_loop_frame(*args)
-        out.append((tuple(sts), fbv.x.copy(), fbv.xdot.copy(), fbv.diag.copy(), fbv.hm.copy(), fbv.hm_rec.copy(),
-                    loads.copy(), s.r.copy(), act.copy(), fbv.pitch.copy(), fbv.inc.copy()))
+        out.append((tuple(sts), fbv.x.copy(), fbv.xdot.copy(), fbv.diag.copy(), fbv.hm.copy(),
+                    fbv.hm_rec.copy(), loads.copy(), s.r.copy(), act.copy(), fbv.pitch.copy(),
+                    fbv.inc.copy()))
     return out, cp
 
 
@@ -249,8 +250,8 @@ def test_loop_frame_is_the_actuators_then_the_frame(generator):
         sta = actuator_step(incs[k], act, DT, cp, np.empty(4))
         np.testing.assert_allclose(act, twin_act, rtol=0, atol=1e-15)
         pitch = act + pinc[k]
-        sts = rom_airframe_frame(x, xdot, np.empty(S.N_STATE), WIND, gh, gb, 0.0, AP, pitch, OMEGA, DT, m, w, s,
-                                 radius, tau, a2, loads, hm, wk, diag, np.zeros(3), hm_rec)
+        sts = rom_airframe_frame(x, xdot, np.empty(S.N_STATE), WIND, gh, gb, 0.0, AP, pitch, OMEGA, DT, m, w,
+                                 s, radius, tau, a2, loads, hm, wk, diag, np.zeros(3), hm_rec)
         want = ((sta, *sts), x, xdot, diag, hm, hm_rec, loads, s.r, act, pitch, c_twin)
         g = got[k]
         assert g[0] == want[0] and g[0][1:] == (0, 0, 0)
