@@ -13,7 +13,7 @@ Every frame (:meth:`RomRotor.step`):
    below an in-plane speed of :data:`HOVER_SPEED` (1 m/s) the hover mode of ``sim.core.rom_step``: the
    azimuth is held and the database is queried at mu = 0, the in-plane velocity going through the
    identified hover dynamics;
-3. the database query + exact state step (``rotor_db.query.query_and_step``) and the output
+3. the database query + exact state step (``rotor_db.query.query_and_advance``) and the output
    (``rotor_db.query.output``): ``r' = A(p) r + B dx``, ``f = f0(p) + A0 dx + A1 dx' + A2 dx'' + C r``
    with ``dx = x - x0(p)`` (the trim reference follows the condition). Inputs are held over the step
    (as the full model does) and the loads returned are those at the end of the step;
