@@ -24,19 +24,27 @@ Two rotor treatments, chosen by what the rotor offers:
   which depends on the state derivative; their rotational inertia is in the rigid body and the rotor,
   as in the flight loop, gets no angular acceleration. The model is therefore implicit,
   ``E xdot = A' x + B' u`` with ``E = I - F_L L_h H_xdot``, and is solved for ``xdot``.
-  ``.full`` has 9 states (the 8 above plus the tail-rotor inflow ``lam_tr``), ``.reduced`` the 8 with
-  the tail-rotor inflow residualised too.
+  ``.full`` has 9 states (the 8 above plus the tail-rotor inflow ``lam_tr``) and, for a time-marching
+  rotor, the 6 of the loop's low-pass of the body rates it is given (``sim.loop.RotorRateFilter``,
+  :data:`RATE_FILTER_STATES`); ``.reduced`` the 8 with those residualised too (the filter's steady gain
+  is 1, so it leaves the reduced model unchanged).
 * **rotor states** (a rotor with ``linear_model(hub, controls) -> (A, B, C, D)``, e.g. the ROM): the rotor's
   own linear dynamics ``z' = A z + B [h; c]``, ``dL = C z + D [h; c]`` (``h`` the 12 hub-motion
   components in the order of :data:`HUB_COMPONENTS`, ``c`` the 3 blade pitches) are appended:
   ``.full`` = 8 rigid-body + tail-rotor inflow + rotor states, ``.reduced`` its quasi-static reduction
-  (all non-rigid states residualised).
+  (all non-rigid states residualised). A rotor whose loads also depend on the blade-pitch RATES
+  (``control_rate_feedthrough(hub, controls) -> E`` (6, 3), the ROM's A1 terms on the pitches) makes the
+  model ``X' = A X + B u + G u'``; the state ``X~ = X - G u`` takes it to the standard form
+  ``X~' = A X~ + (B + A G) u``, ``X = X~ + G u``: the ``StateSpace`` objects then have the feedthrough
+  ``D = G`` (their outputs are the physical states; a step of a blade pitch moves the states at once,
+  by the impulse of the pitch-rate loads).
 
 Convergence check: the rotor Jacobian is computed with the perturbation sizes ``steps`` and with half of
 them; :attr:`LinearModel.convergence` reports the relative change of every eigenvalue (matched by
 assignment) between the two.
 
-Mode names (:func:`name_modes`), from the participation factors ``p_ki = |v_ki w_ik|`` (right and left
+Mode names (:func:`name_modes`; the full model's modes take the names of the reduced model's modes they
+correspond to, :func:`full_modes_of`), from the participation factors ``p_ki = |v_ki w_ik|`` (right and left
 eigenvectors, normalised to sum 1 per mode; Perez-Arriaga et al., IEEE Trans. PAS-101, 1982; they are
 independent of the state units):
 
@@ -57,8 +65,9 @@ independent of the state units):
    0.25) — a name identifies the mode, its stability is in ``Mode.stable`` (at 120 kn the Bo-105 model's
    "heave subsidence" is unstable: M_w > 0 couples it with pitch); a remaining lateral real mode is the
    "spiral" at 15 kn and above, the "yaw subsidence" below; when there is no phugoid pair, a remaining
-   longitudinal real mode in which u and theta take at least half is a "phugoid (aperiodic)" (found at
-   120 kn); any other real mode is "<longitudinal|lateral> subsidence (<dominant state>)".
+   longitudinal real mode in which u and theta take at least half of the longitudinal (u, w, q,
+   theta) participation is a "phugoid (aperiodic)" (found at 120 kn, the two real modes of the split
+   phugoid); any other real mode is "<longitudinal|lateral> subsidence (<dominant state>)".
 """
 
 from __future__ import annotations
@@ -78,7 +87,8 @@ from sim.rotor.contract import HubMotion, RotorControls
 __all__ = [
     "STATES", "STATE_UNITS", "INPUTS", "INPUT_UNITS", "HUB_COMPONENTS", "DEFAULT_ROTOR_STEPS",
     "Mode", "LinearModel", "RotorLinearError", "linearize_vehicle", "linearize_at", "rotor_load_jacobian",
-    "residualise", "participation", "name_modes", "modes_of", "match_eigenvalues",
+    "residualise", "participation", "name_modes", "modes_of", "full_modes_of", "match_eigenvalues",
+    "RATE_FILTER_STATES",
 ]
 
 STATES = ("u", "w", "q", "theta", "v", "p", "phi", "r")
@@ -319,13 +329,7 @@ def name_modes(lam, P, state_names, speed_kn: float) -> list[Mode]:
         if share_rigid < 0.5:
             extra = [k for k in range(8, len(names))]
             kdom = max(extra, key=lambda k: P[k, i])
-            nm = names[kdom]
-            if nm == "lam_tr":
-                label[i] = "tail-rotor inflow"
-            elif nm.startswith("lam") or nm.startswith("inflow"):
-                label[i] = "rotor inflow"
-            else:
-                label[i] = f"rotor ({nm})"
+            label[i] = _non_rigid_name(names[kdom])
         else:
             rigid_modes.append(i)
     ip, iq = names.index("p"), names.index("q")
@@ -353,8 +357,8 @@ def name_modes(lam, P, state_names, speed_kn: float) -> list[Mode]:
         label[free[0]] = "spiral" if fwd else "yaw subsidence"
     if "phugoid" not in label.values():  # the phugoid split into two real modes (speed and pitch attitude)
         iu, ith = names.index("u"), names.index("theta")
-        for i in real_lon:
-            if i not in label and P[iu, i] + P[ith, i] >= 0.5:
+        for i in real_lon:  # u and theta take half of the mode's longitudinal participation
+            if i not in label and P[iu, i] + P[ith, i] >= 0.5 * sum(P[k, i] for k in _LON):
                 label[i] = "phugoid (aperiodic)"
     for i in reps:
         if i not in label:
@@ -382,6 +386,61 @@ def modes_of(A, state_names, speed_kn) -> list[Mode]:
     return name_modes(lam, P, state_names, speed_kn)
 
 
+def _non_rigid_name(nm: str) -> str:
+    if nm == "lam_tr":
+        return "tail-rotor inflow"
+    if nm.startswith("rate_filter"):
+        return "rotor rate filter"
+    if nm.startswith("lam") or nm.startswith("inflow"):
+        return "rotor inflow"
+    return f"rotor ({nm})"
+
+
+def full_modes_of(A, state_names, reduced_modes) -> list[Mode]:
+    """Named modes of a full model (rigid body + rotor/inflow/filter states) by their correspondence with
+    the named modes of its quasi-static reduction: each reduced eigenvalue is matched to one of the full
+    model (minimum total relative distance, :func:`match_eigenvalues` scaled by max(|lambda|, 0.05)) and
+    that mode takes the reduced mode's name; the others are named by the non-rigid state with the largest
+    participation (module docstring, rule 1). Participation alone cannot tell them apart when the rotor
+    has many states (the ROM's 99), which all follow the rigid-body motion quasi-statically and together
+    take most of the participation of every slow mode."""
+    from scipy.optimize import linear_sum_assignment
+
+    lam, P = participation(A)
+    names = list(state_names)
+    red = []
+    for m in reduced_modes:  # both eigenvalues of a pair
+        red.append((m.eigenvalue, m.name))
+        if m.oscillatory:
+            red.append((np.conj(m.eigenvalue), m.name))
+    rv = np.array([v for v, _ in red])
+    cost = np.abs(rv[:, None] - lam[None, :]) / np.maximum(np.abs(rv[:, None]), 0.05)
+    ri, fj = linear_sum_assignment(cost)
+    label = {int(j): red[i][1] for i, j in zip(ri, fj, strict=True)}
+    for j in [j for j in label if lam[j].imag < -1e-12 * max(1.0, abs(lam[j]))]:
+        c = _conj_index(lam, j)  # a real reduced mode matched to one of a pair: the pair takes the name
+        name = label.pop(j)
+        label.setdefault(c, name)
+    modes = []
+    for i in range(len(lam)):
+        if lam[i].imag < -1e-12 * max(1.0, abs(lam[i])):
+            continue
+        if i in label:
+            nm = label[i]
+        else:
+            extra = range(8, len(names))
+            nm = _non_rigid_name(names[max(extra, key=lambda k: P[k, i])]) if len(names) > 8 else "unmatched"
+        lam_i = complex(lam[i])
+        wn = abs(lam_i)
+        zeta = -lam_i.real / wn if wn > 0 else 1.0
+        conj = _conj_index(lam, i) if lam_i.imag > 1e-9 else None
+        share = {names[k]: float((P[k, i] + (P[k, conj] if conj is not None else 0.0))
+                                 / (2.0 if conj is not None else 1.0)) for k in range(len(names))}
+        modes.append(Mode(nm, lam_i, float(zeta), float(wn), share, i))
+    modes.sort(key=lambda m: (-m.frequency))
+    return modes
+
+
 # ----------------------------------------------------------------------------------------------------
 # the linear model
 # ----------------------------------------------------------------------------------------------------
@@ -390,7 +449,8 @@ class LinearModel:
     """A linearization about a trim.
 
     ``full`` and ``reduced`` are python-control ``StateSpace`` objects (outputs = states); ``modes`` the
-    named modes of ``reduced``, ``full_modes`` those of ``full``; ``method`` "quasi-static" or
+    named modes of ``reduced``, ``full_modes`` those of ``full`` (by correspondence,
+    :func:`full_modes_of`); ``method`` "quasi-static" or
     "rotor-states"; ``trim`` the :class:`~sim.trim.VehicleTrim`; ``convergence`` the half-step check
     (``max_relative_change``, ``per_eigenvalue``); ``rotor_jacobian`` (6x15) (quasi-static) and the
     perturbation ``steps`` used.
@@ -420,6 +480,7 @@ class LinearModel:
             lam = lam[np.lexsort((lam.imag, lam.real))]
             return {"states": list(sys.state_labels), "inputs": list(sys.input_labels),
                     "A": np.asarray(sys.A).tolist(), "B": np.asarray(sys.B).tolist(),
+                    "D": np.asarray(sys.D).tolist(),
                     "eigenvalues": [[float(v.real), float(v.imag)] for v in lam],
                     "modes": [m.as_dict() for m in modes]}
 
@@ -435,7 +496,8 @@ class LinearModel:
         return json.dumps(self.as_dict(), **kw)
 
     def save_mat(self, path) -> None:
-        """Write A, B (reduced and full), eigenvalues and names to a MATLAB ``.mat`` (atomic)."""
+        """Write A, B, D (reduced and full; outputs = states, D the pitch-rate feedthrough), eigenvalues and
+        names to a MATLAB ``.mat`` (atomic)."""
         import io
 
         from scipy.io import savemat
@@ -447,7 +509,9 @@ class LinearModel:
             "A": np.asarray(self.reduced.A), "B": np.asarray(self.reduced.B),
             "states": np.array(list(self.reduced.state_labels), dtype=object),
             "inputs": np.array(list(self.reduced.input_labels), dtype=object),
+            "D": np.asarray(self.reduced.D),
             "A_full": np.asarray(self.full.A), "B_full": np.asarray(self.full.B),
+            "D_full": np.asarray(self.full.D),
             "states_full": np.array(list(self.full.state_labels), dtype=object),
             "eigenvalues": np.linalg.eigvals(self.reduced.A),
             "eigenvalues_full": np.linalg.eigvals(self.full.A),
@@ -460,24 +524,53 @@ class LinearModel:
         atomic_write_bytes(Path(path), buf.getvalue())
 
 
-def _ss(A, B, states):
+def _ss(A, B, states, D=None):
     import control as ct
 
     n = len(states)
-    return ct.ss(A, B, np.eye(n), np.zeros((n, B.shape[1])), states=list(states), inputs=list(INPUTS),
-                 outputs=list(states))
+    D = np.zeros((n, B.shape[1])) if D is None else D
+    return ct.ss(A, B, np.eye(n), D, states=list(states), inputs=list(INPUTS), outputs=list(states))
 
 
-def _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J):
+def _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J, rate_filter: float | None = None):
+    """Quasi-static model [x9] (module docstring); with ``rate_filter`` (cutoff w [rad/s]) the loop's
+    low-pass of the body rates given to the rotor (``sim.loop.RotorRateFilter``, ``y'' + 2 w y' + w^2 y =
+    w^2 p_s``) as 6 more states [y_p, y_q, y_r, y_p', y_q', y_r']: the loads see y instead of the
+    shaft-axes rates (hub components 3:6)."""
     Lh, Lc = J[:, :12], J[:, 12:]
-    M = np.eye(9) - FL @ Lh @ Hxd
-    A = np.linalg.solve(M, Fx + FL @ Lh @ Hx)
-    B = np.linalg.solve(M, np.hstack([FL @ Lc, Ft]))
+    if rate_filter is None:
+        M = np.eye(9) - FL @ Lh @ Hxd
+        A = np.linalg.solve(M, Fx + FL @ Lh @ Hx)
+        B = np.linalg.solve(M, np.hstack([FL @ Lc, Ft]))
+        return A, B
+    w = float(rate_filter)
+    Lr = Lh[:, 3:6]
+    Ln = Lh.copy()
+    Ln[:, 3:6] = 0.0  # the loads' direct dependence on the rates goes through the filter
+    M = np.eye(9) - FL @ Ln @ Hxd
+    Ax = np.linalg.solve(M, Fx + FL @ Ln @ Hx)
+    Ay = np.linalg.solve(M, FL @ Lr)
+    Bx = np.linalg.solve(M, np.hstack([FL @ Lc, Ft]))
+    # filter input: the shaft-axes rates of the hub motion, Hx x + Hxd x'
+    Hr, Hrd = Hx[3:6], Hxd[3:6]
+    Rx, Ry, Ru = Hr + Hrd @ Ax, Hrd @ Ay, Hrd @ Bx
+    Z3, I3 = np.zeros((3, 3)), np.eye(3)
+    A = np.block([[Ax, Ay, np.zeros((9, 3))],
+                  [np.zeros((3, 9)), Z3, I3],
+                  [w * w * Rx, w * w * (Ry - I3), -2.0 * w * I3]])
+    B = np.vstack([Bx, np.zeros((3, Bx.shape[1])), w * w * Ru])
     return A, B
 
 
-def _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr):
-    """Full model [x9, z] with the rotor's linear state model (module docstring)."""
+RATE_FILTER_STATES = ("rate_filter_p", "rate_filter_q", "rate_filter_r",
+                      "rate_filter_p_dot", "rate_filter_q_dot", "rate_filter_r_dot")
+"""Names of the states of the loop's body-rate low-pass (shaft axes) in the quasi-static full model."""
+
+
+def _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr, Er=None):
+    """Full model [x9, z] with the rotor's linear state model (module docstring): (A, B, G), G the
+    feedthrough of the change of state that absorbs the loads' pitch-rate terms ``Er`` (6, 3) (zero
+    without them)."""
     nz = Ar.shape[0]
     Brh, Brc = Br[:, :12], Br[:, 12:]
     Drh, Drc = Dr[:, :12], Dr[:, 12:]
@@ -493,7 +586,29 @@ def _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr):
     Zu = np.hstack([Brc, np.zeros((nz, 1))]) + Brh @ Hxd @ Bu
     A = np.block([[Ax, Az], [Zx, Zz]])
     B = np.vstack([Bu, Zu])
-    return A, B
+    G = np.zeros_like(B)
+    if Er is not None:
+        # X' = A X + B u + G u' (the loads Er c' drive the airframe, and through the specific force the
+        # rotor states): with X~ = X - G u, X~' = A X~ + (B + A G) u and X = X~ + G u
+        Gx = Minv @ FL @ np.hstack([Er, np.zeros((6, 1))])
+        G = np.vstack([Gx, Brh @ Hxd @ Gx])
+        B = B + A @ G
+    return A, B, G
+
+
+def _convergence(Ar1, Ar2, B, B2) -> dict:
+    """The half-step check: the eigenvalues of the reduced model with the steps (``Ar1``) and with half
+    of them (``Ar2``), matched, and the relative change of the full model's B."""
+    l1, l2 = np.linalg.eigvals(Ar1), np.linalg.eigvals(Ar2)
+    j = match_eigenvalues(l1, l2)
+    scale = np.maximum(np.abs(l1), 0.05)  # near-zero eigenvalues: change relative to 0.05 1/s
+    rel = np.abs(l2[j] - l1) / scale
+    return {"step_ratio": 0.5, "max_relative_change": float(rel.max()),
+            "per_eigenvalue": [{"eigenvalue": [float(a_.real), float(a_.imag)],
+                                "half_step": [float(b_.real), float(b_.imag)],
+                                "relative_change": float(r_)}
+                               for a_, b_, r_ in zip(l1, l2[j], rel, strict=True)],
+            "max_relative_change_B": float(np.max(np.abs(B2 - B)) / np.max(np.abs(B)))}
 
 
 def linearize_at(cfg, rotor, trim, *, ap=None, steps=None, rotor_states: str | bool = "auto",
@@ -529,11 +644,20 @@ def linearize_at(cfg, rotor, trim, *, ap=None, steps=None, rotor_states: str | b
         if Br.shape != (nz, 15) or Cr.shape != (6, nz) or Dr.shape != (6, 15):
             raise ValueError(f"{type(rotor).__name__}.linear_model: expected A (nz,nz), B (nz,15), C (6,nz), "
                              f"D (6,15); got {Ar.shape}, {Br.shape}, {Cr.shape}, {Dr.shape}")
-        A, B = _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr)
+        Er = (np.asarray(rotor.control_rate_feedthrough(_hub_motion(hub0, rho, a), controls), float)
+              if hasattr(rotor, "control_rate_feedthrough") else None)
+        A, B, G = _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, Ar, Br, Cr, Dr, Er)
+        if check and "step_scale" in inspect.signature(rotor.linear_model).parameters:
+            mats2 = rotor.linear_model(_hub_motion(hub0, rho, a), controls, step_scale=0.5)
+            A2, B2, _ = _assemble_rotor_states(Fx, FL, Ft, Hx, Hxd, *(np.asarray(m, float) for m in mats2),
+                                               Er)
+            convergence = _convergence(residualise(A, B, range(8), range(8, A.shape[0]))[0],
+                                       residualise(A2, B2, range(8), range(8, A.shape[0]))[0], B, B2)
         znames = list(getattr(rotor, "linear_state_names", None) or [f"rotor_{i}" for i in range(nz)])
         full_names += znames
         method = "rotor-states"
     else:
+        G = None
         rs = trim.rotor_state
         if rotor_jacobian is not None:
             J = np.asarray(rotor_jacobian, dtype=float)
@@ -543,29 +667,26 @@ def linearize_at(cfg, rotor, trim, *, ap=None, steps=None, rotor_states: str | b
         else:
             J = rotor_load_jacobian(rotor, hub0, controls, rho, a, steps, rotor_state=rs,
                                     periodic_tol=periodic_tol)
-        A, B = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J)
+        from sim.loop import ROTOR_RATE_FILTER_RAD_S, uses_rate_filter
+
+        wf = ROTOR_RATE_FILTER_RAD_S if uses_rate_filter(rotor) else None
+        A, B = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J, wf)
+        if wf is not None:
+            full_names += list(RATE_FILTER_STATES)
         method = "quasi-static"
         if check:
             J2 = rotor_load_jacobian(rotor, hub0, controls, rho, a, 0.5 * steps, rotor_state=rs,
                                      periodic_tol=periodic_tol)
-            A2, B2 = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J2)
-            Ar1, _ = residualise(A, B, range(8), [8])
-            Ar2, _ = residualise(A2, B2, range(8), [8])
-            l1, l2 = np.linalg.eigvals(Ar1), np.linalg.eigvals(Ar2)
-            j = match_eigenvalues(l1, l2)
-            scale = np.maximum(np.abs(l1), 0.05)  # near-zero eigenvalues: change relative to 0.05 1/s
-            rel = np.abs(l2[j] - l1) / scale
-            convergence = {"step_ratio": 0.5, "max_relative_change": float(rel.max()),
-                           "per_eigenvalue": [{"eigenvalue": [float(a_.real), float(a_.imag)],
-                                               "half_step": [float(b_.real), float(b_.imag)],
-                                               "relative_change": float(r_)}
-                                              for a_, b_, r_ in zip(l1, l2[j], rel, strict=True)],
-                           "max_relative_change_B": float(np.max(np.abs(B2 - B)) / np.max(np.abs(B)))}
+            A2, B2 = _assemble_quasi_static(Fx, FL, Ft, Hx, Hxd, J2, wf)
+            Ar1, _ = residualise(A, B, range(8), range(8, A.shape[0]))
+            Ar2, _ = residualise(A2, B2, range(8), range(8, A.shape[0]))
+            convergence = _convergence(Ar1, Ar2, B, B2)
     Ared, Bred = residualise(A, B, range(8), range(8, A.shape[0]))
-    full = _ss(A, B, full_names)
-    reduced = _ss(Ared, Bred, STATES)
-    return LinearModel(full=full, reduced=reduced, modes=modes_of(Ared, STATES, speed_kn),
-                       full_modes=modes_of(A, full_names, speed_kn), method=method, trim=trim,
+    full = _ss(A, B, full_names, G)
+    reduced = _ss(Ared, Bred, STATES, None if G is None else G[:8])
+    modes = modes_of(Ared, STATES, speed_kn)
+    return LinearModel(full=full, reduced=reduced, modes=modes,
+                       full_modes=full_modes_of(A, full_names, modes), method=method, trim=trim,
                        speed_kn=speed_kn, convergence=convergence, rotor_jacobian=J, steps=steps)
 
 
@@ -596,6 +717,27 @@ ON_AXIS = {"theta0": ("w",), "theta1s": ("q", "theta"), "theta1c": ("p", "phi"),
 """The states a control mainly drives (the on-axis responses of the 2 % check)."""
 
 
+def _zoh_response(sys_, u, dt: float, n: int) -> np.ndarray:
+    """Outputs (n, n_out) of the continuous ``sys_`` (A, B, C, D) at the frame ends of a fixed-step
+    flight: row 0 the trim (zero perturbation), row k + 1 after frame k, over which the input ``u[k]``
+    (n, n_in) is held (zero-order hold, as the flight loop holds the blade pitches), exact discretisation;
+    the feedthrough D acts with the input of the frame just ended."""
+    import scipy.linalg as sla
+
+    A, B, C, D = (np.asarray(m, float) for m in (sys_.A, sys_.B, sys_.C, sys_.D))
+    nx, nu = B.shape
+    M = np.zeros((nx + nu, nx + nu))
+    M[:nx, :nx], M[:nx, nx:] = A * dt, B * dt
+    E = sla.expm(M)
+    Ad, Bd = E[:nx, :nx], E[:nx, nx:]
+    x = np.zeros(nx)
+    y = np.zeros((n, C.shape[0]))
+    for k in range(n - 1):
+        x = Ad @ x + Bd @ u[k]
+        y[k + 1] = C @ x + D @ u[k]
+    return y
+
+
 @dataclass
 class ResponseCheck:
     """Linear against nonlinear response to one control input from trim: ``t`` [s], ``nonlinear`` and
@@ -617,28 +759,31 @@ class ResponseCheck:
 def response_check(lm: LinearModel, control: str, amplitude: float, *, duration: float = 2.0,
                    dt: float = 0.005,
                    kind: str = "step", pulse: float = 0.5, rotor=None, cfg_path=None,
-                   model: str = "reduced") -> ResponseCheck:
+                   model: str = "reduced", start: float = 0.05) -> ResponseCheck:
     """Fly the nonlinear vehicle open loop (``sim.loop``, pilot off) from the trim of ``lm`` with a
     ``kind`` ("step" or "doublet" of ``pulse`` [s]) of ``amplitude`` [rad] on the blade pitch ``control``
-    (added after the actuators, so not rate limited), and the linear model ``lm.reduced`` (``model =
-    "reduced"``) or ``lm.full`` (``"full"``: with the tail-rotor inflow and the rotor's own states, when
-    the rotor offered them) with the same input; compare the perturbations of the 8 states over
-    ``duration`` [s]."""
+    at ``start`` [s] (added after the actuators, so not rate limited; after a few frames of trim, so that
+    the rotor sees the pitch rate of the step as it would in flight), and the linear model ``lm.reduced``
+    (``model = "reduced"``) or ``lm.full`` (``"full"``: with the tail-rotor inflow and the rotor's own
+    states, when the rotor offered them) with the same input, held over each frame as the loop holds it (exact
+    zero-order-hold discretisation); compare the perturbations of the 8 states over ``start + duration``
+    [s]."""
     if model not in ("reduced", "full"):
         raise ValueError(f"response_check: model must be 'reduced' or 'full', got {model!r}")
-    import control as ct
-
     from sim.loop import Flight
     from sim.scenario import parse_scenario
 
     if control not in INPUTS:
         raise ValueError(f"response_check: control {control!r} is not one of {INPUTS}")
     cond = lm.trim.condition
-    inp = {"channel": control, "kind": kind, "start_s": 0.0, "amplitude_deg": math.degrees(amplitude)}
+    if not (math.isfinite(start) and 0.0 <= start):
+        raise ValueError(f"response_check: start must be >= 0 s, got {start!r}")
+    inp = {"channel": control, "kind": kind, "start_s": float(start),
+           "amplitude_deg": math.degrees(amplitude)}
     if kind == "doublet":
         inp["pulse_s"] = pulse
     doc = {"name": f"linear-check-{control}", "description": "open-loop input from trim (sim.linearize)",
-           "duration_s": float(duration), "dt_s": float(dt),
+           "duration_s": float(start + duration), "dt_s": float(dt),
            "initial": {"speed_kn": cond.speed / KT, "altitude_m": cond.altitude,
                        "heading_deg": math.degrees(cond.heading)},
            "inputs": [inp], "pilot": {"enabled": False}}
@@ -650,17 +795,11 @@ def response_check(lm: LinearModel, control: str, amplitude: float, *, duration:
     t = res.channel("t")
     nl = np.column_stack([res.channel(s) for s in STATES])
     nl = nl - nl[0]
-    u_sched = np.zeros((4, len(t)))
     from sim.pilot import precompute_inputs
 
     plan = precompute_inputs(sc.inputs, t)
-    # row k of the flight is the state at the END of frame k-1, whose input was applied over [t_{k-1}, t_k)
-    k = INPUTS.index(control)
-    u_sched[k, 1:] = plan.pitches[:-1, k]
-    u_sched[k, 0] = plan.pitches[0, k]
     sys_ = lm.reduced if model == "reduced" else lm.full
-    resp = ct.forced_response(sys_, T=t, U=u_sched)
-    lin = np.asarray(resp.states).T[:, : len(STATES)]  # the full model's first states are STATES
+    lin = _zoh_response(sys_, plan.pitches[:, :4], float(t[1] - t[0]), len(t))[:, : len(STATES)]
     errors, peaks = {}, {}
     for j, s in enumerate(STATES):
         pk = float(np.max(np.abs(nl[:, j])))

@@ -6,9 +6,12 @@ One frame of length ``dt`` (default 5 ms, 200 Hz):
    commands (which include the schedule), or a ground station's input when one is connected;
 2. actuators: rate-limited blade pitches (plus scheduled direct pitch increments);
 3. main rotor: ``rotor.step(hub_motion, controls, dt)`` over the frame (the rotor sub-steps inside one
-   compiled call); the hub motion uses the airframe state and accelerations at the frame start;
-4. airframe: one RK4 step with the hub loads held over the frame, then the derivative at the new state
-   (accelerations for the next frame's hub motion and the accelerometer channels);
+   compiled call); the hub motion uses the airframe state and accelerations at the frame start -- for a
+   rotor that reports its loads averaged over the step (``loads_mean``: the ROM) the state predicted at
+   the middle of the frame, ``x + (dt/2) x'`` (centred coupling, ``sim.core.frame``);
+4. airframe: one RK4 step with the hub loads held over the frame (the step mean for the ROM), then the
+   derivative at the new state (accelerations for the next frame's hub motion and the accelerometer
+   channels);
 5. record: one row of the frame schema (state at the END of the frame, the controls applied during it,
    the hub loads at its end) into a preallocated buffer; sinks get the row.
 
@@ -107,6 +110,13 @@ _PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q
 ROTOR_RATE_FILTER_RAD_S = 80.0
 """[rad/s] Cutoff of the critically damped second-order low-pass on the body rates given to a
 time-marching main rotor (:class:`RotorRateFilter`)."""
+
+
+def uses_rate_filter(rotor) -> bool:
+    """Whether the loop low-passes the body rates given to this main rotor (:class:`RotorRateFilter`): a
+    time-marching rotor (one with ``get_state``, the full aeroelastic model). :mod:`sim.linearize` puts
+    the same filter in its linear model."""
+    return hasattr(rotor, "get_state")
 
 
 class RotorRateFilter:
@@ -264,7 +274,12 @@ class Flight:
         hm_rec = np.empty(14)
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
         # the time-marching (full) rotor gets the body rates through a low-pass (RotorRateFilter)
-        rate_filter = RotorRateFilter(self.dt) if rom is None and hasattr(self.rotor, "get_state") else None
+        rate_filter = RotorRateFilter(self.dt) if rom is None and uses_rate_filter(self.rotor) else None
+        # a rotor that reports its loads averaged over the step (the ROM) is coupled centred: it gets the
+        # hub motion of the mid-frame state predicted from the derivative, the airframe that mean (as the
+        # compiled ROM frame, sim/core/frame.py); a time-marching rotor gets the frame-start motion
+        centred = hasattr(self.rotor, "loads_mean")
+        x_mid = np.empty(S.N_STATE)
         if rom is not None:
             # the arguments of the compiled ROM frame: the same objects every frame (updated in place)
             gust_hub = gust if turb is None else np.zeros(3)  # the gust the rotor sees (this frame's start)
@@ -325,7 +340,13 @@ class Flight:
                     # be unstable
                     xdot_hub[:] = xdot
                     xdot_hub[S.I_P:S.I_R + 1] = 0.0
-                    hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
+                    if centred:  # the hub motion of the predicted mid-frame state (sim/core/frame.py)
+                        x_mid[:] = xdot
+                        x_mid *= 0.5 * self.dt
+                        x_mid += x
+                        hub_motion_kernel(x_mid, xdot_hub, self.wind, gust, self.ap, hm)
+                    else:
+                        hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
                     if rate_filter is not None:  # a time-marching rotor: its body rates low-passed
                         rate_filter.apply(hm[3:6])
                     hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
@@ -341,7 +362,9 @@ class Flight:
                         dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
                     # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub
                     # motion
-                    st, st2 = airframe_frame(x, loads, float(pitch[3]), self.wind, gust, 0.0, self.ap,
+                    # held on the airframe: the step mean of a centred rotor (recorded: the end-of-step loads)
+                    st, st2 = airframe_frame(x, self.rotor.loads_mean if centred else loads, float(pitch[3]),
+                                             self.wind, gust, 0.0, self.ap,
                                              self.dt, wk, diag, xdot, zero3, hm_rec)
                     # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
                     finite = math.isfinite(x.sum())

@@ -23,7 +23,12 @@ around it; its module docstring is the reference for the model):
 5. ``rotor_db.query.query_and_step`` at ``p_s`` (query, output at the start, exact FOH state step; the
    inputs are held, ``x_next = x``) and ``rotor_db.query.output`` with the advanced state: the loads at the
    end of the step, ``f = f0 + A0 dx + A1 dx' + A2 dx'' + C r`` (Gori et al. 2014, Eq. 1);
-6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe);
+6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe); also
+   their mean over the step, ``loads_mean`` of the state (the trapezoid of the start and end loads: the
+   inputs are held, so only ``C r`` varies, and the exact state step makes it second-order accurate).
+   The compiled flight frame (``sim.core.frame``) holds that mean on the airframe over the frame: the
+   end-of-step loads lead the rotor's dynamic response by half a frame (at 200 Hz that alone changed the
+   heave response to a collective step at 80 kn by 6 % of its peak, ``docs/linearize.md``);
 7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
    mu_z and pitches: same C_T, the loads go with rho (Omega R)^2; the second-order change of the Lock
@@ -84,7 +89,8 @@ class RomStepState(NamedTuple):
     p_s: np.ndarray
     """(2,) scheduling parameters (mu, mu_z) after the low-pass: the point queried."""
     f_start: np.ndarray
-    """(6,) loads in hub-wind axes at the start of the step (written by ``query_and_step``)."""
+    """(6,) loads in hub-wind axes at the start of the step (written by ``query_and_step``; after the step
+    their mean over it)."""
     fw: np.ndarray
     """(6,) loads in hub-wind axes at the end of the step."""
     flags: np.ndarray
@@ -98,6 +104,9 @@ class RomStepState(NamedTuple):
     consts: np.ndarray
     """(2,) the database's air density rho_db [kg/m^3] (0 = no density scaling) and the blades' mass [kg]
     (module docstring, item 7)."""
+    loads_mean: np.ndarray
+    """(6,) the hub loads on the airframe in shaft axes averaged over the last step (module docstring,
+    item 6)."""
 
 
 def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
@@ -111,7 +120,28 @@ def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
     az[0] = 1.0
     consts = np.array([float(rho_db), float(blade_mass)])
     return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
-                        az, z(3), consts)
+                        az, z(3), consts, z(6))
+
+
+@njit
+def _to_shaft(fw, c, sn, hm, consts, out):
+    """Loads ``fw`` (6,) in hub-wind axes to ``out`` (6,) in shaft axes (rotation by the wind azimuth
+    (c, sn) = (cos, sin) beta) with the density scaling of item 7 (``hm[12]`` the air density, ``hm[6:9]``
+    the specific force)."""
+    out[0] = c * fw[0] - sn * fw[1]
+    out[1] = sn * fw[0] + c * fw[1]
+    out[2] = fw[2]
+    out[3] = c * fw[3] - sn * fw[4]
+    out[4] = sn * fw[3] + c * fw[4]
+    out[5] = fw[5]
+    rho_db = consts[0]
+    if rho_db > 0.0:
+        sig = hm[12] / rho_db
+        mb = consts[1]
+        for i in range(3):
+            out[i] = sig * out[i] - (1.0 - sig) * mb * hm[6 + i]
+        for i in range(3, 6):
+            out[i] *= sig
 
 
 @njit
@@ -198,20 +228,11 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
         return st
     fw = s.fw
     output(m, w, s.r, w.dx0, xd, xdd, fw)
-    loads[0] = c * fw[0] - sn * fw[1]
-    loads[1] = sn * fw[0] + c * fw[1]
-    loads[2] = fw[2]
-    loads[3] = c * fw[3] - sn * fw[4]
-    loads[4] = sn * fw[3] + c * fw[4]
-    loads[5] = fw[5]
-    rho_db = s.consts[0]
-    if rho_db > 0.0:
-        sig = hm[12] / rho_db
-        mb = s.consts[1]
-        for i in range(3):
-            loads[i] = sig * loads[i] - (1.0 - sig) * mb * hm[6 + i]
-        for i in range(3, 6):
-            loads[i] *= sig
+    _to_shaft(fw, c, sn, hm, s.consts, loads)
+    fs = s.f_start
+    for j in range(6):  # the mean over the step, in f_start (its start value is not needed any more)
+        fs[j] = 0.5 * (fs[j] + fw[j])
+    _to_shaft(fs, c, sn, hm, s.consts, s.loads_mean)
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

@@ -463,6 +463,12 @@ class RomRotor:
         return self._loads.copy()
 
     @property
+    def loads_mean(self) -> np.ndarray:
+        """(6,) the hub loads averaged over the last step (shaft axes, as :attr:`loads`): what the flight
+        loop holds on the airframe over the frame (``sim.core.frame``; ``sim.core.rom_step``, item 6)."""
+        return self._s.loads_mean.copy()
+
+    @property
     def torque(self) -> float:
         return float(self._loads[5])
 
@@ -497,10 +503,11 @@ class RomRotor:
         return HUB_LOAD_NAMES
 
     # ------------------------------------------------------------------ linear model (sim.linearize)
-    def _rates_loads(self, z, h, c, beta_hold, rho=1.225):
+    def _rates_loads(self, z, h, c, beta_hold, rho=1.225, c_rate=None):
         """Continuous-time ROM at state ``z`` = [r, p_s (if tau > 0)], hub motion ``h`` (12: vel, omega_b,
-        acc, alpha, shaft axes) and pitches ``c`` (3); the wind azimuth follows the velocity as in
-        :meth:`step` (hover mode below HOVER_SPEED: azimuth ``beta_hold``, mu = 0): (z', loads (6,))."""
+        acc, alpha, shaft axes), pitches ``c`` (3) and pitch rates ``c_rate`` (3, shaft axes; default 0);
+        the wind azimuth follows the velocity as in :meth:`step` (hover mode below HOVER_SPEED: azimuth
+        ``beta_hold``, mu = 0): (z', loads (6,))."""
         n = self.n_states
         vel, om, acc, al = h[0:3], h[3:6], h[6:9], h[9:12]
         mu, mu_z, beta = flight_parameters(vel, self.omega_design, self.radius)
@@ -512,7 +519,10 @@ class RomRotor:
         x = to_wind(np.r_[vel, om, c], beta, np.zeros(9))
         dx = x - m["x0"]
         hub = HubMotion(vel, om, acc, al, rho, 340.294)
-        xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
+        xd_s = self.input_rates(hub)
+        if c_rate is not None:
+            xd_s[6:9] = c_rate
+        xd = to_wind(xd_s, beta, np.zeros(9))
         r = z[:n]
         zd = m["A"] @ r + m["B"] @ dx
         if tau > 0.0:
@@ -525,7 +535,7 @@ class RomRotor:
         names = [f"rom_r{k}" for k in range(self.n_states)]
         return names + (["rom_mu_s", "rom_mu_z_s"] if self.param_time_constant > 0.0 else [])
 
-    def linear_model(self, hub: HubMotion, controls: RotorControls):
+    def linear_model(self, hub: HubMotion, controls: RotorControls, step_scale: float = 1.0):
         """Linear state model of the ROM about a steady condition, for :mod:`sim.linearize`:
         ``z' = A z + B [h; c]``, ``dloads = C z + D [h; c]`` with ``h`` the 12 hub-motion components
         (shaft-axes velocity, angular velocity, specific force, angular acceleration) and ``c`` the 3 blade
@@ -533,10 +543,14 @@ class RomRotor:
 
         Central differences of the ROM's own equations (the A1 terms on the velocity and rate rates are
         functions of the specific force and the angular acceleration, so they are part of D; the blade
-        pitches' rate terms are not representable in this form and are left out), with the wind azimuth
+        pitches' rate terms are not representable in this form: :meth:`control_rate_feedthrough`), with the
+        wind azimuth
         following the perturbed velocity as in :meth:`step`; about hover (in-plane speed below
         HOVER_SPEED) the ROM's hover mode is linear in the in-plane velocity, so the model is the
-        identified hover dynamics."""
+        identified hover dynamics. ``step_scale`` scales the difference steps of the hub motion and the
+        pitches (the convergence check of :mod:`sim.linearize` halves them)."""
+        if not (math.isfinite(step_scale) and step_scale > 0.0):
+            raise ValueError(f"RomRotor.linear_model: step_scale must be > 0, got {step_scale!r}")
         mu, mu_z, beta, _ = self._inputs(hub, controls)
         rho = float(hub.rho)
         h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
@@ -552,7 +566,8 @@ class RomRotor:
         hover = math.hypot(h0[0], h0[1]) <= HOVER_SPEED
         if not hover:  # keep the in-plane steps out of the hover mode
             steps_h[0:2] = min(0.05, 0.5 * (math.hypot(h0[0], h0[1]) - HOVER_SPEED))
-        steps_c = np.full(3, 1e-4)
+        steps_c = np.full(3, 1e-4 * step_scale)
+        steps_h = steps_h * step_scale
         A = np.zeros((nz, nz))
         Cm = np.zeros((6, nz))
         B = np.zeros((nz, 15))
@@ -581,6 +596,30 @@ class RomRotor:
             B[:, k] = (ap_ - am) / (2 * d)
             D[:, k] = (fp - fm) / (2 * d)
         return A, B, Cm, D
+
+    def control_rate_feedthrough(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
+        """(6, 3) derivative of the hub loads (shaft axes) with respect to the blade-pitch rates
+        (dtheta0/dt, dtheta1s/dt, dtheta1c/dt) [N s/rad, N m s/rad] about a steady condition: the
+        database's A1 terms on the pitch inputs, which :meth:`linear_model` cannot hold (a load
+        proportional to an input rate is not a state-space term). :mod:`sim.linearize` absorbs it by the
+        change of state ``x' = x - G u`` (a feedthrough of the inputs). The loads are linear in the rates,
+        so a unit difference is exact."""
+        mu, mu_z, beta, _ = self._inputs(hub, controls)
+        h0 = np.r_[hub.vel, hub.omega_b, hub.acc, hub.alpha].astype(float)
+        c0 = np.array([controls.theta0, controls.theta1s, controls.theta1c], float)
+        n = self.n_states
+        z0 = np.zeros(n + (2 if self.param_time_constant > 0.0 else 0))
+        z0[:n] = self._steady(hub, controls)[1]
+        if self.param_time_constant > 0.0:
+            z0[n:] = (mu, mu_z)
+        rho = float(hub.rho)
+        E = np.zeros((6, 3))
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = 1.0
+            E[:, k] = 0.5 * (self._rates_loads(z0, h0, c0, beta, rho, e)[1]
+                             - self._rates_loads(z0, h0, c0, beta, rho, -e)[1])
+        return E
 
     def trim_controls(self, mu: float, mu_z: float) -> RotorControls:
         """The trim controls x0(p) of the database at (mu, mu_z) (wind along +x), design rotor speed."""

@@ -42,7 +42,8 @@ def _pitch(k):
 
 
 def _one_by_one(rotor, n):
-    """The frame as separate calls: hub motion without angular acceleration, ROM step, airframe frame."""
+    """The frame as separate calls: hub motion of the predicted mid-frame state without angular
+    acceleration, ROM step, airframe frame with the step-mean loads."""
     m, w, s, radius, tau, a2, loads = rotor.frame_arrays()
     x, xdot = _start()
     wk, diag, hm, hm_rec = airframe_work(), np.zeros(N_DIAG), np.zeros(N_HUB_MOTION), np.zeros(N_HUB_MOTION)
@@ -51,10 +52,10 @@ def _one_by_one(rotor, n):
     for k in range(n):
         xh = xdot.copy()
         xh[S.I_P:S.I_R + 1] = 0.0
-        hub_motion_kernel(x, xh, WIND, gh, AP, hm)
+        hub_motion_kernel(x + 0.5 * DT * xdot, xh, WIND, gh, AP, hm)
         p = _pitch(k)
         st_r = rom_step(m, w, s, hm, p[0], p[1], p[2], OMEGA, DT, radius, tau, a2, loads)
-        st = airframe_frame(x, loads, p[3], WIND, gb, 0.0, AP, DT, wk, diag, xdot, np.zeros(3), hm_rec)
+        st = airframe_frame(x, s.loads_mean, p[3], WIND, gb, 0.0, AP, DT, wk, diag, xdot, np.zeros(3), hm_rec)
         out.append(((st_r, *st), x.copy(), xdot.copy(), diag.copy(), hm.copy(), hm_rec.copy(), loads.copy(),
                     s.r.copy()))
     return out

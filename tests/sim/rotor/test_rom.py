@@ -117,9 +117,15 @@ class Twin:
         big[:n, :n] = M["A"] * dt
         big[:n, n:] = M["B"] * dt
         E = sla.expm(big)
+        r0 = self.r
         self.r = E[:n, :n] @ self.r + E[:n, n:] @ dx
-        fw = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd + M["C"] @ self.r
+        static = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd
         self.xprev, self.xdprev = c3, xd
+        # the mean over the step: trapezoid of the start and end states (the inputs are held)
+        self.mean = self._shaft(static + M["C"] @ (0.5 * (r0 + self.r)), b, h)
+        return self._shaft(static + M["C"] @ self.r, b, h)
+
+    def _shaft(self, fw, b, h):
         f = R.from_wind(fw, b, np.zeros(6))
         rho_db = self.db.provenance.get("rho_kg_m3")
         if rho_db:  # aerodynamic part with the density, the blades' weight and inertia -m_b acc without
@@ -172,6 +178,9 @@ def test_step_matches_numpy_twin(tmp_path, a2, tau):
         f = rom.step(h, c, 0.005)
         g = twin.step(h, c, 0.005)
         np.testing.assert_allclose(f, g, rtol=1e-9, atol=1e-6 * np.abs(g).max())
+        # the step mean the compiled flight frame holds on the airframe (sim/core/frame.py)
+        np.testing.assert_allclose(rom.frame_arrays()[2].loads_mean, twin.mean, rtol=1e-9,
+                                   atol=1e-6 * np.abs(g).max())
     assert not rom.out_of_envelope
     np.testing.assert_allclose(rom.loads, f)
     assert rom.torque == f[5]
