@@ -15,7 +15,8 @@ later from linear models (python-control LQR with integral action, issue 9) drop
     delta  = delta_trim + bias + K(V) e + Ki(V) I     inceptors, then limits and rate limits
 
 ``y(x)`` are pilot-meaningful functions of the airframe state (heading-frame air velocities, climb rate,
-altitude, Euler angles, body rates); ``r(t)`` are the references of the current :class:`Phase` (targets,
+altitude, Euler angles, body rates; the body rates through a first-order rate-gyro filter of
+:data:`RATE_FILTER_S`); ``r(t)`` are the references of the current :class:`Phase` (targets,
 ramps from the value at phase entry, holds of the value at phase entry). ``K`` and ``Ki`` (4 x 10) are
 interpolated in airspeed from a :class:`PilotGains` table. Phase changes are bumpless: the integral
 contribution is transferred into ``bias`` and held references start at the measured value.
@@ -55,6 +56,7 @@ __all__ = [
     "ERROR_CHANNELS",
     "QUANTITIES",
     "INCEPTOR_LIMITS",
+    "RATE_FILTER_S",
     "Target",
     "Phase",
     "PilotGains",
@@ -410,6 +412,7 @@ ERROR_CHANNELS: tuple[tuple[str, str, str], ...] = (
 _E = {name: i for i, (name, _, _) in enumerate(ERROR_CHANNELS)}
 N_ERR = len(ERROR_CHANNELS)
 _PSI = _E["psi"]
+_RATES = [_E["p"], _E["q"], _E["r"]]
 
 QUANTITIES: dict[str, tuple[str, str]] = {
     # phase quantity -> (TOML target key, error channel it sets)
@@ -426,6 +429,13 @@ QUANTITIES: dict[str, tuple[str, str]] = {
 """Quantities a phase can hold or track, with their TOML key (unit in the name) and error channel."""
 EXCLUSIVE = (("altitude", "climb_rate", "flight_path"), ("heading", "yaw_rate"))
 """At most one quantity of each group per phase (they drive the same error channel)."""
+
+RATE_FILTER_S = 0.02
+"""Time constant [s] of the first-order low-pass on the measured body rates p, q, r (a rate-gyro filter,
+50 rad/s: 2.3 deg of phase at 2 rad/s). Why: without it the yaw-rate feedback drove the ROM rotor's
+lightly damped collective-lag torque mode (32 rad/s) unstable in hover (the pedal turn: hub torque
+oscillation growing from 50 to 4000 N m in 20 s); on the linear ROM model with the designed hover gains
+the closed loop has a pole at +0.12 +- 32.0j 1/s without the filter, none unstable with it."""
 
 INCEPTOR_LIMITS = (np.array([-1.0, -1.0, 0.0, -1.0]), np.array([1.0, 1.0, 1.0, 1.0]))
 """(low, high) travel of the inceptors in :data:`INCEPTOR_CHANNELS` order."""
@@ -752,7 +762,7 @@ class Autopilot:
 
     Call :meth:`reset` with the initial state, then :meth:`step` once per frame. Attributes after a step:
     ``reference`` and ``error`` (10,), ``integrators`` (10,), ``bias`` (4,), ``saturated`` (4,) in {-1, 0, 1},
-    ``phase`` (the active :class:`Phase`).
+    ``rates`` (3,) the filtered body rates [rad/s], ``phase`` (the active :class:`Phase`).
     """
 
     def __init__(
@@ -803,6 +813,7 @@ class Autopilot:
         self._enter(index, t, meas.y)
         self.reference = meas.y.copy()
         self.error = np.zeros(N_ERR)
+        self.rates = meas.y[_RATES].copy()  # the filtered body rates, started at the measured ones
 
     def references(self, t: float, y: np.ndarray) -> np.ndarray:
         """References r(t) over :data:`ERROR_CHANNELS` for the active phase.
@@ -860,7 +871,10 @@ class Autopilot:
         if self._ps is None:
             raise RuntimeError("Autopilot.step before reset")
         meas = measure(state, self.altitude0, self.wind)
-        y = meas.y
+        y = meas.y.copy()
+        # rate-gyro filter (RATE_FILTER_S), exact for the measurement held over the frame
+        self.rates += (1.0 - math.exp(-dt / RATE_FILTER_S)) * (y[_RATES] - self.rates)
+        y[_RATES] = self.rates
         K, Ki = self.gains.at(meas.airspeed)
         # phase switch: bumpless transfer of the integral and of errors that stop being fed back
         nxt = self._ps.index + 1

@@ -13,6 +13,7 @@ from sim.conventions import DEG, G0, KT, euler_to_quat
 from sim.pilot import (
     ERROR_CHANNELS,
     INCEPTOR_LIMITS,
+    RATE_FILTER_S,
     Autopilot,
     Phase,
     PilotGains,
@@ -469,6 +470,22 @@ def _hover_state(alt_err=0.0, psi=0.0, u=0.0):
     x = np.zeros(12)
     x[0], x[8], x[11] = u, psi, -alt_err
     return _packed(x)
+
+
+def test_measured_rates_go_through_the_rate_gyro_filter():
+    """A step of yaw rate after the reset reaches the law as r (1 - exp(-t / RATE_FILTER_S)) (exact
+    first-order low-pass of a held input); the rate feedback acts on that filtered value."""
+    g = default_gains()
+    ph = Phase(0.0, "hold", (Target("heading", 0.0),))
+    ap = Autopilot(g, [ph], [0.0, 0.0, 0.5, 0.0])
+    ap.reset(_hover_state())
+    x = np.zeros(12)
+    x[5] = 0.1  # r [rad/s]
+    for k in range(1, 11):
+        ap.step((k - 1) * DT, _packed(x), DT)
+        assert ap.rates[2] == pytest.approx(0.1 * (1.0 - math.exp(-k * DT / RATE_FILTER_S)), rel=1e-12)
+        assert ap.error[E["r"]] == pytest.approx(-ap.rates[2], rel=1e-12)
+    assert ap.rates[0] == ap.rates[1] == 0.0
 
 
 def test_commands_respect_inceptor_limits():
