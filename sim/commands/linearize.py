@@ -2,8 +2,9 @@
 
 Prints the reduced (Padfield 8-state) model's eigenvalues with damping, frequency and mode names, the
 convergence check (relative change of the eigenvalues when the perturbations are halved) and, with
-``--json``, the matrices (keys ``states``, ``inputs``, ``A``, ``B``, ``eigenvalues`` as [re, im] pairs,
-``modes``; ``reduced`` and ``full`` for both models). ``--mat`` writes a MATLAB file (atomic);
+``--json``, the matrices (keys ``states``, ``inputs``, ``A``, ``B``, ``D`` (the feedthrough of the ROM's
+pitch-rate loads, zero otherwise; outputs are the states), ``eigenvalues`` as [re, im] pairs, ``modes``;
+``reduced`` and ``full`` for both models). ``--mat`` writes a MATLAB file (atomic);
 ``--plot-poles`` a pole map (PNG).
 """
 
