@@ -228,8 +228,14 @@ def test_pilot_law_with_mapped_gains_reproduces_the_lqr_state_feedback():
     ap.reset(_pilot_state(_packed10(tr, x0)), 0.0)
     dx = 1e-6 * rng.standard_normal(10)
     cmd = ap.step(0.0, _pilot_state(_packed10(tr, x0 + dx)), 0.005)
-    # expected: -K C dx, i.e. the LQR's -Kx dx on the 10 design states
-    assert np.allclose(cmd - trim_inc, -(K @ C) @ dx, rtol=1e-3, atol=1e-11)
+    # expected: -K C dx, i.e. the LQR's -Kx dx on the 10 design states, with the measured body rates
+    # through the first step of the pilot's rate-gyro filter (sim.pilot.RATE_FILTER_S)
+    from sim.pilot import ERROR_CHANNELS, RATE_FILTER_S
+
+    y = C @ dx
+    rates = [i for i, (n, _, _) in enumerate(ERROR_CHANNELS) if n in ("p", "q", "r")]
+    y[rates] *= 1.0 - math.exp(-0.005 / RATE_FILTER_S)
+    assert np.allclose(cmd - trim_inc, -K @ y, rtol=1e-3, atol=1e-11)
 
 
 def test_designed_gains_file_is_a_valid_table_and_scenarios_can_select_it(tmp_path):
