@@ -8,9 +8,12 @@ ship them):
    (:func:`hub_at`);
 2. the rotor trimmed from rest (cold start: a job's result never depends on which job ran before it on
    the same worker) with ``sim.rotor.aeroelastic.trim.trim_rotor`` to the thrust target and hub roll and
-   pitch moments, with the collective range widened by ``collective_margin_deg`` (the database needs a
-   reference point at every condition of its box, also where the aircraft itself would run out of
-   collective, e.g. a fast climb in hover; the flown controls are limited by the loop). The thrust target is ``load_factor * m g`` (m from the
+   pitch moments, with the collective range widened by ``collective_margin_deg`` and both cyclic ranges
+   (theta1s, theta1c) by ``cyclic_margin_deg`` on both sides (the database needs a reference point at
+   every condition of its box, also where the aircraft itself would run out of collective, e.g. a fast
+   climb in hover, or where the excitation around a trim close to a cyclic limit crosses it, e.g. the
+   fast-climb corner at 140 kn; the flown controls are limited by the loop). The widened ranges hold for
+   the database trim and excitation of the job only. The thrust target is ``load_factor * m g`` (m from the
    aircraft config) or an explicit ``thrust_N``, and the moments are ``roll_moment_N_m``,
    ``pitch_moment_N_m`` (default 0) -- see the ``[trim]`` table of the build config;
 3. for each amplitude ratio, from the trimmed periodic state: a multisine on all 9 inputs
@@ -54,9 +57,12 @@ __all__ = ["run_job", "hub_at", "job_spec", "warm_up"]
 _ROTORS: dict = {}
 
 
-def _rotor(aircraft, model_opts: dict, collective_margin: float = 0.0):
+def _rotor(aircraft, model_opts: dict, collective_margin: float = 0.0, cyclic_margin: float = 0.0):
     """The aeroelastic rotor of this process for (aircraft, options), built once (the modes are not free);
-    ``collective_margin`` [rad] widens its collective range on both sides (database trim only)."""
+    ``collective_margin`` [rad] widens its collective range and ``cyclic_margin`` [rad] both its cyclic
+    ranges (theta1s, theta1c) on both sides, from the aircraft config's ranges (database trim and
+    excitation only: every call sets the ranges afresh, so a margin never carries over to the next
+    job)."""
     from sim.rotor.aeroelastic.rotor import AeroelasticRotor
 
     key = (aircraft, tuple(sorted(model_opts.items())))
@@ -65,9 +71,11 @@ def _rotor(aircraft, model_opts: dict, collective_margin: float = 0.0):
     rotor = _ROTORS[key]
     if not hasattr(rotor, "_range0"):
         rotor._range0 = rotor.model.control_range
-    (lo, hi), cyc_s, cyc_c = rotor._range0
+    (lo, hi), (s_lo, s_hi), (c_lo, c_hi) = rotor._range0
     rotor.model = rotor.model._replace(
-        control_range=((lo - collective_margin, hi + collective_margin), cyc_s, cyc_c))
+        control_range=((lo - collective_margin, hi + collective_margin),
+                       (s_lo - cyclic_margin, s_hi + cyclic_margin),
+                       (c_lo - cyclic_margin, c_hi + cyclic_margin)))
     return rotor
 
 
@@ -176,7 +184,8 @@ def run_job(spec: dict) -> dict:
     from sim.rotor.aeroelastic.trim import TrimError, trim_rotor
     t_start = time.perf_counter()
     rotor = _rotor(spec["aircraft"], spec["model"],
-                   math.radians(spec["trim"].get("collective_margin_deg", 0.0)))
+                   math.radians(spec["trim"].get("collective_margin_deg", 0.0)),
+                   math.radians(spec["trim"].get("cyclic_margin_deg", 0.0)))
     m = rotor.model
     omega, R = m.omega, m.radius
     tr_cfg, ex = spec["trim"], spec["excitation"]

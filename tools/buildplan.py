@@ -16,7 +16,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
     [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
-                    collective_margin_deg (widens the collective range of the database trim only)
+                    collective_margin_deg (widens the collective range of the database trim only),
+                    cyclic_margin_deg (widens both cyclic ranges, theta1s and theta1c, on both sides
+                    for the database trim and excitation only; [0, 10] deg, default 0)
     [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
                     f_knee_rad_s + lines_below_knee (log then even line spacing),
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
@@ -99,6 +101,7 @@ _SCHEMA = {
         "tol": float,
         "max_iter": int,
         "collective_margin_deg": float,
+        "cyclic_margin_deg": float,
         "rho_kg_m3": float,
         "sound_speed_m_s": float,
         "note": str,
@@ -237,6 +240,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "tol": 1e-3,
         "max_iter": 12,
         "collective_margin_deg": 0.0,
+        "cyclic_margin_deg": 0.0,
         "rho_kg_m3": 1.225,
         "sound_speed_m_s": 340.294,
     }
@@ -247,6 +251,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     if not 0.0 <= tr["collective_margin_deg"] <= 10.0:
         raise _err(path, "trim", "collective_margin_deg",
                    f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
+    if not 0.0 <= tr["cyclic_margin_deg"] <= 10.0:
+        raise _err(path, "trim", "cyclic_margin_deg",
+                   f"must be in [0, 10] deg, got {tr['cyclic_margin_deg']!r}")
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 

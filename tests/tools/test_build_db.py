@@ -101,6 +101,22 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             r"\[trim\] load_factor: must be > 0",
         ),
         (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = -1.0\n",
+            r"\[trim\] cyclic_margin_deg: must be in \[0, 10\] deg, got -1.0",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = 12.5\n",
+            r"\[trim\] cyclic_margin_deg: must be in \[0, 10\] deg, got 12.5",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = nan\n",
+            r"\[trim\] cyclic_margin_deg: must be finite, got nan",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = 'two'\n",
+            r"\[trim\] cyclic_margin_deg: expected float",
+        ),
+        (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n",
             r"\[excitation\] u_m_s: expected float",
         ),
@@ -124,6 +140,82 @@ def test_bad_config_names_file_table_and_key(tmp_path, text, match):
     with pytest.raises(ValueError, match=match) as e:
         bp.load_build_config(p)
     assert str(p) in str(e.value)
+
+
+def test_default_config_widens_the_cyclic_ranges():
+    cfg = bp.load_build_config(DEFAULT_CONFIG)
+    assert cfg.trim["cyclic_margin_deg"] == 2.0  # the 140 kn climb corner (mu 0.33, mu_z 0.07) needs it
+    assert bp.load_build_config(CI_CONFIG).trim["cyclic_margin_deg"] == 0.0  # default when not given
+
+
+def test_cyclic_margin_widens_both_cyclic_ranges_for_trim_and_excitation_only():
+    """``_rotor`` widens theta1s and theta1c by the margin on both sides (the collective by its own
+    margin), from the aircraft config's ranges every call: an excitation row at theta1s -8.012 deg (what
+    the 140 kn climb corner reached) is refused by the -8 deg limit and accepted with a 2 deg margin, and
+    the next job without margins gets the config's ranges back."""
+    from sim.rotor.aeroelastic import dynamics as dyn
+    from sim.rotor.aeroelastic.rotor import input_row
+    from sim.rotor.contract import RotorControls
+    from tools.buildjob import _rotor, hub_at
+
+    r = _rotor(None, {"dpsi_deg": 10.0})
+    (c0, s0, k0) = r.model.control_range
+    assert math.isclose(math.degrees(s0[0]), -8.0) and math.isclose(math.degrees(s0[1]), 6.0)
+    m = r.model
+    hub = hub_at(0.33, 0.07, m.omega * m.radius, 1.225, 340.294)
+    row = input_row(hub, RotorControls(0.2, math.radians(-8.012), 0.0, m.omega))
+    rows = np.repeat(row[None, :], 3, axis=0)
+    with pytest.raises(ValueError, match=r"theta1s .* = -8.012 deg .*outside the range \[-8, 6\]"):
+        r.check_rows(rows)
+
+    cm, ym = math.radians(4.0), math.radians(2.0)
+    r = _rotor(None, {"dpsi_deg": 10.0}, cm, ym)
+    (c1, s1, k1) = r.model.control_range
+    np.testing.assert_allclose(c1, (c0[0] - cm, c0[1] + cm), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s1, (s0[0] - ym, s0[1] + ym), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(k1, (k0[0] - ym, k0[1] + ym), rtol=0, atol=1e-15)
+    r.check_rows(rows)  # accepted
+    rows_far = rows.copy()
+    rows_far[:, dyn.IN_THETA1C] = k0[1] + ym + math.radians(0.01)
+    with pytest.raises(ValueError, match=r"theta1c .*outside the range"):
+        r.check_rows(rows_far)  # the margin bounds the lateral cyclic too
+
+    r = _rotor(None, {"dpsi_deg": 10.0})
+    assert r.model.control_range == (c0, s0, k0)  # no margin carried over
+    with pytest.raises(ValueError, match="theta1s"):
+        r.check_rows(rows)
+
+
+def test_run_job_trims_beyond_the_config_cyclic_limit_only_with_the_margin(tmp_path):
+    """End to end through ``run_job``: an aircraft file whose longitudinal cyclic is limited to
+    [-0.5, 6] deg cannot trim at mu 0.08 (about 34 kn; zero hub moments need a forward theta1s of more
+    than 0.5 deg); with ``cyclic_margin_deg = 3`` the job trims and excites there with theta1s beyond
+    -0.5 deg, and the flown aircraft's range is untouched."""
+    from sim.config.aircraft import default_aircraft_path
+    from tools.buildjob import _rotor, job_spec, run_job
+
+    text = Path(default_aircraft_path()).read_text()
+    assert "longitudinal_cyclic_deg = [-8.0, 6.0]" in text
+    ac = tmp_path / "narrow.toml"
+    ac.write_text(text.replace("longitudinal_cyclic_deg = [-8.0, 6.0]",
+                               "longitudinal_cyclic_deg = [-0.5, 6.0]"))
+    cfg_text = MICRO.replace("[plan]\nmu = [0.0, 0.04, 0.08]", "[plan]\nmu = [0.0, 0.08]").replace(
+        "[trim]\ntol = 2e-3", "[trim]\ntol = 2e-3\nmax_iter = 6")
+    cfg_text = f'[aircraft]\nconfig = "{ac.name}"\n' + cfg_text
+    results = {}
+    for margin in (0.0, 3.0):
+        p = tmp_path / f"cfg{margin}.toml"
+        p.write_text(cfg_text.replace("max_iter = 6", f"max_iter = 6\ncyclic_margin_deg = {margin}"))
+        cfg = bp.load_build_config(p)
+        results[margin] = run_job(job_spec(cfg, 1, 0.08, 0.0))
+    assert results[0.0]["status"] == "failed", results[0.0]
+    assert "controls at their limits: theta1s" in results[0.0]["message"]
+    ok = results[3.0]
+    assert ok["status"] == "ok", ok["message"]
+    assert math.degrees(ok["controls"][1]) < -0.5
+    assert np.all(np.isfinite(ok["H"]))
+    rng = _rotor(str(ac.resolve()), dict(cfg.model)).model.control_range[1]
+    np.testing.assert_allclose(np.degrees(rng), (-0.5, 6.0))
 
 
 # ----------------------------------------------------------------------------- excitation
