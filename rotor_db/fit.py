@@ -61,6 +61,7 @@ __all__ = [
     "track_poles",
     "select_order",
     "make_basis",
+    "fixed_terms_of",
 ]
 
 
@@ -197,6 +198,13 @@ class FitConfig:
     b-spline coefficients of beta = log(-sigma): the basis is a non-negative partition of unity, so the
     bound on the coefficients bounds beta(p) at every p); 0 = no floor. ``workers``: processes for the
     separate problems of disjoint pole groups (1 = in this process).
+    ``fixed_terms``: feedthrough entries KNOWN over the whole envelope, ``{(d, output, input): value}``
+    with d = 0, 1, 2 for A0, A1, A2 (SI, output units per input unit times s^d); the fit subtracts
+    ``s^d value`` from the data of that pair and identifies everything else with the entry known (its
+    column is left out of the linear least squares; the b-spline coefficients are set to ``value``: the
+    basis is a partition of unity, so the entry is ``value`` at every p). Use it for a derivative the
+    excitation cannot identify but physics gives (e.g. the blade-mass inertia term of A1). Checked by
+    :func:`fixed_terms_of`. Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
@@ -215,6 +223,7 @@ class FitConfig:
     verbose: int = 0
     blas_threads: int | None = 1
     workers: int = 1
+    fixed_terms: dict | None = None
 
     def to_json(self) -> dict:
         d = {
@@ -235,7 +244,47 @@ class FitConfig:
             )
         }
         d["envelope"] = None if self.envelope is None else np.asarray(self.envelope).tolist()
+        if self.fixed_terms:
+            d["fixed_terms"] = [[int(k[0]), int(k[1]), int(k[2]), float(v)]
+                                for k, v in sorted(self.fixed_terms.items())]
         return d
+
+
+def fixed_terms_of(cfg: FitConfig, n_out: int, n_in: int) -> dict:
+    """``cfg.fixed_terms`` checked against the model: {(d, o, i): float}. Raises ValueError naming the
+    entry if a key is not a (term, output, input) triple of integers, the term is not 0..2 or not fitted
+    (``cfg.terms``), an index is out of range, or the value is not finite."""
+    ft = cfg.fixed_terms
+    if ft is None:
+        return {}
+    if not isinstance(ft, dict):
+        raise ValueError(f"FitConfig.fixed_terms must be a dict {{(d, output, input): value}}, got {ft!r}")
+    out = {}
+    for key, val in ft.items():
+        try:
+            d, o, i = key
+            ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (d, o, i))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"FitConfig.fixed_terms: key {key!r} is not a (term, output, input) triple of ints")
+        d, o, i = int(d), int(o), int(i)
+        if not 0 <= d <= 2:
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: term {d} is not 0, 1 or 2 (A0, A1, A2)")
+        if not cfg.terms[d]:
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: term A{d} is not fitted (FitConfig.terms)")
+        if not 0 <= o < n_out:
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: output index {o} out of range 0..{n_out - 1}")
+        if not 0 <= i < n_in:
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: input index {i} out of range 0..{n_in - 1}")
+        try:
+            v = float(val)
+        except (TypeError, ValueError):
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: value {val!r} is not a number") from None
+        if not math.isfinite(v):
+            raise ValueError(f"FitConfig.fixed_terms[{key!r}]: value must be finite, got {val!r}")
+        out[(d, o, i)] = v
+    return out
 
 
 @dataclass
@@ -541,6 +590,18 @@ class _VarPro:
         self.Y = [
             np.transpose(H[:, :, j, :] / rms[None, :, j, None], (0, 2, 1)) for j in range(self.ni)
         ]  # L,F,no
+        # fixed feedthrough entries: subtract s^d value from the (normalised) data of the pair; per input
+        # the outputs are split by their set of fixed terms (each set has its own design: those columns out)
+        self.fixed = fixed_terms_of(cfg, self.no, self.ni)
+        self.out_sets = []
+        for j in range(self.ni):
+            sets: dict = {}
+            for o in range(self.no):
+                drop = tuple(d for d in range(3) if (d, o, j) in self.fixed)
+                sets.setdefault(drop, []).append(o)
+                for d in drop:
+                    self.Y[j][:, :, o] -= (self.S[j] ** d * self.fixed[(d, o, j)] / rms[o, j])[None, :]
+            self.out_sets.append([(drop, np.array(outs)) for drop, outs in sets.items()])
         D2 = second_difference_penalty(basis)
         self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
         self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))
@@ -586,27 +647,29 @@ class _VarPro:
             om_l = N @ om_c.T
             cache = {}
             for j in st.groups[g]:
-                key = self.S[j].tobytes()
-                if key not in cache:
-                    phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
-                    poly = _poly_columns(self.S[j], st.terms)
-                    nc_total = phi.shape[2] + poly.shape[1]
-                    As, scale = _linear_design(phi, poly, N, self.pen_lin)
-                    U, solve = _range_basis(As)
-                    cache[key] = (U, solve, scale, nc_total, phi.shape[2])
-                U, solve, scale, nc_total, n_st = cache[key]
-                n_pen = self.pen_lin.shape[0] * nc_total
-                Yr = _real_rhs(self.Y[j], n_pen)
-                UtY = U.T @ Yr
-                R = Yr - U @ UtY
-                c = solve(UtY) / scale[:, None]  # (nc_total*Q, no), unscaled
-                coefs[j] = c
-                res_parts.append(R.T.ravel())  # rows ordered (output, row)
-                if want_jac:
-                    Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen)
-                    Jfull = np.zeros((Jg.shape[0], self.n_alpha))
-                    Jfull[:, self.alpha_slices[g]] = Jg
-                    jac_rows.append(Jfull)
+                for drop, outs in self.out_sets[j]:
+                    key = (self.S[j].tobytes(), drop)
+                    if key not in cache:
+                        terms = tuple(t and d not in drop for d, t in enumerate(st.terms))
+                        phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
+                        poly = _poly_columns(self.S[j], terms)
+                        nc_total = phi.shape[2] + poly.shape[1]
+                        As, scale = _linear_design(phi, poly, N, self.pen_lin)
+                        U, solve = _range_basis(As)
+                        cache[key] = (U, solve, scale, nc_total, phi.shape[2])
+                    U, solve, scale, nc_total, n_st = cache[key]
+                    n_pen = self.pen_lin.shape[0] * nc_total
+                    Yr = _real_rhs(self.Y[j][:, :, outs], n_pen)
+                    UtY = U.T @ Yr
+                    R = Yr - U @ UtY
+                    c = solve(UtY) / scale[:, None]  # (nc_total*Q, n_outs), unscaled
+                    coefs[(j, drop)] = c
+                    res_parts.append(R.T.ravel())  # rows ordered (output, row)
+                    if want_jac:
+                        Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen)
+                        Jfull = np.zeros((Jg.shape[0], self.n_alpha))
+                        Jfull[:, self.alpha_slices[g]] = Jg
+                        jac_rows.append(Jfull)
         # roughness penalty on the pole splines (constant Jacobian)
         if self.pen_pole.shape[0]:
             npen_b = self.n_alpha // self.Q
@@ -624,11 +687,12 @@ class _VarPro:
         s = self.S[j]
         Kg = sig_l.shape[1]
         n_st = len(cols_local)
+        no = c.shape[1]  # the outputs of this design (a subset when entries are fixed)
         Cres = np.einsum("lq,mqo->lmo", N, c[: n_st * Q].reshape(n_st, Q, -1))  # L, n_st, no (residue values)
         dS, dW = pole_basis_derivs(
             s[None, :, None], sig_l[:, None, :], om_l[:, None, :], cplx_g[None, None, :]
         )
-        Gs = np.zeros((Kg, L, s.size, self.no), complex)
+        Gs = np.zeros((Kg, L, s.size, no), complex)
         Gw = np.zeros_like(Gs)
         for col, (k, m) in enumerate(cols_local):
             Gs[k] += dS[:, :, k, m][:, :, None] * Cres[:, None, col, :]
@@ -636,8 +700,8 @@ class _VarPro:
         nr = int(np.sum(~cplx_g))
         Vb = (sig_l.T[:, None, :, None, None] * N.T[None, :, :, None, None]) * Gs[:, None]  # Kg,Q,L,F,no
         Vw = N.T[None, :, :, None, None] * Gw[nr:, None]  # nc,Q,L,F,no
-        V = np.concatenate([Vb.reshape(-1, L * s.size, self.no), Vw.reshape(-1, L * s.size, self.no)], axis=0)
-        Vr = np.concatenate([V.real, V.imag, np.zeros((V.shape[0], n_pen, self.no))], axis=1)  # na, rows, no
+        V = np.concatenate([Vb.reshape(-1, L * s.size, no), Vw.reshape(-1, L * s.size, no)], axis=0)
+        Vr = np.concatenate([V.real, V.imag, np.zeros((V.shape[0], n_pen, no))], axis=1)  # na, rows, no
         na, nrow, no = Vr.shape
         M = Vr.transpose(1, 0, 2).reshape(nrow, na * no)
         M = M - U @ (U.T @ M)
@@ -663,17 +727,20 @@ class _VarPro:
             omega[st.pole_offset[g] : st.pole_offset[g + 1]] = o
         C = np.zeros((st.n_outputs, st.n_states, Q))
         Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
-        for j, c in coefs.items():
+        for (j, drop), c in coefs.items():
             g = int(st.input_group[j])
             n_st = st.group_states(g)
-            cc = c.reshape(-1, Q, st.n_outputs) * self.rms[None, None, :, j]  # ncol, Q, no
+            outs = dict(self.out_sets[j])[drop]
+            cc = c.reshape(-1, Q, outs.size) * self.rms[None, None, outs, j]  # ncol, Q, n_outs
             s0 = int(st.state_offset[j])
-            C[:, s0 : s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
+            C[outs, s0 : s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
             col = n_st
             for d in range(3):
-                if st.terms[d]:
-                    Ad[d, :, j, :] = cc[col].T
+                if st.terms[d] and d not in drop:
+                    Ad[d, outs, j, :] = cc[col].T
                     col += 1
+        for (d, o, j), v in self.fixed.items():  # partition of unity: all coefficients = the value
+            Ad[d, o, j, :] = v
         return beta, omega, C, Ad[0], Ad[1], Ad[2]
 
 
@@ -742,6 +809,7 @@ def fit_global(data: FRFData, cfg: FitConfig | None = None) -> FitResult:
 def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     data.validate()
     st = _structure(data, cfg)
+    fixed_terms_of(cfg, st.n_outputs, st.n_inputs)  # a bad entry fails before any work
     if st.n_groups == 1:
         return _fit_one(data, cfg, st)
     return _fit_by_group(data, cfg, st)
@@ -767,6 +835,7 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
     C = np.zeros((st.n_outputs, st.n_states, Q))
     Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
     W = data.omega_per_input()
+    fixed = fixed_terms_of(cfg, st.n_outputs, st.n_inputs)
     reports, cost0, cost1, nfev, status, n_alpha = [], 0.0, 0.0, 0, [], 0
     t_init = 0.0
     jobs = []
@@ -774,7 +843,9 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
         idx = list(st.groups[g])
         sub = FRFData(points=data.points, omega=W[idx], H=np.asarray(data.H)[:, :, idx, :],
                       x0=None, f0=None)
-        sub_cfg = dataclasses.replace(cfg, orders=(tuple(st.orders[g]),), groups="shared", workers=1)
+        sub_fixed = {(d, o, idx.index(i)): v for (d, o, i), v in fixed.items() if i in idx}
+        sub_cfg = dataclasses.replace(cfg, orders=(tuple(st.orders[g]),), groups="shared", workers=1,
+                                      fixed_terms=sub_fixed or None)
         jobs.append((sub, sub_cfg))
     if cfg.workers > 1 and len(jobs) > 1:
         import concurrent.futures as cf
@@ -990,6 +1061,8 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str
 
 
 def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResult:
+    if cfg.fixed_terms:
+        raise ValueError("fit_sequential: FitConfig.fixed_terms is supported by fit_global only")
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)

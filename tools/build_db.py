@@ -40,7 +40,7 @@ import numpy as np
 
 log = logging.getLogger("helisim.build_db")
 
-__all__ = ["add_arguments", "run", "build", "SerialExecutor", "BuildResult", "fit_config_of"]
+__all__ = ["add_arguments", "run", "build", "SerialExecutor", "BuildResult", "fit_config_of", "blade_inertia_terms"]
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "rotor_db" / "data" / "bo105_default.toml"
 ROOT = Path(__file__).resolve().parent.parent
@@ -143,10 +143,36 @@ def code_version() -> str:
     return f"helisim {__version__}" + (f" ({rev})" if rev else "")
 
 
-def fit_config_of(cfg, workers: int = 1):
+def blade_inertia_terms(blade_mass: float) -> dict:
+    """The fixed A1 entries of ``[identification] blade_inertia`` ({(1, output, input): value}, SI):
+    in-plane hub forces X, Y versus in-plane velocity rates u', v' (hub-wind axes) = -m_b I, with
+    ``blade_mass`` m_b [kg] the mass of all blades. The full rotor answers a steady in-plane specific force
+    (gravity in tilted trimmed flight) like the rigid blade mass; the excitation lines cannot identify it.
+    The vertical and all moment entries stay free."""
+    from tools.buildplan import INPUT_NAMES, OUTPUT_NAMES
+
+    m = float(blade_mass)
+    if not (math.isfinite(m) and m > 0.0):
+        raise ValueError(f"blade_inertia_terms: blade mass must be finite and > 0 kg, got {blade_mass!r}")
+    X, Y = OUTPUT_NAMES.index("X"), OUTPUT_NAMES.index("Y")
+    u, v = INPUT_NAMES.index("u"), INPUT_NAMES.index("v")
+    return {(1, X, u): -m, (1, Y, v): -m, (1, X, v): 0.0, (1, Y, u): 0.0}
+
+
+def fit_config_of(cfg, workers: int = 1, blade_mass: float | None = None):
+    """The ``FitConfig`` of a build config's ``[identification]``. With ``blade_inertia = true`` the
+    blade mass comes from ``blade_mass`` [kg] or, if None, from the config's aircraft."""
     from rotor_db.fit import FitConfig
 
     idr = cfg.identification
+    fixed = None
+    if idr.get("blade_inertia"):
+        if blade_mass is None:
+            from sim.airframe import blade_mass_properties
+            from sim.config.aircraft import load_aircraft
+
+            blade_mass = blade_mass_properties(load_aircraft(cfg.aircraft)).mass
+        fixed = blade_inertia_terms(blade_mass)
     return FitConfig(
         orders=tuple(tuple(o) for o in idr["orders"]),
         groups=idr["groups"],
@@ -160,6 +186,7 @@ def fit_config_of(cfg, workers: int = 1):
         max_nfev=idr["max_nfev"],
         vf_iterations=idr["vf_iterations"],
         workers=max(1, int(workers)),
+        fixed_terms=fixed,
     )
 
 
@@ -275,7 +302,9 @@ def build(
         output_names=bp.OUTPUT_NAMES,
         output_units=bp.OUTPUT_UNITS,
     )
-    fcfg = fit_config_of(cfg, workers if scheduler is None else 1)
+    from sim.airframe import blade_mass_properties
+
+    fcfg = fit_config_of(cfg, workers if scheduler is None else 1, blade_mass_properties(ac).mass)
     t1 = time.perf_counter()
     fit = fit_global(data, fcfg)
     t_fit = time.perf_counter() - t1

@@ -24,7 +24,13 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
                     penalty_linear, penalty_poles, sigma_min_1_s (pole damping floor),
-                    max_nfev, vf_iterations
+                    max_nfev, vf_iterations,
+                    blade_inertia (bool, default false: fix the in-plane blade-mass inertia term of A1,
+                    A1[X,u] = A1[Y,v] = -m_b and A1[X,v] = A1[Y,u] = 0 over the whole envelope, m_b the
+                    mass of all blades of the aircraft config; needs terms[1] = true. The specific force
+                    along the shaft plane is what the rotor feels as dx' (gravity in tilted trimmed
+                    flight makes it steady); velocity lines >= 0.3 rad/s cannot identify s A1 against the
+                    aerodynamic derivatives, and a wrong A1 there biases the ROM's vehicle trim)
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
@@ -132,6 +138,7 @@ _SCHEMA = {
         "sigma_min_1_s": float,
         "max_nfev": int,
         "vf_iterations": int,
+        "blade_inertia": bool,
     },
     "output": {"file": str},
 }
@@ -321,6 +328,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "sigma_min_1_s": 0.0,
         "max_nfev": 60,
         "vf_iterations": 12,
+        "blade_inertia": False,
     }
     idr.update(raw.get("identification", {}))
     try:
@@ -341,6 +349,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    if idr["blade_inertia"] and not idr["terms"][1]:
+        raise _err(path, "identification", "blade_inertia",
+                   f"fixes entries of A1, but terms = {idr['terms']!r} does not fit A1 (terms[1] = false)")
     for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s"):
         if not (math.isfinite(idr[k]) and idr[k] >= 0.0):
             raise _err(path, "identification", k, f"must be finite and >= 0, got {idr[k]!r}")
