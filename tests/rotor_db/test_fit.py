@@ -279,3 +279,129 @@ def test_damping_floor_bounds_every_pole_and_keeps_accuracy():
     with pytest.raises(ValueError, match="sigma_min"):
         fit_global(d, FitConfig(orders=((1, 2),), sigma_min=-1.0))
 
+
+
+# ----------------------------------------------------------------------------- fixed feedthrough entries
+# an "in-plane inertia" block of A1 made constant (0.5, about 25x the other A1 entries) in the synthetic
+# system: A1[0,0] = A1[1,1] = 0.5, A1[0,1] = A1[1,0] = 0 over the whole envelope
+_FIX_TRUE = {(1, 0, 0): 0.5, (1, 1, 1): 0.5, (1, 0, 1): 0.0, (1, 1, 0): 0.0}
+
+
+def _a1_true(sy, P):
+    u, v = sy._uv(P)
+    A1 = sy._a1[0][None] * (1 + 0.2 * u)[:, None, None] + sy._a1[1][None] * (0.2 * v)[:, None, None]
+    for (_, o, i), val in _FIX_TRUE.items():
+        A1[:, o, i] = val
+    return A1
+
+
+def _with_fixed_block(sy, d):
+    """The synthetic data with the A1 block replaced by the constant values of _FIX_TRUE."""
+    u, v = sy._uv(d.points)
+    A1 = sy._a1[0][None] * (1 + 0.2 * u)[:, None, None] + sy._a1[1][None] * (0.2 * v)[:, None, None]
+    H = np.array(d.H, copy=True)
+    s = 1j * np.asarray(d.omega)
+    for (_, o, i), val in _FIX_TRUE.items():
+        H[:, o, i, :] += (val - A1[:, o, i])[:, None] * s[None, :]
+    return dataclasses.replace(d, H=H)
+
+
+@pytest.fixture(scope="module")
+def fixed_block_case(synthetic, synthetic_data):
+    return synthetic, _with_fixed_block(synthetic, synthetic_data)
+
+
+@pytest.mark.parametrize("groups", ["shared", "per-input"])
+def test_fixed_terms_recover_the_rest_and_beat_a_wrong_value(fixed_block_case, offgrid_points, groups):
+    """Fixing the A1 block at its true value: the entries are exactly that value everywhere, the other
+    A1 entries and the poles are recovered, and off-grid responses are reproduced; fixing it at a wrong
+    value (0 instead of 0.5) is far worse. Per-input groups check the remapping to the sub-problems."""
+    from rotor_db.bspline import tensor_design
+
+    sy, d = fixed_block_case
+    w = d.omega
+    Hf_true = _with_fixed_block(sy, sy.data(points=offgrid_points, omega=w)).H
+    out = {}
+    for name, ft in (("right", _FIX_TRUE), ("wrong", {k: 0.0 for k in _FIX_TRUE})):
+        r = fit_global(d, FitConfig(orders=((1, 2),), degree=3, groups=groups, fixed_terms=ft))
+        db = r.db
+        N = tensor_design(db.basis, offgrid_points)
+        A1 = np.einsum("oiq,lq->loi", db.coefs.A1, N)
+        free = np.ones(A1.shape[1:], bool)
+        for _, o, i in _FIX_TRUE:
+            free[o, i] = False
+        out[name] = {
+            "J_train": db.metrics["J_ave"],
+            "rel_offgrid": float(_rel(db.frequency_response(offgrid_points, w), Hf_true).max()),
+            "A1_free_err": float(np.abs(A1 - _a1_true(sy, offgrid_points))[:, free].max()),
+            "A1_fixed": A1[:, ~free],
+            "config": db.provenance["config"],
+        }
+    print(f"\n[fixed A1 block, {groups}] " + "; ".join(
+        f"{k}: train J_ave {v['J_train']:.3g}, off-grid rel err {v['rel_offgrid']:.2e}, "
+        f"free A1 err {v['A1_free_err']:.2e}" for k, v in out.items()))
+    right, wrong = out["right"], out["wrong"]
+    np.testing.assert_allclose(right["A1_fixed"], _a1_true(sy, offgrid_points)[:, ~free], atol=1e-12)
+    np.testing.assert_allclose(wrong["A1_fixed"], 0.0, atol=1e-12)
+    assert right["A1_free_err"] <= 1e-4  # the free A1 entries are of order 0.02
+    assert right["rel_offgrid"] <= 1e-3
+    assert wrong["J_train"] >= 100.0 * right["J_train"] and wrong["rel_offgrid"] >= 10.0 * right["rel_offgrid"]
+    assert right["config"]["fixed_terms"] == [[1, 0, 0, 0.5], [1, 0, 1, 0.0], [1, 1, 0, 0.0], [1, 1, 1, 0.5]]
+
+
+def test_fixed_terms_kaufman_jacobian_matches_finite_differences():
+    """With fixed entries the outputs of an input split into designs with and without the column: the
+    residual and Kaufman's J stay consistent (as in the test without fixed entries). The data are made
+    consistent with the fixed values (A1[0,0] = 0.3, A0[1,0] = -0.2): Kaufman's J drops a term that grows
+    with the residual, and a wrong fixed value leaves a large one (measured 0.67 relative difference)."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(3, 3), omega=np.geomspace(0.5, 40, 12))
+    u, v = sy._uv(d.points)
+    A1t = sy._a1[0][None] * (1 + 0.2 * u)[:, None, None] + sy._a1[1][None] * (0.2 * v)[:, None, None]
+    A0t = sy._a0[0][None] + sy._a0[1][None] * (0.3 * np.sin(0.6 * u + 0.3 * v))[:, None, None]
+    H = np.array(d.H, copy=True)
+    H[:, 0, 0] += (0.3 - A1t[:, 0, 0])[:, None] * 1j * d.omega[None, :]
+    H[:, 1, 0] += (-0.2 - A0t[:, 1, 0])[:, None]
+    d = dataclasses.replace(d, H=H)
+    cfg = FitConfig(orders=((1, 2),), degree=1, penalty_linear=1e-6, penalty_poles=1e-6,
+                    fixed_terms={(1, 0, 0): 0.3, (0, 1, 0): -0.2})
+    st = _structure(d, cfg)
+    vp = _VarPro(d, st, make_basis(d, cfg), cfg)
+    assert sorted(len(o) for _, o in vp.out_sets[0]) == [1, 1] and len(vp.out_sets[1]) == 1
+    lam = sy.poles(d.points)
+    beta = np.linalg.lstsq(vp.N, np.log(-lam.real), rcond=None)[0].T
+    om = np.linalg.lstsq(vp.N, np.abs(lam.imag), rcond=None)[0].T
+    alpha = vp.pack([beta], [om]) + 0.01 * np.random.default_rng(0).normal(size=vp.n_alpha)
+    J = vp.jac(alpha)
+    h = 1e-6
+    Jfd = np.column_stack(
+        [(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)]
+    )
+    rel = np.linalg.norm(J - Jfd) / np.linalg.norm(Jfd)
+    print(f"\n[Kaufman Jacobian, fixed entries] relative difference to finite differences: {rel:.3e}")
+    assert rel < 0.05
+    *_, A0, A1, _A2 = vp.coefficients(alpha)
+    assert np.all(A1[0, 0] == 0.3) and np.all(A0[1, 0] == -0.2)
+
+
+@pytest.mark.parametrize(
+    "fixed, msg",
+    [
+        ({(3, 0, 0): 1.0}, r"fixed_terms\[\(3, 0, 0\)\]: term 3 is not 0, 1 or 2"),
+        ({(2, 0, 0): 1.0}, r"fixed_terms\[\(2, 0, 0\)\]: term A2 is not fitted"),
+        ({(1, 6, 0): 1.0}, r"fixed_terms\[\(1, 6, 0\)\]: output index 6 out of range 0..5"),
+        ({(1, 0, -1): 1.0}, r"fixed_terms\[\(1, 0, -1\)\]: input index -1 out of range 0..8"),
+        ({(1, 0, 0): float("nan")}, r"fixed_terms\[\(1, 0, 0\)\]: value must be finite, got nan"),
+        ({(1, 0, 0): "heavy"}, r"fixed_terms\[\(1, 0, 0\)\]: value 'heavy' is not a number"),
+        ({(1, 0): 1.0}, r"key \(1, 0\) is not a \(term, output, input\) triple"),
+        ([((1, 0, 0), 1.0)], r"fixed_terms must be a dict"),
+    ],
+)
+def test_bad_fixed_terms_are_named(synthetic_data, fixed, msg):
+    for groups in ("shared", "per-input"):
+        with pytest.raises(ValueError, match=msg):
+            fit_global(synthetic_data, FitConfig(terms=(True, True, False), groups=groups, fixed_terms=fixed))
+    with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.fixed_terms is supported by fit_global"):
+        fit_sequential(synthetic_data, FitConfig(fixed_terms={(1, 0, 0): 1.0}))

@@ -132,6 +132,15 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nsigma_min_1_s = -0.1\n",
             r"\[identification\] sigma_min_1_s: must be finite and >= 0",
         ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = 1\n",
+            r"\[identification\] blade_inertia: expected bool, got 1",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = true\n"
+            "terms = [true, false, false]\n",
+            r"\[identification\] blade_inertia: fixes entries of A1, but terms .* does not fit A1",
+        ),
     ],
 )
 def test_bad_config_names_file_table_and_key(tmp_path, text, match):
@@ -140,6 +149,28 @@ def test_bad_config_names_file_table_and_key(tmp_path, text, match):
     with pytest.raises(ValueError, match=match) as e:
         bp.load_build_config(p)
     assert str(p) in str(e.value)
+
+
+def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
+    """``[identification] blade_inertia``: A1[X,u] = A1[Y,v] = -m_b, A1[X,v] = A1[Y,u] = 0 (hub-wind axes),
+    m_b of all blades from the aircraft config; the vertical and moment entries stay free. On in the
+    shipped config, off by default."""
+    from sim.airframe import blade_mass_properties
+    from sim.config.aircraft import load_aircraft
+    from tools.build_db import blade_inertia_terms, fit_config_of
+
+    cfg = bp.load_build_config(DEFAULT_CONFIG)
+    assert cfg.identification["blade_inertia"] is True
+    mb = blade_mass_properties(load_aircraft(cfg.aircraft)).mass
+    assert 120.0 < mb < 130.0  # four Bo-105 blades, about 124.3 kg
+    fc = fit_config_of(cfg)
+    X, Y, u, v = bp.OUTPUT_NAMES.index("X"), bp.OUTPUT_NAMES.index("Y"), bp.INPUT_NAMES.index("u"), \
+        bp.INPUT_NAMES.index("v")
+    assert fc.fixed_terms == {(1, X, u): -mb, (1, Y, v): -mb, (1, X, v): 0.0, (1, Y, u): 0.0}
+    assert fit_config_of(cfg, blade_mass=100.0).fixed_terms[(1, X, u)] == -100.0
+    assert fit_config_of(bp.load_build_config(CI_CONFIG)).fixed_terms is None
+    with pytest.raises(ValueError, match=r"blade mass must be finite and > 0 kg, got -1.0"):
+        blade_inertia_terms(-1.0)
 
 
 def test_default_config_widens_the_cyclic_ranges():
