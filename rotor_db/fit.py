@@ -23,6 +23,11 @@
   package it is about as good as the global fit on noise-free (and on 1 %-noise) data. The unique
   realisation removes most of the problem; the global fit adds the right objective and one smooth
   pole set.
+* Known feedthrough entries (``FitConfig.fixed_terms``): an entry of A0, A1 or A2 that physics gives but
+  the data cannot identify (e.g. the blade-mass inertia of A1 against velocity lines >= 0.3 rad/s, where
+  s A1 is small beside the aerodynamic derivatives) is fixed over the whole envelope: s^d value is
+  subtracted from that pair's data, its column leaves the design (the outputs of an input are split by
+  their set of fixed entries, one design each) and everything else is identified with it known.
 * Limitations: data weights are per pair (RMS normalisation); per-frequency coherence weights W_gamma
   are not applied in the fit (noise-free simulated data: W_gamma ~ 1).
 * :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
