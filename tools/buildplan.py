@@ -16,13 +16,21 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
     [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
-                    collective_margin_deg (widens the collective range of the database trim only)
+                    collective_margin_deg (widens the collective range of the database trim only),
+                    cyclic_margin_deg (widens both cyclic ranges, theta1s and theta1c, on both sides
+                    for the database trim and excitation only; [0, 10] deg, default 0)
     [excitation]    revs_per_period, settle_revs, f_min_rad_s, f_max_rad_s, lines_per_input, odd_harmonics,
                     f_knee_rad_s + lines_below_knee (log then even line spacing),
                     amplitude ratios, per-input amplitudes (u_m_s ... theta1c_deg), seed
     [identification] orders, groups, terms, degree_mu, degree_mu_z, breakpoints_mu, breakpoints_mu_z,
                     penalty_linear, penalty_poles, sigma_min_1_s (pole damping floor),
-                    max_nfev, vf_iterations
+                    max_nfev, vf_iterations,
+                    blade_inertia (bool, default false: fix the in-plane blade-mass inertia term of A1,
+                    A1[X,u] = A1[Y,v] = -m_b and A1[X,v] = A1[Y,u] = 0 over the whole envelope, m_b the
+                    mass of all blades of the aircraft config; needs terms[1] = true. The specific force
+                    along the shaft plane is what the rotor feels as dx' (gravity in tilted trimmed
+                    flight makes it steady); velocity lines >= 0.3 rad/s cannot identify s A1 against the
+                    aerodynamic derivatives, and a wrong A1 there biases the ROM's vehicle trim)
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
@@ -99,6 +107,7 @@ _SCHEMA = {
         "tol": float,
         "max_iter": int,
         "collective_margin_deg": float,
+        "cyclic_margin_deg": float,
         "rho_kg_m3": float,
         "sound_speed_m_s": float,
         "note": str,
@@ -129,6 +138,7 @@ _SCHEMA = {
         "sigma_min_1_s": float,
         "max_nfev": int,
         "vf_iterations": int,
+        "blade_inertia": bool,
     },
     "output": {"file": str},
 }
@@ -237,6 +247,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "tol": 1e-3,
         "max_iter": 12,
         "collective_margin_deg": 0.0,
+        "cyclic_margin_deg": 0.0,
         "rho_kg_m3": 1.225,
         "sound_speed_m_s": 340.294,
     }
@@ -247,6 +258,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     if not 0.0 <= tr["collective_margin_deg"] <= 10.0:
         raise _err(path, "trim", "collective_margin_deg",
                    f"must be in [0, 10], got {tr['collective_margin_deg']!r}")
+    if not 0.0 <= tr["cyclic_margin_deg"] <= 10.0:
+        raise _err(path, "trim", "cyclic_margin_deg",
+                   f"must be in [0, 10] deg, got {tr['cyclic_margin_deg']!r}")
     if tr["thrust_N"] is not None and not tr["thrust_N"] > 0:
         raise _err(path, "trim", "thrust_N", f"must be > 0, got {tr['thrust_N']!r}")
 
@@ -314,6 +328,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "sigma_min_1_s": 0.0,
         "max_nfev": 60,
         "vf_iterations": 12,
+        "blade_inertia": False,
     }
     idr.update(raw.get("identification", {}))
     try:
@@ -334,6 +349,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    if idr["blade_inertia"] and not idr["terms"][1]:
+        raise _err(path, "identification", "blade_inertia",
+                   f"fixes entries of A1, but terms = {idr['terms']!r} does not fit A1 (terms[1] = false)")
     for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s"):
         if not (math.isfinite(idr[k]) and idr[k] >= 0.0):
             raise _err(path, "identification", k, f"must be finite and >= 0, got {idr[k]!r}")
