@@ -272,7 +272,8 @@ def fixed_terms_of(cfg: FitConfig, n_out: int, n_in: int) -> dict:
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise ValueError(f"FitConfig.fixed_terms: key {key!r} is not a (term, output, input) triple of ints")
+            raise ValueError(
+                f"FitConfig.fixed_terms: key {key!r} is not a (term, output, input) triple of ints")
         d, o, i = int(d), int(o), int(i)
         if not 0 <= d <= 2:
             raise ValueError(f"FitConfig.fixed_terms[{key!r}]: term {d} is not 0, 1 or 2 (A0, A1, A2)")

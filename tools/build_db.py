@@ -40,7 +40,8 @@ import numpy as np
 
 log = logging.getLogger("helisim.build_db")
 
-__all__ = ["add_arguments", "run", "build", "SerialExecutor", "BuildResult", "fit_config_of", "blade_inertia_terms"]
+__all__ = ["add_arguments", "run", "build", "SerialExecutor", "BuildResult", "fit_config_of",
+           "blade_inertia_terms"]
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "rotor_db" / "data" / "bo105_default.toml"
 ROOT = Path(__file__).resolve().parent.parent

@@ -345,7 +345,8 @@ def test_fixed_terms_recover_the_rest_and_beat_a_wrong_value(fixed_block_case, o
     np.testing.assert_allclose(wrong["A1_fixed"], 0.0, atol=1e-12)
     assert right["A1_free_err"] <= 1e-4  # the free A1 entries are of order 0.02
     assert right["rel_offgrid"] <= 1e-3
-    assert wrong["J_train"] >= 100.0 * right["J_train"] and wrong["rel_offgrid"] >= 10.0 * right["rel_offgrid"]
+    assert wrong["J_train"] >= 100.0 * right["J_train"]
+    assert wrong["rel_offgrid"] >= 10.0 * right["rel_offgrid"]
     assert right["config"]["fixed_terms"] == [[1, 0, 0, 0.5], [1, 0, 1, 0.0], [1, 1, 0, 0.0], [1, 1, 1, 0.5]]
 
 

@@ -487,8 +487,8 @@ def _expectation_failures(sc, r):
     return out
 
 
-SHIPPED_SCENARIOS = ["hover", "3211_longitudinal", "accel_decel", "decelerated_descent", "lateral_cyclic_40kn",
-                     "pedal_turn", "gcs_hover"]
+SHIPPED_SCENARIOS = ["hover", "3211_longitudinal", "accel_decel", "decelerated_descent",
+                     "lateral_cyclic_40kn", "pedal_turn", "gcs_hover"]
 
 
 @pytest.mark.slow
