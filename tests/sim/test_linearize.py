@@ -393,7 +393,8 @@ def test_hover_linear_response_matches_the_nonlinear_flight(hover):
     dynamics (flap and Pitt-Peters inflow lags, 0.05-0.3 s) that the quasi-static model residualises
     change the first second of the rate response. The bounds below are those measurements with margin;
     since the loop low-passes the body rates given to the full rotor (sim.loop.RotorRateFilter, not in
-    the quasi-static model) the attitudes are 4.1 % (pitch, longitudinal cyclic) and 4.2 % (roll)."""
+    the 8-state model) the attitudes are 4.1 % (pitch, longitudinal cyclic) and 4.2 % (roll); against the
+    full model, which contains the filter, 2.7 % and 2.8 %."""
     cfg, rotor, lm = hover
     bounds = {"theta0": {"w": 0.04}, "theta0_tail": {"r": 0.03},
               "theta1s": {"theta": 0.05, "q": 0.35}, "theta1c": {"phi": 0.05, "p": 0.45}}
@@ -404,6 +405,12 @@ def test_hover_linear_response_matches_the_nonlinear_flight(hover):
             assert rc.errors[s] < tol, (c, s, rc.errors)
         # and not vacuous: the on-axis response is there
         assert max(rc.peaks[s] for s in b) > 1e-3
+    # the full model (with the loop's body-rate filter states) against the same flights: attitudes
+    # measured 2.7 % (pitch) and 2.8 % (roll), printed with `pytest -s`
+    full = {c: response_check(lm, c, math.radians(0.25), rotor=rotor, model="full").errors[s]
+            for c, s in (("theta1s", "theta"), ("theta1c", "phi"))}
+    print(f"\n[full rotor, hover] full model (rate-filter states), attitudes: {full}")
+    assert full["theta1s"] < 0.035 and full["theta1c"] < 0.035, full
 
 
 # -------------------------------------------------------------------------------- slow: forward flight
