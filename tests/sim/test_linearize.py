@@ -628,3 +628,70 @@ def test_rom_classical_modes_and_convergence(rom_models, speed_kn):
     # the full model's own modes: the rigid-body ones by correspondence, the rest the ROM's
     full_names = [m.name for m in lm.full_modes]
     assert set(names) <= set(full_names) and any(n.startswith("rotor (rom_r") for n in full_names)
+
+
+def _closed_loop_with_rate_filter(lm, cfg, tau):
+    """Eigenvalues of the full linear model ``lm`` (with its feedthrough D) closed by the pilot law with
+    the designed gains of its speed, heading-hold phase (speed, lateral speed, altitude, heading held),
+    the measured body rates through a first-order low-pass of ``tau`` [s] (none when 0)."""
+    from sim.gains import _jac, _kin, _x10_of, design_model, designed_gains, inceptor_matrix
+    from sim.pilot import ERROR_CHANNELS, Phase, Target
+
+    g = designed_gains()
+    K, Ki = g.at(lm.trim.condition.speed)
+    m, im = Phase(0.0, "hold", tuple(Target(q) for q in ("speed", "lateral_speed", "altitude",
+                                                            "heading"))).masks()
+    _, _, C = design_model(lm, cfg)
+    Af, Bf, Df = (np.asarray(x) for x in (lm.full.A, lm.full.B, lm.full.D))
+    n = Af.shape[0]
+    kin = _jac(_kin, _x10_of(lm.trim))  # psi', h' over the 10 design states
+    A = np.zeros((n + 2, n + 2))
+    A[:n, :n] = Af
+    A[n:, :8], A[n:, n:] = kin[:, :8], kin[:, 8:]
+    Bi = inceptor_matrix(cfg)
+    B = np.zeros((n + 2, 4))
+    B[:n] = Bf @ Bi
+    S_ = np.zeros((10, n + 2))  # the 10 design states from the state
+    S_[:8, :8], S_[8, n], S_[9, n + 1] = np.eye(8), 1.0, 1.0
+    D10 = np.zeros((10, 4))
+    D10[:8] = Df[:8] @ Bi
+    ii = [i for i in range(10) if im[i]]
+    rates = [i for i, (nm, _, _) in enumerate(ERROR_CHANNELS) if nm in ("p", "q", "r")]
+    nf = 3 if tau > 0 else 0
+    Km = K * m[None, :]
+    # measured y = C (S X + D10 u), with the rate rows replaced by the filter states yf when tau > 0;
+    # u = -Km y + Ki I (the errors are r - y, references held): solve the algebraic loop through D10
+    Sel = np.eye(10)
+    E = np.zeros((10, nf))
+    if nf:
+        Sel[rates, rates] = 0.0
+        E[rates, range(3)] = 1.0
+    M = np.linalg.inv(np.eye(4) + Km @ Sel @ C @ D10)
+    Ux, Ui, Uf = -M @ Km @ Sel @ C @ S_, M @ Ki[:, ii], -M @ Km @ E
+    Yx, Yi, Yf = C @ S_ + C @ D10 @ Ux, C @ D10 @ Ui, C @ D10 @ Uf
+    o1, o2 = n + 2, n + 2 + len(ii)
+    Acl = np.zeros((o2 + nf, o2 + nf))
+    Acl[:o1, :o1], Acl[:o1, o1:o2], Acl[:o1, o2:] = A + B @ Ux, B @ Ui, B @ Uf
+    Acl[o1:o2, :o1], Acl[o1:o2, o1:o2], Acl[o1:o2, o2:] = -Yx[ii], -Yi[ii], -Yf[ii]
+    if nf:
+        Acl[o2:, :o1], Acl[o2:, o1:o2] = Yx[rates] / tau, Yi[rates] / tau
+        Acl[o2:, o2:] = (Yf[rates] - np.eye(3)) / tau
+    lam = np.linalg.eigvals(Acl)
+    return lam[np.abs(lam) > 1e-7]
+
+
+def test_rate_gyro_filter_keeps_the_yaw_feedback_off_the_roms_torque_mode(rom_models):
+    """On the ROM's full linear model in hover, the designed heading-hold law closed on the unfiltered
+    body rates destabilises the ROM's lightly damped collective-lag torque mode near 32 rad/s; with the
+    pilot's rate-gyro filter (sim.pilot.RATE_FILTER_S) the closed loop is stable (the pedal turn's
+    heading hold, docs/linearize.md). Printed: the least damped pole of each."""
+    from sim.pilot import RATE_FILTER_S
+
+    cfg, _, lms = rom_models
+    raw = _closed_loop_with_rate_filter(lms[0.0], cfg, 0.0)
+    filt = _closed_loop_with_rate_filter(lms[0.0], cfg, RATE_FILTER_S)
+    worst_raw, worst_filt = max(raw, key=lambda z: z.real), max(filt, key=lambda z: z.real)
+    print(f"\n[ROM hover, heading hold] least damped closed-loop pole: unfiltered rates {worst_raw:.3f}, "
+          f"filtered {worst_filt:.3f}")
+    assert worst_raw.real > 0.0 and 25.0 < abs(worst_raw.imag) < 40.0
+    assert worst_filt.real < 0.0
