@@ -436,7 +436,7 @@ RATE_FILTER_S = 0.02
 lightly damped collective-lag torque mode (32 rad/s) unstable in hover (the pedal turn with the previous
 database: hub torque oscillation growing from 50 to 4000 N m in 20 s); on the linear ROM model with the
 designed hover gains the closed loop has a pole at +0.08 +- 32.0j 1/s without the filter, none unstable
-with it (tests/sim/test_linearize.py, test_rate_gyro_filter_keeps_the_yaw_feedback_off_the_roms_torque_mode)."""
+with it (``python -m pytest -s tests/sim/test_linearize.py -k rate_gyro``)."""
 
 INCEPTOR_LIMITS = (np.array([-1.0, -1.0, 0.0, -1.0]), np.array([1.0, 1.0, 1.0, 1.0]))
 """(low, high) travel of the inceptors in :data:`INCEPTOR_CHANNELS` order."""
