@@ -52,9 +52,12 @@ def test_padfield_values_at_zero_incidence():
 def test_scales_with_v_squared_and_density(alpha, beta, V, k):
     a, _, _ = loads(V, alpha, beta)
     b, _, _ = loads(k * V, alpha, beta)
-    np.testing.assert_allclose(b, k * k * a, rtol=1e-10, atol=1e-9)
+    # round-off relative to the largest load component: a small component (e.g. N near beta = 90 deg, a
+    # difference of large terms) carries the round-off of the large ones
+    tol = 1e-11 * max(np.abs(a).max() * k * k, 1.0)
+    np.testing.assert_allclose(b, k * k * a, rtol=1e-10, atol=tol)
     c, _, _ = loads(V, alpha, beta, rho=0.9)
-    np.testing.assert_allclose(c, a * 0.9 / 1.225, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(c, a * 0.9 / 1.225, rtol=1e-10, atol=1e-11 * max(np.abs(a).max(), 1.0))
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
