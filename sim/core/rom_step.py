@@ -53,7 +53,7 @@ from rotor_db.query import STATUS_BAD_DT, output, query_and_step
 from sim.conventions import G0
 
 __all__ = [
-    "RomStepState", "rom_step_state", "rom_step", "STATUS_BAD_OMEGA", "HOVER_SPEED",
+    "RomStepState", "rom_step_state", "rom_step", "rom_shaft_loads", "STATUS_BAD_OMEGA", "HOVER_SPEED",
     "F_HAVE_PREV", "F_HAVE_PS", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA",
 ]
 
@@ -122,7 +122,7 @@ def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
 
 
 @njit
-def _to_shaft(fw, c, sn, hm, consts, out):
+def rom_shaft_loads(fw, c, sn, hm, consts, out):
     """Loads ``fw`` (6,) in hub-wind axes to ``out`` (6,) in shaft axes (rotation by the wind azimuth
     (c, sn) = (cos, sin) beta) with the density scaling of item 7 (``hm[12]`` the air density, ``hm[6:9]``
     the specific force)."""
@@ -226,11 +226,11 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
         return st
     fw = s.fw
     output(m, w, s.r, w.dx0, xd, xdd, fw)
-    _to_shaft(fw, c, sn, hm, s.consts, loads)
+    rom_shaft_loads(fw, c, sn, hm, s.consts, loads)
     fs = s.f_start
     for j in range(6):  # the mean over the step, in f_start (its start value is not needed any more)
         fs[j] = 0.5 * (fs[j] + fw[j])
-    _to_shaft(fs, c, sn, hm, s.consts, s.loads_mean)
+    rom_shaft_loads(fs, c, sn, hm, s.consts, s.loads_mean)
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

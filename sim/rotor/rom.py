@@ -76,6 +76,7 @@ from sim.core.rom_step import (
     INFO_MU_Z,
     INFO_OMEGA,
     STATUS_BAD_OMEGA,
+    rom_shaft_loads,
     rom_step,
     rom_step_state,
 )
@@ -423,14 +424,16 @@ class RomRotor:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
 
-    def _density_scaled(self, f, rho, acc) -> np.ndarray:
-        """The density scaling of ``sim.core.rom_step`` (its module docstring, item 7) on the loads ``f``
-        (6,) in shaft axes, at air density ``rho`` and specific force ``acc`` (shaft axes)."""
-        if self.rho_db <= 0.0:
-            return f
-        sig = float(rho) / self.rho_db
-        out = np.array(f, dtype=float) * sig
-        out[0:3] -= (1.0 - sig) * self.blade_mass * np.asarray(acc, float)
+    def _shaft_loads(self, fw, beta, rho, acc) -> np.ndarray:
+        """Loads ``fw`` (6,) in hub-wind axes to shaft axes with the density scaling, at wind azimuth
+        ``beta``, air density ``rho`` and specific force ``acc`` (shaft axes): the compiled step's own
+        transform (``sim.core.rom_step``, items 6 and 7), so the steady state and the linear model use
+        the same numbers as the flight."""
+        hm = np.zeros(14)
+        hm[6:9] = acc
+        hm[12] = rho
+        out = np.zeros(6)
+        rom_shaft_loads(np.asarray(fw, float), math.cos(beta), math.sin(beta), hm, self._s.consts, out)
         return out
 
     def input_rates(self, hub: HubMotion) -> np.ndarray:
@@ -450,7 +453,7 @@ class RomRotor:
         xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
         fw = mats["f0"] + mats["A0"] @ dx + mats["A1"] @ xd + mats["C"] @ r
-        return self._density_scaled(from_wind(fw, beta, np.zeros(6)), hub.rho, hub.acc), r
+        return self._shaft_loads(fw, beta, hub.rho, hub.acc), r
 
     def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float | None = None,
                       per_tol: float | None = None) -> np.ndarray:
@@ -528,7 +531,7 @@ class RomRotor:
         if tau > 0.0:
             zd = np.r_[zd, (np.array([mu, mu_z]) - ps) / tau]
         fw = m["f0"] + m["A0"] @ dx + m["A1"] @ xd + m["C"] @ r
-        return zd, self._density_scaled(from_wind(fw, beta, np.zeros(6)), rho, acc)
+        return zd, self._shaft_loads(fw, beta, rho, acc)
 
     @property
     def linear_state_names(self) -> list:
