@@ -54,6 +54,7 @@ from rotor_db.bspline import (
     tensor_design,
 )
 from rotor_db.model import ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
+from rotor_db.model import frequency_response as _model_frequency_response
 from rotor_db.store import RotorDatabase
 
 __all__ = [
@@ -92,6 +93,9 @@ class FRFData:
     [rad/s], (n_f,) common to all inputs or (n_in, n_f) one line set per input (multisine designs put each
     input on its own lines). ``H (L, n_out, n_in, n_f)`` complex, output per input in the stored units.
     ``x0 (L, n_in)``, ``f0 (L, n_out)``: trim inputs and outputs (optional, zero if absent).
+    ``f0_rho (L, n_out)``, ``A0_rho (L, n_out, 3)``: the air-density correction per condition
+    (``rotor_db.model.ModelCoefficients``; optional, zero if absent; a condition whose correction failed
+    is a row of NaN and left out of its fit).
     """
 
     points: np.ndarray
@@ -99,6 +103,8 @@ class FRFData:
     H: np.ndarray
     x0: np.ndarray | None = None
     f0: np.ndarray | None = None
+    f0_rho: np.ndarray | None = None
+    A0_rho: np.ndarray | None = None
     param_names: tuple = ()
     param_units: tuple = ()
     input_names: tuple = ()
@@ -139,6 +145,19 @@ class FRFData:
             raise ValueError(
                 f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}"
             )
+        for name, arr, shape in (("f0_rho", self.f0_rho, (L, no)), ("A0_rho", self.A0_rho, (L, no, 3))):
+            if arr is None:
+                continue
+            a = np.asarray(arr, dtype=float)
+            if a.shape != shape:
+                raise ValueError(f"FRFData.{name} has shape {a.shape}, expected {shape}")
+            rows = np.isfinite(a.reshape(L, -1))
+            part = np.argwhere(rows.any(axis=1) & ~rows.all(axis=1))
+            if part.size:
+                raise ValueError(f"FRFData.{name}: condition {int(part[0, 0])} is partly NaN (a failed "
+                                 "condition must be NaN in every entry)")
+            if not rows.all(axis=1).any():
+                raise ValueError(f"FRFData.{name}: NaN at every condition (give None for no correction)")
         for name, arr, n in (("x0", self.x0, ni), ("f0", self.f0, no)):
             if arr is None:
                 continue
@@ -210,6 +229,10 @@ class FitConfig:
     basis is a partition of unity, so the entry is ``value`` at every p). Use it for a derivative the
     excitation cannot identify but physics gives (e.g. the blade-mass inertia term of A1). Checked by
     :func:`fixed_terms_of`. Supported by :func:`fit_global` only.
+    ``trim_inputs``: the inputs that trim the outputs (the blade pitches); when given, the trim reference
+    is fitted consistently (:func:`_consistent_trim`) instead of x0 and f0 each on their own;
+    ``trim_weight`` [output units per input unit]: how much a departure of the fitted x0 from the sampled
+    trim inputs weighs against a load inconsistency (1e5 N/rad: 0.01 deg of pitch weighs as 17 N).
     """
 
     orders: tuple = ((1, 2),)
@@ -229,6 +252,8 @@ class FitConfig:
     blas_threads: int | None = 1
     workers: int = 1
     fixed_terms: dict | None = None
+    trim_inputs: tuple | None = None
+    trim_weight: float = 1e5
 
     def to_json(self) -> dict:
         d = {
@@ -249,6 +274,9 @@ class FitConfig:
             )
         }
         d["envelope"] = None if self.envelope is None else np.asarray(self.envelope).tolist()
+        if self.trim_inputs is not None:
+            d["trim_inputs"] = [int(j) for j in self.trim_inputs]
+            d["trim_weight"] = float(self.trim_weight)
         if self.fixed_terms:
             d["fixed_terms"] = [[int(k[0]), int(k[1]), int(k[2]), float(v)]
                                 for k, v in sorted(self.fixed_terms.items())]
@@ -767,6 +795,74 @@ def _per_condition_poles(data: FRFData, st: ModelStructure, cfg: FitConfig):
     return out
 
 
+def _density_coefs(data: FRFData, N, pen) -> dict:
+    """The density correction's coefficients ``f0_rho (n_out, Q)``, ``A0_rho (n_out, 3, Q)`` fitted as f0
+    (conditions with NaN left out), or {} when the data has none (ModelCoefficients' zeros)."""
+    if data.f0_rho is None or data.A0_rho is None:
+        return {}
+    L, no = data.H.shape[:2]
+    Y = np.concatenate([np.asarray(data.f0_rho, float), np.asarray(data.A0_rho, float).reshape(L, -1)], 1)
+    ok = np.all(np.isfinite(Y), axis=1)
+    c = _spline_ls(N[ok], Y[ok], pen)  # (no + 3 no, Q)
+    return {"f0_rho": np.ascontiguousarray(c[:no]), "A0_rho": np.ascontiguousarray(c[no:].reshape(no, 3, -1))}
+
+
+def _consistent_trim(data: FRFData, N, pen, basis, st, co, inputs, weight):
+    """Trim reference (x0, f0 coefficients) fitted jointly so that the model's steady loads at the fitted
+    trim inputs are the sampled trim loads at every condition.
+
+    The model's steady state at inputs x is ``f0(p) + H(0; p) (x - x0(p))``; fitted on their own, x0(p)
+    misses the sampled trim inputs x0_n by the spline's least-squares residual, and a few hundredths of a
+    degree of blade pitch are 100 N m of hub moment at the Bo-105's H(0), which f0(p) does not know about.
+    Here the trim-input fields of ``inputs`` (the pitches) and f0 minimise, over the conditions n,
+    ``|f0(p_n) - H0_n[:, inputs] (x0(p_n) - x0_n)[inputs] - f0_n|^2 + weight^2 |(x0(p_n) - x0_n)[inputs]|^2``
+    plus the roughness penalty ``pen`` on each field (the x0 fields' scaled by ``weight``), with H0_n the
+    identified model's steady gain at condition n. The other x0 fields (velocities, rates) are fitted on
+    their own. Returns (x0 (n_in, Q), f0 (n_out, Q))."""
+    L, no, ni, _ = data.shape
+    Q = N.shape[1]
+    X0 = np.asarray(data.x0, float)
+    F0 = np.asarray(data.f0, float)
+    x0 = _spline_ls(N, X0, pen)
+    idx = [int(j) for j in inputs]
+    k = len(idx)
+    H0 = _model_frequency_response(basis, st, co, data.points, np.zeros(1, np.complex128))[..., 0].real
+    G = H0[:, :, idx]  # (L, no, k)
+    nu = (no + k) * Q
+    n_pen = pen.shape[0]
+    A = np.zeros((L * (no + k) + (no + k) * n_pen, nu))
+    y = np.zeros(A.shape[0])
+    r = 0
+    for n in range(L):
+        for i in range(no):
+            A[r, i * Q:(i + 1) * Q] = N[n]
+            for m in range(k):
+                A[r, (no + m) * Q:(no + m + 1) * Q] = -G[n, i, m] * N[n]
+            y[r] = F0[n, i] - G[n, i] @ X0[n, idx]
+            r += 1
+        for m in range(k):
+            A[r, (no + m) * Q:(no + m + 1) * Q] = weight * N[n]
+            y[r] = weight * X0[n, idx[m]]
+            r += 1
+    for j in range(no + k):
+        sc = 1.0 if j < no else weight
+        A[r:r + n_pen, j * Q:(j + 1) * Q] = sc * pen
+        r += n_pen
+    c, *_ = np.linalg.lstsq(A, y, rcond=None)
+    f0 = np.ascontiguousarray(c[:no * Q].reshape(no, Q))
+    x0[idx] = c[no * Q:].reshape(k, Q)
+    return x0, f0
+
+
+def _trim_reference(data: FRFData, N, pen, basis, st, co, cfg) -> ModelCoefficients:
+    """``co`` with its trim reference refitted consistently when ``cfg.trim_inputs`` asks for it (and the
+    data have x0 and f0); else ``co`` unchanged."""
+    if cfg.trim_inputs is None or data.x0 is None or data.f0 is None:
+        return co
+    x0, f0 = _consistent_trim(data, N, pen, basis, st, co, cfg.trim_inputs, cfg.trim_weight)
+    return dataclasses.replace(co, x0=x0, f0=f0)
+
+
 def _trim_coefs(data: FRFData, N, pen):
     L, no, ni, nf = data.shape
     x0 = np.zeros((ni, N.shape[1])) if data.x0 is None else _spline_ls(N, np.asarray(data.x0, float), pen)
@@ -885,7 +981,9 @@ def _fit_by_group(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResul
     pen = np.sqrt(cfg.penalty_linear) * second_difference_penalty(basis) if cfg.penalty_linear > 0 else (
         np.zeros((0, Q)))
     x0, f0 = _trim_coefs(data, N, pen)
-    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0,
+                           **_density_coefs(data, N, pen))
+    co = _trim_reference(data, N, pen, basis, st, co, cfg)
     prov = {
         "method": "global variable projection (Gori et al. 2014, Eq. 2, App. A), one problem per pole group",
         "config": cfg.to_json(),
@@ -946,7 +1044,9 @@ def _fit_one(data: FRFData, cfg: FitConfig, st: ModelStructure) -> FitResult:
     )
     beta, omega, C, A0, A1, A2 = vp.coefficients(sol.x)
     x0, f0 = _trim_coefs(data, N, vp.pen_lin)
-    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0,
+                           **_density_coefs(data, N, vp.pen_lin))
+    co = _trim_reference(data, N, vp.pen_lin, basis, st, co, cfg)
     t_fit = time.perf_counter() - t0
     prov = {
         "method": "global variable projection (Gori et al. 2014, Eq. 2, App. A)",
@@ -1141,7 +1241,8 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
         return FitResult(db=model, report={"metrics": m, "loci_init": loci})
     C = _spline_ls(N, C_l.reshape(L, -1), pen).reshape(st.n_outputs, st.n_states, Q)
     x0, f0 = _trim_coefs(data, N, pen)
-    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0)
+    co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=Ad[0], A1=Ad[1], A2=Ad[2], f0=f0, x0=x0,
+                           **_density_coefs(data, N, pen))
     prov = {
         "method": "sequential: per-condition vector fitting, then b-spline fit of the matrices",
         "config": cfg.to_json(),

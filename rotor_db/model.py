@@ -166,6 +166,11 @@ class ModelStructure:
         )
 
 
+N_PITCH = 3
+"""The blade pitches are the last three inputs (theta0, theta1s, theta1c): the density correction's
+pitch derivatives ``A0_rho`` have one column each."""
+
+
 @dataclass
 class ModelCoefficients:
     """Tensor b-spline coefficients of every model quantity (last axis Q = basis.n_total).
@@ -173,6 +178,14 @@ class ModelCoefficients:
     ``beta (n_poles, Q)``: sigma = -exp(beta(p)); ``omega (n_poles, Q)`` (rows of real poles are zero);
     ``C (n_out, n_states, Q)``; ``A0, A1, A2 (n_out, n_in, Q)`` (zero when the term is absent);
     ``f0 (n_out, Q)``, ``x0 (n_in, Q)``: trim reference outputs and inputs.
+
+    The air-density correction (zero when not built; ``sim.core.rom_step``, item 7): the database holds
+    the rotor at one density rho_db, and scaling its aerodynamic loads by rho / rho_db misses the change of
+    the blades' Lock number (flapping, so the hub moments, are not proportional to the density at the same
+    pitches). ``f0_rho (n_out, Q)`` [load / (kg/m^3)]: the part of d f0 / d rho at the trim pitches that
+    the scaling misses; ``A0_rho (n_out, 3, Q)`` [load / rad / (kg/m^3)]: the same for the steady
+    derivatives with respect to the three blade pitches (theta0, theta1s, theta1c, hub-wind axes). Both
+    from the full model's periodic loads at a second density (``tools/densityjob.py``).
     """
 
     beta: np.ndarray
@@ -183,8 +196,19 @@ class ModelCoefficients:
     A2: np.ndarray
     f0: np.ndarray
     x0: np.ndarray
+    f0_rho: np.ndarray | None = None
+    A0_rho: np.ndarray | None = None
 
-    NAMES = ("beta", "omega", "C", "A0", "A1", "A2", "f0", "x0")
+    NAMES = ("beta", "omega", "C", "A0", "A1", "A2", "f0", "x0", "f0_rho", "A0_rho")
+    OPTIONAL = ("f0_rho", "A0_rho")
+    """Arrays a file may lack (written before the density correction existed): read as zeros."""
+
+    def __post_init__(self):
+        if self.f0_rho is None:
+            self.f0_rho = np.zeros_like(np.asarray(self.f0, dtype=np.float64))
+        if self.A0_rho is None:
+            f0 = np.asarray(self.f0)
+            self.A0_rho = np.zeros((f0.shape[0], N_PITCH) + f0.shape[1:])
 
     def expected_shapes(self, st: ModelStructure, Q: int) -> dict:
         return expected_shapes(st, Q)
@@ -204,6 +228,8 @@ def expected_shapes(st: ModelStructure, Q: int) -> dict:
         "A2": (no, ni, Q),
         "f0": (no, Q),
         "x0": (ni, Q),
+        "f0_rho": (no, Q),
+        "A0_rho": (no, N_PITCH, Q),
     }
 
 
@@ -271,6 +297,8 @@ def evaluate_matrices(basis: TensorBasis, st: ModelStructure, co: ModelCoefficie
         "A2": co.A2 @ N,
         "f0": co.f0 @ N,
         "x0": co.x0 @ N,
+        "f0_rho": co.f0_rho @ N,
+        "A0_rho": co.A0_rho @ N,
         "clamped": mask[0],
         "sigma": sigma,
         "omega": omega,

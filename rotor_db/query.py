@@ -29,6 +29,7 @@ import numpy as np
 
 from rotor_db.bspline import basis_funs, find_span
 from rotor_db.jit import njit
+from rotor_db.model import N_PITCH
 
 __all__ = [
     "QueryModel",
@@ -59,7 +60,8 @@ class QueryModel(NamedTuple):
     """The database packed for the kernels (float64 / int64 arrays only).
 
     Every spline-valued quantity is one column of ``coefT (Q, n_values)``, in the order
-    ``beta (n_poles) | omega (n_poles) | C (n_out*n_states) | A0 | A1 | A2 (n_out*n_in each) | f0 | x0``,
+    ``beta (n_poles) | omega (n_poles) | C (n_out*n_states) | A0 | A1 | A2 (n_out*n_in each) | f0 | x0 |
+    f0_rho | A0_rho (n_out*3)``,
     so the evaluation is ``n_nonzero`` contiguous AXPYs (vectorisable) rather than scattered dot products.
     """
 
@@ -97,6 +99,8 @@ class QueryWork(NamedTuple):
     A2: np.ndarray  # (n_out, n_in)
     f0: np.ndarray
     x0: np.ndarray
+    f0_rho: np.ndarray  # (n_out,) density correction (rotor_db.model.ModelCoefficients)
+    A0_rho: np.ndarray  # (n_out, 3)
     e_re: np.ndarray  # (n_poles,) e^{mu dt}
     e_im: np.ndarray
     g0_re: np.ndarray  # dt phi1(mu dt)
@@ -117,7 +121,7 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     blocks = st.blocks()
     c = np.ascontiguousarray
     Q = b.n_total
-    parts = [co.beta, co.omega, co.C, co.A0, co.A1, co.A2, co.f0, co.x0]
+    parts = [co.beta, co.omega, co.C, co.A0, co.A1, co.A2, co.f0, co.x0, co.f0_rho, co.A0_rho]
     coefT = c(np.concatenate([a.reshape(-1, Q) for a in parts], axis=0).T)
     m = QueryModel(
         knots=c(b.knots),
@@ -138,7 +142,7 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     vals = np.zeros(coefT.shape[1])
     views = []
     off = 0
-    for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,)):
+    for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,), (no,), (no, N_PITCH)):
         n = int(np.prod(shape))
         views.append(vals[off : off + n].reshape(shape))
         off += n
@@ -161,6 +165,8 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
         A2=views[5],
         f0=views[6],
         x0=views[7],
+        f0_rho=views[8],
+        A0_rho=views[9],
         e_re=z(npo),
         e_im=z(npo),
         g0_re=z(npo),

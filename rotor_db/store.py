@@ -6,7 +6,8 @@ File format (``FORMAT = "rotor_db"``, ``VERSION = 1``): a numpy ``.npz`` archive
   knots and envelope; input and output names and units; the model structure (pole groups, orders, which
   polynomial terms); the list of arrays with their shapes and dtypes; the fit metrics; the provenance
   (build config, code version, creation time) and ``content_sha256``;
-* the coefficient arrays ``beta omega C A0 A1 A2 f0 x0`` (float64, last axis = tensor b-spline basis).
+* the coefficient arrays ``beta omega C A0 A1 A2 f0 x0 f0_rho A0_rho`` (float64, last axis = tensor b-spline
+  basis; a file without the density correction ``f0_rho A0_rho`` reads them as zeros).
 
 ``content_sha256`` is SHA-256 over the canonical header JSON (sorted keys, without the hash itself) and
 then, in sorted name order, each array's name, dtype, shape and C-ordered bytes. Loading
@@ -199,11 +200,14 @@ class RotorDatabase:
         except ValueError as e:
             raise ValueError(f"{path}: header: {e}") from None
         expected = expected_shapes(st, basis.n_total)
-        missing = sorted(set(expected) - set(contents))
+        # a file from before the density correction lacks its arrays: they read as zeros (no correction)
+        missing = sorted(set(expected) - set(contents) - set(ModelCoefficients.OPTIONAL))
         extra = sorted(set(contents) - set(expected))
         if missing or extra:
             raise ValueError(f"{path}: arrays missing {missing} / unexpected {extra}")
         for n, shape in expected.items():
+            if n not in contents:
+                continue
             a = contents[n]
             if a.dtype != np.float64:
                 raise ValueError(f"{path}: array {n!r} has dtype {a.dtype}, expected float64")
@@ -219,7 +223,7 @@ class RotorDatabase:
                 f"{path}: content hash mismatch (stored {str(stored_hash)[:16]}..., "
                 f"computed {actual[:16]}...): the file is corrupt or was edited"
             )
-        co = ModelCoefficients(**{n: contents[n] for n in ModelCoefficients.NAMES})
+        co = ModelCoefficients(**{n: contents[n] for n in ModelCoefficients.NAMES if n in contents})
         return cls(
             basis=basis,
             structure=st,

@@ -188,6 +188,8 @@ def fit_config_of(cfg, workers: int = 1, blade_mass: float | None = None):
         vf_iterations=idr["vf_iterations"],
         workers=max(1, int(workers)),
         fixed_terms=fixed,
+        # the blade pitches (theta0, theta1s, theta1c) are the last three inputs (buildplan.INPUT_NAMES)
+        trim_inputs=(6, 7, 8) if idr.get("trim_reference") == "consistent" else None,
     )
 
 
@@ -290,12 +292,19 @@ def build(
         )
     R = [results[i] for i in ok]
     omega = R[0]["omega"]
+    dens, t_dens = None, 0.0
+    if cfg.density["enabled"]:
+        t2 = time.perf_counter()
+        dens = _density_jobs(cfg, specs, results, ok, cache, (ach, mv), workers, scheduler, progress)
+        t_dens = time.perf_counter() - t2
     data = FRFData(
         points=points[ok],
         omega=omega,
         H=np.array([r["H"] for r in R]),
         x0=np.array([r["x0"] for r in R]),
         f0=np.array([r["f0"] for r in R]),
+        f0_rho=None if dens is None else dens["f0_rho"],
+        A0_rho=None if dens is None else dens["A0_rho"],
         param_names=bp.PARAM_NAMES,
         param_units=bp.PARAM_UNITS,
         input_names=bp.INPUT_NAMES,
@@ -371,6 +380,7 @@ def build(
             "timing_s": {
                 "total": time.perf_counter() - t0,
                 "jobs": t_jobs,
+                "density_jobs": t_dens,
                 "warm_up": t_warm,
                 "fit": t_fit,
                 **{f"fit_{k}": v for k, v in fit_times.items()},
@@ -412,6 +422,7 @@ def build(
                 "n_unstable": int((poles_grid.real >= 0).sum()),
             },
             "failed": failed,
+            "density_correction": None if dens is None else dens["report"],
             "plan": plan,
             "frequencies_rad_s": omega.tolist(),
             "model_version": mv,
@@ -425,6 +436,73 @@ def build(
     except Exception as e:  # noqa: BLE001 - plots are a convenience; the database is already written
         log.warning("build-db: plots failed: %s", e)
     return report
+
+
+def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, progress) -> dict:
+    """The density correction of every identified condition (``tools/densityjob.py``), cached like the
+    condition jobs (key: the job's spec, its trimmed pitches, the [density] options, the model and the
+    code versions). Returns ``f0_rho (L_ok, 6)``, ``A0_rho (L_ok, 6, 3)`` (NaN rows where it failed) and a
+    report (counts, failures)."""
+    from tools.densityjob import density_spec, run_density_job
+    from tools.jobcache import density_code_version, job_key
+
+    ach, mv = versions
+    dcv = density_code_version()
+    dspecs = {i: density_spec(specs[i], results[i], cfg.density) for i in ok}
+    dkeys = {i: job_key(dspecs[i], ach, mv, dcv) for i in ok}
+    done = {}
+    for i in ok:
+        r = cache.load(dkeys[i])
+        if r is not None:
+            done[i] = r
+    todo = [i for i in ok if i not in done]
+    n_cached = len(done)
+    log.info("build-db: density correction: %d conditions, %d cached, %d to compute", len(ok), n_cached,
+             len(todo))
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(ok), initial=n_cached, desc="build-db density", unit="job", file=sys.stderr)
+
+    def finish(i, r):
+        cache.save(dkeys[i], r, inputs=dspecs[i])
+        done[i] = r
+        if bar is not None:
+            bar.update(1)
+
+    if todo:
+        with make_executor(workers, scheduler) as (ex, _engine):
+            if isinstance(ex, SerialExecutor):
+                for i in todo:
+                    finish(i, ex.submit(run_density_job, dspecs[i]).result())
+            else:
+                futs = {ex.submit(run_density_job, dspecs[i]): i for i in todo}
+                for f in as_completed(futs):
+                    finish(futs[f], f.result())
+    if bar is not None:
+        bar.close()
+    L = len(ok)
+    f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, 3), np.nan)
+    failed = []
+    for n, i in enumerate(ok):
+        r = done[i]
+        if r["status"] == "ok":
+            f0_rho[n], A0_rho[n] = r["f0_rho"], r["A0_rho"]
+        else:
+            failed.append({"index": i, "mu": specs[i]["mu"], "mu_z": specs[i]["mu_z"],
+                           "message": r["message"]})
+            log.warning("build-db: density correction of condition %d failed: %s", i, r["message"])
+    if len(failed) == L:
+        raise ValueError(f"{cfg.path}: the density correction failed at every condition "
+                         f"(first: {failed[0]['message']}); [density] enabled = false builds without it")
+    return {
+        "f0_rho": f0_rho,
+        "A0_rho": A0_rho,
+        "report": {"ratio": cfg.density["ratio"], "pitch_step_deg": cfg.density["pitch_step_deg"],
+                   "conditions": L, "cached": n_cached, "computed": len(todo), "failed": failed,
+                   "wall_sum_s": float(sum(done[i].get("wall_s", 0.0) for i in ok))},
+    }
 
 
 def _grid(cfg, n):

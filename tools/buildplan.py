@@ -30,7 +30,14 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     mass of all blades of the aircraft config; needs terms[1] = true. The specific force
                     along the shaft plane is what the rotor feels as dx' (gravity in tilted trimmed
                     flight makes it steady); velocity lines >= 0.3 rad/s cannot identify s A1 against the
-                    aerodynamic derivatives, and a wrong A1 there biases the ROM's vehicle trim)
+                    aerodynamic derivatives, and a wrong A1 there biases the ROM's vehicle trim),
+                    trim_reference ("separate", default: x0 and f0 fitted each on its own;
+                    "consistent": fitted jointly so that the model's steady loads at the fitted trim
+                    pitches are the sampled trim loads, ``rotor_db.fit._consistent_trim``)
+    [density]       enabled (bool, default true), ratio (second density / rho_db, [0.3, 0.95], default
+                    0.8), pitch_step_deg ((0, 3], default 0.5): the database's air-density correction
+                    (``tools/densityjob.py``: the full model's periodic loads at the trim and at each
+                    pitch stepped, at rho_db and at ratio * rho_db, per condition)
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
@@ -139,9 +146,15 @@ _SCHEMA = {
         "max_nfev": int,
         "vf_iterations": int,
         "blade_inertia": bool,
+        "trim_reference": str,
     },
+    "density": {"enabled": bool, "ratio": float, "pitch_step_deg": float, "note": str},
     "output": {"file": str},
 }
+
+DENSITY_DEFAULTS = {"enabled": True, "ratio": 0.8, "pitch_step_deg": 0.5}
+"""[density] defaults: the correction on, the second density 0.8 rho_db (about 2300 m in the ISA), pitch
+differences of 0.5 deg."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +173,7 @@ class BuildConfig:
     identification: dict
     output_file: str | None
     extra: dict = field(default_factory=dict)
+    density: dict = field(default_factory=lambda: dict(DENSITY_DEFAULTS))
 
     def section_hash(self, *names) -> str:
         """SHA-256 (hex) of the canonical JSON of the named raw sections (what a job depends on)."""
@@ -329,6 +343,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "max_nfev": 60,
         "vf_iterations": 12,
         "blade_inertia": False,
+        "trim_reference": "separate",
     }
     idr.update(raw.get("identification", {}))
     try:
@@ -349,6 +364,9 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         )
     if len(idr["terms"]) != 3 or not all(isinstance(t, bool) for t in idr["terms"]):
         raise _err(path, "identification", "terms", f"expected 3 booleans (A0, A1, A2), got {idr['terms']!r}")
+    if idr["trim_reference"] not in ("separate", "consistent"):
+        raise _err(path, "identification", "trim_reference",
+                   f"must be 'separate' or 'consistent', got {idr['trim_reference']!r}")
     if idr["blade_inertia"] and not idr["terms"][1]:
         raise _err(path, "identification", "blade_inertia",
                    f"fixes entries of A1, but terms = {idr['terms']!r} does not fit A1 (terms[1] = false)")
@@ -393,7 +411,15 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     out = raw.get("output", {}).get("file")
     if out is not None:
         out = str((path.parent / out).resolve())
+    dens = dict(DENSITY_DEFAULTS)
+    dens.update({k: v for k, v in raw.get("density", {}).items() if k != "note"})
+    if not 0.3 <= dens["ratio"] <= 0.95:
+        raise _err(path, "density", "ratio", f"must be in [0.3, 0.95] (rho / rho_db), got {dens['ratio']!r}")
+    if not 0.0 < dens["pitch_step_deg"] <= 3.0:
+        raise _err(path, "density", "pitch_step_deg",
+                   f"must be in (0, 3] deg, got {dens['pitch_step_deg']!r}")
     return BuildConfig(
+        density=dens,
         path=str(path.resolve()),
         raw=raw,
         aircraft=aircraft,

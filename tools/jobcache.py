@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version"]
+__all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
+           "density_code_version"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -50,6 +51,12 @@ def model_version() -> str:
 def job_code_version() -> str:
     files = [_ROOT / "tools" / "buildjob.py", _ROOT / "tools" / "excitation.py"]
     return "buildjob-" + source_hash(files)[:16]
+
+
+def density_code_version() -> str:
+    """Version of the density-correction job (it uses the condition job's rotor and hub motion)."""
+    files = [_ROOT / "tools" / "densityjob.py", _ROOT / "tools" / "buildjob.py"]
+    return "densityjob-" + source_hash(files)[:16]
 
 
 def file_hash(path) -> str:

@@ -39,7 +39,9 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
 (d) the decelerated descent (``scenarios/decelerated_descent.toml``): the same procedure;
 (e) the whole vehicle: ``trim_vehicle`` with the ROM and with the full rotor at 0..140 kn every 20 kn
     (``--quick``: 0, 60, 120 kn); ``trim_rom_vs_full_max_deg`` = the largest absolute difference of the
-    controls (theta0, theta1s, theta1c, tail theta0) and attitudes (pitch, roll) [deg] over the speeds;
+    controls (theta0, theta1s, theta1c, tail theta0) and attitudes (pitch, roll) [deg] over the speeds,
+    at sea level (the database's density); the same at ``TRIM_ALTITUDE_M`` (``trim_altitude``,
+    ``trim_rom_vs_full_max_deg_altitude``: the density scaling and correction of the ROM);
     and ``scenarios/accel_decel.toml`` flown closed loop with each rotor: RMS differences of airspeed,
     altitude and attitudes, and ``speed_full_over_rom`` = (loop wall time per simulated second with the
     full rotor) / (the same with the ROM) from these two flights.
@@ -104,6 +106,9 @@ HELDOUT_SHAFT_DEG = -7.5
 HELDOUT_INDEX0 = 100000  # job-spec indices of held-out jobs (distinct from the plan's 0..L-1)
 TRIM_SPEEDS_KN = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 140.0)
 TRIM_SPEEDS_QUICK_KN = (0.0, 60.0, 120.0)
+TRIM_ALTITUDE_M = 2000.0
+"""[m] Part (e) trims at sea level (the database's density) and again at this altitude (ISA density
+0.82 of sea level): the ROM's density scaling and correction (sim.core.rom_step, item 7)."""
 LOWPASS_ORDER = 4
 LOWPASS_FRACTION = 0.5  # cutoff = 0.5 N_b Omega
 T_SKIP = 1.0  # [s] NRMSE window starts after the first second
@@ -919,6 +924,14 @@ def acceptance(doc: dict) -> list[dict]:
     )
     c.append(
         _crit(
+            f"the same at {TRIM_ALTITUDE_M:.0f} m (ISA) [deg]",
+            g("trim_rom_vs_full_max_deg_altitude"),
+            0.3,
+            "<=",
+        )
+    )
+    c.append(
+        _crit(
             "every trim speed trimmed with both rotors (number of speeds where one failed)",
             g("trim", "n_failed"),
             0,
@@ -1068,6 +1081,10 @@ def validate(
         if tr is not None:
             doc["trim"] = tr
             doc["trim_rom_vs_full_max_deg"] = tr["trim_rom_vs_full_max_deg"]
+        tra = part("trim_altitude", lambda: trim_comparison(ctx, speeds, altitude_m=TRIM_ALTITUDE_M))
+        if tra is not None:
+            doc["trim_altitude"] = tra
+            doc["trim_rom_vs_full_max_deg_altitude"] = tra["trim_rom_vs_full_max_deg"]
         mn = part(
             "manoeuvre",
             lambda: manoeuvre_comparison(
@@ -1249,10 +1266,13 @@ def _text_report(doc: dict) -> str:
             f"{p['max_real']:.3f} 1/s, max jump/range {p['max_jump_rel']:.3f}"
         )
     for k, v in (doc.get("time_domain") or {}).items():
-        if v:
+        if v and "nrmse" in v:  # the full-rotor-in-the-loop growth measure has no NRMSE
             lines.append(f"  {k}: NRMSE " + ", ".join(f"{c} {v['nrmse'][c]:.3f}" for c in HUB_CHANNELS))
     if doc.get("trim_rom_vs_full_max_deg") is not None:
         lines.append(f"  trim ROM vs full: max {doc['trim_rom_vs_full_max_deg']:.3f} deg")
+    if doc.get("trim_rom_vs_full_max_deg_altitude") is not None:
+        lines.append(f"  trim ROM vs full at {TRIM_ALTITUDE_M:.0f} m: max "
+                     f"{doc['trim_rom_vs_full_max_deg_altitude']:.3f} deg")
     if doc.get("speed_full_over_rom") is not None:
         lines.append(f"  speed full / ROM per simulated second: {doc['speed_full_over_rom']:.1f}")
     for c in doc.get("acceptance", []):

@@ -33,8 +33,13 @@ around it; its module docstring is the reference for the model):
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
    mu_z and pitches: same C_T, the loads go with rho (Omega R)^2; the second-order change of the Lock
    number is left out), and the blades' weight and inertia, ``-m_b acc`` in the forces, are not:
-   ``F = sigma F_db + (1 - sigma) (-m_b acc)``, ``M = sigma M_db``. ``consts`` of the state holds
-   rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
+   ``F = sigma F_db + (1 - sigma) (-m_b acc) + (rho - rho_db) g``, ``M = sigma M_db + (rho - rho_db) g``.
+   ``g = f0_rho(p) + A0_rho(p) dtheta`` (hub-wind axes, ``dtheta`` the pitches' part of dx) is the
+   database's density correction: what the scaling misses of the density derivative of the steady loads
+   at the trim pitches and of their pitch derivatives, the change of the blades' Lock number (on the
+   Bo-105 at 80 kn and 1000 m, without it the roll moment is 345 N m off the full model's at the same
+   hub motion and pitches, 14 N m at sea level); zero for a database built without it.
+   ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
 
 Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
 envelope and clamped), ``< 0`` an error (``rotor_db.query.STATUS_*``, plus :data:`STATUS_BAD_OMEGA`); on
@@ -105,6 +110,9 @@ class RomStepState(NamedTuple):
     loads_mean: np.ndarray
     """(6,) the hub loads on the airframe in shaft axes averaged over the last step (module docstring,
     item 6)."""
+    g_rho: np.ndarray
+    """(6,) the density correction of this step in hub-wind axes, per unit density (module docstring,
+    item 7)."""
 
 
 def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
@@ -118,28 +126,45 @@ def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
     az[0] = 1.0
     consts = np.array([float(rho_db), float(blade_mass)])
     return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
-                        az, z(3), consts, z(6))
+                        az, z(3), consts, z(6), z(6))
 
 
 @njit
-def rom_shaft_loads(fw, c, sn, hm, consts, out):
-    """Loads ``fw`` (6,) in hub-wind axes to ``out`` (6,) in shaft axes (rotation by the wind azimuth
-    (c, sn) = (cos, sin) beta) with the density scaling of item 7 (``hm[12]`` the air density, ``hm[6:9]``
-    the specific force)."""
-    out[0] = c * fw[0] - sn * fw[1]
-    out[1] = sn * fw[0] + c * fw[1]
-    out[2] = fw[2]
-    out[3] = c * fw[3] - sn * fw[4]
-    out[4] = sn * fw[3] + c * fw[4]
-    out[5] = fw[5]
+def rom_shaft_loads(fw, g, c, sn, hm, consts, out):
+    """Loads ``fw`` (6,) in hub-wind axes at the database's density to ``out`` (6,) in shaft axes
+    (rotation by the wind azimuth (c, sn) = (cos, sin) beta) at the air density ``hm[12]``: the scaling
+    and the density correction ``g`` (6,) (hub-wind axes, per unit density) of item 7 (``hm[6:9]`` the
+    specific force)."""
     rho_db = consts[0]
     if rho_db > 0.0:
         sig = hm[12] / rho_db
+        d_rho = hm[12] - rho_db
+    else:
+        sig, d_rho = 1.0, 0.0
+    f0_ = sig * fw[0] + d_rho * g[0]
+    f1_ = sig * fw[1] + d_rho * g[1]
+    f3_ = sig * fw[3] + d_rho * g[3]
+    f4_ = sig * fw[4] + d_rho * g[4]
+    out[0] = c * f0_ - sn * f1_
+    out[1] = sn * f0_ + c * f1_
+    out[2] = sig * fw[2] + d_rho * g[2]
+    out[3] = c * f3_ - sn * f4_
+    out[4] = sn * f3_ + c * f4_
+    out[5] = sig * fw[5] + d_rho * g[5]
+    if rho_db > 0.0:
         mb = consts[1]
         for i in range(3):
-            out[i] = sig * out[i] - (1.0 - sig) * mb * hm[6 + i]
-        for i in range(3, 6):
-            out[i] *= sig
+            out[i] -= (1.0 - sig) * mb * hm[6 + i]
+
+
+@njit(inline="always")
+def density_correction(w, g):
+    """``g`` (6,) = f0_rho + A0_rho dtheta at the last query (item 7; ``w.dx0[6:9]`` the pitches' dx)."""
+    for i in range(6):
+        acc = w.f0_rho[i]
+        for k in range(3):
+            acc += w.A0_rho[i, k] * w.dx0[6 + k]
+        g[i] = acc
 
 
 @njit(inline="always")  # inlined into the loop frame: no call passing the query arrays by value
@@ -226,11 +251,12 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
         return st
     fw = s.fw
     output(m, w, s.r, w.dx0, xd, xdd, fw)
-    rom_shaft_loads(fw, c, sn, hm, s.consts, loads)
+    density_correction(w, s.g_rho)
+    rom_shaft_loads(fw, s.g_rho, c, sn, hm, s.consts, loads)
     fs = s.f_start
     for j in range(6):  # the mean over the step, in f_start (its start value is not needed any more)
         fs[j] = 0.5 * (fs[j] + fw[j])
-    rom_shaft_loads(fs, c, sn, hm, s.consts, s.loads_mean)
+    rom_shaft_loads(fs, s.g_rho, c, sn, hm, s.consts, s.loads_mean)
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

@@ -51,9 +51,11 @@ logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetr
 configuration, another ROM interface, or a different version of the full model (hash of its sources,
 :func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
 Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
-hub motion's, the aerodynamic part only (``sim.core.rom_step``, item 7). Limitations: the database holds
-one rotor speed (that of its build); a change of it is only seen through mu and mu_z, and the density's
-second-order effect through the Lock number is left out.
+hub motion's, the aerodynamic part only, and the database's density correction (the change of the
+blades' Lock number on the steady loads and their pitch derivatives) is added (``sim.core.rom_step``,
+item 7). Limitations: the database holds one rotor speed (that of its build); a change of it is only
+seen through mu and mu_z; the density's effect on the rotor's dynamics (flap damping goes with the Lock
+number) is only scaled.
 """
 
 from __future__ import annotations
@@ -424,16 +426,18 @@ class RomRotor:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out
 
-    def _shaft_loads(self, fw, beta, rho, acc) -> np.ndarray:
-        """Loads ``fw`` (6,) in hub-wind axes to shaft axes with the density scaling, at wind azimuth
-        ``beta``, air density ``rho`` and specific force ``acc`` (shaft axes): the compiled step's own
-        transform (``sim.core.rom_step``, items 6 and 7), so the steady state and the linear model use
-        the same numbers as the flight."""
+    def _shaft_loads(self, fw, mats, dx, beta, rho, acc) -> np.ndarray:
+        """Loads ``fw`` (6,) in hub-wind axes at the database's density to shaft axes at wind azimuth
+        ``beta``, air density ``rho`` and specific force ``acc`` (shaft axes), with the density scaling and
+        the database's density correction at the matrices ``mats`` and input deviation ``dx`` (9,): the
+        compiled step's own transform (``sim.core.rom_step``, items 6 and 7), so the steady state and
+        the linear model use the same numbers as the flight."""
         hm = np.zeros(14)
         hm[6:9] = acc
         hm[12] = rho
+        g = mats["f0_rho"] + mats["A0_rho"] @ np.asarray(dx, float)[6:9]
         out = np.zeros(6)
-        rom_shaft_loads(np.asarray(fw, float), math.cos(beta), math.sin(beta), hm, self._s.consts, out)
+        rom_shaft_loads(np.asarray(fw, float), g, math.cos(beta), math.sin(beta), hm, self._s.consts, out)
         return out
 
     def input_rates(self, hub: HubMotion) -> np.ndarray:
@@ -453,7 +457,7 @@ class RomRotor:
         xd = to_wind(self.input_rates(hub), beta, np.zeros(9))
         r = -np.linalg.solve(mats["A"], mats["B"] @ dx)
         fw = mats["f0"] + mats["A0"] @ dx + mats["A1"] @ xd + mats["C"] @ r
-        return self._shaft_loads(fw, beta, hub.rho, hub.acc), r
+        return self._shaft_loads(fw, mats, dx, beta, hub.rho, hub.acc), r
 
     def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float | None = None,
                       per_tol: float | None = None) -> np.ndarray:
@@ -531,7 +535,7 @@ class RomRotor:
         if tau > 0.0:
             zd = np.r_[zd, (np.array([mu, mu_z]) - ps) / tau]
         fw = m["f0"] + m["A0"] @ dx + m["A1"] @ xd + m["C"] @ r
-        return zd, self._shaft_loads(fw, beta, rho, acc)
+        return zd, self._shaft_loads(fw, m, dx, beta, rho, acc)
 
     @property
     def linear_state_names(self) -> list:

@@ -406,3 +406,33 @@ def test_bad_fixed_terms_are_named(synthetic_data, fixed, msg):
             fit_global(synthetic_data, FitConfig(terms=(True, True, False), groups=groups, fixed_terms=fixed))
     with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.fixed_terms is supported by fit_global"):
         fit_sequential(synthetic_data, FitConfig(fixed_terms={(1, 0, 0): 1.0}))
+
+
+def test_density_correction_fit_reproduces_a_linear_field_and_skips_failed_conditions(synthetic_data):
+    """The density correction (f0_rho, A0_rho) is fitted like f0: a field linear in the flight parameters
+    is reproduced exactly off the grid (the cubic spline holds it) when one condition failed (NaN row,
+    left out); a partly-NaN condition is refused by name."""
+    from rotor_db.bspline import tensor_design
+    from rotor_db.fit import _density_coefs
+
+    d = synthetic_data
+    P = np.asarray(d.points)
+    L, no = d.H.shape[:2]
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(no * 4, P.shape[1])), rng.normal(size=no * 4)
+    field = lambda p: p @ a.T + b  # noqa: E731 - (n, 24): 6 of f0_rho then 18 of A0_rho
+    Y = field(P)
+    f0_rho, A0_rho = Y[:, :no].copy(), Y[:, no:].reshape(L, no, 3).copy()
+    f0_rho[4], A0_rho[4] = np.nan, np.nan
+    dd = dataclasses.replace(d, f0_rho=f0_rho, A0_rho=A0_rho)
+    dd.validate()
+    basis = make_basis(dd, FitConfig(degree=3))
+    c = _density_coefs(dd, tensor_design(basis, P), np.zeros((0, basis.n_total)))
+    q = P.min(0) + rng.uniform(size=(7, P.shape[1])) * np.ptp(P, 0)
+    Nq = tensor_design(basis, q)
+    np.testing.assert_allclose(Nq @ c["f0_rho"].T, field(q)[:, :no], atol=1e-9)
+    np.testing.assert_allclose(np.einsum("nq,ikq->nik", Nq, c["A0_rho"]), field(q)[:, no:].reshape(-1, no, 3),
+                               atol=1e-9)
+    A0_rho[2, 0, 1] = np.nan
+    with pytest.raises(ValueError, match=r"FRFData.A0_rho: condition 2 is partly NaN"):
+        dataclasses.replace(d, f0_rho=f0_rho, A0_rho=A0_rho).validate()

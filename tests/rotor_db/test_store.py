@@ -162,3 +162,27 @@ def test_cli_inspect(saved, tmp_path, capsys):
     bad.write_bytes(b"xx")
     assert cli_main(["db", "inspect", str(bad)]) == 2
     assert "bad.npz: not a rotor database" in capsys.readouterr().err
+
+
+def test_file_without_the_density_correction_reads_it_as_zeros(saved, tmp_path, db):
+    """A file written before the density correction existed (no ``f0_rho``/``A0_rho`` arrays, a header
+    and hash of its own) loads, with the correction zero; a shape error in a present one is named."""
+    from rotor_db.store import content_hash
+
+    old = tmp_path / "old.npz"
+    with np.load(saved, allow_pickle=False) as z:
+        c = {k: z[k] for k in z.files if k not in ("f0_rho", "A0_rho")}
+    hdr = json.loads(bytes(c.pop("header")).decode())
+    for n in ("f0_rho", "A0_rho"):
+        del hdr["arrays"][n]
+    hdr.pop("content_sha256")
+    hdr["content_sha256"] = content_hash(hdr, c)
+    np.savez(old, header=np.frombuffer(json.dumps(hdr).encode(), dtype=np.uint8), **c)
+    back = RotorDatabase.load(old)
+    assert np.all(back.coefs.f0_rho == 0.0) and np.all(back.coefs.A0_rho == 0.0)
+    assert back.coefs.A0_rho.shape == (6, 3, db.basis.n_total)
+    np.testing.assert_array_equal(back.coefs.C, db.coefs.C)
+    bad = tmp_path / "bad_rho.npz"
+    _rewrite(saved, bad, edit_arrays=lambda c: c.__setitem__("A0_rho", c["A0_rho"][:, :2]))
+    with pytest.raises(ValueError, match=r"bad_rho.npz: array 'A0_rho' has shape"):
+        RotorDatabase.load(bad)

@@ -141,6 +141,21 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             "terms = [true, false, false]\n",
             r"\[identification\] blade_inertia: fixes entries of A1, but terms .* does not fit A1",
         ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
+            "[density]\nratio = 1.0\n",
+            r"\[density\] ratio: must be in \[0.3, 0.95\] \(rho / rho_db\), got 1.0",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
+            "[density]\npitch_step_deg = 0.0\n",
+            r"\[density\] pitch_step_deg: must be in \(0, 3\] deg, got 0.0",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
+            "[density]\nenabled = 'yes'\n",
+            r"\[density\] enabled: expected bool",
+        ),
     ],
 )
 def test_bad_config_names_file_table_and_key(tmp_path, text, match):
@@ -364,6 +379,45 @@ def test_ci_database_builds_loads_and_flies(ci_build):
     assert np.ptp(L[:, 3]) > 100.0
 
 
+def test_ci_database_density_correction_matches_the_full_rotor_at_altitude(ci_build):
+    """From the build's air density to 85 % of it (about 1600 m), with pitches off the database trim,
+    the change of the ROM's steady hub moments follows the full rotor's (same model options as the
+    build) with the density correction much better than with the density scaling alone (the Lock number
+    changes with the density: sim.core.rom_step, item 7). The change, not the moments: the coarse CI
+    database's own error at the build density is not what is tested."""
+    import dataclasses
+
+    from rotor_db.store import RotorDatabase
+    from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+    from sim.rotor.rom import RomRotor
+    from tools.buildjob import hub_at
+
+    out, rep = ci_build
+    dc = rep["density_correction"]
+    assert dc["conditions"] == 6 and dc["computed"] == 6 and not dc["failed"]
+    db = RotorDatabase.load(out)
+    assert np.abs(db.coefs.A0_rho).max() > 0.0
+    plain = out.with_name("plain.npz")
+    dataclasses.replace(db, coefs=dataclasses.replace(db.coefs, f0_rho=None, A0_rho=None)).save(plain)
+    rom, rom0 = RomRotor(out), RomRotor(plain)
+    full = AeroelasticRotor(dpsi_deg=10.0)
+    rho_db = db.provenance["rho_kg_m3"]
+    err, err0 = [], []
+    for mu, mu_z, d_theta0 in ((0.07, 0.01, 0.6), (0.03, 0.005, -0.4)):
+        hub = hub_at(mu, mu_z, rom.omega_design * rom.radius, rho_db, 340.294)
+        hub1 = hub._replace(rho=0.85 * rho_db)
+        c = rom.trim_controls(mu, mu_z)
+        c = c._replace(theta0=c.theta0 + math.radians(d_theta0), theta1c=c.theta1c + math.radians(0.3))
+        df = full.periodic_mean(hub1, c) - full.periodic_mean(hub, c)
+        err.append(rom.periodic_mean(hub1, c)[3:5] - rom.periodic_mean(hub, c)[3:5] - df[3:5])
+        err0.append(rom0.periodic_mean(hub1, c)[3:5] - rom0.periodic_mean(hub, c)[3:5] - df[3:5])
+    err, err0 = np.abs(err), np.abs(err0)
+    print("density: errors of the change of the hub moments (L, M) with / without the correction [N m]",
+          err.tolist(), err0.tolist())
+    assert err0.max() > 50.0  # the scaling alone misses the Lock-number effect
+    assert err.max() < 0.5 * err0.max()
+
+
 # ----------------------------------------------------------------------------- kill and resume
 def _entries(cache):
     """Finished entries (not the temporary file of a write in progress)."""
@@ -416,7 +470,9 @@ def test_killed_build_resumes_without_recomputing_and_gives_the_same_file(tmp_pa
     assert rep["jobs"]["cached"] == len(done)
     assert rep["jobs"]["computed"] == 6 - len(done)
     assert {p.name: p.stat().st_mtime_ns for p in JobCache(cache).entries() if p.name in done} == done
-    assert len(JobCache(cache).entries()) == 6 and not list(cache.glob("*.tmp-*"))
+    # 6 condition jobs and their 6 density corrections (computed after the last condition job)
+    assert rep["density_correction"]["computed"] == 6 and not rep["density_correction"]["failed"]
+    assert len(JobCache(cache).entries()) == 12 and not list(cache.glob("*.tmp-*"))
     # an uninterrupted build from scratch (new cache) gives the same file
     ref = build(cfg, tmp_path / "ref.npz", workers=0, cache_dir=tmp_path / "cache2", progress=False)
     assert ref["jobs"]["computed"] == 6
@@ -424,6 +480,7 @@ def test_killed_build_resumes_without_recomputing_and_gives_the_same_file(tmp_pa
     # and a rebuild with everything cached computes nothing
     again = build(cfg, out, workers=0, cache_dir=cache, progress=False)
     assert again["jobs"]["computed"] == 0 and again["content_sha256"] == rep["content_sha256"]
+    assert again["density_correction"]["computed"] == 0
 
 
 def test_odd_harmonic_design_keeps_quadratic_distortion_off_the_lines():

@@ -241,7 +241,7 @@ def test_json_has_every_key_and_failures_are_recorded(ci_db, tmp_path):
     assert len(on_disk["database"]["content_sha256"]) == 64
     assert on_disk["database"]["model_version"].startswith("aeroelastic-")
     crit = {c["criterion"]: c for c in on_disk["acceptance"]}
-    assert len(crit) == 15
+    assert len(crit) == 16
     for c in crit.values():
         assert set(c) == {"criterion", "threshold", "value", "pass"}
     assert crit["held-out transfer functions: J_ave"]["pass"] is False  # the coarse CI database
@@ -317,6 +317,8 @@ def test_whole_validation_quick_on_the_ci_database(ci_db, tmp_path, capsys):
         assert set(td["nrmse"]) == set(V.HUB_CHANNELS) and td["flight_status"] == "completed"
     tr = doc["trim"]
     assert tr["n_compared"] == 3 and doc["trim_rom_vs_full_max_deg"] >= 0.0
+    assert doc["trim_altitude"]["altitude_m"] == V.TRIM_ALTITUDE_M
+    assert doc["trim_altitude"]["n_compared"] == 3 and doc["trim_rom_vs_full_max_deg_altitude"] >= 0.0
     assert doc["speed_full_over_rom"] > 0.0
     mn = doc["manoeuvre"]
     # the coarse CI database ends at 42 kn: its flight may hit a stop condition; the comparison is over

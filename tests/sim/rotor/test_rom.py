@@ -31,7 +31,7 @@ OMR = CFG.main_rotor.omega * CFG.main_rotor.radius
 ENV = ((0.0, 0.3), (-0.02, 0.06))
 
 
-def make_db(seed=0, a2=False, rho_db=None):
+def make_db(seed=0, a2=False, rho_db=None, rho_correction=False):
     rng = np.random.default_rng(seed)
     basis = make_tensor_basis([clamped_knots(ENV[0], 1), clamped_knots(ENV[1], 1)], [1, 1])
     stc = ModelStructure(9, 6, (tuple(range(9)),), ((1, 1),), (True, True, a2))
@@ -51,6 +51,9 @@ def make_db(seed=0, a2=False, rho_db=None):
         f0[:, q] = [100 * m, -50 * z, -21000 - 1000 * m, 10 * z, 20 * m, 7000 + 3000 * m]
         x0[:, q] = [m * OMR, 0.0, -z * OMR, 0, 0, 0, 0.23 + 0.5 * z, -0.1 * m, 0.05 * m]
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
+    if rho_correction:  # loads per kg/m^3 and per rad per kg/m^3, at the scale of the Bo-105's
+        co.f0_rho = rng.normal(0.0, 1.0, (6, Q)) * 1e3
+        co.A0_rho = rng.normal(0.0, 1.0, (6, 3, Q)) * 1e4
     prov = {
         "rom_interface": R.ROM_INTERFACE,
         "model_version": R.aeroelastic_model_version(),
@@ -122,10 +125,11 @@ class Twin:
         static = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd
         self.xprev, self.xdprev = c3, xd
         # the mean over the step: trapezoid of the start and end states (the inputs are held)
-        self.mean = self._shaft(static + M["C"] @ (0.5 * (r0 + self.r)), b, h)
-        return self._shaft(static + M["C"] @ self.r, b, h)
+        g = M["f0_rho"] + M["A0_rho"] @ dx[6:9]  # the density correction (hub-wind, per kg/m^3)
+        self.mean = self._shaft(static + M["C"] @ (0.5 * (r0 + self.r)), g, b, h)
+        return self._shaft(static + M["C"] @ self.r, g, b, h)
 
-    def _shaft(self, fw, b, h):
+    def _shaft(self, fw, g, b, h):
         f = R.from_wind(fw, b, np.zeros(6))
         rho_db = self.db.provenance.get("rho_kg_m3")
         if rho_db:  # aerodynamic part with the density, the blades' weight and inertia -m_b acc without
@@ -133,6 +137,7 @@ class Twin:
             wb = -BLADE_MASS * h.acc
             f[0:3] = sig * (f[0:3] - wb) + wb
             f[3:6] *= sig
+            f += (h.rho - rho_db) * R.from_wind(g, b, np.zeros(6))
         return f
 
 
@@ -406,3 +411,37 @@ def test_density_scales_the_aerodynamic_loads_not_the_blade_weight(tmp_path):
     np.testing.assert_allclose(f_hi[3:6], sig * f_sl[3:6], rtol=1e-12)
     D_sl, D_hi = rom.linear_model(h_sl, c)[3], rom.linear_model(h_hi, c)[3]
     np.testing.assert_allclose(D_hi[3:6, 12:], sig * D_sl[3:6, 12:], rtol=1e-6)
+
+
+def test_density_correction_adds_the_lock_number_terms(tmp_path):
+    """With a density correction in the database (f0_rho, A0_rho), the loads at density rho are the
+    scaled ones plus (rho - rho_db) (f0_rho + A0_rho dtheta) turned to shaft axes: in the step (against
+    the twin), in the steady state (against the formula, at a wind azimuth of 30 deg so the rotation
+    matters) and in the linear model's pitch columns; at rho_db the correction vanishes."""
+    p0, p1 = tmp_path / "plain.npz", tmp_path / "corr.npz"
+    make_db(seed=5, rho_db=1.225).save(p0)
+    make_db(seed=5, rho_db=1.225, rho_correction=True).save(p1)
+    rom0, rom1 = R.RomRotor(p0), R.RomRotor(p1)
+    db1 = RotorDatabase.load(p1)
+    assert np.any(db1.coefs.A0_rho != 0.0)  # saved and read back
+    twin = Twin(db1)
+    c = RotorControls(0.25, -0.02, 0.015, CFG.main_rotor.omega)
+    for k in range(40):
+        h = hub(20.0 + 0.1 * k, 3.0, -2.0, rho=0.9 + 0.004 * k)
+        np.testing.assert_allclose(rom1.step(h, c, 0.005), twin.step(h, c, 0.005), rtol=1e-9, atol=1e-6)
+    b = math.radians(30.0)
+    for rho in (1.225, 0.95):
+        h = hub(25.0 * math.cos(b), 25.0 * math.sin(b), -2.0, rho=rho)
+        f0, f1 = rom0.periodic_mean(h, c), rom1.periodic_mean(h, c)
+        mu, mu_z, beta = R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)
+        M = db1.matrices(np.array([mu, mu_z]))
+        x = R.to_wind(np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c], beta, np.zeros(9))
+        g = M["f0_rho"] + M["A0_rho"] @ (x - M["x0"])[6:9]
+        np.testing.assert_allclose(f1 - f0, (rho - 1.225) * R.from_wind(g, beta, np.zeros(6)),
+                                   rtol=1e-9, atol=1e-6)
+    h = hub(25.0, 0.0, -2.0, rho=0.95)
+    D0, D1 = rom0.linear_model(h, c)[3], rom1.linear_model(h, c)[3]
+    M = db1.matrices(np.array(R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)[:2]))
+    # wind along +x: the pitch columns gain (rho - rho_db) A0_rho (the hub-motion columns only through
+    # the scheduling of f0_rho and A0_rho, not checked here)
+    np.testing.assert_allclose(D1[:, 12:] - D0[:, 12:], (0.95 - 1.225) * M["A0_rho"], rtol=1e-5, atol=1e-3)
