@@ -93,7 +93,7 @@ class FRFData:
     [rad/s], (n_f,) common to all inputs or (n_in, n_f) one line set per input (multisine designs put each
     input on its own lines). ``H (L, n_out, n_in, n_f)`` complex, output per input in the stored units.
     ``x0 (L, n_in)``, ``f0 (L, n_out)``: trim inputs and outputs (optional, zero if absent).
-    ``f0_rho (L, n_out)``, ``A0_rho (L, n_out, 3)``: the air-density correction per condition
+    ``f0_rho (L, n_out)``, ``A0_rho (L, n_out, 6)``: the air-density correction per condition
     (``rotor_db.model.ModelCoefficients``; optional, zero if absent; a condition whose correction failed
     is a row of NaN and left out of its fit).
     """
@@ -145,7 +145,7 @@ class FRFData:
             raise ValueError(
                 f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}"
             )
-        for name, arr, shape in (("f0_rho", self.f0_rho, (L, no)), ("A0_rho", self.A0_rho, (L, no, 3))):
+        for name, arr, shape in (("f0_rho", self.f0_rho, (L, no)), ("A0_rho", self.A0_rho, (L, no, 6))):
             if arr is None:
                 continue
             a = np.asarray(arr, dtype=float)
@@ -796,15 +796,15 @@ def _per_condition_poles(data: FRFData, st: ModelStructure, cfg: FitConfig):
 
 
 def _density_coefs(data: FRFData, N, pen) -> dict:
-    """The density correction's coefficients ``f0_rho (n_out, Q)``, ``A0_rho (n_out, 3, Q)`` fitted as f0
+    """The density correction's coefficients ``f0_rho (n_out, Q)``, ``A0_rho (n_out, 6, Q)`` fitted as f0
     (conditions with NaN left out), or {} when the data has none (ModelCoefficients' zeros)."""
     if data.f0_rho is None or data.A0_rho is None:
         return {}
     L, no = data.H.shape[:2]
     Y = np.concatenate([np.asarray(data.f0_rho, float), np.asarray(data.A0_rho, float).reshape(L, -1)], 1)
     ok = np.all(np.isfinite(Y), axis=1)
-    c = _spline_ls(N[ok], Y[ok], pen)  # (no + 3 no, Q)
-    return {"f0_rho": np.ascontiguousarray(c[:no]), "A0_rho": np.ascontiguousarray(c[no:].reshape(no, 3, -1))}
+    c = _spline_ls(N[ok], Y[ok], pen)  # (no + 6 no, Q)
+    return {"f0_rho": np.ascontiguousarray(c[:no]), "A0_rho": np.ascontiguousarray(c[no:].reshape(no, 6, -1))}
 
 
 def _consistent_trim(data: FRFData, N, pen, basis, st, co, inputs, weight):

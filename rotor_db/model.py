@@ -166,9 +166,11 @@ class ModelStructure:
         )
 
 
-N_PITCH = 3
-"""The blade pitches are the last three inputs (theta0, theta1s, theta1c): the density correction's
-pitch derivatives ``A0_rho`` have one column each."""
+RHO_INPUTS = (3, 4, 5, 6, 7, 8)
+"""The inputs of the density correction's derivatives ``A0_rho``: the hub rates p, q, r and the blade
+pitches theta0, theta1s, theta1c (the last six inputs; the velocities' dx is zero at the scheduled
+condition)."""
+N_RHO_IN = len(RHO_INPUTS)
 
 
 @dataclass
@@ -183,9 +185,11 @@ class ModelCoefficients:
     the rotor at one density rho_db, and scaling its aerodynamic loads by rho / rho_db misses the change of
     the blades' Lock number (flapping, so the hub moments, are not proportional to the density at the same
     pitches). ``f0_rho (n_out, Q)`` [load / (kg/m^3)]: the part of d f0 / d rho at the trim pitches that
-    the scaling misses; ``A0_rho (n_out, 3, Q)`` [load / rad / (kg/m^3)]: the same for the steady
-    derivatives with respect to the three blade pitches (theta0, theta1s, theta1c, hub-wind axes). Both
-    from the full model's periodic loads at a second density (``tools/densityjob.py``).
+    the scaling misses; ``A0_rho (n_out, 6, Q)`` [load / (rad or rad/s) / (kg/m^3)]: the same for the
+    steady derivatives with respect to the hub rates p, q, r and the blade pitches theta0, theta1s,
+    theta1c (hub-wind axes, :data:`RHO_INPUTS`; a hingeless rotor's moments from the body rates are
+    mostly gyroscopic, not proportional to the density). Both from the full model's periodic loads at a
+    second density (``tools/densityjob.py``).
     """
 
     beta: np.ndarray
@@ -208,7 +212,7 @@ class ModelCoefficients:
             self.f0_rho = np.zeros_like(np.asarray(self.f0, dtype=np.float64))
         if self.A0_rho is None:
             f0 = np.asarray(self.f0)
-            self.A0_rho = np.zeros((f0.shape[0], N_PITCH) + f0.shape[1:])
+            self.A0_rho = np.zeros((f0.shape[0], N_RHO_IN) + f0.shape[1:])
 
     def expected_shapes(self, st: ModelStructure, Q: int) -> dict:
         return expected_shapes(st, Q)
@@ -229,7 +233,7 @@ def expected_shapes(st: ModelStructure, Q: int) -> dict:
         "f0": (no, Q),
         "x0": (ni, Q),
         "f0_rho": (no, Q),
-        "A0_rho": (no, N_PITCH, Q),
+        "A0_rho": (no, N_RHO_IN, Q),
     }
 
 

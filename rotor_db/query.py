@@ -29,7 +29,7 @@ import numpy as np
 
 from rotor_db.bspline import basis_funs, find_span
 from rotor_db.jit import njit
-from rotor_db.model import N_PITCH
+from rotor_db.model import N_RHO_IN
 
 __all__ = [
     "QueryModel",
@@ -61,7 +61,7 @@ class QueryModel(NamedTuple):
 
     Every spline-valued quantity is one column of ``coefT (Q, n_values)``, in the order
     ``beta (n_poles) | omega (n_poles) | C (n_out*n_states) | A0 | A1 | A2 (n_out*n_in each) | f0 | x0 |
-    f0_rho | A0_rho (n_out*3)``,
+    f0_rho | A0_rho (n_out*6)``,
     so the evaluation is ``n_nonzero`` contiguous AXPYs (vectorisable) rather than scattered dot products.
     """
 
@@ -100,7 +100,7 @@ class QueryWork(NamedTuple):
     f0: np.ndarray
     x0: np.ndarray
     f0_rho: np.ndarray  # (n_out,) density correction (rotor_db.model.ModelCoefficients)
-    A0_rho: np.ndarray  # (n_out, 3)
+    A0_rho: np.ndarray  # (n_out, 6)
     e_re: np.ndarray  # (n_poles,) e^{mu dt}
     e_im: np.ndarray
     g0_re: np.ndarray  # dt phi1(mu dt)
@@ -142,7 +142,7 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     vals = np.zeros(coefT.shape[1])
     views = []
     off = 0
-    for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,), (no,), (no, N_PITCH)):
+    for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,), (no,), (no, N_RHO_IN)):
         n = int(np.prod(shape))
         views.append(vals[off : off + n].reshape(shape))
         off += n

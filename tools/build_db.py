@@ -441,7 +441,7 @@ def build(
 def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, progress) -> dict:
     """The density correction of every identified condition (``tools/densityjob.py``), cached like the
     condition jobs (key: the job's spec, its trimmed pitches, the [density] options, the model and the
-    code versions). Returns ``f0_rho (L_ok, 6)``, ``A0_rho (L_ok, 6, 3)`` (NaN rows where it failed) and a
+    code versions). Returns ``f0_rho (L_ok, 6)``, ``A0_rho (L_ok, 6, 6)`` (NaN rows where it failed) and a
     report (counts, failures)."""
     from tools.densityjob import density_spec, run_density_job
     from tools.jobcache import density_code_version, job_key
@@ -483,7 +483,7 @@ def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, 
     if bar is not None:
         bar.close()
     L = len(ok)
-    f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, 3), np.nan)
+    f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, 6), np.nan)
     failed = []
     for n, i in enumerate(ok):
         r = done[i]

@@ -36,8 +36,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     pitches are the sampled trim loads, ``rotor_db.fit._consistent_trim``)
     [density]       enabled (bool, default true), ratio (second density / rho_db, [0.3, 0.95], default
                     0.8), pitch_step_deg ((0, 3], default 0.5): the database's air-density correction
-                    (``tools/densityjob.py``: the full model's periodic loads at the trim and at each
-                    pitch stepped, at rho_db and at ratio * rho_db, per condition)
+                    (``tools/densityjob.py``: the full model's periodic loads at the trim and with
+                    each hub rate and each pitch stepped, at rho_db and at ratio * rho_db, per
+                    condition)
     [output]        file (relative to the config file)
 
 Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming

@@ -34,9 +34,12 @@ around it; its module docstring is the reference for the model):
    mu_z and pitches: same C_T, the loads go with rho (Omega R)^2; the second-order change of the Lock
    number is left out), and the blades' weight and inertia, ``-m_b acc`` in the forces, are not:
    ``F = sigma F_db + (1 - sigma) (-m_b acc) + (rho - rho_db) g``, ``M = sigma M_db + (rho - rho_db) g``.
-   ``g = f0_rho(p) + A0_rho(p) dtheta`` (hub-wind axes, ``dtheta`` the pitches' part of dx) is the
+   ``g = f0_rho(p) + A0_rho(p) dx[3:9]`` (hub-wind axes, the rates' and pitches' part of dx) is the
    database's density correction: what the scaling misses of the density derivative of the steady loads
-   at the trim pitches and of their pitch derivatives, the change of the blades' Lock number (on the
+   at the trim pitches and of their rate and pitch derivatives, the change of the blades' Lock number
+   (a hingeless rotor's moments from the body rates are mostly gyroscopic: at 40 kn and 300 m, scaled,
+   M/p was 1200 N m per rad/s off the full rotor's, which made the lateral-cyclic case's pitch moment
+   0.083 NRMSE against 0.040 at the database's density; on the
    Bo-105 at 80 kn and 1000 m, without it the roll moment is 345 N m off the full model's at the same
    hub motion and pitches, 14 N m at sea level); zero for a database built without it.
    ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
@@ -159,11 +162,12 @@ def rom_shaft_loads(fw, g, c, sn, hm, consts, out):
 
 @njit(inline="always")
 def density_correction(w, g):
-    """``g`` (6,) = f0_rho + A0_rho dtheta at the last query (item 7; ``w.dx0[6:9]`` the pitches' dx)."""
+    """``g`` (6,) = f0_rho + A0_rho dx[3:9] at the last query (item 7; ``w.dx0[3:9]`` the rates' and the
+    pitches' dx)."""
     for i in range(6):
         acc = w.f0_rho[i]
-        for k in range(3):
-            acc += w.A0_rho[i, k] * w.dx0[6 + k]
+        for k in range(6):
+            acc += w.A0_rho[i, k] * w.dx0[3 + k]
         g[i] = acc
 
 

@@ -435,7 +435,7 @@ class RomRotor:
         hm = np.zeros(14)
         hm[6:9] = acc
         hm[12] = rho
-        g = mats["f0_rho"] + mats["A0_rho"] @ np.asarray(dx, float)[6:9]
+        g = mats["f0_rho"] + mats["A0_rho"] @ np.asarray(dx, float)[3:9]
         out = np.zeros(6)
         rom_shaft_loads(np.asarray(fw, float), g, math.cos(beta), math.sin(beta), hm, self._s.consts, out)
         return out

@@ -419,10 +419,10 @@ def test_density_correction_fit_reproduces_a_linear_field_and_skips_failed_condi
     P = np.asarray(d.points)
     L, no = d.H.shape[:2]
     rng = np.random.default_rng(3)
-    a, b = rng.normal(size=(no * 4, P.shape[1])), rng.normal(size=no * 4)
-    field = lambda p: p @ a.T + b  # noqa: E731 - (n, 24): 6 of f0_rho then 18 of A0_rho
+    a, b = rng.normal(size=(no * 7, P.shape[1])), rng.normal(size=no * 7)
+    field = lambda p: p @ a.T + b  # noqa: E731 - (n, 42): 6 of f0_rho then 36 of A0_rho
     Y = field(P)
-    f0_rho, A0_rho = Y[:, :no].copy(), Y[:, no:].reshape(L, no, 3).copy()
+    f0_rho, A0_rho = Y[:, :no].copy(), Y[:, no:].reshape(L, no, 6).copy()
     f0_rho[4], A0_rho[4] = np.nan, np.nan
     dd = dataclasses.replace(d, f0_rho=f0_rho, A0_rho=A0_rho)
     dd.validate()
@@ -431,7 +431,7 @@ def test_density_correction_fit_reproduces_a_linear_field_and_skips_failed_condi
     q = P.min(0) + rng.uniform(size=(7, P.shape[1])) * np.ptp(P, 0)
     Nq = tensor_design(basis, q)
     np.testing.assert_allclose(Nq @ c["f0_rho"].T, field(q)[:, :no], atol=1e-9)
-    np.testing.assert_allclose(np.einsum("nq,ikq->nik", Nq, c["A0_rho"]), field(q)[:, no:].reshape(-1, no, 3),
+    np.testing.assert_allclose(np.einsum("nq,ikq->nik", Nq, c["A0_rho"]), field(q)[:, no:].reshape(-1, no, 6),
                                atol=1e-9)
     A0_rho[2, 0, 1] = np.nan
     with pytest.raises(ValueError, match=r"FRFData.A0_rho: condition 2 is partly NaN"):

@@ -180,7 +180,7 @@ def test_file_without_the_density_correction_reads_it_as_zeros(saved, tmp_path, 
     np.savez(old, header=np.frombuffer(json.dumps(hdr).encode(), dtype=np.uint8), **c)
     back = RotorDatabase.load(old)
     assert np.all(back.coefs.f0_rho == 0.0) and np.all(back.coefs.A0_rho == 0.0)
-    assert back.coefs.A0_rho.shape == (6, 3, db.basis.n_total)
+    assert back.coefs.A0_rho.shape == (6, 6, db.basis.n_total)
     np.testing.assert_array_equal(back.coefs.C, db.coefs.C)
     bad = tmp_path / "bad_rho.npz"
     _rewrite(saved, bad, edit_arrays=lambda c: c.__setitem__("A0_rho", c["A0_rho"][:, :2]))

@@ -53,7 +53,7 @@ def make_db(seed=0, a2=False, rho_db=None, rho_correction=False):
     co = ModelCoefficients(beta=beta, omega=omega, C=C, A0=A0, A1=A1, A2=A2, f0=f0, x0=x0)
     if rho_correction:  # loads per kg/m^3 and per rad per kg/m^3, at the scale of the Bo-105's
         co.f0_rho = rng.normal(0.0, 1.0, (6, Q)) * 1e3
-        co.A0_rho = rng.normal(0.0, 1.0, (6, 3, Q)) * 1e4
+        co.A0_rho = rng.normal(0.0, 1.0, (6, 6, Q)) * 1e4
     prov = {
         "rom_interface": R.ROM_INTERFACE,
         "model_version": R.aeroelastic_model_version(),
@@ -125,7 +125,7 @@ class Twin:
         static = M["f0"] + M["A0"] @ dx + M["A1"] @ xd + M["A2"] @ xdd
         self.xprev, self.xdprev = c3, xd
         # the mean over the step: trapezoid of the start and end states (the inputs are held)
-        g = M["f0_rho"] + M["A0_rho"] @ dx[6:9]  # the density correction (hub-wind, per kg/m^3)
+        g = M["f0_rho"] + M["A0_rho"] @ dx[3:9]  # the density correction (hub-wind, per kg/m^3)
         self.mean = self._shaft(static + M["C"] @ (0.5 * (r0 + self.r)), g, b, h)
         return self._shaft(static + M["C"] @ self.r, g, b, h)
 
@@ -415,9 +415,9 @@ def test_density_scales_the_aerodynamic_loads_not_the_blade_weight(tmp_path):
 
 def test_density_correction_adds_the_lock_number_terms(tmp_path):
     """With a density correction in the database (f0_rho, A0_rho), the loads at density rho are the
-    scaled ones plus (rho - rho_db) (f0_rho + A0_rho dtheta) turned to shaft axes: in the step (against
+    scaled ones plus (rho - rho_db) (f0_rho + A0_rho dx[3:9]) turned to shaft axes: in the step (against
     the twin), in the steady state (against the formula, at a wind azimuth of 30 deg so the rotation
-    matters) and in the linear model's pitch columns; at rho_db the correction vanishes."""
+    matters) and in the linear model's rate and pitch columns; at rho_db the correction vanishes."""
     p0, p1 = tmp_path / "plain.npz", tmp_path / "corr.npz"
     make_db(seed=5, rho_db=1.225).save(p0)
     make_db(seed=5, rho_db=1.225, rho_correction=True).save(p1)
@@ -436,7 +436,7 @@ def test_density_correction_adds_the_lock_number_terms(tmp_path):
         mu, mu_z, beta = R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)
         M = db1.matrices(np.array([mu, mu_z]))
         x = R.to_wind(np.r_[h.vel, h.omega_b, c.theta0, c.theta1s, c.theta1c], beta, np.zeros(9))
-        g = M["f0_rho"] + M["A0_rho"] @ (x - M["x0"])[6:9]
+        g = M["f0_rho"] + M["A0_rho"] @ (x - M["x0"])[3:9]
         np.testing.assert_allclose(f1 - f0, (rho - 1.225) * R.from_wind(g, beta, np.zeros(6)),
                                    rtol=1e-9, atol=1e-6)
     h = hub(25.0, 0.0, -2.0, rho=0.95)
@@ -444,4 +444,6 @@ def test_density_correction_adds_the_lock_number_terms(tmp_path):
     M = db1.matrices(np.array(R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)[:2]))
     # wind along +x: the pitch columns gain (rho - rho_db) A0_rho (the hub-motion columns only through
     # the scheduling of f0_rho and A0_rho, not checked here)
-    np.testing.assert_allclose(D1[:, 12:] - D0[:, 12:], (0.95 - 1.225) * M["A0_rho"], rtol=1e-5, atol=1e-3)
+    np.testing.assert_allclose(D1[:, 12:] - D0[:, 12:], (0.95 - 1.225) * M["A0_rho"][:, 3:], rtol=1e-5, atol=1e-3)
+    # and the body-rate columns (3:6 of the hub motion) the rates' part
+    np.testing.assert_allclose(D1[:, 3:6] - D0[:, 3:6], (0.95 - 1.225) * M["A0_rho"][:, :3], rtol=1e-5, atol=1e-2)
