@@ -31,17 +31,18 @@ around it; its module docstring is the reference for the model):
    heave response to a collective step at 80 kn by 6 % of its peak, ``docs/linearize.md``);
 7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
-   mu_z and pitches: same C_T, the loads go with rho (Omega R)^2; the second-order change of the Lock
-   number is left out), and the blades' weight and inertia, ``-m_b acc`` in the forces, are not:
-   ``F = sigma F_db + (1 - sigma) (-m_b acc) + (rho - rho_db) g``, ``M = sigma M_db + (rho - rho_db) g``.
-   ``g = f0_rho(p) + A0_rho(p) dx[3:9]`` (hub-wind axes, the rates' and pitches' part of dx) is the
-   database's density correction: what the scaling misses of the density derivative of the steady loads
-   at the trim pitches and of their rate and pitch derivatives, the change of the blades' Lock number
-   (a hingeless rotor's moments from the body rates are mostly gyroscopic: at 40 kn and 300 m, scaled,
-   M/p was 1200 N m per rad/s off the full rotor's, which made the lateral-cyclic case's pitch moment
-   0.083 NRMSE against 0.040 at the database's density; on the
-   Bo-105 at 80 kn and 1000 m, without it the roll moment is 345 N m off the full model's at the same
-   hub motion and pitches, 14 N m at sea level); zero for a database built without it.
+   mu_z and pitches: same C_T, the aerodynamic loads go with rho (Omega R)^2), the blades' weight and
+   inertia, ``-m_b acc`` in the forces, are not, and the database's density correction g is added:
+   ``F = sigma F_db + (1 - sigma) (-m_b acc) + (rho - rho_db) g``, ``M = sigma M_db + (rho - rho_db) g``,
+   ``g = f0_rho(p) + A0_rho(p) dx[3:9]`` (hub-wind axes; the rates' and the pitches' part of dx). g is
+   what the scaling misses of the steady loads at the trim pitches and of their rate and pitch
+   derivatives, the change of the blades' Lock number with the density (``tools/densityjob.py``). On
+   the Bo-105 without it: at 80 kn and 1000 m the roll moment 345 N m off the full rotor's at the same
+   hub motion and pitches (14 N m at sea level); at 40 kn and 300 m the pitch moment's derivative with
+   respect to the roll rate 1200 N m per rad/s off (a hingeless rotor's moments from the body rates are
+   mostly gyroscopic), the lateral-cyclic case's pitch moment 0.083 NRMSE against 0.040 when replayed at
+   the database's density. g is zero for a database built without the correction; the frequency
+   dependence of the dynamics' density effect is only scaled.
    ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
 
 Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
