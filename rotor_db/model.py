@@ -171,6 +171,9 @@ RHO_INPUTS = (3, 4, 5, 6, 7, 8)
 pitches theta0, theta1s, theta1c (the last six inputs; the velocities' dx is zero at the scheduled
 condition)."""
 N_RHO_IN = len(RHO_INPUTS)
+DENSITY_RATIO_DEFAULT = 0.8
+"""The second density of the correction, as a fraction of the build's, when a build config does not say
+(``[density] ratio``): the correction is measured between it and the build density."""
 
 
 @dataclass

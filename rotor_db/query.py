@@ -142,7 +142,8 @@ def make_query(db) -> tuple[QueryModel, QueryWork]:
     vals = np.zeros(coefT.shape[1])
     views = []
     off = 0
-    for shape in ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,), (no,), (no, N_RHO_IN)):
+    shapes = ((npo,), (npo,), (no, ns), (no, ni), (no, ni), (no, ni), (no,), (ni,), (no,), (no, N_RHO_IN))
+    for shape in shapes:
         n = int(np.prod(shape))
         views.append(vals[off : off + n].reshape(shape))
         off += n

@@ -56,6 +56,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rotor_db.model import DENSITY_RATIO_DEFAULT
+
 __all__ = [
     "BuildConfig",
     "load_build_config",
@@ -153,7 +155,7 @@ _SCHEMA = {
     "output": {"file": str},
 }
 
-DENSITY_DEFAULTS = {"enabled": True, "ratio": 0.8, "pitch_step_deg": 0.5}
+DENSITY_DEFAULTS = {"enabled": True, "ratio": DENSITY_RATIO_DEFAULT, "pitch_step_deg": 0.5}
 """[density] defaults: the correction on, the second density 0.8 rho_db (about 2300 m in the ISA), pitch
 differences of 0.5 deg."""
 

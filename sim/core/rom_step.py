@@ -43,7 +43,11 @@ around it; its module docstring is the reference for the model):
    mostly gyroscopic), the lateral-cyclic case's pitch moment 0.083 NRMSE against 0.040 when replayed at
    the database's density. g is zero for a database built without the correction; the frequency
    dependence of the dynamics' density effect is only scaled.
-   ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling) and m_b [kg] (all blades).
+   The correction is measured between the build density and a second one (``[density] ratio``): outside
+   that range, [rho_lo, rho_hi] in ``consts``, it is held at the nearer end (never extrapolated) and the
+   step's status has :data:`STATUS_DENSITY_CLAMPED` set (the scaling holds at any density).
+   ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling), m_b [kg] (all blades), rho_lo and rho_hi
+   [kg/m^3].
 
 Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
 envelope and clamped), ``< 0`` an error (``rotor_db.query.STATUS_*``, plus :data:`STATUS_BAD_OMEGA`); on
@@ -63,6 +67,7 @@ from sim.conventions import G0
 
 __all__ = [
     "RomStepState", "rom_step_state", "rom_step", "rom_shaft_loads", "STATUS_BAD_OMEGA", "HOVER_SPEED",
+    "STATUS_DENSITY_CLAMPED",
     "F_HAVE_PREV", "F_HAVE_PS", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA",
 ]
 
@@ -72,6 +77,10 @@ HOVER_SPEED = 1.0
 
 STATUS_BAD_OMEGA = -4
 """The rotor speed is not finite and > 0 (nothing evaluated)."""
+
+STATUS_DENSITY_CLAMPED = 1 << 8
+"""Status bit 8 (bits 0 .. n_params - 1 are the parameter clamps): the air density was outside the range
+of the database's density correction, which was held at the nearer end (module docstring, item 7)."""
 
 F_HAVE_PREV, F_HAVE_PS = 0, 1
 """Indices of ``flags``: the inputs of a previous frame are known / the scheduling state is started."""
@@ -109,8 +118,8 @@ class RomStepState(NamedTuple):
     pitch_prev: np.ndarray
     """(3,) blade pitches theta0, theta1s, theta1c [rad] of the previous frame, shaft axes."""
     consts: np.ndarray
-    """(2,) the database's air density rho_db [kg/m^3] (0 = no density scaling) and the blades' mass [kg]
-    (module docstring, item 7)."""
+    """(4,) the database's air density rho_db [kg/m^3] (0 = no density scaling), the blades' mass [kg] and
+    the density range [rho_lo, rho_hi] [kg/m^3] of the density correction (module docstring, item 7)."""
     loads_mean: np.ndarray
     """(6,) the hub loads on the airframe in shaft axes averaged over the last step (module docstring,
     item 6)."""
@@ -120,15 +129,16 @@ class RomStepState(NamedTuple):
 
 
 def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
-                   blade_mass: float = 0.0) -> RomStepState:
+                   blade_mass: float = 0.0, rho_range=(0.0, np.inf)) -> RomStepState:
     """Zeroed :class:`RomStepState` for a database of ``n_states`` states (rotor speed ``omega`` in info,
-    the database's air density ``rho_db`` [kg/m^3] and the blades' mass [kg] in consts)."""
+    the database's air density ``rho_db`` [kg/m^3], the blades' mass [kg] and the density correction's
+    range ``rho_range`` [kg/m^3] in consts)."""
     z = np.zeros
     info = z(4)
     info[INFO_OMEGA] = omega
     az = z(2)
     az[0] = 1.0
-    consts = np.array([float(rho_db), float(blade_mass)])
+    consts = np.array([float(rho_db), float(blade_mass), float(rho_range[0]), float(rho_range[1])])
     return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
                         az, z(3), consts, z(6), z(6))
 
@@ -142,7 +152,7 @@ def rom_shaft_loads(fw, g, c, sn, hm, consts, out):
     rho_db = consts[0]
     if rho_db > 0.0:
         sig = hm[12] / rho_db
-        d_rho = hm[12] - rho_db
+        d_rho = min(max(hm[12], consts[2]), consts[3]) - rho_db  # the correction's range: held outside
     else:
         sig, d_rho = 1.0, 0.0
     f0_ = sig * fw[0] + d_rho * g[0]
@@ -262,6 +272,8 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     for j in range(6):  # the mean over the step, in f_start (its start value is not needed any more)
         fs[j] = 0.5 * (fs[j] + fw[j])
     rom_shaft_loads(fs, s.g_rho, c, sn, hm, s.consts, s.loads_mean)
+    if s.consts[0] > 0.0 and (hm[12] < s.consts[2] or hm[12] > s.consts[3]):
+        st |= STATUS_DENSITY_CLAMPED
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

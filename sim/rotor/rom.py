@@ -78,6 +78,7 @@ from sim.core.rom_step import (
     INFO_MU_Z,
     INFO_OMEGA,
     STATUS_BAD_OMEGA,
+    STATUS_DENSITY_CLAMPED,
     rom_shaft_loads,
     rom_step,
     rom_step_state,
@@ -246,7 +247,9 @@ class RomRotor:
 
         self.rho_db = float((db.provenance or {}).get("rho_kg_m3") or 0.0)
         self.blade_mass = float(blade_mass_properties(config).mass)
-        self._s = rom_step_state(self.n_states, self.omega_design, self.rho_db, self.blade_mass)
+        self.density_range = self._density_range(db)
+        self._s = rom_step_state(self.n_states, self.omega_design, self.rho_db, self.blade_mass,
+                                 self.density_range)
         self.r = self._s.r
         self._xs = np.zeros(9)
         self._hm = np.zeros(14)
@@ -254,6 +257,20 @@ class RomRotor:
         self.out_of_envelope = False
         self.status = 0
         self.excursions = 0
+        self.rho = float("nan")  # the air density of the last flagged step [kg/m^3]
+
+    def _density_range(self, db) -> tuple:
+        """[rho_lo, rho_hi] [kg/m^3] where the database's density correction was measured: from its second
+        density (the build config's ``[density] ratio``) to its build density; (0, inf) when it has no
+        correction (the scaling alone, valid at any density)."""
+        co = db.coefs
+        if self.rho_db <= 0.0 or not (np.any(co.f0_rho) or np.any(co.A0_rho)):
+            return (0.0, math.inf)
+        from rotor_db.model import DENSITY_RATIO_DEFAULT
+
+        bc = ((db.provenance or {}).get("build_config") or {}).get("contents") or {}
+        ratio = float((bc.get("density") or {}).get("ratio", DENSITY_RATIO_DEFAULT))
+        return (ratio * self.rho_db, self.rho_db)
 
     # ------------------------------------------------------------------ checks
     def _check(self, db, where, check_model_version):
@@ -383,6 +400,7 @@ class RomRotor:
                 f"hub velocity {vel}, rates {rates}, controls {tuple(float(c) for c in controls)})"
             )
         i = self._s.info
+        self.rho = float(hm[12])
         self._flag(status, float(i[INFO_MU]), float(i[INFO_MU_Z]))
 
     @property
@@ -410,18 +428,29 @@ class RomRotor:
         if out and not self.out_of_envelope:
             self.excursions += 1
             lo, hi = self.envelope[:, 0], self.envelope[:, 1]
-            log.warning(
-                "ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
-                "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
-                "out_of_envelope set until back inside)",
-                mu,
-                mu_z,
-                lo[0],
-                hi[0],
-                lo[1],
-                hi[1],
-                self.where,
-            )
+            if status & ~STATUS_DENSITY_CLAMPED:
+                log.warning(
+                    "ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
+                    "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
+                    "out_of_envelope set until back inside)",
+                    mu,
+                    mu_z,
+                    lo[0],
+                    hi[0],
+                    lo[1],
+                    hi[1],
+                    self.where,
+                )
+            if status & STATUS_DENSITY_CLAMPED:
+                log.warning(
+                    "ROM rotor: air density %.4f kg/m^3 outside the range [%.4f, %.4f] kg/m^3 where the "
+                    "density correction of %s was measured: the correction is held at the nearer end, the "
+                    "density scaling goes on (flag out_of_envelope set until back inside)",
+                    self.rho,
+                    self.density_range[0],
+                    self.density_range[1],
+                    self.where,
+                )
         elif not out and self.out_of_envelope:
             log.info("ROM rotor: back inside the database envelope (mu = %.4f, mu_z = %.4f)", mu, mu_z)
         self.out_of_envelope = out

@@ -22,6 +22,7 @@ from rotor_db.bspline import clamped_knots, make_tensor_basis
 from rotor_db.model import ModelCoefficients, ModelStructure
 from rotor_db.store import RotorDatabase
 from sim.config.aircraft import load_aircraft
+from sim.core import rom_step as rom_step_mod
 from sim.rotor import rom as R
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -137,7 +138,10 @@ class Twin:
             wb = -BLADE_MASS * h.acc
             f[0:3] = sig * (f[0:3] - wb) + wb
             f[3:6] *= sig
-            f += (h.rho - rho_db) * R.from_wind(g, b, np.zeros(6))
+            # the correction held outside the density range where it was measured (0.8 rho_db .. rho_db)
+            co = self.db.coefs
+            lo, hi = (0.8 * rho_db, rho_db) if (np.any(co.f0_rho) or np.any(co.A0_rho)) else (0.0, np.inf)
+            f += (min(max(h.rho, lo), hi) - rho_db) * R.from_wind(g, b, np.zeros(6))
         return f
 
 
@@ -416,7 +420,8 @@ def test_density_scales_the_aerodynamic_loads_not_the_blade_weight(tmp_path):
 def test_density_correction_adds_the_lock_number_terms(tmp_path):
     """With a density correction in the database (f0_rho, A0_rho), the loads at density rho are the
     scaled ones plus (rho - rho_db) (f0_rho + A0_rho dx[3:9]) turned to shaft axes: in the step (against
-    the twin), in the steady state (against the formula, at a wind azimuth of 30 deg so the rotation
+    the twin, across the lower end of the correction's density range), in the steady state (against the
+    formula, at a wind azimuth of 30 deg so the rotation
     matters) and in the linear model's rate and pitch columns; at rho_db the correction vanishes."""
     p0, p1 = tmp_path / "plain.npz", tmp_path / "corr.npz"
     make_db(seed=5, rho_db=1.225).save(p0)
@@ -430,7 +435,7 @@ def test_density_correction_adds_the_lock_number_terms(tmp_path):
         h = hub(20.0 + 0.1 * k, 3.0, -2.0, rho=0.9 + 0.004 * k)
         np.testing.assert_allclose(rom1.step(h, c, 0.005), twin.step(h, c, 0.005), rtol=1e-9, atol=1e-6)
     b = math.radians(30.0)
-    for rho in (1.225, 0.95):
+    for rho in (1.225, 1.0):
         h = hub(25.0 * math.cos(b), 25.0 * math.sin(b), -2.0, rho=rho)
         f0, f1 = rom0.periodic_mean(h, c), rom1.periodic_mean(h, c)
         mu, mu_z, beta = R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)
@@ -439,11 +444,46 @@ def test_density_correction_adds_the_lock_number_terms(tmp_path):
         g = M["f0_rho"] + M["A0_rho"] @ (x - M["x0"])[3:9]
         np.testing.assert_allclose(f1 - f0, (rho - 1.225) * R.from_wind(g, beta, np.zeros(6)),
                                    rtol=1e-9, atol=1e-6)
-    h = hub(25.0, 0.0, -2.0, rho=0.95)
+    h = hub(25.0, 0.0, -2.0, rho=1.0)
     D0, D1 = rom0.linear_model(h, c)[3], rom1.linear_model(h, c)[3]
     M = db1.matrices(np.array(R.flight_parameters(h.vel, c.omega, CFG.main_rotor.radius)[:2]))
     # wind along +x: the pitch columns gain (rho - rho_db) A0_rho (the hub-motion columns only through
     # the scheduling of f0_rho and A0_rho, not checked here)
-    np.testing.assert_allclose(D1[:, 12:] - D0[:, 12:], (0.95 - 1.225) * M["A0_rho"][:, 3:], rtol=1e-5, atol=1e-3)
+    np.testing.assert_allclose(D1[:, 12:] - D0[:, 12:], (1.0 - 1.225) * M["A0_rho"][:, 3:],
+                               rtol=1e-5, atol=1e-3)
     # and the body-rate columns (3:6 of the hub motion) the rates' part
-    np.testing.assert_allclose(D1[:, 3:6] - D0[:, 3:6], (0.95 - 1.225) * M["A0_rho"][:, :3], rtol=1e-5, atol=1e-2)
+    np.testing.assert_allclose(D1[:, 3:6] - D0[:, 3:6], (1.0 - 1.225) * M["A0_rho"][:, :3],
+                               rtol=1e-5, atol=1e-2)
+
+
+def test_density_correction_is_held_outside_its_range_and_flagged(tmp_path, caplog):
+    """Below the density correction's second density (0.8 rho_db by default) the correction is held at
+    its value there (never extrapolated), the scaling goes on, and the step is flagged out of the
+    envelope with a warning naming the density and the range; back inside, the flag clears."""
+    p0, p1 = tmp_path / "plain.npz", tmp_path / "corr.npz"
+    make_db(seed=6, rho_db=1.225).save(p0)
+    make_db(seed=6, rho_db=1.225, rho_correction=True).save(p1)
+    rom0, rom1 = R.RomRotor(p0), R.RomRotor(p1)
+    assert rom0.density_range == (0.0, math.inf)
+    lo, hi = rom1.density_range
+    assert math.isclose(lo, 0.8 * 1.225) and hi == 1.225
+    c = RotorControls(0.25, -0.02, 0.015, CFG.main_rotor.omega)
+    h_lo, h_out = hub(25.0, 0.0, -2.0, rho=lo), hub(25.0, 0.0, -2.0, rho=0.7)
+    # steady state: the correction at 0.7 is the one at rho_lo, scaled loads at 0.7
+    d_lo = rom1.periodic_mean(h_lo, c) - rom0.periodic_mean(h_lo, c)
+    d_out = rom1.periodic_mean(h_out, c) - rom0.periodic_mean(h_out, c)
+    np.testing.assert_allclose(d_out, d_lo, rtol=1e-9, atol=1e-6)
+    assert np.abs(d_lo).max() > 1.0  # there is a correction to hold
+    with caplog.at_level(logging.WARNING, logger="helisim.rom"):
+        rom1.step(hub(25.0, 0.0, -2.0, rho=1.0), c, 0.005)
+        assert not rom1.out_of_envelope
+        rom1.step(h_out, c, 0.005)
+        assert rom1.out_of_envelope and rom1.status & rom_step_mod.STATUS_DENSITY_CLAMPED
+        rom1.step(h_out, c, 0.005)
+        rom1.step(hub(25.0, 0.0, -2.0, rho=1.1), c, 0.005)
+        assert not rom1.out_of_envelope
+    msgs = [r.getMessage() for r in caplog.records if "air density" in r.getMessage()]
+    assert len(msgs) == 1 and "0.7000 kg/m^3 outside the range [0.9800, 1.2250]" in msgs[0]
+    # the plain database is never flagged for the density (the scaling holds at any density)
+    rom0.step(h_out, c, 0.005)
+    assert not rom0.out_of_envelope
