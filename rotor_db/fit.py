@@ -53,7 +53,7 @@ from rotor_db.bspline import (
     second_difference_penalty,
     tensor_design,
 )
-from rotor_db.model import ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
+from rotor_db.model import N_RHO_IN, ModelCoefficients, ModelStructure, pole_basis, pole_basis_derivs
 from rotor_db.model import frequency_response as _model_frequency_response
 from rotor_db.store import RotorDatabase
 
@@ -145,7 +145,8 @@ class FRFData:
             raise ValueError(
                 f"FRFData.omega must be > 0 rad/s; first bad index {np.argwhere(w <= 0)[0].tolist()}"
             )
-        for name, arr, shape in (("f0_rho", self.f0_rho, (L, no)), ("A0_rho", self.A0_rho, (L, no, 6))):
+        for name, arr, shape in (("f0_rho", self.f0_rho, (L, no)),
+                                 ("A0_rho", self.A0_rho, (L, no, N_RHO_IN))):
             if arr is None:
                 continue
             a = np.asarray(arr, dtype=float)
@@ -804,7 +805,8 @@ def _density_coefs(data: FRFData, N, pen) -> dict:
     Y = np.concatenate([np.asarray(data.f0_rho, float), np.asarray(data.A0_rho, float).reshape(L, -1)], 1)
     ok = np.all(np.isfinite(Y), axis=1)
     c = _spline_ls(N[ok], Y[ok], pen)  # (no + 6 no, Q)
-    return {"f0_rho": np.ascontiguousarray(c[:no]), "A0_rho": np.ascontiguousarray(c[no:].reshape(no, 6, -1))}
+    return {"f0_rho": np.ascontiguousarray(c[:no]),
+            "A0_rho": np.ascontiguousarray(c[no:].reshape(no, N_RHO_IN, -1))}
 
 
 def _consistent_trim(data: FRFData, N, pen, basis, st, co, inputs, weight):
@@ -818,12 +820,12 @@ def _consistent_trim(data: FRFData, N, pen, basis, st, co, inputs, weight):
     ``|f0(p_n) - H0_n[:, inputs] (x0(p_n) - x0_n)[inputs] - f0_n|^2 + weight^2 |(x0(p_n) - x0_n)[inputs]|^2``
     plus the roughness penalty ``pen`` on each field (the x0 fields' scaled by ``weight``), with H0_n the
     identified model's steady gain at condition n. The other x0 fields (velocities, rates) are fitted on
-    their own. Returns (x0 (n_in, Q), f0 (n_out, Q))."""
-    L, no, ni, _ = data.shape
+    their own (``co.x0``). Returns (x0 (n_in, Q), f0 (n_out, Q))."""
+    L, no = data.shape[:2]
     Q = N.shape[1]
     X0 = np.asarray(data.x0, float)
     F0 = np.asarray(data.f0, float)
-    x0 = _spline_ls(N, X0, pen)
+    x0 = co.x0.copy()  # the other fields stay as fitted on their own (_trim_coefs)
     idx = [int(j) for j in inputs]
     k = len(idx)
     H0 = _model_frequency_response(basis, st, co, data.points, np.zeros(1, np.complex128))[..., 0].real

@@ -166,11 +166,10 @@ class ModelStructure:
         )
 
 
-RHO_INPUTS = (3, 4, 5, 6, 7, 8)
-"""The inputs of the density correction's derivatives ``A0_rho``: the hub rates p, q, r and the blade
-pitches theta0, theta1s, theta1c (the last six inputs; the velocities' dx is zero at the scheduled
-condition)."""
-N_RHO_IN = len(RHO_INPUTS)
+RHO_IN0, N_RHO_IN = 3, 6
+"""The inputs of the density correction's derivatives ``A0_rho`` are ``RHO_IN0 .. RHO_IN0 + N_RHO_IN - 1``:
+the hub rates p, q, r and the blade pitches theta0, theta1s, theta1c (the velocities' dx is zero at the
+scheduled condition)."""
 DENSITY_RATIO_DEFAULT = 0.8
 """The second density of the correction, as a fraction of the build's, when a build config does not say
 (``[density] ratio``): the correction is measured between it and the build density."""
@@ -190,7 +189,7 @@ class ModelCoefficients:
     pitches). ``f0_rho (n_out, Q)`` [load / (kg/m^3)]: the part of d f0 / d rho at the trim pitches that
     the scaling misses; ``A0_rho (n_out, 6, Q)`` [load / (rad or rad/s) / (kg/m^3)]: the same for the
     steady derivatives with respect to the hub rates p, q, r and the blade pitches theta0, theta1s,
-    theta1c (hub-wind axes, :data:`RHO_INPUTS`; a hingeless rotor's moments from the body rates are
+    theta1c (hub-wind axes, :data:`RHO_IN0`; a hingeless rotor's moments from the body rates are
     mostly gyroscopic, not proportional to the density). Both from the full model's periodic loads at a
     second density (``tools/densityjob.py``).
     """

@@ -258,14 +258,7 @@ def build(
     if todo:
         # warm the numba cache in the driver with a tiny run of the same model before fanning out
         t_warm = warm_up(specs[todo[0]])
-        with make_executor(workers, scheduler) as (ex, engine):
-            if isinstance(ex, SerialExecutor):  # one at a time, each cached as soon as it is done
-                for i in todo:
-                    finish(i, ex.submit(run_job, specs[i]).result())
-            else:
-                futs = {ex.submit(run_job, specs[i]): i for i in todo}
-                for f in as_completed(futs):
-                    finish(futs[f], f.result())
+        engine = _fan_out(run_job, specs, todo, finish, workers, scheduler)
     if bar is not None:
         bar.close()
     t_jobs = time.perf_counter() - t0
@@ -438,11 +431,27 @@ def build(
     return report
 
 
+def _fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
+    """Run ``fn(specs[i])`` for each i of ``todo`` on the executor of (workers, scheduler), calling
+    ``finish(i, result)`` as each one ends (serially: one at a time, each cached as soon as it is done).
+    Returns the engine's description."""
+    with make_executor(workers, scheduler) as (ex, engine):
+        if isinstance(ex, SerialExecutor):
+            for i in todo:
+                finish(i, ex.submit(fn, specs[i]).result())
+        else:
+            futs = {ex.submit(fn, specs[i]): i for i in todo}
+            for f in as_completed(futs):
+                finish(futs[f], f.result())
+    return engine
+
+
 def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, progress) -> dict:
     """The density correction of every identified condition (``tools/densityjob.py``), cached like the
     condition jobs (key: the job's spec, its trimmed pitches, the [density] options, the model and the
     code versions). Returns ``f0_rho (L_ok, 6)``, ``A0_rho (L_ok, 6, 6)`` (NaN rows where it failed) and a
     report (counts, failures)."""
+    from rotor_db.model import N_RHO_IN
     from tools.densityjob import density_spec, run_density_job
     from tools.jobcache import density_code_version, job_key
 
@@ -472,18 +481,11 @@ def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, 
             bar.update(1)
 
     if todo:
-        with make_executor(workers, scheduler) as (ex, _engine):
-            if isinstance(ex, SerialExecutor):
-                for i in todo:
-                    finish(i, ex.submit(run_density_job, dspecs[i]).result())
-            else:
-                futs = {ex.submit(run_density_job, dspecs[i]): i for i in todo}
-                for f in as_completed(futs):
-                    finish(futs[f], f.result())
+        _fan_out(run_density_job, dspecs, todo, finish, workers, scheduler)
     if bar is not None:
         bar.close()
     L = len(ok)
-    f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, 6), np.nan)
+    f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, N_RHO_IN), np.nan)
     failed = []
     for n, i in enumerate(ok):
         r = done[i]

@@ -62,6 +62,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rotor_db.jit import njit
+from rotor_db.model import N_RHO_IN, RHO_IN0
 from rotor_db.query import STATUS_BAD_DT, output, query_and_step
 from sim.conventions import G0
 
@@ -177,8 +178,8 @@ def density_correction(w, g):
     pitches' dx)."""
     for i in range(6):
         acc = w.f0_rho[i]
-        for k in range(6):
-            acc += w.A0_rho[i, k] * w.dx0[3 + k]
+        for k in range(N_RHO_IN):
+            acc += w.A0_rho[i, k] * w.dx0[RHO_IN0 + k]
         g[i] = acc
 
 

@@ -69,6 +69,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rotor_db.model import N_RHO_IN, RHO_IN0
 from rotor_db.query import STATUS_BAD_DT
 from sim.conventions import G0
 from sim.core.rom_step import (
@@ -464,7 +465,7 @@ class RomRotor:
         hm = np.zeros(14)
         hm[6:9] = acc
         hm[12] = rho
-        g = mats["f0_rho"] + mats["A0_rho"] @ np.asarray(dx, float)[3:9]
+        g = mats["f0_rho"] + mats["A0_rho"] @ np.asarray(dx, float)[RHO_IN0:RHO_IN0 + N_RHO_IN]
         out = np.zeros(6)
         rom_shaft_loads(np.asarray(fw, float), g, math.cos(beta), math.sin(beta), hm, self._s.consts, out)
         return out

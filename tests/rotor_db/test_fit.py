@@ -77,7 +77,21 @@ def test_poles_stable_and_smooth_on_dense_grid(db, synthetic):
     assert err < 1e-2
 
 
-def test_kaufman_jacobian_matches_finite_differences(synthetic):
+def _kaufman_vs_finite_differences(vp, lam):
+    """(alpha, relative difference) of Kaufman's J and central differences of the residual at the pole
+    loci ``lam`` (n_pts, n_poles) fitted on the basis, perturbed by 1 % (seed 0)."""
+    beta = np.linalg.lstsq(vp.N, np.log(-lam.real), rcond=None)[0].T
+    om = np.linalg.lstsq(vp.N, np.abs(lam.imag), rcond=None)[0].T
+    alpha = vp.pack([beta], [om]) + 0.01 * np.random.default_rng(0).normal(size=vp.n_alpha)
+    J = vp.jac(alpha)
+    h = 1e-6
+    Jfd = np.column_stack(
+        [(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)]
+    )
+    return alpha, np.linalg.norm(J - Jfd) / np.linalg.norm(Jfd)
+
+
+def test_kaufman_jacobian_matches_finite_differences():
     """Small problem (3x3 grid, 2 in, 2 out): Kaufman's J against central differences of the residual.
 
     Kaufman drops a term, so agreement is close but not exact away from the optimum; at the exact
@@ -89,18 +103,7 @@ def test_kaufman_jacobian_matches_finite_differences(synthetic):
     cfg = FitConfig(orders=((1, 2),), degree=1, penalty_linear=1e-6, penalty_poles=1e-6)
     st = _structure(d, cfg)
     vp = _VarPro(d, st, make_basis(d, cfg), cfg)
-    rng = np.random.default_rng(0)
-    loci = [(synthetic.poles(d.points) * 0 + sy.poles(d.points)).copy()]
-    lam = loci[0]
-    beta = np.linalg.lstsq(vp.N, np.log(-lam.real), rcond=None)[0].T
-    om = np.linalg.lstsq(vp.N, np.abs(lam.imag), rcond=None)[0].T
-    alpha = vp.pack([beta], [om]) + 0.01 * rng.normal(size=vp.n_alpha)
-    J = vp.jac(alpha)
-    h = 1e-6
-    Jfd = np.column_stack(
-        [(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)]
-    )
-    rel = np.linalg.norm(J - Jfd) / np.linalg.norm(Jfd)
+    alpha, rel = _kaufman_vs_finite_differences(vp, sy.poles(d.points))
     print(f"\n[Kaufman Jacobian] relative difference to finite differences: {rel:.3e}")
     assert rel < 0.05
 
@@ -371,16 +374,7 @@ def test_fixed_terms_kaufman_jacobian_matches_finite_differences():
     st = _structure(d, cfg)
     vp = _VarPro(d, st, make_basis(d, cfg), cfg)
     assert sorted(len(o) for _, o in vp.out_sets[0]) == [1, 1] and len(vp.out_sets[1]) == 1
-    lam = sy.poles(d.points)
-    beta = np.linalg.lstsq(vp.N, np.log(-lam.real), rcond=None)[0].T
-    om = np.linalg.lstsq(vp.N, np.abs(lam.imag), rcond=None)[0].T
-    alpha = vp.pack([beta], [om]) + 0.01 * np.random.default_rng(0).normal(size=vp.n_alpha)
-    J = vp.jac(alpha)
-    h = 1e-6
-    Jfd = np.column_stack(
-        [(vp.fun(alpha + h * e) - vp.fun(alpha - h * e)) / (2 * h) for e in np.eye(vp.n_alpha)]
-    )
-    rel = np.linalg.norm(J - Jfd) / np.linalg.norm(Jfd)
+    alpha, rel = _kaufman_vs_finite_differences(vp, sy.poles(d.points))
     print(f"\n[Kaufman Jacobian, fixed entries] relative difference to finite differences: {rel:.3e}")
     assert rel < 0.05
     *_, A0, A1, _A2 = vp.coefficients(alpha)
