@@ -430,3 +430,51 @@ def test_density_correction_fit_reproduces_a_linear_field_and_skips_failed_condi
     A0_rho[2, 0, 1] = np.nan
     with pytest.raises(ValueError, match=r"FRFData.A0_rho: condition 2 is partly NaN"):
         dataclasses.replace(d, f0_rho=f0_rho, A0_rho=A0_rho).validate()
+
+
+def test_consistent_trim_reference_makes_the_steady_loads_at_the_sampled_trims_right(global_fit,
+                                                                                   synthetic_data):
+    """The trim reference fitted jointly (``_consistent_trim``): smooth fields x(p), f(p) the spline
+    holds, sampled trim inputs x0_n = x(p_n) + w_n with a wiggle w from condition to condition that it
+    cannot hold, and trim loads f0_n = f(p_n) + H0_n w_n consistent with them through the model's own
+    steady gain H0_n (as the full model's are). Fitted each on its own, the model's steady loads at the
+    sampled trims, f0(p_n) + H0_n (x0_n - x0(p_n)), miss f0_n (the spline's projection of H0 w is not H0
+    times its projection of w: H0 varies over the envelope); fitted jointly the miss is under 1 % of
+    that, x0(p) stays within the wiggle of the samples and the other input fields are untouched."""
+    from rotor_db.bspline import tensor_design
+    from rotor_db.fit import _consistent_trim, _trim_coefs
+
+    db = global_fit.db
+    d = synthetic_data
+    P = np.asarray(d.points)
+    L, no, ni = d.H.shape[:3]
+    pitch = (6, 7, 8)
+    rng = np.random.default_rng(5)
+    u = (P - P.min(0)) / np.ptp(P, 0)
+    x_smooth = np.zeros((L, ni))
+    x_smooth[:, 6:9] = 0.2 + 0.1 * u @ rng.normal(size=(2, 3))
+    wiggle = np.zeros((L, ni))
+    wiggle[:, 6:9] = 0.01 * rng.choice([-1.0, 1.0], size=(L, 3))
+    X0 = x_smooth + wiggle
+    f_smooth = 1.0 + u @ rng.normal(size=(2, no))
+    H0 = db.frequency_response(P, np.full((ni, 1), 1e-9))[..., 0].real  # (L, no, ni)
+    F0 = f_smooth + np.einsum("lij,lj->li", H0, wiggle)
+    dd = dataclasses.replace(d, x0=X0, f0=F0)
+    N = tensor_design(db.basis, P)
+    pen = np.zeros((0, N.shape[1]))
+
+    def miss(x0c, f0c):
+        return N @ f0c.T + np.einsum("lij,lj->li", H0, X0 - N @ x0c.T) - F0
+
+    x_sep, f_sep = _trim_coefs(dd, N, pen)
+    co = dataclasses.replace(db.coefs, x0=x_sep, f0=f_sep)
+    weight = 1e-3 * np.abs(H0[:, :, 6:9]).max()
+    x_con, f_con = _consistent_trim(dd, N, pen, db.basis, db.structure, co, pitch, weight)
+    e_sep, e_con = np.abs(miss(x_sep, f_sep)).max(), np.abs(miss(x_con, f_con)).max()
+    print(f"\n[consistent trim] steady-load miss at the sampled trims: separate {e_sep:.3e}, "
+          f"joint {e_con:.3e}")
+    # the separate fit's miss is real (measured 5 % of the wiggle's loads)
+    assert e_sep > 0.01 * np.abs(np.einsum("lij,lj->li", H0, wiggle)).max()
+    assert e_con < 0.01 * e_sep
+    assert np.abs(N @ x_con.T - X0)[:, 6:9].max() < 0.03  # the wiggle is 0.01
+    np.testing.assert_array_equal(x_con[:6], x_sep[:6])  # velocities and rates as fitted on their own
