@@ -212,7 +212,7 @@ def build(
     from sim.rotor.rom import ROM_INTERFACE, rotor_config_hash
     from tools import buildplan as bp
     from tools.buildjob import job_spec, run_job, warm_up
-    from tools.jobcache import JobCache, job_code_version, job_key, model_version
+    from tools.jobcache import JobCache, aircraft_hash, job_code_version, job_key, model_version
 
     t0 = time.perf_counter()
     cfg = bp.load_build_config(config_path)
@@ -222,7 +222,12 @@ def build(
     omega_r = ac.main_rotor.omega * ac.main_rotor.radius
     mv, cv, ach = model_version(), job_code_version(), rotor_config_hash(ac)
     points = bp.plan_points(cfg)
-    specs = [job_spec(cfg, i, m, z) for i, (m, z) in enumerate(points)]
+    schedule, t_sched = None, 0.0
+    if cfg.trim["targets"] == "vehicle":
+        ts = time.perf_counter()
+        schedule = _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress)
+        t_sched = time.perf_counter() - ts
+    specs = [job_spec(cfg, i, m, z, schedule) for i, (m, z) in enumerate(points)]
     keys = [job_key(s, ach, mv, cv) for s in specs]
     results: dict[int, dict] = {}
     for i, k in enumerate(keys):
@@ -323,7 +328,7 @@ def build(
             "model_version": mv,
             "job_code_version": cv,
             "rom_interface": ROM_INTERFACE,
-            "aircraft": {"name": ac.name, "rotor_config_sha256": ach},
+            "aircraft": {"name": ac.name, "rotor_config_sha256": ach, "aircraft_sha256": aircraft_hash(ac)},
             "flight_parameters": "hub-wind axes: mu = |v_inplane|/(Omega R), "
             "mu_z = -v_z/(Omega R) (down through the disc)",
             "inputs_frame": "hub-wind shaft axes (x along the in-plane wind), "
@@ -332,9 +337,13 @@ def build(
             "radius_m": float(ac.main_rotor.radius),
             "rho_kg_m3": float(cfg.trim["rho_kg_m3"]),
             "trim_target": (
-                "thrust = load_factor * m g" if not cfg.trim.get("thrust_N") else "thrust = thrust_N"
-            )
-            + ", hub roll/pitch moments from [trim] (vehicle trim not yet used)",
+                "thrust and hub roll/pitch moments (hub-wind axes) of the level-flight vehicle trim with "
+                "the full rotor at each condition's mu (tools/trimtargets.py; schedule in trim_schedule)"
+                if schedule is not None
+                else ("thrust = load_factor * m g" if not cfg.trim.get("thrust_N") else "thrust = thrust_N")
+                + ", hub roll/pitch moments from [trim]"
+            ),
+            "trim_schedule": schedule,
             "plan": plan,
             "failed_conditions": failed,
             "created_utc": None,  # reproducible file: build times are in the report
@@ -374,6 +383,7 @@ def build(
                 "total": time.perf_counter() - t0,
                 "jobs": t_jobs,
                 "density_jobs": t_dens,
+                "trim_schedule": t_sched,
                 "warm_up": t_warm,
                 "fit": t_fit,
                 **{f"fit_{k}": v for k, v in fit_times.items()},
@@ -415,6 +425,7 @@ def build(
                 "n_unstable": int((poles_grid.real >= 0).sum()),
             },
             "failed": failed,
+            "trim_targets": schedule,
             "density_correction": None if dens is None else dens["report"],
             "plan": plan,
             "frequencies_rad_s": omega.tolist(),
@@ -444,6 +455,47 @@ def _fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
             for f in as_completed(futs):
                 finish(futs[f], f.result())
     return engine
+
+
+def _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress) -> dict:
+    """The vehicle-trim targets of ``[trim] targets = "vehicle"`` (``tools/trimtargets.py``): one full-model
+    vehicle trim per distinct mu of the plan, fanned out and cached like the condition jobs (key: the
+    spec, the whole aircraft config, the model and the vehicle-trim code versions). Returns the schedule
+    (``trimtargets.schedule_of``); a failed trim stays cached (deterministic) and raises, naming it."""
+    from tools.jobcache import aircraft_hash, job_key, vehicle_trim_code_version
+    from tools.trimtargets import run_vehicle_trim, schedule_of, schedule_specs
+
+    tspecs = schedule_specs(cfg)
+    keys = [job_key(s, aircraft_hash(ac), mv, vehicle_trim_code_version()) for s in tspecs]
+    done = {i: r for i, k in enumerate(keys) if (r := cache.load(k)) is not None}
+    todo = [i for i in range(len(tspecs)) if i not in done]
+    log.info("build-db: vehicle-trim targets: %d speeds, %d cached, %d to compute", len(tspecs), len(done),
+             len(todo))
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tspecs), initial=len(done), desc="build-db trim targets", unit="trim",
+                   file=sys.stderr)
+
+    def finish(i, r):
+        cache.save(keys[i], r, inputs=tspecs[i])
+        done[i] = r
+        if bar is not None:
+            bar.update(1)
+
+    if todo:
+        # the first one in the driver: it compiles or loads every kernel a vehicle trim uses (rotor and
+        # airframe) before the workers read the numba cache (ecosystem.md section 3)
+        finish(todo[0], run_vehicle_trim(tspecs[todo[0]]))
+        if todo[1:]:
+            _fan_out(run_vehicle_trim, tspecs, todo[1:], finish, workers, scheduler)
+    if bar is not None:
+        bar.close()
+    try:
+        return schedule_of([done[i] for i in range(len(tspecs))])
+    except ValueError as e:
+        raise ValueError(f"{cfg.path}: {e}") from None
 
 
 def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, progress) -> dict:

@@ -15,7 +15,9 @@ ship them):
    fast-climb corner at 140 kn; the flown controls are limited by the loop). The widened ranges hold for
    the database trim and excitation of the job only. The thrust target is ``load_factor * m g`` (m from the
    aircraft config) or an explicit ``thrust_N``, and the moments are ``roll_moment_N_m``,
-   ``pitch_moment_N_m`` (default 0) -- see the ``[trim]`` table of the build config;
+   ``pitch_moment_N_m`` (default 0) -- see the ``[trim]`` table of the build config; with ``targets =
+   "vehicle"`` all three come from the level-flight vehicle trim at the condition's mu
+   (``tools/trimtargets.py``, written into the spec by :func:`job_spec`);
 3. for each amplitude ratio, from the trimmed periodic state: a multisine on all 9 inputs
    (``tools/excitation.py``) marched for ``settle_revs`` + ``revs_per_period`` revolutions; the last
    ``revs_per_period`` revolutions, minus the periodic trim response f0(psi) of the trimmed revolution,
@@ -144,10 +146,20 @@ def trim_guess(rotor, mu: float, mu_z: float, thrust: float, rho: float):
     return RotorControls(float(x[0]), float(x[1]), float(x[2]), om)
 
 
-def job_spec(cfg, index: int, mu: float, mu_z: float) -> dict:
-    """The plain-dict job of condition ``index`` (everything the job needs; also its cache identity)."""
+def job_spec(cfg, index: int, mu: float, mu_z: float, schedule: dict | None = None) -> dict:
+    """The plain-dict job of condition ``index`` (everything the job needs; also its cache identity).
+    With ``[trim] targets = "vehicle"`` the ``schedule`` of ``tools.trimtargets`` (required) gives the
+    thrust and hub moments at ``mu``, written into the spec's trim as ``thrust_N``, ``roll_moment_N_m``
+    and ``pitch_moment_N_m``."""
+    trim = dict(cfg.trim)
+    if trim.get("targets", "fixed") == "vehicle":
+        from tools.trimtargets import targets_at
+
+        if schedule is None:
+            raise ValueError(f"{cfg.path}: [trim] targets = 'vehicle' needs the vehicle-trim schedule")
+        trim["thrust_N"], trim["roll_moment_N_m"], trim["pitch_moment_N_m"] = targets_at(schedule, float(mu))
     return {"index": int(index), "mu": float(mu), "mu_z": float(mu_z), "aircraft": cfg.aircraft,
-            "model": dict(cfg.model), "trim": dict(cfg.trim), "excitation": dict(cfg.excitation),
+            "model": dict(cfg.model), "trim": trim, "excitation": dict(cfg.excitation),
             "amplitudes": list(cfg.amplitudes)}
 
 

@@ -15,7 +15,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
     [aircraft]      config = "bo105" | path      (default: the shipped Bo-105)
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
-    [trim]          load_factor, thrust_N (optional), roll_moment_N_m, pitch_moment_N_m, tol, max_iter,
+    [trim]          targets ("fixed", default: load_factor * m g or thrust_N, and roll_moment_N_m,
+                    pitch_moment_N_m; "vehicle": the thrust and hub moments of the level-flight vehicle
+                    trim at each condition's mu, ``tools/trimtargets.py``), tol, max_iter,
                     collective_margin_deg (widens the collective range of the database trim only),
                     cyclic_margin_deg (widens both cyclic ranges, theta1s and theta1c, on both sides
                     for the database trim and excitation only; [0, 10] deg, default 0)
@@ -110,6 +112,7 @@ _SCHEMA = {
     },
     "plan": {"mu": list, "mu_z": list, "description": str},
     "trim": {
+        "targets": str,
         "load_factor": float,
         "thrust_N": float,
         "roll_moment_N_m": float,
@@ -257,6 +260,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     mu_z = _floats(path, "plan", "mu_z", plan["mu_z"], 2, True, lo=-0.2, hi=0.2)
 
     tr = {
+        "targets": "fixed",
         "load_factor": 1.0,
         "thrust_N": None,
         "roll_moment_N_m": 0.0,
@@ -269,6 +273,15 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "sound_speed_m_s": 340.294,
     }
     tr.update({k: v for k, v in raw.get("trim", {}).items() if k != "note"})
+    if tr["targets"] not in ("fixed", "vehicle"):
+        raise _err(path, "trim", "targets", f"must be 'fixed' or 'vehicle', got {tr['targets']!r}")
+    if tr["targets"] == "vehicle":
+        given = [k for k in ("load_factor", "thrust_N", "roll_moment_N_m", "pitch_moment_N_m")
+                 if k in raw.get("trim", {})]
+        if given:
+            raise _err(path, "trim", given[0], "is set, but targets = 'vehicle' takes the thrust and hub "
+                       "moments from the vehicle trim (tools/trimtargets.py); remove it or use "
+                       "targets = 'fixed'")
     for k in ("load_factor", "rho_kg_m3", "sound_speed_m_s", "tol"):
         if not tr[k] > 0:
             raise _err(path, "trim", k, f"must be > 0, got {tr[k]!r}")

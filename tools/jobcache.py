@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
-           "density_code_version"]
+           "density_code_version", "vehicle_trim_code_version", "aircraft_hash"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,6 +57,23 @@ def density_code_version() -> str:
     """Version of the density-correction job (it uses the condition job's rotor and hub motion)."""
     files = [_ROOT / "tools" / "densityjob.py", _ROOT / "tools" / "buildjob.py"]
     return "densityjob-" + source_hash(files)[:16]
+
+
+def vehicle_trim_code_version() -> str:
+    """Version of the vehicle-trim target job (``tools/trimtargets.py``): it trims the whole helicopter,
+    so it covers the airframe, trim and solver code besides the rotor's (the model version)."""
+    files = [_ROOT / "tools" / "trimtargets.py", _ROOT / "tools" / "buildjob.py", _ROOT / "sim" / "trim.py",
+             _ROOT / "sim" / "airframe.py", _ROOT / "sim" / "solvers.py",
+             *sorted((_ROOT / "sim" / "core").glob("*.py"))]
+    return "vehicletrim-" + source_hash(files)[:16]
+
+
+def aircraft_hash(aircraft) -> str:
+    """SHA-256 of a whole ``AircraftConfig`` (a vehicle trim depends on all of it: mass, centre of
+    gravity, fuselage, empennage, tail rotor; ``sim.rotor.rom.rotor_config_hash`` covers the rotor only)."""
+    from sim.rotor.rom import _canon
+
+    return hashlib.sha256(json.dumps(_canon(aircraft), sort_keys=True).encode()).hexdigest()
 
 
 def file_hash(path) -> str:

@@ -429,7 +429,8 @@ def frequency_domain(
 
     points = bp.plan_points(cfg)
     failed_idx = {f.get("index") for f in prov.get("failed_conditions", []) or []}
-    tspecs = [job_spec(cfg, i, m, z) for i, (m, z) in enumerate(points) if i not in failed_idx]
+    schedule = prov.get("trim_schedule")  # the vehicle-trim targets of the build (None: fixed targets)
+    tspecs = [job_spec(cfg, i, m, z, schedule) for i, (m, z) in enumerate(points) if i not in failed_idx]
     tlabels = [f"training mu {s['mu']:.4f}, mu_z {s['mu_z']:.4f}" for s in tspecs]
     if max_train_compute is None and quick:
         max_train_compute = 4
@@ -441,7 +442,7 @@ def frequency_domain(
     hp, hl, skipped = heldout_points(
         cfg, ctx.omega_r, db.envelope, n_mid=(2 if quick else 4) if n_mid is None else n_mid
     )
-    hspecs = [job_spec(cfg, HELDOUT_INDEX0 + n, m, z) for n, (m, z) in enumerate(hp)]
+    hspecs = [job_spec(cfg, HELDOUT_INDEX0 + n, m, z, schedule) for n, (m, z) in enumerate(hp)]
     try:
         out["heldout"] = evaluate("heldout", hspecs, hl, None)
         out["heldout"]["skipped"] = skipped

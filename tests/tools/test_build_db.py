@@ -101,6 +101,15 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             r"\[trim\] load_factor: must be > 0",
         ),
         (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ntargets = 'aircraft'\n",
+            r"\[trim\] targets: must be 'fixed' or 'vehicle', got 'aircraft'",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ntargets = 'vehicle'\n"
+            "pitch_moment_N_m = 0.0\n",
+            r"\[trim\] pitch_moment_N_m: is set, but targets = 'vehicle' takes the thrust and hub moments",
+        ),
+        (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = -1.0\n",
             r"\[trim\] cyclic_margin_deg: must be in \[0, 10\] deg, got -1.0",
         ),
@@ -371,9 +380,14 @@ def test_ci_database_builds_loads_and_flies(ci_build):
     assert np.all(np.isfinite(L)) and not fl["out_of_envelope"].any()
     W = load_aircraft().vehicle.mass * 9.80665
     hover = L[: int(0.2 * len(L))]
-    # trimmed to thrust = weight with zero hub moments (build config [trim]); the hover loads are that trim
-    np.testing.assert_allclose(-hover[-1, 2], W, rtol=0.02)
-    assert np.abs(hover[-1, 3:5]).max() < 0.02 * W * rom.radius
+    # trimmed to the hover vehicle trim's thrust and hub moments (build config [trim] targets = "vehicle",
+    # the schedule in the provenance): the hover loads of the ROM at the database trim are those targets
+    sch = prov["trim_schedule"]
+    assert sch["mu"] == [0.0, 0.05, 0.1]
+    T0, L0, M0 = sch["thrust_N"][0], sch["roll_moment_N_m"][0], sch["pitch_moment_N_m"][0]
+    assert 0.9 * W < T0 < W and L0 < -500.0 and M0 > 1000.0  # the fuselage weight; tail-rotor roll; c.g.
+    np.testing.assert_allclose(-hover[-1, 2], T0, rtol=0.01)
+    np.testing.assert_allclose(hover[-1, 3:5], [L0, M0], atol=0.005 * W * rom.radius)
     assert fl["mu"][-1] > 0.5 * rom.envelope[0, 1]
     # the lateral-cyclic doublet moves the roll moment
     assert np.ptp(L[:, 3]) > 100.0
