@@ -430,6 +430,8 @@ class Flight:
             error = str(e)
             events.append({"t": float(self.times[k_done]), "event": f"diverged: {error}"})
         finally:
+            if pacer is not None and hasattr(pacer, "stop"):
+                pacer.stop()
             if bar is not None:
                 bar.close()
             for s in self.sinks:

@@ -21,6 +21,15 @@ The pacer never skips frames and never stretches ``dt``: every frame is still si
   by the excess, which is accumulated in ``slip_s`` and counted in ``resyncs``. Simulated time is still
   complete; it is the real-time correspondence that is reported as lost.
 
+The garbage collector
+---------------------
+A full collection of Python's cyclic garbage collector scans every tracked object: after the simulator's
+start (numba, numpy, the telemetry and MAVLink libraries, about 100 000 objects) one takes tens of
+milliseconds, several frames. :meth:`Pacer.start` therefore collects once and freezes what is there
+(``gc.freeze``: the startup heap moves to a permanent generation that later collections skip; a full
+collection then scans only what the run itself allocated), and times every collection during the run
+(``gc.callbacks``); :meth:`Pacer.stop` unfreezes. ``gc_freeze=False`` leaves the collector alone.
+
 Statistics (:meth:`Pacer.stats`) give frame work time (from the wake-up of the previous wait to the call
 of ``wait_next``) and wake jitter (wake-up time minus the deadline, on frames that were on time) as
 p50/p90/p99/max, the overrun count, the maximum lateness, the slip, and the real-time factor. Samples are
@@ -29,6 +38,7 @@ kept as int64 nanoseconds in ``array('q')`` (8 bytes per frame and series: a 1 h
 
 from __future__ import annotations
 
+import gc
 import time
 from array import array
 from collections.abc import Callable
@@ -70,6 +80,7 @@ class Pacer:
         max_catchup_s: float = 0.25,
         clock_ns: Callable[[], int] = time.perf_counter_ns,
         sleep: Callable[[float], None] = time.sleep,
+        gc_freeze: bool = True,
     ):
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"Pacer: dt must be a positive number of seconds, got {dt!r}")
@@ -94,14 +105,40 @@ class Pacer:
         self._work = array("q")
         self._jitter = array("q")
         self._late = array("q")
+        self._gc_freeze = bool(gc_freeze)
+        self._gc_on = False
+        self._gc_t = 0
+        self._gc_n = [0, 0, 0]
+        self._gc_pause = array("q")
+
+    def _gc_callback(self, phase: str, info: dict) -> None:
+        # perf_counter_ns, not the injectable clock: a collection's pause is always real time
+        if phase == "start":
+            self._gc_t = time.perf_counter_ns()
+        else:
+            self._gc_pause.append(time.perf_counter_ns() - self._gc_t)
+            self._gc_n[info.get("generation", 2)] += 1
 
     # ------------------------------------------------------------------ schedule
     def start(self) -> None:
-        """Anchor the schedule at the current time (the first frame starts now)."""
+        """Anchor the schedule at the current time (the first frame starts now); with ``gc_freeze`` first
+        collect and freeze the heap and start timing the collections (module docstring)."""
+        if self._gc_freeze and not self._gc_on:
+            gc.collect()
+            gc.freeze()
+            gc.callbacks.append(self._gc_callback)
+            self._gc_on = True
         now = self._clock()
         self._t0 = now
         self._deadline = now + self._dt_ns
         self._wake = now
+
+    def stop(self) -> None:
+        """End of the paced run: stop timing the collections and unfreeze the heap (idempotent)."""
+        if self._gc_on:
+            gc.callbacks.remove(self._gc_callback)
+            gc.unfreeze()
+            self._gc_on = False
 
     @property
     def started(self) -> bool:
@@ -186,4 +223,7 @@ class Pacer:
             "frame_time_s": pct(self._work),
             "jitter_s": pct(self._jitter),
             "lateness_s": pct(self._late),
+            "gc": {"frozen": self._gc_freeze, "collections": list(self._gc_n),
+                   "max_pause_s": (max(self._gc_pause) / _NS) if len(self._gc_pause) else 0.0,
+                   "total_pause_s": sum(self._gc_pause) / _NS},
         }

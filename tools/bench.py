@@ -651,6 +651,7 @@ def bench(args) -> dict:
         "jitter_us": _s_to_us(ps["jitter_s"]),
         "frame_work_us": _s_to_us(ps["frame_time_s"]),
         "realtime_factor": ps["realtime_factor"],
+        "gc": ps["gc"],
     }
     _progress(args, "realtime", t_all)
 

@@ -90,6 +90,7 @@ def main(argv=None) -> int:
         ep.poll()
         ep.send_due(k * dt, row)
         pacer.wait_next()
+    pacer.stop()
     pilot = ep.pilot_input()._asdict()
     out = {
         "command": " ".join(["python", "tools/bench_mavlink_pacing.py"] + (argv or sys.argv[1:])),

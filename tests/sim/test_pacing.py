@@ -13,6 +13,18 @@ import pytest
 from sim.pacing import Pacer
 
 
+@pytest.fixture(autouse=True)
+def _collector_restored():
+    """A test's pacers that were started and not stopped leave the heap frozen and their callback in
+    ``gc.callbacks``: restored after each test (the flight loop always stops its pacer)."""
+    import gc
+
+    callbacks = list(gc.callbacks)
+    yield
+    gc.callbacks[:] = callbacks
+    gc.unfreeze()
+
+
 class ScriptedClock:
     """A monotonic ns clock advanced explicitly; ``sleep`` advances it by the requested time."""
 
@@ -126,3 +138,47 @@ def test_real_clock_paces_and_detects_a_provoked_overrun():
 def test_stats_before_any_frame():
     s = Pacer(0.01).stats()
     assert s["frames"] == 0 and s["overruns"] == 0 and s["frame_time_s"]["p50"] is None
+
+
+def test_start_freezes_the_heap_times_each_collection_and_stop_unfreezes():
+    """``gc_freeze``: the startup heap is frozen (a full collection then skips it) and every collection
+    during the run is counted by generation with its pause; ``stop`` restores the collector."""
+    import gc
+
+    class Node:
+        pass
+
+    gc.unfreeze()
+    p = Pacer(0.01)
+    p.start()
+    try:
+        assert gc.get_freeze_count() > 0
+        for _ in range(1000):  # garbage cycles: automatic generation-0 collections (threshold 700)
+            a, b = Node(), Node()
+            a.other, b.other = b, a
+        del a, b
+        n = p.stats()["gc"]["collections"]
+        assert n[0] >= 1
+        assert gc.collect() > 0  # the explicit full collection finds what was left
+        g = p.stats()["gc"]
+        assert g["frozen"] and g["collections"][2] == n[2] + 1
+        assert 0.0 < g["max_pause_s"] <= g["total_pause_s"]
+    finally:
+        p.stop()
+    assert gc.get_freeze_count() == 0
+    p.stop()  # idempotent
+    n = p.stats()["gc"]["collections"][2]
+    gc.collect()
+    assert p.stats()["gc"]["collections"][2] == n  # no longer timed
+
+
+def test_gc_freeze_off_leaves_the_collector_alone():
+    import gc
+
+    gc.unfreeze()
+    p = Pacer(0.01, gc_freeze=False)
+    p.start()
+    gc.collect()
+    assert gc.get_freeze_count() == 0 and p.stats()["gc"] == {
+        "frozen": False, "collections": [0, 0, 0], "max_pause_s": 0.0, "total_pause_s": 0.0}
+    p.stop()
