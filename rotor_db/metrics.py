@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cifer_cost", "coherence_weight", "relative_error", "max_error", "pole_locus_smoothness"]
+__all__ = ["cifer_cost", "coherence_weight", "relative_error", "max_error", "pole_locus_smoothness",
+           "amplitude_coherence", "cifer_cost_gated", "GAMMA2_MIN"]
+
+GAMMA2_MIN = 0.8
+"""Frequency points with linearity coherence below this are left out of the gated cost (reference/
+rotor-models.md section 6.4: tighter than CIFER's 0.6 because the data are simulated)."""
 
 W_G = 1.0
 W_P = 0.01745
@@ -36,6 +41,43 @@ def cifer_cost(H_fit, H_ref, weight=None, axis=-1) -> np.ndarray:
     w = 1.0 if weight is None else np.asarray(weight, dtype=np.float64)
     n_w = Hf.shape[axis]
     return 20.0 / n_w * np.sum(w * (W_G * dmag**2 + W_P * dph**2), axis=axis)
+
+
+def amplitude_coherence(H_a, H_b, a: float, b: float) -> np.ndarray:
+    """Linearity coherence of a response measured at two excitation amplitudes ``a`` and ``b`` (same
+    input shape, scaled), from the frequency responses ``H_a``, ``H_b`` (any shape, same):
+
+        gamma^2 = |a^2 H_a + b^2 H_b|^2 / ((a^2 + b^2) (a^2 |H_a|^2 + b^2 |H_b|^2))
+
+    the ordinary coherence |S_xy|^2 / (S_xx S_yy) over the two records (x_k = k u, y_k = k H_k u), so
+    the fraction of the output power explained by one linear response at that line
+    (rotor-models.md section 3: a "linearity coherence" for noise-free simulated data). 1 when the two
+    agree, lower as the response stops scaling with the input (e.g. 0.36 for H_b = -H_a at b = a / 2).
+    Lines where both are exactly zero count as coherent."""
+    Ha = np.asarray(H_a, dtype=np.complex128)
+    Hb = np.asarray(H_b, dtype=np.complex128)
+    a2, b2 = float(a) ** 2, float(b) ** 2
+    num = np.abs(a2 * Ha + b2 * Hb) ** 2
+    den = (a2 + b2) * (a2 * np.abs(Ha) ** 2 + b2 * np.abs(Hb) ** 2)
+    return np.where(den > 0.0, num / np.where(den > 0.0, den, 1.0), 1.0)
+
+
+def cifer_cost_gated(H_fit, H_ref, gamma2, gamma2_min: float = GAMMA2_MIN) -> tuple[np.ndarray, np.ndarray]:
+    """CIFER cost over the last (frequency) axis as Tischler & Remple define it for measured data: each
+    point weighted by W_gamma(gamma^2) and only the points with ``gamma2 >= gamma2_min`` taken (n_w is
+    their number). Returns ``(J, n_used)``; J is NaN where no point of a pair passes."""
+    Hf = np.asarray(H_fit, dtype=np.complex128)
+    Hr = np.asarray(H_ref, dtype=np.complex128)
+    g2 = np.broadcast_to(np.asarray(gamma2, dtype=np.float64), Hr.shape)
+    use = g2 >= gamma2_min
+    tiny = 1e-300
+    dmag = 20.0 * np.log10((np.abs(Hf) + tiny) / (np.abs(Hr) + tiny))
+    dph = np.degrees(np.angle(Hf * np.conj(Hr)))
+    term = np.where(use, coherence_weight(g2) * (W_G * dmag**2 + W_P * dph**2), 0.0)
+    n = use.sum(axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        J = np.where(n > 0, 20.0 * term.sum(axis=-1) / n, np.nan)
+    return J, n
 
 
 def relative_error(H_fit, H_ref, axis=-1) -> np.ndarray:

@@ -276,6 +276,49 @@ def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dic
     }
 
 
+def gated_metrics(H_id, H, significant, gamma2, gamma2_min: float | None = None) -> dict:
+    """CIFER's cost as defined for measured data (``rotor_db.metrics.cifer_cost_gated``): each frequency
+    point weighted by W_gamma of its linearity coherence ``gamma2`` (L, n_out, n_in, n_f) and only the
+    points with gamma^2 >= ``gamma2_min`` (default ``rotor_db.metrics.GAMMA2_MIN``, rotor-models.md
+    section 6.4) taken, over the significant pairs. Returns J_ave, J_max, the worst pair, the points used
+    and the pairs left with none."""
+    from rotor_db.metrics import GAMMA2_MIN, cifer_cost_gated
+
+    g2min = GAMMA2_MIN if gamma2_min is None else float(gamma2_min)
+    sig = np.asarray(significant, dtype=bool)
+    J, n = cifer_cost_gated(H_id, H, gamma2, g2min)
+    has = sig & (n > 0)
+    if not has.any():
+        raise ValueError("gated_metrics: no significant pair has a coherent frequency point")
+    Jv = np.where(has, J, -np.inf)
+    k = np.unravel_index(int(np.argmax(Jv)), J.shape)
+    n_f = np.asarray(H).shape[-1]
+    return {
+        "gamma2_min": g2min,
+        "J_ave": float(J[has].mean()),
+        "J_max": float(J[has].max()),
+        "n_pairs": int(has.sum()),
+        "pairs_without_coherent_points": int((sig & (n == 0)).sum()),
+        "points_used_fraction": float(n[sig].sum() / (sig.sum() * n_f)),
+        "worst": {"condition": int(k[0]), "output": HUB_CHANNELS[k[1]] if J.shape[1] == 6 else int(k[1]),
+                  "input": int(k[2]), "J": float(J[k]), "points_used": int(n[k])},
+    }
+
+
+def _linearity_coherence(results: list, cfg) -> np.ndarray | None:
+    """(L, 6, 9, n_f) linearity coherence of the jobs' two-amplitude responses (``H_all[0]`` at the first
+    amplitude ratio a, from the antisymmetric pair when there is one, ``H_all[1]`` at the next ratio b);
+    None when a job has a single amplitude."""
+    from rotor_db.metrics import amplitude_coherence
+
+    ratios = [float(v) for v in cfg.excitation["amplitude_ratios"]]
+    a = ratios[0]
+    others = [r for r in ratios[1:] if r != -a]
+    if not others or any(len(r.get("H_all", ())) < 2 for r in results):
+        return None
+    return np.array([amplitude_coherence(r["H_all"][0], r["H_all"][1], a, others[0]) for r in results])
+
+
 # ============================================================================ (a) transfer functions
 def heldout_points(cfg, omega_r: float, envelope: np.ndarray, n_mid: int = 4):
     """Held-out (mu, mu_z) points with their labels: 30 and 50 kn at shaft angle -7.5 deg (level flight
@@ -404,6 +447,11 @@ def frequency_domain(
         m = frf_metrics(Hid, H, sig)
         J = m.pop("_J")
         m.pop("_eps")
+        g2 = _linearity_coherence([res[n] for n in ok], cfg)
+        if g2 is not None:
+            m["coherence_gated"] = gated_metrics(Hid, H, sig, g2)
+            worst = m["coherence_gated"]["worst"]
+            worst["condition"] = labels[ok[worst["condition"]]]
         m["conditions"] = [
             {
                 "label": labels[n],
@@ -886,6 +934,13 @@ def acceptance(doc: dict) -> list[dict]:
             150.0,
             "<=",
         ),
+        _crit(
+            "the same, the CIFER cost as defined for measured data: each frequency point weighted by its "
+            "linearity coherence (two amplitudes), only points with gamma^2 >= 0.8 (rotor-models.md 6.4)",
+            g("heldout", "coherence_gated", "J_max"),
+            150.0,
+            "<=",
+        ),
         _crit("held-out transfer functions: relative error", g("heldout", "rel_err"), 0.10, "<="),
         _crit("training transfer functions: J_ave", g("training", "J_ave"), 50.0, "<="),
         _crit(
@@ -1260,6 +1315,13 @@ def _text_report(doc: dict) -> str:
                 f"  {k:9s} J_ave {m['J_ave']:8.1f}  J_max {m['J_max']:8.1f}  rel_err {m['rel_err']:.3f} "
                 f"({m['n_conditions']} conditions, {m['n_pairs']} significant pairs)"
             )
+            cg = m.get("coherence_gated")
+            if cg:
+                lines.append(
+                    f"  {'':9s} coherence-weighted, gamma^2 >= {cg['gamma2_min']:g}: "
+                    f"J_ave {cg['J_ave']:8.1f}  J_max {cg['J_max']:8.1f}  "
+                    f"({100 * cg['points_used_fraction']:.1f} % of the points)"
+                )
     p = doc.get("poles")
     if p:
         lines.append(

@@ -151,6 +151,12 @@ def test_transfer_functions_training_matches_build_report_and_heldout_is_cached(
     assert abs(ho["conditions"][0]["shaft_angle_deg"] + 7.5) < 1e-9
     for k in ("J_ave", "J_max", "rel_err"):
         assert math.isfinite(ho[k]) and ho[k] > 0.0  # held out: not identical to the fit
+    # the coherence-weighted cost over the points with gamma^2 >= 0.8 (rotor-models.md 6.4): the CI
+    # database's data are nearly linear, most points pass
+    for m in (tr, ho):
+        cg = m["coherence_gated"]
+        assert cg["gamma2_min"] == 0.8 and 0.5 < cg["points_used_fraction"] <= 1.0
+        assert 0.0 < cg["J_ave"] and cg["J_max"] >= cg["J_ave"] and cg["n_pairs"] <= m["n_pairs"]
     for name in ("tf_training.png", "tf_heldout.png"):
         assert (tmp_path / "plots" / name).stat().st_size > 0
     t0 = time.perf_counter()
@@ -241,7 +247,7 @@ def test_json_has_every_key_and_failures_are_recorded(ci_db, tmp_path):
     assert len(on_disk["database"]["content_sha256"]) == 64
     assert on_disk["database"]["model_version"].startswith("aeroelastic-")
     crit = {c["criterion"]: c for c in on_disk["acceptance"]}
-    assert len(crit) == 16
+    assert len(crit) == 17
     for c in crit.values():
         assert set(c) == {"criterion", "threshold", "value", "pass"}
     assert crit["held-out transfer functions: J_ave"]["pass"] is False  # the coarse CI database
