@@ -24,11 +24,12 @@ The pacer never skips frames and never stretches ``dt``: every frame is still si
 The garbage collector
 ---------------------
 A full collection of Python's cyclic garbage collector scans every tracked object: after the simulator's
-start (numba, numpy, the telemetry and MAVLink libraries, about 100 000 objects) one takes tens of
-milliseconds, several frames. :meth:`Pacer.start` therefore collects once and freezes what is there
-(``gc.freeze``: the startup heap moves to a permanent generation that later collections skip; a full
-collection then scans only what the run itself allocated), and times every collection during the run
-(``gc.callbacks``); :meth:`Pacer.stop` unfreezes. ``gc_freeze=False`` leaves the collector alone.
+start (numba, numpy, the telemetry and MAVLink libraries, about 100 000 objects) one can take longer
+than a frame (``stats()["gc"]["initial_full_collection_s"]`` is what it took at the start of the run).
+:meth:`Pacer.start` therefore collects once and freezes what is there (``gc.freeze``: the startup heap
+moves to a permanent generation that later collections skip; a full collection then scans only what the
+run itself allocated), and times every collection during the run (``gc.callbacks``); :meth:`Pacer.stop`
+unfreezes. ``gc_freeze=False`` leaves the collector alone.
 
 Statistics (:meth:`Pacer.stats`) give frame work time (from the wake-up of the previous wait to the call
 of ``wait_next``) and wake jitter (wake-up time minus the deadline, on frames that were on time) as
@@ -110,6 +111,7 @@ class Pacer:
         self._gc_t = 0
         self._gc_n = [0, 0, 0]
         self._gc_pause = array("q")
+        self._gc_initial_ns = 0
 
     def _gc_callback(self, phase: str, info: dict) -> None:
         # perf_counter_ns, not the injectable clock: a collection's pause is always real time
@@ -124,7 +126,9 @@ class Pacer:
         """Anchor the schedule at the current time (the first frame starts now); with ``gc_freeze`` first
         collect and freeze the heap and start timing the collections (module docstring)."""
         if self._gc_freeze and not self._gc_on:
+            t = time.perf_counter_ns()
             gc.collect()
+            self._gc_initial_ns = time.perf_counter_ns() - t  # what one full collection costs now
             gc.freeze()
             gc.callbacks.append(self._gc_callback)
             self._gc_on = True
@@ -223,7 +227,8 @@ class Pacer:
             "frame_time_s": pct(self._work),
             "jitter_s": pct(self._jitter),
             "lateness_s": pct(self._late),
-            "gc": {"frozen": self._gc_freeze, "collections": list(self._gc_n),
+            "gc": {"frozen": self._gc_freeze, "initial_full_collection_s": self._gc_initial_ns / _NS,
+                   "collections": list(self._gc_n),
                    "max_pause_s": (max(self._gc_pause) / _NS) if len(self._gc_pause) else 0.0,
                    "total_pause_s": sum(self._gc_pause) / _NS},
         }

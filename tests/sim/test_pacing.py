@@ -161,7 +161,7 @@ def test_start_freezes_the_heap_times_each_collection_and_stop_unfreezes():
         assert n[0] >= 1
         assert gc.collect() > 0  # the explicit full collection finds what was left
         g = p.stats()["gc"]
-        assert g["frozen"] and g["collections"][2] == n[2] + 1
+        assert g["frozen"] and g["collections"][2] == n[2] + 1 and g["initial_full_collection_s"] > 0.0
         assert 0.0 < g["max_pause_s"] <= g["total_pause_s"]
     finally:
         p.stop()
@@ -180,5 +180,6 @@ def test_gc_freeze_off_leaves_the_collector_alone():
     p.start()
     gc.collect()
     assert gc.get_freeze_count() == 0 and p.stats()["gc"] == {
-        "frozen": False, "collections": [0, 0, 0], "max_pause_s": 0.0, "total_pause_s": 0.0}
+        "frozen": False, "initial_full_collection_s": 0.0, "collections": [0, 0, 0], "max_pause_s": 0.0,
+        "total_pause_s": 0.0}
     p.stop()
