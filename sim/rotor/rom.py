@@ -114,6 +114,10 @@ DEFAULT_DATABASE = Path(__file__).resolve().parents[2] / "rotor_db" / "data" / "
 _ROOT = Path(__file__).resolve().parents[2]
 
 
+DENSITY_RANGE_TOL = 1e-6
+"""Relative widening of the density correction's range [rho_lo, rho_hi] on both sides (round-off)."""
+
+
 class DatabaseMismatch(ValueError):
     """The database does not belong to this aircraft / model version / ROM interface."""
 
@@ -271,7 +275,10 @@ class RomRotor:
 
         bc = ((db.provenance or {}).get("build_config") or {}).get("contents") or {}
         ratio = float((bc.get("density") or {}).get("ratio", DENSITY_RATIO_DEFAULT))
-        return (ratio * self.rho_db, self.rho_db)
+        # widened by a millionth: the ISA sea-level density of sim.core.atmosphere is 1.225000018, above a
+        # build density of 1.225 by round-off, and must not flag every sea-level flight
+        tol = DENSITY_RANGE_TOL
+        return (ratio * self.rho_db * (1.0 - tol), self.rho_db * (1.0 + tol))
 
     # ------------------------------------------------------------------ checks
     def _check(self, db, where, check_model_version):

@@ -140,7 +140,9 @@ class Twin:
             f[3:6] *= sig
             # the correction held outside the density range where it was measured (0.8 rho_db .. rho_db)
             co = self.db.coefs
-            lo, hi = (0.8 * rho_db, rho_db) if (np.any(co.f0_rho) or np.any(co.A0_rho)) else (0.0, np.inf)
+            tol = R.DENSITY_RANGE_TOL  # widened against round-off
+            lo, hi = ((0.8 * rho_db * (1 - tol), rho_db * (1 + tol)) if (np.any(co.f0_rho) or np.any(co.A0_rho))
+                      else (0.0, np.inf))
             f += (min(max(h.rho, lo), hi) - rho_db) * R.from_wind(g, b, np.zeros(6))
         return f
 
@@ -466,7 +468,7 @@ def test_density_correction_is_held_outside_its_range_and_flagged(tmp_path, capl
     rom0, rom1 = R.RomRotor(p0), R.RomRotor(p1)
     assert rom0.density_range == (0.0, math.inf)
     lo, hi = rom1.density_range
-    assert math.isclose(lo, 0.8 * 1.225) and hi == 1.225
+    assert math.isclose(lo, 0.8 * 1.225, rel_tol=2e-6) and math.isclose(hi, 1.225, rel_tol=2e-6)
     c = RotorControls(0.25, -0.02, 0.015, CFG.main_rotor.omega)
     h_lo, h_out = hub(25.0, 0.0, -2.0, rho=lo), hub(25.0, 0.0, -2.0, rho=0.7)
     # steady state: the correction at 0.7 is the one at rho_lo, scaled loads at 0.7
@@ -482,6 +484,11 @@ def test_density_correction_is_held_outside_its_range_and_flagged(tmp_path, capl
         rom1.step(h_out, c, 0.005)
         rom1.step(hub(25.0, 0.0, -2.0, rho=1.1), c, 0.005)
         assert not rom1.out_of_envelope
+    # the ISA sea-level density (1.225000018 kg/m^3) is inside a range measured from 1.225: not flagged
+    from sim.core.atmosphere import isa
+
+    rom1.step(hub(25.0, 0.0, -2.0, rho=isa(0.0)[2]), c, 0.005)
+    assert isa(0.0)[2] > 1.225 and not rom1.out_of_envelope
     msgs = [r.getMessage() for r in caplog.records if "air density" in r.getMessage()]
     assert len(msgs) == 1 and "0.7000 kg/m^3 outside the range [0.9800, 1.2250]" in msgs[0]
     # the plain database is never flagged for the density (the scaling holds at any density)
