@@ -141,8 +141,8 @@ class Twin:
             # the correction held outside the density range where it was measured (0.8 rho_db .. rho_db)
             co = self.db.coefs
             tol = R.DENSITY_RANGE_TOL  # widened against round-off
-            lo, hi = ((0.8 * rho_db * (1 - tol), rho_db * (1 + tol)) if (np.any(co.f0_rho) or np.any(co.A0_rho))
-                      else (0.0, np.inf))
+            corrected = np.any(co.f0_rho) or np.any(co.A0_rho)
+            lo, hi = (0.8 * rho_db * (1 - tol), rho_db * (1 + tol)) if corrected else (0.0, np.inf)
             f += (min(max(h.rho, lo), hi) - rho_db) * R.from_wind(g, b, np.zeros(6))
         return f
 
