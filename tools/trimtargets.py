@@ -14,7 +14,7 @@ rotor in the vehicle trim (``sim.trim.trim_vehicle``): one vehicle trim per dist
 the airspeed whose hub-wind advance ratio is exactly that mu (the shaft is tilted, so V > mu Omega R;
 found by a fixed point on V), at the ISA altitude of the build density, with the collective and cyclic
 ranges widened by the build's ``collective_margin_deg`` and ``cyclic_margin_deg`` as in the database
-trim itself (the box's fastest mu, 0.33, is 142.6 kn of level flight: beyond the Bo-105's collective
+trim itself (the box's fastest mu, 0.33, is 142.8 kn of level flight: beyond the Bo-105's collective
 limit, yet the database needs its reference point there). Climb and descent at the same mu
 keep the level-flight thrust and moments (they change far less with the climb rate than with speed).
 The moments are turned into hub-wind axes (x along the hub's in-plane velocity relative to the air), as
