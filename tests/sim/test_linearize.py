@@ -556,25 +556,41 @@ ROM_STEP_DEG = {"theta0": 0.05, "theta0_tail": 0.1, "theta1s": 0.05, "theta1c": 
 nonlinearity of the ROM's scheduling: the error scales with the amplitude), and at 120 kn the unstable
 aircraft rolls 3 deg in 2 s after 0.1 deg of lateral cyclic."""
 
+ROM_STEP_SCALE = {120.0: 0.5}
+"""At 120 kn the aircraft diverges in pitch and heave at +0.9 1/s (M_w > 0; the full rotor's linear model
+has +0.894, docs/linearize.md), six-fold in the 2 s of the check: there the main-rotor steps are halved to
+stay small. Measured with the database of the vehicle-trim targets, lateral cyclic at 120 kn: on-axis
+error 4.8 % at 0.1 deg, 2.35 % at 0.05, 1.06 % at 0.025, 0.39 % at 0.0125 deg (proportional to the
+amplitude: the nonlinearity, not the linear model; asserted in the test)."""
+
 
 @pytest.mark.parametrize("speed_kn", ROM_SPEEDS_KN)
 def test_rom_linear_model_with_rotor_states_matches_the_nonlinear_flight(rom_models, speed_kn):
     """Issue 9 acceptance: the full linear model (8 rigid-body + tail-rotor inflow + the ROM's 99 states,
     pitch-rate feedthrough) against the nonlinear ROM flight (sim.loop at its 200 Hz frame), a 2 s step of
     each blade pitch from trim: the on-axis responses within 2 % of their peak. Measured (printed,
-    `python -m pytest -s tests/sim/test_linearize.py -k rom_linear`): at most 1.5 % (hover longitudinal
-    cyclic); 80 kn collective 1.1 %, 120 kn lateral cyclic 1.4 %."""
+    `python -m pytest -s tests/sim/test_linearize.py -k rom_linear`, the database of the vehicle-trim
+    targets): at most 1.6 % (80 kn collective); hover lateral cyclic 0.9 %, 120 kn lateral cyclic 1.1 % at
+    half the step (ROM_STEP_SCALE)."""
     cfg, rotor, lms = rom_models
     lm = lms[speed_kn]
     assert lm.method == "rotor-states" and lm.full.A.shape[0] == 9 + rotor.n_states
-    errs = {}
+    errs, steps = {}, {}
     for c, a in ROM_STEP_DEG.items():
-        rc = response_check(lm, c, math.radians(a), rotor=rotor, model="full")
+        steps[c] = a * (ROM_STEP_SCALE.get(speed_kn, 1.0) if c != "theta0_tail" else 1.0)
+        rc = response_check(lm, c, math.radians(steps[c]), rotor=rotor, model="full")
         errs[c] = rc.on_axis_error()
         assert max(rc.peaks[s] for s in ("w", "q", "p", "r")) > 1e-4  # not vacuous
     print(f"\n[ROM {speed_kn:.0f} kn] on-axis max |lin - nl| / peak over 2 s: "
-          + ", ".join(f"{c} {e:.4f}" for c, e in errs.items()))
+          + ", ".join(f"{c} ({steps[c]:g} deg) {e:.4f}" for c, e in errs.items()))
     assert max(errs.values()) < 0.02, errs
+    if speed_kn in ROM_STEP_SCALE:
+        # where the steps are scaled down, the error at the unscaled step is the nonlinearity: it scales
+        # with the amplitude (elsewhere the small residual errors do not: 0 kn lateral cyclic 0.94 % at
+        # 0.05 and 0.025 deg, 80 kn collective 1.56 / 1.59 %: the linear model's own, kept below 2 %)
+        c = max((k for k in errs if k != "theta0_tail"), key=errs.get)
+        full = response_check(lm, c, math.radians(ROM_STEP_DEG[c]), rotor=rotor, model="full").on_axis_error()
+        assert 0.3 < errs[c] / full < 0.7, (c, errs[c], full)
 
 
 def test_rom_linear_model_needs_the_pitch_rate_feedthrough(rom_models):
@@ -604,9 +620,9 @@ def test_rom_classical_modes_and_convergence(rom_models, speed_kn):
     unstable), the eigenvalues converged with the difference step, and the reduced model's slow rigid-body
     poles within 5 % of the full model's where they are at least 5 times slower than every rotor pole
     (all changes printed, `python -m pytest -s tests/sim/test_linearize.py -k rom_classical`: the
-    separated ones 0.1-4.3 %, except the 120 kn heave-pitch divergence, 8.8 %; the roll and pitch
-    subsidences, which share the rotor's 10-50 rad/s band, 1-4 % in hover and at 120 kn and 13-15 % for
-    the coupled roll-pitch pair at 40 and 80 kn)."""
+    separated ones 0-2.4 %, the largest the 120 kn heave-pitch divergence; the roll and pitch subsidences,
+    which share the rotor's 10-50 rad/s band, 2-4 % in hover, 8 % at 120 kn and 3.5-12 % for the coupled
+    roll-pitch pair at 40 and 80 kn)."""
     _, _, lms = rom_models
     lm = lms[speed_kn]
     names = [m.name for m in lm.modes]
@@ -620,11 +636,10 @@ def test_rom_classical_modes_and_convergence(rom_models, speed_kn):
         assert "phugoid" in names or names.count("phugoid (aperiodic)") == 2, names
     assert not any("subsidence (" in n for n in names if n != COUPLED_ROLL_PITCH), names
     assert lm.convergence["max_relative_change"] < 1e-3, lm.convergence["max_relative_change"]
-    # NOT met at 120 kn: the heave-pitch divergence (+0.65 1/s, 7.7 times slower than the ROM's slowest
-    # rotor pole) is 8.8 % off in the reduced model (the inflow dynamics the reduction removes change the
-    # heave damping); bounded here so that it does not get worse
-    known = {"heave subsidence": 0.10} if speed_kn == 120.0 else None
-    _report_and_check(f"ROM {speed_kn:.0f} kn", lm, 1, known)
+    # every separated mode within the 5 %: the 120 kn heave-pitch divergence was 8.8 % off (+0.65 1/s) with
+    # the database trimmed to 1 g and zero hub moments; with the vehicle-trim targets it is +0.895 1/s,
+    # 9 times slower than the slowest rotor pole, 2.4 % off (and the full rotor's linear model has +0.894)
+    _report_and_check(f"ROM {speed_kn:.0f} kn", lm, 1, None)
     # the full model's own modes: the rigid-body ones by correspondence, the rest the ROM's
     full_names = [m.name for m in lm.full_modes]
     assert set(names) <= set(full_names) and any(n.startswith("rotor (rom_r") for n in full_names)
