@@ -15,8 +15,9 @@ the airspeed whose hub-wind advance ratio is exactly that mu (the shaft is tilte
 found by a fixed point on V), at the ISA altitude of the build density, with the collective and cyclic
 ranges widened by the build's ``collective_margin_deg`` and ``cyclic_margin_deg`` as in the database
 trim itself (the box's fastest mu, 0.33, is 142.8 kn of level flight: beyond the Bo-105's collective
-limit, yet the database needs its reference point there). Climb and descent at the same mu
-keep the level-flight thrust and moments (they change far less with the climb rate than with speed).
+limit, yet the database needs its reference point there). Climb and descent at the same mu keep the
+level-flight thrust and moments: the targets are scheduled on mu only (a climbing vehicle trim per
+(mu, mu_z) would be the next refinement).
 The moments are turned into hub-wind axes (x along the hub's in-plane velocity relative to the air), as
 the database's inputs and outputs are.
 
