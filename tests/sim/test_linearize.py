@@ -559,9 +559,9 @@ aircraft rolls 3 deg in 2 s after 0.1 deg of lateral cyclic."""
 ROM_STEP_SCALE = {120.0: 0.5}
 """At 120 kn the aircraft diverges in pitch and heave at +0.9 1/s (M_w > 0; the full rotor's linear model
 has +0.894, docs/linearize.md), six-fold in the 2 s of the check: there the main-rotor steps are halved to
-stay small. Measured with the database of the vehicle-trim targets, lateral cyclic at 120 kn: on-axis
-error 4.8 % at 0.1 deg, 2.35 % at 0.05, 1.06 % at 0.025, 0.39 % at 0.0125 deg (proportional to the
-amplitude: the nonlinearity, not the linear model; asserted in the test)."""
+stay small. Measured with the database of the vehicle-trim targets (printed by the test), lateral cyclic
+at 120 kn: on-axis error 2.35 % at 0.05 deg, 1.06 % at 0.025 (proportional to the amplitude: the
+nonlinearity, not the linear model; the ratio is asserted in the test)."""
 
 
 @pytest.mark.parametrize("speed_kn", ROM_SPEEDS_KN)
@@ -585,11 +585,11 @@ def test_rom_linear_model_with_rotor_states_matches_the_nonlinear_flight(rom_mod
           + ", ".join(f"{c} ({steps[c]:g} deg) {e:.4f}" for c, e in errs.items()))
     assert max(errs.values()) < 0.02, errs
     if speed_kn in ROM_STEP_SCALE:
-        # where the steps are scaled down, the error at the unscaled step is the nonlinearity: it scales
-        # with the amplitude (elsewhere the small residual errors do not: 0 kn lateral cyclic 0.94 % at
-        # 0.05 and 0.025 deg, 80 kn collective 1.56 / 1.59 %: the linear model's own, kept below 2 %)
+        # where the steps are scaled down, the excess at the unscaled step is the nonlinearity: the error
+        # scales with the amplitude
         c = max((k for k in errs if k != "theta0_tail"), key=errs.get)
         full = response_check(lm, c, math.radians(ROM_STEP_DEG[c]), rotor=rotor, model="full").on_axis_error()
+        print(f"[ROM {speed_kn:.0f} kn] {c} at the unscaled step ({ROM_STEP_DEG[c]:g} deg): {full:.4f}")
         assert 0.3 < errs[c] / full < 0.7, (c, errs[c], full)
 
 
