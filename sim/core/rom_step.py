@@ -37,11 +37,12 @@ around it; its module docstring is the reference for the model):
    ``g = f0_rho(p) + A0_rho(p) dx[3:9]`` (hub-wind axes; the rates' and the pitches' part of dx). g is
    what the scaling misses of the steady loads at the trim pitches and of their rate and pitch
    derivatives, the change of the blades' Lock number with the density (``tools/densityjob.py``). On
-   the Bo-105 without it (``python -m tools.density_check --replay``): at 80 kn and 1000 m the roll
-   moment 325 N m off the full rotor's at the same hub motion and pitches (1.5 N m with it); at 40 kn and
-   300 m the pitch moment's derivative with respect to the roll rate 1170 N m per rad/s off (a hingeless
-   rotor's moments from the body rates are mostly gyroscopic), the lateral-cyclic replay's pitch moment
-   0.072 NRMSE (0.050 with it, 0.044 at the database's density). g is zero for a database built without
+   the Bo-105 without it (``python -m tools.density_check --replay``, shipped database): at 80 kn and
+   1000 m the roll moment 299 N m off the full rotor's at the same hub motion and pitches (16 N m with
+   it, 38 N m at the database's density); at 40 kn and 300 m the pitch moment's derivative with respect
+   to the roll rate 1174 N m per rad/s off (a hingeless rotor's moments from the body rates are mostly
+   gyroscopic), the lateral-cyclic replay's pitch moment 0.087 NRMSE (0.049 with it, 0.046 at the
+   database's density). g is zero for a database built without
    the correction; the frequency dependence of the dynamics' density effect is only scaled.
    The correction is measured between the build density and a second one (``[density] ratio``): outside
    that range, [rho_lo, rho_hi] in ``consts``, it is held at the nearer end (never extrapolated) and the
