@@ -457,41 +457,55 @@ def _fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
     return engine
 
 
-def _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress) -> dict:
-    """The vehicle-trim targets of ``[trim] targets = "vehicle"`` (``tools/trimtargets.py``): one full-model
-    vehicle trim per distinct mu of the plan, fanned out and cached like the condition jobs (key: the
-    spec, the whole aircraft config, the model and the vehicle-trim code versions). Returns the schedule
-    (``trimtargets.schedule_of``); a failed trim stays cached (deterministic) and raises, naming it."""
-    from tools.jobcache import aircraft_hash, job_key, vehicle_trim_code_version
-    from tools.trimtargets import run_vehicle_trim, schedule_of, schedule_specs
-
-    tspecs = schedule_specs(cfg)
-    keys = [job_key(s, aircraft_hash(ac), mv, vehicle_trim_code_version()) for s in tspecs]
-    done = {i: r for i, k in enumerate(keys) if (r := cache.load(k)) is not None}
-    todo = [i for i in range(len(tspecs)) if i not in done]
-    log.info("build-db: vehicle-trim targets: %d speeds, %d cached, %d to compute", len(tspecs), len(done),
-             len(todo))
+def _cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, scheduler, progress,
+                  first_in_driver: bool = False) -> tuple[dict, int, int]:
+    """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
+    each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
+    first one to compute runs in this process first (it compiles or loads every kernel the stage uses
+    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
+    computed)."""
+    done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
+    todo = [i for i in specs if i not in done]
+    n_cached = len(done)
+    log.info("build-db: %s: %d, %d cached, %d to compute", what, len(specs), n_cached, len(todo))
     bar = None
     if progress and todo:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(tspecs), initial=len(done), desc="build-db trim targets", unit="trim",
-                   file=sys.stderr)
+        bar = tqdm(total=len(specs), initial=n_cached, desc=f"build-db {what}", unit="job", file=sys.stderr)
 
     def finish(i, r):
-        cache.save(keys[i], r, inputs=tspecs[i])
+        cache.save(keys[i], r, inputs=specs[i])
         done[i] = r
         if bar is not None:
             bar.update(1)
 
-    if todo:
-        # the first one in the driver: it compiles or loads every kernel a vehicle trim uses (rotor and
-        # airframe) before the workers read the numba cache (ecosystem.md section 3)
-        finish(todo[0], run_vehicle_trim(tspecs[todo[0]]))
-        if todo[1:]:
-            _fan_out(run_vehicle_trim, tspecs, todo[1:], finish, workers, scheduler)
+    if todo and first_in_driver:
+        finish(todo[0], fn(specs[todo[0]]))
+        todo_rest = todo[1:]
+    else:
+        todo_rest = todo
+    if todo_rest:
+        _fan_out(fn, specs, todo_rest, finish, workers, scheduler)
     if bar is not None:
         bar.close()
+    return done, n_cached, len(todo)
+
+
+def _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress) -> dict:
+    """The vehicle-trim targets of ``[trim] targets = "vehicle"`` (``tools/trimtargets.py``): one full-model
+    vehicle trim per distinct mu of the plan, fanned out and cached like the condition jobs (key: the
+    spec, the whole aircraft config, the model and the vehicle-trim code versions; the first trim runs in
+    the driver, which warms the rotor's and the airframe's kernels). Returns the schedule
+    (``trimtargets.schedule_of``); a failed trim stays cached (deterministic) and raises, naming it."""
+    from tools.jobcache import aircraft_hash, job_key, vehicle_trim_code_version
+    from tools.trimtargets import run_vehicle_trim, schedule_of, schedule_specs
+
+    tspecs = dict(enumerate(schedule_specs(cfg)))
+    ah, tcv = aircraft_hash(ac), vehicle_trim_code_version()
+    keys = {i: job_key(s, ah, mv, tcv) for i, s in tspecs.items()}
+    done, _, _ = _cached_stage(run_vehicle_trim, tspecs, keys, cache, "trim targets", workers, scheduler,
+                               progress, first_in_driver=True)
     try:
         return schedule_of([done[i] for i in range(len(tspecs))])
     except ValueError as e:
@@ -511,31 +525,8 @@ def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, 
     dcv = density_code_version()
     dspecs = {i: density_spec(specs[i], results[i], cfg.density) for i in ok}
     dkeys = {i: job_key(dspecs[i], ach, mv, dcv) for i in ok}
-    done = {}
-    for i in ok:
-        r = cache.load(dkeys[i])
-        if r is not None:
-            done[i] = r
-    todo = [i for i in ok if i not in done]
-    n_cached = len(done)
-    log.info("build-db: density correction: %d conditions, %d cached, %d to compute", len(ok), n_cached,
-             len(todo))
-    bar = None
-    if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(ok), initial=n_cached, desc="build-db density", unit="job", file=sys.stderr)
-
-    def finish(i, r):
-        cache.save(dkeys[i], r, inputs=dspecs[i])
-        done[i] = r
-        if bar is not None:
-            bar.update(1)
-
-    if todo:
-        _fan_out(run_density_job, dspecs, todo, finish, workers, scheduler)
-    if bar is not None:
-        bar.close()
+    done, n_cached, n_computed = _cached_stage(run_density_job, dspecs, dkeys, cache, "density", workers,
+                                               scheduler, progress)
     L = len(ok)
     f0_rho, A0_rho = np.full((L, 6), np.nan), np.full((L, 6, N_RHO_IN), np.nan)
     failed = []
@@ -554,7 +545,7 @@ def _density_jobs(cfg, specs, results, ok, cache, versions, workers, scheduler, 
         "f0_rho": f0_rho,
         "A0_rho": A0_rho,
         "report": {"ratio": cfg.density["ratio"], "pitch_step_deg": cfg.density["pitch_step_deg"],
-                   "conditions": L, "cached": n_cached, "computed": len(todo), "failed": failed,
+                   "conditions": L, "cached": n_cached, "computed": n_computed, "failed": failed,
                    "wall_sum_s": float(sum(done[i].get("wall_s", 0.0) for i in ok))},
     }
 
