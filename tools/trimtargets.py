@@ -80,14 +80,12 @@ def _widened(cfg, collective_margin: float, cyclic_margin: float):
     return replace(cfg, main_rotor=replace(cfg.main_rotor, control_range=cr))
 
 
-def _hub_wind(vel, loads) -> tuple[float, float, float, float]:
-    """(mu numerator |v_xy|, wind azimuth beta, L_w, M_w): the trim's hub moments in hub-wind axes."""
-    vx, vy = float(vel[0]), float(vel[1])
-    vxy = math.hypot(vx, vy)
-    beta = math.atan2(vy, vx) if vxy > 1e-9 else 0.0
+def _moments_in_wind_axes(loads, beta: float) -> tuple[float, float]:
+    """The hub roll and pitch moments (shaft axes, ``loads[3:5]``) in hub-wind axes at wind azimuth
+    ``beta`` (the inverse of ``sim.rotor.rom.from_wind``)."""
     c, s = math.cos(beta), math.sin(beta)
     L, M = float(loads[3]), float(loads[4])
-    return vxy, beta, c * L + s * M, -s * L + c * M
+    return c * L + s * M, -s * L + c * M
 
 
 def run_vehicle_trim(spec: dict) -> dict:
@@ -101,6 +99,8 @@ def run_vehicle_trim(spec: dict) -> dict:
     """
     from sim.airframe import airframe_params, hub_motion
     from sim.config.aircraft import load_aircraft
+    from sim.core import state as S
+    from sim.rotor.rom import flight_parameters
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
     from tools.buildjob import _rotor
 
@@ -120,33 +120,27 @@ def run_vehicle_trim(spec: dict) -> dict:
             tr = trim_vehicle(cfg, rotor, FlightCondition(speed=V, altitude=alt), ap=ap, x0=x0,
                               tol=spec.get("tol", 1e-6))
             hub = hub_motion(ap, tr.state, np.zeros(len(tr.state)))
-            vxy = _hub_wind(hub.vel, tr.hub_loads)[0]
-            if mu == 0.0 or abs(vxy / omega_r - mu) < MU_TOL:
+            mu_v, mu_z, beta = flight_parameters(hub.vel, cfg.main_rotor.omega, cfg.main_rotor.radius)
+            # mu_v is 0 below the ROM's hover speed (sim.rotor.rom.HOVER_SPEED): the ROM flies that as hover
+            if mu_v == 0.0 or abs(mu_v - mu) < MU_TOL:
                 break
-            V *= mu * omega_r / vxy  # the shaft tilt makes vxy = V cos(tilt): converges in 2-3 trims
+            V *= mu / mu_v  # the shaft tilt makes the in-plane speed V cos(tilt): converges in 2-3 trims
             # warm start: (theta0, theta1s, theta1c, theta0_tail, phi, theta, heading offset, tail inflow)
-            x0 = np.array([*tr.controls, tr.phi, tr.theta, tr.psi, _lam(tr)])
+            x0 = np.array([*tr.controls, tr.phi, tr.theta, tr.psi, tr.state[S.I_LAM_TR]])
         else:
             raise TrimFailure(f"airspeed for mu {mu:.4f} not found in {MAX_SPEED_ITER} trims "
-                              f"(last mu {vxy / omega_r:.6f} at {V:.3f} m/s)")
+                              f"(last mu {mu_v:.6f} at {V:.3f} m/s)")
     except (TrimFailure, RuntimeError, ValueError) as e:
         out.update(status="failed", message=f"vehicle trim at mu {mu:.4f} (airspeed {V:.2f} m/s, ISA "
                    f"{alt:.0f} m): {e}", wall_s=time.perf_counter() - t0)
         return out
-    vxy, beta, Lw, Mw = _hub_wind(hub.vel, tr.hub_loads)
+    Lw, Mw = _moments_in_wind_axes(tr.hub_loads, beta)
     out.update(status="ok", message="", thrust_N=float(-tr.hub_loads[2]), roll_moment_N_m=Lw,
-               pitch_moment_N_m=Mw, speed_m_s=float(V), mu=float(vxy / omega_r),
-               mu_z=float(-hub.vel[2] / omega_r), wind_azimuth_rad=float(beta),
+               pitch_moment_N_m=Mw, speed_m_s=float(V), mu=float(mu_v), mu_z=float(mu_z),
+               wind_azimuth_rad=float(beta),
                controls_rad=[float(v) for v in tr.controls], attitude_rad=[float(tr.phi), float(tr.theta)],
                power_W=float(tr.power), speed_iterations=n_trims, wall_s=time.perf_counter() - t0)
     return out
-
-
-def _lam(tr) -> float:
-    """The tail-rotor inflow unknown of a vehicle trim (its 8th trim variable), from the trimmed state."""
-    from sim.core import state as S
-
-    return float(tr.state[S.I_LAM_TR])
 
 
 def schedule_of(results: list[dict]) -> dict:
