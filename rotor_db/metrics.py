@@ -33,14 +33,19 @@ def cifer_cost(H_fit, H_ref, weight=None, axis=-1) -> np.ndarray:
 
     Magnitudes in dB, phases in degrees; the phase difference is wrapped to [-180, 180).
     """
+    e = _point_cost(H_fit, H_ref)
+    w = 1.0 if weight is None else np.asarray(weight, dtype=np.float64)
+    return 20.0 / e.shape[axis] * np.sum(w * e, axis=axis)
+
+
+def _point_cost(H_fit, H_ref) -> np.ndarray:
+    """W_g (|Hc|_dB - |H|_dB)^2 + W_p (angle difference, deg, wrapped)^2 at every point."""
     Hf = np.asarray(H_fit, dtype=np.complex128)
     Hr = np.asarray(H_ref, dtype=np.complex128)
     tiny = 1e-300
     dmag = 20.0 * np.log10((np.abs(Hf) + tiny) / (np.abs(Hr) + tiny))
     dph = np.degrees(np.angle(Hf * np.conj(Hr)))  # wrapped difference
-    w = 1.0 if weight is None else np.asarray(weight, dtype=np.float64)
-    n_w = Hf.shape[axis]
-    return 20.0 / n_w * np.sum(w * (W_G * dmag**2 + W_P * dph**2), axis=axis)
+    return W_G * dmag**2 + W_P * dph**2
 
 
 def amplitude_coherence(H_a, H_b, a: float, b: float) -> np.ndarray:
@@ -66,14 +71,10 @@ def cifer_cost_gated(H_fit, H_ref, gamma2, gamma2_min: float = GAMMA2_MIN) -> tu
     """CIFER cost over the last (frequency) axis as Tischler & Remple define it for measured data: each
     point weighted by W_gamma(gamma^2) and only the points with ``gamma2 >= gamma2_min`` taken (n_w is
     their number). Returns ``(J, n_used)``; J is NaN where no point of a pair passes."""
-    Hf = np.asarray(H_fit, dtype=np.complex128)
-    Hr = np.asarray(H_ref, dtype=np.complex128)
-    g2 = np.broadcast_to(np.asarray(gamma2, dtype=np.float64), Hr.shape)
+    e = _point_cost(H_fit, H_ref)
+    g2 = np.broadcast_to(np.asarray(gamma2, dtype=np.float64), e.shape)
     use = g2 >= gamma2_min
-    tiny = 1e-300
-    dmag = 20.0 * np.log10((np.abs(Hf) + tiny) / (np.abs(Hr) + tiny))
-    dph = np.degrees(np.angle(Hf * np.conj(Hr)))
-    term = np.where(use, coherence_weight(g2) * (W_G * dmag**2 + W_P * dph**2), 0.0)
+    term = np.where(use, coherence_weight(g2) * e, 0.0)
     n = use.sum(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         J = np.where(n > 0, 20.0 * term.sum(axis=-1) / n, np.nan)
