@@ -42,7 +42,8 @@ def _mutate(key_line_regex: str, replacement: str) -> str:
         (r"^flap_stiffness_nd = .*$", "flap_stiffness_nd = -0.0108", "blade.flap_stiffness_nd"),
         (r"^radius_m = 4.91$", "radius_m = 0.0", "main_rotor.radius_m"),
         (r"^radius_m = 4.91$", "radius_m = nan", "main_rotor.radius_m"),
-        (r"^collective_deg = .*$", "collective_deg = [-2.0, 60.0]", "main_rotor.control_range.collective_deg"),
+        (r"^collective_deg = .*$", "collective_deg = [-2.0, 60.0]",
+         "main_rotor.control_range.collective_deg"),
         (r"^chord_m = 0.27$", 'chord_m = "wide"', "main_rotor.chord_m"),
         (r"^blades = 4$", "blades = 4.5", "main_rotor.blades"),
         (r"^mass_kg = 2200.0$", "", "vehicle.mass_kg"),
@@ -70,7 +71,7 @@ def test_missing_file_and_bad_toml(tmp_path):
 @given(st.floats(allow_nan=True, allow_infinity=True))
 def test_any_mass_is_accepted_only_if_positive_and_finite(tmp_path_factory, mass):
     p = tmp_path_factory.mktemp("m") / "ac.toml"
-    p.write_text(_mutate(r"^mass_kg = 2200.0$", f"mass_kg = {mass!r}".replace("inf", "inf").replace("nan", "nan")))
+    p.write_text(_mutate(r"^mass_kg = 2200.0$", f"mass_kg = {mass!r}"))  # repr: inf, nan are TOML
     if math.isfinite(mass) and mass > 0:
         assert load_aircraft(p).vehicle.mass == mass
     else:
