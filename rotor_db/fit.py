@@ -28,8 +28,10 @@
   s A1 is small beside the aerodynamic derivatives) is fixed over the whole envelope: s^d value is
   subtracted from that pair's data, its column leaves the design (the outputs of an input are split by
   their set of fixed entries, one design each) and everything else is identified with it known.
-* Limitations: data weights are per pair (RMS normalisation); per-frequency coherence weights W_gamma
-  are not applied in the fit (noise-free simulated data: W_gamma ~ 1).
+* Data weights: per pair (RMS normalisation) and, with ``FitConfig.relative_weight`` > 0, per point
+  (:func:`point_weights`: the relative error of each point counted beside its absolute error, the
+  CIFER cost's view; every output then has its own weighted design). Per-frequency coherence weights
+  W_gamma are not applied in the fit (noise-free simulated data: W_gamma ~ 1).
 * :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
 """
 
@@ -234,6 +236,10 @@ class FitConfig:
     is fitted consistently (:func:`_consistent_trim`) instead of x0 and f0 each on their own;
     ``trim_weight`` [output units per input unit]: how much a departure of the fitted x0 from the sampled
     trim inputs weighs against a load inconsistency (1e5 N/rad: 0.01 deg of pitch weighs as 17 N).
+    ``relative_weight`` (lambda >= 0, default 0): how much the relative error of each frequency point
+    counts beside its absolute error (:func:`point_weights`); 0 is the plain per-pair RMS normalisation,
+    with lambda above ``|H / rms|^2`` of a point that point counts by its relative error, as it does in the
+    CIFER cost (dB and degrees, rotor-models.md section 6.1). Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
@@ -255,6 +261,7 @@ class FitConfig:
     fixed_terms: dict | None = None
     trim_inputs: tuple | None = None
     trim_weight: float = 1e5
+    relative_weight: float = 0.0
 
     def to_json(self) -> dict:
         d = {
@@ -278,6 +285,8 @@ class FitConfig:
         if self.trim_inputs is not None:
             d["trim_inputs"] = [int(j) for j in self.trim_inputs]
             d["trim_weight"] = float(self.trim_weight)
+        if self.relative_weight:
+            d["relative_weight"] = float(self.relative_weight)
         if self.fixed_terms:
             d["fixed_terms"] = [[int(k[0]), int(k[1]), int(k[2]), float(v)]
                                 for k, v in sorted(self.fixed_terms.items())]
@@ -422,13 +431,16 @@ def _poly_columns(s, terms):
     )
 
 
-def _linear_design(phi, poly, N, pen):
+def _linear_design(phi, poly, N, pen, row_weight=None):
     """Real augmented design (2 L F + n_pen, n_col*Q) and its column scales.
 
-    phi (L, F, n_st), poly (F, n_poly), N (L, Q), pen (R, Q) (already sqrt-weighted)."""
+    phi (L, F, n_st), poly (F, n_poly), N (L, Q), pen (R, Q) (already sqrt-weighted); ``row_weight``
+    (L, F) real: each point's weight (its real and imaginary row), None for 1."""
     L, F, n_st = phi.shape
     Q = N.shape[1]
     cols = np.concatenate([phi, np.broadcast_to(poly[None], (L, F, poly.shape[1]))], axis=-1)  # L,F,nc
+    if row_weight is not None:
+        cols = cols * row_weight[:, :, None]
     nc = cols.shape[2]
     Phi = (cols[:, :, :, None] * N[:, None, None, :]).reshape(L * F, nc * Q)
     A = np.concatenate([Phi.real, Phi.imag], axis=0)
@@ -609,6 +621,29 @@ def _spline_ls(N, Y, pen):
 
 
 # ============================================================================ the global problem
+POINT_WEIGHT_FLOOR = 1e-3
+"""Smallest |H / rms| a point's relative-error weight is taken at (-60 dB of the pair's RMS): a point
+at the noise floor or in a deep notch does not take over its pair."""
+
+
+def point_weights(Hn: np.ndarray, relative_weight: float, floor: float = POINT_WEIGHT_FLOOR) -> np.ndarray:
+    """Per-point residual weights of the RMS-normalised responses ``Hn (L, F, n_out)`` of one input
+    (conditions, frequencies, outputs): ``w = sqrt(1 + lambda / max(|Hn|, floor)^2)``, scaled so that
+    the mean of w^2 over the conditions and frequencies of each pair is 1.
+
+    The weighted squared residual of
+    a point is ``|e|^2 + lambda |e|^2 / |Hn|^2``: its absolute error (the plain fit) plus lambda times
+    its squared relative error, which is what the CIFER cost measures (for small errors
+    ``(20 log10 |H_c / H|)^2 + 0.01745 (phase, deg)^2 ~ 66 |e / H|^2``, rotor-models.md section 6.1).
+    The normalisation keeps each pair's total weight, so the roughness penalties keep their meaning."""
+    lam = float(relative_weight)
+    if not (math.isfinite(lam) and lam >= 0.0):
+        raise ValueError(f"FitConfig.relative_weight must be finite and >= 0, got {relative_weight!r}")
+    a2 = np.maximum(np.abs(np.asarray(Hn)), floor) ** 2
+    w2 = 1.0 + lam / a2
+    return np.sqrt(w2 / np.mean(w2, axis=(0, 1), keepdims=True))
+
+
 class _VarPro:
     """Residual and Kaufman Jacobian of the separable problem (cached per alpha)."""
 
@@ -627,16 +662,21 @@ class _VarPro:
         ]  # L,F,no
         # fixed feedthrough entries: subtract s^d value from the (normalised) data of the pair; per input
         # the outputs are split by their set of fixed terms (each set has its own design: those columns out)
+        # per-point weights (relative_weight > 0, from the data as sampled): every output has its own
+        # weighted design then, each output is a set of its own
+        self.W = (
+            [point_weights(y, cfg.relative_weight) for y in self.Y] if cfg.relative_weight > 0 else None
+        )
         self.fixed = fixed_terms_of(cfg, self.no, self.ni)
         self.out_sets = []
         for j in range(self.ni):
             sets: dict = {}
             for o in range(self.no):
                 drop = tuple(d for d in range(3) if (d, o, j) in self.fixed)
-                sets.setdefault(drop, []).append(o)
+                sets.setdefault(drop if self.W is None else (drop, o), []).append(o)
                 for d in drop:
                     self.Y[j][:, :, o] -= (self.S[j] ** d * self.fixed[(d, o, j)] / rms[o, j])[None, :]
-            self.out_sets.append([(drop, np.array(outs)) for drop, outs in sets.items()])
+            self.out_sets.append([(k if self.W is None else k[0], np.array(outs)) for k, outs in sets.items()])
         D2 = second_difference_penalty(basis)
         self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
         self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))
@@ -682,26 +722,29 @@ class _VarPro:
             om_l = N @ om_c.T
             cache = {}
             for j in st.groups[g]:
-                for drop, outs in self.out_sets[j]:
-                    key = (self.S[j].tobytes(), drop)
+                for si, (drop, outs) in enumerate(self.out_sets[j]):
+                    # unweighted, the inputs of a group that share their lines share the design
+                    wgt = None if self.W is None else self.W[j][:, :, outs[0]]
+                    key = (self.S[j].tobytes(), drop) if wgt is None else (j, si)
                     if key not in cache:
                         terms = tuple(t and d not in drop for d, t in enumerate(st.terms))
                         phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
                         poly = _poly_columns(self.S[j], terms)
                         nc_total = phi.shape[2] + poly.shape[1]
-                        As, scale = _linear_design(phi, poly, N, self.pen_lin)
+                        As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt)
                         U, solve = _range_basis(As)
                         cache[key] = (U, solve, scale, nc_total, phi.shape[2])
                     U, solve, scale, nc_total, n_st = cache[key]
                     n_pen = self.pen_lin.shape[0] * nc_total
-                    Yr = _real_rhs(self.Y[j][:, :, outs], n_pen)
+                    Yj = self.Y[j][:, :, outs]
+                    Yr = _real_rhs(Yj if wgt is None else Yj * wgt[:, :, None], n_pen)
                     UtY = U.T @ Yr
                     R = Yr - U @ UtY
                     c = solve(UtY) / scale[:, None]  # (nc_total*Q, n_outs), unscaled
-                    coefs[(j, drop)] = c
+                    coefs[(j, si)] = c
                     res_parts.append(R.T.ravel())  # rows ordered (output, row)
                     if want_jac:
-                        Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen)
+                        Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt)
                         Jfull = np.zeros((Jg.shape[0], self.n_alpha))
                         Jfull[:, self.alpha_slices[g]] = Jg
                         jac_rows.append(Jfull)
@@ -716,8 +759,9 @@ class _VarPro:
         J = np.concatenate(jac_rows, axis=0) if want_jac else None
         return r, J, coefs
 
-    def _kaufman(self, j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen):
-        """J ~ -P_perp (dPhi/dalpha) c for input j: (n_out * n_rows, n_alpha_g)."""
+    def _kaufman(self, j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt=None):
+        """J ~ -P_perp (dPhi/dalpha) c for input j: (n_out * n_rows, n_alpha_g); ``wgt`` (L, F): the
+        point weights of the design (None: 1)."""
         N, Q, L = self.N, self.Q, self.L
         s = self.S[j]
         Kg = sig_l.shape[1]
@@ -736,6 +780,8 @@ class _VarPro:
         Vb = (sig_l.T[:, None, :, None, None] * N.T[None, :, :, None, None]) * Gs[:, None]  # Kg,Q,L,F,no
         Vw = N.T[None, :, :, None, None] * Gw[nr:, None]  # nc,Q,L,F,no
         V = np.concatenate([Vb.reshape(-1, L * s.size, no), Vw.reshape(-1, L * s.size, no)], axis=0)
+        if wgt is not None:
+            V = V * wgt.reshape(1, L * s.size, 1)
         Vr = np.concatenate([V.real, V.imag, np.zeros((V.shape[0], n_pen, no))], axis=1)  # na, rows, no
         na, nrow, no = Vr.shape
         M = Vr.transpose(1, 0, 2).reshape(nrow, na * no)
@@ -762,10 +808,10 @@ class _VarPro:
             omega[st.pole_offset[g] : st.pole_offset[g + 1]] = o
         C = np.zeros((st.n_outputs, st.n_states, Q))
         Ad = np.zeros((3, st.n_outputs, st.n_inputs, Q))
-        for (j, drop), c in coefs.items():
+        for (j, si), c in coefs.items():
             g = int(st.input_group[j])
             n_st = st.group_states(g)
-            outs = dict(self.out_sets[j])[drop]
+            drop, outs = self.out_sets[j][si]
             cc = c.reshape(-1, Q, outs.size) * self.rms[None, None, outs, j]  # ncol, Q, n_outs
             s0 = int(st.state_offset[j])
             C[outs, s0 : s0 + n_st, :] = cc[:n_st].transpose(2, 0, 1)
@@ -914,6 +960,7 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     data.validate()
     st = _structure(data, cfg)
     fixed_terms_of(cfg, st.n_outputs, st.n_inputs)  # a bad entry fails before any work
+    point_weights(np.ones((1, 1, 1)), cfg.relative_weight)  # so does a bad relative weight
     if st.n_groups == 1:
         return _fit_one(data, cfg, st)
     return _fit_by_group(data, cfg, st)
@@ -1171,6 +1218,8 @@ def fit_sequential(data: FRFData, cfg: FitConfig | None = None, realisation: str
 def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResult:
     if cfg.fixed_terms:
         raise ValueError("fit_sequential: FitConfig.fixed_terms is supported by fit_global only")
+    if cfg.relative_weight:
+        raise ValueError("fit_sequential: FitConfig.relative_weight is supported by fit_global only")
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)

@@ -5,6 +5,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rotor_db.fit import (
     FitConfig,
@@ -478,3 +480,73 @@ def test_consistent_trim_reference_makes_the_steady_loads_at_the_sampled_trims_r
     assert e_con < 0.01 * e_sep
     assert np.abs(N @ x_con.T - X0)[:, 6:9].max() < 0.03  # the wiggle is 0.01
     np.testing.assert_array_equal(x_con[:6], x_sep[:6])  # velocities and rates as fitted on their own
+
+
+# ----------------------------------------------------------------------------- per-point (relative) weights
+@settings(max_examples=40, deadline=None)
+@given(
+    mags=st.lists(st.floats(1e-6, 1e3), min_size=6, max_size=6),
+    lam=st.floats(0.0, 10.0),
+)
+def test_point_weights_mix_absolute_and_relative_error(mags, lam):
+    """w^2 = (1 + lambda / max(|H|, floor)^2) / mean over the pair: each pair's mean w^2 is 1, the squared
+    weights of two points are in the ratio of the formula, a smaller point never weighs less; lambda 0:
+    every weight 1."""
+    from rotor_db.fit import POINT_WEIGHT_FLOOR, point_weights
+
+    H = (np.array(mags) * np.exp(1j * np.arange(6))).reshape(3, 2, 1)  # L=3, F=2, one output
+    H = np.concatenate([H, 2.0 * H], axis=2)  # a second output
+    w = point_weights(H, lam)
+    assert w.shape == H.shape
+    np.testing.assert_allclose(np.mean(w**2, axis=(0, 1)), 1.0, rtol=1e-12)
+    a2 = np.maximum(np.abs(H), POINT_WEIGHT_FLOOR) ** 2
+    np.testing.assert_allclose(w[..., 0] ** 2 / w[0, 0, 0] ** 2, (1 + lam / a2[..., 0]) / (1 + lam / a2[0, 0, 0]),
+                               rtol=1e-10)
+    order = np.argsort(np.abs(H[..., 0]).ravel())
+    assert np.all(np.diff(w[..., 0].ravel()[order]) <= 1e-12)
+    if lam == 0.0:
+        np.testing.assert_allclose(w, 1.0)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf")])
+def test_bad_relative_weight_is_named(synthetic_data, bad):
+    with pytest.raises(ValueError, match=r"FitConfig.relative_weight must be finite and >= 0"):
+        fit_global(synthetic_data, FitConfig(relative_weight=bad))
+
+
+def test_weighted_kaufman_jacobian_matches_finite_differences():
+    """With point weights every output has its own weighted design: residual and Kaufman's J stay
+    consistent (as without weights)."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(3, 3), omega=np.geomspace(0.5, 40, 12))
+    cfg = FitConfig(orders=((1, 2),), degree=1, penalty_linear=1e-6, penalty_poles=1e-6, relative_weight=1.0)
+    vp = _VarPro(d, _structure(d, cfg), make_basis(d, cfg), cfg)
+    assert [o.tolist() for _, o in vp.out_sets[0]] == [[0], [1]]
+    alpha, rel = _kaufman_vs_finite_differences(vp, sy.poles(d.points))
+    print(f"\n[Kaufman Jacobian, point weights] relative difference to finite differences: {rel:.3e}")
+    assert rel < 0.05
+
+
+def test_relative_weight_trades_absolute_for_relative_error():
+    """A model one pole pair short of the data cannot fit it exactly, so the weighting decides where the
+    error goes: with relative_weight 1 the mean squared RELATIVE error per point (what the CIFER cost
+    measures) is lower than the plain fit's, and the plain fit's absolute error (RMS-normalised per pair,
+    what it minimises) is lower than the weighted fit's. The weight is recorded in the provenance."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(4, 4), omega=np.geomspace(0.3, 40, 24))
+    H = np.asarray(d.H)
+    rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=(0, 3), keepdims=True))
+    out = {}
+    for lam in (0.0, 1.0):
+        r = fit_global(d, FitConfig(orders=((1, 1),), degree=2, relative_weight=lam, max_nfev=20))
+        E = r.db.frequency_response(d.points, d.omega) - H
+        out[lam] = (float(np.mean(np.abs(E / H) ** 2)), float(np.mean(np.abs(E / rms) ** 2)),
+                    r.db.provenance["config"].get("relative_weight"))
+    print(f"\n[relative weight] mean |e/H|^2, mean |e/rms|^2: plain {out[0.0][:2]}, weighted {out[1.0][:2]}")
+    assert out[1.0][0] < 0.8 * out[0.0][0]
+    assert out[0.0][1] < out[1.0][1]
+    assert out[0.0][2] is None and out[1.0][2] == 1.0

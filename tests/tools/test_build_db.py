@@ -142,6 +142,14 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             r"\[identification\] sigma_min_1_s: must be finite and >= 0",
         ),
         (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nrelative_weight = -0.5\n",
+            r"\[identification\] relative_weight: must be finite and >= 0, got -0.5",
+        ),
+        (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nrelative_weight = 'dB'\n",
+            r"\[identification\] relative_weight: expected float",
+        ),
+        (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = 1\n",
             r"\[identification\] blade_inertia: expected bool, got 1",
         ),
@@ -193,6 +201,7 @@ def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
     assert fc.fixed_terms == {(1, X, u): -mb, (1, Y, v): -mb, (1, X, v): 0.0, (1, Y, u): 0.0}
     assert fit_config_of(cfg, blade_mass=100.0).fixed_terms[(1, X, u)] == -100.0
     assert fit_config_of(bp.load_build_config(CI_CONFIG)).fixed_terms is None
+    assert fit_config_of(bp.load_build_config(CI_CONFIG)).relative_weight == 0.0  # the default
     with pytest.raises(ValueError, match=r"blade mass must be finite and > 0 kg, got -1.0"):
         blade_inertia_terms(-1.0)
 
