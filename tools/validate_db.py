@@ -13,7 +13,9 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     pairs of every condition (peak within 30 dB of the largest pair of its output row with the inputs
     scaled by their excitation amplitudes, ``tools.excitation.significant_pairs``; rotor-models.md §6.1),
     and the relative error ``||H_id - H_s|| / ||H_s||`` over frequency per significant pair
-    (``rel_err``: mean over the pairs and conditions, ``rel_err_max``: the largest);
+    (``rel_err``: mean over the pairs and conditions, ``rel_err_max``: the largest); every pair above
+    J = 150 (``n_pairs_above``; ``pairs_above``: worst first, with its peak in dB below the largest pair
+    of its row);
 (b) **pole loci** on a 41 x 41 grid over the envelope: ``n_unstable`` (poles with Re >= 0, counted per
     grid point and pole), ``max_real``, and a smoothness measure: for each pole and each of its real and
     imaginary parts, the largest jump between neighbouring grid points divided by the range of that part
@@ -243,10 +245,15 @@ def nrmse(full: np.ndarray, rom: np.ndarray, t: np.ndarray, t_skip: float = T_SK
     return {"nrmse": nr, "rms": rms, "range": rng, "tic": tic}
 
 
+J_PAIR_LIMIT = 150.0
+"""Issue 5: no significant held-out pair above this CIFER cost (``n_pairs_above``, ``pairs_above``)."""
+
+
 def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dict:
     """Metrics of identified ``H_id`` against sampled ``H`` (L, n_out, n_in, n_f) over the significant
     pairs ``significant`` (L, n_out, n_in) bool: J_ave, J_max (CIFER cost per pair), rel_err (mean of the
-    per-pair relative error over frequency), rel_err_max, the worst pair, and per condition J_ave."""
+    per-pair relative error over frequency), rel_err_max, the worst pair, per condition J_ave, and the
+    number of pairs above ``J_PAIR_LIMIT`` (``n_pairs_above``)."""
     from rotor_db.metrics import cifer_cost, relative_error
 
     sig = np.asarray(significant, dtype=bool)
@@ -262,6 +269,7 @@ def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dic
         "rel_err_max": float(eps[sig].max()),
         "n_conditions": int(J.shape[0]),
         "n_pairs": int(sig.sum()),
+        "n_pairs_above": int((J[sig] > J_PAIR_LIMIT).sum()),
         "worst": {
             "condition": int(k[0]),
             "output": HUB_CHANNELS[k[1]] if J.shape[1] == 6 else int(k[1]),
@@ -466,6 +474,16 @@ def frequency_domain(
                 "J_max": float(J[i][sig[i]].max()),
             }
             for i, n in enumerate(ok)
+        ]
+        # every pair above the limit, worst first, with its size against the largest pair of its row
+        Hs = np.abs(H) * amps[None, None, :, None]
+        peak = Hs.max(axis=3)
+        peak_db = 20.0 * np.log10(np.maximum(peak, 1e-300) / np.maximum(peak.max(axis=2, keepdims=True), 1e-300))
+        above = sorted((tuple(k) for k in np.argwhere(sig & (J > J_PAIR_LIMIT))), key=lambda k: -J[k])
+        m["pairs_above"] = [
+            {"condition": labels[ok[k[0]]], "output": HUB_CHANNELS[k[1]], "input": bp.INPUT_NAMES[k[2]],
+             "J": float(J[k]), "peak_db_below_row": float(peak_db[k])}
+            for k in above
         ]
         m["worst"]["condition"] = labels[ok[m["worst"]["condition"]]]
         m["worst"]["input"] = bp.INPUT_NAMES[m["worst"]["input"]]
@@ -1313,7 +1331,8 @@ def _text_report(doc: dict) -> str:
         if m:
             lines.append(
                 f"  {k:9s} J_ave {m['J_ave']:8.1f}  J_max {m['J_max']:8.1f}  rel_err {m['rel_err']:.3f} "
-                f"({m['n_conditions']} conditions, {m['n_pairs']} significant pairs)"
+                f"({m['n_conditions']} conditions, {m['n_pairs']} significant pairs, "
+                f"{m.get('n_pairs_above', '?')} above J = {J_PAIR_LIMIT:g})"
             )
             cg = m.get("coherence_gated")
             if cg:

@@ -157,6 +157,15 @@ def test_transfer_functions_training_matches_build_report_and_heldout_is_cached(
         cg = m["coherence_gated"]
         assert cg["gamma2_min"] == 0.8 and 0.5 < cg["points_used_fraction"] <= 1.0
         assert 0.0 < cg["J_ave"] and cg["J_max"] >= cg["J_ave"] and cg["n_pairs"] <= m["n_pairs"]
+        # the pairs above J = 150, worst first: as many as counted, the first is the worst pair
+        above = m["pairs_above"]
+        assert len(above) == m["n_pairs_above"] and all(p["J"] > V.J_PAIR_LIMIT for p in above)
+        assert [p["J"] for p in above] == sorted((p["J"] for p in above), reverse=True)
+        if above:
+            assert above[0]["J"] == m["J_max"] and above[0]["condition"] == m["worst"]["condition"]
+            assert all(-30.0 - 1e-9 <= p["peak_db_below_row"] <= 1e-9 for p in above)  # significant
+        else:
+            assert m["J_max"] <= V.J_PAIR_LIMIT
     for name in ("tf_training.png", "tf_heldout.png"):
         assert (tmp_path / "plots" / name).stat().st_size > 0
     t0 = time.perf_counter()
