@@ -631,10 +631,10 @@ def point_weights(Hn: np.ndarray, relative_weight: float, floor: float = POINT_W
     (conditions, frequencies, outputs): ``w = sqrt(1 + lambda / max(|Hn|, floor)^2)``, scaled so that
     the mean of w^2 over the conditions and frequencies of each pair is 1.
 
-    The weighted squared residual of
-    a point is ``|e|^2 + lambda |e|^2 / |Hn|^2``: its absolute error (the plain fit) plus lambda times
-    its squared relative error, which is what the CIFER cost measures (for small errors
-    ``(20 log10 |H_c / H|)^2 + 0.01745 (phase, deg)^2 ~ 66 |e / H|^2``, rotor-models.md section 6.1).
+    The weighted squared residual of a point is ``|e|^2 + lambda |e|^2 / |Hn|^2``: its absolute error
+    (the plain fit) plus lambda times its squared relative error, which is what the CIFER cost measures
+    (for small errors ``(20 log10 |H_c / H|)^2 + 0.01745 (phase, deg)^2 ~ 66 |e / H|^2``, rotor-models.md
+    section 6.1).
     The normalisation keeps each pair's total weight, so the roughness penalties keep their meaning."""
     lam = float(relative_weight)
     if not (math.isfinite(lam) and lam >= 0.0):
@@ -660,13 +660,13 @@ class _VarPro:
         self.Y = [
             np.transpose(H[:, :, j, :] / rms[None, :, j, None], (0, 2, 1)) for j in range(self.ni)
         ]  # L,F,no
-        # fixed feedthrough entries: subtract s^d value from the (normalised) data of the pair; per input
-        # the outputs are split by their set of fixed terms (each set has its own design: those columns out)
         # per-point weights (relative_weight > 0, from the data as sampled): every output has its own
         # weighted design then, each output is a set of its own
         self.W = (
             [point_weights(y, cfg.relative_weight) for y in self.Y] if cfg.relative_weight > 0 else None
         )
+        # fixed feedthrough entries: subtract s^d value from the (normalised) data of the pair; per input
+        # the outputs are split by their set of fixed terms (each set has its own design: those columns out)
         self.fixed = fixed_terms_of(cfg, self.no, self.ni)
         self.out_sets = []
         for j in range(self.ni):
@@ -676,7 +676,9 @@ class _VarPro:
                 sets.setdefault(drop if self.W is None else (drop, o), []).append(o)
                 for d in drop:
                     self.Y[j][:, :, o] -= (self.S[j] ** d * self.fixed[(d, o, j)] / rms[o, j])[None, :]
-            self.out_sets.append([(k if self.W is None else k[0], np.array(outs)) for k, outs in sets.items()])
+            self.out_sets.append(
+                [(k if self.W is None else k[0], np.array(outs)) for k, outs in sets.items()]
+            )
         D2 = second_difference_penalty(basis)
         self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
         self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))

@@ -478,7 +478,8 @@ def frequency_domain(
         # every pair above the limit, worst first, with its size against the largest pair of its row
         Hs = np.abs(H) * amps[None, None, :, None]
         peak = Hs.max(axis=3)
-        peak_db = 20.0 * np.log10(np.maximum(peak, 1e-300) / np.maximum(peak.max(axis=2, keepdims=True), 1e-300))
+        row = np.maximum(peak.max(axis=2, keepdims=True), 1e-300)
+        peak_db = 20.0 * np.log10(np.maximum(peak, 1e-300) / row)
         above = sorted((tuple(k) for k in np.argwhere(sig & (J > J_PAIR_LIMIT))), key=lambda k: -J[k])
         m["pairs_above"] = [
             {"condition": labels[ok[k[0]]], "output": HUB_CHANNELS[k[1]], "input": bp.INPUT_NAMES[k[2]],
@@ -947,16 +948,16 @@ def acceptance(doc: dict) -> list[dict]:
     c = [
         _crit("held-out transfer functions: J_ave", g("heldout", "J_ave"), 100.0, "<="),
         _crit(
-            "held-out transfer functions: no significant pair above J = 150",
+            f"held-out transfer functions: no significant pair above J = {J_PAIR_LIMIT:g}",
             g("heldout", "J_max"),
-            150.0,
+            J_PAIR_LIMIT,
             "<=",
         ),
         _crit(
             "the same, the CIFER cost as defined for measured data: each frequency point weighted by its "
             "linearity coherence (two amplitudes), only points with gamma^2 >= 0.8 (rotor-models.md 6.4)",
             g("heldout", "coherence_gated", "J_max"),
-            150.0,
+            J_PAIR_LIMIT,
             "<=",
         ),
         _crit("held-out transfer functions: relative error", g("heldout", "rel_err"), 0.10, "<="),

@@ -500,8 +500,8 @@ def test_point_weights_mix_absolute_and_relative_error(mags, lam):
     assert w.shape == H.shape
     np.testing.assert_allclose(np.mean(w**2, axis=(0, 1)), 1.0, rtol=1e-12)
     a2 = np.maximum(np.abs(H), POINT_WEIGHT_FLOOR) ** 2
-    np.testing.assert_allclose(w[..., 0] ** 2 / w[0, 0, 0] ** 2, (1 + lam / a2[..., 0]) / (1 + lam / a2[0, 0, 0]),
-                               rtol=1e-10)
+    expected = (1 + lam / a2[..., 0]) / (1 + lam / a2[0, 0, 0])
+    np.testing.assert_allclose(w[..., 0] ** 2 / w[0, 0, 0] ** 2, expected, rtol=1e-10)
     order = np.argsort(np.abs(H[..., 0]).ravel())
     assert np.all(np.diff(w[..., 0].ravel()[order]) <= 1e-12)
     if lam == 0.0:
