@@ -80,14 +80,6 @@ def _widened(cfg, collective_margin: float, cyclic_margin: float):
     return replace(cfg, main_rotor=replace(cfg.main_rotor, control_range=cr))
 
 
-def _moments_in_wind_axes(loads, beta: float) -> tuple[float, float]:
-    """The hub roll and pitch moments (shaft axes, ``loads[3:5]``) in hub-wind axes at wind azimuth
-    ``beta`` (the inverse of ``sim.rotor.rom.from_wind``)."""
-    c, s = math.cos(beta), math.sin(beta)
-    L, M = float(loads[3]), float(loads[4])
-    return c * L + s * M, -s * L + c * M
-
-
 def run_vehicle_trim(spec: dict) -> dict:
     """Level-flight vehicle trim with the full rotor at the hub-wind advance ratio ``spec["mu"]``.
 
@@ -100,7 +92,7 @@ def run_vehicle_trim(spec: dict) -> dict:
     from sim.airframe import airframe_params, hub_motion
     from sim.config.aircraft import load_aircraft
     from sim.core import state as S
-    from sim.rotor.rom import flight_parameters
+    from sim.rotor.rom import flight_parameters, from_wind
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
     from tools.buildjob import _rotor
 
@@ -134,7 +126,8 @@ def run_vehicle_trim(spec: dict) -> dict:
         out.update(status="failed", message=f"vehicle trim at mu {mu:.4f} (airspeed {V:.2f} m/s, ISA "
                    f"{alt:.0f} m): {e}", wall_s=time.perf_counter() - t0)
         return out
-    Lw, Mw = _moments_in_wind_axes(tr.hub_loads, beta)
+    # the hub moments into hub-wind axes: from_wind at -beta is the inverse rotation
+    Lw, Mw = (float(v) for v in from_wind(np.asarray(tr.hub_loads, float), -beta, np.empty(6))[3:5])
     out.update(status="ok", message="", thrust_N=float(-tr.hub_loads[2]), roll_moment_N_m=Lw,
                pitch_moment_N_m=Mw, speed_m_s=float(V), mu=float(mu_v), mu_z=float(mu_z),
                wind_azimuth_rad=float(beta),
