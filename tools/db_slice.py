@@ -26,8 +26,7 @@ def _range(text: str, name: str) -> np.ndarray:
             return np.arange(a, b + 0.5 * c, c)
         return np.array([float(v) for v in text.split(",")])
     except ValueError:
-        raise SystemExit(f"db_slice: {name} {text!r}: give start:stop:step (step > 0) or a comma list"
-                         ) from None
+        raise ValueError(f"{name} {text!r}: give start:stop:step (step > 0) or a comma list") from None
 
 
 def main(argv=None) -> int:
@@ -41,7 +40,12 @@ def main(argv=None) -> int:
     p.add_argument("--mu-z", type=float, required=True, help="axial ratio (down through the disc)")
     p.add_argument("--omega", default="0.3,1,3,10", help="frequencies [rad/s], comma list")
     a = p.parse_args(argv)
-    db = RotorDatabase.load(a.db)
+    try:
+        db = RotorDatabase.load(a.db)
+        mus, om = _range(a.mu, "--mu"), _range(a.omega, "--omega")
+    except (OSError, ValueError) as e:  # a missing or bad file (the loader names it), a bad range
+        print(f"db_slice: {e}", file=sys.stderr)
+        return 2
     outs, ins = list(db.output_names), list(db.input_names)
     try:
         o_name, i_name = a.pair.split("/")
@@ -50,8 +54,6 @@ def main(argv=None) -> int:
         print(f"db_slice: --pair {a.pair!r}: expected output/input with outputs {outs} and inputs {ins}",
               file=sys.stderr)
         return 2
-    mus = _range(a.mu, "--mu")
-    om = _range(a.omega, "--omega")
     (mu_lo, mu_hi), (mz_lo, mz_hi) = db.envelope
     rows = []
     for mu in mus:

@@ -24,3 +24,7 @@ def test_slice_is_the_databases_own_response_and_bad_input_exits_2(capsys):
     assert "expected output/input" in capsys.readouterr().err
     assert db_slice.main(["--pair", "M/w", "--mu", "0.5", "--mu-z", "0.0"]) == 2
     assert "outside the envelope" in capsys.readouterr().err
+    assert db_slice.main(["--pair", "M/w", "--mu", "0.05:0.01:0.01", "--mu-z", "0.0"]) == 2
+    assert "--mu '0.05:0.01:0.01': give start:stop:step" in capsys.readouterr().err
+    assert db_slice.main(["no_such.npz", "--pair", "M/w", "--mu", "0.02", "--mu-z", "0.0"]) == 2
+    assert "no_such.npz" in capsys.readouterr().err
