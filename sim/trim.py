@@ -77,7 +77,8 @@ class FlightCondition:
         if self.flight_path_angle is None and abs(self.climb_rate) > max(self.speed, 1e-9) and self.speed > 0:
             raise ValueError(f"climb rate {self.climb_rate} m/s exceeds the airspeed {self.speed} m/s")
         if abs(self.sideslip) >= math.pi / 2:
-            raise ValueError(f"flight condition sideslip = {math.degrees(self.sideslip):.1f} deg is out of range")
+            raise ValueError(
+                f"flight condition sideslip = {math.degrees(self.sideslip):.1f} deg is out of range")
 
     @classmethod
     def from_user(cls, speed_kn: float = 0.0, climb_fpm: float = 0.0, turn_rate_deg_s: float = 0.0,
@@ -103,8 +104,8 @@ class FlightCondition:
         if self.speed <= 1e-9:
             return np.array([0.0, 0.0, -self.climb_rate])
         g = self.gamma
-        return self.speed * np.array([math.cos(g) * math.cos(self.heading), math.cos(g) * math.sin(self.heading),
-                                      -math.sin(g)])
+        return self.speed * np.array(
+            [math.cos(g) * math.cos(self.heading), math.cos(g) * math.sin(self.heading), -math.sin(g)])
 
 
 @dataclass
@@ -163,7 +164,8 @@ class VehicleTrim:
         }
 
 
-def trim_state_vector(cond: FlightCondition, phi: float, theta: float, dpsi: float, lam_tail: float) -> np.ndarray:
+def trim_state_vector(cond: FlightCondition, phi: float, theta: float, dpsi: float,
+                      lam_tail: float) -> np.ndarray:
     """The packed airframe state of a steady condition with the given attitude (position at the origin,
     altitude handled by the airframe parameters)."""
     psi = cond.heading + dpsi
@@ -268,10 +270,11 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
 
     result = VehicleTrim(
         condition=cond, controls=xf[:4].copy(), phi=float(xf[4]), theta=float(xf[5]),
-        psi=float(cond.heading + xf[6]), state=last["state"].copy(), hub_loads=np.asarray(last["loads"]).copy(),
-        rotor_state=rotor_state, power_main=float(last["loads"][5] * omega), power_tail=float(diag[D_TR_POWER]),
-        residual=norm, residuals=r, converged=converged, iterations=sol.iterations, evaluations=sol.evaluations,
-        method=sol.method)
+        psi=float(cond.heading + xf[6]), state=last["state"].copy(),
+        hub_loads=np.asarray(last["loads"]).copy(), rotor_state=rotor_state,
+        power_main=float(last["loads"][5] * omega), power_tail=float(diag[D_TR_POWER]),
+        residual=norm, residuals=r, converged=converged, iterations=sol.iterations,
+        evaluations=sol.evaluations, method=sol.method)
     if not converged:
         names = ("theta0", "theta1s", "theta1c", "theta0_tail", "phi", "theta", "dpsi", "lambda_tail")
         at = [names[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
@@ -288,7 +291,8 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
 def _describe(cond: FlightCondition) -> str:
     s = f"{cond.speed / KT:.1f} kn"
     if cond.climb_rate or cond.flight_path_angle:
-        s += f", climb {cond.speed * math.sin(cond.gamma) / FPM if cond.speed else cond.climb_rate / FPM:.0f} ft/min"
+        climb = cond.speed * math.sin(cond.gamma) if cond.speed else cond.climb_rate
+        s += f", climb {climb / FPM:.0f} ft/min"
     if cond.turn_rate:
         s += f", turn {math.degrees(cond.turn_rate):.1f} deg/s"
     if cond.sideslip:
