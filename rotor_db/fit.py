@@ -32,6 +32,11 @@
   (:func:`point_weights`: the relative error of each point counted beside its absolute error, the
   CIFER cost's view; every output then has its own weighted design). Per-frequency coherence weights
   W_gamma are not applied in the fit (noise-free simulated data: W_gamma ~ 1).
+* Size penalty (``FitConfig.ridge``): Tikhonov regularisation of the linear coefficients in the
+  column-normalised design, i.e. of the energy each term (one pole's residue, one feedthrough, one
+  b-spline coefficient each) puts into the data. It stops two nearly coincident poles from being used
+  as a cancelling pair of huge residues (a double pole in disguise), which matches the samples and swings
+  between them.
 * :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
 """
 
@@ -240,6 +245,11 @@ class FitConfig:
     counts beside its absolute error (:func:`point_weights`); 0 is the plain per-pair RMS normalisation,
     with lambda above ``|H / rms|^2`` of a point that point counts by its relative error, as it does in the
     CIFER cost (dB and degrees, rotor-models.md section 6.1). Supported by :func:`fit_global` only.
+    ``ridge`` (mu >= 0, default 0): Tikhonov penalty ``mu ||c'||^2`` on the linear coefficients c' of
+    the column-normalised design (each column scaled to unit norm over the weighted data rows): ||c'||^2
+    is about the energy the terms put into the data, whose own energy per pair is about the number of
+    points, so a term of RMS a (in units of its pair's RMS) costs about mu a^2 of that pair's whole
+    data. Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
@@ -262,6 +272,7 @@ class FitConfig:
     trim_inputs: tuple | None = None
     trim_weight: float = 1e5
     relative_weight: float = 0.0
+    ridge: float = 0.0
 
     def to_json(self) -> dict:
         d = {
@@ -287,6 +298,8 @@ class FitConfig:
             d["trim_weight"] = float(self.trim_weight)
         if self.relative_weight:
             d["relative_weight"] = float(self.relative_weight)
+        if self.ridge:
+            d["ridge"] = float(self.ridge)
         if self.fixed_terms:
             d["fixed_terms"] = [[int(k[0]), int(k[1]), int(k[2]), float(v)]
                                 for k, v in sorted(self.fixed_terms.items())]
@@ -431,11 +444,12 @@ def _poly_columns(s, terms):
     )
 
 
-def _linear_design(phi, poly, N, pen, row_weight=None):
+def _linear_design(phi, poly, N, pen, row_weight=None, ridge=0.0):
     """Real augmented design (2 L F + n_pen, n_col*Q) and its column scales.
 
     phi (L, F, n_st), poly (F, n_poly), N (L, Q), pen (R, Q) (already sqrt-weighted); ``row_weight``
-    (L, F) real: each point's weight (its real and imaginary row), None for 1."""
+    (L, F) real: each point's weight (its real and imaginary row), None for 1; ``ridge`` > 0 appends
+    sqrt(ridge) I under the column-normalised design (``FitConfig.ridge``; n_pen counts those rows)."""
     L, F, n_st = phi.shape
     Q = N.shape[1]
     cols = np.concatenate([phi, np.broadcast_to(poly[None], (L, F, poly.shape[1]))], axis=-1)  # L,F,nc
@@ -448,7 +462,10 @@ def _linear_design(phi, poly, N, pen, row_weight=None):
         A = np.concatenate([A, np.kron(np.eye(nc), pen)], axis=0)
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0.0] = 1.0
-    return A / scale, scale
+    A = A / scale
+    if ridge > 0.0:
+        A = np.concatenate([A, math.sqrt(ridge) * np.eye(A.shape[1])], axis=0)
+    return A, scale
 
 
 def _range_basis(As):
@@ -733,11 +750,11 @@ class _VarPro:
                         phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
                         poly = _poly_columns(self.S[j], terms)
                         nc_total = phi.shape[2] + poly.shape[1]
-                        As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt)
+                        As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt, self.cfg.ridge)
                         U, solve = _range_basis(As)
-                        cache[key] = (U, solve, scale, nc_total, phi.shape[2])
-                    U, solve, scale, nc_total, n_st = cache[key]
-                    n_pen = self.pen_lin.shape[0] * nc_total
+                        n_pen = As.shape[0] - 2 * phi.shape[0] * phi.shape[1]  # roughness + ridge rows
+                        cache[key] = (U, solve, scale, nc_total, n_pen)
+                    U, solve, scale, nc_total, n_pen = cache[key]
                     Yj = self.Y[j][:, :, outs]
                     Yr = _real_rhs(Yj if wgt is None else Yj * wgt[:, :, None], n_pen)
                     UtY = U.T @ Yr
@@ -963,6 +980,8 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     st = _structure(data, cfg)
     fixed_terms_of(cfg, st.n_outputs, st.n_inputs)  # a bad entry fails before any work
     point_weights(np.ones((1, 1, 1)), cfg.relative_weight)  # so does a bad relative weight
+    if not (math.isfinite(float(cfg.ridge)) and cfg.ridge >= 0.0):  # and a bad ridge
+        raise ValueError(f"FitConfig.ridge must be finite and >= 0, got {cfg.ridge!r}")
     if st.n_groups == 1:
         return _fit_one(data, cfg, st)
     return _fit_by_group(data, cfg, st)
@@ -1222,6 +1241,8 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
         raise ValueError("fit_sequential: FitConfig.fixed_terms is supported by fit_global only")
     if cfg.relative_weight:
         raise ValueError("fit_sequential: FitConfig.relative_weight is supported by fit_global only")
+    if cfg.ridge:
+        raise ValueError("fit_sequential: FitConfig.ridge is supported by fit_global only")
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)

@@ -550,3 +550,115 @@ def test_relative_weight_trades_absolute_for_relative_error():
     assert out[1.0][0] < 0.8 * out[0.0][0]
     assert out[0.0][1] < out[1.0][1]
     assert out[0.0][2] is None and out[1.0][2] == 1.0
+
+
+# ----------------------------------------------------------------------------- size penalty (ridge)
+def _close_real_pair_case(ridge):
+    """_VarPro on a synthetic system (2 in, 2 out) whose model has TWO real poles where the truth has one,
+    fixed at the truth's real pole and 0.1 % beside it, the pairs at the truth's; with the truth's
+    response plus a small double-pole term 0.05 / (s - l)^2 (which two close real poles can only
+    represent by a cancelling pair of residues ~ 0.05 / delta)."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(4, 4), omega=np.geomspace(0.3, 40, 16))
+    lam = sy.poles(d.points)  # real, pair 1, pair 2
+    s = 1j * d.omega
+    double = 1.0 / (s[None, None, None, :] - lam[:, 0, None, None, None]) ** 2
+    H = np.asarray(d.H) + 0.05 * np.abs(d.H).mean() * double
+    d = dataclasses.replace(d, H=H)
+    cfg = FitConfig(orders=((2, 2),), degree=1, ridge=ridge)
+    vp = _VarPro(d, _structure(d, cfg), make_basis(d, cfg), cfg)
+    lam2 = np.column_stack([lam[:, 0], 1.001 * lam[:, 0], lam[:, 1], lam[:, 2]])
+    beta = np.linalg.lstsq(vp.N, np.log(-lam2.real), rcond=None)[0].T
+    om = np.linalg.lstsq(vp.N, np.abs(lam2.imag), rcond=None)[0].T
+    return d, vp, vp.pack([beta], [om])
+
+
+def test_ridge_is_tikhonov_on_the_normalised_design():
+    """At fixed poles the residual with a ridge mu is [data residual; -sqrt(mu) c'] (c' the coefficients
+    of the column-normalised design), so its squared norm is the data misfit plus mu ||c'||^2; a larger mu
+    gives smaller coefficients and a larger data misfit (Tikhonov regularisation, monotone in mu)."""
+    out = []
+    for mu in (0.0, 1e-8, 1e-6, 1e-4):
+        d, vp, alpha = _close_real_pair_case(mu)
+        r = vp.fun(alpha)
+        L, F = len(d.points), d.omega.size
+        n_data = 2 * L * F  # the data rows of each output's residual, then the penalty rows
+        per_out = r.reshape(-1, r.size // (vp.ni * vp.no))
+        data_ss = float(np.sum(per_out[:, :n_data] ** 2))
+        pen_ss = float(np.sum(per_out[:, n_data:] ** 2))
+        _, _, C, _, _, _ = vp.coefficients(alpha)
+        out.append((mu, data_ss, pen_ss, float(np.abs(C).max())))
+        if mu == 0.0:
+            assert per_out.shape[1] == n_data and pen_ss == 0.0
+    print("\n[ridge] mu, data misfit, penalty, max |C|:", [tuple(f"{v:.3g}" for v in o) for o in out])
+    data_ss = [o[1] for o in out]
+    cmax = [o[3] for o in out]
+    assert all(b >= a * (1 - 1e-9) for a, b in zip(data_ss, data_ss[1:], strict=False))
+    assert all(b < a for a, b in zip(cmax, cmax[1:], strict=False))
+
+
+def test_ridge_stops_a_cancelling_pair_of_close_poles():
+    """Two real poles 0.1 % apart and a double-pole term in the data: the plain linear solve represents it
+    by two opposite residues far larger than the response (each pole's term many times the pair's RMS);
+    with ridge 1e-6 (a term of 1000x its pair's RMS would cost as much as the pair's data) every term
+    stays within a few times the RMS, at a small data misfit (relative error of the fitted response)."""
+    res = {}
+    for mu in (0.0, 1e-6):
+        d, vp, alpha = _close_real_pair_case(mu)
+        _, _, C, A0, A1, A2 = vp.coefficients(alpha)
+        lam = -np.exp(vp.N @ vp.unpack(alpha)[0][0].T)  # L, 4 (real parts)
+        s = 1j * d.omega
+        H = np.asarray(d.H)
+        rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=(0, 3)))  # no, ni
+        worst = 0.0
+        for j in range(2):
+            s0 = int(vp.st.state_offset[j])
+            for k in range(2):  # the two real poles of input j
+                resid = np.einsum("oq,lq->lo", C[:, s0 + k], vp.N)
+                term = resid[:, :, None] / (s[None, None] - lam[:, k, None, None])
+                worst = max(worst, float((np.abs(term).max(axis=(0, 2)) / rms[:, j]).max()))
+        r = vp.fun(alpha).reshape(vp.ni * vp.no, -1)[:, : 2 * H.shape[0] * s.size]
+        misfit = float(np.sqrt(np.sum(r**2) / (vp.ni * vp.no * H.shape[0] * s.size)))  # RMS-normalised
+        res[mu] = (worst, misfit)
+    print(f"\n[ridge] largest real-pole term / pair RMS, RMS misfit: plain {res[0.0]}, 1e-6 {res[1e-6]}")
+    assert res[0.0][0] > 30.0
+    assert res[1e-6][0] < 0.2 * res[0.0][0]
+    assert res[1e-6][1] < 0.05
+
+
+def test_ridge_kaufman_jacobian_matches_finite_differences():
+    """With the ridge rows (constant in the normalised coefficients; their change with the poles is the
+    part Kaufman's approximation drops) the Jacobian still agrees with finite differences."""
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(3, 3), omega=np.geomspace(0.5, 40, 12))
+    cfg = FitConfig(orders=((1, 2),), degree=1, penalty_linear=1e-6, penalty_poles=1e-6, ridge=1e-6)
+    vp = _VarPro(d, _structure(d, cfg), make_basis(d, cfg), cfg)
+    alpha, rel = _kaufman_vs_finite_differences(vp, sy.poles(d.points))
+    print(f"\n[Kaufman Jacobian, ridge 1e-6] relative difference to finite differences: {rel:.3e}")
+    assert rel < 0.05
+
+
+def test_ridge_fit_keeps_the_synthetic_accuracy_and_is_recorded(synthetic_data):
+    """On the well-posed synthetic case a small ridge changes little: the fitted response matches the
+    data to the plain fit's order, and the value is in the provenance (absent at 0)."""
+    H = np.asarray(synthetic_data.H)
+    errs = {}
+    for mu in (0.0, 1e-6):
+        r = fit_global(synthetic_data, FitConfig(orders=((1, 2),), degree=3, ridge=mu, max_nfev=20))
+        Hf = r.db.frequency_response(synthetic_data.points, synthetic_data.omega)
+        errs[mu] = float(np.mean(_rel(Hf, H)))
+        assert r.db.provenance["config"].get("ridge") == (None if mu == 0.0 else mu)
+    print(f"\n[ridge] mean relative error on the training grid: plain {errs[0.0]:.2e}, 1e-6 {errs[1e-6]:.2e}")
+    assert errs[1e-6] < max(10 * errs[0.0], 1e-3)
+
+
+@pytest.mark.parametrize("bad", [-1e-6, float("nan"), float("inf")])
+def test_bad_ridge_is_named(synthetic_data, bad):
+    with pytest.raises(ValueError, match=r"FitConfig.ridge must be finite and >= 0"):
+        fit_global(synthetic_data, FitConfig(ridge=bad))
+    with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.ridge is supported by fit_global only"):
+        fit_sequential(synthetic_data, FitConfig(ridge=1e-6))
