@@ -43,6 +43,7 @@ __all__ = [
     "pole_basis_derivs",
     "evaluate_matrices",
     "frequency_response",
+    "pole_terms",
     "poles_at",
 ]
 
@@ -337,3 +338,28 @@ def frequency_response(
         if cx:
             out[:, :, j, :] += Cp[:, :, s0 + 1, None] * phi[None, :, :, 1].transpose(1, 0, 2)
     return out
+
+
+def pole_terms(basis: TensorBasis, st: ModelStructure, co: ModelCoefficients, points, s) -> tuple:
+    """Each pole's (or pole pair's) own term of H(s; p), as ``frequency_response`` sums them.
+
+    Returns (T, inputs): T (n_pts, n_out, n_blocks, n_f) complex, the term C_k phi_k(s) of block k of
+    ``st.blocks()``, and inputs (n_blocks,) the input each block belongs to. H of input j is the sum of
+    its blocks plus its A0 + A1 s + A2 s^2. Terms far larger than H itself mean that poles cancel each
+    other (e.g. two nearly coincident real poles with opposite residues), which the data at the samples
+    do not see and the b-splines between them do."""
+    P = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    N = tensor_design(basis, P)
+    s = np.asarray(s, dtype=np.complex128)
+    S = np.broadcast_to(s if s.ndim == 2 else s[None, :], (st.n_inputs, s.shape[-1]))
+    sigma = -np.exp(N @ co.beta.T)
+    omega = N @ co.omega.T
+    Cp = np.einsum("osq,lq->los", co.C, N)
+    blocks = st.blocks()
+    T = np.zeros((P.shape[0], st.n_outputs, len(blocks), S.shape[1]), dtype=np.complex128)
+    for b, (j, k, s0, cx) in enumerate(blocks):
+        phi = pole_basis(S[j][None, :], sigma[:, k, None], omega[:, k, None], bool(cx))  # (n_pts, n_f, 2)
+        T[:, :, b, :] = Cp[:, :, s0, None] * phi[:, None, :, 0]
+        if cx:
+            T[:, :, b, :] += Cp[:, :, s0 + 1, None] * phi[:, None, :, 1]
+    return T, blocks[:, 0].copy()

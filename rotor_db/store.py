@@ -103,6 +103,11 @@ class RotorDatabase:
             self.basis, self.structure, self.coefs, points, 1j * np.asarray(omega)
         )
 
+    def pole_terms(self, points, omega) -> tuple:
+        """Each pole's own term of H(i omega; p): (T (n_pts, n_out, n_blocks, n_f), input of each block);
+        see ``rotor_db.model.pole_terms``."""
+        return _model.pole_terms(self.basis, self.structure, self.coefs, points, 1j * np.asarray(omega))
+
     def poles(self, points) -> np.ndarray:
         """Poles (n_pts, n_poles), upper member of each complex pair."""
         return _model.poles_at(self.basis, self.structure, self.coefs, points)

@@ -2,10 +2,12 @@
 
     python -m tools.db_slice [DB] --pair M/w --mu 0:0.05:0.005 --mu-z 0.0225 [--omega 0.3,1,3,10]
 
-prints JSON: per mu, |H| of the pair at each frequency [output unit per input unit] and the three
-slowest poles' real parts [1/s]. Pairs are named output/input with the database's names (X Y Z L M N /
-u v w p q r theta0 theta1s theta1c). A quick look at the smoothness of the identified b-splines between
-the sampled conditions (``helisim validate-db`` gives the held-out costs).
+prints JSON: per mu, |H| of the pair at each frequency [output unit per input unit], the largest single
+pole term of it (``largest_term``: far above |H| means poles cancel each other, which the samples do not
+see and the b-splines between them do) and the three slowest poles' real parts [1/s]. Pairs are named
+output/input with the database's names (X Y Z L M N / u v w p q r theta0 theta1s theta1c). A quick
+look at the smoothness of the identified b-splines between the sampled conditions (``helisim
+validate-db`` gives the held-out costs).
 """
 
 from __future__ import annotations
@@ -64,7 +66,10 @@ def main(argv=None) -> int:
         pt = np.array([[mu, a.mu_z]])
         H = db.frequency_response(pt, np.tile(om, (len(ins), 1)))[0][o, i]
         P = db.poles(pt)[0]
+        T, blk_in = db.pole_terms(pt, np.tile(om, (len(ins), 1)))
+        big = np.abs(T[0, o][blk_in == i]).max(axis=0)
         rows.append({"mu": round(float(mu), 10), "abs_H": [float(v) for v in np.abs(H)],
+                     "largest_term": [float(v) for v in big],
                      "slowest_poles_real_1_s": [float(v) for v in np.sort(P.real)[::-1][:3]]})
     print(json.dumps({"database": a.db, "pair": a.pair, "mu_z": a.mu_z, "omega_rad_s": om.tolist(),
                       "units": f"{db.output_units[o]} per {db.input_units[i]}", "rows": rows}, indent=1))

@@ -186,3 +186,27 @@ def test_file_without_the_density_correction_reads_it_as_zeros(saved, tmp_path, 
     _rewrite(saved, bad, edit_arrays=lambda c: c.__setitem__("A0_rho", c["A0_rho"][:, :2]))
     with pytest.raises(ValueError, match=r"bad_rho.npz: array 'A0_rho' has shape"):
         RotorDatabase.load(bad)
+
+
+def test_pole_terms_add_up_to_the_frequency_response(db):
+    """Each block's term (one real pole or one pair) plus the feedthrough A0 + A1 s + A2 s^2 of its input
+    is H, at off-grid points and per-input frequency lines; the per-block input labels follow
+    ``structure.blocks()``."""
+    rng = np.random.default_rng(4)
+    lo, hi = db.basis.lo, db.basis.hi
+    pts = lo + (hi - lo) * rng.random((5, 2))
+    om = np.geomspace(0.2, 50.0, 7) * (1 + 0.01 * np.arange(db.structure.n_inputs))[:, None]
+    H = db.frequency_response(pts, om)
+    T, blk_in = db.pole_terms(pts, om)
+    assert T.shape == (5, db.structure.n_outputs, len(db.structure.blocks()), om.shape[1])
+    np.testing.assert_array_equal(blk_in, db.structure.blocks()[:, 0])
+    N = db.basis  # the feedthrough at each point, straight from the coefficients
+    from rotor_db.bspline import tensor_design
+
+    Nd = tensor_design(N, pts)
+    s = 1j * om
+    poly = sum(np.einsum("oiq,lq->loi", a, Nd)[..., None] * s[None, None] ** d
+               for d, a in enumerate((db.coefs.A0, db.coefs.A1, db.coefs.A2)))
+    for j in range(db.structure.n_inputs):
+        np.testing.assert_allclose(T[:, :, blk_in == j].sum(axis=2) + poly[:, :, j], H[:, :, j],
+                                   rtol=1e-12, atol=1e-12 * np.abs(H).max())
