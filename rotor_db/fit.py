@@ -246,10 +246,10 @@ class FitConfig:
     with lambda above ``|H / rms|^2`` of a point that point counts by its relative error, as it does in the
     CIFER cost (dB and degrees, rotor-models.md section 6.1). Supported by :func:`fit_global` only.
     ``ridge`` (mu >= 0, default 0): Tikhonov penalty ``mu ||c'||^2`` on the linear coefficients c' of
-    the column-normalised design (each column scaled to unit norm over the weighted data rows): ||c'||^2
-    is about the energy the terms put into the data, whose own energy per pair is about the number of
-    points, so a term of RMS a (in units of its pair's RMS) costs about mu a^2 of that pair's whole
-    data. Supported by :func:`fit_global` only.
+    the column-normalised design (each column scaled to unit norm over the weighted data rows and the
+    roughness rows, which weigh little): ||c'||^2 is about the energy the terms put into the data, whose
+    own energy per pair is about the number of points, so a term of RMS a (in units of its pair's RMS)
+    costs about mu a^2 of that pair's whole data. Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
