@@ -20,7 +20,8 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     grid point and pole), ``max_real``, and a smoothness measure: for each pole and each of its real and
     imaginary parts, the largest jump between neighbouring grid points divided by the range of that part
     over the grid (``max_jump_rel``; a locus linear in a parameter gives 1/40 = 0.025, a pole swapping
-    identity gives ~1);
+    identity gives ~1); ``term_sizes``: each pole's own term against its pair (:func:`term_sizes`, poles
+    that cancel each other show as terms far larger than the pair);
 (c) the 40 kn level flight with the periodic lateral cyclic of 1 deg at 1 rad/s
     (``scenarios/lateral_cyclic_40kn.toml``) flown closed loop with the ROM behind a recording wrapper
     (:class:`RecordingRotor`: every HubMotion and RotorControls given to the rotor), which gives the hub
@@ -79,6 +80,7 @@ __all__ = [
     "nrmse",
     "frf_metrics",
     "pole_loci",
+    "term_sizes",
     "heldout_points",
     "time_domain",
     "trim_comparison",
@@ -590,6 +592,7 @@ def pole_loci(db, n: int = 41, plots=None) -> dict:
         "largest_jumps": jumps[:8],
         "smoothness": pole_locus_smoothness(P),
         "envelope": env.tolist(),
+        "term_sizes": term_sizes(db),
     }
     if plots is not None:
         try:
@@ -597,6 +600,46 @@ def pole_loci(db, n: int = 41, plots=None) -> dict:
         except Exception as e:  # noqa: BLE001
             out["plot_error"] = _err(e)
     return out
+
+
+TERM_RATIO_FLAG = 30.0
+"""``term_sizes``: pairs whose largest single pole term exceeds this many times the pair's RMS are counted."""
+
+
+def term_sizes(db, n_mu: int = 34, n_mu_z: int = 21, omega=None, chunk: int = 64) -> dict:
+    """The size of each pole's own term against its pair (``rotor_db.model.pole_terms``), on an
+    ``n_mu`` x ``n_mu_z`` grid over the envelope at ``omega`` [rad/s] (default 24 log-spaced lines from
+    0.3 to 40): per pair, the largest |term| of one pole (or pair of poles) over the grid and the
+    frequencies, divided by the pair's RMS |H| over the same points. A ratio far above a few means poles
+    that cancel each other (e.g. two nearly coincident real poles with opposite residues): exact at the
+    samples, not between them. Returns ``max_over_rms``, ``median_over_rms``, the worst pair,
+    ``n_pairs_above`` (ratio > ``TERM_RATIO_FLAG``), the grid and the frequency range."""
+    env = db.envelope
+    om = np.geomspace(0.3, 40.0, 24) if omega is None else np.asarray(omega, dtype=float)
+    pts = np.array([(m, z) for m in np.linspace(*env[0], n_mu) for z in np.linspace(*env[1], n_mu_z)])
+    st = db.structure
+    ss = np.zeros((st.n_outputs, st.n_inputs))
+    big = np.zeros((st.n_outputs, st.n_inputs))
+    for c0 in range(0, len(pts), chunk):
+        pc = pts[c0 : c0 + chunk]
+        ss += (np.abs(db.frequency_response(pc, om)) ** 2).sum(axis=(0, 3))
+        T, blk_in = db.pole_terms(pc, np.tile(om, (st.n_inputs, 1)))
+        A = np.abs(T).max(axis=(0, 3))  # (n_out, n_blocks)
+        for j in range(st.n_inputs):
+            if np.any(blk_in == j):
+                big[:, j] = np.maximum(big[:, j], A[:, blk_in == j].max(axis=1))
+    rms = np.sqrt(ss / (len(pts) * om.size))
+    ratio = big / np.where(rms > 0, rms, np.inf)
+    o, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    return {
+        "max_over_rms": float(ratio.max()),
+        "median_over_rms": float(np.median(ratio)),
+        "worst": {"output": db.output_names[o], "input": db.input_names[i], "ratio": float(ratio[o, i])},
+        "n_pairs_above": int((ratio > TERM_RATIO_FLAG).sum()),
+        "flag": TERM_RATIO_FLAG,
+        "grid": [int(n_mu), int(n_mu_z)],
+        "omega_rad_s": [float(om.min()), float(om.max()), int(om.size)],
+    }
 
 
 # ============================================================================ (c), (d) time domain
@@ -1348,6 +1391,13 @@ def _text_report(doc: dict) -> str:
             f"  poles     {p['grid'][0]}x{p['grid'][1]}: n_unstable {p['n_unstable']}, max Re "
             f"{p['max_real']:.3f} 1/s, max jump/range {p['max_jump_rel']:.3f}"
         )
+        ts = p.get("term_sizes")
+        if ts:
+            lines.append(
+                f"  {'':9s} largest single pole term / pair RMS: max {ts['max_over_rms']:.1f} "
+                f"({ts['worst']['output']}/{ts['worst']['input']}), median {ts['median_over_rms']:.2f}, "
+                f"{ts['n_pairs_above']} pairs above {ts['flag']:g}"
+            )
     for k, v in (doc.get("time_domain") or {}).items():
         if v and "nrmse" in v:  # the full-rotor-in-the-loop growth measure has no NRMSE
             lines.append(f"  {k}: NRMSE " + ", ".join(f"{c} {v['nrmse'][c]:.3f}" for c in HUB_CHANNELS))

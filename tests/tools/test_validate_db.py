@@ -352,3 +352,27 @@ def test_whole_validation_quick_on_the_ci_database(ci_db, tmp_path, capsys):
         "manoeuvre_accel_decel",
     ):
         assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 0
+
+
+def test_term_sizes_against_a_direct_evaluation_and_the_shipped_database():
+    """term_sizes on a small grid equals the ratio computed straight from pole_terms and
+    frequency_response; the shipped database has no pole term above 30x its pair's RMS (the fit without
+    its ridge had terms of 1056x: two nearly coincident real poles with opposite residues)."""
+    from rotor_db.store import RotorDatabase
+    from sim.rotor.rom import DEFAULT_DATABASE
+
+    db = RotorDatabase.load(DEFAULT_DATABASE)
+    om = np.array([0.5, 5.0, 30.0])
+    t = V.term_sizes(db, 3, 2, om, chunk=4)
+    env = db.envelope
+    pts = np.array([(m, z) for m in np.linspace(*env[0], 3) for z in np.linspace(*env[1], 2)])
+    H = db.frequency_response(pts, om)
+    T, blk = db.pole_terms(pts, np.tile(om, (9, 1)))
+    rms = np.sqrt(np.mean(np.abs(H) ** 2, axis=(0, 3)))
+    r = np.array([[np.abs(T[:, o][:, blk == j]).max() / rms[o, j] for j in range(9)] for o in range(6)])
+    assert t["max_over_rms"] == pytest.approx(r.max(), rel=1e-12)
+    assert t["median_over_rms"] == pytest.approx(np.median(r), rel=1e-12)
+    assert t["grid"] == [3, 2] and t["omega_rad_s"] == [0.5, 30.0, 3]
+    full = V.term_sizes(db)
+    print(f"\n[term sizes, shipped database] {full}")
+    assert full["max_over_rms"] < V.TERM_RATIO_FLAG and full["n_pairs_above"] == 0
