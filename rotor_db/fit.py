@@ -749,17 +749,16 @@ class _VarPro:
                         terms = tuple(t and d not in drop for d, t in enumerate(st.terms))
                         phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
                         poly = _poly_columns(self.S[j], terms)
-                        nc_total = phi.shape[2] + poly.shape[1]
                         As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt, self.cfg.ridge)
                         U, solve = _range_basis(As)
                         n_pen = As.shape[0] - 2 * phi.shape[0] * phi.shape[1]  # roughness + ridge rows
-                        cache[key] = (U, solve, scale, nc_total, n_pen)
-                    U, solve, scale, nc_total, n_pen = cache[key]
+                        cache[key] = (U, solve, scale, n_pen)
+                    U, solve, scale, n_pen = cache[key]
                     Yj = self.Y[j][:, :, outs]
                     Yr = _real_rhs(Yj if wgt is None else Yj * wgt[:, :, None], n_pen)
                     UtY = U.T @ Yr
                     R = Yr - U @ UtY
-                    c = solve(UtY) / scale[:, None]  # (nc_total*Q, n_outs), unscaled
+                    c = solve(UtY) / scale[:, None]  # (n_columns * Q, n_outs), unscaled
                     coefs[(j, si)] = c
                     res_parts.append(R.T.ravel())  # rows ordered (output, row)
                     if want_jac:
