@@ -16,10 +16,11 @@ The rigid body integrated by the airframe is therefore the vehicle WITHOUT the m
   one-frame-lagged coupling cannot carry when it exceeds the remaining body inertia (in roll the blades
   reflect about 780 kg m^2 against 649 kg m^2 left in the body: a growing high-frequency roll-yaw
   oscillation). With ``subtract_blade_inertia=True`` also the blades' inertia about O is removed from
-  the vehicle inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the in-plane axes,
-  ``J = integral of m r^2 dr``) plus the parallel-axis term ``m_b (|r_hub|^2 1 - r_hub r_hub^T)``. Pass
-  ``subtract_blades=False`` for a rotor model whose loads exclude the blade inertia (e.g. a quasi-static
-  actuator disc): then the rigid body is the whole vehicle.
+  the vehicle inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the
+  in-plane axes, ``J = integral of m r^2 dr``) plus the parallel-axis term
+  ``m_b (|r_hub|^2 1 - r_hub r_hub^T)``. Pass ``subtract_blades=False`` for a rotor model whose loads
+  exclude the blade inertia (e.g. a quasi-static actuator disc): then the rigid body is the whole
+  vehicle.
 """
 
 from __future__ import annotations

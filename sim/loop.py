@@ -179,8 +179,8 @@ class Flight:
         trim are added to its commands; every frame row is offered to its telemetry streams
     """
 
-    def __init__(self, scenario, rotor: str | None = None, dt: float | None = None, duration: float | None = None,
-                 sinks=(), ground_station=None, rotor_model=None, trim=None):
+    def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
+                 duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -212,9 +212,10 @@ class Flight:
         self.plan = precompute_inputs(scenario.inputs, self.times)
         self.autopilot = None
         if scenario.pilot is not None and scenario.pilot.enabled:
-            gains = default_gains() if scenario.pilot.gains == "default" else _load_gains(scenario.pilot.gains)
-            self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors, altitude0=ini.altitude,
-                                       wind_ned=self.wind)
+            gains = (default_gains() if scenario.pilot.gains == "default"
+                     else _load_gains(scenario.pilot.gains))
+            self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors,
+                                       altitude0=ini.altitude, wind_ned=self.wind)
         self.sinks = list(sinks)
         self.gcs = None
         if ground_station is not None:
@@ -407,7 +408,8 @@ class Flight:
                     finite = math.isfinite(x.sum())
                 if st != STATUS_OK or st2 != STATUS_OK or not finite:
                     bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
-                    raise _Stop(f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
+                    raise _Stop(
+                        f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
                 t1 = times[k + 1]
                 frame_wall = clock() - f0
                 self._fill(rows[k + 1], t1, x, xdot, diag, loads, inceptors, pitch, frame_wall,
@@ -458,7 +460,8 @@ class Flight:
         result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events)
         if out_dir is not None:
             result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
-                                     formats=sc.outputs.formats, n_rows=n_rows, decimation=sc.outputs.decimation,
+                                     formats=sc.outputs.formats, n_rows=n_rows,
+                                     decimation=sc.outputs.decimation,
                                      descriptions=tuple(c.description for c in self.schema.channels))
         if error:
             raise FlightDiverged(error + (f" (what was flown is in {out_dir})" if out_dir else ""), result)
@@ -507,7 +510,8 @@ class Flight:
         vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
                 q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
                 ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],
-                inceptors[0], inceptors[1], inceptors[2], inceptors[3], pitch[0], pitch[1], pitch[2], pitch[3],
+                inceptors[0], inceptors[1], inceptors[2], inceptors[3],
+                pitch[0], pitch[1], pitch[2], pitch[3],
                 loads[0], loads[1], loads[2], loads[3], loads[4], loads[5],
                 loads[5] * self.cfg.main_rotor.omega + diag[D_TR_POWER],
                 hm[0] * mu_scale, hm[1] * mu_scale, -hm[2] * mu_scale,
@@ -538,13 +542,16 @@ class Flight:
         if stop.altitude_above is not None and alt > stop.altitude_above:
             return f"altitude {alt:.1f} m above {stop.altitude_above:g} m"
         if stop.roll_limit is not None and abs(row[_IX["phi"]]) > stop.roll_limit:
-            return f"roll {math.degrees(row[_IX['phi']]):.1f} deg beyond {math.degrees(stop.roll_limit):g} deg"
+            return (f"roll {math.degrees(row[_IX['phi']]):.1f} deg beyond "
+                    f"{math.degrees(stop.roll_limit):g} deg")
         if stop.pitch_limit is not None and abs(row[_IX["theta"]]) > stop.pitch_limit:
-            return f"pitch {math.degrees(row[_IX['theta']]):.1f} deg beyond {math.degrees(stop.pitch_limit):g} deg"
+            return (f"pitch {math.degrees(row[_IX['theta']]):.1f} deg beyond "
+                    f"{math.degrees(stop.pitch_limit):g} deg")
         if stop.rate_limit is not None:
             rate = max(abs(row[_IX["p"]]), abs(row[_IX["q"]]), abs(row[_IX["r"]]))
             if rate > stop.rate_limit:
-                return f"angular rate {math.degrees(rate):.1f} deg/s beyond {math.degrees(stop.rate_limit):g} deg/s"
+                return (f"angular rate {math.degrees(rate):.1f} deg/s beyond "
+                        f"{math.degrees(stop.rate_limit):g} deg/s")
         spd = row[_IX["airspeed"]]
         if stop.speed_above is not None and spd > stop.speed_above:
             return f"airspeed {spd / KT:.1f} kn above {stop.speed_above / KT:g} kn"
@@ -577,8 +584,10 @@ def _load_gains(path):
     return PilotGains.load(path)
 
 
-def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None, duration: float | None = None,
-        progress: bool = False, sinks=(), ground_station=None, pacer=None) -> FlightResult:
+def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,
+        duration: float | None = None, progress: bool = False, sinks=(), ground_station=None,
+        pacer=None) -> FlightResult:
     """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
-    flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks, ground_station=ground_station)
+    flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks,
+                    ground_station=ground_station)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)

@@ -681,7 +681,8 @@ def default_gains() -> PilotGains:
         # pedals: heading and yaw rate in hover; sideslip (vy) coordination in forward flight
         K[k, PED, _E["psi"]] = 1.0 * (1 - fwd)
         K[k, PED, _E["r"]] = 0.7 - 0.4 * fwd
-        # +pedal yaws the nose right, towards a wind from the right (v > 0): the error -v needs a negative gain
+        # +pedal yaws the nose right, towards a wind from the right (v > 0): the error -v needs a negative
+        # gain
         K[k, PED, _E["vy"]] = -0.05 * fwd
         Ki[k, PED, _E["psi"]] = 0.1 * (1 - fwd)
         Ki[k, PED, _E["r"]] = 0.3

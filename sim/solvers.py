@@ -139,7 +139,8 @@ def newton_solve(
         hi_f = np.where(np.isfinite(hi), hi, np.inf)
         x_start = np.clip(x, lo_f + 1e-12 * (np.isfinite(lo_f)), hi_f - 1e-12 * (np.isfinite(hi_f)))
         try:
-            sol = least_squares(F, x_start, bounds=(lo_f, hi_f), diff_step=h / np.maximum(np.abs(x_start), 1.0),
+            sol = least_squares(F, x_start, bounds=(lo_f, hi_f),
+                                diff_step=h / np.maximum(np.abs(x_start), 1.0),
                                 xtol=1e-12, ftol=1e-14, gtol=1e-14, max_nfev=200)
             rr = F(sol.x)
             nn = float(np.max(np.abs(rr)))

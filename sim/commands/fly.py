@@ -69,7 +69,8 @@ def run(args) -> int:
     else:
         end = s["end_state"]
         print(f"flew {sc.name} ({s['rotor']} rotor): {s['duration_s']:.2f} s in {s['frames']} frames, "
-              f"wall {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.2f}, status {s['status']}")
+              f"wall {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.2f}, "
+              f"status {s['status']}")
         print(f"  end: alt {end['alt']:.1f} m, airspeed {end['airspeed'] / 0.514444:.1f} kn, "
               f"hub thrust {-end['hub_Z']:.0f} N, power {end['power'] / 1e3:.1f} kW")
         if s.get("pacing"):

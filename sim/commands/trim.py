@@ -41,10 +41,12 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(d, indent=2))
     else:
-        print(f"{cfg.name} trim at {args.speed_kn:g} kn, climb {args.climb_fpm:g} ft/min ({args.rotor} rotor)")
+        print(f"{cfg.name} trim at {args.speed_kn:g} kn, climb {args.climb_fpm:g} ft/min "
+              f"({args.rotor} rotor)")
         for k in ("theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg"):
             print(f"  {k:18s} {d[k]:9.3f}")
-        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   (main {d['power_main_kw']:.1f}, tail {d['power_tail_kw']:.1f})")
+        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   "
+              f"(main {d['power_main_kw']:.1f}, tail {d['power_tail_kw']:.1f})")
         print(f"  {'residual':18s} {d['residual']:9.2e}   converged: {d['converged']}")
         if code:
             print(f"error: {d['error']}", file=sys.stderr)

@@ -50,7 +50,8 @@ class Vehicle:
 
     def __post_init__(self):
         if self.ixx * self.izz - self.ixz**2 <= 0.0:
-            raise ConfigError("ixx_kg_m2 * izz_kg_m2 - ixz_kg_m2^2 must be positive (inertia not positive definite)")
+            raise ConfigError(
+                "ixx_kg_m2 * izz_kg_m2 - ixz_kg_m2^2 must be positive (inertia not positive definite)")
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,8 @@ class ControlRange:
         for name in ("collective", "lateral_cyclic", "longitudinal_cyclic"):
             lo, hi = getattr(self, name)
             if not lo < hi:
-                raise ConfigError(f"{name}_deg: lower limit {math.degrees(lo):g} must be below {math.degrees(hi):g}")
+                raise ConfigError(
+                    f"{name}_deg: lower limit {math.degrees(lo):g} must be below {math.degrees(hi):g}")
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,8 @@ class Blade:
     flap_stiffness: object = spec("nd", kind="float_or_floats", gt=0.0)
     lag_stiffness: object = spec("nd", kind="float_or_floats", gt=0.0)
     torsion_stiffness: object = spec("nd", kind="float_or_floats", gt=0.0)
-    mass_radius_of_gyration: object = spec("r_over_R", suffix="_r_over_R", kind="float_or_floats", ge=0.0, lt=0.5)
+    mass_radius_of_gyration: object = spec("r_over_R", suffix="_r_over_R", kind="float_or_floats", ge=0.0,
+                                           lt=0.5)
     km1: object = spec("r_over_R", suffix="_r_over_R", kind="float_or_floats", ge=0.0, lt=0.5)
     km2: object = spec("r_over_R", suffix="_r_over_R", kind="float_or_floats", ge=0.0, lt=0.5)
     clamp_offset: float = spec("r_over_R", suffix="_r_over_R", ge=0.0, lt=0.5)
@@ -123,7 +126,7 @@ class Blade:
 
     def __post_init__(self):
         st = self.stations
-        if len(st) < 2 or any(b <= a for a, b in zip(st, st[1:])):
+        if len(st) < 2 or any(b <= a for a, b in zip(st, st[1:], strict=False)):
             raise ConfigError("stations_r_over_R: need at least 2 strictly increasing stations")
         for name in ("mass_per_length", "flap_stiffness", "lag_stiffness", "torsion_stiffness",
                      "mass_radius_of_gyration", "km1", "km2"):
@@ -276,7 +279,8 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
     version = data.get("schema_version")
     if version != SCHEMA_VERSION:
-        raise ConfigError(f"{path}: schema_version = {version!r}, this helisim reads version {SCHEMA_VERSION}")
+        raise ConfigError(
+            f"{path}: schema_version = {version!r}, this helisim reads version {SCHEMA_VERSION}")
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{path}: missing key name (the aircraft name)")

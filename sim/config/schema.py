@@ -132,7 +132,8 @@ def parse_table(cls, table: Any, path: str | Path, prefix: str):
     values: dict[str, Any] = {}
     seen: set[str] = set()
     for f in dataclasses.fields(cls):
-        if dataclasses.is_dataclass(f.type) or (isinstance(f.type, type) and dataclasses.is_dataclass(f.type)):
+        if dataclasses.is_dataclass(f.type) or (
+                isinstance(f.type, type) and dataclasses.is_dataclass(f.type)):
             sub_cls = f.type
         else:
             sub_cls = _resolve(cls, f)

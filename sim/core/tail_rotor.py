@@ -79,7 +79,8 @@ def hover_inflow_closed_form(theta0: float, lift_slope: float, solidity: float) 
 def thrust_coefficient(theta0, lam, mu, mu_z, tp):
     """Blade-element C_T of the tail rotor (thrust along +y positive)."""
     return 0.5 * tp.lift_slope * tp.solidity * (theta0 * (1.0 / 3.0 + 0.5 * mu * mu)
-                                                + 0.25 * tp.twist * (1.0 + mu * mu) - 0.5 * (mu_z + tp.kappa * lam))
+                                                + 0.25 * tp.twist * (1.0 + mu * mu)
+                                                - 0.5 * (mu_z + tp.kappa * lam))
 
 
 @njit
