@@ -35,7 +35,10 @@ Deterministic content that does not scale with the excitation (the slowly decayi
 lightly damped lag modes left by the periodic trim, even-order nonlinearity) is cancelled by pairs of
 runs of opposite sign: when the amplitude ratios hold ``+a`` and ``-a`` (the first ratio and its
 negative), ``H = (y(+a) - y(-a)) / (2 a)`` and every other ratio b gives ``H_b = (y(b) - n) / b`` with
-``n = (y(+a) + y(-a)) / 2``, for the two-amplitude linearity check.
+``n = (y(+a) + y(-a)) / 2``, for the two-amplitude linearity check. With two such pairs (``+-a1``,
+``+-a2``) the FRF is their extrapolation to zero amplitude, ``(a1^2 H_a2 - a2^2 H_a1) / (a1^2 - a2^2)``:
+it removes the cubic intermodulation of the 9 inputs excited together, which the odd part keeps
+(``tools.excitation`` module docstring; the shipped config, ``[excitation]``).
 """
 
 from __future__ import annotations
@@ -47,11 +50,13 @@ import time
 import numpy as np
 
 from tools.excitation import (
+    amplitude_estimates,
     design_multisine,
     frf_from_run,
     input_signals,
     linearity_metrics,
     significant_pairs,
+    zero_amplitude_limit,
 )
 
 __all__ = ["run_job", "hub_at", "job_spec", "warm_up"]
@@ -187,7 +192,9 @@ def run_job(spec: dict) -> dict:
     """Trim, excite and extract the FRFs at one condition (see the module docstring).
 
     Returns a dict: ``status`` ("ok" or "failed"), ``message``; when ok: ``H`` (6, 9, n_l) complex at
-    the first amplitude ratio, ``H_all`` (n_ratios, 6, 9, n_l), ``omega`` (9, n_l) [rad/s], ``x0`` (9,)
+    the first amplitude ratio, or its zero-amplitude limit from two +-pairs (``extrapolation`` says
+    which), ``H_all`` (n_amplitudes, 6, 9, n_l) one estimate per amplitude
+    (``tools.excitation.amplitude_estimates``), ``omega`` (9, n_l) [rad/s], ``x0`` (9,)
     trim inputs (hub-wind u, v, w, p, q, r, theta0, theta1s, theta1c), ``f0`` (6,) trim mean hub loads,
     ``coherence`` (n_ratios, 6), ``linearity_max``, ``linearity_frac_above_5pct``, ``flapping`` (3,)
     [rad], ``trim_iterations``, ``wall_s``, ``steps``, ``pid``.
@@ -246,24 +253,22 @@ def run_job(spec: dict) -> dict:
         k = np.arange(n_settle, n_steps)
         t = (k + 1) * dt
         Y[scale] = res.hub[n_settle:] - trim_rev[k % n_rev]
-    a = ratios[0]
-    if -a in Y:  # antisymmetric pair: the unscaled deterministic content n cancels (module doc)
-        n_det = 0.5 * (Y[a] + Y[-a])
-        H, coh = frf_from_run(des, t, 0.5 * (Y[a] - Y[-a]), a, f_band=ex["f_max_rad_s"])
-        H_all, coh_all = [H], [coh]
-        for b in ratios[1:]:
-            if b != -a:
-                Hb, cb = frf_from_run(des, t, Y[b] - n_det, b, f_band=ex["f_max_rad_s"])
-                H_all.append(Hb)
-                coh_all.append(cb)
+    # one estimate per amplitude (odd parts of the +-pairs; tools.excitation.amplitude_estimates)
+    est = amplitude_estimates(Y, ratios)
+    H_all, coh_all = [], []
+    for b, yb in est:
+        Hb, cb = frf_from_run(des, t, yb, b, f_band=ex["f_max_rad_s"])
+        H_all.append(Hb)
+        coh_all.append(cb)
+    paired = [n for n, (b, _) in enumerate(est) if -b in Y]
+    if len(paired) >= 2:  # two +-pairs: the cubic intermodulation removed (Richardson, module docstring)
+        (i1, i2) = paired[:2]
+        H = zero_amplitude_limit(H_all[i1], H_all[i2], est[i1][0], est[i2][0])
+        extrapolation = f"zero amplitude from the pairs +-{est[i1][0]:g}, +-{est[i2][0]:g}"
     else:
-        H_all, coh_all = [], []
-        for b in ratios:
-            Hb, cb = frf_from_run(des, t, Y[b], b, f_band=ex["f_max_rad_s"])
-            H_all.append(Hb)
-            coh_all.append(cb)
+        H, extrapolation = H_all[0], "none"
     H_all = np.array(H_all)
-    scaled = H_all[0] * np.asarray(spec["amplitudes"])[None, :, None]
+    scaled = H * np.asarray(spec["amplitudes"])[None, :, None]
     sig = significant_pairs(scaled)
     if len(H_all) > 1:
         lin = [linearity_metrics(H_all[0], Hb, sig) for Hb in H_all[1:]]
@@ -272,11 +277,11 @@ def run_job(spec: dict) -> dict:
     else:
         lin_max, lin_frac = float("nan"), float("nan")
     x0 = np.array([hub.vel[0], hub.vel[1], hub.vel[2], 0.0, 0.0, 0.0, c.theta0, c.theta1s, c.theta1c])
-    out.update(status="ok", message="", H=H_all[0], H_all=H_all, omega=des.omega, x0=x0,
+    out.update(status="ok", message="", H=H, H_all=H_all, extrapolation=extrapolation, omega=des.omega, x0=x0,
                f0=tr.periodic.mean.copy(), coherence=np.array(coh_all), significant=sig,
                linearity_max=float(lin_max), linearity_frac_above_5pct=float(lin_frac),
                flapping=np.array(tr.flapping, dtype=float), trim_iterations=int(tr.iterations),
-               trim_residual=np.asarray(tr.residual, dtype=float), steps=int(n_steps * len(H_all)),
+               trim_residual=np.asarray(tr.residual, dtype=float), steps=int(n_steps * len(ratios)),
                wall_s=time.perf_counter() - t_start, controls=[c.theta0, c.theta1s, c.theta1c],
                omega_rotor=float(omega), radius=float(R), period_s=float(des.period))
     return out

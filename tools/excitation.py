@@ -17,6 +17,15 @@ Linearity checks: (1) two (or more) amplitudes: ``|H_a - H_b|`` relative to the 
 (2) a coherence-like measure per output: in-band power at the excited lines over all in-band power
 after removing the periodic trim response (nonlinear distortion and residual transients show up on the
 non-excited lines).
+
+Amplitude pairs (:func:`amplitude_estimates`, :func:`zero_amplitude_limit`): a run at ``+a`` and one at
+``-a`` give the odd part of the response, ``(y(+a) - y(-a)) / 2``, free of every even-order term (and of
+whatever does not scale with the excitation); what is left besides the linear response is odd-order,
+mostly the cubic intermodulation of the inputs excited together, ``H_a = H + c a^2 + O(a^4)``: on a weak
+cross pair it can be as large as the pair itself (the Bo-105 at 73 kn, mu 0.17, mu_z -0.0225: M/r below
+5 rad/s 50 at 0.8 rad/s with all 9 inputs excited against 117 with r alone). Two pairs ``+-a1``,
+``+-a2`` remove the cubic term: ``H = (a1^2 H_a2 - a2^2 H_a1) / (a1^2 - a2^2)`` (Richardson's
+extrapolation to zero amplitude).
 """
 
 from __future__ import annotations
@@ -27,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["MultisineDesign", "design_multisine", "nominal_lines", "input_signals", "project", "frf_from_run",
-           "linearity_metrics"]
+           "linearity_metrics", "amplitude_estimates", "zero_amplitude_limit"]
 
 
 class MultisineDesign(NamedTuple):
@@ -156,6 +165,38 @@ def frf_from_run(des: MultisineDesign, t: np.ndarray, y: np.ndarray, scale: floa
     p_ex = (np.abs(Y) ** 2).reshape(Y.shape[0], -1).sum(axis=1)
     coh = np.where(p_all > 0, p_ex / np.maximum(p_all, 1e-300), 1.0)
     return H, coh
+
+
+def amplitude_estimates(Y: dict, ratios) -> list:
+    """The response per amplitude from the runs ``Y`` {ratio: (n, n_out) outputs, trim response removed}
+    at the amplitude ``ratios`` (the config's order; the first positive): ``[(b, y_b), ...]`` with ``y_b``
+    the response to use with scale ``b``, one entry per amplitude, in the order of ``ratios``.
+
+    A ratio ``b > 0`` whose negative ``-b`` was also run gives the odd part ``(y(b) - y(-b)) / 2`` (the
+    entry of ``-b`` is dropped). Any other ratio gives ``y(b) - n`` with ``n = (y(a) + y(-a)) / 2`` of the
+    first ratio ``a`` when ``-a`` was run (what does not scale with the excitation, and a's even-order
+    part), else ``y(b)`` itself (module docstring)."""
+    ratios = [float(r) for r in ratios]
+    a = ratios[0]
+    n_det = 0.5 * (Y[a] + Y[-a]) if -a in Y else None
+    out = []
+    for b in ratios:
+        if b < 0.0 and -b in Y:
+            continue  # the partner of a pair
+        if b > 0.0 and -b in Y:
+            out.append((b, 0.5 * (Y[b] - Y[-b])))
+        else:
+            out.append((b, Y[b] - n_det if n_det is not None else Y[b]))
+    return out
+
+
+def zero_amplitude_limit(H_a1: np.ndarray, H_a2: np.ndarray, a1: float, a2: float) -> np.ndarray:
+    """The linear response from two odd-part estimates at amplitudes ``a1 != a2`` (module docstring):
+    ``(a1^2 H_a2 - a2^2 H_a1) / (a1^2 - a2^2)``, exact when ``H_a = H + c a^2`` (the cubic term)."""
+    s1, s2 = float(a1) ** 2, float(a2) ** 2
+    if s1 == s2:
+        raise ValueError(f"zero_amplitude_limit: the two amplitudes must differ in size, got {a1} and {a2}")
+    return (s1 * H_a2 - s2 * H_a1) / (s1 - s2)
 
 
 def linearity_metrics(H_a: np.ndarray, H_b: np.ndarray, significant: np.ndarray | None = None) -> dict:

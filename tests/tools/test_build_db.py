@@ -535,3 +535,43 @@ def test_odd_harmonic_design_keeps_quadratic_distortion_off_the_lines():
         H, _ = ex.frf_from_run(des, t, y, 1.0)
         leaks[odd] = np.abs(H).max()
     assert leaks[True] < 1e-10 < 1e-3 < leaks[False]
+
+
+def test_two_amplitude_pairs_remove_even_and_cubic_distortion():
+    """A memoryless y = x_r + q (sum x)^2 + c (sum x)^3 of all 9 inputs excited together: the odd part of
+    one +-pair keeps the cubic intermodulation on input r's lines (and the single amplitude b = 0.5
+    the quadratic part too); the zero-amplitude limit of the pairs +-1, +-0.5 is the linear response
+    (1 on r's lines, 0 on the others') to round-off."""
+    omega_rot, n_rev, revs = 44.4, 36, 120
+    amps = np.full(9, 0.3)
+    des = ex.design_multisine(omega_rot, n_rev, revs, 0.8, 40.0, 4, amps, seed=2)
+    dt = 2 * math.pi / (omega_rot * n_rev)
+    t = (np.arange(revs * n_rev) + 1) * dt
+    j = 5
+
+    def run(scale):
+        x, _ = ex.input_signals(des, t, scale)
+        s = x.sum(axis=1)
+        return (x[:, j] + 0.4 * s ** 2 + 0.2 * s ** 3)[:, None] + 7.0  # + content that does not scale
+
+    Htrue = np.zeros((1, 9, des.k.shape[1]), complex)
+    Htrue[0, j] = 1.0
+    ratios = [1.0, -1.0, 0.5, -0.5]
+    Y = {b: run(b) for b in ratios}
+    est = ex.amplitude_estimates(Y, ratios)
+    assert [b for b, _ in est] == [1.0, 0.5]
+    H1 = ex.frf_from_run(des, t, est[0][1], 1.0)[0]
+    H05 = ex.frf_from_run(des, t, est[1][1], 0.5)[0]
+    H0 = ex.zero_amplitude_limit(H1, H05, 1.0, 0.5)
+    assert np.abs(H1 - Htrue).max() > 0.05  # the cubic term on the lines, scaling with a^2:
+    np.testing.assert_allclose(H05 - Htrue, (H1 - Htrue) / 4, atol=1e-10)
+    np.testing.assert_allclose(H0, Htrue, atol=1e-10)
+    # the old layout (+-1 and a single 0.5): the 0.5 estimate carries the quadratic part as well
+    est3 = ex.amplitude_estimates({b: Y[b] for b in (1.0, -1.0)} | {0.5: Y[0.5]}, [1.0, -1.0, 0.5])
+    H05s = ex.frf_from_run(des, t, est3[1][1], 0.5)[0]
+    assert np.abs(H05s - H05).max() > 0.1
+    # no pair: the runs as they are
+    est2 = ex.amplitude_estimates({1.0: Y[1.0], 0.5: Y[0.5]}, [1.0, 0.5])
+    assert est2[0][1] is Y[1.0] and est2[1][1] is Y[0.5]
+    with pytest.raises(ValueError, match="must differ"):
+        ex.zero_amplitude_limit(H1, H05, 1.0, -1.0)
