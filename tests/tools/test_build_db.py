@@ -476,6 +476,31 @@ def _cli_build(cfg, out, cache, **popen):
     return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
 
 
+def test_excitation_check_compares_the_build_excitation_with_one_input_alone(ci_build, tmp_path, capsys):
+    """tools.excitation_check on the CI config: the all-input job and one single-input job per input of
+    the pairs; an on-axis pair (Z/theta0) hardly depends on the other inputs, the JSON has every line."""
+    from tools import excitation_check as xc
+
+    out, _ = ci_build
+    dest = tmp_path / "x.json"
+    rc = xc.main(["--config", str(CI_CONFIG), "--db", str(out), "--mu", "0.05", "--mu-z", "0.01",
+                  "--pairs", "Z/theta0,M/r", "--out", str(dest)])
+    assert rc == 0
+    doc = json.loads(dest.read_text())
+    assert json.loads(capsys.readouterr().out) == doc
+    assert [p["pair"] for p in doc["pairs"]] == ["Z/theta0", "M/r"]
+    z = doc["pairs"][0]
+    assert z["J_all_vs_single"] < 5.0
+    assert len(z["lines"]) == 4 and all(ln["omega_rad_s"] > 0 for ln in z["lines"])
+    assert doc["excitation"]["extrapolation"] == "none" and len(doc["job_wall_s"]) == 3
+    spec = {"amplitudes": [1.0, 2.0, 3.0]}
+    assert xc.single_input_spec(spec, 1)["amplitudes"] == [0.0, 2.0, 0.0] and spec["amplitudes"][0] == 1.0
+    with pytest.raises(ValueError, match="'M/s' is not output/input"):
+        xc.parse_pairs("M/r,M/s")
+    assert xc.main(["--config", str(CI_CONFIG), "--mu", "0.05", "--mu-z", "0", "--pairs", "Q/r"]) == 2
+    assert "'Q/r'" in capsys.readouterr().err
+
+
 def test_killed_build_resumes_without_recomputing_and_gives_the_same_file(tmp_path):
     from tools.build_db import build
 
