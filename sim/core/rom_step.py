@@ -38,10 +38,10 @@ around it; its module docstring is the reference for the model):
    what the scaling misses of the steady loads at the trim pitches and of their rate and pitch
    derivatives, the change of the blades' Lock number with the density (``tools/densityjob.py``). On
    the Bo-105 without it (``python -m tools.density_check --replay``, shipped database): at 80 kn and
-   1000 m the roll moment 296 N m off the full rotor's at the same hub motion and pitches (18 N m with
-   it, 40 N m at the database's density); at 40 kn and 300 m the pitch moment's derivative with respect
+   1000 m the roll moment 312 N m off the full rotor's at the same hub motion and pitches (5 N m with
+   it, 25 N m at the database's density); at 40 kn and 300 m the pitch moment's derivative with respect
    to the roll rate 1174 N m per rad/s off (a hingeless rotor's moments from the body rates are mostly
-   gyroscopic), the lateral-cyclic replay's pitch moment 0.082 NRMSE (0.035 with it, 0.033 at the
+   gyroscopic), the lateral-cyclic replay's pitch moment 0.081 NRMSE (0.049 with it, 0.044 at the
    database's density). g is zero for a database built without
    the correction; the frequency dependence of the dynamics' density effect is only scaled.
    The correction is measured between the build density and a second one (``[density] ratio``): outside

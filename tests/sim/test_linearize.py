@@ -559,8 +559,8 @@ aircraft rolls 3 deg in 2 s after 0.1 deg of lateral cyclic."""
 ROM_STEP_SCALE = {120.0: 0.5}
 """At 120 kn the aircraft diverges in pitch and heave at +0.9 1/s (M_w > 0; the full rotor's linear model
 has +0.894, docs/linearize.md), six-fold in the 2 s of the check: there the main-rotor steps are halved to
-stay small. Measured with the database of the vehicle-trim targets (printed by the test), lateral cyclic
-at 120 kn: on-axis error 2.87 % at 0.05 deg, 1.46 % at 0.025 (proportional to the amplitude: the
+stay small. Measured with the shipped database (printed by the test), lateral cyclic at 120 kn: on-axis
+error 2.80 % at 0.05 deg, 1.42 % at 0.025 (proportional to the amplitude: the
 nonlinearity, not the linear model; the ratio is asserted in the test)."""
 
 
@@ -570,8 +570,8 @@ def test_rom_linear_model_with_rotor_states_matches_the_nonlinear_flight(rom_mod
     pitch-rate feedthrough) against the nonlinear ROM flight (sim.loop at its 200 Hz frame), a 2 s step of
     each blade pitch from trim: the on-axis responses within 2 % of their peak. Measured (printed,
     `python -m pytest -s tests/sim/test_linearize.py -k rom_linear`, the database of the vehicle-trim
-    targets, relative-error weights, ridge): at most 0.76 % at 0, 40 and 80 kn; 120 kn lateral cyclic
-    1.46 % at half the step (ROM_STEP_SCALE)."""
+    targets, relative-error weights, ridge, two-amplitude-pair excitation): at most 0.85 % at 0, 40 and
+    80 kn; 120 kn lateral cyclic 1.42 % at half the step (ROM_STEP_SCALE)."""
     cfg, rotor, lms = rom_models
     lm = lms[speed_kn]
     assert lm.method == "rotor-states" and lm.full.A.shape[0] == 9 + rotor.n_states
@@ -637,9 +637,9 @@ def test_rom_classical_modes_and_convergence(rom_models, speed_kn):
     assert not any("subsidence (" in n for n in names if n != COUPLED_ROLL_PITCH), names
     assert lm.convergence["max_relative_change"] < 1e-3, lm.convergence["max_relative_change"]
     # every separated mode within the 5 %: the 120 kn heave-pitch divergence was 8.8 % off (+0.65 1/s) with
-    # the database trimmed to 1 g and zero hub moments; with the vehicle-trim targets (and the fit's ridge)
-    # it is +0.887 1/s, 8.4 times slower than the slowest rotor pole, 0.3 % off (the full rotor's linear
-    # model has +0.894)
+    # the database trimmed to 1 g and zero hub moments; with the vehicle-trim targets (the fit's ridge, the
+    # two-amplitude-pair excitation) it is +0.840 1/s, 10.4 times slower than the slowest rotor pole, 1.4 %
+    # off (the full rotor's linear model has +0.894)
     _report_and_check(f"ROM {speed_kn:.0f} kn", lm, 1, None)
     # the full model's own modes: the rigid-body ones by correspondence, the rest the ROM's
     full_names = [m.name for m in lm.full_modes]
