@@ -59,32 +59,40 @@ def single_input_spec(spec: dict, j: int) -> dict:
     return dict(spec, amplitudes=amps)
 
 
-def _coherence(r: dict, ratios) -> np.ndarray | None:
+def _run(spec: dict) -> dict:
+    """``run_job`` with numpy's division warnings off: a single-input run's FRF columns of the inputs it
+    does not excite are 0/0 (never read)."""
+    from tools.buildjob import run_job
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return run_job(spec)
+
+
+def _coherence(r: dict, ratios, o: int, j: int) -> float | None:
+    """Smallest two-amplitude linearity coherence over the lines of pair (o, j); None with one amplitude."""
     from rotor_db.metrics import amplitude_coherence
 
     H_all = r["H_all"]
     if len(H_all) < 2:
         return None
     amps = [b for b in ratios if not (b < 0 and -b in ratios)]  # one per estimate (amplitude_estimates)
-    return amplitude_coherence(H_all[0], H_all[1], amps[0], amps[1])
+    return float(amplitude_coherence(H_all[0][o, j], H_all[1][o, j], amps[0], amps[1]).min())
 
 
 def compare(all_run: dict, single_runs: dict, pairs, ratios) -> list[dict]:
     """Per pair (output, input, name): J between the all-input and the single-input FRF, coherences, lines."""
     from rotor_db.metrics import cifer_cost
 
-    g_all = _coherence(all_run, ratios)
     out = []
     for o, j, name in pairs:
         s = single_runs[j]
         Ha, Hs = all_run["H"][o, j], s["H"][o, j]
-        g_s = _coherence(s, ratios)
         om = all_run["omega"][j]
         out.append({
             "pair": name,
             "J_all_vs_single": float(cifer_cost(Ha[None], Hs[None])[0]),
-            "coherence_min_all": None if g_all is None else float(g_all[o, j].min()),
-            "coherence_min_single": None if g_s is None else float(g_s[o, j].min()),
+            "coherence_min_all": _coherence(all_run, ratios, o, j),
+            "coherence_min_single": _coherence(s, ratios, o, j),
             "lines": [{"omega_rad_s": float(om[k]),
                        "all": [float(abs(Ha[k])), float(np.degrees(np.angle(Ha[k])))],
                        "single": [float(abs(Hs[k])), float(np.degrees(np.angle(Hs[k])))]}
@@ -96,7 +104,7 @@ def compare(all_run: dict, single_runs: dict, pairs, ratios) -> list[dict]:
 def main(argv=None) -> int:
     from rotor_db.store import RotorDatabase
     from sim.rotor.rom import DEFAULT_DATABASE
-    from tools.buildjob import job_spec, run_job
+    from tools.buildjob import job_spec
     from tools.buildplan import load_build_config
 
     p = argparse.ArgumentParser(prog="python -m tools.excitation_check", description=__doc__.splitlines()[0])
@@ -148,7 +156,7 @@ def main(argv=None) -> int:
     inputs = sorted({j for _, j, _ in pairs})
     specs = [spec] + [single_input_spec(spec, j) for j in inputs]
     with ProcessPoolExecutor(max_workers=min(args.workers, len(specs))) as pool:
-        results = list(pool.map(run_job, specs))
+        results = list(pool.map(_run, specs))
     bad = [r.get("message") for r in results if r.get("status") != "ok"]
     if bad:
         print(f"excitation_check: the full model failed at mu {args.mu}, mu_z {args.mu_z}: {bad[0]}",

@@ -27,6 +27,11 @@ each figure the median over ``--n`` calls [us]:
 ``query_step_compiled``, ``airframe_frame_compiled``
     ``rotor_db.query.query_and_step`` / ``sim.core.airframe.airframe_frame`` in one compiled loop, at the
     flight's last query point ``query_point`` (mu, mu_z) and inputs, the state reset every call.
+``query_parts``
+    The pieces of ``query_and_step`` at that point, each in one compiled loop: ``tensor_weights`` (the
+    b-spline basis at p), ``query`` (those weights and the AXPY of every tabulated value, sigma made
+    negative), ``discretise`` (each pole's exponential and FOH gains), ``advance`` (the state update),
+    ``output`` (f = f0 + A0 dx + A1 xd + A2 xdd + C r).
 ``actuators_step``
     ``sim.controls.Actuators.step`` from Python (what the loop called per frame before the actuators were
     folded into the compiled frame).
@@ -80,6 +85,43 @@ def _loop_query(n, m, w, p, x, xd, xdd, r0, r, dt, f):
 
 
 @njit
+def _loop_tensor_weights(n, m, w, p):
+    st = 0
+    for _ in range(n):
+        st += __tensor_weights(m, w, p)
+    return st
+
+
+@njit
+def _loop_query_only(n, m, w, p):
+    st = 0
+    for _ in range(n):
+        st += __query(m, w, p)
+    return st
+
+
+@njit
+def _loop_discretise(n, m, w, dt):
+    for _ in range(n):
+        __discretise(m, w, dt)
+    return 0
+
+
+@njit
+def _loop_advance(n, m, w, r):
+    for _ in range(n):
+        __advance(m, w, r)
+    return 0
+
+
+@njit
+def _loop_output(n, m, w, r, x, f):
+    for _ in range(n):
+        __output(m, w, r, x, x, x, f)
+    return 0
+
+
+@njit
 def _loop_airframe(n, x0, x, loads, th, wind, gust, ap, dt, wk, diag, xdot, z3, hm):
     st = (0, 0)
     for _ in range(n):
@@ -99,6 +141,11 @@ def _loop_rom(n, m, w, s, hm, pitch, r0, omega, dt, radius, tau, a2, loads):
     return st
 
 
+from rotor_db.query import _tensor_weights as __tensor_weights  # noqa: E402
+from rotor_db.query import advance as __advance  # noqa: E402
+from rotor_db.query import discretise as __discretise  # noqa: E402
+from rotor_db.query import output as __output  # noqa: E402
+from rotor_db.query import query as __query  # noqa: E402
 from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
 from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
 from sim.core.frame import rom_loop_frame as __frame  # noqa: E402
@@ -187,6 +234,15 @@ def main(argv=None) -> int:
     out["query_step_compiled"] = _inner(
         lambda k: _loop_query(k, m, w, pp, x9, rot._s.xd, rot._s.xdd, r0, r, DT, f6), n)
     out["query_point"] = pp.tolist()
+    __query(m, w, pp)  # the matrices at that point for the parts below
+    rz = np.zeros_like(r0)
+    out["query_parts"] = {
+        "tensor_weights": _inner(lambda k: _loop_tensor_weights(k, m, w, pp), n),
+        "query": _inner(lambda k: _loop_query_only(k, m, w, pp), n),
+        "discretise": _inner(lambda k: _loop_discretise(k, m, w, DT), n),
+        "advance": _inner(lambda k: _loop_advance(k, m, w, rz), n),
+        "output": _inner(lambda k: _loop_output(k, m, w, r0, np.zeros(9), f6), n),
+    }
     from sim.core import state as S
     from sim.core.airframe import N_DIAG, airframe_work
 
