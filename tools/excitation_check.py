@@ -71,11 +71,13 @@ def _run(spec: dict) -> dict:
 def _coherence(r: dict, ratios, o: int, j: int) -> float | None:
     """Smallest two-amplitude linearity coherence over the lines of pair (o, j); None with one amplitude."""
     from rotor_db.metrics import amplitude_coherence
+    from tools.excitation import amplitude_estimates
 
     H_all = r["H_all"]
     if len(H_all) < 2:
         return None
-    amps = [b for b in ratios if not (b < 0 and -b in ratios)]  # one per estimate (amplitude_estimates)
+    # the amplitude of each estimate, by the rule that made them (placeholder runs: only the keys matter)
+    amps = [b for b, _ in amplitude_estimates(dict.fromkeys(ratios, 0.0), ratios)]
     return float(amplitude_coherence(H_all[0][o, j], H_all[1][o, j], amps[0], amps[1]).min())
 
 

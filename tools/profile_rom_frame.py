@@ -84,6 +84,9 @@ def _loop_query(n, m, w, p, x, xd, xdd, r0, r, dt, f):
     return st
 
 
+# One loop per kernel rather than one loop taking the kernel as an argument: a kernel passed in is called,
+# not inlined (``inline="always"`` applies to static calls), and the call would add the by-value passing
+# of the QueryModel/QueryWork arrays that the frame does not pay (rotor_db/query.py).
 @njit
 def _loop_tensor_weights(n, m, w, p):
     st = 0
