@@ -37,6 +37,12 @@
   b-spline coefficient each) puts into the data. It stops two nearly coincident poles from being used
   as a cancelling pair of huge residues (a double pole in disguise), which matches the samples and swings
   between them.
+* Between-samples penalty (``FitConfig.penalty_response``): at the centre of every cell of the sampled
+  grid (:func:`cell_centres`) the identified response minus the mean of its values at the cell's corners,
+  at every line, in the normalised and point-weighted units of the data. Linear in the coefficients for
+  fixed poles (rows of the same design, target zero) and differentiated with the poles in Kaufman's
+  Jacobian like the data rows. It needs no data at the centres: it stops terms that cancel at the
+  samples (the inflow poles near hover) from swinging between them.
 * :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
 """
 
@@ -75,6 +81,7 @@ __all__ = [
     "select_order",
     "make_basis",
     "fixed_terms_of",
+    "cell_centres",
 ]
 
 
@@ -250,6 +257,12 @@ class FitConfig:
     roughness rows, which weigh little): ||c'||^2 is about the energy the terms put into the data, whose
     own energy per pair is about the number of points, so a term of RMS a (in units of its pair's RMS)
     costs about mu a^2 of that pair's whole data. Supported by :func:`fit_global` only.
+    ``penalty_response`` (nu >= 0, default 0): weight of the between-samples penalty
+    (:func:`cell_centres`): at the centre of every cell of the sampled grid, the identified response
+    (every frequency line of the input, RMS-normalised and point-weighted as the data) minus the mean of
+    its values at the cell's corners, ``nu |H_c - mean H_corners|^2`` per point: the model's own values,
+    no data, so it asks the model to be no rougher between the samples than the bilinear interpolation of
+    itself. Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
@@ -273,6 +286,7 @@ class FitConfig:
     trim_weight: float = 1e5
     relative_weight: float = 0.0
     ridge: float = 0.0
+    penalty_response: float = 0.0
 
     def to_json(self) -> dict:
         d = {
@@ -300,6 +314,8 @@ class FitConfig:
             d["relative_weight"] = float(self.relative_weight)
         if self.ridge:
             d["ridge"] = float(self.ridge)
+        if self.penalty_response:
+            d["penalty_response"] = float(self.penalty_response)
         if self.fixed_terms:
             d["fixed_terms"] = [[int(k[0]), int(k[1]), int(k[2]), float(v)]
                                 for k, v in sorted(self.fixed_terms.items())]
@@ -444,28 +460,69 @@ def _poly_columns(s, terms):
     )
 
 
-def _linear_design(phi, poly, N, pen, row_weight=None, ridge=0.0):
+def _linear_design(phi, poly, N, pen, row_weight=None, ridge=0.0, between=None):
     """Real augmented design (2 L F + n_pen, n_col*Q) and its column scales.
 
     phi (L, F, n_st), poly (F, n_poly), N (L, Q), pen (R, Q) (already sqrt-weighted); ``row_weight``
     (L, F) real: each point's weight (its real and imaginary row), None for 1; ``ridge`` > 0 appends
-    sqrt(ridge) I under the column-normalised design (``FitConfig.ridge``; n_pen counts those rows)."""
+    sqrt(ridge) I under the column-normalised design (``FitConfig.ridge``; n_pen counts those rows).
+    ``between``: the between-samples rows (``FitConfig.penalty_response``), ``(phi_v (V, F, n_st),
+    N_v (V, Q), M (V, L), w_v (V, F) or None, sqrt(nu))``: for each centre v and line f,
+    ``sqrt(nu) w_v (Phi(v) - sum_l M[v, l] Phi(l))``, after the data rows (real then imaginary parts;
+    n_pen counts them too)."""
     L, F, n_st = phi.shape
     Q = N.shape[1]
     cols = np.concatenate([phi, np.broadcast_to(poly[None], (L, F, poly.shape[1]))], axis=-1)  # L,F,nc
-    if row_weight is not None:
-        cols = cols * row_weight[:, :, None]
     nc = cols.shape[2]
-    Phi = (cols[:, :, :, None] * N[:, None, None, :]).reshape(L * F, nc * Q)
-    A = np.concatenate([Phi.real, Phi.imag], axis=0)
+    Phi = cols[:, :, :, None] * N[:, None, None, :]  # L,F,nc,Q
+    blocks = []
+    Pd = Phi if row_weight is None else Phi * row_weight[:, :, None, None]
+    Pd = Pd.reshape(L * F, nc * Q)
+    blocks += [Pd.real, Pd.imag]
+    if between is not None:
+        Pv = _between_rows(Phi, poly, between)
+        blocks += [Pv.real, Pv.imag]
     if pen.shape[0]:
-        A = np.concatenate([A, np.kron(np.eye(nc), pen)], axis=0)
+        blocks.append(np.kron(np.eye(nc), pen))
+    A = np.concatenate(blocks, axis=0)
     scale = np.linalg.norm(A, axis=0)
     scale[scale == 0.0] = 1.0
     A = A / scale
     if ridge > 0.0:
         A = np.concatenate([A, math.sqrt(ridge) * np.eye(A.shape[1])], axis=0)
     return A, scale
+
+
+def _between_rows(Phi, poly, between):
+    """The between-samples rows (V F, nc Q) complex of the unweighted data columns Phi (L, F, nc, Q)."""
+    phi_v, N_v, M, w_v, root_nu = between
+    V, F = phi_v.shape[:2]
+    cols_v = np.concatenate([phi_v, np.broadcast_to(poly[None], (V, F, poly.shape[1]))], axis=-1)
+    Pv = cols_v[:, :, :, None] * N_v[:, None, None, :] - np.einsum("vl,lfcq->vfcq", M, Phi)
+    wv = root_nu if w_v is None else root_nu * w_v[:, :, None, None]
+    return (Pv * wv).reshape(V * F, -1)
+
+
+def cell_centres(points: np.ndarray):
+    """Centres of the cells of the tensor grid the sampled ``points`` (L, n_par) lie on, for the
+    between-samples penalty (``FitConfig.penalty_response``): (V, n_par) centres and M (V, L), the
+    weights of the corners (1 / 2^n_par each) whose mean is the bilinear (multilinear) interpolation at
+    the centre. A cell is used when all its corners were sampled (a failed condition drops its cells)."""
+    import itertools
+
+    P = np.asarray(points, dtype=float)
+    L, n_par = P.shape
+    axes = [np.unique(np.round(P[:, k], 12)) for k in range(n_par)]
+    index = {tuple(int(np.argmin(np.abs(axes[k] - P[l, k]))) for k in range(n_par)): l for l in range(L)}
+    centres, rows = [], []
+    for cell in itertools.product(*[range(a.size - 1) for a in axes]):
+        corners = [tuple(c + d for c, d in zip(cell, ds)) for ds in itertools.product((0, 1), repeat=n_par)]
+        if all(c in index for c in corners):
+            centres.append([0.5 * (axes[k][cell[k]] + axes[k][cell[k] + 1]) for k in range(n_par)])
+            m = np.zeros(L)
+            m[[index[c] for c in corners]] = 1.0 / len(corners)
+            rows.append(m)
+    return np.array(centres).reshape(-1, n_par), np.array(rows).reshape(-1, L)
 
 
 def _range_basis(As):
@@ -696,6 +753,17 @@ class _VarPro:
             self.out_sets.append(
                 [(k if self.W is None else k[0], np.array(outs)) for k, outs in sets.items()]
             )
+        # between-samples penalty: the cell centres of the sampled grid, their corners' weights, and the
+        # point weights of a centre (the mean of its corners')
+        nu = float(cfg.penalty_response)
+        if not (math.isfinite(nu) and nu >= 0.0):
+            raise ValueError(f"FitConfig.penalty_response must be finite and >= 0, got {cfg.penalty_response!r}")
+        self.between = None
+        if nu > 0.0:
+            centres, M = cell_centres(data.points)
+            if centres.shape[0]:
+                Wv = None if self.W is None else [np.einsum("vl,lfo->vfo", M, w) for w in self.W]
+                self.between = (centres, tensor_design(basis, centres), M, Wv, math.sqrt(nu))
         D2 = second_difference_penalty(basis)
         self.pen_lin = np.sqrt(cfg.penalty_linear) * D2 if cfg.penalty_linear > 0 else np.zeros((0, self.Q))
         self.pen_pole = np.sqrt(cfg.penalty_poles) * D2 if cfg.penalty_poles > 0 else np.zeros((0, self.Q))
@@ -739,6 +807,9 @@ class _VarPro:
             cplx_g = self.cplx[k0:k1]
             sig_l = -np.exp(N @ beta.T)  # L, Kg
             om_l = N @ om_c.T
+            if self.between is not None:
+                Nv = self.between[1]
+                sig_v, om_v = -np.exp(Nv @ beta.T), Nv @ om_c.T
             cache = {}
             for j in st.groups[g]:
                 for si, (drop, outs) in enumerate(self.out_sets[j]):
@@ -749,7 +820,12 @@ class _VarPro:
                         terms = tuple(t and d not in drop for d, t in enumerate(st.terms))
                         phi = _state_columns(self.S[j], sig_l, om_l, cplx_g, cols_local)
                         poly = _poly_columns(self.S[j], terms)
-                        As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt, self.cfg.ridge)
+                        between = None
+                        if self.between is not None:
+                            _, Nv, M, Wv, root_nu = self.between
+                            phi_v = _state_columns(self.S[j], sig_v, om_v, cplx_g, cols_local)
+                            between = (phi_v, Nv, M, None if Wv is None else Wv[j][:, :, outs[0]], root_nu)
+                        As, scale = _linear_design(phi, poly, N, self.pen_lin, wgt, self.cfg.ridge, between)
                         U, solve = _range_basis(As)
                         n_pen = As.shape[0] - 2 * phi.shape[0] * phi.shape[1]  # roughness + ridge rows
                         cache[key] = (U, solve, scale, n_pen)
@@ -762,7 +838,10 @@ class _VarPro:
                     coefs[(j, si)] = c
                     res_parts.append(R.T.ravel())  # rows ordered (output, row)
                     if want_jac:
-                        Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt)
+                        vpts = None
+                        if self.between is not None:
+                            vpts = (sig_v, om_v, None if self.between[3] is None else self.between[3][j][:, :, outs[0]])
+                        Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt, vpts)
                         Jfull = np.zeros((Jg.shape[0], self.n_alpha))
                         Jfull[:, self.alpha_slices[g]] = Jg
                         jac_rows.append(Jfull)
@@ -777,34 +856,48 @@ class _VarPro:
         J = np.concatenate(jac_rows, axis=0) if want_jac else None
         return r, J, coefs
 
-    def _kaufman(self, j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt=None):
+    def _kaufman(self, j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt=None, vpts=None):
         """J ~ -P_perp (dPhi/dalpha) c for input j: (n_out * n_rows, n_alpha_g); ``wgt`` (L, F): the
-        point weights of the design (None: 1)."""
-        N, Q, L = self.N, self.Q, self.L
+        point weights of the design (None: 1); ``vpts`` (sig_v, om_v, w_v): the poles and the point
+        weights at the cell centres when the between-samples rows are in the design."""
         s = self.S[j]
+        V = self._dphi_c(s, self.N, sig_l, om_l, cplx_g, cols_local, c)  # na, L, F, no
+        na, L, F, no = V.shape
+        parts = [V if wgt is None else V * wgt[None, :, :, None]]
+        if vpts is not None:
+            sig_v, om_v, w_v = vpts
+            _, Nv, M, _, root_nu = self.between
+            Vv = self._dphi_c(s, Nv, sig_v, om_v, cplx_g, cols_local, c) - np.einsum("vl,alfo->avfo", M, V)
+            parts.append(Vv * (root_nu if w_v is None else root_nu * w_v[None, :, :, None]))
+        parts = [p.reshape(na, -1, no) for p in parts]
+        n_rest = n_pen - sum(2 * p.shape[1] for p in parts[1:])  # roughness + ridge rows
+        Vr = np.concatenate([parts[0].real, parts[0].imag] + [x for p in parts[1:] for x in (p.real, p.imag)]
+                            + [np.zeros((na, n_rest, no))], axis=1)  # na, rows, no
+        nrow = Vr.shape[1]
+        Mx = Vr.transpose(1, 0, 2).reshape(nrow, na * no)
+        Mx = Mx - U @ (U.T @ Mx)
+        return -Mx.reshape(nrow, na, no).transpose(2, 0, 1).reshape(no * nrow, na)
+
+    def _dphi_c(self, s, N, sig_l, om_l, cplx_g, cols_local, c):
+        """(dPhi/dalpha) c at the points of N (P, Q) with poles sig_l, om_l (P, Kg): (na_g, P, F, no)."""
+        Q = self.Q
+        P = N.shape[0]
         Kg = sig_l.shape[1]
         n_st = len(cols_local)
         no = c.shape[1]  # the outputs of this design (a subset when entries are fixed)
-        Cres = np.einsum("lq,mqo->lmo", N, c[: n_st * Q].reshape(n_st, Q, -1))  # L, n_st, no (residue values)
+        Cres = np.einsum("lq,mqo->lmo", N, c[: n_st * Q].reshape(n_st, Q, -1))  # P, n_st, no (residue values)
         dS, dW = pole_basis_derivs(
             s[None, :, None], sig_l[:, None, :], om_l[:, None, :], cplx_g[None, None, :]
         )
-        Gs = np.zeros((Kg, L, s.size, no), complex)
+        Gs = np.zeros((Kg, P, s.size, no), complex)
         Gw = np.zeros_like(Gs)
         for col, (k, m) in enumerate(cols_local):
             Gs[k] += dS[:, :, k, m][:, :, None] * Cres[:, None, col, :]
             Gw[k] += dW[:, :, k, m][:, :, None] * Cres[:, None, col, :]
         nr = int(np.sum(~cplx_g))
-        Vb = (sig_l.T[:, None, :, None, None] * N.T[None, :, :, None, None]) * Gs[:, None]  # Kg,Q,L,F,no
-        Vw = N.T[None, :, :, None, None] * Gw[nr:, None]  # nc,Q,L,F,no
-        V = np.concatenate([Vb.reshape(-1, L * s.size, no), Vw.reshape(-1, L * s.size, no)], axis=0)
-        if wgt is not None:
-            V = V * wgt.reshape(1, L * s.size, 1)
-        Vr = np.concatenate([V.real, V.imag, np.zeros((V.shape[0], n_pen, no))], axis=1)  # na, rows, no
-        na, nrow, no = Vr.shape
-        M = Vr.transpose(1, 0, 2).reshape(nrow, na * no)
-        M = M - U @ (U.T @ M)
-        return -M.reshape(nrow, na, no).transpose(2, 0, 1).reshape(no * nrow, na)
+        Vb = (sig_l.T[:, None, :, None, None] * N.T[None, :, :, None, None]) * Gs[:, None]  # Kg,Q,P,F,no
+        Vw = N.T[None, :, :, None, None] * Gw[nr:, None]  # nc,Q,P,F,no
+        return np.concatenate([Vb.reshape(-1, P, s.size, no), Vw.reshape(-1, P, s.size, no)], axis=0)
 
     def fun(self, alpha):
         r, _, _ = self._evaluate(alpha, False)
@@ -981,6 +1074,9 @@ def _fit_global(data: FRFData, cfg: FitConfig) -> FitResult:
     point_weights(np.ones((1, 1, 1)), cfg.relative_weight)  # so does a bad relative weight
     if not (math.isfinite(float(cfg.ridge)) and cfg.ridge >= 0.0):  # and a bad ridge
         raise ValueError(f"FitConfig.ridge must be finite and >= 0, got {cfg.ridge!r}")
+    nu = float(cfg.penalty_response)  # and a bad between-samples weight
+    if not (math.isfinite(nu) and nu >= 0.0):
+        raise ValueError(f"FitConfig.penalty_response must be finite and >= 0, got {cfg.penalty_response!r}")
     if st.n_groups == 1:
         return _fit_one(data, cfg, st)
     return _fit_by_group(data, cfg, st)
@@ -1242,6 +1338,8 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
         raise ValueError("fit_sequential: FitConfig.relative_weight is supported by fit_global only")
     if cfg.ridge:
         raise ValueError("fit_sequential: FitConfig.ridge is supported by fit_global only")
+    if cfg.penalty_response:
+        raise ValueError("fit_sequential: FitConfig.penalty_response is supported by fit_global only")
     data.validate()
     t0 = time.perf_counter()
     st = _structure(data, cfg)

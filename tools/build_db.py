@@ -186,6 +186,7 @@ def fit_config_of(cfg, workers: int = 1, blade_mass: float | None = None):
         sigma_min=idr["sigma_min_1_s"],
         relative_weight=idr.get("relative_weight", 0.0),
         ridge=idr.get("ridge", 0.0),
+        penalty_response=idr.get("penalty_response", 0.0),
         max_nfev=idr["max_nfev"],
         vf_iterations=idr["vf_iterations"],
         workers=max(1, int(workers)),

@@ -39,7 +39,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     relative_weight (>= 0, default 0: each frequency point's relative error counted
                     beside its absolute error in the fit, ``rotor_db.fit.point_weights``),
                     ridge (>= 0, default 0: Tikhonov penalty on the size of each term of the fitted
-                    model in its normalised design, ``rotor_db.fit.FitConfig.ridge``)
+                    model in its normalised design, ``rotor_db.fit.FitConfig.ridge``),
+                    penalty_response (>= 0, default 0: weight of the identified response at each cell
+                    centre minus its corners' mean, ``rotor_db.fit.FitConfig.penalty_response``)
     [density]       enabled (bool, default true), ratio (second density / rho_db, [0.3, 0.95], default
                     0.8), pitch_step_deg ((0, 3], default 0.5): the database's air-density correction
                     (``tools/densityjob.py``: the full model's periodic loads at the trim and with
@@ -159,6 +161,7 @@ _SCHEMA = {
         "trim_reference": str,
         "relative_weight": float,
         "ridge": float,
+        "penalty_response": float,
     },
     "density": {"enabled": bool, "ratio": float, "pitch_step_deg": float, "note": str},
     "output": {"file": str},
@@ -368,6 +371,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "trim_reference": "separate",
         "relative_weight": 0.0,
         "ridge": 0.0,
+        "penalty_response": 0.0,
     }
     idr.update(raw.get("identification", {}))
     try:
@@ -394,7 +398,8 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     if idr["blade_inertia"] and not idr["terms"][1]:
         raise _err(path, "identification", "blade_inertia",
                    f"fixes entries of A1, but terms = {idr['terms']!r} does not fit A1 (terms[1] = false)")
-    for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s", "relative_weight", "ridge"):
+    for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s", "relative_weight", "ridge",
+              "penalty_response"):
         if not (math.isfinite(idr[k]) and idr[k] >= 0.0):
             raise _err(path, "identification", k, f"must be finite and >= 0, got {idr[k]!r}")
     for k, pts in (("mu", mu), ("mu_z", mu_z)):

@@ -13,6 +13,7 @@ from rotor_db.fit import (
     FRFData,
     _structure,
     _VarPro,
+    cell_centres,
     fit_global,
     fit_sequential,
     make_basis,
@@ -662,3 +663,119 @@ def test_bad_ridge_is_named(synthetic_data, bad):
         fit_global(synthetic_data, FitConfig(ridge=bad))
     with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.ridge is supported by fit_global only"):
         fit_sequential(synthetic_data, FitConfig(ridge=1e-6))
+
+
+# ----------------------------------------------------------------------------- between-samples penalty
+@given(n_mu=st.integers(2, 5), n_z=st.integers(2, 4), drop=st.integers(-1, 19))
+@settings(max_examples=25, deadline=None)
+def test_cell_centres_are_the_complete_cells_and_their_corner_means(n_mu, n_z, drop):
+    """On an n_mu x n_z grid (shuffled, one point possibly missing) every cell whose four corners were
+    sampled gives its centre and weights 1/4 on exactly those corners; a missing point removes the cells
+    it is a corner of (up to four), nothing else."""
+    mu, mz = np.linspace(0.0, 0.3, n_mu), np.linspace(-0.03, 0.07, n_z)
+    P = np.array([(a, b) for a in mu for b in mz])
+    P = P[np.random.default_rng(n_mu * 10 + n_z).permutation(len(P))]
+    if 0 <= drop < len(P):
+        P = np.delete(P, drop, axis=0)
+    centres, M = cell_centres(P)
+    assert M.shape == (centres.shape[0], P.shape[0])
+    np.testing.assert_allclose(M.sum(axis=1), 1.0)
+    for c, m in zip(centres, M, strict=True):
+        corners = P[m > 0]
+        assert corners.shape[0] == 4 and np.all(m[m > 0] == 0.25)
+        np.testing.assert_allclose(corners.mean(axis=0), c, atol=1e-12)
+        assert np.unique(corners[:, 0]).size == 2 and np.unique(corners[:, 1]).size == 2
+    full = (n_mu - 1) * (n_z - 1)
+    if P.shape[0] == n_mu * n_z:
+        assert centres.shape[0] == full
+    else:
+        assert full - 4 <= centres.shape[0] < full
+
+
+def _between_case(nu, relative_weight=0.0):
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem(n_inputs=2, n_outputs=2, seed=3)
+    d = sy.data(points=sy.grid(3, 3), omega=np.geomspace(0.5, 40, 12))
+    cfg = FitConfig(orders=((1, 2),), degree=1, penalty_linear=1e-6, penalty_poles=1e-6,
+                    relative_weight=relative_weight, penalty_response=nu)
+    vp = _VarPro(d, _structure(d, cfg), make_basis(d, cfg), cfg)
+    lam = sy.poles(d.points)
+    beta = np.linalg.lstsq(vp.N, np.log(-lam.real), rcond=None)[0].T
+    om = np.linalg.lstsq(vp.N, np.abs(lam.imag), rcond=None)[0].T
+    return d, vp, vp.pack([beta], [om]) + 0.01 * np.random.default_rng(0).normal(size=vp.n_alpha)
+
+
+def test_between_samples_rows_are_the_centre_minus_the_corner_mean():
+    """At fixed poles the between-samples part of the residual is -sqrt(nu) (H(centre) - mean of H at
+    the cell's corners), the identified response evaluated by rotor_db.model.frequency_response from the
+    fitted coefficients and divided by the pair's RMS (the slow, plain twin of the design rows); a
+    larger nu pulls the centres towards their corners' mean."""
+    from rotor_db.model import ModelCoefficients
+    from rotor_db.model import frequency_response as model_frf
+
+    dev = {}
+    for nu in (1e-3, 1e-1, 1e1):
+        d, vp, alpha = _between_case(nu)
+        beta, om, C, A0, A1, A2 = vp.coefficients(alpha)
+        z = np.zeros((vp.no, vp.Q))
+        co = ModelCoefficients(beta=beta, omega=om, C=C, A0=A0, A1=A1, A2=A2, f0=z, x0=np.zeros((vp.ni, vp.Q)))
+        centres, _, M, _, root_nu = vp.between
+        Hc = model_frf(vp.basis, vp.st, co, centres, vp.S)  # V, no, ni, F
+        Hs = model_frf(vp.basis, vp.st, co, d.points, vp.S)  # L, no, ni, F
+        D = (Hc - np.einsum("vl,loif->voif", M, Hs)) / vp.rms[None, :, :, None]
+        L, F, V = len(d.points), d.omega.size, centres.shape[0]
+        r = vp.fun(alpha).reshape(vp.ni, vp.no, -1)  # per input, rows ordered (output, row)
+        rb = r[:, :, 2 * L * F : 2 * L * F + 2 * V * F]
+        for j in range(vp.ni):
+            for o in range(vp.no):
+                want = -root_nu * D[:, o, j, :].reshape(-1)
+                np.testing.assert_allclose(rb[j, o, : V * F] + 1j * rb[j, o, V * F :], want,
+                                           rtol=1e-8, atol=1e-10 * np.abs(want).max())
+        dev[nu] = float(np.sqrt(np.mean(np.abs(D) ** 2)))
+    print("\n[between samples] RMS of centre minus corner mean (RMS units) by nu:", dev)
+    assert dev[1e-3] > dev[1e-1] > dev[1e1]
+
+
+@pytest.mark.parametrize("relative_weight", [0.0, 1.0])
+def test_between_samples_jacobian_rows_are_the_design_derivatives(relative_weight):
+    """Kaufman's J is -P_perp (dA/dalpha) c; with U = 0 (no projection) it must be exactly the derivative
+    of the design rows times c, the between-samples rows included: against central differences of the
+    unnormalised design (point weights on and off)."""
+    from rotor_db.fit import _group_columns, _linear_design, _poly_columns, _state_columns
+
+    d, vp, alpha = _between_case(10.0, relative_weight)
+    j, g = 0, 0
+    cols_local, k0, k1 = _group_columns(vp.st, g)
+    cplx_g = vp.cplx[k0:k1]
+    _, Nv, M, Wv, root_nu = vp.between
+    wgt = None if vp.W is None else vp.W[j][:, :, 0]
+    wv = None if Wv is None else Wv[j][:, :, 0]
+
+    def design(a):
+        b, o = vp.unpack(a)[g]
+        sl, ol, sv, ov = -np.exp(vp.N @ b.T), vp.N @ o.T, -np.exp(Nv @ b.T), Nv @ o.T
+        phi = _state_columns(vp.S[j], sl, ol, cplx_g, cols_local)
+        bt = (_state_columns(vp.S[j], sv, ov, cplx_g, cols_local), Nv, M, wv, root_nu)
+        A, scale = _linear_design(phi, _poly_columns(vp.S[j], vp.st.terms), vp.N, vp.pen_lin, wgt, 0.0, bt)
+        return A * scale, (sl, ol, sv, ov)
+
+    A0, (sl, ol, sv, ov) = design(alpha)
+    c = np.random.default_rng(1).normal(size=(A0.shape[1], 1))
+    n_pen = A0.shape[0] - 2 * len(d.points) * d.omega.size
+    Jk = vp._kaufman(j, g, c, np.zeros((A0.shape[0], 1)), sl, ol, cplx_g, cols_local, n_pen, wgt, (sv, ov, wv))
+    h = 1e-6
+    Jfd = np.column_stack([-((design(alpha + h * e)[0] - design(alpha - h * e)[0]) @ c)[:, 0] / (2 * h)
+                           for e in np.eye(Jk.shape[1])])
+    rel = np.linalg.norm(Jk - Jfd) / np.linalg.norm(Jfd)
+    print(f"\n[between samples] un-projected Jacobian vs central differences: {rel:.2e}")
+    assert rel < 1e-6
+    assert np.linalg.norm(Jfd[2 * len(d.points) * d.omega.size :]) > 0.1 * np.linalg.norm(Jfd)
+
+
+@pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf")])
+def test_bad_penalty_response_is_named(synthetic_data, bad):
+    with pytest.raises(ValueError, match=r"FitConfig.penalty_response must be finite and >= 0"):
+        fit_global(synthetic_data, FitConfig(penalty_response=bad))
+    with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.penalty_response is supported by fit_global"):
+        fit_sequential(synthetic_data, FitConfig(penalty_response=0.1))

@@ -158,6 +158,10 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             r"\[identification\] ridge: expected float",
         ),
         (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\npenalty_response = -0.01\n",
+            r"\[identification\] penalty_response: must be finite and >= 0, got -0.01",
+        ),
+        (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = 1\n",
             r"\[identification\] blade_inertia: expected bool, got 1",
         ),
@@ -212,6 +216,8 @@ def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
     assert fit_config_of(bp.load_build_config(CI_CONFIG)).relative_weight == 0.0  # the default
     assert fit_config_of(bp.load_build_config(CI_CONFIG)).ridge == 0.0  # the default
     assert fc.ridge == bp.load_build_config(DEFAULT_CONFIG).identification["ridge"] > 0.0
+    assert fit_config_of(bp.load_build_config(CI_CONFIG)).penalty_response == 0.0  # the default
+    assert fc.penalty_response == bp.load_build_config(DEFAULT_CONFIG).identification["penalty_response"]
     with pytest.raises(ValueError, match=r"blade mass must be finite and > 0 kg, got -1.0"):
         blade_inertia_terms(-1.0)
 
