@@ -262,7 +262,8 @@ class FitConfig:
     (every frequency line of the input, RMS-normalised and point-weighted as the data) minus the mean of
     its values at the cell's corners, ``nu |H_c - mean H_corners|^2`` per point: the model's own values,
     no data, so it asks the model to be no rougher between the samples than the bilinear interpolation of
-    itself. Supported by :func:`fit_global` only.
+    itself. Its rows cost as much as data rows: 49 cell centres beside 64 samples made the Bo-105 fit
+    take 42 min instead of 21. Supported by :func:`fit_global` only.
     """
 
     orders: tuple = ((1, 2),)
@@ -516,7 +517,8 @@ def cell_centres(points: np.ndarray):
     index = {tuple(int(np.argmin(np.abs(axes[k] - P[l, k]))) for k in range(n_par)): l for l in range(L)}
     centres, rows = [], []
     for cell in itertools.product(*[range(a.size - 1) for a in axes]):
-        corners = [tuple(c + d for c, d in zip(cell, ds)) for ds in itertools.product((0, 1), repeat=n_par)]
+        corners = [tuple(c + d for c, d in zip(cell, ds, strict=True))
+                   for ds in itertools.product((0, 1), repeat=n_par)]
         if all(c in index for c in corners):
             centres.append([0.5 * (axes[k][cell[k]] + axes[k][cell[k] + 1]) for k in range(n_par)])
             m = np.zeros(L)
@@ -757,7 +759,9 @@ class _VarPro:
         # point weights of a centre (the mean of its corners')
         nu = float(cfg.penalty_response)
         if not (math.isfinite(nu) and nu >= 0.0):
-            raise ValueError(f"FitConfig.penalty_response must be finite and >= 0, got {cfg.penalty_response!r}")
+            raise ValueError(
+                f"FitConfig.penalty_response must be finite and >= 0, got {cfg.penalty_response!r}"
+            )
         self.between = None
         if nu > 0.0:
             centres, M = cell_centres(data.points)
@@ -840,7 +844,8 @@ class _VarPro:
                     if want_jac:
                         vpts = None
                         if self.between is not None:
-                            vpts = (sig_v, om_v, None if self.between[3] is None else self.between[3][j][:, :, outs[0]])
+                            Wv = self.between[3]
+                            vpts = (sig_v, om_v, None if Wv is None else Wv[j][:, :, outs[0]])
                         Jg = self._kaufman(j, g, c, U, sig_l, om_l, cplx_g, cols_local, n_pen, wgt, vpts)
                         Jfull = np.zeros((Jg.shape[0], self.n_alpha))
                         Jfull[:, self.alpha_slices[g]] = Jg

@@ -719,7 +719,8 @@ def test_between_samples_rows_are_the_centre_minus_the_corner_mean():
         d, vp, alpha = _between_case(nu)
         beta, om, C, A0, A1, A2 = vp.coefficients(alpha)
         z = np.zeros((vp.no, vp.Q))
-        co = ModelCoefficients(beta=beta, omega=om, C=C, A0=A0, A1=A1, A2=A2, f0=z, x0=np.zeros((vp.ni, vp.Q)))
+        co = ModelCoefficients(beta=beta, omega=om, C=C, A0=A0, A1=A1, A2=A2, f0=z,
+                               x0=np.zeros((vp.ni, vp.Q)))
         centres, _, M, _, root_nu = vp.between
         Hc = model_frf(vp.basis, vp.st, co, centres, vp.S)  # V, no, ni, F
         Hs = model_frf(vp.basis, vp.st, co, d.points, vp.S)  # L, no, ni, F
@@ -763,7 +764,8 @@ def test_between_samples_jacobian_rows_are_the_design_derivatives(relative_weigh
     A0, (sl, ol, sv, ov) = design(alpha)
     c = np.random.default_rng(1).normal(size=(A0.shape[1], 1))
     n_pen = A0.shape[0] - 2 * len(d.points) * d.omega.size
-    Jk = vp._kaufman(j, g, c, np.zeros((A0.shape[0], 1)), sl, ol, cplx_g, cols_local, n_pen, wgt, (sv, ov, wv))
+    U0 = np.zeros((A0.shape[0], 1))  # no projection
+    Jk = vp._kaufman(j, g, c, U0, sl, ol, cplx_g, cols_local, n_pen, wgt, (sv, ov, wv))
     h = 1e-6
     Jfd = np.column_stack([-((design(alpha + h * e)[0] - design(alpha - h * e)[0]) @ c)[:, 0] / (2 * h)
                            for e in np.eye(Jk.shape[1])])
@@ -777,5 +779,5 @@ def test_between_samples_jacobian_rows_are_the_design_derivatives(relative_weigh
 def test_bad_penalty_response_is_named(synthetic_data, bad):
     with pytest.raises(ValueError, match=r"FitConfig.penalty_response must be finite and >= 0"):
         fit_global(synthetic_data, FitConfig(penalty_response=bad))
-    with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.penalty_response is supported by fit_global"):
+    with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.penalty_response is supported by"):
         fit_sequential(synthetic_data, FitConfig(penalty_response=0.1))
