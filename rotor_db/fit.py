@@ -475,13 +475,13 @@ def _linear_design(phi, poly, N, pen, row_weight=None, ridge=0.0, between=None):
     Q = N.shape[1]
     cols = np.concatenate([phi, np.broadcast_to(poly[None], (L, F, poly.shape[1]))], axis=-1)  # L,F,nc
     nc = cols.shape[2]
-    Phi = cols[:, :, :, None] * N[:, None, None, :]  # L,F,nc,Q
-    blocks = []
-    Pd = Phi if row_weight is None else Phi * row_weight[:, :, None, None]
-    Pd = Pd.reshape(L * F, nc * Q)
-    blocks += [Pd.real, Pd.imag]
+    # the data rows in the same arithmetic order as without the between-samples rows (a refit from the
+    # same jobs gives the same file)
+    cols_w = cols if row_weight is None else cols * row_weight[:, :, None]
+    Pd = (cols_w[:, :, :, None] * N[:, None, None, :]).reshape(L * F, nc * Q)
+    blocks = [Pd.real, Pd.imag]
     if between is not None:
-        Pv = _between_rows(Phi, poly, between)
+        Pv = _between_rows(cols[:, :, :, None] * N[:, None, None, :], poly, between)  # unweighted corners
         blocks += [Pv.real, Pv.imag]
     if pen.shape[0]:
         blocks.append(np.kron(np.eye(nc), pen))
