@@ -217,7 +217,9 @@ def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
     assert fit_config_of(bp.load_build_config(CI_CONFIG)).ridge == 0.0  # the default
     assert fc.ridge == bp.load_build_config(DEFAULT_CONFIG).identification["ridge"] > 0.0
     assert fit_config_of(bp.load_build_config(CI_CONFIG)).penalty_response == 0.0  # the default
-    assert fc.penalty_response == bp.load_build_config(DEFAULT_CONFIG).identification["penalty_response"]
+    tried = bp.load_build_config(DEFAULT_CONFIG)
+    tried.identification["penalty_response"] = 0.003  # tried on the shipped build, not used (its comment)
+    assert fc.penalty_response == 0.0 and fit_config_of(tried).penalty_response == 0.003
     with pytest.raises(ValueError, match=r"blade mass must be finite and > 0 kg, got -1.0"):
         blade_inertia_terms(-1.0)
 
