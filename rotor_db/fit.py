@@ -755,13 +755,9 @@ class _VarPro:
             self.out_sets.append(
                 [(k if self.W is None else k[0], np.array(outs)) for k, outs in sets.items()]
             )
-        # between-samples penalty: the cell centres of the sampled grid, their corners' weights, and the
-        # point weights of a centre (the mean of its corners')
+        # between-samples penalty (its weight checked by _fit_global): the cell centres of the sampled
+        # grid, their corners' weights, and the point weights of a centre (the mean of its corners')
         nu = float(cfg.penalty_response)
-        if not (math.isfinite(nu) and nu >= 0.0):
-            raise ValueError(
-                f"FitConfig.penalty_response must be finite and >= 0, got {cfg.penalty_response!r}"
-            )
         self.between = None
         if nu > 0.0:
             centres, M = cell_centres(data.points)
