@@ -4,7 +4,8 @@ Pipeline (DESIGN.md "Offline build"): the sampling plan of the build config (``t
 one job per flight condition (``tools/buildjob.py``: rotor trim, multisine excitation of the 9 inputs
 with the full model, 0th-harmonic FRFs, linearity check) -> the global b-spline identification of
 ``rotor_db.fit.fit_global`` over all conditions -> the database file (``rotor_db.store``; provenance:
-build config, code version, model version, aircraft, content hash) and next to it a build report
+build config, code version, model version and numerical fingerprint -- ``sim.rotor.model_version`` --,
+aircraft, content hash) and next to it a build report
 ``<name>.report.json`` plus PNG plots ``<name>.tf.png`` (a few transfer functions, sampled vs
 identified) and ``<name>.poles.png`` (pole loci).
 
@@ -30,7 +31,6 @@ import json
 import logging
 import math
 import os
-import subprocess
 import sys
 import time
 from concurrent.futures import Executor, Future, as_completed
@@ -130,18 +130,9 @@ def make_executor(workers: int, scheduler: str | None):
 
 # ============================================================================ provenance
 def code_version() -> str:
-    from sim import __version__
+    from sim import code_version as _cv
 
-    try:
-        rev = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "--short=12", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        rev = ""
-    return f"helisim {__version__}" + (f" ({rev})" if rev else "")
+    return _cv()
 
 
 def blade_inertia_terms(blade_mass: float) -> dict:
@@ -323,12 +314,18 @@ def build(
     # timings out of the file (they go to the report): the file must be reproducible bit for bit
     fit_times = {k: db.metrics.pop(k) for k in ("fit_time_s", "init_time_s") if k in db.metrics}
     plan = bp.plan_table(cfg, omega_r)
+    from sim.rotor.model_version import fingerprint
+
+    t3 = time.perf_counter()
+    model_fp = fingerprint(ac, cfg.model)  # what `helisim db restamp` checks a changed model against
+    t_fp = time.perf_counter() - t3
     db.provenance.update(
         {
             "builder": "tools/build_db.py (helisim build-db)",
             "build_config": {"file": Path(cfg.path).name, "contents": cfg.raw},
             "code_version": code_version(),
             "model_version": mv,
+            "model_fingerprint": model_fp,
             "job_code_version": cv,
             "rom_interface": ROM_INTERFACE,
             "aircraft": {"name": ac.name, "rotor_config_sha256": ach, "aircraft_sha256": aircraft_hash(ac)},
@@ -389,6 +386,7 @@ def build(
                 "trim_schedule": t_sched,
                 "warm_up": t_warm,
                 "fit": t_fit,
+                "fingerprint": t_fp,
                 **{f"fit_{k}": v for k, v in fit_times.items()},
                 "job_wall_mean": float(walls.mean()),
                 "job_wall_max": float(walls.max()),

@@ -2,9 +2,10 @@
 
 A job's key is the SHA-256 of the canonical JSON of (the job spec -- condition, trim, excitation and model
 options, aircraft --, the aircraft file's content hash, the model version, the job-code version), see
-:func:`job_key`. The model version is a hash of the source files of the full aeroelastic model and the
-rotor contract; the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``: editing
-any of them invalidates the cache (a stale result is never reused).
+:func:`job_key`. The model version is the full model's version key (``sim.rotor.model_version``: from
+the normalised syntax tree of its modules, so a comment or a re-wrapped line keeps the cache, a changed
+coefficient does not); the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``:
+editing either invalidates the cache (a stale result is never reused).
 
 Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
 scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
@@ -41,11 +42,10 @@ def source_hash(paths) -> str:
 
 
 def model_version() -> str:
-    """Version string of the full model: ``aeroelastic-<16 hex>`` over ``sim/rotor/aeroelastic/*.py``
-    and ``sim/rotor/contract.py``."""
-    from sim.rotor.rom import aeroelastic_model_version
+    """The full model's version key, ``aeroelastic-ast-<16 hex>`` (``sim.rotor.model_version``)."""
+    from sim.rotor.model_version import model_version as key
 
-    return aeroelastic_model_version()
+    return key()
 
 
 def job_code_version() -> str:

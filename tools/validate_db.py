@@ -422,7 +422,10 @@ def frequency_domain(
     key_now = lambda s: job_key(s, ach, mv, cv)  # noqa: E731
     caches = []
     if ctx.build_cache.is_dir():
-        bmv, bcv = prov.get("model_version", mv), prov.get("job_code_version", cv)
+        from sim.rotor.model_version import build_model_version
+
+        # the build's cache is keyed by the model version it was built with (before any re-stamp)
+        bmv, bcv = build_model_version(prov) or mv, prov.get("job_code_version", cv)
         caches.append(
             (JobCache(ctx.build_cache, readonly=True), lambda s: job_key(s, ach, bmv, bcv), "build cache")
         )

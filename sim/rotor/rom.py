@@ -48,8 +48,9 @@ schedule; at a steady condition both give the same loads.
 Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
 logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
 ``out_of_envelope`` are set. A database whose provenance names another aircraft, another rotor
-configuration, another ROM interface, or a different version of the full model (hash of its sources,
-:func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
+configuration, another ROM interface, or a different version of the full model (the key of
+``sim.rotor.model_version``, from what its code computes) is refused with a message saying which and how
+to rebuild or, if the physics may be unchanged, re-stamp it (``helisim db restamp FILE``).
 Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
 hub motion's, the aerodynamic part only, and the database's density correction (the change of the
 blades' Lock number on the steady loads and their pitch derivatives) is added (``sim.core.rom_step``,
@@ -148,16 +149,11 @@ def rotor_config_hash(aircraft) -> str:
 
 
 def aeroelastic_model_version() -> str:
-    """``aeroelastic-<16 hex>``: SHA-256 over the sources of the full model (``sim/rotor/aeroelastic/*.py``)
-    and the rotor contract, in sorted repo-relative order."""
-    files = sorted(
-        list((_ROOT / "sim" / "rotor" / "aeroelastic").glob("*.py"))
-        + [_ROOT / "sim" / "rotor" / "contract.py"]
-    )
-    h = hashlib.sha256()
-    for p in files:
-        h.update(str(p.relative_to(_ROOT)).encode() + b"\0" + p.read_bytes() + b"\0")
-    return "aeroelastic-" + h.hexdigest()[:16]
+    """The full model's version key (``sim.rotor.model_version.model_version``: from the normalised
+    syntax tree of its modules, not their bytes)."""
+    from sim.rotor.model_version import model_version
+
+    return model_version()
 
 
 def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
@@ -315,11 +311,14 @@ class RomRotor:
         if check_model_version:
             mv = aeroelastic_model_version()
             if prov.get("model_version") != mv:
+                from sim.rotor.model_version import MODEL_SOURCES
+
                 raise DatabaseMismatch(
                     f"{where}: stale database: built from full-model version "
-                    f"{prov.get('model_version')!r}, the current sources are {mv!r} "
-                    f"(sim/rotor/aeroelastic changed); {rebuild}, or pass check_model_version=False "
-                    f"to fly it anyway"
+                    f"{prov.get('model_version')!r}, the current model is {mv!r} (its code changed: "
+                    f"{', '.join(MODEL_SOURCES)}); if its physics is unchanged, `helisim db restamp "
+                    f"{where}` checks that with the numerical fingerprint and re-stamps it, else {rebuild}; "
+                    f"or pass check_model_version=False to fly it anyway"
                 )
 
     # ------------------------------------------------------------------ contract
