@@ -35,14 +35,14 @@ and a refactoring that does not change the arithmetic stay orders of magnitude b
 **Re-stamping** (``sim.rotor.restamp``, ``helisim db restamp FILE``): when the key has changed but the
 physics may not have (an option added whose default leaves the model as it was, a renamed variable),
 the fingerprint is recomputed with the current code; only if it matches the stored one within the
-tolerance is the provenance re-stamped with the current key, without rebuilding. The stored fingerprint stays the
-build's (every later re-stamp is compared with what the build computed, so no drift accumulates) and
-each re-stamp is recorded in ``provenance["restamps"]`` (from, to, largest deviation). The database's
-coefficients are untouched; its content hash changes with the provenance, and the ``.validation.json``
-and ``.report.json`` beside it, which name the database by that hash, are updated to it. A database
-stamped with the former byte-hash key (:func:`legacy_byte_version`, before fingerprints existed) is
-migrated the same way if the model's sources are still byte-identical to those it was built from: the
-fingerprint is then taken with the very code that built it.
+tolerance is the provenance re-stamped with the current key, without rebuilding. The stored fingerprint
+stays the build's (every later re-stamp is compared with what the build computed, so no drift
+accumulates) and each re-stamp is recorded in ``provenance["restamps"]`` (from, to, largest
+deviation). The database's coefficients are untouched; its content hash changes with the provenance,
+and the ``.validation.json`` and ``.report.json`` beside it, which name the database by that hash, are
+updated to it. A database stamped with the former byte-hash key (:func:`legacy_byte_version`, before
+fingerprints existed) is migrated the same way if the model's sources are still byte-identical to those
+it was built from: the fingerprint is then taken with the very code that built it.
 """
 
 from __future__ import annotations

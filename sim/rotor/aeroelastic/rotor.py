@@ -348,9 +348,11 @@ class AeroelasticRotor:
         buf = self._step_buffers.get(n_sub)
         if buf is None:  # reused output buffers: no Python-side allocation per frame beyond the row
             nb, ny = self.nb, self.n_states
-            buf = (np.empty(n_sub), np.empty(n_sub), np.empty((n_sub, 6)), np.empty((n_sub, 6)),
-                   np.empty((n_sub, nb, 6)), np.empty((n_sub, nb, 3)), np.empty((n_sub, 3)), np.empty((0, ny)),
-                   np.zeros(4, dtype=np.int64))
+            buf = (
+                np.empty(n_sub), np.empty(n_sub), np.empty((n_sub, 6)), np.empty((n_sub, 6)),
+                np.empty((n_sub, nb, 6)), np.empty((n_sub, nb, 3)), np.empty((n_sub, 3)),
+                np.empty((0, ny)), np.zeros(4, dtype=np.int64),
+            )
             self._step_buffers[n_sub] = buf
         row = input_row(hub, controls)[None, :]
         k = dyn.advance(self.model.params, self.model.table, self.y, self.clock, row, n_sub, dt / n_sub, 0.0,
