@@ -38,14 +38,10 @@ from pathlib import Path
 import numpy as np
 
 from sim.conventions import euler_to_quat, quat_to_dcm
-from sim.pilot import ERROR_CHANNELS, PilotGains, default_gains, measure
+from sim.pilot import DESIGNED_GAINS_PATH, ERROR_CHANNELS, PilotGains, default_gains, measure, pilot_state
 
-__all__ = ["DESIGNED_GAINS_PATH", "MAX_DEVIATION", "MAX_INCEPTOR", "designed_gains", "design_model",
-           "inceptor_matrix", "lqr_gains", "design_gains", "closed_loop_poles", "phase_stability",
-           "plot_pole_map", "main"]
-
-DESIGNED_GAINS_PATH = Path(__file__).resolve().parent / "config" / "bo105_pilot_gains.npz"
-"""The committed designed gain table (regenerate with ``python -m sim.gains``)."""
+__all__ = ["MAX_DEVIATION", "MAX_INCEPTOR", "design_model", "inceptor_matrix", "lqr_gains", "design_gains",
+           "closed_loop_poles", "phase_stability", "main"]
 
 DESIGN_STATES = ("u", "w", "q", "theta", "v", "p", "phi", "r", "psi", "h")
 _E = {n: i for i, (n, _, _) in enumerate(ERROR_CHANNELS)}
@@ -57,14 +53,6 @@ MAX_DEVIATION = {"u": 1.5, "w": 1.0, "q": 1.0, "theta": 0.1, "v": 1.5, "p": 1.0,
 """Bryson's-rule maximum deviations of the design states (SI, rad) and integrals (unit x s)."""
 MAX_INCEPTOR = np.array([0.06, 0.05, 0.06, 0.1])
 """Bryson's-rule maximum feedback travel of (stick_lat, stick_lon, collective, pedal)."""
-
-
-def designed_gains(path=None) -> PilotGains:
-    """The designed gain table (``[pilot] gains = "designed"`` in a scenario)."""
-    p = Path(path) if path is not None else DESIGNED_GAINS_PATH
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: designed pilot gains not found; regenerate with `python -m sim.gains`")
-    return PilotGains.load(p)
 
 
 def inceptor_matrix(cfg) -> np.ndarray:
@@ -110,9 +98,7 @@ def _kin(x10):
 
 
 def _pilot_y(trim, x10):
-    from sim.loop import _pilot_state
-
-    return measure(_pilot_state(_packed10(trim, x10)), 0.0).y
+    return measure(pilot_state(_packed10(trim, x10)), 0.0).y
 
 
 def _jac(fun, x0, h=1e-6):
@@ -216,51 +202,6 @@ def phase_stability(A, B, C, K, Ki, phase) -> float:
     return float(lam.real.max())
 
 
-def plot_pole_map(models, path, title: str | None = None) -> None:
-    """PNG pole map of the reduced models (one colour per speed, markers per mode), atomic write."""
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from sim.io.record import atomic_write_bytes
-
-    fig, (ax, axz) = plt.subplots(1, 2, figsize=(12, 5.5))
-    cmap = plt.get_cmap("viridis")
-    markers = {}
-    marker_cycle = "osD^v<>ph*xX+"
-    n = max(len(models) - 1, 1)
-    for k, lm in enumerate(models):
-        col = cmap(k / n)
-        for md in lm.modes:
-            mk = markers.setdefault(md.name, marker_cycle[len(markers) % len(marker_cycle)])
-            for a in (ax, axz):
-                lam = md.eigenvalue
-                a.plot([lam.real, lam.real], [lam.imag, -lam.imag], mk, color=col, ms=7, mfc="none")
-        ax.plot([], [], "s", color=col, label=f"{lm.speed_kn:g} kn")
-    for name, mk in markers.items():
-        axz.plot([], [], mk, color="k", mfc="none", label=name)
-    for a in (ax, axz):
-        a.axvline(0.0, color="k", lw=0.8)
-        a.axhline(0.0, color="k", lw=0.8)
-        a.grid(True, alpha=0.4)
-        a.set_xlabel("real [1/s]")
-        a.set_ylabel("imaginary [rad/s]")
-    axz.set_xlim(-1.0, 0.6)
-    axz.set_ylim(-1.0, 1.0)
-    axz.set_title("near the origin")
-    ax.set_title(title or "rigid-body poles (quasi-static reduced model) over speed")
-    ax.legend(fontsize=8)
-    axz.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(Path(path), buf.getvalue())
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.gains", description=__doc__.split("\n\n")[0])
     p.add_argument("--speeds-kn", default="0,20,40,80,120",
@@ -272,12 +213,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     import json
 
-    from sim.commands.trim_sweep import parse_speeds, trim_unknowns
     from sim.config.aircraft import load_aircraft
     from sim.linearize import linearize_at
     from sim.loop import make_rotor
     from sim.scenario import load_scenario, shipped_scenarios
-    from sim.trim import FlightCondition, trim_vehicle
+    from sim.trim import FlightCondition, parse_speeds, trim_unknowns, trim_vehicle
 
     speeds = parse_speeds(args.speeds_kn)
     cfg = load_aircraft(args.config)
@@ -309,7 +249,9 @@ def main(argv=None) -> int:
     gains.save(args.out)
     print(f"wrote {args.out}")
     if args.plot_poles:
-        plot_pole_map(models, args.plot_poles)
+        from sim.plots import pole_map_figure, save_png
+
+        save_png(pole_map_figure([lm.as_dict() for lm in models]), args.plot_poles)
     if args.models_json:
         from sim.io.record import atomic_write_bytes
 

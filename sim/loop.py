@@ -49,6 +49,7 @@ from sim.core.airframe import (
 )
 from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
+from sim.pilot import pilot_state as _pilot_state
 from sim.rotor.contract import HubMotion, RotorControls
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
@@ -99,15 +100,6 @@ def make_rotor(kind: str, cfg, **kw):
 # indices of the vehicle channels, resolved once
 _VS = vehicle_schema()
 _IX = {c.name: i for i, c in enumerate(_VS.channels)}
-
-
-def _pilot_state(x: np.ndarray) -> np.ndarray:
-    """The state layout of the pilot model (u v w p q r q0..q3 x y z) from the airframe state."""
-    return x[_PILOT_ORDER]
-
-
-_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
-                         S.I_XN, S.I_YE, S.I_ZD])
 
 
 ROTOR_RATE_FILTER_RAD_S = 80.0
@@ -183,7 +175,7 @@ class Flight:
                  duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
-        from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
+        from sim.pilot import Autopilot, frame_times, precompute_inputs
         from sim.trim import FlightCondition, trim_vehicle
 
         self.scenario = scenario
@@ -212,8 +204,7 @@ class Flight:
         self.plan = precompute_inputs(scenario.inputs, self.times)
         self.autopilot = None
         if scenario.pilot is not None and scenario.pilot.enabled:
-            gains = (default_gains() if scenario.pilot.gains == "default"
-                     else _load_gains(scenario.pilot.gains))
+            gains = scenario.pilot.load_gains()  # the gains are data here (sim.gains designs them)
             self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors,
                                        altitude0=ini.altitude, wind_ned=self.wind)
         self.sinks = list(sinks)
@@ -572,16 +563,6 @@ def _progress(n: int, enabled: bool, name: str):
     except ImportError:  # pragma: no cover - tqdm is a dependency
         return None
     return tqdm(total=n, desc=f"fly {name}", unit="frame", mininterval=0.5, leave=False)
-
-
-def _load_gains(path):
-    from sim.pilot import PilotGains
-
-    if path == "designed":  # the LQR table of sim.gains (issue 9)
-        from sim.gains import designed_gains
-
-        return designed_gains()
-    return PilotGains.load(path)
 
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,

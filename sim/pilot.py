@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.conventions import G0
+from sim.core import state as S
 
 __all__ = [
     # schedules
@@ -61,7 +62,10 @@ __all__ = [
     "Phase",
     "PilotGains",
     "default_gains",
+    "DESIGNED_GAINS_PATH",
+    "designed_gains",
     "Measurements",
+    "pilot_state",
     "measure",
     "Autopilot",
 ]
@@ -694,12 +698,34 @@ def default_gains() -> PilotGains:
     )
 
 
+DESIGNED_GAINS_PATH = Path(__file__).resolve().parent / "config" / "bo105_pilot_gains.npz"
+"""The committed designed gain table (``sim.gains`` designs it; regenerate with ``python -m sim.gains``)."""
+
+
+def designed_gains(path=None) -> PilotGains:
+    """The designed gain table (``[pilot] gains = "designed"`` in a scenario)."""
+    p = Path(path) if path is not None else DESIGNED_GAINS_PATH
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: designed pilot gains not found; regenerate with `python -m sim.gains`")
+    return PilotGains.load(p)
+
+
 @dataclass(frozen=True)
 class Measurements:
     """What the pilot model sees: ``y`` over :data:`ERROR_CHANNELS` and the true airspeed [m/s]."""
 
     y: np.ndarray
     airspeed: float
+
+
+def pilot_state(x: np.ndarray) -> np.ndarray:
+    """The state layout of the pilot model (u v w p q r q0..q3 x y z) from the airframe state
+    (``sim.core.state``)."""
+    return x[_PILOT_ORDER]
+
+
+_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
+                         S.I_XN, S.I_YE, S.I_ZD])
 
 
 def measure(state, altitude0: float = 0.0, wind_ned=(0.0, 0.0, 0.0)) -> Measurements:

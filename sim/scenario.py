@@ -43,6 +43,7 @@ import numpy as np
 from sim.config.schema import ConfigError
 from sim.conventions import DEG, FPM, KT, quat_to_euler
 from sim.pilot import (
+    DESIGNED_GAINS_PATH,
     EXCLUSIVE,
     INCEPTOR_CHANNELS,
     INPUT_CHANNELS,
@@ -61,6 +62,7 @@ from sim.pilot import (
     Table,
     Target,
     default_gains,
+    designed_gains,
     doublet,
     frame_times,
     load_recorded,
@@ -349,8 +351,6 @@ class PilotSpec:
 
     def load_gains(self) -> PilotGains:
         if self.gains == "designed":
-            from sim.gains import designed_gains
-
             return designed_gains()
         return default_gains() if self.gains == "default" else PilotGains.load(self.gains)
 
@@ -768,8 +768,6 @@ def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     enabled = tb.boolean("enabled", True)
     gains = tb.string("gains", "designed")
     if gains == "designed":  # the LQR table designed from the linear models (sim.gains)
-        from sim.gains import DESIGNED_GAINS_PATH
-
         if not DESIGNED_GAINS_PATH.is_file():
             raise tb.error("gains", f"designed gains {str(DESIGNED_GAINS_PATH)!r} not found "
                                     "(python -m sim.gains)")

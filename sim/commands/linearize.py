@@ -5,15 +5,15 @@ convergence check (relative change of the eigenvalues when the perturbations are
 ``--json``, the matrices (keys ``states``, ``inputs``, ``A``, ``B``, ``D`` (the feedthrough of the ROM's
 pitch-rate loads, zero otherwise; outputs are the states), ``eigenvalues`` as [re, im] pairs, ``modes``;
 ``reduced`` and ``full`` for both models). ``--mat`` writes a MATLAB file (atomic);
-``--plot-poles`` a pole map (PNG).
+``--plot-poles`` a pole map (PNG); ``--out FILE.json`` saves the JSON.
 """
 
 from __future__ import annotations
 
-import json
-
 
 def add_arguments(p):
+    from sim.commands.common import add_json_arguments
+
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--speed-kn", type=float, help="airspeed [kn]")
     g.add_argument("--speeds-kn", default=None,
@@ -26,13 +26,14 @@ def add_arguments(p):
                         "linear model with the ROM's rotor states)")
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     p.add_argument("--no-check", action="store_true", help="skip the half-step convergence check")
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    add_json_arguments(p, "the linear model(s)")
     p.add_argument("--mat", default=None, metavar="FILE.mat", help="write the matrices to a MATLAB .mat file")
     p.add_argument("--plot-poles", default=None, metavar="FILE.png",
                    help="pole map of the reduced model (PNG)")
 
 
 def run(args) -> int:
+    from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
     from sim.linearize import linearize_vehicle
     from sim.loop import make_rotor
@@ -42,6 +43,7 @@ def run(args) -> int:
         raise ValueError(f"--mat {args.mat!r}: expected a FILE.mat")
     if args.plot_poles is not None and not str(args.plot_poles).lower().endswith(".png"):
         raise ValueError(f"--plot-poles {args.plot_poles!r}: expected a FILE.png")
+    check_out(args)
     cfg = load_aircraft(args.config)
     try:
         rotor = make_rotor(args.rotor, cfg)
@@ -54,23 +56,21 @@ def run(args) -> int:
     lm = linearize_vehicle(cfg, rotor, cond, rotor_states=(args.rotor == "rom"), check=not args.no_check)
     if args.mat:
         lm.save_mat(args.mat)
+    d = dict(lm.as_dict(), rotor=args.rotor)
     if args.plot_poles:
-        from sim.gains import plot_pole_map
+        from sim.plots import pole_map_figure, save_png
 
-        plot_pole_map([lm], args.plot_poles)
-    if args.json:
-        d = lm.as_dict()
-        d["rotor"] = args.rotor
-        print(json.dumps(d, indent=2))
-        return 0
-    _print_model(cfg, lm, args)
+        save_png(pole_map_figure([d]), args.plot_poles)
+    emit_json(args, d)
+    if not args.json:
+        _print_model(cfg, lm, args)
     return 0
 
 
 def _sweep(args, cfg, rotor) -> int:
-    from sim.commands.trim_sweep import parse_speeds, trim_unknowns
+    from sim.commands.common import emit_json
     from sim.linearize import linearize_at
-    from sim.trim import FlightCondition, trim_vehicle
+    from sim.trim import FlightCondition, parse_speeds, trim_unknowns, trim_vehicle
 
     if args.mat:
         raise ValueError("--mat writes one model: use it with --speed-kn")
@@ -83,12 +83,12 @@ def _sweep(args, cfg, rotor) -> int:
         models.append(lm)
         if not args.json:
             _print_model(cfg, lm, args)
+    docs = [dict(lm.as_dict(), rotor=args.rotor) for lm in models]
     if args.plot_poles:
-        from sim.gains import plot_pole_map
+        from sim.plots import pole_map_figure, save_png
 
-        plot_pole_map(models, args.plot_poles)
-    if args.json:
-        print(json.dumps([dict(lm.as_dict(), rotor=args.rotor) for lm in models], indent=2))
+        save_png(pole_map_figure(docs), args.plot_poles)
+    emit_json(args, docs)
     return 0
 
 

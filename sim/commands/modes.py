@@ -6,14 +6,15 @@ of the configuration and the given root pitch (default zero; the built-in twist 
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    from sim.commands.common import add_json_arguments
+
+    add_json_arguments(parser, "the modes")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fan plot (0..1.2 Omega_ref) into a PNG")
     parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
     parser.add_argument("--theta0-deg", type=float, default=0.0,
@@ -31,6 +32,9 @@ def modes_summary(cfg, theta0: float = 0.0, n_elements: int = 20, n_flap: int = 
 
     m = blade_modes(cfg, theta=theta0, n_elements=n_elements, n_flap=n_flap, n_lag=n_lag, n_torsion=n_torsion)
     return {
+        "aircraft": cfg.name,
+        "theta0_deg": math.degrees(theta0),
+        "n_elements": n_elements,
         "omega_rad_s": m.omega_ref,
         "modes": [
             {"kind": k, "index": i, "freq_per_rev": float(f / m.omega_ref),
@@ -41,10 +45,12 @@ def modes_summary(cfg, theta0: float = 0.0, n_elements: int = 20, n_flap: int = 
 
 
 def run(args) -> int:
+    from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
 
     if not math.isfinite(args.theta0_deg):
         raise ValueError(f"--theta0-deg must be finite, got {args.theta0_deg}")
+    check_out(args)
     cfg = load_aircraft(args.config)
     theta0 = math.radians(args.theta0_deg)
     out = modes_summary(cfg, theta0, args.elements, args.flap, args.lag, args.torsion)
@@ -55,8 +61,8 @@ def run(args) -> int:
         fan = fan_plot(cfg, om, theta=theta0, n_elements=args.elements, n_flap=args.flap, n_lag=args.lag,
                        n_torsion=args.torsion)
         save_fan_plot(fan, args.plot, title=f"{cfg.name} blade fan plot (θ0 = {args.theta0_deg:g}°)")
+    emit_json(args, out)
     if args.json:
-        print(json.dumps(out))
         return 0
     print(f"{cfg.name} blade, rotating modes at Omega = {out['omega_rad_s']:g} rad/s, "
           f"theta0 = {args.theta0_deg:g} deg, {args.elements} elements")

@@ -11,12 +11,13 @@ N_b/rev amplitudes, power and inflow.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
 
 def add_arguments(parser) -> None:
+    from sim.commands.common import add_json_arguments
+
     parser.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
     parser.add_argument(
         "--shaft-angle-deg",
@@ -41,7 +42,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
     parser.add_argument("--dpsi-deg", type=float, default=None, help="azimuth step [deg] (default 5)")
     parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
-    parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    add_json_arguments(parser, "the rotor trim")
 
 
 def trim_summary(
@@ -112,6 +113,9 @@ def run(args) -> int:
         raise ValueError(f"--ct must be in (0, 0.03), got {args.ct}")
     if args.speed_kn < 0:
         raise ValueError(f"--speed-kn must be >= 0, got {args.speed_kn}")
+    from sim.commands.common import check_out, emit_json
+
+    check_out(args)
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
     t0 = time.perf_counter()
     rotor = AeroelasticRotor(args.config, **kw)
@@ -130,8 +134,8 @@ def run(args) -> int:
         print(f"helisim rotor-trim: error: {e}", file=sys.stderr)
         return 2
     out = trim_summary(rotor, tr, hub, args.speed_kn, args.shaft_angle_deg, args.ct, time.perf_counter() - t0)
+    emit_json(args, out)
     if args.json:
-        print(json.dumps(out))
         return 0
     c = out["controls_deg"]
     print(

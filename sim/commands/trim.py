@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 
 def add_arguments(p):
+    from sim.commands.common import add_json_arguments
+
     p.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min] (negative: descent)")
     p.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="rate of turn [deg/s] (positive right)")
@@ -14,14 +15,16 @@ def add_arguments(p):
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    add_json_arguments(p, "the trim")
 
 
 def run(args) -> int:
+    from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
     from sim.loop import make_rotor
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
 
+    check_out(args)
     cfg = load_aircraft(args.config)
     rotor = make_rotor(args.rotor, cfg)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
@@ -38,9 +41,8 @@ def run(args) -> int:
         d["error"] = str(e)
         code = 1
     d["rotor"] = args.rotor
-    if args.json:
-        print(json.dumps(d, indent=2))
-    else:
+    emit_json(args, d)
+    if not args.json:
         print(f"{cfg.name} trim at {args.speed_kn:g} kn, climb {args.climb_fpm:g} ft/min "
               f"({args.rotor} rotor)")
         for k in ("theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg"):

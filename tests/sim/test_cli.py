@@ -34,3 +34,31 @@ def test_user_errors_are_reported_without_traceback(tmp_path):
     r = _run("modes", "--config", str(bad))
     assert r.returncode == 2
     assert "not valid TOML" in r.stderr and "Traceback" not in r.stderr
+
+
+def _verbs():
+    from sim.cli import VERBS
+
+    return sorted(VERBS)
+
+
+def test_every_command_has_help():
+    """`helisim COMMAND --help` for every verb (and every `db` action): exit 0, a usage line, the options."""
+    for verb in _verbs():
+        r = _run(verb, "--help")
+        assert r.returncode == 0, (verb, r.stderr)
+        assert r.stdout.startswith(f"usage: helisim {verb}"), (verb, r.stdout[:200])
+        assert "-h, --help" in r.stdout and "Traceback" not in r.stderr, verb
+    for action in ("inspect", "restamp"):
+        r = _run("db", action, "--help")
+        assert r.returncode == 0 and f"usage: helisim db {action}" in r.stdout, (action, r.stderr)
+
+
+def test_saved_json_is_what_json_prints(tmp_path):
+    out = tmp_path / "modes.json"
+    r = _run("modes", "--json", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text()) == json.loads(r.stdout)
+    assert out.read_text() == r.stdout  # sorted keys, the same bytes
+    bad = _run("modes", "--out", str(tmp_path / "modes.txt"))
+    assert bad.returncode == 2 and "--out" in bad.stderr and "FILE.json" in bad.stderr

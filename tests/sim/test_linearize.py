@@ -207,8 +207,8 @@ def test_pilot_law_with_mapped_gains_reproduces_the_lqr_state_feedback():
     """The Autopilot's first command for a perturbed state equals -Kx dx of the LQR design, through the
     mapping K = Kx C^-1 (signs, channel order and inceptor units of sim.pilot)."""
     from sim.gains import _packed10, _x10_of, design_model, lqr_gains
-    from sim.loop import _pilot_state
     from sim.pilot import Autopilot, Phase, PilotGains, Target
+    from sim.pilot import pilot_state as _pilot_state
 
     tr = _fake_trim(20.0)
     rng = np.random.default_rng(1)
@@ -239,8 +239,7 @@ def test_pilot_law_with_mapped_gains_reproduces_the_lqr_state_feedback():
 
 
 def test_designed_gains_file_is_a_valid_table_and_scenarios_can_select_it(tmp_path):
-    from sim.gains import DESIGNED_GAINS_PATH, designed_gains
-    from sim.pilot import PilotGains
+    from sim.pilot import DESIGNED_GAINS_PATH, PilotGains, designed_gains
     from sim.scenario import load_scenario
 
     g = designed_gains()
@@ -256,7 +255,7 @@ def test_designed_gains_file_is_a_valid_table_and_scenarios_can_select_it(tmp_pa
 
 
 def test_trim_sweep_speed_parsing():
-    from sim.commands.trim_sweep import parse_speeds
+    from sim.trim import parse_speeds
 
     assert parse_speeds("0:140:10") == [10.0 * i for i in range(15)]
     assert parse_speeds("0,40,80") == [0.0, 40.0, 80.0]
@@ -449,23 +448,25 @@ def test_forward_flight_linear_response(hover):
 
 
 def test_pole_map_png(hover, tmp_path):
-    from sim.gains import plot_pole_map
+    from sim.plots import pole_map_figure, save_png
 
     p = tmp_path / "poles.png"
-    plot_pole_map([hover[2]], p)
+    save_png(pole_map_figure([hover[2].as_dict()]), p)
     assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_trim_curves_png(tmp_path):
-    from sim.commands.trim_sweep import plot_trim_curves
+    from sim.plots import save_png, trim_curves_figure
 
     pts = [{"speed_kn": v, "converged": True, "theta0_deg": 14 - 0.05 * v, "theta0_tail_deg": 10 - 0.05 * v,
             "theta1s_deg": -0.03 * v, "theta1c_deg": 0.01 * v, "pitch_deg": 2 - 0.05 * v, "roll_deg": -2.5,
             "power_kw": 350 - v, "power_tail_kw": 20 - 0.1 * v} for v in (0.0, 40.0, 80.0)]
     pts.append({"speed_kn": 200.0, "converged": False})  # not plotted
     p = tmp_path / "trim.png"
-    plot_trim_curves(pts, p)
-    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    save_png(trim_curves_figure(pts), p, metadata={"helisim": "test"})
+    data = p.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert b"tEXthelisim\x00test" in data and b"Software" not in data  # no matplotlib version in it
 
 
 @pytest.mark.slow
@@ -650,8 +651,8 @@ def _closed_loop_with_rate_filter(lm, cfg, tau):
     """Eigenvalues of the full linear model ``lm`` (with its feedthrough D) closed by the pilot law with
     the designed gains of its speed, heading-hold phase (speed, lateral speed, altitude, heading held),
     the measured body rates through a first-order low-pass of ``tau`` [s] (none when 0)."""
-    from sim.gains import _jac, _kin, _x10_of, design_model, designed_gains, inceptor_matrix
-    from sim.pilot import ERROR_CHANNELS, Phase, Target
+    from sim.gains import _jac, _kin, _x10_of, design_model, inceptor_matrix
+    from sim.pilot import ERROR_CHANNELS, Phase, Target, designed_gains
 
     g = designed_gains()
     K, Ki = g.at(lm.trim.condition.speed)
