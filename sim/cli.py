@@ -25,6 +25,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "build-db": ("tools.build_db", "build the rotor database from the full aeroelastic model"),
     "validate-db": ("tools.validate_db", "validate a rotor database against the full model"),
     "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
+    "report": ("tools.report", "the validation report (docs/validation.md, figures, README headline table) "
+                               "rendered from the committed results"),
 }
 
 
