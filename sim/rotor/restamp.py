@@ -42,7 +42,7 @@ def _aircraft_of(db, path: Path, aircraft):
     return ac
 
 
-def _json_dump_like(path: Path, doc) -> bytes:
+def _json_dump_like(doc) -> bytes:
     """``doc`` as the writers of the sidecar JSON files write it (indent 1, insertion order)."""
     return json.dumps(doc, indent=1).encode()
 
@@ -67,7 +67,7 @@ def _update_sidecars(path: Path, old_sha: str, new_sha: str, new_key: str, dry_r
         if "model_version" in node:
             node["model_version"] = new_key
         if not dry_run:
-            data = _json_dump_like(side, doc)
+            data = _json_dump_like(doc)
             atomic_write(side, lambda f, data=data: f.write(data))
         done.append(str(side))
     return done
