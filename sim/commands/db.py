@@ -56,7 +56,8 @@ def _restamp(args) -> int:
         print(f"  fingerprint deviation (each quantity over its load scale; tolerance {FINGERPRINT_TOL:g}):")
         for line in res["table"].splitlines():
             print("    " + line)
-        print(f"  largest: {res['max_deviation']:.3g} at {res['where']}")
+        where = f" at {res['where']}" if res["max_deviation"] > 0 else " (bit for bit the same)"
+        print(f"  largest: {res['max_deviation']:.3g}{where}")
     if res.get("content_sha256_after") and res["content_sha256_after"] != res["content_sha256_before"]:
         print(f"  content sha256: {res['content_sha256_before'][:16]}... -> "
               f"{res['content_sha256_after'][:16]}...")
