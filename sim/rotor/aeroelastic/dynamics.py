@@ -110,6 +110,18 @@ Omega (the lightly damped lag modes) and vanishes identically on a periodic solu
 periodic state is that of the unmodified equations. Only valid at constant Omega with an integer number
 of steps per revolution; ``settle = 0`` in all ordinary runs.
 
+Options (``ModelOptions.aero``, ``ModelOptions.inflow``; the defaults are the model above)
+-------------------------------------------------------------------------------------------
+- ``aero_model = AERO_UNSTEADY``: the attached-flow indicial (Leishman–Beddoes) lag of the circulatory
+  lift, ``aero.section_loads_indicial``, with two states per blade and station appended to ``y`` (their
+  equations in the same RK4 step); ``n_ua = 2 nb n_st``.
+- ``inflow_model = INFLOW_PETERS_HE``: the ``n_inflow`` Peters–He states (``peters_he.py``) replace the
+  three Pitt–Peters states; the blades see ``kappa`` times the Peters–He inflow, driven by the
+  generalised forces of the aerodynamic lift along the shaft (on the effective disc of radius B R, as
+  Pitt–Peters); ``out_lam`` then holds the Pitt–Peters-equivalent (lambda0, lambda_s, lambda_c) of the
+  lowest shapes.
+State layout: ``y = [q, qd, inflow (n_inflow), indicial states (n_ua)]``.
+
 Input row layout (``inputs[k]``, held at the step boundaries, linear in between):
 ``[vel(3), omega_hub(3), acc(3), alpha_hub(3), rho, a, theta0, theta1s, theta1c, Omega]`` in shaft
 axes, SI.
@@ -123,9 +135,10 @@ from typing import NamedTuple
 import numpy as np
 
 from rotor_db.jit import njit
-from sim.rotor.aeroelastic.aero import section_loads
+from sim.rotor.aeroelastic.aero import section_loads, section_loads_indicial
 from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
+from sim.rotor.aeroelastic.peters_he import peters_he_derivs
 
 __all__ = [
     "KernelParams",
@@ -145,7 +158,17 @@ __all__ = [
     "rotor_rhs",
     "advance",
     "evaluate",
+    "AERO_QUASI_STEADY",
+    "AERO_UNSTEADY",
+    "INFLOW_PITT_PETERS",
+    "INFLOW_PETERS_HE",
+    "workspace_size",
 ]
+
+AERO_QUASI_STEADY = 0
+AERO_UNSTEADY = 1
+INFLOW_PITT_PETERS = 0
+INFLOW_PETERS_HE = 1
 
 N_INPUT = 18
 IN_VEL, IN_OMEGA_HUB, IN_ACC, IN_ALPHA_HUB = 0, 3, 6, 9
@@ -214,18 +237,42 @@ class KernelParams(NamedTuple):
     C: np.ndarray
     q_limit: np.ndarray
     settle_c: np.ndarray
+    # --- model options (unsteady aerodynamics, Peters-He inflow; module docstring "Options") ---
+    aero_model: int
+    inflow_model: int
+    n_inflow: int
+    n_ua: int
+    ph_harm: np.ndarray
+    ph_n0: int
+    ph_nc: int
+    ph_ns: int
+    ph_K: np.ndarray
+    ph_gamma_c: np.ndarray
+    ph_gamma_s: np.ndarray
+    ph_e1_c: np.ndarray
+    ph_e2_c: np.ndarray
+    ph_c2_c: np.ndarray
+    ph_e1_s: np.ndarray
+    ph_e2_s: np.ndarray
+    ph_c2_s: np.ndarray
+    ph_max_harmonic: int
+    ph_phi: np.ndarray
+    ph_force: np.ndarray
+    ph_eq_index: np.ndarray
+    ph_eq_scale: np.ndarray
 
 
 @njit
 def rotor_rhs(
-    P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip
+    P, tab, y, psi, inp, slope, settle, qd_ref, want, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip, wk
 ):
     """Time derivative ``dy`` of the rotor state ``y`` at azimuth ``psi`` (blade 0) [rad] for the input
     row ``inp`` (and its time derivative ``slope``). With ``want`` true it also writes the hub loads on
     the airframe ``hub`` (6,), their aerodynamic part ``hub_aero`` (6,), the root loads of each blade in
     its blade frame ``root`` (nb, 6) and the tip deflections ``tip`` (nb, 3: flap w [m], lag v [m],
     twist phi [rad]). The aerodynamic hub loads ``hub_aero`` are always computed (they drive the inflow).
-    ``Q``, ``Gq`` (n,), ``fst`` (n_st, 7), ``lamv``, ``lamd`` (3,) are scratch. See the module docstring."""
+    ``Q``, ``Gq`` (n,), ``fst`` (n_st, 7), ``lamv``, ``lamd`` (3,) and ``wk`` (:func:`workspace_size`)
+    are scratch. See the module docstring."""
     nb = P.nb
     n = P.n
     ns = P.xs.shape[0]
@@ -249,6 +296,18 @@ def rotor_rhs(
     for k in range(6):
         hub[k] = 0.0
         hub_aero[k] = 0.0
+    # options: scratch layout of wk = [Peters-He solver | tau (n_in) | cos, sin r psi (2 (M+1)) | xdot (2)]
+    use_ph = P.inflow_model == INFLOW_PETERS_HE
+    ua = P.aero_model == AERO_UNSTEADY
+    n_in = P.n_inflow
+    iua = il + n_in
+    mh = P.ph_max_harmonic
+    o_tau = _ph_workspace(P)
+    o_trig = o_tau + n_in
+    o_xd = o_trig + 2 * (mh + 1)
+    if use_ph:
+        for k in range(n_in):
+            wk[o_tau + k] = 0.0
     for b in range(nb):
         ps = psi + TWO_PI * b / nb
         cp = math.cos(ps)
@@ -289,6 +348,14 @@ def rotor_rhs(
         iqd = nb * n + b * n
         for i in range(n):
             Q[i] = 0.0
+        if use_ph:  # cos(r psi_b), sin(r psi_b), r = 0..M
+            wk[o_trig] = 1.0
+            wk[o_trig + mh + 1] = 0.0
+            for r in range(1, mh + 1):
+                c0 = wk[o_trig + r - 1]
+                s0 = wk[o_trig + mh + r]
+                wk[o_trig + r] = c0 * cp - s0 * sp
+                wk[o_trig + mh + 1 + r] = s0 * cp + c0 * sp
         fax_s = 0.0
         fay_s = 0.0
         faz_s = 0.0
@@ -367,16 +434,33 @@ def rotor_rhs(
             faz = 0.0
             mxa = 0.0
             if P.aero[j] > 0.0:
-                lam_loc = P.kappa * (lam0 + (x / R) * (lams * sp + lamc * cp))
+                if use_ph:
+                    lsum = 0.0
+                    for k in range(n_in):
+                        r = P.ph_harm[k]
+                        tr = wk[o_trig + mh + 1 + r] if k >= P.ph_nc else wk[o_trig + r]
+                        lsum += P.ph_phi[k, j] * tr * y[il + k]
+                    lam_loc = P.kappa * lsum
+                else:
+                    lam_loc = P.kappa * (lam0 + (x / R) * (lams * sp + lamc * cp))
                 Vx = Wx - (oxpx + vrx)
                 Vy = Wy - (oxpy + vry)
                 Vz = Wz - lam_loc * OR - (oxpz + vrz)
                 Vxd = Vx + dv * Vy + dw * Vz
                 Vyd = Vy - dv * Vx
                 Vzd = Vz - dw * Vx
-                fx_, fy_, fz_, mx_, al_, ma_ = section_loads(
-                    tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx
-                )
+                if ua:
+                    iz = iua + 2 * (b * ns + j)
+                    fx_, fy_, fz_, mx_, al_, ma_ = section_loads_indicial(
+                        tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx,
+                        y[iz], y[iz + 1], wk[o_xd : o_xd + 2]
+                    )
+                    dy[iz] = wk[o_xd]
+                    dy[iz + 1] = wk[o_xd + 1]
+                else:
+                    fx_, fy_, fz_, mx_, al_, ma_ = section_loads(
+                        tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx
+                    )
                 if P.lift_factor[j] < 1.0:
                     # tip loss: remove (part of) the circulatory lift, keep drag and moment
                     ut_ = -Vyd
@@ -401,6 +485,15 @@ def rotor_rhs(
                 max_s += wq * (py * faz - pz * fay + mxa)
                 may_s += wq * (pz * fax - px * faz)
                 maz_s += wq * (px * fay - py * fax)
+                if use_ph:  # Peters-He generalised forces: lift along the shaft (up) times the pressure shapes
+                    for k in range(n_in):
+                        r = P.ph_harm[k]
+                        tr = wk[o_trig + mh + 1 + r] if k >= P.ph_nc else wk[o_trig + r]
+                        wk[o_tau + k] += wq * faz * P.ph_force[k, j] * tr
+            elif ua:
+                iz = iua + 2 * (b * ns + j)
+                dy[iz] = 0.0
+                dy[iz + 1] = 0.0
             # moderate-deflection bending in the principal axes rotated by theta_t, minus K_el part
             kze = ddw * c - ddv * s
             ket = ddv * c + ddw * s
@@ -501,6 +594,20 @@ def rotor_rhs(
         hub_aero[3] += -cp * max_s + sp * may_s
         hub_aero[4] += sp * max_s + cp * may_s
         hub_aero[5] += -maz_s
+    if use_ph:
+        # Peters-He: tau / (rho Omega^2 R^4) on the effective disc (tip loss), d/d(Omega t) -> d/dt
+        fs = P.inflow_scale / (rho * Om2 * R * R * R * R)
+        for k in range(n_in):
+            wk[o_tau + k] *= fs
+        o_d = o_xd + 2
+        peters_he_derivs(
+            y[il : il + n_in], wk[o_tau : o_tau + n_in], vx / OR, vy / OR, -vz / OR, wk[o_d : o_d + n_in],
+            P.ph_harm, P.ph_n0, P.ph_nc, P.ph_ns, P.ph_K, P.ph_gamma_c, P.ph_gamma_s, P.ph_e1_c, P.ph_e2_c,
+            P.ph_c2_c, P.ph_e1_s, P.ph_e2_s, P.ph_c2_s, mh, P.ph_eq_scale[0], wk[:o_tau],
+        )
+        for k in range(n_in):
+            dy[il + k] = Om * wk[o_d + k]
+        return 0
     # inflow: Pitt-Peters driven by the aerodynamic hub loads only (non-dimensional time Omega t)
     qa = rho * math.pi * R * R * OR * OR / P.inflow_scale
     ct = -hub_aero[2] / qa
@@ -512,6 +619,21 @@ def rotor_rhs(
     for k in range(3):
         dy[il + k] = Om * lamd[k]
     return 0
+
+
+@njit
+def _ph_workspace(P):
+    """Length of the Peters-He solver's part of the scratch (0 without Peters-He)."""
+    if P.inflow_model != INFLOW_PETERS_HE:
+        return 0
+    nn = P.ph_nc + P.ph_ns
+    return P.ph_nc * P.ph_nc + 4 * nn + 2 * P.ph_max_harmonic + 2
+
+
+@njit
+def workspace_size(P):
+    """Length of the scratch array ``wk`` of :func:`rotor_rhs`."""
+    return _ph_workspace(P) + 2 * P.n_inflow + 2 * (P.ph_max_harmonic + 1) + 2
 
 
 @njit
@@ -527,8 +649,9 @@ def evaluate(P, tab, y, psi, inp, dy, hub, hub_aero, root, tip):
     fst = np.zeros((ns, 7))
     lamv = np.zeros(3)
     lamd = np.zeros(3)
+    wk = np.zeros(workspace_size(P))
     rotor_rhs(
-        P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip
+        P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip, wk
     )
     return 0
 
@@ -549,7 +672,7 @@ def _check(P, y, status, k):
                 status[3] = i
                 return True
     il = 2 * nb * n
-    for i in range(3):
+    for i in range(P.n_inflow):
         if not (abs(y[il + i]) <= 2.0):
             status[0] = STATUS_DIVERGED
             status[1] = k
@@ -617,6 +740,7 @@ def advance(
     ref0 = np.zeros(2 * nbn)
     ref1 = np.zeros(2 * nbn)
     refm = np.zeros(2 * nbn)
+    wk = np.zeros(workspace_size(P))
     n_rows = inputs.shape[0]
     n_hist = hist.shape[0]
     store_y = out_y.shape[0] > 0
@@ -668,6 +792,7 @@ def advance(
             hub_a,
             out_root[k - 1] if want else out_root[0],
             out_tip[k - 1] if want else out_tip[0],
+            wk,
         )
         if want:
             for i in range(6):
@@ -699,6 +824,7 @@ def advance(
             hub_a,
             out_root[0],
             out_tip[0],
+            wk,
         )
         # stage 3
         for i in range(ny):
@@ -723,6 +849,7 @@ def advance(
             hub_a,
             out_root[0],
             out_tip[0],
+            wk,
         )
         # stage 4
         for i in range(N_INPUT):
@@ -750,6 +877,7 @@ def advance(
             hub_a,
             out_root[0],
             out_tip[0],
+            wk,
         )
         for i in range(ny):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -758,8 +886,12 @@ def advance(
         out_t[k] = clock[0]
         out_psi[k] = psi1
         il = 2 * nbn
-        for i in range(3):
-            out_lam[k, i] = y[il + i]
+        if P.inflow_model == INFLOW_PETERS_HE:
+            for i in range(3):
+                out_lam[k, i] = P.ph_eq_scale[i] * y[il + P.ph_eq_index[i]]
+        else:
+            for i in range(3):
+                out_lam[k, i] = y[il + i]
         if store_y:
             for i in range(ny):
                 out_y[k, i] = y[i]
@@ -796,6 +928,7 @@ def advance(
             hub_a,
             out_root[n_steps - 1],
             out_tip[n_steps - 1],
+            wk,
         )
         for i in range(6):
             out_hub[n_steps - 1, i] = hub[i]

@@ -16,11 +16,18 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.rotor.aeroelastic.airfoil import AirfoilTable, build_naca23012_table
-from sim.rotor.aeroelastic.dynamics import KernelParams
+from sim.rotor.aeroelastic.dynamics import (
+    AERO_QUASI_STEADY,
+    AERO_UNSTEADY,
+    INFLOW_PETERS_HE,
+    INFLOW_PITT_PETERS,
+    KernelParams,
+)
 from sim.rotor.aeroelastic.modes import BladeModes, blade_modes, foreshortening, modes_at
+from sim.rotor.aeroelastic.peters_he import layout as ph_layout
 from sim.rotor.aeroelastic.structure import properties_at
 
-__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params"]
+__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params", "AERO_MODELS", "INFLOW_MODELS"]
 
 
 class ModelOptions(NamedTuple):
@@ -34,7 +41,13 @@ class ModelOptions(NamedTuple):
     gives a bending deflection above this fraction of R or a twist above this angle; ``tip_loss_B``:
     no lift outboard of B R (Johnson, *Helicopter Theory* sec. 2.6.1: B about 0.97, or
     1 - sqrt(2 C_T)/N_b = 0.975 at the Bo-105 design C_T), with ``n_tip`` drag-only stations there
-    (B = 1: no tip loss)."""
+    (B = 1: no tip loss).
+
+    Model options (the defaults are the model the shipped rotor database was identified from):
+    ``aero``: ``"quasi-steady"`` (Greenberg, ``aero.section_loads``) or ``"unsteady"`` (attached-flow
+    Leishman–Beddoes indicial lag of the circulatory lift, ``aero.section_loads_indicial``); ``inflow``:
+    ``"pitt-peters"`` (3 states, ``inflow.py``) or ``"peters-he"`` (``peters_he.py``, harmonics
+    0..``ph_max_harmonic``, radial shapes up to the power ``ph_max_power``)."""
 
     n_flap: int = 3
     n_lag: int = 2
@@ -48,6 +61,14 @@ class ModelOptions(NamedTuple):
     q_limit_twist_rad: float = 1.0
     tip_loss_B: float = 0.97
     n_tip: int = 3
+    aero: str = "quasi-steady"
+    inflow: str = "pitt-peters"
+    ph_max_harmonic: int = 5
+    ph_max_power: int = 6
+
+
+AERO_MODELS = ("quasi-steady", "unsteady")
+INFLOW_MODELS = ("pitt-peters", "peters-he")
 
 
 class RotorModel(NamedTuple):
@@ -95,6 +116,17 @@ def check_options(opt: ModelOptions) -> ModelOptions:
         raise ValueError(f"rotor option n_tip: need an integer >= 1, got {opt.n_tip!r}")
     if not math.isfinite(opt.theta_ref_deg):
         raise ValueError(f"rotor option theta_ref_deg: must be finite, got {opt.theta_ref_deg!r}")
+    if opt.aero not in AERO_MODELS:
+        raise ValueError(f"rotor option aero: must be one of {', '.join(AERO_MODELS)}, got {opt.aero!r}")
+    if opt.inflow not in INFLOW_MODELS:
+        raise ValueError(f"rotor option inflow: must be one of {', '.join(INFLOW_MODELS)}, got {opt.inflow!r}")
+    for name in ("ph_max_harmonic", "ph_max_power"):
+        v = getattr(opt, name)
+        if int(v) != v or v < 1:
+            raise ValueError(f"rotor option {name}: must be an integer >= 1, got {v!r}")
+    if opt.ph_max_power < opt.ph_max_harmonic:
+        raise ValueError(f"rotor option ph_max_power = {opt.ph_max_power!r} must be >= ph_max_harmonic = "
+                         f"{opt.ph_max_harmonic!r}")
     return opt
 
 
@@ -139,6 +171,26 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
             amp = max(np.max(np.abs(fine.w[i])), np.max(np.abs(fine.v[i])), 1e-12)
             q_limit[i] = opt.q_limit_deflection_R * R / amp
     f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+    i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)
+    ns = xs.size
+    if opt.inflow == "peters-he":
+        lay = ph_layout(int(opt.ph_max_harmonic), int(opt.ph_max_power))
+        shp = lay.shapes(xs / R) * aero[None, :]
+        ph = dict(inflow_model=INFLOW_PETERS_HE, n_inflow=lay.n_states, ph_harm=i64(lay.harm), ph_n0=lay.n0,
+                  ph_nc=lay.nc, ph_ns=lay.ns, ph_K=f64(lay.K), ph_gamma_c=f64(lay.gamma_c),
+                  ph_gamma_s=f64(lay.gamma_s), ph_e1_c=i64(lay.e1_c), ph_e2_c=i64(lay.e2_c),
+                  ph_c2_c=f64(lay.c2_c), ph_e1_s=i64(lay.e1_s), ph_e2_s=i64(lay.e2_s), ph_c2_s=f64(lay.c2_s),
+                  ph_max_harmonic=lay.max_harmonic, ph_phi=f64(shp),
+                  ph_force=f64(shp * lay.force_scale[:, None]), ph_eq_index=i64(lay.eq_index),
+                  ph_eq_scale=f64(lay.eq_scale))
+    else:
+        z2, z2i = np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int64)
+        ph = dict(inflow_model=INFLOW_PITT_PETERS, n_inflow=3, ph_harm=np.zeros(0, dtype=np.int64), ph_n0=0,
+                  ph_nc=0, ph_ns=0, ph_K=np.zeros(0), ph_gamma_c=z2, ph_gamma_s=z2, ph_e1_c=z2i, ph_e2_c=z2i,
+                  ph_c2_c=z2, ph_e1_s=z2i, ph_e2_s=z2i, ph_c2_s=z2, ph_max_harmonic=0,
+                  ph_phi=np.zeros((0, ns)), ph_force=np.zeros((0, ns)), ph_eq_index=np.zeros(3, dtype=np.int64),
+                  ph_eq_scale=np.ones(3))
+    unsteady = opt.aero == "unsteady"
     return KernelParams(
         nb=int(mr.blades),
         n=int(n),
@@ -177,6 +229,9 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         C=f64(modes.C),
         q_limit=f64(q_limit),
         settle_c=f64(2.0 * np.abs(modes.freqs)),
+        aero_model=AERO_UNSTEADY if unsteady else AERO_QUASI_STEADY,
+        n_ua=2 * int(mr.blades) * ns if unsteady else 0,
+        **ph,
     )
 
 

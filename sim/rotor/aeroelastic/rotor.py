@@ -108,7 +108,8 @@ class AeroelasticRotor:
         P = self.model.params
         self.nb = P.nb
         self.n_modes = P.n
-        self.n_states = 2 * P.nb * P.n + 3
+        self.n_inflow = int(P.n_inflow)
+        self.n_states = 2 * P.nb * P.n + P.n_inflow + P.n_ua
         self.dpsi = math.radians(opt.dpsi_deg)
         self.steps_per_rev = int(round(360.0 / opt.dpsi_deg))
         self._hist = np.zeros((self.steps_per_rev + 1, P.nb * P.n))
@@ -137,7 +138,8 @@ class AeroelasticRotor:
         self._loads[:] = 0.0
         if trim_state is None:
             self.y[:] = 0.0
-            self.y[-3] = 0.05
+            # momentum-theory guess of the mean inflow (Peters-He: lambda0 = phi_1^0 alpha_1^0)
+            self.y[2 * self.nb * self.n_modes] = 0.05 / float(self.model.params.ph_eq_scale[0])
             return
         if isinstance(trim_state, dict):
             y = np.asarray(trim_state["y"], dtype=float)
@@ -300,7 +302,7 @@ class AeroelasticRotor:
         step, blade, idx = int(status[1]), int(status[2]), int(status[3])
         t = float(res.t[-1]) if len(res) else float(self.clock[0])
         if blade < 0:
-            name = ("lambda0", "lambda_s", "lambda_c")[idx]
+            name = self.inflow_state_names[idx]
             what = f"inflow state {name}"
             val = self.y[2 * self.nb * self.n_modes + idx]
             detail = f"|{name}| = {abs(val):.4g} > 2"
@@ -405,10 +407,28 @@ class AeroelasticRotor:
                 )
         return tuple(ch)
 
-    def state_values(self) -> np.ndarray:
+    @property
+    def inflow_state_names(self) -> tuple:
+        """Names of the inflow states in ``y`` (Pitt-Peters or Peters-He, ``peters_he.py``)."""
+        if self.model.options.inflow == "peters-he":
+            from sim.rotor.aeroelastic.peters_he import layout
+
+            o = self.model.options
+            return layout(o.ph_max_harmonic, o.ph_max_power).state_names()
+        return ("lambda0", "lambda_s", "lambda_c")
+
+    def inflow_equivalent(self) -> np.ndarray:
+        """(lambda0, lambda_s, lambda_c) of the current inflow state: the Pitt-Peters states, or the
+        uniform and linear components of the lowest Peters-He shapes."""
+        P = self.model.params
         il = 2 * self.nb * self.n_modes
+        if self.model.options.inflow == "peters-he":
+            return P.ph_eq_scale * self.y[il + P.ph_eq_index]
+        return self.y[il : il + 3].copy()
+
+    def state_values(self) -> np.ndarray:
         return np.concatenate(
-            ([self.clock[1] % (2 * math.pi)], self.y[il : il + 3], self.y[: self.nb * self.n_modes])
+            ([self.clock[1] % (2 * math.pi)], self.inflow_equivalent(), self.y[: self.nb * self.n_modes])
         )
 
     @property
