@@ -345,3 +345,105 @@ def test_indicial_frequency_response_is_theodorsen(k):
     assert abs(c_sim - c_jones) < 2e-3  # the kernel realises Jones' two-pole function
     assert abs(c_sim - c_exact) < 0.02  # which is Theodorsen's C(k) to about 1-2%
     assert c_sim.imag < 0.0  # lift lags
+
+
+def _wagner_exact(s, k_max=400.0):
+    """Wagner's function from Theodorsen's C(k) = F + iG: phi(s) = 1 + (2/pi) int_0^inf G(k)/k cos(k s) dk
+    (Bisplinghoff, Ashley & Halfman, Aeroelasticity, sec. 5-6), integrated numerically in pieces; beyond
+    k_max the tail G ~ -1/(8 k) is integrated analytically (s = 0) or is negligible (oscillating)."""
+    from scipy.integrate import quad
+    from scipy.special import hankel2
+
+    def g_over_k(k):
+        k = max(k, 1e-7)
+        h1, h0 = hankel2(1, k), hankel2(0, k)
+        return (h1 / (h1 + 1j * h0)).imag / k
+
+    if s == 0.0:
+        val = quad(g_over_k, 0.0, 1.0, limit=200)[0] + quad(g_over_k, 1.0, k_max, limit=400)[0]
+        val -= 1.0 / (8.0 * k_max)
+    else:
+        val = quad(g_over_k, 0.0, 1.0, weight="cos", wvar=s, limit=200)[0]
+        val += sum(quad(g_over_k, a, a + 10.0, weight="cos", wvar=s, limit=200)[0]
+                   for a in np.arange(1.0, k_max, 10.0))
+    return 1.0 + 2.0 / math.pi * val
+
+
+def test_indicial_step_response_is_wagner():
+    """A step of the three-quarter-chord downwash (a plunge-velocity step) at M -> 0: the effective
+    downwash follows Wagner's function of the distance travelled in semi-chords, within the accuracy of
+    Jones' two-pole approximation (the analytic slow twin integrates Theodorsen's function)."""
+    u, w0 = 60.0, 0.8
+    x = np.zeros(2)
+    xd = np.empty(2)
+    ds = 0.01  # semi-chords per step
+    dt = ds * B / u
+    s_out = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 30.0)
+    got = {}
+    s = 0.0
+
+    def f(x):
+        out = section_loads_indicial(TAB, RHO, 1e9, C, u, -w0, 0.0, 0.0, 0.0, 0.0, 0.0, x[0], x[1], xd)
+        return xd.copy(), u * math.tan(out[4])
+
+    for k in range(int(round(max(s_out) / ds)) + 1):
+        for so in s_out:
+            if abs(s - so) < 0.5 * ds:
+                got[so] = f(x)[1] / w0
+        k1 = f(x)[0]
+        k2 = f(x + 0.5 * dt * k1)[0]
+        k3 = f(x + 0.5 * dt * k2)[0]
+        k4 = f(x + dt * k3)[0]
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        s += ds
+    assert _wagner_exact(0.0) == pytest.approx(0.5, abs=1e-6)
+    for so in s_out:
+        jones = 1 - JONES_A1 * math.exp(-JONES_B1 * so) - JONES_A2 * math.exp(-JONES_B2 * so)
+        assert got[so] == pytest.approx(jones, abs=2e-5)
+        assert got[so] == pytest.approx(_wagner_exact(so), abs=0.012)
+
+
+@pytest.mark.parametrize("k", [0.02, 0.1, 0.3, 0.8])
+def test_indicial_pitching_follows_theodorsen(k):
+    """Pitching about the quarter chord (the elastic axis) at reduced frequency k, M -> 0: the circulatory
+    downwash is C(k) (U theta + b theta_dot), Theodorsen's with a = -1/2."""
+    from scipy.special import hankel2
+
+    u, th_a = 50.0, 0.01
+    omega = k * u / B
+    n_per = 400
+    dt = 2 * math.pi / omega / n_per
+    n_cycles = int(math.ceil(14.0 / ((2 * u / C) * JONES_B1) / (n_per * dt))) + 2
+    xd = np.empty(2)
+
+    def f(t, x):
+        th = th_a * math.sin(omega * t)
+        thd = th_a * omega * math.cos(omega * t)
+        out = section_loads_indicial(TAB, RHO, 1e9, C, u, 0.0, 0.0, th, thd, 0.0, 0.0, x[0], x[1], xd)
+        u_t = u * math.cos(th)
+        return xd.copy(), u_t * math.tan(out[4])
+
+    th0 = 0.0
+    x = np.array(indicial_steady_states(C, u, 0.0, th0, th_a * omega))
+    ts, we = [], []
+    t = 0.0
+    for i in range(n_cycles * n_per):
+        k1, w_e = f(t, x)
+        if i >= (n_cycles - 1) * n_per:
+            ts.append(t)
+            we.append(w_e)
+        k2 = f(t + dt / 2, x + dt / 2 * k1)[0]
+        k3 = f(t + dt / 2, x + dt / 2 * k2)[0]
+        k4 = f(t + dt, x + dt * k3)[0]
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t += dt
+    ts, we = np.array(ts), np.array(we)
+    basis = np.c_[np.sin(omega * ts), np.cos(omega * ts), np.ones_like(ts)]
+    cs, cc, _ = np.linalg.lstsq(basis, we, rcond=None)[0]
+    q_hat = u * th_a + 1j * B * omega * th_a  # complex amplitude of U theta + b theta_dot (sin -> 1)
+    c_sim = complex(cs, cc) / q_hat
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    c_exact = h1 / (h1 + 1j * h0)
+    c_jones = 1 - JONES_A1 * k / (k - 1j * JONES_B1) - JONES_A2 * k / (k - 1j * JONES_B2)
+    assert abs(c_sim - c_jones) < 3e-3
+    assert abs(c_sim - c_exact) < 0.02

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from sim.rotor.aeroelastic import dynamics as dyn
-from sim.rotor.aeroelastic.aero import section_loads
+from sim.rotor.aeroelastic.aero import section_loads, section_loads_indicial
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
+from sim.rotor.aeroelastic.peters_he import layout, peters_he_derivs, radial_shape, workspace_size
 from sim.rotor.aeroelastic.rotor import AeroelasticRotor
 
 
@@ -45,12 +46,18 @@ def grad(f, q, h=1e-6):
     return g
 
 
-def twin(P, tab, y, psi, inp, theta_ref0):
+def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
     nb, n = P.nb, P.n
     R = P.R
     vel, om_h, acc, alp_h = inp[0:3], inp[3:6], inp[6:9], inp[9:12]
     rho, a_snd, th0, th1s, th1c, Om = inp[12:18]
-    lam = y[2 * nb * n :]
+    il = 2 * nb * n
+    unsteady = opts is not None and opts.aero == "unsteady"
+    lay = layout(opts.ph_max_harmonic, opts.ph_max_power) if opts is not None and opts.inflow == "peters-he" else None
+    n_in = 3 if lay is None else lay.n_states
+    lam = y[il : il + n_in]
+    iua = il + n_in
+    tau = np.zeros(n_in)
     dy = np.zeros_like(y)
     hub = np.zeros(6)
     hub_a = np.zeros(6)
@@ -101,27 +108,30 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         for j in range(x.size):
             if P.aero[j] == 0:
                 continue
-            lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
+            if lay is None:
+                lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
+            else:  # Peters-He: the shapes from their closed form, trigonometry directly
+                trig = [math.sin(r * ps) if sn else math.cos(r * ps) for r, sn in zip(lay.harm, lay.is_sin)]
+                shp = [float(radial_shape(int(jj), int(r), x[j] / R)) for r, jj in zip(lay.harm, lay.radial)]
+                lam_loc = P.kappa * float(np.sum(np.array(shp) * np.array(trig) * lam))
             Wair = T.T @ (-vel + np.array([0.0, 0.0, lam_loc * Om * R]))
             V = Wair - (np.cross(omega, p[j]) + pdot[j])
             Td = np.array([[1.0, dv[j], dw[j]], [-dv[j], 1.0, 0.0], [-dw[j], 0.0, 1.0]])
             Vd = Td @ V
             Wrot = T.T @ (-vel)
-            fx, fy, fz, mx, _, _ = section_loads(
-                tab,
-                rho,
-                a_snd,
-                P.chord[j],
-                -Vd[1],
-                -Vd[2],
-                Vd[0],
-                th_t[j],
-                thd + phd[j] + omega[0],
-                0.0,
-                Om * Wrot[0],
-            )
+            args = (tab, rho, a_snd, P.chord[j], -Vd[1], -Vd[2], Vd[0], th_t[j], thd + phd[j] + omega[0], 0.0,
+                    Om * Wrot[0])
+            if unsteady:
+                iz = iua + 2 * (b * x.size + j)
+                xd = np.zeros(2)
+                fx, fy, fz, mx, _, _ = section_loads_indicial(*args, y[iz], y[iz + 1], xd)
+                dy[iz : iz + 2] = xd
+            else:
+                fx, fy, fz, mx, _, _ = section_loads(*args)
             fa[j] = Td.T @ np.array([fx, fy, fz])
             ma[j] = mx
+            if lay is not None:
+                tau += P.wq[j] * fa[j][2] * np.array(shp) * np.array(trig) * lay.force_scale
         # generalised forces: virtual work of the loads minus what the FEM holds
         f_gen = fI + fa - P.mass[:, None] * Om**2 * np.stack((x, v, 0 * x), axis=1)
         m_gen = mI + ma + P.mass * P.dk2 * Om**2 * P.c2ref * ph
@@ -149,6 +159,15 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         hub[3:] += T @ M_b
         hub_a[:3] += T @ Fa_b
         hub_a[3:] += T @ Ma_b
+    if lay is not None:
+        tau *= P.inflow_scale / (rho * Om**2 * R**4)
+        out = np.zeros(n_in)
+        peters_he_derivs(lam.copy(), tau, vel[0] / (Om * R), vel[1] / (Om * R), -vel[2] / (Om * R), out,
+                         lay.harm, lay.n0, lay.nc, lay.ns, lay.K, lay.gamma_c, lay.gamma_s, lay.e1_c, lay.e2_c,
+                         lay.c2_c, lay.e1_s, lay.e2_s, lay.c2_s, lay.max_harmonic, float(lay.eq_scale[0]),
+                         np.zeros(workspace_size(lay)))
+        dy[il : il + n_in] = Om * out
+        return dy, hub, hub_a, root
     qa = rho * math.pi * R**2 * (Om * R) ** 2 / P.inflow_scale
     out = np.zeros(3)
     pitt_peters_derivs(
@@ -161,13 +180,15 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         -vel[2] / (Om * R),
         out,
     )
-    dy[2 * nb * n :] = Om * out
+    dy[il : il + 3] = Om * out
     return dy, hub, hub_a, root
 
 
-@pytest.fixture(scope="module")
-def rotor():
-    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0)
+@pytest.fixture(scope="module", params=[("quasi-steady", "pitt-peters"), ("unsteady", "peters-he")],
+                ids=["default", "unsteady-peters-he"])
+def rotor(request):
+    aero, inflow = request.param
+    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0, aero=aero, inflow=inflow)
 
 
 def test_kernel_matches_numpy_twin(rotor):
@@ -177,7 +198,13 @@ def test_kernel_matches_numpy_twin(rotor):
     nbn = P.nb * P.n
     y[:nbn] = rng.normal(size=nbn) * np.tile(P.q_limit, P.nb) * 0.02
     y[nbn : 2 * nbn] = rng.normal(size=nbn) * np.tile(P.q_limit, P.nb) * 0.2
-    y[-3:] = (0.04, 0.004, 0.01)
+    il = 2 * nbn
+    if P.n_inflow == 3:
+        y[il : il + 3] = (0.04, 0.004, 0.01)
+    else:
+        y[il : il + P.n_inflow] = rng.normal(size=P.n_inflow) * 0.002
+        y[il] = 0.04 / math.sqrt(3.0)
+    y[il + P.n_inflow :] = rng.normal(size=P.n_ua) * 2.0  # indicial states [m/s]
     inp = np.array(
         [
             38.0,
@@ -205,11 +232,11 @@ def test_kernel_matches_numpy_twin(rotor):
     hub, hub_a = np.zeros(6), np.zeros(6)
     root, tip = np.zeros((P.nb, 6)), np.zeros((P.nb, 3))
     dyn.evaluate(P, rotor.model.table, y, psi, inp, dy, hub, hub_a, root, tip)
-    dy2, hub2, hub_a2, root2 = twin(P, rotor.model.table, y, psi, inp, rotor.modes.theta0)
+    dy2, hub2, hub_a2, root2 = twin(P, rotor.model.table, y, psi, inp, rotor.modes.theta0, rotor.model.options)
     np.testing.assert_allclose(dy[:nbn], dy2[:nbn], rtol=1e-12)
     scale = np.max(np.abs(dy2[nbn : 2 * nbn]))
     np.testing.assert_allclose(dy[nbn : 2 * nbn], dy2[nbn : 2 * nbn], rtol=1e-6, atol=1e-7 * scale)
-    np.testing.assert_allclose(dy[-3:], dy2[-3:], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(dy[2 * nbn :], dy2[2 * nbn :], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(hub_a, hub_a2, rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(hub, hub2, rtol=1e-6, atol=1e-3)
     np.testing.assert_allclose(root, root2, rtol=1e-6, atol=1e-3)
