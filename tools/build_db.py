@@ -25,18 +25,19 @@ report), so rebuilding from the same cache gives the same content hash.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 import math
-import os
 import subprocess
 import sys
 import time
-from concurrent.futures import Executor, Future, as_completed
 from pathlib import Path
 
 import numpy as np
+
+from tools.jobcache import SerialExecutor, make_executor  # noqa: F401 - re-exported (the build's engine)
+from tools.jobcache import cached_stage as _cached_stage
+from tools.jobcache import fan_out as _fan_out
 
 log = logging.getLogger("helisim.build_db")
 
@@ -68,64 +69,6 @@ def add_arguments(parser) -> None:
         help="print the sampling plan (mu, mu_z and V kn, shaft angle deg) and exit",
     )
     parser.add_argument("--json", action="store_true", help="print the build summary as JSON")
-
-
-# ============================================================================ executors
-class SerialExecutor(Executor):
-    """A ``concurrent.futures.Executor`` that runs each task in the calling process at submit time."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        f = Future()
-        try:
-            f.set_result(fn(*args, **kwargs))
-        except BaseException as e:  # noqa: BLE001 - handed to the caller through the future
-            f.set_exception(e)
-        return f
-
-
-@contextlib.contextmanager
-def make_executor(workers: int, scheduler: str | None):
-    """The executor of the build (see the module docstring)."""
-    if scheduler == "serial" or (scheduler is None and workers <= 0):
-        yield SerialExecutor(), "serial"
-        return
-    from dask.distributed import Client, LocalCluster
-
-    for name in ("distributed", "dask"):  # after the import: distributed configures its loggers on import
-        logging.getLogger(name).setLevel(logging.WARNING)
-
-    if scheduler:
-        with Client(scheduler) as client:
-            yield client.get_executor(pure=False), f"dask {scheduler}"
-        return
-    env = {
-        "NUMBA_NUM_THREADS": "1",
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "PYTHONPATH": os.pathsep.join(
-            [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
-        ),
-    }
-    old = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)  # inherited by the spawned worker processes
-    try:
-        with (
-            LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                dashboard_address=None,
-                processes=True,
-                silence_logs=logging.ERROR,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
-            yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 # ============================================================================ provenance
@@ -443,56 +386,6 @@ def build(
     except Exception as e:  # noqa: BLE001 - plots are a convenience; the database is already written
         log.warning("build-db: plots failed: %s", e)
     return report
-
-
-def _fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
-    """Run ``fn(specs[i])`` for each i of ``todo`` on the executor of (workers, scheduler), calling
-    ``finish(i, result)`` as each one ends (serially: one at a time, each cached as soon as it is done).
-    Returns the engine's description."""
-    with make_executor(workers, scheduler) as (ex, engine):
-        if isinstance(ex, SerialExecutor):
-            for i in todo:
-                finish(i, ex.submit(fn, specs[i]).result())
-        else:
-            futs = {ex.submit(fn, specs[i]): i for i in todo}
-            for f in as_completed(futs):
-                finish(futs[f], f.result())
-    return engine
-
-
-def _cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, scheduler, progress,
-                  first_in_driver: bool = False) -> tuple[dict, int, int]:
-    """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
-    each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
-    first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
-    done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
-    todo = [i for i in specs if i not in done]
-    n_cached = len(done)
-    log.info("build-db: %s: %d, %d cached, %d to compute", what, len(specs), n_cached, len(todo))
-    bar = None
-    if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(specs), initial=n_cached, desc=f"build-db {what}", unit="job", file=sys.stderr)
-
-    def finish(i, r):
-        cache.save(keys[i], r, inputs=specs[i])
-        done[i] = r
-        if bar is not None:
-            bar.update(1)
-
-    if todo and first_in_driver:
-        finish(todo[0], fn(specs[todo[0]]))
-        todo_rest = todo[1:]
-    else:
-        todo_rest = todo
-    if todo_rest:
-        _fan_out(fn, specs, todo_rest, finish, workers, scheduler)
-    if bar is not None:
-        bar.close()
-    return done, n_cached, len(todo)
 
 
 def _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress) -> dict:

@@ -1,5 +1,10 @@
 """On-disk cache of finished build jobs, so an interrupted build resumes without recomputing.
 
+Every offline study runs its independent jobs through :func:`cached_stage` (the database build, its
+trim targets and density jobs, ``helisim vibration``, ``helisim design-study``): the jobs not yet in the
+cache fan out on :func:`make_executor` (a Dask ``LocalCluster``, an existing scheduler, or in-process),
+each finished job is cached the moment it is done, with a progress bar.
+
 A job's key is the SHA-256 of the canonical JSON of (the job spec -- condition, trim, excitation and model
 options, aircraft --, the aircraft file's content hash, the model version, the job-code version), see
 :func:`job_key`. The model version is a hash of the source files of the full aeroelastic model and the
@@ -14,16 +19,23 @@ scalars, strings and the key's inputs. Writes are atomic (temporary file in the 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import logging
 import os
+import sys
 import tempfile
+from concurrent.futures import Executor, Future, as_completed
 from pathlib import Path
 
 import numpy as np
 
+log = logging.getLogger("helisim.jobcache")
+
 __all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
-           "density_code_version", "vehicle_trim_code_version", "aircraft_hash"]
+           "density_code_version", "vehicle_trim_code_version", "aircraft_hash", "SerialExecutor",
+           "make_executor", "fan_out", "cached_stage"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -156,3 +168,113 @@ class JobCache:
 
     def entries(self) -> list[Path]:
         return sorted(p for p in self.dir.glob("*.npz") if len(p.stem) == 64)
+
+
+# ============================================================================ fan-out
+class SerialExecutor(Executor):
+    """A ``concurrent.futures.Executor`` that runs each task in the calling process at submit time."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        f = Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except BaseException as e:  # noqa: BLE001 - handed to the caller through the future
+            f.set_exception(e)
+        return f
+
+
+@contextlib.contextmanager
+def make_executor(workers: int, scheduler: str | None):
+    """The executor of a fan-out: in-process (``workers <= 0`` or ``scheduler="serial"``), an existing
+    Dask scheduler at ``scheduler``, or a Dask ``LocalCluster`` of ``workers`` single-threaded processes
+    (``NUMBA_NUM_THREADS=1``, this package on their path). Yields ``(executor, description)``."""
+    if scheduler == "serial" or (scheduler is None and workers <= 0):
+        yield SerialExecutor(), "serial"
+        return
+    from dask.distributed import Client, LocalCluster
+
+    for name in ("distributed", "dask"):  # after the import: distributed configures its loggers on import
+        logging.getLogger(name).setLevel(logging.WARNING)
+
+    if scheduler:
+        with Client(scheduler) as client:
+            yield client.get_executor(pure=False), f"dask {scheduler}"
+        return
+    env = {
+        "NUMBA_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "PYTHONPATH": os.pathsep.join(
+            [str(_ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+        ),
+    }
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # inherited by the spawned worker processes
+    try:
+        with (
+            LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                dashboard_address=None,
+                processes=True,
+                silence_logs=logging.ERROR,
+            ) as cluster,
+            Client(cluster) as client,
+        ):
+            yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
+    """Run ``fn(specs[i])`` for each i of ``todo`` on the executor of (workers, scheduler), calling
+    ``finish(i, result)`` as each one ends (serially: one at a time, each cached as soon as it is done).
+    Returns the engine's description."""
+    with make_executor(workers, scheduler) as (ex, engine):
+        if isinstance(ex, SerialExecutor):
+            for i in todo:
+                finish(i, ex.submit(fn, specs[i]).result())
+        else:
+            futs = {ex.submit(fn, specs[i]): i for i in todo}
+            for f in as_completed(futs):
+                finish(futs[f], f.result())
+    return engine
+
+
+def cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, scheduler, progress,
+                  first_in_driver: bool = False) -> tuple[dict, int, int]:
+    """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
+    each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
+    first one to compute runs in this process first (it compiles or loads every kernel the stage uses
+    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
+    computed)."""
+    done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
+    todo = [i for i in specs if i not in done]
+    n_cached = len(done)
+    log.info("%s: %d, %d cached, %d to compute", what, len(specs), n_cached, len(todo))
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs), initial=n_cached, desc=what, unit="job", file=sys.stderr)
+
+    def finish(i, r):
+        cache.save(keys[i], r, inputs=specs[i])
+        done[i] = r
+        if bar is not None:
+            bar.update(1)
+
+    if todo and first_in_driver:
+        finish(todo[0], fn(specs[todo[0]]))
+        todo_rest = todo[1:]
+    else:
+        todo_rest = todo
+    if todo_rest:
+        fan_out(fn, specs, todo_rest, finish, workers, scheduler)
+    if bar is not None:
+        bar.close()
+    return done, n_cached, len(todo)
