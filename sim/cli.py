@@ -25,6 +25,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "build-db": ("tools.build_db", "build the rotor database from the full aeroelastic model"),
     "validate-db": ("tools.validate_db", "validate a rotor database against the full model"),
     "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
+    "vibration": ("tools.vibration_sweep", "N_b/rev vibratory hub loads of the full rotor against speed"),
+    "design-study": ("tools.design_study", "response-surface blade design study for low vibration"),
 }
 
 
