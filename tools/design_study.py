@@ -200,6 +200,12 @@ def fit_surface(x: np.ndarray, y: np.ndarray) -> dict:
     }
 
 
+def trimmed(results: list[dict]) -> list[int]:
+    """Indices of the design points whose full-model trim succeeded (the others are reported in the
+    stage's ``points`` with their message and left out of the fit)."""
+    return [i for i, r in enumerate(results) if r.get("status") == "ok" and math.isfinite(r.get("J", math.nan))]
+
+
 def predict(surface: dict, x) -> np.ndarray:
     X, _ = quadratic_terms(np.atleast_2d(x))
     return X @ np.asarray(surface["beta"])
@@ -325,7 +331,7 @@ def study(cfg: dict, cache_dir, workers: int = 2, scheduler=None, progress: bool
     for st in range(1, s["max_stages"] + 1):
         designs = [{n: centre[n] + x[i] * ranges[n] for i, n in enumerate(names)} for x in xs]
         res = evaluate(designs, f"design study: stage {st} ({len(designs)} points)")
-        ok = [i for i, r in enumerate(res) if r["status"] == "ok"]
+        ok = trimmed(res)
         points = [{"coded": [float(v) for v in xs[i]], "design": designs[i], "status": res[i]["status"],
                    "message": res[i]["message"], **({"J": res[i]["J"], "J_1p": res[i]["root_1p"],
                                                        "J_2p": res[i]["root_2p"]} if i in ok else {})}
