@@ -40,6 +40,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rho", type=float, default=1.225, help="air density [kg/m^3] (default ISA SL)")
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
     parser.add_argument("--dpsi-deg", type=float, default=None, help="azimuth step [deg] (default 5)")
+    parser.add_argument("--aero", choices=("quasi-steady", "unsteady"), default="quasi-steady",
+                        help="blade-element aerodynamics (default quasi-steady; unsteady: indicial lift lag)")
+    parser.add_argument("--inflow", choices=("pitt-peters", "peters-he"), default="pitt-peters",
+                        help="dynamic inflow model (default pitt-peters)")
     parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
@@ -54,7 +58,7 @@ def trim_summary(
     R, om = m.radius, tr.controls.omega
     qa = hub.rho * math.pi * R * R * (om * R) ** 2
     mean = tr.periodic.mean
-    lam = tr.periodic.rev.lam.mean(axis=0)
+    lam = tr.periodic.rev.lam.mean(axis=0)  # Peters-He: the Pitt-Peters-equivalent components
     c = tr.controls
     return {
         "condition": {
@@ -92,6 +96,8 @@ def trim_summary(
         "iterations": tr.iterations,
         "residual": [float(v) for v in tr.residual],
         "dpsi_deg": m.options.dpsi_deg,
+        "aero": m.options.aero,
+        "inflow": m.options.inflow,
         "wall_s": wall,
     }
 
@@ -113,6 +119,10 @@ def run(args) -> int:
     if args.speed_kn < 0:
         raise ValueError(f"--speed-kn must be >= 0, got {args.speed_kn}")
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
+    if args.aero != "quasi-steady":
+        kw["aero"] = args.aero
+    if args.inflow != "pitt-peters":
+        kw["inflow"] = args.inflow
     t0 = time.perf_counter()
     rotor = AeroelasticRotor(args.config, **kw)
     hub = steady_hub_motion(
