@@ -42,22 +42,50 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["add_arguments", "run", "load_study", "central_composite", "quadratic_terms", "fit_surface",
-           "optimise", "study", "DEFAULT_CONFIG", "StudyConfigError"]
+__all__ = [
+    "add_arguments",
+    "run",
+    "load_study",
+    "central_composite",
+    "quadratic_terms",
+    "fit_surface",
+    "optimise",
+    "study",
+    "DEFAULT_CONFIG",
+    "StudyConfigError",
+]
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = ROOT / "scenarios" / "design" / "bo105_vibration.toml"
 
 _SCHEMA = {
-    "study": {"name": str, "aircraft": str, "mu": float, "ct_sigma": float, "shaft_angle_deg": float,
-              "max_stages": int, "stall_pct": float, "range_shrink": float},
+    "study": {
+        "name": str,
+        "aircraft": str,
+        "mu": float,
+        "ct_sigma": float,
+        "shaft_angle_deg": float,
+        "max_stages": int,
+        "stall_pct": float,
+        "range_shrink": float,
+    },
     "variables": None,  # name -> range (checked separately)
     "optimizer": {"penalty": float, "population": int, "generations": int, "seed": int},
     "model": None,  # ModelOptions fields (checked by the rotor)
 }
-_DEFAULTS = {"study": {"name": "design study", "aircraft": "", "mu": 0.3, "ct_sigma": 0.07,
-                       "shaft_angle_deg": -6.0, "max_stages": 4, "stall_pct": 1.0, "range_shrink": 0.5},
-             "optimizer": {"penalty": 100.0, "population": 60, "generations": 80, "seed": 1}}
+_DEFAULTS = {
+    "study": {
+        "name": "design study",
+        "aircraft": "",
+        "mu": 0.3,
+        "ct_sigma": 0.07,
+        "shaft_angle_deg": -6.0,
+        "max_stages": 4,
+        "stall_pct": 1.0,
+        "range_shrink": 0.5,
+    },
+    "optimizer": {"penalty": 100.0, "population": 60, "generations": 80, "seed": 1},
+}
 
 
 class StudyConfigError(ValueError):
@@ -97,41 +125,59 @@ def load_study(path=None) -> dict:
         d = dict(_DEFAULTS.get(t, {}))
         for k, v in tab.items():
             if k not in keys:
-                raise StudyConfigError(f"{p}: [{t}] unknown key {k!r}{_closest(k, keys)}; valid: {list(keys)}")
+                raise StudyConfigError(
+                    f"{p}: [{t}] unknown key {k!r}{_closest(k, keys)}; valid: {list(keys)}"
+                )
             typ = keys[k]
-            ok = isinstance(v, str) if typ is str else (
-                isinstance(v, int) and not isinstance(v, bool) if typ is int else
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v))
+            ok = (
+                isinstance(v, str)
+                if typ is str
+                else (
+                    isinstance(v, int) and not isinstance(v, bool)
+                    if typ is int
+                    else isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                )
+            )
             if not ok:
                 raise StudyConfigError(f"{p}: [{t}] {k} = {v!r} must be {typ.__name__}")
             d[k] = typ(v)
         out[t] = d
     s, o = out["study"], out["optimizer"]
-    checks = [("study", "mu", 0.0 <= s["mu"] < 0.5, "in [0, 0.5)"),
-              ("study", "ct_sigma", 0.0 < s["ct_sigma"] < 0.3, "in (0, 0.3)"),
-              ("study", "max_stages", s["max_stages"] >= 1, ">= 1"),
-              ("study", "stall_pct", s["stall_pct"] >= 0.0, ">= 0"),
-              ("study", "range_shrink", 0.0 < s["range_shrink"] <= 1.0, "in (0, 1]"),
-              ("optimizer", "penalty", o["penalty"] > 0.0, "> 0"),
-              ("optimizer", "population", o["population"] >= 4, ">= 4"),
-              ("optimizer", "generations", o["generations"] >= 1, ">= 1")]
+    checks = [
+        ("study", "mu", 0.0 <= s["mu"] < 0.5, "in [0, 0.5)"),
+        ("study", "ct_sigma", 0.0 < s["ct_sigma"] < 0.3, "in (0, 0.3)"),
+        ("study", "max_stages", s["max_stages"] >= 1, ">= 1"),
+        ("study", "stall_pct", s["stall_pct"] >= 0.0, ">= 0"),
+        ("study", "range_shrink", 0.0 < s["range_shrink"] <= 1.0, "in (0, 1]"),
+        ("optimizer", "penalty", o["penalty"] > 0.0, "> 0"),
+        ("optimizer", "population", o["population"] >= 4, ">= 4"),
+        ("optimizer", "generations", o["generations"] >= 1, ">= 1"),
+    ]
     for t, k, good, what in checks:
         if not good:
             raise StudyConfigError(f"{p}: [{t}] {k} = {out[t][k]!r} must be {what}")
     var = raw.get("variables", {})
     if not var:
-        raise StudyConfigError(f"{p}: [variables] is empty: name at least one design variable of "
-                               f"{list(DESIGN_VARIABLES)} with its stage-1 range (a fraction, e.g. flap = 0.25)")
+        raise StudyConfigError(
+            f"{p}: [variables] is empty: name at least one design variable of "
+            f"{list(DESIGN_VARIABLES)} with its stage-1 range (a fraction, e.g. flap = 0.25)"
+        )
     for k, v in var.items():
         if k not in DESIGN_VARIABLES:
-            raise StudyConfigError(f"{p}: [variables] unknown design variable {k!r}{_closest(k, DESIGN_VARIABLES)}"
-                                   f"; valid: {list(DESIGN_VARIABLES)}")
+            raise StudyConfigError(
+                f"{p}: [variables] unknown design variable {k!r}{_closest(k, DESIGN_VARIABLES)}"
+                f"; valid: {list(DESIGN_VARIABLES)}"
+            )
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise StudyConfigError(f"{p}: [variables] {k} = {v!r}: the range must be a number > 0 (a fraction "
-                                   "of the baseline, e.g. 0.25 for +-25%)")
+            raise StudyConfigError(
+                f"{p}: [variables] {k} = {v!r}: the range must be a number > 0 (a fraction "
+                "of the baseline, e.g. 0.25 for +-25%)"
+            )
         if v * math.sqrt(len(var)) >= 1.0:
-            raise StudyConfigError(f"{p}: [variables] {k} = {v!r}: the axial points (sqrt(k) ranges = "
-                                   f"{v * math.sqrt(len(var)):.3g}) would reach a zero or negative factor")
+            raise StudyConfigError(
+                f"{p}: [variables] {k} = {v!r}: the axial points (sqrt(k) ranges = "
+                f"{v * math.sqrt(len(var)):.3g}) would reach a zero or negative factor"
+            )
     out["variables"] = {k: float(var[k]) for k in DESIGN_VARIABLES if k in var}
     model = raw.get("model", {})
     for k in model:
@@ -203,7 +249,9 @@ def fit_surface(x: np.ndarray, y: np.ndarray) -> dict:
 def trimmed(results: list[dict]) -> list[int]:
     """Indices of the design points whose full-model trim succeeded (the others are reported in the
     stage's ``points`` with their message and left out of the fit)."""
-    return [i for i, r in enumerate(results) if r.get("status") == "ok" and math.isfinite(r.get("J", math.nan))]
+    return [
+        i for i, r in enumerate(results) if r.get("status") == "ok" and math.isfinite(r.get("J", math.nan))
+    ]
 
 
 def predict(surface: dict, x) -> np.ndarray:
@@ -211,8 +259,16 @@ def predict(surface: dict, x) -> np.ndarray:
     return X @ np.asarray(surface["beta"])
 
 
-def optimise(rs: dict, base: dict, k: int, penalty: float, population: int, generations: int, seed: int,
-             margins=(0.0, 0.0)):
+def optimise(
+    rs: dict,
+    base: dict,
+    k: int,
+    penalty: float,
+    population: int,
+    generations: int,
+    seed: int,
+    margins=(0.0, 0.0),
+):
     """Minimise the response surface of J under the fatigue and trust-region constraints (module
     docstring) with pymoo's GA: exterior penalties and constraint handling. ``margins`` tighten the two
     fatigue constraints of the constraint-handling GA (g_i + margin_i <= 0: the back-off after a
@@ -226,9 +282,13 @@ def optimise(rs: dict, base: dict, k: int, penalty: float, population: int, gene
 
     def parts(x):
         j = predict(rs["J"], x)
-        g = np.column_stack((predict(rs["J_1p"], x) / base["J_1p"] - 1.0,
-                             predict(rs["J_2p"], x) / base["J_2p"] - 1.0,
-                             np.sum(x * x, axis=1) / k - 1.0))
+        g = np.column_stack(
+            (
+                predict(rs["J_1p"], x) / base["J_1p"] - 1.0,
+                predict(rs["J_2p"], x) / base["J_2p"] - 1.0,
+                np.sum(x * x, axis=1) / k - 1.0,
+            )
+        )
         return j, g
 
     class Penalised(Problem):
@@ -250,13 +310,25 @@ def optimise(rs: dict, base: dict, k: int, penalty: float, population: int, gene
 
     results = []
     for prob in (Penalised(), Constrained()):
-        r = minimize(prob, GA(pop_size=population, eliminate_duplicates=True), ("n_gen", generations),
-                     seed=seed, verbose=False)
+        r = minimize(
+            prob,
+            GA(pop_size=population, eliminate_duplicates=True),
+            ("n_gen", generations),
+            seed=seed,
+            verbose=False,
+        )
         x = np.atleast_2d(r.X if r.X is not None else np.zeros(k))
         j, g = parts(x)
-        results.append({"coded": [float(v) for v in x[0]], "F": float(np.atleast_1d(r.F)[0]) if r.F is not None
-                        else None, "J_rs": float(j[0]), "J_1p_rs": float(predict(rs["J_1p"], x)[0]),
-                        "J_2p_rs": float(predict(rs["J_2p"], x)[0]), "g": [float(v) for v in g[0]]})
+        results.append(
+            {
+                "coded": [float(v) for v in x[0]],
+                "F": float(np.atleast_1d(r.F)[0]) if r.F is not None else None,
+                "J_rs": float(j[0]),
+                "J_1p_rs": float(predict(rs["J_1p"], x)[0]),
+                "J_2p_rs": float(predict(rs["J_2p"], x)[0]),
+                "g": [float(v) for v in g[0]],
+            }
+        )
     return results[0], results[1]
 
 
@@ -291,15 +363,23 @@ def study(cfg: dict, cache_dir, workers: int = 2, scheduler=None, progress: bool
     jobs = {"cached": 0, "computed": 0}
 
     def spec(factors):
-        return {"kind": "vibration case", "aircraft": path, "speed_kn": float(speed_kn), "model": dict(cfg["model"]),
-                "m0": m0, "blade_factors": {n: float(factors[n]) for n in names},
-                "ct_sigma": float(s["ct_sigma"]), "shaft_angle_deg": float(s["shaft_angle_deg"])}
+        return {
+            "kind": "vibration case",
+            "aircraft": path,
+            "speed_kn": float(speed_kn),
+            "model": dict(cfg["model"]),
+            "m0": m0,
+            "blade_factors": {n: float(factors[n]) for n in names},
+            "ct_sigma": float(s["ct_sigma"]),
+            "shaft_angle_deg": float(s["shaft_angle_deg"]),
+        }
 
     def evaluate(designs: list[dict], what: str) -> list[dict]:
         specs = {i: spec(d) for i, d in enumerate(designs)}
         keys = {i: job_key(sp, ah, mv, cv) for i, sp in specs.items()}
-        done, nc, ncomp = cached_stage(run_case, specs, keys, cache, what, workers, scheduler, progress,
-                                       first_in_driver=True)
+        done, nc, ncomp = cached_stage(
+            run_case, specs, keys, cache, what, workers, scheduler, progress, first_in_driver=True
+        )
         jobs["cached"] += nc
         jobs["computed"] += ncomp
         return [done[i] for i in range(len(designs))]
@@ -312,56 +392,117 @@ def study(cfg: dict, cache_dir, workers: int = 2, scheduler=None, progress: bool
     log(f"baseline: J = {base['J']:.6g}, J_1p = {base['J_1p']:.6g}, J_2p = {base['J_2p']:.6g}")
     doc = {
         "what": "response-surface blade design study (helisim design-study)",
-        "config": cfg["path"], "name": s["name"], "aircraft": ac.name, "variables": names,
-        "condition": {"mu": s["mu"], "speed_kn": speed_kn, "ct_sigma": s["ct_sigma"],
-                      "shaft_angle_deg": s["shaft_angle_deg"], "model": cfg["model"]},
+        "config": cfg["path"],
+        "name": s["name"],
+        "aircraft": ac.name,
+        "variables": names,
+        "condition": {
+            "mu": s["mu"],
+            "speed_kn": speed_kn,
+            "ct_sigma": s["ct_sigma"],
+            "shaft_angle_deg": s["shaft_angle_deg"],
+            "model": cfg["model"],
+        },
         "objective": "J = |F_4p| + |M_4p| (sim.vibration); constraints J_1p <= J_1p,0, J_2p <= J_2p,0, "
-                     "sum x^2 <= k; F = J/J_0 + penalty * sum max(0, g)^2",
+        "sum x^2 <= k; F = J/J_0 + penalty * sum max(0, g)^2",
         "penalty": o["penalty"],
-        "baseline": {"J": base["J"], "J_1p": base["J_1p"], "J_2p": base["J_2p"], "design": one,
-                     "hub_nbrev": b["hub_nbrev"], "frequencies_per_rev": _frequencies(s["aircraft"], one)},
+        "baseline": {
+            "J": base["J"],
+            "J_1p": base["J_1p"],
+            "J_2p": base["J_2p"],
+            "design": one,
+            "hub_nbrev": b["hub_nbrev"],
+            "frequencies_per_rev": _frequencies(s["aircraft"], one),
+        },
         "stages": [],
         "model_version": mv,
     }
     centre = dict(one)
     ranges = dict(cfg["variables"])
-    best = {"J": base["J"], "design": dict(one), "J_1p": base["J_1p"], "J_2p": base["J_2p"], "stage": 0,
-            "hub_nbrev": b["hub_nbrev"]}
+    best = {
+        "J": base["J"],
+        "design": dict(one),
+        "J_1p": base["J_1p"],
+        "J_2p": base["J_2p"],
+        "stage": 0,
+        "hub_nbrev": b["hub_nbrev"],
+    }
     xs = central_composite(k)
     for st in range(1, s["max_stages"] + 1):
         designs = [{n: centre[n] + x[i] * ranges[n] for i, n in enumerate(names)} for x in xs]
         res = evaluate(designs, f"design study: stage {st} ({len(designs)} points)")
         ok = trimmed(res)
-        points = [{"coded": [float(v) for v in xs[i]], "design": designs[i], "status": res[i]["status"],
-                   "message": res[i]["message"], **({"J": res[i]["J"], "J_1p": res[i]["root_1p"],
-                                                       "J_2p": res[i]["root_2p"]} if i in ok else {})}
-                  for i in range(len(designs))]
+        points = [
+            {
+                "coded": [float(v) for v in xs[i]],
+                "design": designs[i],
+                "status": res[i]["status"],
+                "message": res[i]["message"],
+                **(
+                    {"J": res[i]["J"], "J_1p": res[i]["root_1p"], "J_2p": res[i]["root_2p"]}
+                    if i in ok
+                    else {}
+                ),
+            }
+            for i in range(len(designs))
+        ]
         n_terms = quadratic_terms(np.zeros((1, k)))[0].shape[1]
         if len(ok) < n_terms:
             log(f"stage {st}: only {len(ok)} of {len(designs)} points trimmed, {n_terms} needed: stop")
-            doc["stages"].append({"stage": st, "ranges": dict(ranges), "centre": dict(centre), "points": points,
-                                  "rs": None, "optimum": None, "stopped": "too few trimmed points"})
+            doc["stages"].append(
+                {
+                    "stage": st,
+                    "ranges": dict(ranges),
+                    "centre": dict(centre),
+                    "points": points,
+                    "rs": None,
+                    "optimum": None,
+                    "stopped": "too few trimmed points",
+                }
+            )
             break
         X = xs[ok]
-        rs = {key: fit_surface(X, [res[i][src] for i in ok])
-              for key, src in (("J", "J"), ("J_1p", "root_1p"), ("J_2p", "root_2p"))}
+        rs = {
+            key: fit_surface(X, [res[i][src] for i in ok])
+            for key, src in (("J", "J"), ("J_1p", "root_1p"), ("J_2p", "root_2p"))
+        }
         cands = []
         margins = (0.0, 0.0)
         for attempt in range(3):
-            pen, con = optimise(rs, base, k, o["penalty"], o["population"], o["generations"], o["seed"] + st,
-                                margins)
-            todo = [("penalty GA", pen), ("constrained GA", con)] if attempt == 0 else [("constrained GA", con)]
-            ds = [{n: centre[n] + np.array(r["coded"])[i] * ranges[n] for i, n in enumerate(names)}
-                  for _, r in todo]
+            pen, con = optimise(
+                rs, base, k, o["penalty"], o["population"], o["generations"], o["seed"] + st, margins
+            )
+            todo = (
+                [("penalty GA", pen), ("constrained GA", con)] if attempt == 0 else [("constrained GA", con)]
+            )
+            ds = [
+                {n: centre[n] + np.array(r["coded"])[i] * ranges[n] for i, n in enumerate(names)}
+                for _, r in todo
+            ]
             vs = evaluate(ds, f"design study: stage {st} verification {attempt + 1}")
             for (method, r), d, v in zip(todo, ds, vs, strict=True):
-                c = {"method": method, "margins": list(margins), "coded": r["coded"], "design": d,
-                     "J_rs": r["J_rs"], "J_1p_rs": r["J_1p_rs"], "J_2p_rs": r["J_2p_rs"], "F": r["F"],
-                     "g_rs": r["g"], "status": v["status"], "message": v["message"]}
+                c = {
+                    "method": method,
+                    "margins": list(margins),
+                    "coded": r["coded"],
+                    "design": d,
+                    "J_rs": r["J_rs"],
+                    "J_1p_rs": r["J_1p_rs"],
+                    "J_2p_rs": r["J_2p_rs"],
+                    "F": r["F"],
+                    "g_rs": r["g"],
+                    "status": v["status"],
+                    "message": v["message"],
+                }
                 if v["status"] == "ok":
-                    c.update(J_full=v["J"], J_1p=v["root_1p"], J_2p=v["root_2p"],
-                             constraints_ok=bool(v["root_1p"] <= base["J_1p"] and v["root_2p"] <= base["J_2p"]),
-                             rs_error_pct=100.0 * (r["J_rs"] - v["J"]) / v["J"], hub_nbrev=v["hub_nbrev"])
+                    c.update(
+                        J_full=v["J"],
+                        J_1p=v["root_1p"],
+                        J_2p=v["root_2p"],
+                        constraints_ok=bool(v["root_1p"] <= base["J_1p"] and v["root_2p"] <= base["J_2p"]),
+                        rs_error_pct=100.0 * (r["J_rs"] - v["J"]) / v["J"],
+                        hub_nbrev=v["hub_nbrev"],
+                    )
                 else:
                     c.update(J_full=None, J_1p=None, J_2p=None, constraints_ok=False)
                 cands.append(c)
@@ -372,35 +513,61 @@ def study(cfg: dict, cache_dir, workers: int = 2, scheduler=None, progress: bool
             if last["J_full"] is None:
                 break
             # back-off: tighten each fatigue constraint by the violation the full model showed (+0.1 %)
-            margins = (margins[0] + max(last["J_1p"] / base["J_1p"] - 1.0, 0.0) + 1e-3,
-                       margins[1] + max(last["J_2p"] / base["J_2p"] - 1.0, 0.0) + 1e-3)
+            margins = (
+                margins[0] + max(last["J_1p"] / base["J_1p"] - 1.0, 0.0) + 1e-3,
+                margins[1] + max(last["J_2p"] / base["J_2p"] - 1.0, 0.0) + 1e-3,
+            )
         feasible = [c for c in cands if c["constraints_ok"]]
         opt = dict(min(feasible, key=lambda c: c["J_full"]) if feasible else cands[0])
         opt["candidates"] = cands
         d_opt = opt["design"]
-        v = {"J": opt["J_full"], "root_1p": opt["J_1p"], "root_2p": opt["J_2p"], "hub_nbrev": opt.get("hub_nbrev")}
-        stage = {"stage": st, "centre": dict(centre), "ranges": dict(ranges), "points": points,
-                 "n_fitted": len(ok),
-                 "rs": {key: {kk: vv for kk, vv in r.items() if kk != "beta"} for key, r in rs.items()},
-                 "optimum": opt}
+        v = {
+            "J": opt["J_full"],
+            "root_1p": opt["J_1p"],
+            "root_2p": opt["J_2p"],
+            "hub_nbrev": opt.get("hub_nbrev"),
+        }
+        stage = {
+            "stage": st,
+            "centre": dict(centre),
+            "ranges": dict(ranges),
+            "points": points,
+            "n_fitted": len(ok),
+            "rs": {key: {kk: vv for kk, vv in r.items() if kk != "beta"} for key, r in rs.items()},
+            "optimum": opt,
+        }
         doc["stages"].append(stage)
-        msg = (f"stage {st}: R^2 (J) = {rs['J']['r2']:.4f}, optimum ({opt['method']}) J_rs = {opt['J_rs']:.6g}, "
-               f"full model J = {opt['J_full']}, constraints ok: {opt['constraints_ok']}")
+        msg = (
+            f"stage {st}: R^2 (J) = {rs['J']['r2']:.4f}, optimum ({opt['method']}) J_rs = {opt['J_rs']:.6g}, "
+            f"full model J = {opt['J_full']}, constraints ok: {opt['constraints_ok']}"
+        )
         log(msg)
         improved = opt["constraints_ok"] and opt["J_full"] is not None and opt["J_full"] < best["J"]
         gain = (best["J"] - opt["J_full"]) / base["J"] * 100.0 if improved else 0.0
         if improved:
-            best = {"J": v["J"], "design": d_opt, "J_1p": v["root_1p"], "J_2p": v["root_2p"], "stage": st,
-                    "hub_nbrev": v["hub_nbrev"]}
+            best = {
+                "J": v["J"],
+                "design": d_opt,
+                "J_1p": v["root_1p"],
+                "J_2p": v["root_2p"],
+                "stage": st,
+                "hub_nbrev": v["hub_nbrev"],
+            }
         stage["improvement_pct"] = gain
         if gain < s["stall_pct"]:
             stage["stopped"] = f"improvement {gain:.3g}% < stall_pct {s['stall_pct']:g}%"
             break
         centre = dict(best["design"])
         ranges = {n: r * s["range_shrink"] for n, r in ranges.items()}
-    doc["optimum"] = {"design": best["design"], "stage": best["stage"], "J_full": best["J"], "J_1p": best["J_1p"],
-                      "J_2p": best["J_2p"], "hub_nbrev": best["hub_nbrev"],
-                      "frequencies_per_rev": _frequencies(s["aircraft"], best["design"])}
+    doc["optimum"] = {
+        "design": best["design"],
+        "stage": best["stage"],
+        "J_full": best["J"],
+        "J_1p": best["J_1p"],
+        "J_2p": best["J_2p"],
+        "hub_nbrev": best["hub_nbrev"],
+        "frequencies_per_rev": _frequencies(s["aircraft"], best["design"]),
+    }
     doc["reduction_pct"] = 100.0 * (base["J"] - best["J"]) / base["J"]
     doc["jobs"] = jobs
     doc["wall_s"] = time.perf_counter() - t0
@@ -453,8 +620,11 @@ def save_plots(doc: dict, out: Path) -> list[str]:
         ax.plot(x_opt[i1], x_opt[i2], "r*", ms=16)
         ax.set_xlabel(f"x ({names[i1]})")
         ax.set_ylabel(f"x ({names[i2]})")
-        ax.set_title(f"stage 1 response surface of J (other variables at the optimum)\nwhite: J_1p = J_1p,0, "
-                     "orange: J_2p = J_2p,0, red: trust region, star: optimum", fontsize=9)
+        ax.set_title(
+            "stage 1 response surface of J (other variables at the optimum)\nwhite: J_1p = J_1p,0, "
+            "orange: J_2p = J_2p,0, red: trust region, star: optimum",
+            fontsize=9,
+        )
         save_figure(fig, out / "response_surface.png")
         plt.close(fig)
         written.append("response_surface.png")
@@ -487,8 +657,12 @@ def save_plots(doc: dict, out: Path) -> list[str]:
 
 # ============================================================================ CLI
 def add_arguments(parser) -> None:
-    parser.add_argument("config", nargs="?", metavar="CONFIG.toml",
-                        help=f"design-study config (default: {DEFAULT_CONFIG.relative_to(ROOT)})")
+    parser.add_argument(
+        "config",
+        nargs="?",
+        metavar="CONFIG.toml",
+        help=f"design-study config (default: {DEFAULT_CONFIG.relative_to(ROOT)})",
+    )
     parser.add_argument("--workers", type=int, default=2, help="local Dask workers (0: in-process)")
     parser.add_argument("--scheduler", metavar="ADDR", help="an existing Dask scheduler")
     parser.add_argument("--out", metavar="DIR", default="runs/design_study", help="output directory")
@@ -504,8 +678,14 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     quiet = args.json
-    doc = study(cfg, args.cache or out / "cache", args.workers, args.scheduler, progress=not args.no_progress,
-                log=(lambda m: print(m, file=sys.stderr)) if quiet else print)
+    doc = study(
+        cfg,
+        args.cache or out / "cache",
+        args.workers,
+        args.scheduler,
+        progress=not args.no_progress,
+        log=(lambda m: print(m, file=sys.stderr)) if quiet else print,
+    )
     text = json.dumps(doc, indent=1)
     atomic_write_bytes(out / "design_study.json", (text + "\n").encode())
     doc["plots"] = save_plots(doc, out)
@@ -514,8 +694,10 @@ def run(args) -> int:
         return 0
     o = doc["optimum"]
     print(f"optimum (stage {o['stage']}): " + ", ".join(f"{n} x {v:.4f}" for n, v in o["design"].items()))
-    print(f"J: baseline {doc['baseline']['J']:.6g} -> {o['J_full']:.6g} (full model), "
-          f"reduction {doc['reduction_pct']:.2f}%; J_1p {o['J_1p']:.5g} (baseline "
-          f"{doc['baseline']['J_1p']:.5g}), J_2p {o['J_2p']:.5g} (baseline {doc['baseline']['J_2p']:.5g})")
+    print(
+        f"J: baseline {doc['baseline']['J']:.6g} -> {o['J_full']:.6g} (full model), "
+        f"reduction {doc['reduction_pct']:.2f}%; J_1p {o['J_1p']:.5g} (baseline "
+        f"{doc['baseline']['J_1p']:.5g}), J_2p {o['J_2p']:.5g} (baseline {doc['baseline']['J_2p']:.5g})"
+    )
     print(f"written: {out / 'design_study.json'}, " + ", ".join(str(out / p) for p in doc["plots"]))
     return 0

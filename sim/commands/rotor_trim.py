@@ -96,8 +96,8 @@ def trim_summary(
         "iterations": tr.iterations,
         "residual": [float(v) for v in tr.residual],
         "dpsi_deg": m.options.dpsi_deg,
-        "aero": m.options.aero,
-        "inflow": m.options.inflow,
+        "aero_model": m.options.aero,
+        "inflow_model": m.options.inflow,
         "wall_s": wall,
     }
 

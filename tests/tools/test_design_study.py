@@ -65,8 +65,11 @@ def _surface(coefs_fn, k=2):
 def test_ga_finds_the_constrained_optimum():
     """J = 1 + (x1 - 3)^2 + (x2 - 3)^2 with inactive fatigue constraints: the optimum is on the trust
     region sum x^2 <= 2 at (1, 1); with the exterior penalty it lies slightly outside (weight 100)."""
-    rs = {"J": _surface(lambda x: 1 + (x[:, 0] - 3) ** 2 + (x[:, 1] - 3) ** 2),
-          "J_1p": _surface(lambda x: 0.9 + 0.01 * x[:, 0]), "J_2p": _surface(lambda x: 0.9 + 0.01 * x[:, 1])}
+    rs = {
+        "J": _surface(lambda x: 1 + (x[:, 0] - 3) ** 2 + (x[:, 1] - 3) ** 2),
+        "J_1p": _surface(lambda x: 0.9 + 0.01 * x[:, 0]),
+        "J_2p": _surface(lambda x: 0.9 + 0.01 * x[:, 1]),
+    }
     base = {"J": 9.0, "J_1p": 1.0, "J_2p": 1.0}
     pen, con = optimise(rs, base, 2, 100.0, 60, 120, 3)
     np.testing.assert_allclose(con["coded"], [1.0, 1.0], atol=0.03)
@@ -77,8 +80,11 @@ def test_ga_finds_the_constrained_optimum():
 
 def test_ga_respects_a_fatigue_constraint():
     """J falls along x1 but J_1p rises with it: the optimum stops where J_1p reaches its baseline."""
-    rs = {"J": _surface(lambda x: 2.0 - x[:, 0]), "J_1p": _surface(lambda x: 1.0 + 0.5 * x[:, 0]),
-          "J_2p": _surface(lambda x: 0.9 + 0.01 * x[:, 1])}
+    rs = {
+        "J": _surface(lambda x: 2.0 - x[:, 0]),
+        "J_1p": _surface(lambda x: 1.0 + 0.5 * x[:, 0]),
+        "J_2p": _surface(lambda x: 0.9 + 0.01 * x[:, 1]),
+    }
     base = {"J": 2.0, "J_1p": 1.25, "J_2p": 1.0}  # J_1p <= 1.25 <=> x1 <= 0.5
     _, con = optimise(rs, base, 2, 100.0, 60, 120, 5)
     assert con["coded"][0] == pytest.approx(0.5, abs=0.02)
@@ -115,8 +121,8 @@ def test_default_config_loads():
         ("[study]\nct_sigma = 0.5\n[variables]\nflap = 0.2\n", ["study.toml", "ct_sigma = 0.5"]),
         ("[variables]\nflap = 0.6\n[model]\n", None),
         ("[variables]\nflap = 0.2\ntorsion = 0.8\n", ["study.toml", "torsion = 0.8", "zero or negative"]),
-        ("[variables]\nflap = 0.2\n[model]\naero = \"fast\"\n", ["study.toml", "[model]", "aero"]),
-        ("[variables]\nflap = \"big\"\n", ["study.toml", "flap = 'big'"]),
+        ('[variables]\nflap = 0.2\n[model]\naero = "fast"\n', ["study.toml", "[model]", "aero"]),
+        ('[variables]\nflap = "big"\n', ["study.toml", "flap = 'big'"]),
     ],
 )
 def test_bad_configs_named(tmp_path, text, words):

@@ -44,10 +44,19 @@ def test_scaled_blade():
 
 @pytest.mark.slow
 def test_case_and_a_failing_trim_reported():
-    spec = {"aircraft": str(load_aircraft().path), "model": {}, "blade_factors": {}, "speed_kn": 100.0,
-            "ct_sigma": 0.07, "shaft_angle_deg": -5.0, "m0": 6.46}
+    spec = {
+        "aircraft": str(load_aircraft().path),
+        "model": {},
+        "blade_factors": {},
+        "speed_kn": 100.0,
+        "ct_sigma": 0.07,
+        "shaft_angle_deg": -5.0,
+        "m0": 6.46,
+    }
     r = run_case(spec)
     assert r["status"] == "ok" and r["J"] > 0 and r["mu"] == pytest.approx(100 * 0.514444 / (44.4 * 4.91))
-    assert math.isclose(r["thrust_N"], 0.07 * 0.07 * 1.225 * math.pi * 4.91**2 * (44.4 * 4.91) ** 2, rel_tol=2e-3)
+    assert math.isclose(
+        r["thrust_N"], 0.07 * 0.07 * 1.225 * math.pi * 4.91**2 * (44.4 * 4.91) ** 2, rel_tol=2e-3
+    )
     bad = run_case(dict(spec, ct_sigma=0.25))  # beyond the collective range: a reported failure
     assert bad["status"] == "failed" and "100 kn" in bad["message"]

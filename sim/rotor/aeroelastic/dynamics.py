@@ -485,7 +485,7 @@ def rotor_rhs(
                 max_s += wq * (py * faz - pz * fay + mxa)
                 may_s += wq * (pz * fax - px * faz)
                 maz_s += wq * (px * fay - py * fax)
-                if use_ph:  # Peters-He generalised forces: lift along the shaft (up) times the pressure shapes
+                if use_ph:  # Peters-He generalised forces: lift along the shaft (up) times the shapes
                     for k in range(n_in):
                         r = P.ph_harm[k]
                         tr = wk[o_trig + mh + 1 + r] if k >= P.ph_nc else wk[o_trig + r]
@@ -651,7 +651,8 @@ def evaluate(P, tab, y, psi, inp, dy, hub, hub_aero, root, tip):
     lamd = np.zeros(3)
     wk = np.zeros(workspace_size(P))
     rotor_rhs(
-        P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip, wk
+        P, tab, y, psi, inp, slope, 0.0, qd_ref, True, dy, Q, Gq, fst, lamv, lamd, hub, hub_aero, root, tip,
+        wk,
     )
     return 0
 

@@ -119,7 +119,9 @@ def check_options(opt: ModelOptions) -> ModelOptions:
     if opt.aero not in AERO_MODELS:
         raise ValueError(f"rotor option aero: must be one of {', '.join(AERO_MODELS)}, got {opt.aero!r}")
     if opt.inflow not in INFLOW_MODELS:
-        raise ValueError(f"rotor option inflow: must be one of {', '.join(INFLOW_MODELS)}, got {opt.inflow!r}")
+        raise ValueError(
+            f"rotor option inflow: must be one of {', '.join(INFLOW_MODELS)}, got {opt.inflow!r}"
+        )
     for name in ("ph_max_harmonic", "ph_max_power"):
         v = getattr(opt, name)
         if int(v) != v or v < 1:
@@ -188,7 +190,8 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         ph = dict(inflow_model=INFLOW_PITT_PETERS, n_inflow=3, ph_harm=np.zeros(0, dtype=np.int64), ph_n0=0,
                   ph_nc=0, ph_ns=0, ph_K=np.zeros(0), ph_gamma_c=z2, ph_gamma_s=z2, ph_e1_c=z2i, ph_e2_c=z2i,
                   ph_c2_c=z2, ph_e1_s=z2i, ph_e2_s=z2i, ph_c2_s=z2, ph_max_harmonic=0,
-                  ph_phi=np.zeros((0, ns)), ph_force=np.zeros((0, ns)), ph_eq_index=np.zeros(3, dtype=np.int64),
+                  ph_phi=np.zeros((0, ns)), ph_force=np.zeros((0, ns)),
+                  ph_eq_index=np.zeros(3, dtype=np.int64),
                   ph_eq_scale=np.ones(3))
     unsteady = opt.aero == "unsteady"
     return KernelParams(

@@ -10,7 +10,8 @@ through the disc, r = r/R, psi from the tail in the direction of rotation (as ``
 
 with the radial shapes (the associated Legendre functions of nu = sqrt(1 - r^2) divided by nu)
 
-    phi_j^r(r) = sqrt((2j+1) H_j^r) sum_{q=r,r+2..j-1} r^q (-1)^((q-r)/2) (j+q)!! / ((q-r)!! (q+r)!! (j-q-1)!!),
+    phi_j^r(r) = sqrt((2j+1) H_j^r)
+                 sum_{q=r,r+2..j-1} r^q (-1)^((q-r)/2) (j+q)!! / ((q-r)!! (q+r)!! (j-q-1)!!),
     H_n^m = (n+m-1)!! (n-m-1)!! / ((n+m)!! (n-m)!!),
 
 orthonormal with the weight nu r on [0, 1]. In non-dimensional time Omega t, in hub-wind axes
@@ -98,7 +99,12 @@ def gamma(r: int, j: int, m: int, n: int) -> float:
     hh = math.sqrt(h_coefficient(n, m) * h_coefficient(j, r))
     if (r + m) % 2 == 0:
         sign = -1.0 if ((n + j - 2 * r) // 2) % 2 else 1.0
-        return sign * 2.0 * math.sqrt((2 * n + 1) * (2 * j + 1)) / (hh * (j + n) * (j + n + 2) * ((j - n) ** 2 - 1))
+        return (
+            sign
+            * 2.0
+            * math.sqrt((2 * n + 1) * (2 * j + 1))
+            / (hh * (j + n) * (j + n + 2) * ((j - n) ** 2 - 1))
+        )
     if abs(j - n) == 1:
         return 0.5 * math.pi * float(np.sign(r - m)) / (hh * math.sqrt((2 * n + 1) * (2 * j + 1)))
     return 0.0
@@ -140,13 +146,17 @@ class PetersHeLayout(NamedTuple):
         return self.nc + self.ns
 
     def state_names(self) -> tuple:
-        return tuple(f"ph_{'b' if s else 'a'}{j}_{r}" for r, j, s in zip(self.harm, self.radial, self.is_sin,
-                                                                        strict=True))
+        return tuple(
+            f"ph_{'b' if s else 'a'}{j}_{r}"
+            for r, j, s in zip(self.harm, self.radial, self.is_sin, strict=True)
+        )
 
     def shapes(self, x) -> np.ndarray:
         """phi of every state at radii x = r/R: (n_states, n_x)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
-        return np.array([radial_shape(int(j), int(r), x) for r, j in zip(self.harm, self.radial, strict=True)])
+        return np.array(
+            [radial_shape(int(j), int(r), x) for r, j in zip(self.harm, self.radial, strict=True)]
+        )
 
 
 def layout(max_harmonic: int = DEFAULT_MAX_HARMONIC, max_power: int = DEFAULT_MAX_POWER) -> PetersHeLayout:
@@ -189,10 +199,22 @@ def layout(max_harmonic: int = DEFAULT_MAX_HARMONIC, max_power: int = DEFAULT_MA
         harm=np.array([r for r, _ in states], dtype=np.int64),
         radial=np.array([j for _, j in states], dtype=np.int64),
         is_sin=is_sin,
-        n0=n0, nc=len(cos_states), ns=len(sin_states), K=K,
-        gamma_c=gc, gamma_s=gs, e1_c=e1c, e2_c=e2c, c2_c=c2c, e1_s=e1s, e2_s=e2s, c2_s=c2s,
-        force_scale=force, max_harmonic=mh,
-        eq_index=np.array([i0, isn, ic], dtype=np.int64), eq_scale=np.array([s0, s1, s1]),
+        n0=n0,
+        nc=len(cos_states),
+        ns=len(sin_states),
+        K=K,
+        gamma_c=gc,
+        gamma_s=gs,
+        e1_c=e1c,
+        e2_c=e2c,
+        c2_c=c2c,
+        e1_s=e1s,
+        e2_s=e2s,
+        c2_s=c2s,
+        force_scale=force,
+        max_harmonic=mh,
+        eq_index=np.array([i0, isn, ic], dtype=np.int64),
+        eq_scale=np.array([s0, s1, s1]),
     )
 
 
@@ -238,8 +260,30 @@ def _solve(A, b, n):
 
 
 @njit
-def peters_he_derivs(lam, tau, mu_x, mu_y, mu_z, out, harm, n0, nc, ns, K, gamma_c, gamma_s, e1_c, e2_c,
-                     c2_c, e1_s, e2_s, c2_s, max_harmonic, eq0_scale, wk):
+def peters_he_derivs(
+    lam,
+    tau,
+    mu_x,
+    mu_y,
+    mu_z,
+    out,
+    harm,
+    n0,
+    nc,
+    ns,
+    K,
+    gamma_c,
+    gamma_s,
+    e1_c,
+    e2_c,
+    c2_c,
+    e1_s,
+    e2_s,
+    c2_s,
+    max_harmonic,
+    eq0_scale,
+    wk,
+):
     """d(state)/d(Omega t) of the Peters–He model (module docstring) from the generalised forces ``tau``
     (n,) in shaft axes; ``mu_x``, ``mu_y`` in-plane hub velocity relative to the air / (Omega R),
     ``mu_z`` air velocity through the disc along the shaft (down) / (Omega R). ``eq0_scale`` = phi_1^0

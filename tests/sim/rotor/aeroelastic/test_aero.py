@@ -386,7 +386,7 @@ def test_indicial_step_response_is_wagner():
         out = section_loads_indicial(TAB, RHO, 1e9, C, u, -w0, 0.0, 0.0, 0.0, 0.0, 0.0, x[0], x[1], xd)
         return xd.copy(), u * math.tan(out[4])
 
-    for k in range(int(round(max(s_out) / ds)) + 1):
+    for _ in range(int(round(max(s_out) / ds)) + 1):
         for so in s_out:
             if abs(s - so) < 0.5 * ds:
                 got[so] = f(x)[1] / w0

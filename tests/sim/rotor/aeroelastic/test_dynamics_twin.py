@@ -53,7 +53,8 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
     rho, a_snd, th0, th1s, th1c, Om = inp[12:18]
     il = 2 * nb * n
     unsteady = opts is not None and opts.aero == "unsteady"
-    lay = layout(opts.ph_max_harmonic, opts.ph_max_power) if opts is not None and opts.inflow == "peters-he" else None
+    ph = opts is not None and opts.inflow == "peters-he"
+    lay = layout(opts.ph_max_harmonic, opts.ph_max_power) if ph else None
     n_in = 3 if lay is None else lay.n_states
     lam = y[il : il + n_in]
     iua = il + n_in
@@ -111,8 +112,10 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
             if lay is None:
                 lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
             else:  # Peters-He: the shapes from their closed form, trigonometry directly
-                trig = [math.sin(r * ps) if sn else math.cos(r * ps) for r, sn in zip(lay.harm, lay.is_sin)]
-                shp = [float(radial_shape(int(jj), int(r), x[j] / R)) for r, jj in zip(lay.harm, lay.radial)]
+                hs = zip(lay.harm, lay.is_sin, strict=True)
+                trig = [math.sin(r * ps) if sn else math.cos(r * ps) for r, sn in hs]
+                hj = zip(lay.harm, lay.radial, strict=True)
+                shp = [float(radial_shape(int(jj), int(r), x[j] / R)) for r, jj in hj]
                 lam_loc = P.kappa * float(np.sum(np.array(shp) * np.array(trig) * lam))
             Wair = T.T @ (-vel + np.array([0.0, 0.0, lam_loc * Om * R]))
             V = Wair - (np.cross(omega, p[j]) + pdot[j])
@@ -163,7 +166,8 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
         tau *= P.inflow_scale / (rho * Om**2 * R**4)
         out = np.zeros(n_in)
         peters_he_derivs(lam.copy(), tau, vel[0] / (Om * R), vel[1] / (Om * R), -vel[2] / (Om * R), out,
-                         lay.harm, lay.n0, lay.nc, lay.ns, lay.K, lay.gamma_c, lay.gamma_s, lay.e1_c, lay.e2_c,
+                         lay.harm, lay.n0, lay.nc, lay.ns, lay.K, lay.gamma_c, lay.gamma_s, lay.e1_c,
+                         lay.e2_c,
                          lay.c2_c, lay.e1_s, lay.e2_s, lay.c2_s, lay.max_harmonic, float(lay.eq_scale[0]),
                          np.zeros(workspace_size(lay)))
         dy[il : il + n_in] = Om * out
@@ -232,7 +236,8 @@ def test_kernel_matches_numpy_twin(rotor):
     hub, hub_a = np.zeros(6), np.zeros(6)
     root, tip = np.zeros((P.nb, 6)), np.zeros((P.nb, 3))
     dyn.evaluate(P, rotor.model.table, y, psi, inp, dy, hub, hub_a, root, tip)
-    dy2, hub2, hub_a2, root2 = twin(P, rotor.model.table, y, psi, inp, rotor.modes.theta0, rotor.model.options)
+    opts = rotor.model.options
+    dy2, hub2, hub_a2, root2 = twin(P, rotor.model.table, y, psi, inp, rotor.modes.theta0, opts)
     np.testing.assert_allclose(dy[:nbn], dy2[:nbn], rtol=1e-12)
     scale = np.max(np.abs(dy2[nbn : 2 * nbn]))
     np.testing.assert_allclose(dy[nbn : 2 * nbn], dy2[nbn : 2 * nbn], rtol=1e-6, atol=1e-7 * scale)

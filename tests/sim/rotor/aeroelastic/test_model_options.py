@@ -51,8 +51,9 @@ def test_peters_he_pitt_peters_limit_in_the_march():
     ph = AeroelasticRotor(inflow="peters-he", ph_max_harmonic=1, ph_max_power=1)
     s0, s1 = math.sqrt(3.0), math.sqrt(7.5)
     g13 = -2.0 * (15.0 * math.pi / 64.0) / (s0 * s1)
-    P = ph.model.params._replace(ph_gamma_c=np.array([[2.0 / 3.0, g13], [-g13, 4.0 / s1**2]]),
-                                 ph_gamma_s=np.array([[4.0 / s1**2]]))
+    P = ph.model.params._replace(
+        ph_gamma_c=np.array([[2.0 / 3.0, g13], [-g13, 4.0 / s1**2]]), ph_gamma_s=np.array([[4.0 / s1**2]])
+    )
     ph.model = ph.model._replace(params=P)
     c = RotorControls(math.radians(11.0), math.radians(-3.0), math.radians(1.0), pp.model.omega)
     pp.march(hub, c, 72)  # start both from the same developed state
@@ -87,16 +88,23 @@ def test_peters_he_carries_higher_harmonic_inflow():
 
     lay = layout(rot.model.options.ph_max_harmonic, rot.model.options.ph_max_power)
     shp = lay.shapes(np.array([x]))[:, 0]
-    trig = np.where(lay.is_sin[:, None] == 1, np.sin(lay.harm[:, None] * psi), np.cos(lay.harm[:, None] * psi))
+    trig = np.where(
+        lay.is_sin[:, None] == 1, np.sin(lay.harm[:, None] * psi), np.cos(lay.harm[:, None] * psi)
+    )
     inflow = (shp * lam) @ trig
     amp = np.abs(np.fft.rfft(inflow)) / psi.size * 2
     assert amp[3] > 1e-3 * amp[0] and amp[4] > 1e-4 * amp[0] and amp[5] > 1e-4 * amp[0]
 
 
-@pytest.mark.parametrize("kw,msg", [({"aero": "steady"}, "rotor option aero"),
-                                    ({"inflow": "free-wake"}, "rotor option inflow"),
-                                    ({"ph_max_harmonic": 0}, "ph_max_harmonic"),
-                                    ({"ph_max_harmonic": 4, "ph_max_power": 3}, "ph_max_power")])
+@pytest.mark.parametrize(
+    "kw,msg",
+    [
+        ({"aero": "steady"}, "rotor option aero"),
+        ({"inflow": "free-wake"}, "rotor option inflow"),
+        ({"ph_max_harmonic": 0}, "ph_max_harmonic"),
+        ({"ph_max_harmonic": 4, "ph_max_power": 3}, "ph_max_power"),
+    ],
+)
 def test_bad_options_named(kw, msg):
     with pytest.raises(ValueError, match=msg):
         AeroelasticRotor(**kw)

@@ -27,9 +27,28 @@ def call(lay, lam, tau, mux, muy, muz, gc=None, gs=None):
     out = np.zeros(lay.n_states)
     wk = np.zeros(workspace_size(lay))
     st_ = peters_he_derivs(
-        np.asarray(lam, float), np.asarray(tau, float), mux, muy, muz, out, lay.harm, lay.n0, lay.nc, lay.ns,
-        lay.K, lay.gamma_c if gc is None else gc, lay.gamma_s if gs is None else gs, lay.e1_c, lay.e2_c,
-        lay.c2_c, lay.e1_s, lay.e2_s, lay.c2_s, lay.max_harmonic, float(lay.eq_scale[0]), wk,
+        np.asarray(lam, float),
+        np.asarray(tau, float),
+        mux,
+        muy,
+        muz,
+        out,
+        lay.harm,
+        lay.n0,
+        lay.nc,
+        lay.ns,
+        lay.K,
+        lay.gamma_c if gc is None else gc,
+        lay.gamma_s if gs is None else gs,
+        lay.e1_c,
+        lay.e2_c,
+        lay.c2_c,
+        lay.e1_s,
+        lay.e2_s,
+        lay.c2_s,
+        lay.max_harmonic,
+        float(lay.eq_scale[0]),
+        wk,
     )
     assert st_ == 0
     return out
@@ -120,9 +139,15 @@ def test_one_shape_per_harmonic_in_hover_is_pitt_peters():
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.floats(0.005, 0.08), st.floats(-0.02, 0.02), st.floats(-0.02, 0.02),
-    st.floats(-0.01, 0.01), st.floats(-0.005, 0.005), st.floats(-0.005, 0.005),
-    st.floats(0.0, 0.4), st.floats(-0.2, 0.2), st.floats(-0.1, 0.1),
+    st.floats(0.005, 0.08),
+    st.floats(-0.02, 0.02),
+    st.floats(-0.02, 0.02),
+    st.floats(-0.01, 0.01),
+    st.floats(-0.005, 0.005),
+    st.floats(-0.005, 0.005),
+    st.floats(0.0, 0.4),
+    st.floats(-0.2, 0.2),
+    st.floats(-0.1, 0.1),
 )
 def test_pitt_peters_limit(l0, ls, lc, ct, csin, ccos, mux, muy, muz):
     """One shape per harmonic with the Pitt–Peters constants in place of Gamma is Pitt–Peters exactly
@@ -142,15 +167,18 @@ def test_pitt_peters_limit(l0, ls, lc, ct, csin, ccos, mux, muy, muz):
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-13)
 
 
-@pytest.mark.parametrize("mu,muy,muz", [(0.0, 0.0, 0.0), (0.12, 0.0, 0.01), (0.3, 0.08, -0.02), (0.05, -0.1, 0.03)])
+@pytest.mark.parametrize(
+    "mu,muy,muz", [(0.0, 0.0, 0.0), (0.12, 0.0, 0.01), (0.3, 0.08, -0.02), (0.05, -0.1, 0.03)]
+)
 def test_kernel_matches_numpy_twin(mu, muy, muz):
     lay = layout()
     rng = np.random.default_rng(3)
     lam = rng.normal(size=lay.n_states) * 0.003
     lam[0] = 0.05 / math.sqrt(3.0)
     tau = rng.normal(size=lay.n_states) * 0.002
-    np.testing.assert_allclose(call(lay, lam, tau, mu, muy, muz), twin(lay, lam, tau, mu, muy, muz),
-                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        call(lay, lam, tau, mu, muy, muz), twin(lay, lam, tau, mu, muy, muz), rtol=1e-9, atol=1e-12
+    )
 
 
 def _steady(lay, tau, lam_guess, mu=0.0, muz=0.0):
@@ -171,8 +199,9 @@ def _steady(lay, tau, lam_guess, mu=0.0, muz=0.0):
 
 def test_steady_axial_limit_is_the_exact_actuator_disc():
     """Steady axial flow (a fast climb, mu_z = 1, where the linear actuator disc is exact) with a lift per
-    unit span r^2 nu (disc loading dP proportional to r nu, zero at the tip): the inflow converges, as radial shapes
-    are added, to the exact value dP / (2 rho V) at every radius, V the mass flow through the disc."""
+    unit span r^2 nu (disc loading dP proportional to r nu, zero at the tip): the inflow converges, as
+    radial shapes are added, to the exact value dP / (2 rho V) at every radius, V the mass flow through
+    the disc."""
     ct = 0.005
     load = X_G**2 * np.sqrt(1.0 - X_G**2)  # dP proportional to r nu: vanishes at the tip
     load *= math.pi * ct / np.sum(W_G * load)  # sum over the blades of int L dr = pi C_T
@@ -187,7 +216,7 @@ def test_steady_axial_limit_is_the_exact_actuator_disc():
         lam0 = np.zeros(lay.n_states)
         lam0[0] = ct / 2.0 / math.sqrt(3.0)
         lam = _steady(lay, tau, lam0, muz=1.0)
-        inflow = (P[lay.harm == 0].T @ lam[lay.harm == 0])
+        inflow = P[lay.harm == 0].T @ lam[lay.harm == 0]
         v = 1.0 + math.sqrt(3.0) * lam[0]  # V_T (= V to 0.3 %)
         dp = load / (2.0 * math.pi * X_G)  # loading / (rho Omega^2 R^2) on the annulus
         exact = dp / (2.0 * v)
