@@ -23,13 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = [
-    "VibrationMeasures",
-    "harmonic_amplitudes",
-    "vibration_measures",
-    "reference_mass_per_length",
-    "HUB_KEYS",
-]
+__all__ = ["VibrationMeasures", "harmonic_amplitudes", "vibration_measures", "reference_mass_per_length",
+           "HUB_KEYS"]
 
 HUB_KEYS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 
