@@ -377,8 +377,11 @@ def study(cfg: dict, cache_dir, workers: int = 2, scheduler=None, progress: bool
     def evaluate(designs: list[dict], what: str) -> list[dict]:
         specs = {i: spec(d) for i, d in enumerate(designs)}
         keys = {i: job_key(sp, ah, mv, cv) for i, sp in specs.items()}
+        # a verification (one or two points) runs in this process, warm: no cluster start for it
+        small = len(designs) <= 2 and scheduler is None
         done, nc, ncomp = cached_stage(
-            run_case, specs, keys, cache, what, workers, scheduler, progress, first_in_driver=True
+            run_case, specs, keys, cache, what, 0 if small else workers, scheduler, progress,
+            first_in_driver=True,
         )
         jobs["cached"] += nc
         jobs["computed"] += ncomp
