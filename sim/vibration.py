@@ -4,7 +4,7 @@ From one revolution of the periodic steady state (``sim.rotor.aeroelastic.trim.p
 spaced azimuth samples):
 
 - the N_b/rev harmonic amplitudes of the six fixed-frame hub loads (X, Y, Z [N], L, M, N [N m], shaft
-  axes; the hub loads are summed from the blade root loads, seed 002 Eq. 12), dimensional and
+  axes; the hub loads summed from the blade root loads: Bhat & Ganguli, Eq. 12), dimensional and
   non-dimensional: forces / (m0 Omega^2 R^2), moments / (m0 Omega^2 R^3), m0 the blade mass per length
   (the convention of Ganguli et al.'s response-surface study of the uniform Bo-105 blade);
 - the vibration index ``J = |F_Nb| + |M_Nb|``: the sum of the Euclidean norms of the non-dimensional
@@ -23,8 +23,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["VibrationMeasures", "harmonic_amplitudes", "vibration_measures", "reference_mass_per_length",
-           "HUB_KEYS"]
+__all__ = [
+    "VibrationMeasures",
+    "harmonic_amplitudes",
+    "vibration_measures",
+    "reference_mass_per_length",
+    "HUB_KEYS",
+]
 
 HUB_KEYS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 
