@@ -54,7 +54,8 @@ def test_case_and_a_failing_trim_reported():
         "m0": 6.46,
     }
     r = run_case(spec)
-    assert r["status"] == "ok" and r["J"] > 0 and r["mu"] == pytest.approx(100 * 0.514444 / (44.4 * 4.91))
+    mu = 100 * 0.514444 * math.cos(math.radians(5.0)) / (44.4 * 4.91)  # in-plane: the shaft is tilted
+    assert r["status"] == "ok" and r["J"] > 0 and r["mu"] == pytest.approx(mu)
     assert math.isclose(
         r["thrust_N"], 0.07 * 0.07 * 1.225 * math.pi * 4.91**2 * (44.4 * 4.91) ** 2, rel_tol=2e-3
     )
