@@ -217,7 +217,8 @@ def main(argv=None) -> int:
     from sim.linearize import linearize_at
     from sim.loop import make_rotor
     from sim.scenario import load_scenario, shipped_scenarios
-    from sim.trim import FlightCondition, parse_speeds, trim_unknowns, trim_vehicle
+    from sim.sweep import parse_speeds, trim_unknowns
+    from sim.trim import FlightCondition, trim_vehicle
 
     speeds = parse_speeds(args.speeds_kn)
     cfg = load_aircraft(args.config)

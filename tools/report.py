@@ -340,7 +340,10 @@ def _first_difference(a: str, b: str) -> str:
     la, lb = a.splitlines(), b.splitlines()
     for n, (x, y) in enumerate(zip(la, lb, strict=False), 1):
         if x != y:
-            return f"line {n}: committed {x[:80]!r}, fresh {y[:80]!r}"
+            col = next((i for i, (p, q) in enumerate(zip(x, y, strict=False)) if p != q), min(len(x), len(y)))
+            lo = max(0, col - 30)
+            return (f"line {n}, column {col + 1}: committed ...{x[lo:col + 40]!r}..., "
+                    f"fresh ...{y[lo:col + 40]!r}...")
     return f"committed {len(la)} lines, fresh {len(lb)} lines"
 
 

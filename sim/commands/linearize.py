@@ -70,7 +70,8 @@ def run(args) -> int:
 def _sweep(args, cfg, rotor) -> int:
     from sim.commands.common import emit_json
     from sim.linearize import linearize_at
-    from sim.trim import FlightCondition, parse_speeds, trim_unknowns, trim_vehicle
+    from sim.sweep import parse_speeds, trim_unknowns
+    from sim.trim import FlightCondition, trim_vehicle
 
     if args.mat:
         raise ValueError("--mat writes one model: use it with --speed-kn")

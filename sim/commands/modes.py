@@ -1,7 +1,8 @@
 """``helisim modes``: rotating natural frequencies of the main-rotor blade (and the fan plot).
 
-Coupled modes of the rotating-beam FEM (:mod:`sim.rotor.aeroelastic.modes`) at the operating rotor speed
-of the configuration and the given root pitch (default zero; the built-in twist is always included).
+Coupled modes of the rotating-beam FEM (:mod:`sim.rotor.aeroelastic.modes`, summarised by
+:func:`sim.rotor.blade_modes.modes_summary`) at the operating rotor speed of the configuration and the given
+root pitch (default zero; the built-in twist is always included).
 """
 
 from __future__ import annotations
@@ -25,28 +26,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--torsion", type=int, default=1, help="torsion modes (default 1)")
 
 
-def modes_summary(cfg, theta0: float = 0.0, n_elements: int = 20, n_flap: int = 3, n_lag: int = 2,
-                  n_torsion: int = 1) -> dict:
-    """The JSON document of ``helisim modes`` (theta0 in rad)."""
-    from sim.rotor.aeroelastic.modes import blade_modes
-
-    m = blade_modes(cfg, theta=theta0, n_elements=n_elements, n_flap=n_flap, n_lag=n_lag, n_torsion=n_torsion)
-    return {
-        "aircraft": cfg.name,
-        "theta0_deg": math.degrees(theta0),
-        "n_elements": n_elements,
-        "omega_rad_s": m.omega_ref,
-        "modes": [
-            {"kind": k, "index": i, "freq_per_rev": float(f / m.omega_ref),
-             "freq_hz": float(f / (2 * math.pi)), "freq_rad_s": float(f)}
-            for k, i, f in zip(m.kinds, m.kind_index, m.freqs, strict=True)
-        ],
-    }
-
-
 def run(args) -> int:
     from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
+    from sim.rotor.blade_modes import modes_summary
 
     if not math.isfinite(args.theta0_deg):
         raise ValueError(f"--theta0-deg must be finite, got {args.theta0_deg}")

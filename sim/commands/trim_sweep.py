@@ -1,6 +1,6 @@
 """``helisim trim-sweep``: trim curves against speed (controls, attitudes, power).
 
-The sweep itself is :func:`sim.trim.trim_sweep` (warm-started from speed to speed; a speed that does not
+The sweep itself is :func:`sim.sweep.trim_sweep` (warm-started from speed to speed; a speed that does not
 trim is reported with ``converged: false`` and the error, and the sweep goes on); the figure is
 :func:`sim.plots.trim_curves_figure`.
 """
@@ -32,7 +32,7 @@ def run(args) -> int:
     from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
     from sim.loop import make_rotor
-    from sim.trim import parse_speeds, trim_sweep
+    from sim.sweep import parse_speeds, trim_sweep
 
     speeds = parse_speeds(args.speeds_kn)
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):

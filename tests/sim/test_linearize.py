@@ -255,7 +255,7 @@ def test_designed_gains_file_is_a_valid_table_and_scenarios_can_select_it(tmp_pa
 
 
 def test_trim_sweep_speed_parsing():
-    from sim.trim import parse_speeds
+    from sim.sweep import parse_speeds
 
     assert parse_speeds("0:140:10") == [10.0 * i for i in range(15)]
     assert parse_speeds("0,40,80") == [0.0, 40.0, 80.0]
