@@ -27,6 +27,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
     "vibration": ("tools.vibration_sweep", "N_b/rev vibratory hub loads of the full rotor against speed"),
     "design-study": ("tools.design_study", "response-surface blade design study for low vibration"),
+    "report": ("tools.report", "the validation report (docs/validation.md, figures, README headline table) "
+                               "rendered from the committed results"),
 }
 
 
