@@ -577,7 +577,7 @@ def _progress(n: int, enabled: bool, name: str):
 def _load_gains(path):
     from sim.pilot import PilotGains
 
-    if path == "designed":  # the LQR table of sim.gains (issue 9)
+    if path == "designed":  # the LQR table of sim.gains
         from sim.gains import designed_gains
 
         return designed_gains()

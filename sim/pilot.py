@@ -8,7 +8,7 @@ inputs (``theta0``, ``theta1s``, ``theta1c``, ``theta0_tail``). :func:`precomput
 schedule of a run into two ``(n_frames, 4)`` arrays so the loop does no Python per frame for schedules.
 
 Part 2, the pilot model (:class:`Autopilot`). One linear law for all modes, written so that gains designed
-later from linear models (python-control LQR with integral action, issue 9) drop in unchanged::
+from linear models (python-control LQR with integral action, :mod:`sim.gains`) drop in unchanged::
 
     e      = mask * (r(t) - y(x))                    tracking errors, 10 channels (ERROR_CHANNELS)
     I'     = imask * e   (frozen where it would wind a saturated inceptor further)
@@ -644,8 +644,9 @@ class PilotGains:
 def default_gains() -> PilotGains:
     """A hand-set gain table for a Bo-105-like helicopter at 0, 40, 80 and 120 kn.
 
-    NOTE: these are placeholders for the gains to be DESIGNED (LQR with integral action on the linearized
-    vehicle, issue 9) and tuned closed loop against the real vehicle. They were set by hand with the
+    The designed gains (:mod:`sim.gains`: LQR with integral action on the linearized vehicle, the default
+    of the scenarios, ``gains = "designed"``) replace them; these stay as ``gains = "default"``, a
+    reference that depends on no linear model. They were set by hand with the
     quasi-steady hover derivatives of a hingeless rotor (Padfield, Helicopter Flight Dynamics, 2nd ed.,
     2007, Ch. 4; see ``tests/sim/test_pilot.py``) so that the attitude loops have roughly 2.5-3 rad/s
     bandwidth and the outer loops are several times slower. Sign convention assumed of the airframe:
@@ -690,7 +691,7 @@ def default_gains() -> PilotGains:
     i_limit = np.array([20.0, 20.0, 10.0, 50.0, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0])
     rate_limit = np.full(4, 4.0)
     return PilotGains(
-        speeds, K, Ki, i_limit, rate_limit, note="hand-set default (replace with designed gains, issue 9)"
+        speeds, K, Ki, i_limit, rate_limit, note="hand-set default (the designed gains are sim.gains)"
     )
 
 

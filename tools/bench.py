@@ -1,4 +1,4 @@
-"""``helisim bench``: benchmarks of the real-time budget, as JSON (issue 8).
+"""``helisim bench``: benchmarks of the real-time budget, as JSON.
 
     helisim bench [--json] [--quick] [--out bench.json] [--rom-db FILE] [--no-peer]
     python -m tools.bench ...                                    (the same without installing)

@@ -14,11 +14,11 @@ settling); the single-input FRF has no other input to pollute it. Per pair: the 
 two (``J_all_vs_single``, ``rotor_db.metrics.cifer_cost``), both FRFs' two-amplitude linearity coherence
 (the first two amplitudes, ``rotor_db.metrics.amplitude_coherence``; ``null`` with one amplitude) and
 every line (rad/s, magnitude, phase in degrees). ``--settle-revs`` and ``--amplitude-ratios`` override
-the config's ``[excitation]`` values (e.g. the build before issue 5's two pairs: ``--settle-revs 30
---amplitude-ratios 1,-1,0.5``). Vehicle-trim targets come from the database's provenance
-(``trim_schedule``; ``--db``, default the shipped file). Pairs are output/input with the database's
-names (X Y Z L M N / u v w p q r theta0 theta1s theta1c). Each job takes about 20 s on the shipped
-config (``--workers`` processes at a time).
+the config's ``[excitation]`` values (e.g. one antisymmetric pair and a single half amplitude after 30
+settling revolutions: ``--settle-revs 30 --amplitude-ratios 1,-1,0.5``). Vehicle-trim targets come from
+the database's provenance (``trim_schedule``; ``--db``, default the shipped file). Pairs are output/input
+with the database's names (X Y Z L M N / u v w p q r theta0 theta1s theta1c). Each job takes about 20 s
+on the shipped config (``--workers`` processes at a time).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The issue 6 real-time run: the full flight loop, paced, with a ground station flying it; prints JSON.
+"""Real time with a ground station: the full flight loop, paced, with a ground station flying it; prints JSON.
 
 Flies a scenario (default ``scenarios/hover.toml``, full aeroelastic rotor, 200 Hz) for ``--duration-s``
 (default 60 s) paced against the wall clock (:class:`sim.pacing.Pacer`, as ``helisim fly --realtime``),

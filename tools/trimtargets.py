@@ -1,6 +1,6 @@
 """The database's trim targets from the vehicle trim (``[trim] targets = "vehicle"`` of a build config).
 
-Seed 000 (and issue 5, build item 1) trims the isolated rotor of each database condition to the thrust
+Gori et al. (2014) trim the isolated rotor of each database condition to the thrust
 and hub moments of the whole helicopter's trim there, so that the ROM is linearised about the operating
 point the aircraft actually flies at. On the Bo-105 that point is far from "1 g of thrust, zero hub
 moments": the hingeless hub carries the fuselage, tailplane and centre-of-gravity pitching moments (3 kN m

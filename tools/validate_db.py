@@ -1,17 +1,17 @@
 """``helisim validate-db [DB] [--json] [--plots DIR] [--quick]``: the ROM against the full model.
 
-Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for one rotor database file
+Reproduces the validation of Gori et al. (2014) with our models, for one rotor database file
 (default ``rotor_db/data/bo105_default.npz``) and the build config stored in its provenance:
 
 (a) **transfer functions**, sampled (full aeroelastic model, ``tools.buildjob.run_job``) against
     identified (``RotorDatabase.frequency_response``) at the training conditions (the build's job cache
     ``<db>.cache/`` read-only when its entries are there, else recomputed) and at **held-out**
-    conditions that are not in the database: 30 kn and 50 kn at shaft angle -7.5 deg (seed 000) and
-    mid-cell points of the sampling plan, computed with the DB's own build config and cached in
+    conditions that are not in the database: 30 kn and 50 kn at shaft angle -7.5 deg (as in Gori et al.
+    2014) and mid-cell points of the sampling plan, computed with the DB's own build config and cached in
     ``<db>.validate-cache/`` (``tools.jobcache``), so a rerun is fast. Per set: the CIFER cost
     (``rotor_db.metrics.cifer_cost``) averaged (``J_ave``) and maximised (``J_max``) over the significant
     pairs of every condition (peak within 30 dB of the largest pair of its output row with the inputs
-    scaled by their excitation amplitudes, ``tools.excitation.significant_pairs``; rotor-models.md §6.1),
+    scaled by their excitation amplitudes, ``tools.excitation.significant_pairs``),
     and the relative error ``||H_id - H_s|| / ||H_s||`` over frequency per significant pair
     (``rel_err``: mean over the pairs and conditions, ``rel_err_max``: the largest); every pair above
     J = 150 (``n_pairs_above``; ``pairs_above``: worst first, with its peak in dB below the largest pair
@@ -27,8 +27,8 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     (:class:`RecordingRotor`: every HubMotion and RotorControls given to the rotor), which gives the hub
     motion and blade pitches of the manoeuvre with its airframe motion; then the same hub motion and
     controls prescribed to the full rotor (isolated, started in its periodic steady state at the first
-    frame) and to the ROM (reset to its steady state there) -- the method of seed 000, whose hub motion
-    came "from a flight dynamics solver with lower-order rotor aeroelastic modeling". (Flying the full
+    frame) and to the ROM (reset to its steady state there) -- the method of Gori et al. (2014), whose hub
+    motion came "from a flight dynamics solver with lower-order rotor aeroelastic modeling". (Flying the full
     rotor in the loop instead would measure the loop as well: through the explicit rotor-airframe
     coupling its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, grew in closed-loop flight until
     the loop gave the full rotor low-passed body rates, ``sim.loop.RotorRateFilter``; ``full_in_loop``
@@ -50,10 +50,11 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     full rotor) / (the same with the ROM) from these two flights.
 
 The JSON (``--json`` prints it) is always written atomically to ``<DB>.validation.json`` (or ``--out``);
-``acceptance`` lists each criterion of issue 5 with its threshold, the value and pass/fail (``null`` when
-the part could not be computed). A part that fails records its error (``errors``) and the others go
-on. Bad input (missing file, not a database, a database for another aircraft, rotor configuration or a
-stale full-model version: ``DatabaseMismatch``) gives a clear message and exit code 2.
+``acceptance`` lists each acceptance criterion of the database (what it measures, where its value is, its
+threshold, the value and pass/fail; ``null`` when the part could not be computed). A part that fails records
+its error (``errors``) and the others go on. Bad input (missing file, not a database, a database for
+another aircraft, rotor configuration or a stale full-model version: ``DatabaseMismatch``) gives a clear
+message and exit code 2.
 """
 
 from __future__ import annotations
@@ -95,7 +96,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_DATABASE = ROOT / "rotor_db" / "data" / "bo105_default.npz"
 SCENARIOS = ROOT / "scenarios"
 HUB_CHANNELS = ("X", "Y", "Z", "L", "M", "N")
-GRADED = ("Z", "L", "M")  # thrust = -Z, roll and pitch moments (issue 5 acceptance)
+GRADED = ("Z", "L", "M")  # thrust = -Z, roll and pitch moments: the graded channels of the acceptance
 # the main pairs plotted: (output index, input index, label)
 MAIN_PAIRS = (
     (2, 6, "Z / theta0"),
@@ -112,7 +113,9 @@ TRIM_SPEEDS_KN = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 140.0)
 TRIM_SPEEDS_QUICK_KN = (0.0, 60.0, 120.0)
 TRIM_ALTITUDE_M = 2000.0
 """[m] Part (e) trims at sea level (the database's density) and again at this altitude (ISA density
-0.82 of sea level): the ROM's density scaling and correction (sim.core.rom_step, item 7)."""
+0.82 of sea level): the ROM's density scaling and correction (``sim.core.rom_step``, air density)."""
+HUB_MOTION_NOTE = "flown closed loop with the ROM, prescribed to both rotors (as in Gori et al. 2014)"
+"""How the time-domain cases get their hub motion (``time_domain.<case>.hub_motion`` of the JSON)."""
 LOWPASS_ORDER = 4
 LOWPASS_FRACTION = 0.5  # cutoff = 0.5 N_b Omega
 T_SKIP = 1.0  # [s] NRMSE window starts after the first second
@@ -248,7 +251,7 @@ def nrmse(full: np.ndarray, rom: np.ndarray, t: np.ndarray, t_skip: float = T_SK
 
 
 J_PAIR_LIMIT = 150.0
-"""Issue 5: no significant held-out pair above this CIFER cost (``n_pairs_above``, ``pairs_above``)."""
+"""Acceptance: no significant held-out pair above this CIFER cost (``n_pairs_above``, ``pairs_above``)."""
 
 
 def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dict:
@@ -804,7 +807,7 @@ def time_domain(
     series = out.pop("_series")
     out.update(
         scenario=sc.name,
-        hub_motion="flown closed loop with the ROM, prescribed to both rotors (seed 000)",
+        hub_motion=HUB_MOTION_NOTE,
         flight_status=summary.get("status"),
         flight_error=flight_error,
         trim_wall_s=t_trim,
@@ -969,7 +972,9 @@ def manoeuvre_comparison(ctx: Context, scenario, duration: float | None = None, 
 
 
 # ============================================================================ acceptance
-def _crit(name, value, threshold, op):
+def _crit(name, doc, keys, threshold, op):
+    """One acceptance entry: ``name`` says what is measured, ``keys`` where its value is in ``doc``."""
+    value = _get(doc, *keys)
     ok = None
     if value is not None and isinstance(value, (int, float)) and math.isfinite(value):
         ok = (
@@ -981,89 +986,108 @@ def _crit(name, value, threshold, op):
         )
     elif value is not None:
         ok = False
-    return {"criterion": name, "threshold": f"{op} {threshold:g}", "value": value, "pass": ok}
+    return {
+        "criterion": name,
+        "value_key": ".".join(keys),
+        "threshold": f"{op} {threshold:g}",
+        "value": value,
+        "pass": ok,
+    }
 
 
 def acceptance(doc: dict) -> list[dict]:
-    """The criteria of issue 5 measured by validate-db, each with threshold, value and pass (None: not
+    """The acceptance criteria measured by validate-db, each saying what it measures (``criterion``),
+    where its value is in the document (``value_key``), its threshold, the value and pass (None: not
     computed)."""
-    g = lambda *ks: _get(doc, *ks)  # noqa: E731
+    heldout = (
+        f"held-out transfer functions ({HELDOUT_SPEEDS_KN[0]:g} and {HELDOUT_SPEEDS_KN[1]:g} kn at shaft "
+        f"{HELDOUT_SHAFT_DEG:g} deg, mid-cell points of the plan: conditions not in the database)"
+    )
+    training = "training transfer functions (the database's own conditions)"
     c = [
-        _crit("held-out transfer functions: J_ave", g("heldout", "J_ave"), 100.0, "<="),
+        _crit(f"{heldout}: mean CIFER cost J_ave", doc, ("heldout", "J_ave"), 100.0, "<="),
         _crit(
-            f"held-out transfer functions: no significant pair above J = {J_PAIR_LIMIT:g}",
-            g("heldout", "J_max"),
+            f"{heldout}: no significant pair above CIFER cost J = {J_PAIR_LIMIT:g} (largest J_max)",
+            doc,
+            ("heldout", "J_max"),
             J_PAIR_LIMIT,
             "<=",
         ),
         _crit(
-            "the same, the CIFER cost as defined for measured data: each frequency point weighted by its "
-            "linearity coherence (two amplitudes), only points with gamma^2 >= 0.8 (rotor-models.md 6.4)",
-            g("heldout", "coherence_gated", "J_max"),
+            f"{heldout}: no significant pair above J = {J_PAIR_LIMIT:g} with the CIFER cost as for measured "
+            "data (each frequency point weighted by its linearity coherence between the two excitation "
+            "amplitudes, only gamma^2 >= 0.8)",
+            doc,
+            ("heldout", "coherence_gated", "J_max"),
             J_PAIR_LIMIT,
             "<=",
         ),
-        _crit("held-out transfer functions: relative error", g("heldout", "rel_err"), 0.10, "<="),
-        _crit("training transfer functions: J_ave", g("training", "J_ave"), 50.0, "<="),
+        _crit(f"{heldout}: mean relative error", doc, ("heldout", "rel_err"), 0.10, "<="),
+        _crit(f"{training}: mean CIFER cost J_ave", doc, ("training", "J_ave"), 50.0, "<="),
         _crit(
-            "every pole stable on the 41 x 41 grid (number of unstable poles)",
-            g("poles", "n_unstable"),
+            "every identified pole stable on a 41 x 41 grid over the envelope (number of unstable poles)",
+            doc,
+            ("poles", "n_unstable"),
             0,
             "==",
         ),
         _crit(
             "pole loci smooth: largest jump between 41 x 41 neighbours refined 16-fold, its largest sub-step "
             "x 16 / the jump (1: locally linear, 16: a discontinuity)",
-            g("poles", "continuity_ratio"),
+            doc,
+            ("poles", "continuity_ratio"),
             4.0,
             "<=",
         ),
     ]
     for key, thr, label in (
-        ("lateral_cyclic", 0.05, "(c) 40 kn lateral cyclic"),
-        ("decelerated_descent", 0.10, "(d) decelerated descent"),
+        ("lateral_cyclic", 0.05, "40 kn level flight, 1 deg lateral cyclic at 1 rad/s (lateral_cyclic_40kn)"),
+        ("decelerated_descent", 0.10, "decelerated descent from 80 to 25 kn (decelerated_descent)"),
     ):
         for ch, what in (("Z", "thrust"), ("L", "roll moment"), ("M", "pitch moment")):
             c.append(
                 _crit(
-                    f"{label}: NRMSE of the low-passed {what} ({ch})",
-                    g("time_domain", key, "nrmse", ch),
+                    f"{label}, its hub motion prescribed to both rotors: NRMSE of the low-passed {what} "
+                    f"({ch}), ROM against the full model",
+                    doc,
+                    ("time_domain", key, "nrmse", ch),
                     thr,
                     "<=",
                 )
             )
-    c.append(
+    c += [
         _crit(
-            "trim with the ROM within 0.3 deg of the full model at every speed [deg]",
-            g("trim_rom_vs_full_max_deg"),
+            "vehicle trim with the ROM within 0.3 deg of the full model at every speed, sea level (largest "
+            "difference of controls and attitudes) [deg]",
+            doc,
+            ("trim_rom_vs_full_max_deg",),
             0.3,
             "<=",
-        )
-    )
-    c.append(
+        ),
         _crit(
-            f"the same at {TRIM_ALTITUDE_M:.0f} m (ISA) [deg]",
-            g("trim_rom_vs_full_max_deg_altitude"),
+            f"vehicle trim with the ROM within 0.3 deg of the full model at {TRIM_ALTITUDE_M:.0f} m (ISA), "
+            "at every speed where both rotors trim [deg]",
+            doc,
+            ("trim_rom_vs_full_max_deg_altitude",),
             0.3,
             "<=",
-        )
-    )
-    c.append(
+        ),
         _crit(
-            "every trim speed trimmed with both rotors (number of speeds where one failed)",
-            g("trim", "n_failed"),
+            "every trim speed trimmed with both rotors at sea level (number of speeds where one failed)",
+            doc,
+            ("trim", "n_failed"),
             0,
             "==",
-        )
-    )
-    c.append(
+        ),
         _crit(
-            "flying with the ROM at least 100x faster per simulated second",
-            g("speed_full_over_rom"),
+            "a whole flight (accel_decel, pilot model on) at least 100x faster per simulated second with the "
+            "ROM than with the full model",
+            doc,
+            ("speed_full_over_rom",),
             100.0,
             ">=",
-        )
-    )
+        ),
+    ]
     return c
 
 

@@ -1,4 +1,4 @@
-"""Linearization about trim, modes, the gain design and the trim-sweep / linearize verbs (issue 9).
+"""Linearization about trim, modes, the gain design and the trim-sweep / linearize verbs.
 
 The module fixture trims the hover with the full aeroelastic rotor and linearizes it (about a minute
 on the 2-core machine); the other speeds and the response checks against the nonlinear flights are slow.
@@ -501,10 +501,10 @@ SHIPPED_SCENARIOS = ["hover", "3211_longitudinal", "accel_decel", "decelerated_d
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED_SCENARIOS[:6])
 def test_designed_gains_fly_every_shipped_scenario(name):
-    """Issue 9 acceptance with the full rotor: the LQR-scheduled pilot model flies every shipped scenario
+    """With the full rotor: the LQR-scheduled pilot model flies every shipped scenario
     and meets its [[expect]] claims, with no hand-tuned gain, at the scenarios' own 5 ms frame (the
-    ~78 rad/s oscillation that needed a 2.5 ms frame in the first session was the full rotor's
-    progressing-lag instability of the explicit coupling, removed by sim.loop.RotorRateFilter)."""
+    full rotor's progressing-lag mode, about 78 rad/s, is kept stable in the explicit coupling by
+    sim.loop.RotorRateFilter)."""
     import dataclasses
 
     from sim.loop import Flight
@@ -519,7 +519,7 @@ def test_designed_gains_fly_every_shipped_scenario(name):
 
 @pytest.mark.parametrize("name", SHIPPED_SCENARIOS)
 def test_designed_gains_fly_every_shipped_scenario_with_the_rom(name):
-    """Issue 9 acceptance with the default rotor (the ROM) at the scenarios' own 200 Hz frame: every
+    """With the default rotor (the ROM) at the scenarios' own 200 Hz frame: every
     shipped scenario completes and meets its [[expect]] claims with the designed gains (the scenarios'
     default). The pilot's rate-gyro filter (sim.pilot.RATE_FILTER_S) is what keeps the yaw-rate feedback
     off the ROM's lightly damped collective-lag torque mode in the pedal turn."""
@@ -566,7 +566,7 @@ nonlinearity, not the linear model; the ratio is asserted in the test)."""
 
 @pytest.mark.parametrize("speed_kn", ROM_SPEEDS_KN)
 def test_rom_linear_model_with_rotor_states_matches_the_nonlinear_flight(rom_models, speed_kn):
-    """Issue 9 acceptance: the full linear model (8 rigid-body + tail-rotor inflow + the ROM's 99 states,
+    """The full linear model (8 rigid-body + tail-rotor inflow + the ROM's 99 states,
     pitch-rate feedthrough) against the nonlinear ROM flight (sim.loop at its 200 Hz frame), a 2 s step of
     each blade pitch from trim: the on-axis responses within 2 % of their peak. Measured (printed,
     `python -m pytest -s tests/sim/test_linearize.py -k rom_linear`, the database of the vehicle-trim

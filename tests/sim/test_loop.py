@@ -21,7 +21,7 @@ def hover_flight():
 
 
 def test_hover_holds_trim_with_pilot_model(hover_flight):
-    """Issue 4: started in trim with zero input and the pilot model on, speed drift < 0.1 kn and
+    """Started in trim with zero input and the pilot model on, speed drift < 0.1 kn and
     attitude drift < 0.1 deg over 10 s."""
     r = hover_flight
     assert r.summary["status"] == "completed"

@@ -1,4 +1,5 @@
-"""Vehicle trim with the full aeroelastic rotor (issue 4 acceptance)."""
+"""Vehicle trim with the full aeroelastic rotor: the Bo-105 hover flight test, equilibrium, trends over
+speed, clear failures."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""``helisim bench``: the --quick run produces the JSON of issue 8 with every key (smoke test; no timing
+"""``helisim bench``: the --quick run produces the benchmark JSON with every key (smoke test; no timing
 assertions: speed is measured by the benchmark, never by a test)."""
 
 import json

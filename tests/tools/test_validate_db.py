@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.work_items import work_items
 from tools import validate_db as V
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -240,6 +241,28 @@ def test_recording_wrapper_is_transparent_and_replay_metrics(ci_db):
     assert np.all(V.nrmse(lp, lp, t)["nrmse"] == 0.0)
 
 
+def test_acceptance_criteria_say_what_they_measure_without_work_items():
+    """Each criterion is a sentence of its own (what is measured, on what), names no internal work item,
+    and its ``value_key`` is where its value is read from the validation document."""
+    empty = V.acceptance({})
+    assert len(empty) == 17 and all(c["pass"] is None and c["value"] is None for c in empty)
+    keys = [c["value_key"] for c in empty]
+    assert len(set(keys)) == len(keys)
+    for c in empty:
+        assert len(c["criterion"]) > 40 and not c["criterion"].startswith(("the same", "(")), c
+        assert not work_items(c["criterion"]), c["criterion"]
+    doc: dict = {}
+    for i, k in enumerate(keys):  # a distinct value at every key
+        *head, last = k.split(".")
+        d = doc
+        for h in head:
+            d = d.setdefault(h, {})
+        d[last] = float(i)
+    for i, c in enumerate(V.acceptance(doc)):
+        assert c["value"] == float(i), c
+    assert not work_items(V.HUB_MOTION_NOTE)
+
+
 def test_json_has_every_key_and_failures_are_recorded(ci_db, tmp_path):
     path, _ = ci_db
     out = tmp_path / "v.json"
@@ -255,12 +278,14 @@ def test_json_has_every_key_and_failures_are_recorded(ci_db, tmp_path):
     assert on_disk["database"]["content_sha256"] == doc["database"]["content_sha256"]
     assert len(on_disk["database"]["content_sha256"]) == 64
     assert on_disk["database"]["model_version"].startswith("aeroelastic-")
-    crit = {c["criterion"]: c for c in on_disk["acceptance"]}
+    crit = {c["value_key"]: c for c in on_disk["acceptance"]}
     assert len(crit) == 17
     for c in crit.values():
-        assert set(c) == {"criterion", "threshold", "value", "pass"}
-    assert crit["held-out transfer functions: J_ave"]["pass"] is False  # the coarse CI database
+        assert set(c) == {"criterion", "value_key", "threshold", "value", "pass"}
+    assert crit["heldout.J_ave"]["value"] == on_disk["heldout"]["J_ave"]
+    assert crit["heldout.J_ave"]["pass"] is False  # the coarse CI database
     assert any(c["pass"] is None for c in crit.values())  # parts not run: not computed
+    assert not work_items(out.read_text()), work_items(out.read_text())  # keys and messages
     doc = V.validate(
         path,
         out=out,

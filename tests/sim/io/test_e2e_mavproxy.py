@@ -1,6 +1,6 @@
 """End to end: the flying simulator (``helisim fly --realtime --mavlink``) flown by a real ground station.
 
-Issue 6 acceptance: an independent ground-station client (MAVProxy 1.8.75, headless) connects on loopback,
+An independent ground-station client (MAVProxy 1.8.75, headless) connects on loopback,
 downloads the parameters, sees the helicopter's attitude and position, sends stick input, and the
 helicopter responds: collective up, it climbs. The effects are asserted from the simulator's OWN record
 (``history.npz``, ``summary.json``), not from what MAVProxy believes.

@@ -1,4 +1,4 @@
-"""Rerun telemetry of REAL flights (issue 7 acceptance), read back with Rerun's own reader.
+"""Rerun telemetry of REAL flights, read back with Rerun's own reader.
 
 A short flight of the helicopter (hover at 100 m, trimmed, a collective step of +0.05 at 0.2 s, pilot model
 off, full aeroelastic rotor) is flown through :class:`sim.loop.Flight` with :class:`RerunSink` objects in
@@ -217,7 +217,7 @@ def test_unreachable_viewer_neither_blocks_nor_crashes_the_flight(flown):
 
 
 def test_two_flights_in_one_recording_under_two_roots(scenario, flown, tmp_path):
-    """Issue 7 item 3 (compare runs): the same scenario flown twice, 200 Hz and 100 Hz frames."""
+    """Comparing runs: the same scenario flown twice, 200 Hz and 100 Hz frames."""
     fine = flown["result"]
     coarse = Flight(scenario, rotor="full", dt=0.01).run()
     assert coarse.summary["status"] == "completed"

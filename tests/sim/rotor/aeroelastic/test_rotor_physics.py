@@ -1,4 +1,4 @@
-"""Acceptance tests of the full aeroelastic rotor (issue 2): structure-dynamics consistency, hover
+"""Acceptance tests of the full aeroelastic rotor: structure-dynamics consistency, hover
 against blade-element momentum theory, Pitt–Peters inflow, forward-flight harmonics, azimuth-step
 convergence, the hover development check, force summation and gravity."""
 

@@ -1,0 +1,26 @@
+"""What users must not read: references to the project's internal work items.
+
+Texts users read (README, docs, scenario files, CLI help, JSON keys and messages) name the criterion, the
+command and the source. They never name an issue or work session ("issue 5", "session 9"), the project's
+internal numbering of its source papers ("seed 000": cite the paper) or planning files that are not in
+the repository (DESIGN.md, reference/...).
+"""
+
+from __future__ import annotations
+
+import re
+
+WORK_ITEM = re.compile(
+    r"\bissues? ?#?\d+"
+    r"|\bsessions?\b"
+    r"|\bwork items?\b"
+    r"|\bseeds? ?\d{3}\b"
+    r"|\b(?:DESIGN|BRIEF|ecosystem|rotor-models|bo105|style)\.md\b"
+    r"|\breference/",
+    re.IGNORECASE,
+)
+
+
+def work_items(text: str) -> list[str]:
+    """The lines of ``text`` that name a work item (empty when clean)."""
+    return [line.strip() for line in text.splitlines() if WORK_ITEM.search(line)]
