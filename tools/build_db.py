@@ -420,7 +420,7 @@ def build(
                 ),
                 "coherence_min": float(min(np.min(results[i]["coherence"]) for i in ok)),
                 "note": "two-amplitude check: |H_a - H_b| / peak |H_a| of the pair over significant pairs "
-                "(rotor-models.md 6.4 asks <= 5%); coherence: in-band power on the excited lines",
+                "(a linear response: <= 5 %); coherence: in-band power on the excited lines",
             },
             "poles": {
                 "grid": [21, 21],
