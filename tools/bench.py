@@ -86,7 +86,7 @@ WARMUP_S = 0.05  # frames flown before each measured run (first calls, lazy impo
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the JSON result on stdout")
-    p.add_argument("--markdown", action="store_true", help="print the README table of the result")
+    p.add_argument("--markdown", action="store_true", help="print the result as Markdown tables")
     p.add_argument(
         "--from-json",
         metavar="FILE",
@@ -741,7 +741,7 @@ def _table(res: dict) -> str:
 
 
 def markdown(res: dict) -> str:
-    """The README table of a result: ratios first (this machine is noisy), then the frames [us], the
+    """The Markdown tables of a result: ratios first (this machine is noisy), then the frames [us], the
     budget fractions, real time and starts, with the command and the machine."""
 
     def r(key):
