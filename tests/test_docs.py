@@ -90,7 +90,7 @@ def test_relative_links_resolve(path):
 
 # ------------------------------------------------------------------------------- documented options
 CODE = re.compile(r"`([^`\n]+)`|^(?:    |\t)(.+)$|```[a-z]*\n(.*?)```", re.M | re.S)
-COMMAND = re.compile(r"(helisim [a-z][a-z-]*(?: inspect)?|python -m [a-z_.]+)((?: [^#\n|]*)?)")
+COMMAND = re.compile(r"(helisim db [a-z]+|helisim [a-z][a-z-]*|python -m [a-z_.]+)((?: [^#\n|]*)?)")
 
 
 @cache

@@ -57,9 +57,10 @@ def test_every_verb_has_help_without_work_items(verb, capsys):
     assert out.startswith(f"usage: helisim {verb}"), out[:200]
     assert not work_items(out), work_items(out)
     if verb == "db":
-        assert _help_of(verb, "inspect") == 0
-        out = capsys.readouterr().out
-        assert "usage: helisim db inspect" in out and not work_items(out)
+        for action in ("inspect", "restamp"):
+            assert _help_of(verb, action) == 0
+            out = capsys.readouterr().out
+            assert f"usage: helisim db {action}" in out and not work_items(out)
 
 
 TOOL_COMMANDS = (
