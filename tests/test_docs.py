@@ -53,7 +53,10 @@ def _slug(heading: str) -> str:
 
 
 def _anchors(path: Path) -> set[str]:
-    return {_slug(m.group(1)) for m in re.finditer(r"^#+ (.+)$", path.read_text(encoding="utf-8"), re.M)}
+    """The link targets of a page: its headings' slugs and its explicit ``<a id="...">`` anchors."""
+    text = path.read_text(encoding="utf-8")
+    return ({_slug(m.group(1)) for m in re.finditer(r"^#+ (.+)$", text, re.M)}
+            | set(re.findall(r'<a id="([^"]+)"></a>', text)))
 
 
 def test_slug_rule():
