@@ -30,9 +30,9 @@ from sim.core.rotations import ned_to_body, quat_normalise
 from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 
 __all__ = [
-    "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_step", "airframe_advance",
-    "airframe_frame",
-    "hub_motion_kernel", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
+    "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_derivs_body",
+    "airframe_step", "airframe_step_body", "airframe_advance", "airframe_frame", "airframe_frame_body",
+    "shaft_to_body_loads", "hub_motion_kernel", "hub_motion_at", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
     "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE",
 ]
 
@@ -90,6 +90,25 @@ def _copy6(src, dst, off):
         dst[off + i] = src[i]
 
 
+@njit(inline="always")
+def shaft_to_body_loads(hub_loads, Sm, rh, out, off):
+    """Loads ``hub_loads`` (6,) on the airframe at a hub in its shaft axes (``v_shaft = Sm v_body``,
+    hub at ``rh`` (3,) from the reference point O, body axes [m]) as loads about O in body axes into
+    ``out[off:off + 6]``: ``F_b = Sm^T F_s``, ``M_b = Sm^T M_s + rh x F_b``."""
+    fx = Sm[0, 0] * hub_loads[0] + Sm[1, 0] * hub_loads[1] + Sm[2, 0] * hub_loads[2]
+    fy = Sm[0, 1] * hub_loads[0] + Sm[1, 1] * hub_loads[1] + Sm[2, 1] * hub_loads[2]
+    fz = Sm[0, 2] * hub_loads[0] + Sm[1, 2] * hub_loads[1] + Sm[2, 2] * hub_loads[2]
+    mx = Sm[0, 0] * hub_loads[3] + Sm[1, 0] * hub_loads[4] + Sm[2, 0] * hub_loads[5]
+    my = Sm[0, 1] * hub_loads[3] + Sm[1, 1] * hub_loads[4] + Sm[2, 1] * hub_loads[5]
+    mz = Sm[0, 2] * hub_loads[3] + Sm[1, 2] * hub_loads[4] + Sm[2, 2] * hub_loads[5]
+    out[off] = fx
+    out[off + 1] = fy
+    out[off + 2] = fz
+    out[off + 3] = mx + rh[1] * fz - rh[2] * fy
+    out[off + 4] = my + rh[2] * fx - rh[0] * fz
+    out[off + 5] = mz + rh[0] * fy - rh[1] * fx
+
+
 @njit
 def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag, scratch):
     """Derivatives of the packed airframe state.
@@ -120,6 +139,28 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
     -------
     status : 0 ok, 1 non-finite derivative.
     """
+    shaft_to_body_loads(hub_loads, ap.body_to_shaft, ap.r_hub, diag, D_HUB)
+    diag[D_MR_POWER] = hub_loads[5] * ap.mr_omega
+    return _derivs_core(x, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag, scratch)
+
+
+@njit
+def airframe_derivs_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag,
+                         scratch):
+    """:func:`airframe_derivs` with the loads of every frame-stepped rotor given as their sum about the
+    reference point O in body axes, ``rotor_body`` (6,) [N, N m] (:func:`shaft_to_body_loads` of each
+    rotor, summed), and their shaft power ``rotor_power`` [W] (the ``mr_power`` diagnostic). For one
+    rotor at ``ap``'s hub the numbers of :func:`airframe_derivs`, bit for bit."""
+    for i in range(6):
+        diag[D_HUB + i] = rotor_body[i]
+    diag[D_MR_POWER] = rotor_power
+    return _derivs_core(x, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag, scratch)
+
+
+@njit(inline="always")
+def _derivs_core(x, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag, scratch):
+    """The derivative with the rotor loads about O already in ``diag[D_HUB:D_HUB + 6]`` and their power in
+    ``diag[D_MR_POWER]`` (parameters as :func:`airframe_derivs`)."""
     nq = math.sqrt(x[S.I_Q0] ** 2 + x[S.I_Q1] ** 2 + x[S.I_Q2] ** 2 + x[S.I_Q3] ** 2)
     q0, q1, q2, q3 = x[S.I_Q0] / nq, x[S.I_Q1] / nq, x[S.I_Q2] / nq, x[S.I_Q3] / nq
     p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
@@ -137,24 +178,11 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
     _copy6(part, diag, D_FUS)
     for i in range(6):
         tot[i] += part[i]
-    # main-rotor hub loads: shaft axes at the hub -> body axes at O
-    Sm = ap.body_to_shaft
-    fx = Sm[0, 0] * hub_loads[0] + Sm[1, 0] * hub_loads[1] + Sm[2, 0] * hub_loads[2]
-    fy = Sm[0, 1] * hub_loads[0] + Sm[1, 1] * hub_loads[1] + Sm[2, 1] * hub_loads[2]
-    fz = Sm[0, 2] * hub_loads[0] + Sm[1, 2] * hub_loads[1] + Sm[2, 2] * hub_loads[2]
-    mx = Sm[0, 0] * hub_loads[3] + Sm[1, 0] * hub_loads[4] + Sm[2, 0] * hub_loads[5]
-    my = Sm[0, 1] * hub_loads[3] + Sm[1, 1] * hub_loads[4] + Sm[2, 1] * hub_loads[5]
-    mz = Sm[0, 2] * hub_loads[3] + Sm[1, 2] * hub_loads[4] + Sm[2, 2] * hub_loads[5]
-    rh = ap.r_hub
-    part[0] = fx
-    part[1] = fy
-    part[2] = fz
-    part[3] = mx + rh[1] * fz - rh[2] * fy
-    part[4] = my + rh[2] * fx - rh[0] * fz
-    part[5] = mz + rh[0] * fy - rh[1] * fx
-    _copy6(part, diag, D_HUB)
+    # main-rotor loads about O in body axes (set by the caller in diag[D_HUB:D_HUB + 6])
     for i in range(6):
-        tot[i] += part[i]
+        tot[i] += diag[D_HUB + i]
+    Sm = ap.body_to_shaft
+    rh = ap.r_hub
     # tailplane, with the optional main-rotor downwash
     rt = ap.tp.r
     ux = ua + q * rt[2] - r * rt[1]
@@ -216,7 +244,6 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
     diag[D_TR_TORQUE] = torq
     diag[D_TR_POWER] = pwr
     diag[D_TR_LAMBDA] = lam_u
-    diag[D_MR_POWER] = hub_loads[5] * ap.mr_omega
     diag[D_WAKE_TP] = f_wake
     diag[D_VAIR] = ua
     diag[D_VAIR + 1] = va
@@ -235,12 +262,12 @@ class AirframeWork(NamedTuple):
     stage_diag: np.ndarray
     """(N_DIAG,) diagnostics of the inner stages (discarded)."""
     scratch: np.ndarray
-    """(12,) loads scratch."""
+    """(18,) loads scratch (0:12 the derivative's, 12:18 the rotor loads in body axes of a step)."""
 
 
 def airframe_work() -> AirframeWork:
     """Fresh work arrays for :func:`airframe_step`."""
-    return AirframeWork(np.zeros((5, S.N_STATE)), np.zeros(N_DIAG), np.zeros(12))
+    return AirframeWork(np.zeros((5, S.N_STATE)), np.zeros(N_DIAG), np.zeros(18))
 
 
 @njit(inline="always")  # as airframe_frame, hub_motion_kernel: no call passing all of ``ap`` by value
@@ -250,21 +277,36 @@ def airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk
 
     ``wk`` is an :class:`AirframeWork`; ``diag`` (N_DIAG,) and ``xdot`` (N_STATE,) receive the diagnostics
     and the derivative at the START of the step (what the hub motion of this frame needs). Returns the worst
-    status of the four stages.
+    status of the four stages. The main-rotor loads go to body axes once (into ``wk.scratch[12:18]``), then
+    :func:`airframe_step_body`.
     """
+    body = wk.scratch[12:18]
+    shaft_to_body_loads(hub_loads, ap.body_to_shaft, ap.r_hub, body, 0)
+    return airframe_step_body(x, body, hub_loads[5] * ap.mr_omega, theta0_tail, wind_ned, gust_body, v_i, ap,
+                              h, wk, diag, xdot)
+
+
+@njit(inline="always")
+def airframe_step_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag,
+                       xdot):
+    """:func:`airframe_step` with the rotor loads about O in body axes (:func:`airframe_derivs_body`)."""
     work = wk.rk
     sc = wk.scratch
     sd = wk.stage_diag
-    st = airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, work[0], diag, sc)
+    st = airframe_derivs_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, work[0],
+                              diag, sc)
     for i in range(x.shape[0]):
         xdot[i] = work[0, i]
     xs = work[4]
     rk4_stage_state(x, work[0], 0.5 * h, xs)
-    st = max(st, airframe_derivs(xs, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, work[1], sd, sc))
+    st = max(st, airframe_derivs_body(xs, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap,
+                                      work[1], sd, sc))
     rk4_stage_state(x, work[1], 0.5 * h, xs)
-    st = max(st, airframe_derivs(xs, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, work[2], sd, sc))
+    st = max(st, airframe_derivs_body(xs, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap,
+                                      work[2], sd, sc))
     rk4_stage_state(x, work[2], h, xs)
-    st = max(st, airframe_derivs(xs, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, work[3], sd, sc))
+    st = max(st, airframe_derivs_body(xs, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap,
+                                      work[3], sd, sc))
     rk4_combine(x, work, h, x)
     quat_normalise(x, S.I_Q0)
     return st
@@ -322,12 +364,22 @@ def tail_rotor_steady_inflow(x, theta0_tail, wind_ned, gust_body, ap):
 
 @njit(inline="always")
 def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
-    """Hub motion for the rotor contract from the state and its derivative.
+    """Hub motion for the rotor contract from the state and its derivative, at the main-rotor hub of
+    ``ap`` (:func:`hub_motion_at` with ``ap.r_hub`` and ``ap.body_to_shaft``).
 
     Writes into ``out`` (14,): shaft-axes velocity of the hub relative to the air (3) [m/s], angular
     velocity of the shaft frame (3) [rad/s], specific force at the hub (3) [m/s^2] (inertial acceleration
     minus gravity: what an accelerometer at the hub reads), angular acceleration (3) [rad/s^2], air
     density [kg/m^3], speed of sound [m/s].
+    """
+    hub_motion_at(x, xdot, wind_ned, gust_body, ap.r_hub, ap.body_to_shaft, ap, out)
+
+
+@njit(inline="always")
+def hub_motion_at(x, xdot, wind_ned, gust_body, r_hub, Sm, ap, out):
+    """:func:`hub_motion_kernel` of a hub at ``r_hub`` (3,) from the reference point (body axes [m]) with
+    the shaft axes ``Sm`` (3, 3) (``v_shaft = Sm v_body``): any rotor of the aircraft (``ap`` gives
+    gravity and the atmosphere).
 
     The hub acceleration is ``a_O + w' x r + w x (w x r)`` with ``a_O = v' + w x v`` (body axes). The
     shaft frame is fixed to the body, so its rates are the body rates expressed in shaft axes.
@@ -337,14 +389,13 @@ def hub_motion_kernel(x, xdot, wind_ned, gust_body, ap, out):
     u, v, w = x[S.I_U], x[S.I_V], x[S.I_W]
     p, q, r = x[S.I_P], x[S.I_Q], x[S.I_R]
     dp, dq, dr = xdot[S.I_P], xdot[S.I_Q], xdot[S.I_R]
-    rx, ry, rz = ap.r_hub[0], ap.r_hub[1], ap.r_hub[2]
+    rx, ry, rz = r_hub[0], r_hub[1], r_hub[2]
     wx, wy, wz = ned_to_body(q0, q1, q2, q3, wind_ned[0], wind_ned[1], wind_ned[2])
     # hub velocity relative to the air, body axes
     hx = u - wx - gust_body[0] + q * rz - r * ry
     hy = v - wy - gust_body[1] + r * rx - p * rz
     hz = w - wz - gust_body[2] + p * ry - q * rx
     ax, ay, az = specific_force_at(x, xdot, rx, ry, rz, ap.rb.g)
-    Sm = ap.body_to_shaft
     vecs = ((hx, hy, hz), (p, q, r), (ax, ay, az), (dp, dq, dr))
     for k in range(4):
         bx, by, bz = vecs[k]
@@ -389,7 +440,21 @@ def airframe_frame(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, w
     derivative with the gust ``gust_rec`` into ``hm`` (:func:`hub_motion_kernel`, (N_HUB_MOTION,); the
     loop records it with no gust). Bit-identical to the three calls. Returns the statuses
     ``(step, derivative)``."""
-    st = airframe_step(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag, xdot)
-    st2 = airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, xdot, diag, wk.scratch)
+    body = wk.scratch[12:18]
+    shaft_to_body_loads(hub_loads, ap.body_to_shaft, ap.r_hub, body, 0)
+    return airframe_frame_body(x, body, hub_loads[5] * ap.mr_omega, theta0_tail, wind_ned, gust_body, v_i, ap,
+                               h, wk, diag, xdot, gust_rec, hm)
+
+
+@njit(inline="always")
+def airframe_frame_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag,
+                        xdot, gust_rec, hm):
+    """:func:`airframe_frame` with the rotor loads about O in body axes, ``rotor_body`` (6,), and their
+    power [W] (:func:`airframe_derivs_body`): what the flight kernel holds on the airframe over a frame
+    for any number of rotors (``sim.core.rotors``)."""
+    st = airframe_step_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag,
+                            xdot)
+    st2 = airframe_derivs_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, xdot,
+                               diag, wk.scratch)
     hub_motion_kernel(x, xdot, wind_ned, gust_rec, ap, hm)
     return st, st2
