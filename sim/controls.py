@@ -23,7 +23,8 @@ from sim.core.actuators import (
     pitch_to_inceptors,
 )
 
-__all__ = ["Controls", "ControlParams", "control_params", "Actuators", "command_pitch", "inceptors_for"]
+__all__ = ["Controls", "ControlParams", "control_params", "Actuators", "command_pitch", "inceptors_for",
+           "CHANNELS", "inceptor_mixing"]
 
 
 class Controls(NamedTuple):
@@ -70,6 +71,25 @@ def control_params(cfg, *, actuator_rate: float | None = None,
     if not (np.all(np.isfinite(rate)) and np.all(rate > 0.0)):
         raise ValueError(f"control_params: rate limits must be finite and > 0 rad/s, got {rate}")
     return ControlParams(lo, hi, rate)
+
+
+CHANNELS = ("theta0", "theta1s", "theta1c", "theta0_tail")
+"""The actuator channels of a single-main-rotor helicopter, in the order of :class:`ControlParams`."""
+
+
+def inceptor_mixing() -> tuple[np.ndarray, np.ndarray]:
+    """``(g0, G)``: the mixing of the four (clipped) inceptors into the normalised travel of each actuator
+    channel of :data:`CHANNELS`, ``s = g0 + G @ (stick_lat, stick_lon, collective, pedal)``, the command
+    being ``lo + s (hi - lo)`` (``sim.core.flight``): collective -> theta0; stick forward -> theta1s down;
+    stick right -> theta1c down; right pedal -> theta0_tail down (the directions of
+    :func:`sim.core.actuators.inceptors_to_pitch`, whose numbers these are bit for bit: ``0.5 - 0.5 b`` is
+    ``0.5 (1 - b)`` exactly)."""
+    g0 = np.array([0.0, 0.5, 0.5, 0.5])
+    G = np.array([[0.0, 0.0, 1.0, 0.0],
+                  [0.0, -0.5, 0.0, 0.0],
+                  [-0.5, 0.0, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, -0.5]])
+    return g0, G
 
 
 def _inceptor_array(stick_lat, stick_lon, collective, pedal) -> np.ndarray:

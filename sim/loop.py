@@ -1,28 +1,19 @@
-"""The fixed-step flight loop: pilot -> controls -> rotor -> airframe, one frame at a time.
+"""The fixed-step flight loop: Python at the I/O boundary around one compiled kernel.
 
-One frame of length ``dt`` (default 5 ms, 200 Hz):
+The whole frame -- scheduled inputs, the pilot model, a ground station's input, actuators, every rotor,
+the airframe, the record row, the stop checks -- is :func:`sim.core.flight.flight_frames`, a compiled
+generator on arrays prepared once per run (its module docstring is the reference for one frame; the
+rotors and their coupling rules are :mod:`sim.core.rotors`, the pilot model's law
+:mod:`sim.core.pilot_law`). :meth:`Flight.run` is: prepare, then repeat
 
-1. pilot: inceptors = trim + scheduled increments (precomputed for the whole run), or the pilot model's
-   commands (which include the schedule), or a ground station's input when one is connected;
-2. actuators: rate-limited blade pitches (plus scheduled direct pitch increments);
-3. main rotor: ``rotor.step(hub_motion, controls, dt)`` over the frame (the rotor sub-steps inside one
-   compiled call); the hub motion uses the airframe state and accelerations at the frame start -- for a
-   rotor that reports its loads averaged over the step (``loads_mean``: the ROM) the state predicted at
-   the middle of the frame, ``x + (dt/2) x'`` (centred coupling, ``sim.core.frame``);
-4. airframe: one RK4 step with the hub loads held over the frame (the step mean for the ROM), then the
-   derivative at the new state (accelerations for the next frame's hub motion and the accelerometer
-   channels);
-5. record: one row of the frame schema (state at the END of the frame, the controls applied during it,
-   the hub loads at its end) into a preallocated buffer; sinks get the row.
+    fly a block (one resume: up to ``block`` frames, or fewer at an event) -> hand its rows to the sinks
+    -> poll the ground station / send its streams -> act on the events (a stop, a ROM leaving or entering
+    its envelope, an error) -> wait for the pacer
 
-With the ROM rotor (a rotor with ``frame_arrays()``), steps 2 to 4 and the hub motion are ONE compiled
-call per frame, a resume of the generator :func:`sim.core.frame.rom_loop_frames` (actuators,
-:func:`sim.core.frame.rom_airframe_frame`) on arrays prepared once per run (the per-frame arrays are views
-of one buffer, :func:`sim.core.frame.frame_buffer`; no HubMotion, RotorControls or Controls objects, no
-allocation per frame); the numbers are those of the separate calls, bit for bit.
-
-Deterministic: nothing depends on the wall clock, so the same scenario gives bit-identical output (real-time
-pacing only sleeps). A divergence (rotor or airframe) stops the run with a message naming the time and the
+Headless it flies blocks of frames (``Flight.block_frames``); paced in real time or with a ground station,
+one frame per resume. The numbers do not depend on the blocks (the kernel keeps everything in its arrays),
+nor on the wall clock (real-time pacing only sleeps): the same scenario gives the same record bit for bit.
+A failure (a rotor's, the airframe diverged) stops the run with a message naming the time and the
 quantity; everything flown so far is written before the error is raised.
 """
 
@@ -36,22 +27,26 @@ from pathlib import Path
 import numpy as np
 
 from sim.airframe import airframe_params, derivs
-from sim.conventions import KT, dcm_to_euler, quat_to_dcm
+from sim.conventions import KT
 from sim.core import state as S
-from sim.core.actuators import STATUS_NAN
-from sim.core.airframe import (
-    D_AIRSPEED,
-    D_TR_POWER,
-    STATUS_OK,
-    airframe_frame,
-    airframe_work,
-    hub_motion_kernel,
+from sim.core.airframe import N_HUB_MOTION, airframe_work, hub_motion_at, hub_motion_kernel
+from sim.io.frame import Channel, FrameSchema, vehicle_schema
+from sim.rotor.contract import HUB_LOAD_NAMES, RotorControls
+from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
+    ROTOR_RATE_FILTER_RAD_S,
+    RotorRateFilter,
+    bo105_rotors,
+    hub_motion_of,
+    kernel_rotors,
+    rotor_error,
+    uses_rate_filter,
 )
-from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specialised
-from sim.io.frame import FrameSchema, vehicle_schema
-from sim.rotor.contract import HubMotion, RotorControls
 
-__all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
+__all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES"]
+
+BLOCK_FRAMES = 200
+"""Frames per kernel call of a headless flight (one second at 200 Hz): the sinks get rows in batches of
+this many; the numbers do not depend on it."""
 
 
 class FlightDiverged(RuntimeError):
@@ -65,7 +60,8 @@ class FlightDiverged(RuntimeError):
 @dataclass
 class FlightResult:
     """What a flight produced: the schema, the recorded rows (``rows[:n_rows]``), the summary dict, the trim
-    it started from, the events, and the output paths (when written)."""
+    it started from, the events, the output paths (when written), and with ``Flight(trace_rotors=True)``
+    the inputs of every rotor per frame (``trace[name]`` (n_rows - 1, ``sim.core.rotors.N_TRACE``))."""
 
     schema: FrameSchema
     rows: np.ndarray
@@ -74,6 +70,7 @@ class FlightResult:
     trim: object
     events: list = field(default_factory=list)
     paths: dict = field(default_factory=dict)
+    trace: dict = field(default_factory=dict)
 
     @property
     def data(self) -> np.ndarray:
@@ -100,63 +97,17 @@ def make_rotor(kind: str, cfg, **kw):
 _VS = vehicle_schema()
 _IX = {c.name: i for i, c in enumerate(_VS.channels)}
 
+_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
+                         S.I_XN, S.I_YE, S.I_ZD])
+
 
 def _pilot_state(x: np.ndarray) -> np.ndarray:
     """The state layout of the pilot model (u v w p q r q0..q3 x y z) from the airframe state."""
     return x[_PILOT_ORDER]
 
 
-_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
-                         S.I_XN, S.I_YE, S.I_ZD])
-
-
-ROTOR_RATE_FILTER_RAD_S = 80.0
-"""[rad/s] Cutoff of the critically damped second-order low-pass on the body rates given to a
-time-marching main rotor (:class:`RotorRateFilter`)."""
-
-
-def uses_rate_filter(rotor) -> bool:
-    """Whether the loop low-passes the body rates given to this main rotor (:class:`RotorRateFilter`): a
-    time-marching rotor (one with ``get_state``, the full aeroelastic model). :mod:`sim.linearize` puts
-    the same filter in its linear model."""
-    return hasattr(rotor, "get_state")
-
-
-class RotorRateFilter:
-    """Critically damped second-order low-pass, ``y'' + 2 w y' + w^2 y = w^2 u`` (w =
-    :data:`ROTOR_RATE_FILTER_RAD_S`), on the three body rates of the hub motion given to the full rotor,
-    discretised exactly for inputs held over the frame (zero-order hold), started at the first input.
-
-    Why: the loop couples rotor and airframe explicitly (the rotor sees the hub motion at the start of
-    the frame, the airframe the rotor's loads of the end), and through the body rates that half-frame lag
-    drove the full rotor's progressing lag mode, (1 + 0.744) Omega = 77 rad/s, 1 % damped, unstable in
-    closed-loop flight (growth about 0.14 1/s at 40 kn, faster in the decelerated descent). The filter
-    halves the loop gain there and costs 2 atan(w / 80) of phase: 3 deg at 2 rad/s, 7 deg at 5 rad/s."""
-
-    def __init__(self, dt: float, cutoff: float = ROTOR_RATE_FILTER_RAD_S):
-        import scipy.linalg as sla
-
-        w = float(cutoff)
-        a = np.array([[0.0, 1.0], [-w * w, -2.0 * w]])
-        m = np.zeros((3, 3))
-        m[:2, :2] = a * dt
-        m[1, 2] = w * w * dt
-        e = sla.expm(m)
-        (self.p00, self.p01), (self.p10, self.p11) = e[:2, :2].tolist()
-        self.g0, self.g1 = e[:2, 2].tolist()
-        self.y = None  # value and rate of each axis, Python floats (per frame: no array allocation)
-
-    def apply(self, rates: np.ndarray) -> None:
-        """Filter ``rates`` (3,) in place: advance over the frame with this input held, return the value
-        at its end (no extra frame of delay)."""
-        if self.y is None:
-            self.y = [[float(u), 0.0] for u in rates]
-        for i, yi in enumerate(self.y):
-            u = float(rates[i])
-            y0 = self.p00 * yi[0] + self.p01 * yi[1] + self.g0 * u
-            yi[1] = self.p10 * yi[0] + self.p11 * yi[1] + self.g1 * u
-            yi[0] = y0
-            rates[i] = y0
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
 
 
 class Flight:
@@ -168,8 +119,8 @@ class Flight:
     rotor : "full" | "rom" (default: the scenario's, else "full")
     dt : frame length [s] (default: the scenario's)
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
-    sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
-        have it receives the events (phases, warnings)
+    sinks : objects with ``write(row)`` (or ``write_rows(rows)``, preferred: a block at a time) and
+        ``close()`` (telemetry); ``event(t, text, level)`` if they have it receives the events
     rotor_model : an already built main rotor (instead of ``make_rotor(rotor)``)
     trim : a :class:`sim.trim.VehicleTrim` of the scenario's initial condition solved before with this rotor
         (skips the trim; the rotor is set to the trim's periodic state)
@@ -177,10 +128,15 @@ class Flight:
         mode its pilot input replaces the commands on the axes it controls (the pilot model or schedule
         keeps the others); in its SAS mode the pilot model stays on and the ground-station deflections from
         trim are added to its commands; every frame row is offered to its telemetry streams
+    trace_rotors : keep every rotor's inputs and loads per frame (``FlightResult.trace``)
+
+    ``rotors`` (after construction) is the aircraft's rotor list (:class:`sim.rotor.kernel.RotorSpec`: the
+    main rotor, the tail rotor); ``block_frames`` the frames per kernel call of a headless run.
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
-                 duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None):
+                 duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None,
+                 trace_rotors: bool = False):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -220,14 +176,14 @@ class Flight:
         self.gcs = None
         if ground_station is not None:
             self.attach_ground_station(ground_station)
-        rotor_channels = tuple(self.rotor.state_channels)
-        # a rotor channel the vehicle schema already has (the ROM's out_of_envelope) is recorded once, in
-        # the vehicle part
-        keep = [i for i, c in enumerate(rotor_channels) if c.name not in _VS.names]
-        self._rotor_keep = None if len(keep) == len(rotor_channels) else np.array(keep, dtype=np.intp)
-        self.schema = _VS.extended(tuple(rotor_channels[i] for i in keep))
+        self.rotors = bo105_rotors(self.cfg, self.ap, self.rotor)
+        self.trace_rotors = bool(trace_rotors)
+        self.block_frames = BLOCK_FRAMES
+        self._kr = kernel_rotors(self.rotors, self.dt)
+        self.schema, self._cols = _schema(self._kr.specs)
         self.n_vehicle = len(_VS)
         self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
+        self._runs = 0
 
     def attach_ground_station(self, endpoint) -> None:
         """Fly with a MAVLink ground station (its failsafe holds this flight's trim)."""
@@ -237,227 +193,82 @@ class Flight:
     # ------------------------------------------------------------------ the loop
     def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None) -> FlightResult:
         """Fly the scenario; write the outputs to ``out_dir`` (if given) even when the run fails."""
+        from sim.core.flight import C_END, C_K, E_END, E_ERROR, E_FLAG, E_STOP
         from sim.io.record import make_summary, write_run
 
         sc = self.scenario
-        n_frames = len(self.times) - 1
-        rows = self.schema.empty_rows(n_frames + 1)
-        # a rotor that can be stepped inside the compiled frame (the ROM): its arrays, else None
-        frame_arrays = getattr(self.rotor, "frame_arrays", None)
-        rom = frame_arrays() if frame_arrays is not None else None
-        omega = self.cfg.main_rotor.omega
-        # the per-frame arrays are views of one buffer (what the compiled ROM frame takes as one argument)
-        fbv = frame_buffer(self.wind, self.actuators.cp, omega, self.dt,
-                           *((rom[3], rom[4], rom[5]) if rom is not None else ()))
-        x = fbv.x
-        x[:] = self.trim.state
-        # derivative at the trim point with the trim loads (should be ~0)
-        xdot, diag = fbv.xdot, fbv.diag
-        xdot[:], diag[:] = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
-        loads = np.asarray(self.trim.hub_loads, dtype=float).copy()
-        wk = airframe_work()
-        gust = fbv.gust_body
-        turb = getattr(sc, "turbulence", None)
-        if turb is not None:
-            from sim.core.wind import dryden_noise, dryden_step, milf8785c_low_altitude
-
-            # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
-            dryden = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
-            noise = dryden_noise(turb.seed, n_frames)
-            xturb = np.zeros(noise.shape[1])
-        hm = fbv.hm
-        xdot_hub = fbv.xdot_hub
-        pitch = fbv.pitch
+        k_ = self._kernel()
+        ctl, rows, times = k_.ctl, k_.rows, self.times
+        n_frames = len(times) - 1
         events: list[dict] = []
-        stop_reason = None
-        error = None
-        pitch_inc = self.plan.pitches
-        inc_sched = self.plan.inceptors
-        inc_plan = self.trim_inceptors + inc_sched  # the inceptors of every frame without the pilot model
-        if self.autopilot is not None:
-            self.autopilot.reset(_pilot_state(x), 0.0)
-        controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        # hm_rec: the hub motion of the recorded state (x, xdot, no gust) for the record's mu channels;
-        # airframe_frame updates it with the state (one compiled call per frame for the airframe)
-        zero3 = fbv.gust_rec
-        hm_rec = fbv.hm_rec
-        hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
-        # the time-marching (full) rotor gets the body rates through a low-pass (RotorRateFilter)
-        rate_filter = RotorRateFilter(self.dt) if rom is None and uses_rate_filter(self.rotor) else None
-        # a rotor that reports its loads averaged over the step (the ROM) is coupled centred: it gets the
-        # hub motion of the mid-frame state predicted from the derivative, the airframe that mean (as the
-        # compiled ROM frame, sim/core/frame.py); a time-marching rotor gets the frame-start motion
-        centred = hasattr(self.rotor, "loads_mean")
-        x_mid = np.empty(S.N_STATE)
-        if rom is not None:
-            # the arguments of the compiled ROM frame (actuators, hub motion, rotor, airframe): the same
-            # objects every frame, updated in place; the frame index in kbuf[0] (advanced by the kernel), its
-            # statuses in kbuf[1:5]; the inceptors of frame k in
-            # inc_plan[k] (written there when the pilot model or a ground station makes them)
-            gust_hub = fbv.gust_hub  # the gust the rotor sees (this frame's start)
-            kbuf = np.zeros(5, dtype=np.int64)
-            inc_plan = np.ascontiguousarray(inc_plan)
-            pitch_inc = np.ascontiguousarray(pitch_inc, dtype=float)
-            m_, w_, s_, _, _, _, rom_loads = rom
-            rom_args = (kbuf, fbv.fb, inc_plan, pitch_inc, self.actuators.pitch, self.ap, m_, w_, s_,
-                        rom_loads, wk)
-            # one frame = one resume of the compiled generator (its arguments are unboxed once, here)
-            rom_frame = rom_loop_frames(*rom_args).__next__
-            self._rom_call = (specialised(rom_loop_frame, *rom_args), rom_args)
-            fb_inc = fbv.inc
-        self._fill(rows[0], 0.0, x, xdot, diag, loads, controls.inceptors(), self.trim.controls, 0.0, hm_rec)
-        self._start_rotor(x, xdot, gust)
-        for s in self.sinks:
-            s.write(rows[0])
-        k_done = 0
+        stop_reason = error = None
+        gcs = self.gcs
         self._gcs_state = (False, False)
+        block = 1 if (pacer is not None or gcs is not None) else max(1, int(self.block_frames))
+        wall_col = _IX["frame_wall"]
+        rows[0, wall_col] = 0.0
+        self._to_sinks(rows[0:1])
         if pacer is not None:
             pacer.start()
         wall0 = time.perf_counter()
         bar = _progress(n_frames, progress, sc.name)
-        # per-frame lookups hoisted (a frame is a few microseconds: attribute and array-scalar lookups count)
-        times = self.times.tolist()
-        rotor_flagged = bool(getattr(self.rotor, "out_of_envelope", False))
-        gcs, autopilot, clock = self.gcs, self.autopilot, time.perf_counter
+        clock = time.perf_counter
+        fly = k_.fly
         try:
-            for k in range(n_frames):
-                t = times[k]
-                f0 = clock()
-                gi = None
+            while ctl[C_K] < n_frames:
+                k0 = int(ctl[C_K])
                 if gcs is not None:
-                    gcs.poll()
-                    gi = gcs.pilot_input()
-                    self._gcs_events(gi, t, events)
-                inc = None  # None: the plan's inceptors inc_plan[k]
-                if autopilot is not None:
-                    inc = autopilot.step(t, _pilot_state(x), self.dt, scheduled=inc_sched[k])
-                if gi is not None and any(gi.active):
-                    if gi.augment and autopilot is not None:
-                        # SAS: the ground station's deflections from trim on top of the pilot model
-                        inc = inc + (np.asarray(gi.merge(*self.trim_inceptors)) - self.trim_inceptors)
-                    else:
-                        # direct: the ground station flies the axes it controls, the rest as before
-                        inc = np.asarray(gi.merge(*(inc_plan[k] if inc is None else inc)))
-                if rom is not None:
-                    # the ROM: actuators, hub motion (no angular acceleration, as below), rotor step, RK4,
-                    # derivative and recorded hub motion in one compiled call (sim/core/frame.py); the
-                    # numbers of the separate calls
-                    if inc is not None:
-                        inc_plan[k] = inc
-                    if turb is not None:
-                        gust_hub[:] = gust
-                        dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    st = st2 = STATUS_OK
-                    # a status to act on (in kbuf[1:5]), or the rotor flagged out of its envelope (the flag
-                    # changes only in frame_status): else all is as usual
-                    if rom_frame() or rotor_flagged:
-                        st_a, st_r, st, st2 = kbuf[1:5].tolist()  # st: also a non-finite new state
-                        if st_a == STATUS_NAN:  # the error of Actuators.step (pitches held, nothing stepped)
-                            i = inc_plan[k]
-                            self.actuators.step(i[0], i[1], i[2], i[3], self.dt, t=t)
-                        if st_r != 0 or rotor_flagged:
-                            try:
-                                self.rotor.frame_status(st_r, hm, (pitch[0], pitch[1], pitch[2], omega),
-                                                        self.dt)
-                            except ValueError as e:
-                                raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
-                            rotor_flagged = self.rotor.out_of_envelope
-                    loads = rom_loads
-                    inceptors = fb_inc
-                    finite = True
-                else:
-                    if inc is None:
-                        inc = inc_plan[k]
-                    controls = self.actuators.step(inc[0], inc[1], inc[2], inc[3], self.dt, t=t)
-                    inceptors = controls.inceptors()
-                    pitch[0], pitch[1], pitch[2] = controls.theta0, controls.theta1s, controls.theta1c
-                    pitch[3] = controls.theta0_tail
-                    pitch += pitch_inc[k]
-                    # the hub motion without the angular acceleration: the blades' rotational inertia is
-                    # carried by the rigid body (see sim/airframe.py); the explicit coupling would otherwise
-                    # be unstable
-                    xdot_hub[:] = xdot
-                    xdot_hub[S.I_P:S.I_R + 1] = 0.0
-                    if centred:  # the hub motion of the predicted mid-frame state (sim/core/frame.py)
-                        x_mid[:] = xdot
-                        x_mid *= 0.5 * self.dt
-                        x_mid += x
-                        hub_motion_kernel(x_mid, xdot_hub, self.wind, gust, self.ap, hm)
-                    else:
-                        hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
-                    if rate_filter is not None:  # a time-marching rotor: its body rates low-passed
-                        rate_filter.apply(hm[3:6])
-                    hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(),
-                                    float(hm[12]), float(hm[13]))
-                    try:
-                        loads = self.rotor.step(hub, RotorControls(float(pitch[0]), float(pitch[1]),
-                                                                   float(pitch[2]), omega), self.dt)
-                    except ValueError as e:  # control out of range, non-finite hub motion
-                        raise _Stop(f"t = {t + self.dt:.3f} s: main rotor: {e}") from None
-                    except RuntimeError as e:  # RotorDivergence
-                        raise _Stop(f"main rotor diverged: {e}") from None
-                    if turb is not None:  # Dryden gust for this frame, deterministic given the seed
-                        dryden_step(xturb, float(diag[D_AIRSPEED]), self.dt, noise[k], dryden, gust)
-                    # RK4 step, derivative at the new state (next hub motion, accelerometers), record hub
-                    # motion
-                    # held on the airframe: the step mean of a centred rotor (recorded: the end-of-step loads)
-                    st, st2 = airframe_frame(x, self.rotor.loads_mean if centred else loads, float(pitch[3]),
-                                             self.wind, gust, 0.0, self.ap,
-                                             self.dt, wk, diag, xdot, zero3, hm_rec)
-                    # a non-finite element makes the sum non-finite (cheaper than np.all(np.isfinite(x)))
-                    finite = math.isfinite(x.sum())
-                if st != STATUS_OK or st2 != STATUS_OK or not finite:
-                    bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
-                    raise _Stop(
-                        f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})")
-                t1 = times[k + 1]
-                frame_wall = clock() - f0
-                self._fill(rows[k + 1], t1, x, xdot, diag, loads, inceptors, pitch, frame_wall,
-                           hm_rec)
-                k_done = k + 1
-                for s in self.sinks:
-                    s.write(rows[k + 1])
-                if self.gcs is not None:
-                    self.gcs.send_due(t1, rows[k + 1])
-                reason = self._stop_condition(rows[k + 1])
-                if reason:
-                    stop_reason = reason
-                    events.append({"t": float(t1), "event": f"stopped: {reason}"})
+                    self._poll_ground_station(k_, times[k0], events)
+                ctl[C_END] = min(k0 + block, n_frames)
+                f0 = clock()
+                ev = fly()
+                k1 = int(ctl[C_K])
+                if k1 > k0:
+                    rows[k0 + 1:k1 + 1, wall_col] = (clock() - f0) / (k1 - k0)
+                    self._to_sinks(rows[k0 + 1:k1 + 1])
+                    if gcs is not None:
+                        gcs.send_due(times[k1], rows[k1])
+                if ev & E_FLAG:
+                    self._rom_flags()
+                if ev & E_ERROR:
+                    raise _Stop(self._error_message(k_))
+                if ev & E_STOP:
+                    stop_reason = self._stop_condition(rows[k1])
+                    if stop_reason is None:  # the kernel's check and the Python one disagree: a bug
+                        raise RuntimeError(f"t = {times[k1]:.3f} s: the compiled stop check fired, the "
+                                           f"scenario's does not (row {rows[k1].tolist()})")
+                    events.append({"t": float(times[k1]), "event": f"stopped: {stop_reason}"})
+                    break
+                if ev & E_END:
                     break
                 if pacer is not None:
                     pacer.wait_next()
-                if bar is not None and (k & 63) == 0:
-                    bar.update(64 if k else 1)
+                if bar is not None:
+                    bar.update(k1 - k0)
         except _Stop as e:
             error = str(e)
-            events.append({"t": float(self.times[k_done]), "event": f"diverged: {error}"})
+            events.append({"t": float(times[int(ctl[C_K])]), "event": f"diverged: {error}"})
         finally:
+            k_done = int(ctl[C_K])
+            self._sync_roms()
             if pacer is not None and hasattr(pacer, "stop"):
                 pacer.stop()
             if bar is not None:
                 bar.close()
-            for s in self.sinks:
-                for ev in events:
-                    if hasattr(s, "event"):
-                        try:
-                            s.event(ev["t"], ev["event"], "WARN" if "diverged" in ev["event"] else "INFO")
-                        except Exception:  # noqa: BLE001 - telemetry must never stop the flight record
-                            pass
-                try:
-                    s.close()
-                except Exception as e:  # noqa: BLE001 - a sink must never lose the flight record
-                    events.append({"t": float(self.times[k_done]), "event": f"telemetry sink error: {e}"})
+            self._close_sinks(events, times[k_done])
         wall = time.perf_counter() - wall0
         n_rows = k_done + 1
         end = {name: float(rows[k_done, i]) for i, name in enumerate(self.schema.names[: self.n_vehicle])}
         status = "failed" if error else ("stopped" if stop_reason else "completed")
         summary = make_summary(
-            scenario=sc.name, duration=float(self.times[k_done]), frames=k_done, dt=self.dt, wall_time=wall,
+            scenario=sc.name, duration=float(times[k_done]), frames=k_done, dt=self.dt, wall_time=wall,
             end_state=end, events=events, error=error, status=status,
             extra={"rotor": self.rotor_kind, "trim": self.trim.as_user_dict(), "aircraft": self.cfg.name,
                    "pacing": pacer.stats() if pacer is not None and hasattr(pacer, "stats") else None,
                    "mavlink": self.gcs.stats() if self.gcs is not None else None})
-        result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events)
+        trace = ({s.name: k_.trace[:k_done, i].copy() for i, s in enumerate(self._kr.specs)}
+                 if self.trace_rotors else {})
+        result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events, trace=trace)
         if out_dir is not None:
             result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
                                      formats=sc.outputs.formats, n_rows=n_rows,
@@ -467,58 +278,197 @@ class Flight:
             raise FlightDiverged(error + (f" (what was flown is in {out_dir})" if out_dir else ""), result)
         return result
 
-    # ------------------------------------------------------------------ helpers
-    def rom_frame_call(self):
-        """``(callable, args)`` of the compiled ROM frame of the last :meth:`run` (``callable(*args)`` is one
-        frame, as the loop calls it; for ``tools.profile_rom_frame``); None before a run or without a ROM."""
-        return getattr(self, "_rom_call", None)
+    # ------------------------------------------------------------------ the kernel's arrays
+    def _kernel(self) -> _Kernel:
+        """Everything the kernel flies on, for one run from the trim state; row 0 written, rotors started."""
+        from sim.controls import inceptor_mixing
+        from sim.core.airframe import N_DIAG
+        from sim.core.flight import (
+            C_ROW0,
+            N_CTL,
+            Actuators,
+            FlightPlan,
+            FlightVars,
+            GcsInput,
+            Record,
+            Turbulence,
+            flight_frames,
+        )
+        from sim.core.pilot_law import pilot_reset, pilot_state
+        from sim.core.wind import DrydenParams, dryden_noise, milf8785c_low_altitude
+        from sim.pilot import pilot_tables
 
-    def _start_rotor(self, x, xdot, gust) -> None:
-        """Put the main rotor in its trim state before a run. A time-marching rotor (``get_state``) is left
-        in its periodic trim state by the trim itself (first run) and is set back to it (later runs); any
-        other rotor is reset to its steady state at the first frame's hub motion and the trim controls."""
-        runs = getattr(self, "_runs", 0)
+        sc, dt, kr = self.scenario, self.dt, self._kr
+        n_frames = len(self.times) - 1
+        c = np.ascontiguousarray
+        inc_sched = c(self.plan.inceptors, float)
+        n_ch = 4
+        pitch_plan = np.zeros((n_frames + 1, n_ch))
+        pitch_plan[:, :4] = self.plan.pitches
+        plan = FlightPlan(c(self.times, float), inc_sched, c(self.trim_inceptors + inc_sched), pitch_plan,
+                          np.array([dt]))
+        g0, G = inceptor_mixing()
+        cp = self.actuators.cp
+        act = Actuators(c(cp.lo, float), c(cp.hi, float), c(cp.rate, float), g0, G, self.actuators.pitch,
+                        np.zeros(n_ch), np.zeros(n_ch), np.zeros(4), np.array([kr.tail_channel], np.int64))
+        gcs = GcsInput(np.zeros(1, np.int64), np.zeros(4), np.zeros(4))
+        x = self.trim.state.astype(float).copy()
+        xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
+        hm_rec = np.zeros(N_HUB_MOTION)
+        zero3 = np.zeros(3)
+        hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
+        fv = FlightVars(x, c(xdot), c(diag).reshape(N_DIAG), c(self.wind).reshape(3), np.zeros(3), np.zeros(3),
+                        zero3, hm_rec, np.zeros(4), airframe_work())
+        turb = getattr(sc, "turbulence", None)
+        if turb is not None:
+            # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
+            dp = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
+            tu = Turbulence(np.ones(1, np.int64), dryden_noise(turb.seed, n_frames), dp, np.zeros(5))
+        else:
+            tu = Turbulence(np.zeros(1, np.int64), np.zeros((0, 5)), DrydenParams(np.zeros(3), np.ones(3), 1.0),
+                            np.zeros(5))
+        tb = pilot_tables(self.autopilot, self.trim_inceptors)
+        ps = pilot_state()
+        if self.autopilot is not None:
+            pilot_reset(tb, ps, x, 0.0)
+        rows = self.schema.empty_rows(n_frames + 1)
+        cols = self._cols
+        rec = Record(rows, cols["chan"], cols["loads"], cols["state"], np.array([self._mu_scale]),
+                     np.zeros((3, 3)), np.zeros(3), np.zeros(3))
+        stops = self._stop_table()
+        trace = kr.trace(n_frames if self.trace_rotors else 0)
+        ctl = np.zeros(N_CTL, np.int64)
+        # row 0: the trim state, the trim's loads, inceptors and pitches; the rotors' states as they are
+        rs = kr.rs
+        kr.start()
+        rs.loads[:] = 0.0
+        rs.loads[0] = self.trim.hub_loads
+        rs.power[1] = float(self.trim.hub_loads[5]) * float(rs.omega[0])
+        controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
+        act.inc[:] = controls.inceptors()
+        act.out[:] = self.trim.controls
+        args = (ctl, plan, act, gcs, fv, tu, self.ap, rs, kr.roms, kr.fulls, tb, ps, rec, stops, trace)
+        gen = flight_frames(*args)
+        ctl[C_ROW0] = 1
+        next(gen)
+        self._start_rotors(x, xdot, fv.gust)
+        kr.start()
+        return _Kernel(ctl, rows, gen.__next__, args, trace, gcs)
+
+    def _start_rotors(self, x, xdot, gust) -> None:
+        """Put every rotor in its trim state before a run. A time-marching rotor (``get_state``) is left in
+        its periodic trim state by the trim itself (first run) and is set back to it (later runs); any
+        other rotor is reset to its steady state at the first frame's hub motion and its trim pitches."""
+        runs = self._runs
         self._runs = runs + 1
-        if hasattr(self.rotor, "get_state") and self.trim.rotor_state is not None:
-            if runs:
-                self.rotor.set_state(self.trim.rotor_state)
-            return
         xdot_hub = xdot.copy()
         xdot_hub[S.I_P:S.I_R + 1] = 0.0  # as the loop: no angular acceleration in the hub motion
-        hm = np.empty(14)
-        hub_motion_kernel(x, xdot_hub, self.wind, gust, self.ap, hm)
-        hub = HubMotion(hm[0:3].copy(), hm[3:6].copy(), hm[6:9].copy(), hm[9:12].copy(), float(hm[12]),
-                        float(hm[13]))
-        c = self.trim.controls
-        trim_controls = RotorControls(float(c[0]), float(c[1]), float(c[2]), self.cfg.main_rotor.omega)
-        self.rotor.reset((hub, trim_controls))
+        rs = self._kr.rs
+        pitch = np.asarray(self.trim.controls, float)
+        for i, spec in enumerate(self._kr.specs):
+            rotor = spec.model
+            if hasattr(rotor, "get_state"):
+                if i == 0 and self.trim.rotor_state is not None and runs:
+                    rotor.set_state(self.trim.rotor_state)
+                continue
+            hm = np.empty(N_HUB_MOTION)
+            hub_motion_at(x, xdot_hub, self.wind, gust, rs.r_hub[i], rs.shaft[i], self.ap, hm)
+            if rs.mirror[i]:
+                hm[[1, 3, 5, 7, 9, 11]] *= -1.0
+            th = [float(pitch[ch]) if ch >= 0 else 0.0 for ch in spec.channels]
+            rotor.reset((hub_motion_of(hm), RotorControls(th[0], th[1], th[2], float(rs.omega[i]))))
 
-    def _fill(self, row, t, x, xdot, diag, loads, inceptors, pitch, frame_wall, hm):
-        """Write the record row of state ``x`` (derivative ``xdot``, hub motion without gust ``hm``)."""
-        q = x[S.QUAT]
-        R = quat_to_dcm(q)
-        phi, theta, psi = dcm_to_euler(R)  # = quat_to_euler(q), without a second DCM
-        v_ned = R @ x[S.VEL]
-        # specific force in body axes: a - g (accelerometer)
-        u, v, w = x[S.VEL]
-        p, qq, r = x[S.RATES]
-        ax = xdot[S.I_U] + qq * w - r * v
-        ay = xdot[S.I_V] + r * u - p * w
-        az = xdot[S.I_W] + p * v - qq * u
-        g_b = R[2] * self.ap.rb.g  # = R.T @ (0, 0, g)
-        mu_scale = self._mu_scale
-        vals = (t, x[S.I_XN], x[S.I_YE], x[S.I_ZD], self.ap.altitude0 - x[S.I_ZD], u, v, w, p, qq, r,
-                q[0], q[1], q[2], q[3], phi, theta, psi, v_ned[0], v_ned[1], v_ned[2],
-                ax - g_b[0], ay - g_b[1], az - g_b[2], diag[D_AIRSPEED],
-                inceptors[0], inceptors[1], inceptors[2], inceptors[3],
-                pitch[0], pitch[1], pitch[2], pitch[3],
-                loads[0], loads[1], loads[2], loads[3], loads[4], loads[5],
-                loads[5] * self.cfg.main_rotor.omega + diag[D_TR_POWER],
-                hm[0] * mu_scale, hm[1] * mu_scale, -hm[2] * mu_scale,
-                float(getattr(self.rotor, "out_of_envelope", 0.0)), frame_wall)
-        row[: self.n_vehicle] = vals
-        rv = self.rotor.state_values()
-        row[self.n_vehicle:] = rv if self._rotor_keep is None else rv[self._rotor_keep]
+    def _stop_table(self):
+        """The scenario's stop conditions as the kernel's table (``sim.core.flight.StopTable``);
+        :meth:`_stop_condition` is the same check in Python, and gives the message."""
+        from sim.core.flight import STOP_ABOVE, STOP_ABS_ABOVE, STOP_BELOW, StopTable
+
+        st = self.scenario.stop
+        tests = []
+        for bound, col, test in ((st.altitude_below, "alt", STOP_BELOW), (st.altitude_above, "alt", STOP_ABOVE),
+                                 (st.roll_limit, "phi", STOP_ABS_ABOVE), (st.pitch_limit, "theta", STOP_ABS_ABOVE),
+                                 (st.rate_limit, "p", STOP_ABS_ABOVE), (st.rate_limit, "q", STOP_ABS_ABOVE),
+                                 (st.rate_limit, "r", STOP_ABS_ABOVE), (st.speed_above, "airspeed", STOP_ABOVE),
+                                 (st.speed_below, "airspeed", STOP_BELOW)):
+            if bound is not None:
+                tests.append((_IX[col], test, float(bound)))
+        return StopTable(np.array([t[0] for t in tests], np.int64), np.array([t[1] for t in tests], np.int64),
+                         np.array([t[2] for t in tests], float))
+
+    # ------------------------------------------------------------------ I/O and events
+    def _to_sinks(self, rows) -> None:
+        for s in self.sinks:
+            w = getattr(s, "write_rows", None)
+            if w is not None:
+                w(rows)
+            else:
+                for r in rows:
+                    s.write(r)
+
+    def _close_sinks(self, events, t_end) -> None:
+        for s in self.sinks:
+            for ev in events:
+                if hasattr(s, "event"):
+                    try:
+                        s.event(ev["t"], ev["event"], "WARN" if "diverged" in ev["event"] else "INFO")
+                    except Exception:  # noqa: BLE001 - telemetry must never stop the flight record
+                        pass
+            try:
+                s.close()
+            except Exception as e:  # noqa: BLE001 - a sink must never lose the flight record
+                events.append({"t": float(t_end), "event": f"telemetry sink error: {e}"})
+
+    def _poll_ground_station(self, k_, t, events) -> None:
+        """Poll the ground station and give its input to the next frame (``sim.core.flight.GcsInput``)."""
+        from sim.core.flight import GCS_DIRECT, GCS_NONE, GCS_SAS
+
+        gcs = self.gcs
+        gcs.poll()
+        gi = gcs.pilot_input()
+        self._gcs_events(gi, t, events)
+        g = k_.gcs
+        if any(gi.active):
+            g.mode[0] = GCS_SAS if (gi.augment and self.autopilot is not None) else GCS_DIRECT
+            g.active[:] = [1.0 if a else 0.0 for a in gi.active]
+            g.val[:] = (gi.lat, gi.lon, gi.coll, gi.ped)
+        else:
+            g.mode[0] = GCS_NONE
+
+    def _rom_flags(self) -> None:
+        """A ROM entered or left its envelope at the last frame: its own bookkeeping (warning, count)."""
+        kr = self._kr
+        rs = kr.rs
+        for i, spec in enumerate(kr.specs):
+            if rs.flag[i] != rs.flag_seen[i]:
+                th = rs.pitch[i]
+                spec.model.frame_status(int(rs.status[i]), rs.hm[i],
+                                        (float(th[0]), float(th[1]), float(th[2]), float(rs.omega[i])), self.dt)
+                rs.flag_seen[i] = rs.flag[i]
+
+    def _sync_roms(self) -> None:
+        """After a run: a ROM still flagged keeps the status and density of its last step (as it would
+        after its own ``step``)."""
+        rs = self._kr.rs
+        for i, spec in enumerate(self._kr.specs):
+            if rs.flag[i] and spec.kind == "rom":
+                spec.model.status = int(rs.status[i])
+                spec.model.rho = float(rs.hm[i, 12])
+
+    def _error_message(self, k_) -> str:
+        from sim.core.flight import C_CODE, C_ERROR, C_K, C_ROTOR, ERR_INCEPTOR, ERR_ROTOR
+
+        ctl = k_.ctl
+        k = int(ctl[C_K])
+        t = float(self.times[k])
+        what = int(ctl[C_ERROR])
+        if what == ERR_INCEPTOR:  # the error of Actuators.step (pitches held): raised as before
+            i = k_.args[4].inc
+            self.actuators.step(float(i[0]), float(i[1]), float(i[2]), float(i[3]), self.dt, t=t)
+        if what == ERR_ROTOR:
+            return rotor_error(self._kr, int(ctl[C_ROTOR]), int(ctl[C_CODE]), self.dt, t + self.dt)
+        x = k_.args[4].x
+        bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
+        return f"t = {t + self.dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})"
 
     def _gcs_events(self, gi, t, events) -> None:
         """Log ground-station control taken/released and link-loss failsafe transitions."""
@@ -558,6 +508,39 @@ class Flight:
         if stop.speed_below is not None and spd < stop.speed_below:
             return f"airspeed {spd / KT:.1f} kn below {stop.speed_below / KT:g} kn"
         return None
+
+
+class _Kernel:
+    """One run's kernel: ``ctl`` (the control array), ``rows`` (the record), ``fly`` (one resume), ``args``
+    (what the kernel was given, in its order), ``trace``, ``gcs`` (the ground-station input arrays)."""
+
+    def __init__(self, ctl, rows, fly, args, trace, gcs):
+        self.ctl, self.rows, self.fly, self.args, self.trace, self.gcs = ctl, rows, fly, args, trace, gcs
+
+
+def _schema(specs) -> tuple[FrameSchema, dict]:
+    """The frame schema of a flight with these frame-stepped rotors and where the kernel writes: the vehicle
+    channels (the first rotor's loads and flight parameters among them), then per rotor its own channels
+    (a rotor channel the vehicle part already has, the ROM's ``out_of_envelope``, is recorded once); the
+    loads of every further rotor as ``<name>_hub_X`` ... ."""
+    chans = list(_VS.channels)
+    load_cols, state_cols = [], []
+    for i, spec in enumerate(specs):
+        slug = _slug(spec.name)
+        if i == 0:
+            load_cols.append(_IX["hub_X"])
+        else:
+            load_cols.append(len(chans))
+            chans += [Channel(f"{slug}_hub_{n}", u, f"{spec.name}: hub load {n} on the airframe (its shaft axes)")
+                      for n, u in zip(HUB_LOAD_NAMES, ("N", "N", "N", "N m", "N m", "N m"), strict=True)]
+        own = [ch for ch in spec.model.state_channels if ch.name not in _VS.names]
+        state_cols.append(len(chans) if own else -1)
+        if i > 0:
+            own = [Channel(f"{slug}_{ch.name}", ch.unit, f"{spec.name}: {ch.description}") for ch in own]
+        chans += own
+    chan = np.array([_IX["theta0"], _IX["theta1s"], _IX["theta1c"], _IX["theta0_tail"]], np.int64)
+    return FrameSchema(tuple(chans)), {"chan": chan, "loads": np.array(load_cols, np.int64),
+                                      "state": np.array(state_cols, np.int64)}
 
 
 class _Stop(Exception):

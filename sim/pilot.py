@@ -919,3 +919,52 @@ class Autopilot:
         lim = self.gains.i_limit
         self.integrators = np.minimum(np.maximum(self.integrators + de * dt, -lim), lim)
         return cmd
+
+
+# --------------------------------------------------------------------------------------------------
+# The pilot model as data for the compiled law (sim.core.pilot_law)
+# --------------------------------------------------------------------------------------------------
+_FLAG_QUANTITIES = ("speed", "pitch", "roll", "altitude", "yaw_rate")  # sim.core.pilot_law.F_* order
+
+
+def pilot_tables(autopilot: Autopilot | None, trim_inceptors=None):
+    """The :class:`Autopilot` ``autopilot`` as :class:`sim.core.pilot_law.PilotTables` (its gains, trim,
+    wind, phases with their masks and targets, in the order :meth:`Autopilot.references` evaluates them);
+    ``None``: tables that the kernel does not fly (the trim inceptors ``trim_inceptors`` (4,) only)."""
+    from sim.core.pilot_law import T_FLIGHT_PATH, T_HEADING, T_PLAIN, PilotTables
+
+    f = np.float64
+    if autopilot is None:
+        trim = np.zeros(4) if trim_inceptors is None else np.asarray(trim_inceptors, f).copy()
+        z = np.zeros
+        return PilotTables(z(1), z((1, 4, N_ERR)), z((1, 4, N_ERR)), np.ones(N_ERR), np.ones(4), trim, z(3),
+                           np.array([0.0, 1.0, 0.0]), z(1), z((1, N_ERR)), z((1, N_ERR)), z((1, 4)),
+                           z((1, 5), np.int64), z(2, np.int64), z((0, 4)), z((0, 2), np.int64), z(0), z(0))
+    g = autopilot.gains
+    phases = autopilot.phases
+    masks, imasks, rows, flags, offsets = [], [], [], [], [0]
+    tg, prof, prof_t, prof_v = [], [], [], []
+    for ph in phases:
+        m, im = ph.masks()
+        masks.append(m)
+        imasks.append(im)
+        rows.append([0.0 if c in ph.open_loop else 1.0 for c in INCEPTOR_CHANNELS])
+        flags.append([1 if ph.target(q) is not None else 0 for q in _FLAG_QUANTITIES])
+        for t in sorted(ph.targets, key=lambda x: x.quantity == "flight_path"):
+            kind = (T_FLIGHT_PATH if t.quantity == "flight_path" else
+                    T_HEADING if t.quantity == "heading" else T_PLAIN)
+            tg.append([_E[QUANTITIES[t.quantity][1]], kind, math.nan if t.value is None else t.value,
+                       t.ramp])
+            prof.append([len(prof_t), len(t.times)])
+            prof_t.extend(float(v) for v in t.times)
+            prof_v.extend(float(v) for v in t.values)
+        offsets.append(len(tg))
+    c = np.ascontiguousarray
+    return PilotTables(
+        c(g.speeds, f), c(g.K, f), c(g.Ki, f), c(g.i_limit, f), c(g.rate_limit, f), c(autopilot.trim, f),
+        c(autopilot.wind, f).reshape(3), np.array([autopilot.altitude0, 1.0 if autopilot.anti_windup else 0.0,
+                                                   1.0]),
+        np.array([p.start for p in phases], f), c(masks, f), c(imasks, f), c(rows, f),
+        np.array(flags, np.int64).reshape(-1, 5), np.array(offsets, np.int64),
+        np.array(tg, f).reshape(-1, 4), np.array(prof, np.int64).reshape(-1, 2), np.array(prof_t, f),
+        np.array(prof_v, f))

@@ -799,19 +799,53 @@ class RerunSink:
             for _ in range(min(self._per_write, len(self._tasks))):
                 self._tasks.pop()()
         if self._oe_col >= 0 and self.auto_events:  # every frame: a short excursion is not decimated away
-            oe = row[self._oe_col]
-            if oe != self._oe_state and oe == oe:  # changed, and not NaN
-                self._oe_state = oe
-                txt = (
-                    "out of the rotor database envelope (clamped)" if oe > 0.5 else "back inside the envelope"
-                )
-                self._pending_events.append((float(row[self._t_col]), i, txt, "WARN" if oe > 0.5 else "INFO"))
+            self._envelope_event(row, i)
         if i % self.decimation:
             return
+        if self._n == 0 and row.shape != (self._bufs[self._cur].shape[1],):
+            raise ValueError(f"RerunSink.write: row shape {row.shape}, schema has {self._bufs[self._cur].shape[1]} "
+                             "channels")
+        self._append(row, i)
+
+    def write_rows(self, rows: np.ndarray) -> None:
+        """Record a block of consecutive frame rows (n, ``len(schema)``): what :meth:`write` of each row in
+        turn records (the same decimation, batches and events), with Python work only per kept row (the
+        flight loop hands its rows over a block at a time)."""
+        if self._closed:
+            raise RuntimeError("RerunSink.write_rows after close()")
+        rows = np.asarray(rows)
+        width = self._bufs[self._cur].shape[1]
+        if rows.ndim != 2 or rows.shape[1] != width:
+            raise ValueError(f"RerunSink.write_rows: rows of shape {rows.shape}, schema has {width} channels")
+        n = rows.shape[0]
+        i0 = self._frame
+        self._frame = i0 + n
+        self._frames_since_close += n
+        if self._tasks:
+            for _ in range(min(self._per_write * n, len(self._tasks))):
+                self._tasks.pop()()
+        if self._oe_col >= 0 and self.auto_events and n:
+            oe = rows[:, self._oe_col]
+            prev = np.empty(n)
+            prev[0] = self._oe_state
+            prev[1:] = oe[:-1]
+            for j in np.nonzero(oe != prev)[0]:  # candidates (NaN ones are skipped inside)
+                self._envelope_event(rows[j], i0 + int(j))
+        d = self.decimation
+        for j in range((-i0) % d, n, d):
+            self._append(rows[j], i0 + j)
+
+    def _envelope_event(self, row, i: int) -> None:
+        oe = row[self._oe_col]
+        if oe != self._oe_state and oe == oe:  # changed, and not NaN
+            self._oe_state = oe
+            txt = "out of the rotor database envelope (clamped)" if oe > 0.5 else "back inside the envelope"
+            self._pending_events.append((float(row[self._t_col]), i, txt, "WARN" if oe > 0.5 else "INFO"))
+
+    def _append(self, row, i: int) -> None:
+        """Row ``row`` of frame ``i`` (kept by the decimation) into the open batch; close it when full."""
         k = self._n
         buf = self._bufs[self._cur]
-        if k == 0 and row.shape != (buf.shape[1],):
-            raise ValueError(f"RerunSink.write: row shape {row.shape}, schema has {buf.shape[1]} channels")
         buf[k] = row
         self._fbufs[self._cur][k] = i
         self._n = k + 1
