@@ -31,7 +31,7 @@ from sim.conventions import KT
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, airframe_work, hub_motion_at, hub_motion_kernel
 from sim.io.frame import Channel, FrameSchema, vehicle_schema
-from sim.rotor.contract import HUB_LOAD_NAMES, RotorControls
+from sim.rotor.contract import HUB_LOAD_NAMES, HUB_LOAD_UNITS, RotorControls
 from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
     ROTOR_RATE_FILTER_RAD_S,
     RotorRateFilter,
@@ -130,6 +130,10 @@ class Flight:
         trim are added to its commands; every frame row is offered to its telemetry streams
     trace_rotors : keep every rotor's inputs and loads per frame (``FlightResult.trace``)
 
+    A ``rotor_model`` that only watches another rotor (it has ``kernel_model``, the rotor flown, and
+    ``record_trace(trace, dt)``, e.g. ``tools.validate_db.RecordingRotor``) is handed the main rotor's trace
+    (``sim.core.rotors.N_TRACE`` columns per frame) after the run.
+
     ``rotors`` (after construction) is the aircraft's rotor list (:class:`sim.rotor.kernel.RotorSpec`: the
     main rotor, the tail rotor); ``block_frames`` the frames per kernel call of a headless run.
     """
@@ -176,7 +180,8 @@ class Flight:
         self.gcs = None
         if ground_station is not None:
             self.attach_ground_station(ground_station)
-        self.rotors = bo105_rotors(self.cfg, self.ap, self.rotor)
+        self.rotors = bo105_rotors(self.cfg, self.ap, getattr(self.rotor, "kernel_model", self.rotor))
+        self._watcher = self.rotor if hasattr(self.rotor, "record_trace") else None
         self.trace_rotors = bool(trace_rotors)
         self.block_frames = BLOCK_FRAMES
         self._kr = kernel_rotors(self.rotors, self.dt)
@@ -268,6 +273,8 @@ class Flight:
                    "mavlink": self.gcs.stats() if self.gcs is not None else None})
         trace = ({s.name: k_.trace[:k_done, i].copy() for i, s in enumerate(self._kr.specs)}
                  if self.trace_rotors else {})
+        if self._watcher is not None:
+            self._watcher.record_trace(k_.trace[:k_done, 0], self.dt)
         result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events, trace=trace)
         if out_dir is not None:
             result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
@@ -317,16 +324,16 @@ class Flight:
         hm_rec = np.zeros(N_HUB_MOTION)
         zero3 = np.zeros(3)
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
-        fv = FlightVars(x, c(xdot), c(diag).reshape(N_DIAG), c(self.wind).reshape(3), np.zeros(3), np.zeros(3),
-                        zero3, hm_rec, np.zeros(4), airframe_work())
+        fv = FlightVars(x, c(xdot), c(diag).reshape(N_DIAG), c(self.wind).reshape(3), np.zeros(3),
+                        np.zeros(3), zero3, hm_rec, np.zeros(4), airframe_work())
         turb = getattr(sc, "turbulence", None)
         if turb is not None:
             # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
             dp = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
             tu = Turbulence(np.ones(1, np.int64), dryden_noise(turb.seed, n_frames), dp, np.zeros(5))
         else:
-            tu = Turbulence(np.zeros(1, np.int64), np.zeros((0, 5)), DrydenParams(np.zeros(3), np.ones(3), 1.0),
-                            np.zeros(5))
+            off = DrydenParams(np.zeros(3), np.ones(3), 1.0)
+            tu = Turbulence(np.zeros(1, np.int64), np.zeros((0, 5)), off, np.zeros(5))
         tb = pilot_tables(self.autopilot, self.trim_inceptors)
         ps = pilot_state()
         if self.autopilot is not None:
@@ -336,7 +343,7 @@ class Flight:
         rec = Record(rows, cols["chan"], cols["loads"], cols["state"], np.array([self._mu_scale]),
                      np.zeros((3, 3)), np.zeros(3), np.zeros(3))
         stops = self._stop_table()
-        trace = kr.trace(n_frames if self.trace_rotors else 0)
+        trace = kr.trace(n_frames if (self.trace_rotors or self._watcher is not None) else 0)
         ctl = np.zeros(N_CTL, np.int64)
         # row 0: the trim state, the trim's loads, inceptors and pitches; the rotors' states as they are
         rs = kr.rs
@@ -385,10 +392,14 @@ class Flight:
 
         st = self.scenario.stop
         tests = []
-        for bound, col, test in ((st.altitude_below, "alt", STOP_BELOW), (st.altitude_above, "alt", STOP_ABOVE),
-                                 (st.roll_limit, "phi", STOP_ABS_ABOVE), (st.pitch_limit, "theta", STOP_ABS_ABOVE),
-                                 (st.rate_limit, "p", STOP_ABS_ABOVE), (st.rate_limit, "q", STOP_ABS_ABOVE),
-                                 (st.rate_limit, "r", STOP_ABS_ABOVE), (st.speed_above, "airspeed", STOP_ABOVE),
+        for bound, col, test in ((st.altitude_below, "alt", STOP_BELOW),
+                                 (st.altitude_above, "alt", STOP_ABOVE),
+                                 (st.roll_limit, "phi", STOP_ABS_ABOVE),
+                                 (st.pitch_limit, "theta", STOP_ABS_ABOVE),
+                                 (st.rate_limit, "p", STOP_ABS_ABOVE),
+                                 (st.rate_limit, "q", STOP_ABS_ABOVE),
+                                 (st.rate_limit, "r", STOP_ABS_ABOVE),
+                                 (st.speed_above, "airspeed", STOP_ABOVE),
                                  (st.speed_below, "airspeed", STOP_BELOW)):
             if bound is not None:
                 tests.append((_IX[col], test, float(bound)))
@@ -441,8 +452,8 @@ class Flight:
         for i, spec in enumerate(kr.specs):
             if rs.flag[i] != rs.flag_seen[i]:
                 th = rs.pitch[i]
-                spec.model.frame_status(int(rs.status[i]), rs.hm[i],
-                                        (float(th[0]), float(th[1]), float(th[2]), float(rs.omega[i])), self.dt)
+                ctl = (float(th[0]), float(th[1]), float(th[2]), float(rs.omega[i]))
+                spec.model.frame_status(int(rs.status[i]), rs.hm[i], ctl, self.dt)
                 rs.flag_seen[i] = rs.flag[i]
 
     def _sync_roms(self) -> None:
@@ -532,7 +543,7 @@ def _schema(specs) -> tuple[FrameSchema, dict]:
         else:
             load_cols.append(len(chans))
             chans += [Channel(f"{slug}_hub_{n}", u, f"{spec.name}: hub load {n} on the airframe (its shaft axes)")
-                      for n, u in zip(HUB_LOAD_NAMES, ("N", "N", "N", "N m", "N m", "N m"), strict=True)]
+                      for n, u in zip(HUB_LOAD_NAMES, HUB_LOAD_UNITS, strict=True)]
         own = [ch for ch in spec.model.state_channels if ch.name not in _VS.names]
         state_cols.append(len(chans) if own else -1)
         if i > 0:

@@ -5,15 +5,28 @@
 
 What is measured (each figure as ``{p50, p90, p99, max}`` in microseconds; ratios from the same run):
 
+``headless_flight``
+    What users of headless flights feel: a whole shipped scenario (``hover``, 30 s, the pilot model on,
+    the record kept, no sinks) flown by :meth:`sim.loop.Flight.run` in blocks of frames, once to load the
+    compiled kernel, then timed: ``{rom | full: {scenario, sim_s, frames, wall_s, wall_per_sim_s_ms,
+    run_wall_s}}``, ``wall_s`` the loop itself (the run's ``wall_time_s``), ``run_wall_s`` the whole call
+    (with the kernel's preparation; the trim is before it).
+``jsbsim_flight``
+    JSBSim's own scripted AH-1S flight (``scripts/ah1s_flight_test.xml`` of the ``jsbsim`` package data, its
+    default test variant, its dt of 7.5 ms), in a separate process, run for the same simulated duration:
+    ``{sim_s, frames, dt_s, wall_s, wall_per_sim_s_ms, setup_s}`` (``wall_s`` the ``fdm.run()`` loop,
+    ``setup_s`` loading the script and its initial condition). ``null`` with ``jsbsim_flight_reason``
+    when the package is absent.
+``headless_over_jsbsim``, ``headless_full_over_rom``
+    Wall time per simulated second, the ROM flight over JSBSim's, and the full rotor's over the ROM's.
 ``rom_frame_us``
-    The physics frame of the flight loop (:class:`sim.loop.Flight`) with the ROM main rotor
-    (:class:`sim.rotor.rom.RomRotor`): actuators, hub motion, ROM query + step, airframe RK4 with the tail
-    rotor and empennage, the derivative at the new state, the checks. It is the ``frame_wall`` channel the
-    loop records itself (from the frame start to before the record row). All of it, the actuators (rate
-    limits) included, is one resume of a compiled generator (:func:`sim.core.frame.rom_loop_frames`, the
-    arguments unboxed once per run), as the AH-1S's ``flight_control`` section is inside JSBSim's frame.
-    Pilot model off, no I/O, hover at 100 m (the shipped ``hover`` scenario),
-    200 Hz. ``null`` when no ROM database is available
+    One frame of the flight loop (:class:`sim.loop.Flight`) with the ROM main rotor
+    (:class:`sim.rotor.rom.RomRotor`), flown one frame per call of the compiled kernel (as a paced flight
+    does): inputs, actuators, hub motion, ROM query + step, airframe RK4 with the tail rotor and
+    empennage, the derivative at the new state, the record row, the stop checks -- one resume of
+    :func:`sim.core.flight.flight_frames`, as the AH-1S's ``flight_control`` section is inside JSBSim's
+    frame. It is the ``frame_wall`` channel the loop records itself. Pilot model off, no I/O, hover at
+    100 m (the shipped ``hover`` scenario), 200 Hz. ``null`` when no ROM database is available
     (``rom.reason`` says why).
 ``full_frame_us``
     The same with the full aeroelastic rotor (:class:`sim.rotor.aeroelastic.rotor.AeroelasticRotor`).
@@ -21,7 +34,8 @@ What is measured (each figure as ``{p50, p90, p99, max}`` in microseconds; ratio
     Wall time per simulated second, full / ROM (sum of the physics frames over the simulated time of each
     run); ``full_over_rom_p50`` is the ratio of the median frames.
 ``budget_fraction``
-    ``{"100_hz" | "200_hz" | "500_hz": {"rom": {p50, p99, max}, "io": {...}}}``: frame time / (1 / rate).
+    ``{"100_hz" | "200_hz" | "500_hz": {"rom": {p50, p99, max}, "io": {...}}}``: frame time / (1 / rate);
+    ``io_budget_share_200hz_p50`` is the median loop iteration with MAVLink and Rerun over the 5 ms.
     The ROM frame is measured at 5 ms; its cost does not depend on dt (one query and one exact
     discrete-time step per frame). ``io`` is the ``io_frame_us`` figure.
 ``query_step_us``
@@ -30,9 +44,10 @@ What is measured (each figure as ``{p50, p90, p99, max}`` in microseconds; ratio
     database (``query_step.database`` says which).
 ``io_frame_us``
     One whole loop iteration (time between consecutive record rows: pilot model, physics, record, sinks,
-    ground-station I/O, stop checks) with the pilot model on, MAVLink telemetry streams at their default
-    rates to a UDP listener on 127.0.0.1 opened by the benchmark, and a Rerun sink at its default
-    decimation into a temporary ``.rrd`` file. ``loop_frame_us`` is the same iteration without I/O.
+    ground-station I/O, stop checks; one frame per kernel call) with the pilot model on, MAVLink
+    telemetry streams at their default rates to a UDP listener on 127.0.0.1 opened by the benchmark, and
+    a Rerun sink at its default decimation into a temporary ``.rrd`` file. ``loop_frame_us`` is the same
+    iteration without I/O.
 ``realtime``
     The same loop (ROM if available, else full; ``realtime.rotor`` says which) paced by
     :class:`sim.pacing.Pacer` at 200 Hz for N s of wall time (60 s; 5 s with ``--quick``), with the
@@ -75,6 +90,7 @@ ROOT = Path(__file__).resolve().parent.parent
 RATES_HZ = (100, 200, 500)
 DT = 0.005
 SCENARIO = "hover.toml"
+HEADLESS_SCENARIO = "hover.toml"
 
 # (physics-frame flight [s], full-rotor flight [s], I/O flight [s], realtime [s], query calls, start timeout)
 PLANS = {
@@ -215,13 +231,40 @@ class Bench:
             return e.result
 
     def frames(self, duration: float, pilot: bool, sinks=(), gcs=None, pacer=None):
-        """(physics frame times [s], whole-iteration times [s], result) of a run after a short warm-up."""
+        """(frame times [s], whole-iteration times [s], result) of a run after a short warm-up, flown one
+        frame per kernel call (as a paced flight: the frame times are per frame)."""
+        from sim.loop import BLOCK_FRAMES
+
+        self.flight.block_frames = 1
         self.fly(WARMUP_S, pilot)
         stamp = _Stamp()
         res = self.fly(duration, pilot, sinks=list(sinks) + [stamp], gcs=gcs, pacer=pacer)
+        self.flight.block_frames = BLOCK_FRAMES
         phys = res.channel("frame_wall")[1:]
         loop = np.diff(np.asarray(stamp.t, dtype=np.int64)) * 1e-9
         return phys, loop, res
+
+
+def headless_flight(scenario, rotor_kind: str, rotor_model=None) -> dict:
+    """``scenario`` flown whole, headless (blocks of frames), pilot model as the scenario has it, record
+    kept: once to load the kernel, then timed (module docstring, ``headless_flight``)."""
+    from sim.loop import Flight, FlightDiverged
+
+    f = Flight(scenario, rotor=rotor_kind, rotor_model=rotor_model)
+    out = {"scenario": scenario.name, "pilot_model": f.autopilot is not None, "block_frames": f.block_frames}
+    for _ in range(2):
+        t0 = time.perf_counter()
+        try:
+            res = f.run()
+        except FlightDiverged as e:
+            res = e.result
+            out["error"] = str(e)
+        run_wall = time.perf_counter() - t0
+    s = res.summary
+    out.update(sim_s=s["duration_s"], frames=s["frames"], status=s["status"],
+               wall_s=round(s["wall_time_s"], 5), run_wall_s=round(run_wall, 5),
+               wall_per_sim_s_ms=round(1e3 * s["wall_time_s"] / max(s["duration_s"], 1e-9), 4))
+    return out
 
 
 def rom_step(bench: Bench, n: int) -> dict | None:
@@ -526,6 +569,69 @@ def jsbsim_frames(n_frames: int, dt: float = DT) -> tuple[np.ndarray | None, dic
     return times * 1e-9, info
 
 
+JSBSIM_SCRIPT = "ah1s_flight_test.xml"
+
+SCRIPT_PEER = textwrap.dedent(
+    """
+    import json, sys
+    from tools.bench import jsbsim_script_flight
+    info = jsbsim_script_flight(float(sys.argv[1]))
+    sys.stdout.flush()
+    print("PEER " + json.dumps(info), flush=True)
+    """
+)
+
+
+def jsbsim_script_flight(sim_s: float) -> dict:
+    """JSBSim's scripted AH-1S flight (``scripts/ah1s_flight_test.xml``, its own dt and test variant) for
+    ``sim_s`` simulated seconds: ``{"ran", "sim_s", "frames", "dt_s", "wall_s", "wall_per_sim_s_ms",
+    "setup_s", "version", "script"}`` (or ``ran`` False and a ``reason``)."""
+    try:
+        import jsbsim
+    except ImportError:
+        return {"ran": False, "reason": "jsbsim not installed (optional extra: pip install helisim[peer])"}
+    root = Path(jsbsim.get_default_root_dir())
+    script = root / "scripts" / JSBSIM_SCRIPT
+    if not script.exists():
+        return {"ran": False, "reason": f"{script} not in the package"}
+    t0 = time.perf_counter()
+    fdm = jsbsim.FGFDMExec(str(root), None)
+    fdm.set_debug_level(0)
+    if not fdm.load_script(str(script)):
+        return {"ran": False, "reason": f"jsbsim could not load {script}"}
+    fdm.run_ic()
+    setup = time.perf_counter() - t0
+    n = 0
+    t1 = time.perf_counter()
+    while fdm.get_sim_time() < sim_s - 1e-9:
+        if not fdm.run():
+            break
+        n += 1
+    wall = time.perf_counter() - t1
+    t_end = float(fdm.get_sim_time())
+    return {"ran": True, "version": jsbsim.__version__, "script": f"scripts/{JSBSIM_SCRIPT}",
+            "sim_s": t_end, "frames": n, "dt_s": float(fdm.get_delta_t()), "wall_s": round(wall, 5),
+            "setup_s": round(setup, 4), "wall_per_sim_s_ms": round(1e3 * wall / max(t_end, 1e-9), 4)}
+
+
+def jsbsim_flight(sim_s: float) -> dict:
+    """:func:`jsbsim_script_flight` in a fresh process (JSBSim prints its banner and the script's notices on
+    the C++ stdout)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    try:
+        p = subprocess.run([sys.executable, "-c", SCRIPT_PEER, repr(float(sim_s))], env=env, cwd=str(ROOT),
+                           capture_output=True, text=True, timeout=600)
+    except subprocess.TimeoutExpired:
+        return {"ran": False, "reason": "the JSBSim process did not finish within 600 s"}
+    import json
+
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("PEER ")]
+    if p.returncode != 0 or not lines:
+        return {"ran": False, "reason": f"JSBSim process failed ({p.returncode}): {p.stderr.strip()[-300:]}"}
+    return json.loads(lines[-1][5:])
+
+
 # ---------------------------------------------------------------------------- the run
 def _ratio(a, b):
     return None if a is None or b is None or b == 0 else round(a / b, 3)
@@ -627,7 +733,31 @@ def bench(args) -> dict:
         f"{r}_hz": {"rom": _budget(out["rom_frame_us"], r), "io": _budget(out["io_frame_us"], r)}
         for r in RATES_HZ
     }
+    out["io_budget_share_200hz_p50"] = out["budget_fraction"]["200_hz"]["io"]["p50"]
     _progress(args, "io", t_all)
+
+    # headless flights (a whole shipped scenario, pilot model on, record kept) and JSBSim's scripted flight
+    hl_sc = load_scenario(scenarios_dir() / HEADLESS_SCENARIO)
+    if args.quick:
+        hl_sc = hl_sc.with_overrides(duration=3.0)
+    out["headless_flight"] = {}
+    if rom is not None:
+        out["headless_flight"]["rom"] = headless_flight(hl_sc, "rom", rom.flight.rotor)
+    out["headless_flight"]["full"] = headless_flight(hl_sc, "full", full.flight.rotor)
+    _progress(args, "headless flights", t_all)
+    if args.no_peer:
+        out["jsbsim_flight"], out["jsbsim_flight_reason"] = None, "--no-peer"
+    else:
+        jf = jsbsim_flight(out["headless_flight"]["full"]["sim_s"])
+        out["jsbsim_flight"] = jf if jf.get("ran") else None
+        if not jf.get("ran"):
+            out["jsbsim_flight_reason"] = jf.get("reason")
+    hl = out["headless_flight"]
+    rom_ms = hl["rom"]["wall_per_sim_s_ms"] if "rom" in hl else None
+    js_ms = out["jsbsim_flight"]["wall_per_sim_s_ms"] if out["jsbsim_flight"] else None
+    out["headless_over_jsbsim"] = _ratio(rom_ms, js_ms)
+    out["headless_full_over_rom"] = _ratio(hl["full"]["wall_per_sim_s_ms"], rom_ms)
+    _progress(args, "jsbsim flight", t_all)
 
     # query + step
     out["query_step"] = query_step(rom.flight.rotor.db if rom is not None else None, plan["query_calls"])
@@ -732,6 +862,14 @@ def _table(res: dict) -> str:
         f"full_over_rom {res['full_over_rom']}  rom_over_jsbsim {res['rom_over_jsbsim']}  "
         f"full_over_jsbsim {res['full_over_jsbsim']}"
     )
+    hl = res.get("headless_flight") or {}
+    js = res.get("jsbsim_flight") or {}
+    lines.append(
+        f"headless flight [ms per simulated s]: rom {hl.get('rom', {}).get('wall_per_sim_s_ms')}  full "
+        f"{hl.get('full', {}).get('wall_per_sim_s_ms')}  JSBSim script {js.get('wall_per_sim_s_ms')}  "
+        f"headless_over_jsbsim {res.get('headless_over_jsbsim')}  headless_full_over_rom "
+        f"{res.get('headless_full_over_rom')}"
+    )
     rt = res["realtime"]
     lines.append(
         f"realtime ({rt['rotor']}, {rt['seconds']:g} s): {rt['overruns']} overruns, jitter {rt['jitter_us']}"
@@ -764,8 +902,10 @@ def markdown(res: dict) -> str:
         f"start, {m['load_average_end']} at the end; Python {m['python']}, numpy {m['numpy']}, "
         f"numba {m['numba']}.",
         "",
-        "| ratio (same run, medians except full/ROM: per simulated second) | value |",
+        "| ratio (same run, medians except full/ROM and the flights: per simulated second) | value |",
         "| --- | --- |",
+        f"| headless flight, ROM / JSBSim's scripted AH-1S flight | {r('headless_over_jsbsim')} |",
+        f"| headless flight, full rotor / ROM | {r('headless_full_over_rom')} |",
         f"| full / ROM | {r('full_over_rom')} |",
         f"| ROM / JSBSim AH-1S | {r('rom_over_jsbsim')} |",
         f"| full / JSBSim AH-1S | {r('full_over_jsbsim')} |",

@@ -6,24 +6,22 @@ On the flight of ``tools.bench`` (the shipped ``hover`` scenario, ROM rotor, 200
 each figure the median over ``--n`` calls [us]:
 
 ``frame_wall``
-    The loop's own ``frame_wall`` channel over 10 s of the hover without the pilot model (2000 frames:
-    what ``helisim bench`` reports as ``rom_frame_us``); the other figures start from its end state.
-``frame_call``
-    The compiled frame kernel called from Python with its arguments prepared, typed once
-    (``Flight.rom_frame_call``: ``sim.core.frame.specialised``).
-``frame_generator``
-    One resume of the compiled generator ``sim.core.frame.rom_loop_frames`` (what the loop does per frame;
-    plus one store of the frame index).
-``frame_dispatcher``
-    The same kernel called through numba's dispatcher (per-call type dispatch) with the same arguments.
-``frame_compiled``
-    The compiled cost only: the frame kernel called ``n`` times inside one compiled loop (no boxing).
-``empty_call``
-    A compiled function that does nothing, given the frame's arguments as one tuple (their unboxing + the
-    call), typed once as the loop's call (``sim.core.frame.specialised``).
+    The loop's own ``frame_wall`` channel over 10 s of the hover without the pilot model flown one frame
+    per kernel call (2000 frames: what ``helisim bench`` reports as ``rom_frame_us``); the other figures
+    start from its end state.
+``frame_resume``
+    One resume of the compiled flight kernel (``sim.core.flight.flight_frames``) flying one frame, pilot
+    model off (what a paced loop does per frame, less the record's hand-over to the sinks).
+``frame_resume_pilot``
+    The same with the pilot model on.
+``frame_in_block``
+    Per frame of one resume flying 200 frames (what a headless flight does), pilot model on.
+``pilot_law_compiled``, ``record_row_compiled``
+    ``sim.core.pilot_law.pilot_step`` / ``sim.core.flight.record_row`` alone in one compiled loop at the
+    flight's end state.
 ``unbox_us``
     Per argument group: an empty compiled function of that one argument (``ap``, ``m``, ``w``, ``s``,
-    one array, one float, no argument), each typed once.
+    one array, one float, no argument), each typed once: what a call that is not a resume would pay.
 ``query_step_compiled``, ``airframe_frame_compiled``
     ``rotor_db.query.query_and_step`` / ``sim.core.airframe.airframe_frame`` in one compiled loop, at the
     flight's last query point ``query_point`` (mu, mu_z) and inputs, the state reset every call.
@@ -48,6 +46,7 @@ import argparse
 import json
 import time
 
+import numba
 import numpy as np
 
 from rotor_db.jit import njit
@@ -67,11 +66,17 @@ def _empty1(a):
 
 
 @njit
-def _loop_frame(n, ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk):
-    st = (0, 0, 0, 0)
+def _loop_pilot(n, tb, ps, x, dt, sched):
     for _ in range(n):
-        st = __frame(ib, fb, inc_rows, pitch_rows, act, ap, m, w, s, loads, wk)
-    return st
+        __pilot_step(tb, ps, x, 1.0, dt, sched)
+    return 0
+
+
+@njit
+def _loop_record(n, row, x, xdot, diag, inc, rs, roms, hm, ap, rec, pitch):
+    for _ in range(n):
+        __record_row(row, 1.0, x, xdot, diag, inc, rs, roms, None, hm, ap, rec, pitch)
+    return 0
 
 
 @njit
@@ -151,8 +156,8 @@ from rotor_db.query import output as __output  # noqa: E402
 from rotor_db.query import query as __query  # noqa: E402
 from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
 from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
-from sim.core.frame import rom_loop_frame as __frame  # noqa: E402
-from sim.core.frame import specialised  # noqa: E402
+from sim.core.flight import record_row as __record_row  # noqa: E402
+from sim.core.pilot_law import pilot_step as __pilot_step  # noqa: E402
 from sim.core.rom_step import rom_step as __rom_step  # noqa: E402
 
 
@@ -184,7 +189,7 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=20000)
     p.add_argument("--rom-db", default=None)
     args = p.parse_args(argv)
-    from sim.core.frame import rom_loop_frame
+    from sim.core import flight as F
     from sim.scenario import load_scenario, scenarios_dir
     from tools.bench import SCENARIO, Bench, make_rom, rom_database
 
@@ -200,35 +205,41 @@ def main(argv=None) -> int:
     res = bench.fly(10.0, False)  # as tools.bench: 10 s of hover, 2000 frames
     out["frame_wall"] = percentiles(res.channel("frame_wall")[1:], 1e6)
     f = bench.flight
-    call, fargs = f.rom_frame_call()
-    out["frame_call"] = _time(lambda: call(*fargs), n)
-    from sim.core.frame import rom_loop_frames
+    k_ = f._kernel()
+    ctl = k_.ctl
+    n_plan = len(f.times) - 1
 
-    kb = fargs[0]
-    gen = rom_loop_frames(*fargs).__next__
+    def frames(count):  # fly count frames, from frame 0 again when the plan is used up
+        if ctl[F.C_K] + count > n_plan:
+            ctl[F.C_K] = 0
+        ctl[F.C_END] = ctl[F.C_K] + count
+        k_.fly()
 
-    def one_frame():  # frame 0 again (the generator advances the index; the plan has n rows)
-        kb[0] = 0
-        gen()
-
-    out["frame_generator"] = _time(one_frame, n)
-    kb[0] = 0
-    out["frame_dispatcher"] = _time(lambda: rom_loop_frame(*fargs), n)
-    out["frame_compiled"] = _inner(lambda k: _loop_frame(k, *fargs), n)
-    empty = specialised(_empty1, fargs)
-    out["empty_call"] = _time(lambda: empty(fargs), n)
+    out["frame_resume"] = _time(lambda: frames(1), n)
+    f.autopilot = bench.autopilot
+    kp = f._kernel()
+    ctl, k_ = kp.ctl, kp
+    out["frame_resume_pilot"] = _time(lambda: frames(1), n)
+    out["frame_in_block"] = _inner(lambda k: [frames(200) for _ in range(max(1, k // 200))], n)
+    out["frame_in_block"] = round(out["frame_in_block"] * 200 / 200, 3)
+    args = kp.args
+    tb, ps, fv, act, rec, rs = args[10], args[11], args[4], args[2], args[12], args[7]
+    sched = np.zeros(4)
+    out["pilot_law_compiled"] = _inner(lambda k: _loop_pilot(k, tb, ps, fv.x, DT, sched), n)
+    row = rec.rows[1].copy()
+    out["record_row_compiled"] = _inner(lambda k: _loop_record(k, row, fv.x, fv.xdot, fv.diag, act.inc, rs,
+                                                               args[8], fv.hm_rec, f.ap, rec, act.out), n)
     rot = f.rotor
     m, w, s = rot._m, rot._w, rot._s
     ap = f.ap
     a = np.zeros(3)
 
     def one(v):
-        fn = specialised(_empty1, v)
+        fn = _empty1.compile((numba.typeof(v),))
         return _time(lambda: fn(v), n)["p50"]
 
-    e0 = specialised(_empty0)
-    out["unbox_us"] = {"none": _time(e0, n)["p50"], "one_array": one(a), "one_float": one(0.5), "ap": one(ap),
-                       "query_model": one(m), "query_work": one(w), "rom_state": one(s)}
+    out["unbox_us"] = {"none": _time(_empty0.compile(()), n)["p50"], "one_array": one(a),
+                       "one_float": one(0.5), "ap": one(ap), "query_model": one(m), "query_work": one(w), "rom_state": one(s)}
     pp = rot._s.p_s.copy()  # the point the flight queried last
     x9 = rot._s.x.copy()
     r0 = rot._s.r.copy()
@@ -260,10 +271,7 @@ def main(argv=None) -> int:
     th = float(f.trim.controls[3])
     out["airframe_frame_compiled"] = _inner(
         lambda k: _loop_airframe(k, x0, x, loads, th, f.wind, z3, ap, DT, wk, diag, xdot, z3, hm), n)
-    from sim.core.frame import FB_HM, FB_PITCH
-
-    fb = fargs[1]
-    hm0, pitch0 = fb[FB_HM:FB_HM + 14].copy(), fb[FB_PITCH:FB_PITCH + 4].copy()
+    hm0, pitch0 = rs.hm[0].copy(), act.out.copy()
     r0 = rot._s.r.copy()
     out["rom_step_compiled"] = _inner(
         lambda k: _loop_rom(k, m, w, s, hm0, pitch0, r0, float(f.cfg.main_rotor.omega), DT, rot.radius,

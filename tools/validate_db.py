@@ -646,8 +646,9 @@ def term_sizes(db, n_mu: int = 34, n_mu_z: int = 21, omega=None, chunk: int = 64
 class RecordingRotor:
     """The rotor contract by delegation to ``rotor``, recording (while :attr:`recording`) every
     ``step``: the HubMotion and RotorControls given (copies), dt, and the loads returned. Also passes
-    ``get_state``/``set_state`` and ``periodic_mean``'s tolerances through, so the flight loop and the
-    vehicle trim treat it exactly as the wrapped rotor."""
+    ``get_state``/``set_state`` and ``periodic_mean``'s tolerances through, so the vehicle trim treats it
+    exactly as the wrapped rotor. Given to the flight loop (``rotor_model``) it flies the wrapped rotor
+    (:attr:`kernel_model`) and records the frames from the loop's trace of it (:meth:`record_trace`)."""
 
     def __init__(self, rotor):
         self.rotor = rotor
@@ -661,6 +662,24 @@ class RecordingRotor:
         self.clear()
         self.recording = True
 
+    @property
+    def kernel_model(self):
+        """The rotor the compiled flight loop steps (this wrapper watches it through :meth:`record_trace`)."""
+        return self.rotor
+
+    def record_trace(self, trace, dt: float) -> None:
+        """The frames of a flight's trace of the wrapped rotor (``sim.core.rotors.N_TRACE`` columns per frame:
+        hub motion, pitches, rotor speed, loads returned), while recording."""
+        if not self.recording:
+            return
+        from sim.rotor.kernel import trace_hubs
+
+        hubs, ctls, loads = trace_hubs(trace)
+        self.hubs += hubs
+        self.controls += ctls
+        self.dts += [float(dt)] * len(hubs)
+        self.returned += [np.array(f) for f in loads]
+
     # -- contract
     @property
     def n_states(self) -> int:
@@ -670,24 +689,7 @@ class RecordingRotor:
         self.rotor.reset(trim_state)
 
     def step(self, hub, controls, dt: float) -> np.ndarray:
-        f = self.rotor.step(hub, controls, dt)
-        if self.recording:
-            from sim.rotor.contract import HubMotion
-
-            self.hubs.append(
-                HubMotion(
-                    np.array(hub.vel, dtype=float),
-                    np.array(hub.omega_b, dtype=float),
-                    np.array(hub.acc, dtype=float),
-                    np.array(hub.alpha, dtype=float),
-                    float(hub.rho),
-                    float(hub.a),
-                )
-            )
-            self.controls.append(controls)
-            self.dts.append(float(dt))
-            self.returned.append(np.array(f, dtype=float))
-        return f
+        return self.rotor.step(hub, controls, dt)
 
     @property
     def loads(self) -> np.ndarray:

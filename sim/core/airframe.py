@@ -32,7 +32,8 @@ from sim.core.tail_rotor import TailRotorParams, steady_inflow, tail_rotor_loads
 __all__ = [
     "AirframeParams", "AirframeWork", "airframe_work", "airframe_derivs", "airframe_derivs_body",
     "airframe_step", "airframe_step_body", "airframe_advance", "airframe_frame", "airframe_frame_body",
-    "shaft_to_body_loads", "hub_motion_kernel", "hub_motion_at", "specific_force_at", "tail_rotor_steady_inflow", "momentum_induced_velocity",
+    "shaft_to_body_loads", "hub_motion_kernel", "hub_motion_at", "specific_force_at",
+    "tail_rotor_steady_inflow", "momentum_induced_velocity",
     "DIAG_NAMES", "DIAG_UNITS", "N_DIAG", "N_HUB_MOTION", "STATUS_OK", "STATUS_NONFINITE",
 ]
 
@@ -452,8 +453,8 @@ def airframe_frame_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_
     """:func:`airframe_frame` with the rotor loads about O in body axes, ``rotor_body`` (6,), and their
     power [W] (:func:`airframe_derivs_body`): what the flight kernel holds on the airframe over a frame
     for any number of rotors (``sim.core.rotors``)."""
-    st = airframe_step_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk, diag,
-                            xdot)
+    st = airframe_step_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, h, wk,
+                            diag, xdot)
     st2 = airframe_derivs_body(x, rotor_body, rotor_power, theta0_tail, wind_ned, gust_body, v_i, ap, xdot,
                                diag, wk.scratch)
     hub_motion_kernel(x, xdot, wind_ned, gust_rec, ap, hm)

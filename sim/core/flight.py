@@ -1,4 +1,4 @@
-"""The whole flight-loop frame as one compiled kernel, flying blocks of frames per call (DESIGN.md, One frame).
+"""The whole flight-loop frame as one compiled kernel flying blocks of frames per call (DESIGN.md, One frame).
 
 Frame ``k`` (start time ``t_k = k dt``) of :func:`flight_frames`:
 
@@ -46,7 +46,8 @@ from sim.core.wind import dryden_step
 __all__ = [
     "FlightPlan", "Actuators", "GcsInput", "FlightVars", "Turbulence", "Record", "StopTable",
     "flight_frames", "fly_frames", "record_row", "C_K", "C_END", "C_EVENT", "C_ERROR", "C_ROTOR",
-    "C_CODE", "C_ROW0", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR", "ERR_ROTOR",
+    "C_CODE", "C_ROW0", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
+    "ERR_ROTOR",
     "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_BELOW", "STOP_ABOVE", "STOP_ABS_ABOVE",
     "STOP_AT_LEAST", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
     "REC_OE", "REC_FRAME_WALL",
@@ -410,8 +411,8 @@ def fly_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, 
     """
     if ctl[C_ROW0] != 0:
         ctl[C_ROW0] = 0
-        record_row(rec.rows[0], plan.times[0], fv.x, fv.xdot, fv.diag, act.inc, rs, roms, fulls, fv.hm_rec, ap,
-                   rec, act.out)
+        record_row(rec.rows[0], plan.times[0], fv.x, fv.xdot, fv.diag, act.inc, rs, roms, fulls, fv.hm_rec,
+                   ap, rec, act.out)
         ctl[C_EVENT] = 0
         return
     ev = 0

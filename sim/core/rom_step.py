@@ -26,9 +26,9 @@ around it; its module docstring is the reference for the model):
 6. the loads rotated back from hub-wind to shaft axes (X, Y, Z [N], L, M, N [N m] on the airframe); also
    their mean over the step, ``loads_mean`` of the state (the trapezoid of the start and end loads: the
    inputs are held, so only ``C r`` varies, and the exact state step makes it second-order accurate).
-   The compiled flight frame (``sim.core.frame``) holds that mean on the airframe over the frame: the
-   end-of-step loads lead the rotor's dynamic response by half a frame (at 200 Hz that alone changed the
-   heave response to a collective step at 80 kn by 6 % of its peak, ``docs/linearize.md``);
+   The flight kernel (``sim.core.rotors``, the centred coupling) holds that mean on the airframe over the
+   frame: the end-of-step loads lead the rotor's dynamic response by half a frame (at 200 Hz that alone
+   changed the heave response to a collective step at 80 kn by 6 % of its peak, ``docs/linearize.md``);
 7. air density: the database holds the rotor at the density of its build, rho_db; at the density rho
    of the hub motion the aerodynamic part of the loads is scaled by sigma = rho / rho_db (same mu,
    mu_z and pitches: same C_T, the aerodynamic loads go with rho (Omega R)^2), the blades' weight and

@@ -9,7 +9,9 @@ the coupling rule with the airframe (the rotor and the airframe exchange held va
 ``ROTOR_ROM`` (a step-mean rotor: the ROM, :func:`sim.core.rom_step.rom_step`), coupling CENTRED
     the rotor gets the hub motion of the state predicted at the middle of the frame, ``x + (dt/2) x'``,
     and the airframe holds the rotor's loads averaged over the step (``RomStepState.loads_mean``): second
-    order in the coupling (``sim.core.frame``, ``docs/linearize.md``);
+    order in the coupling (at 200 Hz the responses to 0.1 deg pitch steps match the continuous linear
+    model within 1.4 % on axis, against 2.2-8 % with the frame-start motion and end-of-step loads:
+    ``docs/linearize.md``);
 ``ROTOR_FULL`` (a time-marching rotor: the full aeroelastic model, ``dynamics.advance`` over the frame in
     sub-steps of its azimuth step), coupling RATE LOW-PASS
     the rotor gets the hub motion at the frame start with its body rates through a critically damped
@@ -93,7 +95,8 @@ class RotorSet(NamedTuple):
     at the end of the step, ``held`` (n, 6) those held over the frame (shaft axes of the rotor, its own
     sense: physical); ``status`` (n,) int64 the model's status; ``flag`` (n,) int64 1 while a ROM was out
     of its envelope (its status > 0), ``flag_seen`` (n,) int64 the flags the Python side has acted on
-    (``sim.core.flight``: an event when they differ); ``body`` (6,) the held loads of all rotors about O in body axes;
+    (``sim.core.flight``: an event when they differ); ``body`` (6,) the held loads of all rotors about O in
+    body axes;
     ``power`` (2,) their shaft power held / at the end of the step [W]. Work: ``xw``, ``xdot_hub``
     (N_STATE,), ``tmp`` (6,)."""
 
@@ -152,9 +155,9 @@ class FullEntry(NamedTuple):
     psi), ``hist``, ``hist_info`` (the rotor object's own arrays, updated in place); the input row ``row``
     (1, N_INPUT) and the output buffers of ``dynamics.advance`` for ``n_sub`` sub-steps of ``dt_sub`` [s]
     (``out_*``, ``status`` (4,) int64, ``k_done`` (1,) int64 the sub-steps completed); the control range
-    ``lo``, ``hi`` (3,) [rad]; the rate low-pass: coefficients ``filt`` (6,) (:func:`rate_filter_coefficients`),
-    state ``filt_y`` (3, 2), ``filt_on`` (1,) int64 (0: starts at the next input); ``loads`` (6,) the
-    rotor's loads array (its model frame)."""
+    ``lo``, ``hi`` (3,) [rad]; the rate low-pass: coefficients ``filt`` (6,)
+    (:func:`rate_filter_coefficients`), state ``filt_y`` (3, 2), ``filt_on`` (1,) int64 (0: starts at the
+    next input); ``loads`` (6,) the rotor's loads array (its model frame)."""
 
     i: int
     P: tuple
@@ -339,7 +342,8 @@ def _step_fulls(rs, fulls, x, xdot, wind, gust_hub, ap, dt, pitch, trace, k):
         row[dyn.IN_OMEGA] = rs.omega[i]
         n = e.n_sub
         kd = dyn.advance(e.P, e.tab, e.y, e.clock, e.row, n, e.dt_sub, 0.0, e.hist, e.hist_info, e.out_t,
-                         e.out_psi, e.out_hub, e.out_hub_a, e.out_root, e.out_tip, e.out_lam, e.out_y, e.status)
+                         e.out_psi, e.out_hub, e.out_hub_a, e.out_root, e.out_tip, e.out_lam, e.out_y,
+                         e.status)
         e.k_done[0] = kd
         if e.status[0] != dyn.STATUS_OK:
             rs.status[i] = RS_FULL_DIVERGED

@@ -803,8 +803,8 @@ class RerunSink:
         if i % self.decimation:
             return
         if self._n == 0 and row.shape != (self._bufs[self._cur].shape[1],):
-            raise ValueError(f"RerunSink.write: row shape {row.shape}, schema has {self._bufs[self._cur].shape[1]} "
-                             "channels")
+            width = self._bufs[self._cur].shape[1]
+            raise ValueError(f"RerunSink.write: row shape {row.shape}, schema has {width} channels")
         self._append(row, i)
 
     def write_rows(self, rows: np.ndarray) -> None:

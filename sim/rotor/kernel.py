@@ -28,11 +28,11 @@ import numpy as np
 
 from sim.core.rotors import (
     N_TRACE,
+    ROTOR_RATE_FILTER_RAD_S,
     RS_FULL_CONTROL,
     RS_FULL_DIVERGED,
     RS_FULL_HUB,
     RS_ROM_ERROR,
-    ROTOR_RATE_FILTER_RAD_S,
     FullEntry,
     RomEntry,
     rate_filter_coefficients,
@@ -76,8 +76,8 @@ class RotorSpec:
             return "rom"
         if hasattr(self.model, "get_state") and hasattr(self.model, "model"):
             return "full"
-        raise TypeError(f"rotor {self.name!r}: model {type(self.model).__name__} cannot be flown in the compiled "
-                        "loop (a RomRotor, an AeroelasticRotor or 'disc')")
+        raise TypeError(f"rotor {self.name!r}: model {type(self.model).__name__} cannot be flown in the "
+                        "compiled loop (a RomRotor, an AeroelasticRotor or 'disc')")
 
 
 def bo105_rotors(cfg, ap, main_rotor) -> list[RotorSpec]:
@@ -157,8 +157,9 @@ def full_entry(i: int, rotor, omega: float, dt: float) -> FullEntry:
     cr = rotor.model.control_range
     return FullEntry(
         i, rotor.model.params, rotor.model.table, rotor.y, rotor.clock, rotor._hist, rotor._hist_info,
-        np.zeros((1, dyn.N_INPUT)), np.empty(n_sub), np.empty(n_sub), np.empty((n_sub, 6)), np.empty((n_sub, 6)),
-        np.empty((n_sub, nb, 6)), np.empty((n_sub, nb, 3)), np.empty((n_sub, 3)), np.empty((0, ny)),
+        np.zeros((1, dyn.N_INPUT)), np.empty(n_sub), np.empty(n_sub), np.empty((n_sub, 6)),
+        np.empty((n_sub, 6)), np.empty((n_sub, nb, 6)), np.empty((n_sub, nb, 3)), np.empty((n_sub, 3)),
+        np.empty((0, ny)),
         np.zeros(4, np.int64), np.zeros(1, np.int64), n_sub, dt / n_sub,
         np.array([c[0] for c in cr], float), np.array([c[1] for c in cr], float),
         rate_filter_coefficients(dt), np.zeros((3, 2)), np.zeros(1, np.int64), rotor._loads)

@@ -19,9 +19,9 @@ Every frame (:meth:`RomRotor.step`):
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
 
-All of it is one compiled call, :func:`sim.core.rom_step.rom_step` (this class wraps it, and the flight
-loop calls it inside its one compiled physics frame, ``sim.core.frame.rom_airframe_frame``, through
-:meth:`RomRotor.frame_arrays` / :meth:`RomRotor.frame_status`).
+All of it is one compiled call, :func:`sim.core.rom_step.rom_step` (this class wraps it; the flight
+kernel steps it through the compiled rotor interface, ``sim.core.rotors``, on the arrays of
+:meth:`RomRotor.frame_arrays`, the loop acting on its statuses with :meth:`RomRotor.frame_status`).
 
 Input rates dx' (what the database was identified with, ``tools/buildjob.py``):
 
@@ -380,7 +380,7 @@ class RomRotor:
         return self._loads.copy()
 
     def frame_arrays(self) -> tuple:
-        """What a compiled frame needs to step this rotor inside it (``sim.core.frame.rom_airframe_frame``):
+        """What the flight kernel needs to step this rotor inside it (``sim.core.rotors.RomEntry``):
         ``(m, w, s, radius, tau, has_a2, loads)`` -- the query model and work, the :class:`RomStepState`,
         the radius [m], the scheduling time constant [s], the A2 flag and the loads array (6,) the step
         writes (this rotor's :attr:`loads`). After each compiled step call :meth:`frame_status` when the
@@ -509,7 +509,7 @@ class RomRotor:
     @property
     def loads_mean(self) -> np.ndarray:
         """(6,) the hub loads averaged over the last step (shaft axes, as :attr:`loads`): what the flight
-        loop holds on the airframe over the frame (``sim.core.frame``; ``sim.core.rom_step``, item 6)."""
+        loop holds on the airframe over the frame (``sim.core.rotors``; ``sim.core.rom_step``, item 6)."""
         return self._s.loads_mean.copy()
 
     @property

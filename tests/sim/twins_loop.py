@@ -19,7 +19,14 @@ import numpy as np
 from sim.airframe import derivs
 from sim.conventions import dcm_to_euler, quat_to_dcm
 from sim.core import state as S
-from sim.core.airframe import D_AIRSPEED, D_TR_POWER, STATUS_OK, airframe_frame, airframe_work, hub_motion_kernel
+from sim.core.airframe import (
+    D_AIRSPEED,
+    D_TR_POWER,
+    STATUS_OK,
+    airframe_frame,
+    airframe_work,
+    hub_motion_kernel,
+)
 from sim.loop import _pilot_state
 from sim.rotor.contract import HubMotion, RotorControls
 from sim.rotor.kernel import RotorRateFilter, uses_rate_filter

@@ -189,7 +189,7 @@ def test_step_matches_numpy_twin(tmp_path, a2, tau):
         f = rom.step(h, c, 0.005)
         g = twin.step(h, c, 0.005)
         np.testing.assert_allclose(f, g, rtol=1e-9, atol=1e-6 * np.abs(g).max())
-        # the step mean the compiled flight frame holds on the airframe (sim/core/frame.py)
+        # the step mean the compiled flight frame holds on the airframe (sim/core/rotors.py)
         np.testing.assert_allclose(rom.frame_arrays()[2].loads_mean, twin.mean, rtol=1e-9,
                                    atol=1e-6 * np.abs(g).max())
     assert not rom.out_of_envelope
