@@ -10,6 +10,7 @@ aircraft config: ``[main_rotor.control_range]`` (``collective_deg``, ``longitudi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -24,7 +25,7 @@ from sim.core.actuators import (
 )
 
 __all__ = ["Controls", "ControlParams", "control_params", "Actuators", "command_pitch", "inceptors_for",
-           "CHANNELS", "inceptor_mixing"]
+           "CHANNELS", "inceptor_mixing", "ActuatorChannels", "single_rotor_channels"]
 
 
 class Controls(NamedTuple):
@@ -90,6 +91,41 @@ def inceptor_mixing() -> tuple[np.ndarray, np.ndarray]:
                   [-0.5, 0.0, 0.0, 0.0],
                   [0.0, 0.0, 0.0, -0.5]])
     return g0, G
+
+
+@dataclass(frozen=True)
+class ActuatorChannels:
+    """The actuator channels of an aircraft, what the flight kernel takes (``sim.core.flight.Actuators``):
+    ``names`` (n,) (the record's pitch channels: the vehicle schema has theta0, theta1s, theta1c,
+    theta0_tail; any other is appended), ranges ``lo``, ``hi`` [rad] and rate limits ``rate`` [rad/s]
+    (n,), the mixing ``g0`` (n,), ``G`` (n, 4) from the clipped inceptors (stick_lat, stick_lon,
+    collective, pedal) to each channel's normalised travel ``s = g0 + G u`` (command ``lo + s (hi - lo)``).
+    A rotor names the channels of its collective and cyclics (``sim.rotor.kernel.RotorSpec.channels``)."""
+
+    names: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    rate: np.ndarray
+    g0: np.ndarray
+    G: np.ndarray
+
+    def __post_init__(self):
+        n = len(self.names)
+        for k in ("lo", "hi", "rate", "g0"):
+            if np.shape(getattr(self, k)) != (n,):
+                raise ValueError(f"ActuatorChannels.{k}: need {n} values (one per channel {self.names})")
+        if np.shape(self.G) != (n, 4):
+            raise ValueError(f"ActuatorChannels.G: need shape ({n}, 4), got {np.shape(self.G)}")
+        if not (np.all(np.asarray(self.lo) <= np.asarray(self.hi)) and np.all(np.asarray(self.rate) > 0)):
+            raise ValueError("ActuatorChannels: need lo <= hi and rate > 0 on every channel")
+
+
+def single_rotor_channels(cp: ControlParams) -> ActuatorChannels:
+    """The four channels of a single-main-rotor helicopter (:data:`CHANNELS`) with the ranges and rates of
+    ``cp`` and :func:`inceptor_mixing`."""
+    g0, G = inceptor_mixing()
+    return ActuatorChannels(CHANNELS, np.asarray(cp.lo, float), np.asarray(cp.hi, float),
+                            np.asarray(cp.rate, float), g0, G)
 
 
 def _inceptor_array(stick_lat, stick_lon, collective, pedal) -> np.ndarray:

@@ -27,10 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from sim.airframe import airframe_params, derivs
+from sim.controls import single_rotor_channels
 from sim.conventions import KT
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, airframe_work, hub_motion_at, hub_motion_kernel
 from sim.io.frame import Channel, FrameSchema, vehicle_schema
+from sim.pilot import PITCH_CHANNELS
 from sim.rotor.contract import HUB_LOAD_NAMES, HUB_LOAD_UNITS, RotorControls
 from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
     ROTOR_RATE_FILTER_RAD_S,
@@ -180,15 +182,34 @@ class Flight:
         self.gcs = None
         if ground_station is not None:
             self.attach_ground_station(ground_station)
-        self.rotors = bo105_rotors(self.cfg, self.ap, getattr(self.rotor, "kernel_model", self.rotor))
         self._watcher = self.rotor if hasattr(self.rotor, "record_trace") else None
         self.trace_rotors = bool(trace_rotors)
         self.block_frames = BLOCK_FRAMES
-        self._kr = kernel_rotors(self.rotors, self.dt)
-        self.schema, self._cols = _schema(self._kr.specs)
         self.n_vehicle = len(_VS)
+        self.set_rotors(bo105_rotors(self.cfg, self.ap, getattr(self.rotor, "kernel_model", self.rotor)),
+                        single_rotor_channels(self.cp))
         self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
         self._runs = 0
+
+    def set_rotors(self, rotors, channels=None, pitch=None) -> None:
+        """Fly this list of rotors (:class:`sim.rotor.kernel.RotorSpec`; the first is the record's main rotor)
+        with these actuator channels (:class:`sim.controls.ActuatorChannels`, default the ones set) starting
+        at the pitches ``pitch`` (n_channels,) [rad] (default: the trim's for the four standard channels).
+        The schema follows (each further rotor's loads and states, each further channel's pitch)."""
+        from sim.controls import CHANNELS
+
+        if channels is not None:
+            self.channels = channels
+        ch = self.channels
+        if tuple(ch.names) == CHANNELS:
+            self._act_pitch = self.actuators.pitch  # the Python actuators' state: one pitch per channel
+        else:
+            if pitch is None:
+                raise ValueError(f"set_rotors: channels {ch.names} need their starting pitches")
+            self._act_pitch = np.clip(np.asarray(pitch, float).reshape(len(ch.names)), ch.lo, ch.hi)
+        self.rotors = list(rotors)
+        self._kr = kernel_rotors(self.rotors, self.dt)
+        self.schema, self._cols = _schema(self._kr.specs, ch.names)
 
     def attach_ground_station(self, endpoint) -> None:
         """Fly with a MAVLink ground station (its failsafe holds this flight's trim)."""
@@ -244,12 +265,12 @@ class Flight:
                                            f"scenario's does not (row {rows[k1].tolist()})")
                     events.append({"t": float(times[k1]), "event": f"stopped: {stop_reason}"})
                     break
-                if ev & E_END:
-                    break
                 if pacer is not None:
                     pacer.wait_next()
                 if bar is not None:
                     bar.update(k1 - k0)
+                if ev & E_END:
+                    break
         except _Stop as e:
             error = str(e)
             events.append({"t": float(times[int(ctl[C_K])]), "event": f"diverged: {error}"})
@@ -288,7 +309,6 @@ class Flight:
     # ------------------------------------------------------------------ the kernel's arrays
     def _kernel(self) -> _Kernel:
         """Everything the kernel flies on, for one run from the trim state; row 0 written, rotors started."""
-        from sim.controls import inceptor_mixing
         from sim.core.airframe import N_DIAG
         from sim.core.flight import (
             C_ROW0,
@@ -309,15 +329,17 @@ class Flight:
         n_frames = len(self.times) - 1
         c = np.ascontiguousarray
         inc_sched = c(self.plan.inceptors, float)
-        n_ch = 4
-        pitch_plan = np.zeros((n_frames + 1, n_ch))
-        pitch_plan[:, :4] = self.plan.pitches
+        ch = self.channels
+        n_ch = len(ch.names)
+        pitch_plan = np.zeros((n_frames + 1, n_ch))  # the scenario's direct pitch inputs, by channel name
+        for j, name in enumerate(PITCH_CHANNELS):
+            if name in ch.names:
+                pitch_plan[:, ch.names.index(name)] = self.plan.pitches[:, j]
         plan = FlightPlan(c(self.times, float), inc_sched, c(self.trim_inceptors + inc_sched), pitch_plan,
                           np.array([dt]))
-        g0, G = inceptor_mixing()
-        cp = self.actuators.cp
-        act = Actuators(c(cp.lo, float), c(cp.hi, float), c(cp.rate, float), g0, G, self.actuators.pitch,
-                        np.zeros(n_ch), np.zeros(n_ch), np.zeros(4), np.array([kr.tail_channel], np.int64))
+        act = Actuators(c(ch.lo, float), c(ch.hi, float), c(ch.rate, float), c(ch.g0, float), c(ch.G, float),
+                        self._act_pitch, np.zeros(n_ch), np.zeros(n_ch), np.zeros(4),
+                        np.array([kr.tail_channel], np.int64))
         gcs = GcsInput(np.zeros(1, np.int64), np.zeros(4), np.zeros(4))
         x = self.trim.state.astype(float).copy()
         xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
@@ -353,7 +375,7 @@ class Flight:
         rs.power[1] = float(self.trim.hub_loads[5]) * float(rs.omega[0])
         controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
         act.inc[:] = controls.inceptors()
-        act.out[:] = self.trim.controls
+        act.out[:] = self.trim.controls if n_ch == 4 else self._act_pitch
         args = (ctl, plan, act, gcs, fv, tu, self.ap, rs, kr.roms, kr.fulls, tb, ps, rec, stops, trace)
         gen = flight_frames(*args)
         ctl[C_ROW0] = 1
@@ -371,7 +393,7 @@ class Flight:
         xdot_hub = xdot.copy()
         xdot_hub[S.I_P:S.I_R + 1] = 0.0  # as the loop: no angular acceleration in the hub motion
         rs = self._kr.rs
-        pitch = np.asarray(self.trim.controls, float)
+        pitch = np.asarray(self.trim.controls if len(self.channels.names) == 4 else self._act_pitch, float)
         for i, spec in enumerate(self._kr.specs):
             rotor = spec.model
             if hasattr(rotor, "get_state"):
@@ -386,25 +408,20 @@ class Flight:
             rotor.reset((hub_motion_of(hm), RotorControls(th[0], th[1], th[2], float(rs.omega[i]))))
 
     def _stop_table(self):
-        """The scenario's stop conditions as the kernel's table (``sim.core.flight.StopTable``);
+        """The scenario's stop conditions as the kernel's data (``sim.core.flight.StopTable``);
         :meth:`_stop_condition` is the same check in Python, and gives the message."""
-        from sim.core.flight import STOP_ABOVE, STOP_ABS_ABOVE, STOP_BELOW, StopTable
+        from sim.core.flight import StopTable
 
         st = self.scenario.stop
-        tests = []
-        for bound, col, test in ((st.altitude_below, "alt", STOP_BELOW),
-                                 (st.altitude_above, "alt", STOP_ABOVE),
-                                 (st.roll_limit, "phi", STOP_ABS_ABOVE),
-                                 (st.pitch_limit, "theta", STOP_ABS_ABOVE),
-                                 (st.rate_limit, "p", STOP_ABS_ABOVE),
-                                 (st.rate_limit, "q", STOP_ABS_ABOVE),
-                                 (st.rate_limit, "r", STOP_ABS_ABOVE),
-                                 (st.speed_above, "airspeed", STOP_ABOVE),
-                                 (st.speed_below, "airspeed", STOP_BELOW)):
-            if bound is not None:
-                tests.append((_IX[col], test, float(bound)))
-        return StopTable(np.array([t[0] for t in tests], np.int64), np.array([t[1] for t in tests], np.int64),
-                         np.array([t[2] for t in tests], float))
+        inf = math.inf
+        rows = [("alt", st.altitude_below, st.altitude_above, False), ("phi", None, st.roll_limit, True),
+                ("theta", None, st.pitch_limit, True), *((c, None, st.rate_limit, True) for c in "pqr"),
+                ("airspeed", st.speed_below, st.speed_above, False)]
+        rows = [(_IX[c], -inf if lo is None else lo, inf if hi is None else hi, a) for c, lo, hi, a in rows
+                if lo is not None or hi is not None]
+        return StopTable(np.array([r[0] for r in rows], np.int64), np.array([r[1] for r in rows], float),
+                         np.array([r[2] for r in rows], float), np.array([r[3] for r in rows], np.bool_),
+                         _IX["t"], inf)
 
     # ------------------------------------------------------------------ I/O and events
     def _to_sinks(self, rows) -> None:
@@ -529,12 +546,20 @@ class _Kernel:
         self.ctl, self.rows, self.fly, self.args, self.trace, self.gcs = ctl, rows, fly, args, trace, gcs
 
 
-def _schema(specs) -> tuple[FrameSchema, dict]:
-    """The frame schema of a flight with these frame-stepped rotors and where the kernel writes: the vehicle
-    channels (the first rotor's loads and flight parameters among them), then per rotor its own channels
-    (a rotor channel the vehicle part already has, the ROM's ``out_of_envelope``, is recorded once); the
-    loads of every further rotor as ``<name>_hub_X`` ... ."""
+def _schema(specs, channel_names) -> tuple[FrameSchema, dict]:
+    """The frame schema of a flight with these frame-stepped rotors and actuator channels, and where the
+    kernel writes: the vehicle channels (the first rotor's loads and flight parameters, the four standard
+    pitch channels among them), then the pitch of every other channel, then per rotor its own channels (a
+    rotor channel the vehicle part already has, the ROM's ``out_of_envelope``, is recorded once); the loads
+    of every further rotor as ``<name>_hub_X`` ... ."""
     chans = list(_VS.channels)
+    chan = []
+    for name in channel_names:
+        if name in _IX:
+            chan.append(_IX[name])
+        else:
+            chan.append(len(chans))
+            chans.append(Channel(name, "rad", f"blade pitch of actuator channel {name}"))
     load_cols, state_cols = [], []
     for i, spec in enumerate(specs):
         slug = _slug(spec.name)
@@ -542,16 +567,16 @@ def _schema(specs) -> tuple[FrameSchema, dict]:
             load_cols.append(_IX["hub_X"])
         else:
             load_cols.append(len(chans))
-            chans += [Channel(f"{slug}_hub_{n}", u, f"{spec.name}: hub load {n} on the airframe (its shaft axes)")
+            chans += [Channel(f"{slug}_hub_{n}", u, f"{spec.name}: hub load {n} (its shaft axes)")
                       for n, u in zip(HUB_LOAD_NAMES, HUB_LOAD_UNITS, strict=True)]
         own = [ch for ch in spec.model.state_channels if ch.name not in _VS.names]
         state_cols.append(len(chans) if own else -1)
         if i > 0:
             own = [Channel(f"{slug}_{ch.name}", ch.unit, f"{spec.name}: {ch.description}") for ch in own]
         chans += own
-    chan = np.array([_IX["theta0"], _IX["theta1s"], _IX["theta1c"], _IX["theta0_tail"]], np.int64)
-    return FrameSchema(tuple(chans)), {"chan": chan, "loads": np.array(load_cols, np.int64),
-                                      "state": np.array(state_cols, np.int64)}
+    cols = {"chan": np.array(chan, np.int64), "loads": np.array(load_cols, np.int64),
+            "state": np.array(state_cols, np.int64)}
+    return FrameSchema(tuple(chans)), cols
 
 
 class _Stop(Exception):

@@ -245,12 +245,13 @@ class Bench:
         return phys, loop, res
 
 
-def headless_flight(scenario, rotor_kind: str, rotor_model=None) -> dict:
+def headless_flight(scenario, rotor_kind: str, rotor_model=None, trim=None) -> dict:
     """``scenario`` flown whole, headless (blocks of frames), pilot model as the scenario has it, record
-    kept: once to load the kernel, then timed (module docstring, ``headless_flight``)."""
+    kept: once to load the kernel, then timed (module docstring, ``headless_flight``); ``trim`` of its
+    initial condition with this rotor, if solved before."""
     from sim.loop import Flight, FlightDiverged
 
-    f = Flight(scenario, rotor=rotor_kind, rotor_model=rotor_model)
+    f = Flight(scenario, rotor=rotor_kind, rotor_model=rotor_model, trim=trim)
     out = {"scenario": scenario.name, "pilot_model": f.autopilot is not None, "block_frames": f.block_frames}
     for _ in range(2):
         t0 = time.perf_counter()
@@ -741,9 +742,12 @@ def bench(args) -> dict:
     if args.quick:
         hl_sc = hl_sc.with_overrides(duration=3.0)
     out["headless_flight"] = {}
+    same = HEADLESS_SCENARIO == SCENARIO  # the benches' trims are of this scenario's condition
     if rom is not None:
-        out["headless_flight"]["rom"] = headless_flight(hl_sc, "rom", rom.flight.rotor)
-    out["headless_flight"]["full"] = headless_flight(hl_sc, "full", full.flight.rotor)
+        out["headless_flight"]["rom"] = headless_flight(hl_sc, "rom", rom.flight.rotor,
+                                                        rom.flight.trim if same else None)
+    out["headless_flight"]["full"] = headless_flight(hl_sc, "full", full.flight.rotor,
+                                                     full.flight.trim if same else None)
     _progress(args, "headless flights", t_all)
     if args.no_peer:
         out["jsbsim_flight"], out["jsbsim_flight_reason"] = None, "--no-peer"

@@ -239,7 +239,8 @@ def main(argv=None) -> int:
         return _time(lambda: fn(v), n)["p50"]
 
     out["unbox_us"] = {"none": _time(_empty0.compile(()), n)["p50"], "one_array": one(a),
-                       "one_float": one(0.5), "ap": one(ap), "query_model": one(m), "query_work": one(w), "rom_state": one(s)}
+                       "one_float": one(0.5), "ap": one(ap), "query_model": one(m), "query_work": one(w),
+                       "rom_state": one(s)}
     pp = rot._s.p_s.copy()  # the point the flight queried last
     x9 = rot._s.x.copy()
     r0 = rot._s.r.copy()

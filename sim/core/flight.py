@@ -48,8 +48,8 @@ __all__ = [
     "flight_frames", "fly_frames", "record_row", "C_K", "C_END", "C_EVENT", "C_ERROR", "C_ROTOR",
     "C_CODE", "C_ROW0", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
     "ERR_ROTOR",
-    "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_BELOW", "STOP_ABOVE", "STOP_ABS_ABOVE",
-    "STOP_AT_LEAST", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
+    "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_TIME_TOLERANCE_S",
+    "first_crossed", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
     "REC_OE", "REC_FRAME_WALL",
 ]
 
@@ -87,8 +87,8 @@ ERR_INCEPTOR, ERR_ROTOR, ERR_AIRFRAME = 1, 2, 3
 
 GCS_NONE, GCS_DIRECT, GCS_SAS = 0, 1, 2
 
-STOP_BELOW, STOP_ABOVE, STOP_ABS_ABOVE, STOP_AT_LEAST = 0, 1, 2, 3
-"""Stop tests of a :class:`StopTable` row on its channel value v: v < b, v > b, |v| > b, v >= b."""
+STOP_TIME_TOLERANCE_S = 1e-9
+"""[s] A frame ending within this of the stop time ends the run (frame times are multiples of dt)."""
 
 # columns of the vehicle part of the record (sim.io.frame.VEHICLE_CHANNELS; tests check they agree)
 REC_T = 0
@@ -200,12 +200,18 @@ class Record(NamedTuple):
 
 
 class StopTable(NamedTuple):
-    """Stop conditions over the record row: row j stops the flight when ``test[j]`` (``STOP_*``) holds for
-    the value of column ``col[j]`` and ``bound[j]``."""
+    """Stop conditions over the record row (the scenario's, as data): the run stops after the first frame
+    whose row has, for a limit ``i``, ``v < lower[i]`` or ``v > upper[i]`` with ``v = row[channel[i]]``
+    (``|v|`` where ``use_abs[i]``), or ``row[time_channel] >= time - STOP_TIME_TOLERANCE_S``
+    (:func:`first_crossed`). ``channel`` (n,) int64, ``lower``, ``upper`` (n,) [SI] (-inf / inf: none),
+    ``use_abs`` (n,) bool, ``time`` [s] (inf: none)."""
 
-    col: np.ndarray
-    test: np.ndarray
-    bound: np.ndarray
+    channel: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    use_abs: np.ndarray
+    time_channel: int
+    time: float
 
 
 @njit(inline="always")
@@ -292,23 +298,20 @@ def record_row(row, t, x, xdot, diag, inc, rs, roms, fulls, hm_rec, ap, rec, pit
 
 
 @njit(inline="always")
-def _stop(st, row):
-    for j in range(st.col.shape[0]):
-        v = row[st.col[j]]
-        b = st.bound[j]
-        tst = st.test[j]
-        if tst == STOP_BELOW:
-            if v < b:
-                return True
-        elif tst == STOP_ABOVE:
-            if v > b:
-                return True
-        elif tst == STOP_ABS_ABOVE:
-            if abs(v) > b:
-                return True
-        elif v >= b:
-            return True
-    return False
+def first_crossed(lim, row):
+    """Index of the first limit of ``lim`` (:class:`StopTable`) the record ``row`` crosses,
+    ``len(lim.channel)`` for the stop time, -1 for none (a NaN crosses nothing: divergence is the frame's
+    own check)."""
+    n = lim.channel.shape[0]
+    for i in range(n):
+        v = row[lim.channel[i]]
+        if lim.use_abs[i]:
+            v = abs(v)
+        if v < lim.lower[i] or v > lim.upper[i]:
+            return i
+    if row[lim.time_channel] >= lim.time - STOP_TIME_TOLERANCE_S:
+        return n
+    return -1
 
 
 @njit(inline="always")
@@ -390,7 +393,7 @@ def _frame(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stop
     for i in range(rs.flag.shape[0]):
         if rs.flag[i] != rs.flag_seen[i]:
             ev |= E_FLAG
-    if _stop(stops, row):
+    if first_crossed(stops, row) >= 0:
         ev |= E_STOP
     if k >= plan.times.shape[0] - 1:
         ev |= E_END

@@ -19,6 +19,8 @@ from sim.pilot import Autopilot, Phase, Target, _wrap, default_gains, pilot_tabl
 from sim.scenario import load_scenario, shipped_scenarios
 
 DT = 0.005
+PILOT_ORDER = [S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3, S.I_XN, S.I_YE,
+               S.I_ZD]
 
 
 def test_the_rate_gyro_time_constant_is_the_python_one():
@@ -60,17 +62,17 @@ def _both(autopilot, states, scheduled, times, dt=DT):
     states every frame. Returns the Python commands (n, 4)."""
     tb = pilot_tables(autopilot)
     ps = pilot_state()
-    autopilot.reset(states[0][[3, 4, 5, 10, 11, 12, 6, 7, 8, 9, 0, 1, 2]], times[0])
+    autopilot.reset(states[0][PILOT_ORDER], times[0])
     pilot_reset(tb, ps, states[0], times[0])
     assert np.array_equal(ps.rates, autopilot.rates) and np.array_equal(ps.ref, autopilot.reference)
     out = []
     for k, x in enumerate(states):
-        cmd = autopilot.step(times[k], x[[3, 4, 5, 10, 11, 12, 6, 7, 8, 9, 0, 1, 2]], dt, scheduled=scheduled[k])
+        cmd = autopilot.step(times[k], x[PILOT_ORDER], dt, scheduled=scheduled[k])
         pilot_step(tb, ps, x, times[k], dt, scheduled[k])
         assert np.array_equal(ps.cmd, cmd), (k, ps.cmd, cmd)
-        for a, b in ((ps.integ, autopilot.integrators), (ps.bias, autopilot.bias), (ps.u_fb, autopilot.u_fb),
-                     (ps.sat, autopilot.saturated), (ps.rates, autopilot.rates), (ps.ref, autopilot.reference),
-                     (ps.err, autopilot.error)):
+        for a, b in ((ps.integ, autopilot.integrators), (ps.bias, autopilot.bias),
+                     (ps.u_fb, autopilot.u_fb), (ps.sat, autopilot.saturated), (ps.rates, autopilot.rates),
+                     (ps.ref, autopilot.reference), (ps.err, autopilot.error)):
             assert np.array_equal(a, b), k
         assert autopilot.phases[int(ps.iphase[0])] is autopilot.phase
         out.append(cmd)
@@ -109,13 +111,14 @@ def _branchy_phases():
     kn = KT
     return (
         Phase(0.0, "hold", (Target("speed"), Target("altitude"), Target("heading"))),
-        Phase(0.5, "profile", (Target("speed", 30 * kn, ramp=1.0), Target("flight_path", times=(0.0, 0.5, 1.0),
-                                                                          values=(0.0, -0.05, -0.08)),
+        Phase(0.5, "profile", (Target("speed", 30 * kn, ramp=1.0),
+                               Target("flight_path", times=(0.0, 0.5, 1.0), values=(0.0, -0.05, -0.08)),
                                Target("heading", math.radians(170.0), ramp=0.7)), open_loop=("pedal",)),
         Phase(1.2, "turn", (Target("yaw_rate", math.radians(10.0), ramp=0.3), Target("climb_rate", 1.0)),
               sas=True, attitude=True),
-        Phase(1.6, "attitude", (Target("roll", math.radians(8.0)), Target("pitch", math.radians(-4.0), ramp=0.2),
-                                Target("lateral_speed", 1.0)), open_loop=("collective",)),
+        Phase(1.6, "attitude", (Target("roll", math.radians(8.0)),
+                                Target("pitch", math.radians(-4.0), ramp=0.2), Target("lateral_speed", 1.0)),
+              open_loop=("collective",)),
         Phase(2.0, "path", (Target("flight_path", math.radians(-3.0), ramp=0.4),)),
     )
 
@@ -141,8 +144,8 @@ def test_compiled_law_reaches_every_branch_like_the_python_law(anti_windup):
     states[:, S.I_ZD] = -5 * t + np.sin(t)
     gains = default_gains()
     big = type(gains)(gains.speeds, 8.0 * gains.K, 30.0 * gains.Ki, gains.i_limit, np.full(4, 0.8))
-    ap = Autopilot(big, _branchy_phases(), [0.05, -0.1, 0.55, 0.02], altitude0=300.0, wind_ned=(3.0, -2.0, 0.5),
-                   anti_windup=anti_windup)
+    ap = Autopilot(big, _branchy_phases(), [0.05, -0.1, 0.55, 0.02], altitude0=300.0,
+                   wind_ned=(3.0, -2.0, 0.5), anti_windup=anti_windup)
     sched = 0.05 * np.sin(np.outer(t, [1.0, 2.0, 3.0, 4.0]))
     cmds = _both(ap, states, sched, t)
     assert np.any(cmds == 1.0) or np.any(cmds == -1.0)  # saturated

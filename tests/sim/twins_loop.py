@@ -65,6 +65,11 @@ def _fill(fl, row, t, x, xdot, diag, loads, inceptors, pitch, hm):
     row[fl.n_vehicle:] = rv[keep]
 
 
+def _merge(active, val, base):
+    """``sim.io.mavlink.PilotInput.merge``: the ground station's values on its active axes."""
+    return np.array([val[j] if active[j] else base[j] for j in range(4)])
+
+
 def twin_fly(fl, n_frames=None, gcs_inputs=None):
     """Fly ``fl`` (a fresh :class:`sim.loop.Flight`) the slow way; returns (rows (n + 1, n_columns), the
     last frame flown, the error message or None). ``gcs_inputs(k)`` -> None or (mode, active (4,), values
@@ -112,11 +117,10 @@ def twin_fly(fl, n_frames=None, gcs_inputs=None):
         g = gcs_inputs(k) if gcs_inputs is not None else None
         if g is not None:
             mode, active, val = g
-            merged = lambda base: np.array([val[j] if active[j] else base[j] for j in range(4)])  # noqa: E731
             if mode == "sas" and ap_ is not None:
-                inc = inc + (merged(fl.trim_inceptors) - fl.trim_inceptors)
+                inc = inc + (_merge(active, val, fl.trim_inceptors) - fl.trim_inceptors)
             else:
-                inc = merged(inc_plan[k] if inc is None else inc)
+                inc = _merge(active, val, inc_plan[k] if inc is None else inc)
         if inc is None:
             inc = inc_plan[k]
         controls = fl.actuators.step(inc[0], inc[1], inc[2], inc[3], dt, t=t)

@@ -79,6 +79,22 @@ def test_quick_json_has_every_key(quick):
         assert (doc["rom_over_jsbsim"] is None) == (not rom_ok)
     else:
         assert doc["peer"]["reason"] and doc["jsbsim_frame_us"] is None and doc["rom_over_jsbsim"] is None
+    hl = doc["headless_flight"]
+    for kind in ("rom", "full") if rom_ok else ("full",):
+        f = hl[kind]
+        assert f["scenario"] == "hover" and f["pilot_model"] and f["status"] == "completed"
+        assert f["sim_s"] == 3.0 and f["frames"] == 600 and 0 < f["wall_s"] <= f["run_wall_s"]
+        assert f["wall_per_sim_s_ms"] == round(1e3 * f["wall_s"] / f["sim_s"], 4)
+    if rom_ok:
+        assert doc["headless_full_over_rom"] > 1
+    js = doc["jsbsim_flight"]
+    if js is not None:
+        assert js["script"] == "scripts/ah1s_flight_test.xml" and abs(js["sim_s"] - 3.0) < js["dt_s"] + 1e-9
+        assert js["wall_per_sim_s_ms"] > 0
+        assert (doc["headless_over_jsbsim"] is None) == (not rom_ok)
+    else:
+        assert doc["jsbsim_flight_reason"] and doc["headless_over_jsbsim"] is None
+    assert doc["io_budget_share_200hz_p50"] == doc["budget_fraction"]["200_hz"]["io"]["p50"]
     m = doc["machine"]
     for key in ("cpu", "cores", "load_average_start", "load_average_end", "python", "numpy", "numba"):
         assert key in m, key

@@ -83,7 +83,8 @@ def _turbulent_hover():
     return dataclasses.replace(sc, turbulence=Turbulence(wind_20ft=15 * KT, seed=3))
 
 
-@pytest.mark.parametrize("rotor,duration,blocks", [("rom", 2.0, (1, 7, 200, 10**6)), ("full", 0.2, (1, 3, 10**6))])
+@pytest.mark.parametrize("rotor,duration,blocks",
+                         [("rom", 2.0, (1, 7, 200, 10**6)), ("full", 0.2, (1, 3, 10**6))])
 def test_the_record_does_not_depend_on_the_blocks(rotor, duration, blocks):
     """Headless runs fly blocks of frames per kernel call, paced ones one frame: the same numbers."""
     sc = _turbulent_hover()
@@ -176,11 +177,11 @@ def test_the_compiled_stop_table_is_the_scenarios_check(v, lo, hi, roll, pitch, 
     fl = object.__new__(Flight)
     fl.scenario = type("S", (), {"stop": stop})()
     row = np.zeros(len(NAMES))
-    for name, val in zip(("alt", "phi", "theta", "p", "r", "airspeed"),
-                         (v[0], v[1] / 500, v[2] / 1000, v[3] / 400, v[4] / 300, abs(v[5]) / 10), strict=True):
+    vals = (v[0], v[1] / 500, v[2] / 1000, v[3] / 400, v[4] / 300, abs(v[5]) / 10)
+    for name, val in zip(("alt", "phi", "theta", "p", "r", "airspeed"), vals, strict=True):
         row[NAMES.index(name)] = val
     table = fl._stop_table()
-    assert F._stop(table, row) == (fl._stop_condition(row) is not None)
+    assert (F.first_crossed(table, row) >= 0) == (fl._stop_condition(row) is not None)
 
 
 def test_no_allocation_per_frame():
@@ -225,6 +226,60 @@ np.save(sys.argv[1], res.data)
     assert run.returncode == 0, run.stderr
     slow = np.load(path)
     os.unlink(path)
-    fast = Flight(load_scenario(scenarios_dir() / "lateral_cyclic_40kn.toml"), rotor="rom", duration=0.1).run()
+    sc = load_scenario(scenarios_dir() / "lateral_cyclic_40kn.toml")
+    fast = Flight(sc, rotor="rom", duration=0.1).run()
     keep = [i for i, n in enumerate(fast.schema.names) if n != "frame_wall"]
     np.testing.assert_allclose(slow[:, keep], fast.data[:, keep], rtol=1e-9, atol=1e-9)
+
+
+def test_a_twin_rotor_aircraft_flies_two_rotor_entries():
+    """The interface for any number of rotors, flown: the Bo-105 ROM entered twice, side by side at
+    y = -+1.5 m from the hub, turning opposite ways, each on its own three actuator channels (the same
+    mixing), no tail rotor, pilot model off, from a symmetric start (the hover trim's state with no
+    sideslip, roll or yaw rate; both rotors at the trim pitches, so it climbs). The record has both
+    rotors' loads, states and pitches; in the symmetric first frame the two rotors get the same inputs in
+    their own frames and give the same loads there: the right rotor's loads are the left's mirrored."""
+    from sim.controls import ActuatorChannels, inceptor_mixing
+    from sim.core import state as S
+    from sim.rotor.kernel import RotorSpec
+    from sim.rotor.rom import RomRotor
+
+    sc = load_scenario(scenarios_dir() / "hover.toml")
+    fl = Flight(sc, rotor="rom", duration=1.0, trace_rotors=True)
+    fl.autopilot = None
+    x = fl.trim.state.copy()
+    x[S.I_V] = x[S.I_P] = x[S.I_R] = x[S.I_LAM_TR] = 0.0
+    phi, theta = 0.0, float(fl.trim.theta)
+    x[S.I_Q0:S.I_Q3 + 1] = [np.cos(theta / 2), 0.0, np.sin(theta / 2), 0.0]
+    fl.trim = dataclasses.replace(fl.trim, state=x, phi=phi)
+    g0, G = inceptor_mixing()
+    cp = fl.cp
+    idx = [0, 1, 2]
+    names = ("theta0", "theta1s", "theta1c", "right_theta0", "right_theta1s", "right_theta1c")
+    channels = ActuatorChannels(names, np.r_[cp.lo[idx], cp.lo[idx]], np.r_[cp.hi[idx], cp.hi[idx]],
+                                np.r_[cp.rate[idx], cp.rate[idx]], np.r_[g0[idx], g0[idx]],
+                                np.r_[G[idx], G[idx]])
+    th = np.asarray(fl.trim.controls[:3], float)
+    r_hub, Sm, om = np.array(fl.ap.r_hub), np.array(fl.ap.body_to_shaft), float(fl.cfg.main_rotor.omega)
+    fl.set_rotors([RotorSpec("main rotor", fl.rotor, r_hub - [0.0, 1.5, 0.0], Sm, 1, (0, 1, 2), om),
+                   RotorSpec("right rotor", RomRotor(), r_hub + [0.0, 1.5, 0.0], Sm, -1, (3, 4, 5), om)],
+                  channels, pitch=np.r_[th, th])
+    res = fl.run()
+    assert res.summary["status"] == "completed"
+    names = res.schema.names
+    for ch in ("right_rotor_hub_X", "right_rotor_hub_N", "right_theta0", "right_rotor_rom_mu",
+               "right_rotor_rom_r0"):
+        assert ch in names
+    d = res.data
+    assert np.array_equal(d[:, names.index("right_theta0")], d[:, names.index("theta0")])
+    tr = res.trace
+    # frame 0 from the symmetric start: the same inputs and loads in the rotors' own frames
+    assert np.array_equal(tr["main rotor"][0], tr["right rotor"][0])
+    left = d[1, [names.index(f"hub_{c}") for c in "XYZLMN"]]
+    right = d[1, [names.index(f"right_rotor_hub_{c}") for c in "XYZLMN"]]
+    assert np.array_equal(right, left * [1, -1, 1, -1, 1, -1])
+    # later the airframe's own asymmetry (fin incidence, fuselage side force at zero sideslip) is felt, and
+    # the two rotors' inputs differ, a little
+    assert not np.array_equal(tr["main rotor"][-1], tr["right rotor"][-1])
+    assert np.max(np.abs(d[:, names.index("phi")])) < 0.01
+    assert d[-1, names.index("alt")] > d[0, names.index("alt")] + 1.0  # twice the thrust: it climbs

@@ -119,9 +119,11 @@ def test_two_mirrored_rotors_are_the_rotors_stepped_one_by_one():
         xd[S.I_P:S.I_R + 1] = 0.0
         for j, (spec, twin) in enumerate(zip(specs, twins, strict=True)):
             hm = _hub_motion_twin(xm, xd, w_, spec.r_hub, Sm)
-            np.testing.assert_allclose(kr.rs.hm[j], hm if spec.sense == 1 else np.r_[
-                M_Y @ hm[0:3], -M_Y @ hm[3:6], M_Y @ hm[6:9], -M_Y @ hm[9:12], hm[12:]], rtol=1e-12, atol=1e-12)
-            hub = HubMotion(*(kr.rs.hm[j][a:a + 3].copy() for a in (0, 3, 6, 9)), kr.rs.hm[j][12], kr.rs.hm[j][13])
+            if spec.sense == -1:
+                hm = np.r_[M_Y @ hm[0:3], -M_Y @ hm[3:6], M_Y @ hm[6:9], -M_Y @ hm[9:12], hm[12:]]
+            np.testing.assert_allclose(kr.rs.hm[j], hm, rtol=1e-12, atol=1e-12)
+            g = kr.rs.hm[j]
+            hub = HubMotion(g[0:3].copy(), g[3:6].copy(), g[6:9].copy(), g[9:12].copy(), g[12], g[13])
             end = twin.step(hub, RotorControls(pitch[0], pitch[1], pitch[2], OMEGA), DT)
             held = twin.loads_mean
             if spec.sense == -1:

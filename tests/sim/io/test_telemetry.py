@@ -207,6 +207,30 @@ def test_burst_sending_records_the_same_data(flight_file, tmp_path):
         assert list(a[1]) == list(b[1]) and a[2] == b[2]
 
 
+def test_rows_in_blocks_record_the_same_data(flight_file, tmp_path):
+    """write_rows (the flight loop's blocks of rows, of any length) records what write of each row does:
+    the same decimated rows under the same frame numbers, the same events."""
+    path, rows, _ = flight_file
+    other = tmp_path / "blocks.rrd"
+    sink = RerunSink(SCHEMA, str(other), recording_id="test-flight", envelope={"mu_x": (0.0, 0.35)})
+    sink.event(0.0, "phase: climbing turn", "INFO")
+    cuts = np.unique(np.r_[0, np.random.default_rng(7).integers(0, len(rows), 40), 1, 2, 3, len(rows)])
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        sink.write_rows(rows[a:b])
+    sink.write_rows(rows[:0])
+    sink.event(rows[-1, 0], "phase: end", "INFO")
+    sink.close()
+    for entity in ("/sim/telemetry/flight/altitude", "/sim/telemetry/hub/forces", "/sim/events"):
+        comp = "TextLog:text" if entity == "/sim/events" else "Scalars:scalars"
+        a = temporal(read_store(path), entity, comp)
+        b = temporal(read_store(other), entity, comp)
+        assert list(a[1]) == list(b[1]) and a[2] == b[2] and list(a[0]) == list(b[0])
+    bad = RerunSink(SCHEMA, str(tmp_path / "bad.rrd"))
+    with pytest.raises(ValueError, match="rows of shape"):
+        bad.write_rows(rows[:3, :5])
+    bad.close()
+
+
 def test_vector_series_keep_si_values_and_order(flight_file):
     path, rows, sink = flight_file
     store = read_store(path)
