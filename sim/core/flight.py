@@ -214,7 +214,7 @@ class StopTable(NamedTuple):
     time: float
 
 
-@njit(inline="always")
+@njit  # not inlined: the kernel calls it twice (row 0, every frame)
 def record_row(row, t, x, xdot, diag, inc, rs, roms, fulls, hm_rec, ap, rec, pitch):
     """The record row of the state ``x`` (derivative ``xdot``, diagnostics ``diag``, first rotor's hub
     motion without gust ``hm_rec``) at time ``t`` [s] with the clipped inceptors ``inc`` (4,), the

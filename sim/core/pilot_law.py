@@ -312,7 +312,7 @@ def pilot_reset(tb, st, x, t):
     st.rates[2] = y[E_R]
 
 
-@njit(inline="always")
+@njit  # not inlined: compiled once for every flight kernel (its types do not depend on the rotors)
 def pilot_step(tb, st, x, t, dt, scheduled):
     """``Autopilot.step``: the inceptor commands of the frame starting at ``t`` [s], lasting ``dt`` [s], from
     the airframe state ``x`` at its start, with the scheduled inceptor increments ``scheduled`` (4,) (added

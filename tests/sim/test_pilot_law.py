@@ -27,6 +27,7 @@ def test_the_rate_gyro_time_constant_is_the_python_one():
     assert RATE_FILTER_S == PY_RATE_FILTER_S
 
 
+@settings(deadline=None)  # the first call compiles
 @given(st.floats(-50.0, 50.0, allow_nan=False))
 def test_wrap_is_the_python_wrap(a):
     assert wrap_angle(a) == _wrap(a)

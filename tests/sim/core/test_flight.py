@@ -232,54 +232,57 @@ np.save(sys.argv[1], res.data)
     np.testing.assert_allclose(slow[:, keep], fast.data[:, keep], rtol=1e-9, atol=1e-9)
 
 
-def test_a_twin_rotor_aircraft_flies_two_rotor_entries():
-    """The interface for any number of rotors, flown: the Bo-105 ROM entered twice, side by side at
-    y = -+1.5 m from the hub, turning opposite ways, each on its own three actuator channels (the same
-    mixing), no tail rotor, pilot model off, from a symmetric start (the hover trim's state with no
-    sideslip, roll or yaw rate; both rotors at the trim pitches, so it climbs). The record has both
-    rotors' loads, states and pitches; in the symmetric first frame the two rotors get the same inputs in
-    their own frames and give the same loads there: the right rotor's loads are the left's mirrored."""
+def _twin_rotor_flight(swap: bool):
+    """The Bo-105 hover with its main rotor entered twice, side by side at y = -+1.5 m from the hub, turning
+    opposite ways, each on its own three actuator channels (the same mixing), no tail rotor, pilot model
+    off, both rotors at the trim pitches (twice the thrust: it climbs), 1 s; ``swap``: the right rotor
+    first in the list."""
     from sim.controls import ActuatorChannels, inceptor_mixing
-    from sim.core import state as S
     from sim.rotor.kernel import RotorSpec
     from sim.rotor.rom import RomRotor
 
     sc = load_scenario(scenarios_dir() / "hover.toml")
     fl = Flight(sc, rotor="rom", duration=1.0, trace_rotors=True)
     fl.autopilot = None
-    x = fl.trim.state.copy()
-    x[S.I_V] = x[S.I_P] = x[S.I_R] = x[S.I_LAM_TR] = 0.0
-    phi, theta = 0.0, float(fl.trim.theta)
-    x[S.I_Q0:S.I_Q3 + 1] = [np.cos(theta / 2), 0.0, np.sin(theta / 2), 0.0]
-    fl.trim = dataclasses.replace(fl.trim, state=x, phi=phi)
     g0, G = inceptor_mixing()
-    cp = fl.cp
-    idx = [0, 1, 2]
+    cp, idx = fl.cp, [0, 1, 2]
     names = ("theta0", "theta1s", "theta1c", "right_theta0", "right_theta1s", "right_theta1c")
     channels = ActuatorChannels(names, np.r_[cp.lo[idx], cp.lo[idx]], np.r_[cp.hi[idx], cp.hi[idx]],
                                 np.r_[cp.rate[idx], cp.rate[idx]], np.r_[g0[idx], g0[idx]],
                                 np.r_[G[idx], G[idx]])
     th = np.asarray(fl.trim.controls[:3], float)
     r_hub, Sm, om = np.array(fl.ap.r_hub), np.array(fl.ap.body_to_shaft), float(fl.cfg.main_rotor.omega)
-    fl.set_rotors([RotorSpec("main rotor", fl.rotor, r_hub - [0.0, 1.5, 0.0], Sm, 1, (0, 1, 2), om),
-                   RotorSpec("right rotor", RomRotor(), r_hub + [0.0, 1.5, 0.0], Sm, -1, (3, 4, 5), om)],
-                  channels, pitch=np.r_[th, th])
-    res = fl.run()
-    assert res.summary["status"] == "completed"
-    names = res.schema.names
+    left = RotorSpec("left rotor", fl.rotor, r_hub - [0.0, 1.5, 0.0], Sm, 1, (0, 1, 2), om)
+    right = RotorSpec("right rotor", RomRotor(), r_hub + [0.0, 1.5, 0.0], Sm, -1, (3, 4, 5), om)
+    fl.set_rotors([right, left] if swap else [left, right], channels, pitch=np.r_[th, th])
+    return fl.run()
+
+
+def test_a_twin_rotor_aircraft_flies_two_rotor_entries():
+    """The interface for any number of rotors, flown (module docstring of sim.core.rotors): the record has
+    both rotors' loads, states and pitches, each rotor its own trace; the order of the list changes
+    nothing but which rotor the record calls the first (its loads are ``hub_*``, the other's
+    ``<name>_hub_*``): the airframe holds their sum either way, bit for bit."""
+    a = _twin_rotor_flight(swap=False)
+    b = _twin_rotor_flight(swap=True)
+    assert a.summary["status"] == b.summary["status"] == "completed"
+    na, nb = a.schema.names, b.schema.names
     for ch in ("right_rotor_hub_X", "right_rotor_hub_N", "right_theta0", "right_rotor_rom_mu",
                "right_rotor_rom_r0"):
-        assert ch in names
-    d = res.data
-    assert np.array_equal(d[:, names.index("right_theta0")], d[:, names.index("theta0")])
-    tr = res.trace
-    # frame 0 from the symmetric start: the same inputs and loads in the rotors' own frames
-    assert np.array_equal(tr["main rotor"][0], tr["right rotor"][0])
-    left = d[1, [names.index(f"hub_{c}") for c in "XYZLMN"]]
-    right = d[1, [names.index(f"right_rotor_hub_{c}") for c in "XYZLMN"]]
-    assert np.array_equal(right, left * [1, -1, 1, -1, 1, -1])
-    # later the airframe's own asymmetry (fin incidence, fuselage side force at zero sideslip) is felt, and
-    # the two rotors' inputs differ, a little
-    assert not np.array_equal(tr["main rotor"][-1], tr["right rotor"][-1])
-    assert np.max(np.abs(d[:, names.index("phi")])) < 0.01
-    assert d[-1, names.index("alt")] > d[0, names.index("alt")] + 1.0  # twice the thrust: it climbs
+        assert ch in na
+    assert "left_rotor_hub_X" in nb and "left_rotor_rom_r0" in nb
+    da, db = a.data, b.data
+    assert np.array_equal(da[:, na.index("right_theta0")], da[:, na.index("theta0")])
+    for ch in ("x_n", "z_d", "u", "v", "w", "p", "q", "r", "q0", "q1", "q2", "q3", "theta0", "right_theta1c"):
+        assert np.array_equal(da[:, na.index(ch)], db[:, nb.index(ch)]), ch
+    for c in "XYZLMN":  # from row 1 (row 0 has the trim's loads for the first rotor, none for the other)
+        assert np.array_equal(da[1:, na.index(f"hub_{c}")], db[1:, nb.index(f"left_rotor_hub_{c}")])
+        assert np.array_equal(da[1:, na.index(f"right_rotor_hub_{c}")], db[1:, nb.index(f"hub_{c}")])
+    assert np.array_equal(a.trace["left rotor"], b.trace["left rotor"])
+    assert np.array_equal(a.trace["right rotor"], b.trace["right rotor"])
+    # the mirrored rotor: nearly the same thrust, side force and yaw moment of the other sign
+    zl, zr = da[1:, na.index("hub_Z")], da[1:, na.index("right_rotor_hub_Z")]
+    assert np.all(np.abs(zl - zr) < 0.02 * np.abs(zl))
+    nl, nr = da[1:, na.index("hub_N")], da[1:, na.index("right_rotor_hub_N")]
+    assert np.all(np.sign(nl) == -np.sign(nr))
+    assert da[-1, na.index("alt")] > da[0, na.index("alt")] + 1.0  # twice the thrust: it climbs

@@ -34,6 +34,7 @@ M_Y = np.diag([1.0, -1.0, 1.0])  # the reflection y -> -y (shaft axes)
 finite = st.floats(-1e3, 1e3, allow_nan=False)
 
 
+@settings(deadline=None)  # the first call compiles
 @given(st.lists(finite, min_size=14, max_size=14))
 def test_mirror_of_the_hub_motion_reflects_vectors_and_pseudovectors(v):
     """Velocities and accelerations are vectors (M v), angular rates and accelerations pseudo-vectors
@@ -47,6 +48,7 @@ def test_mirror_of_the_hub_motion_reflects_vectors_and_pseudovectors(v):
     assert np.array_equal(got, hm)
 
 
+@settings(deadline=None)
 @given(st.lists(finite, min_size=6, max_size=6))
 def test_mirror_of_the_loads_reflects_the_force_and_the_moment(v):
     f = np.array(v)
@@ -109,7 +111,9 @@ def test_two_mirrored_rotors_are_the_rotors_stepped_one_by_one():
                                          ((18.0, 2.0, -1.0), (0.04, 0.02, -0.03), 0.05))):
         x = S.new_state(vel_body=v, rates=rates, quat=(np.cos(phi / 2), np.sin(phi / 2), 0.0, 0.0))
         xdot = np.zeros(S.N_STATE)
-        xdot[S.I_U], xdot[S.I_W], xdot[S.I_P], xdot[S.I_Q] = 0.3, -0.2, 0.4, -0.3
+        xdot[S.I_U], xdot[S.I_W], xdot[S.I_Q] = 0.3, -0.2, -0.3
+        if k == 2:  # lateral accelerations too (the symmetric frames have none)
+            xdot[S.I_V], xdot[S.I_P], xdot[S.I_R] = 0.1, 0.4, -0.2
         w_ = wind if k == 2 else np.zeros(3)
         code, i = step_rotors(kr.rs, kr.roms, None, x, xdot, w_, np.zeros(3), AP, DT, pitch, trace, k)
         assert (code, i) == (RS_OK, -1)
