@@ -405,7 +405,8 @@ def rotor_state_values(rs, roms, fulls, row, cols):
     """The rotors' state channels into the record ``row`` from column ``cols[i]`` of rotor ``i`` (-1: none),
     as the rotor objects' ``state_values()`` (the ROM's ``out_of_envelope`` is a vehicle channel): ROM mu,
     mu_z, wind azimuth [rad], then its states; full rotor azimuth of blade 1 in [0, 2 pi) [rad], the
-    three inflow states, then the modal amplitudes of every blade."""
+    three Pitt-Peters inflow states (their equivalent of the Peters-He states), then the modal amplitudes
+    of every blade."""
     if roms is not None:
         for e in roms:
             c = cols[e.i]
@@ -426,7 +427,11 @@ def rotor_state_values(rs, roms, fulls, row, cols):
             row[c] = e.clock[1] % (2 * math.pi)
             nbn = e.P.nb * e.P.n
             il = 2 * nbn
-            for j in range(3):
-                row[c + 1 + j] = e.y[il + j]
+            if e.P.inflow_model == dyn.INFLOW_PETERS_HE:  # the lowest shapes' uniform and linear parts
+                for j in range(3):
+                    row[c + 1 + j] = e.P.ph_eq_scale[j] * e.y[il + e.P.ph_eq_index[j]]
+            else:
+                for j in range(3):
+                    row[c + 1 + j] = e.y[il + j]
             for j in range(nbn):
                 row[c + 4 + j] = e.y[j]

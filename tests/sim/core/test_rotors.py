@@ -4,6 +4,7 @@ a list of two rotors (the Bo-105 ROM entered twice, at mirrored positions, turni
 the rotor objects stepped one by one through their contract."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -143,3 +144,24 @@ def test_two_mirrored_rotors_are_the_rotors_stepped_one_by_one():
             assert abs(kr.rs.body[3]) < 1e-9 * abs(kr.rs.body[2]) and abs(kr.rs.body[5]) < 1e-6
         else:
             assert not np.array_equal(kr.rs.hm[0], kr.rs.hm[1])
+
+
+@pytest.mark.parametrize("inflow", ["pitt-peters", "peters-he"])
+def test_full_rotor_record_channels_are_its_state_values(inflow):
+    """What the kernel records of a full rotor (sim.core.rotors.rotor_state_values) is the rotor object's
+    state_values(): azimuth in [0, 2 pi), the Pitt-Peters inflow (or its equivalent of the Peters-He
+    states), the modal amplitudes."""
+    from sim.core.rotors import rotor_state_values
+    from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+    from sim.rotor.kernel import full_entry
+
+    rotor = AeroelasticRotor(CFG, inflow=inflow)
+    rng = np.random.default_rng(1)
+    rotor.y[:] = rng.standard_normal(rotor.n_states) * 0.01
+    rotor.clock[:] = (0.3, 17.2)
+    kr = kernel_rotors([RotorSpec("main rotor", rotor, np.array(AP.r_hub), np.array(AP.body_to_shaft), 1,
+                                  (0, 1, 2), OMEGA)], DT)
+    row = np.full(3 + len(rotor.state_channels), np.nan)
+    rotor_state_values(kr.rs, None, kr.fulls, row, np.array([3], np.int64))
+    assert np.array_equal(row[3:], rotor.state_values())
+    assert full_entry(0, rotor, OMEGA, DT).n_sub == kr.fulls[0].n_sub
