@@ -62,7 +62,7 @@ def violated(tmp_path_factory):
 
     append("rotor_db/store.py", "import sim.loop  # deliberate: rotor_db -> sim")
     append("sim/core/wind.py", "import json  # deliberate: I/O in sim.core")
-    append("sim/core/frame.py", "from sim.io import record  # deliberate: sim.core -> sim.io")
+    append("sim/core/flight.py", "from sim.io import record  # deliberate: sim.core -> sim.io")
     append("sim/trim.py", "from sim.commands import trim as _cmd  # deliberate: library -> command")
     append("sim/pilot.py", "import sim.gains  # deliberate: the loop's pilot model -> the gain design")
     return _lint(root)
