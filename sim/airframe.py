@@ -45,7 +45,7 @@ from sim.core.rigid_body import rigid_body_params
 from sim.core.tail_rotor import tail_rotor_params
 
 __all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "hub_motion",
-           "hub_motion_array", "hub_position"]
+           "hub_motion_array", "hub_position", "cg_offset"]
 
 
 class BladeMass(NamedTuple):
@@ -63,9 +63,17 @@ class BladeMass(NamedTuple):
     """(3, 3) azimuth-averaged inertia of all blades about the vehicle CG O, body axes [kg m^2]."""
 
 
+def cg_offset(cfg) -> np.ndarray:
+    """The CG from the reference point of the aircraft data, body axes [m]: ``(cg_offset_x, cg_offset_y,
+    0)`` (``AircraftConfig.vehicle``); every position of the file is moved by minus this."""
+    v = cfg.vehicle
+    return np.array([getattr(v, "cg_offset_x", 0.0), getattr(v, "cg_offset_y", 0.0), 0.0])
+
+
 def hub_position(cfg) -> np.ndarray:
-    """Hub centre from the vehicle CG, body axes [m]: ``(-cg_ahead_of_hub, 0, -hub_above_cg)``."""
-    return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
+    """Hub centre from the vehicle CG, body axes [m]: ``(-cg_ahead_of_hub, 0, -hub_above_cg)`` minus the
+    CG offset (:func:`cg_offset`)."""
+    return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg]) - cg_offset(cfg)
 
 
 def blade_mass_properties(cfg, n: int = 4001) -> BladeMass:
@@ -124,15 +132,18 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
     fkw = dict(fuselage_kw or {})
     fkw.setdefault("k_wash", fuselage_downwash)
     skw = dict(surface_kw or {})
+    off = cg_offset(cfg)  # every position of the file is from the reference point: from the CG, minus it
     tp = surface_params(cfg.tailplane, TAILPLANE, k_wash=tail_downwash, **skw)
     fin = surface_params(cfg.fin, FIN, k_wash=0.0, **skw)
+    tr = tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic)
     return AirframeParams(
         rb=rb,
         fus=fuselage_params(cfg.fuselage, **fkw),
-        tp=tp,
-        fin=fin,
-        tr=tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic),
+        tp=tp._replace(r=tp.r - off),
+        fin=fin._replace(r=fin.r - off),
+        tr=tr._replace(r=tr.r - off),
         r_hub=rh,
+        r_fus=-off,
         body_to_shaft=np.ascontiguousarray(body_to_shaft_dcm(v.shaft_tilt_forward)),
         mr_radius=float(cfg.main_rotor.radius),
         mr_omega=float(cfg.main_rotor.omega),

@@ -36,7 +36,12 @@ SCHEMA_VERSION = 1
 
 @dataclass(frozen=True)
 class Vehicle:
-    """Rigid-body data of the whole helicopter (body axes, origin at the CG)."""
+    """Rigid-body data of the whole helicopter (body axes, origin at the CG).
+
+    ``cg_offset_x`` / ``cg_offset_y`` [m] (optional keys ``cg_offset_x_m``, ``cg_offset_y_m``, default 0):
+    the CG forward / to the right of the reference point at which the file gives every position and the
+    fuselage loads (the CG of the data, e.g. ``cg_ahead_of_hub``); :func:`sim.airframe.airframe_params`
+    measures everything from the moved CG. The inertias are those of the file (about the CG)."""
 
     source: str
     mass: float = spec("kg", gt=0.0)
@@ -47,6 +52,10 @@ class Vehicle:
     hub_above_cg: float = spec("m", ge=0.0)
     cg_ahead_of_hub: float = spec("m")
     shaft_tilt_forward: float = spec("deg", ge=-20.0, le=20.0)
+    # optional: the centre of gravity moved from the reference point at which every position of the file
+    # (hub, tail rotor, tailplane, fin) and the fuselage's loads are given (body axes: forward, right)
+    cg_offset_x: float = spec("m", ge=-1.0, le=1.0, default=0.0)
+    cg_offset_y: float = spec("m", ge=-1.0, le=1.0, default=0.0)
 
     def __post_init__(self):
         if self.ixx * self.izz - self.ixz**2 <= 0.0:

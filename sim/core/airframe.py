@@ -74,6 +74,8 @@ class AirframeParams(NamedTuple):
     tr: TailRotorParams
     r_hub: np.ndarray
     """(3,) hub centre from the reference point, body axes [m]."""
+    r_fus: np.ndarray
+    """(3,) point of the fuselage loads (the CG of the aircraft data) from the CG, body axes [m]."""
     body_to_shaft: np.ndarray
     """(3, 3) ``S``: ``v_shaft = S v_body``."""
     mr_radius: float
@@ -132,8 +134,14 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
     tot = scratch[6:12]
     for i in range(6):
         tot[i] = 0.0
-    # fuselage
-    alpha_f, beta_f = fuselage_loads(ua, va, wa, rho, v_i, ap.fus, part)
+    # fuselage: its loads are given at the CG of the aircraft data, r_fus from the CG (a CG variant moves
+    # the CG): the air velocity there, and the moment of its force about the CG
+    rfu = ap.r_fus
+    alpha_f, beta_f = fuselage_loads(ua + q * rfu[2] - r * rfu[1], va + r * rfu[0] - p * rfu[2],
+                                     wa + p * rfu[1] - q * rfu[0], rho, v_i, ap.fus, part)
+    part[3] += rfu[1] * part[2] - rfu[2] * part[1]
+    part[4] += rfu[2] * part[0] - rfu[0] * part[2]
+    part[5] += rfu[0] * part[1] - rfu[1] * part[0]
     _copy6(part, diag, D_FUS)
     for i in range(6):
         tot[i] += part[i]

@@ -1,6 +1,7 @@
 """The assembled airframe: kernel against the NumPy twin, hub-load transform, mass bookkeeping,
 direction conventions (right pedal), wind invariance, hub motion for the rotor contract, RK4 step."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -20,6 +21,9 @@ from sim.core.tail_rotor import steady_inflow
 CFG = load_aircraft()
 AP = airframe_params(CFG)
 AP_WASH = airframe_params(CFG, tail_downwash=1.5, fuselage_downwash=1.0)
+CFG_CG = dataclasses.replace(CFG, vehicle=dataclasses.replace(CFG.vehicle, cg_offset_x=0.12,
+                                                               cg_offset_y=-0.05))
+AP_CG = airframe_params(CFG_CG)  # the CG moved 0.12 m forward and 0.05 m left of the data's point
 DI = {n: i for i, n in enumerate(DIAG_NAMES)}
 HOVER_HUB = np.array([0.0, 0.0, -2200.0 * G0, 0.0, 0.0, 8000.0])
 
@@ -91,10 +95,10 @@ f1 = st.floats(-1.0, 1.0, allow_nan=False)
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.tuples(*(f1,) * 20), st.booleans())
-def test_derivs_match_numpy_twin(v, wash):
+@given(st.tuples(*(f1,) * 20), st.sampled_from(("plain", "wash", "cg")))
+def test_derivs_match_numpy_twin(v, variant):
     v = np.array(v)
-    ap = AP_WASH if wash else AP
+    ap = {"plain": AP, "wash": AP_WASH, "cg": AP_CG}[variant]
     q = v[0:4] + np.array([2.0, 0, 0, 0])
     x = S.new_state(pos_ned=(0.0, 0.0, -1000.0 * (v[4] + 1.0)), vel_body=v[5:8] * np.array([70, 15, 15]),
                     quat=q, rates=v[8:11] * 0.5, lam_tr=0.05 + 0.05 * v[11])
@@ -312,3 +316,26 @@ def test_advance_equals_repeated_steps_bitwise_and_stops_on_nan():
     bad = hub.copy()
     bad[0] = np.inf
     assert airframe_advance(x2, bad, 0.15, z3, z3, 0.0, AP, 0.005, 3, wk, diag, xdot) == 1
+
+
+def test_cg_offset_moves_every_arm_and_the_fuselage_moment():
+    """A CG moved by d from the data's point: every position (hub, tail rotor, tailplane, fin) is measured
+    from the new CG (r - d), the fuselage loads act at -d; the same loads give the moment about the new
+    CG, M' = M - d x F (rigid-body statics), for every part and in total."""
+    d = np.array([0.12, -0.05, 0.0])
+    np.testing.assert_allclose(AP_CG.r_hub, AP.r_hub - d, atol=1e-15)
+    for part in ("tp", "fin", "tr"):
+        np.testing.assert_allclose(getattr(AP_CG, part).r, getattr(AP, part).r - d, atol=1e-15)
+    np.testing.assert_allclose(AP_CG.r_fus, -d, atol=1e-15)
+    np.testing.assert_allclose(AP.r_fus, 0.0, atol=0.0)
+    # at zero body rates the air velocity of every part is the same: forces equal, moments transferred
+    x = S.new_state(pos_ned=(0.0, 0.0, -500.0), vel_body=(40.0, 2.0, 3.0),
+                    quat=euler_to_quat(0.02, 0.05, 0.0), rates=(0.0, 0.0, 0.0), lam_tr=0.05)
+    hub = np.array([800.0, -300.0, -21000.0, 1500.0, 2500.0, 9000.0])
+    _, d0 = derivs(AP, x, hub, 0.12)
+    _, d1 = derivs(AP_CG, x, hub, 0.12)
+    for name in ("fus", "hub", "tp", "fin", "tr"):
+        i = DI[f"{name}_X"]
+        f0, m0, f1, m1 = d0[i:i + 3], d0[i + 3:i + 6], d1[i:i + 3], d1[i + 3:i + 6]
+        np.testing.assert_allclose(f1, f0, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(m1, m0 - np.cross(d, f0), rtol=1e-12, atol=1e-6)

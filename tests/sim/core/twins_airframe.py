@@ -169,7 +169,9 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, fus
     v_air = x[3:6] - R.T @ np.asarray(wind_ned) - np.asarray(gust_body)
     S = ap.body_to_shaft
     total = np.zeros(6)
-    total += fuselage_loads(*v_air, rho, fus_cfg, ap.fus.k_wash, v_i)
+    # the fuselage loads act at r_fus from the CG (the data's CG point): local air velocity, moment transfer
+    f_fus = fuselage_loads(*(v_air + np.cross(w, ap.r_fus)), rho, fus_cfg, ap.fus.k_wash, v_i)
+    total += np.concatenate([f_fus[:3], f_fus[3:] + np.cross(ap.r_fus, f_fus[:3])])
     F_hub = S.T @ np.asarray(hub_loads[:3])
     M_hub = S.T @ np.asarray(hub_loads[3:]) + np.cross(ap.r_hub, F_hub)
     total += np.concatenate([F_hub, M_hub])
