@@ -173,6 +173,8 @@ class Flight:
     rotor_model : an already built main rotor (instead of ``make_rotor(rotor)``)
     trim : a :class:`sim.trim.VehicleTrim` of the scenario's initial condition solved before with this rotor
         (skips the trim; the rotor is set to the trim's periodic state)
+    aircraft : an ``AircraftConfig`` flown instead of the scenario's aircraft file (e.g. a mass or
+        centre-of-gravity variant of it, ``sim.campaign``)
     ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; in its direct
         mode its pilot input replaces the commands on the axes it controls (the pilot model or schedule
         keeps the others); in its SAS mode the pilot model stays on and the ground-station deflections from
@@ -180,7 +182,8 @@ class Flight:
     """
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
-                 duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None):
+                 duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None,
+                 aircraft=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -192,10 +195,11 @@ class Flight:
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
         self.duration = float(duration if duration is not None else scenario.duration)
-        self.cfg = load_aircraft(scenario.aircraft)
+        self.cfg = aircraft if aircraft is not None else load_aircraft(scenario.aircraft)
         self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
         ini = scenario.initial
-        self.ap = airframe_params(self.cfg, altitude0=ini.altitude)
+        self.ap = airframe_params(self.cfg, altitude0=ini.altitude,
+                                  dT=getattr(scenario, "temperature_deviation", 0.0))
         self.wind = np.asarray(scenario.wind_ned, dtype=float)
         cond = FlightCondition(speed=ini.speed, climb_rate=ini.climb_rate, turn_rate=ini.turn_rate,
                                sideslip=ini.sideslip, altitude=ini.altitude, heading=ini.heading)
@@ -586,8 +590,8 @@ def _load_gains(path):
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,
         duration: float | None = None, progress: bool = False, sinks=(), ground_station=None,
-        pacer=None) -> FlightResult:
+        pacer=None, aircraft=None) -> FlightResult:
     """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
     flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks,
-                    ground_station=ground_station)
+                    ground_station=ground_station, aircraft=aircraft)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)

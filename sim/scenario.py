@@ -13,7 +13,8 @@ File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` fo
     name, description, expected, aircraft (path, default the shipped Bo-105), rotor ("full" | "rom"),
     duration_s, dt_s (default 0.005)
     [initial]      speed_kn, climb_fpm, heading_deg, altitude_m, turn_rate_deg_s, sideslip_deg
-    [environment]  wind_speed_kn, wind_from_deg
+    [environment]  wind_speed_kn, wind_from_deg, turbulence ("none" | "dryden"), turbulence_wind_20ft_kn,
+                   turbulence_seed, temperature_deviation_k (ISA + dT day, -60 .. 60 K)
     [[inputs]]     channel, kind (step | doublet | 3211 | multistep | sine | sweep | ramp | table | file),
                    start_s and the shape's keys (amplitude or amplitude_deg, pulse_s, frequency_rad_s, ...)
     [pilot]        enabled, gains ("designed" (default: LQR, sim.gains), "default" (hand-set) or a .npz
@@ -101,6 +102,7 @@ _UNITS = {
     "hz": 2.0 * math.pi,
     "m_s": 1.0,
     "kn_s": KT,
+    "k": 1.0,  # a temperature difference [K]
 }
 # channel unit of the frame schema -> TOML unit suffixes that convert to it
 _COMPATIBLE = {
@@ -504,6 +506,9 @@ class Scenario:
     expect: tuple[Expectation, ...] = ()
     wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     turbulence: Turbulence | None = None
+    temperature_deviation: float = 0.0
+    """ISA temperature deviation dT [K]: an ISA + dT day (``sim.core.atmosphere``: the ISA pressure at the
+    altitude, the temperature shifted, so density and speed of sound change)."""
 
     def frame_times(self) -> np.ndarray:
         """Start times [s] of every frame, ``i * dt`` up to the duration."""
@@ -898,6 +903,7 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
     env = top.table("environment")
     wind = (0.0, 0.0, 0.0)
     turbulence = None
+    dT = 0.0
     if env is not None:
         ws = env.number("wind_speed", "kn", 0.0, ge=0.0, le=80.0)
         wf = env.number("wind_from", "deg", 0.0, ge=-360.0, le=360.0)
@@ -906,6 +912,7 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
         seed = env.number("turbulence_seed", "", 0, ge=0, integer=True) if env.has("turbulence_seed") else 0
         if model == "dryden":
             turbulence = Turbulence(w20, int(seed))
+        dT = env.number("temperature_deviation", "k", 0.0, ge=-60.0, le=60.0)
         env.finish()
         # the wind blows FROM wf: air moves towards wf + 180 deg
         wind = (-ws * math.cos(wf), -ws * math.sin(wf), 0.0)
@@ -937,6 +944,7 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
         expect,
         wind,
         turbulence,
+        dT,
     )
 
 

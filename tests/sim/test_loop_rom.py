@@ -96,3 +96,27 @@ def test_non_finite_inceptor_is_the_same_error(db):
         msgs.append(str(e.value))
         assert np.all(np.isfinite(fl.actuators.pitch))  # held, not NaN
     assert msgs[0] == msgs[1]
+
+
+def test_isa_temperature_deviation_flies_at_its_density_altitude():
+    """[environment] temperature_deviation_k reaches the airframe and the rotor: a hover trim at 1000 m on
+    an ISA + 20 K day equals the trim at the ISA altitude of the same density (its density altitude, about
+    1700 m: ISO 2533 pressure at 1000 m over R (T_isa + 20 K)); the ROM and the airframe only see the
+    density. At ISA it differs (the check can fail)."""
+    from scipy.optimize import brentq
+
+    from sim.core.atmosphere import isa
+
+    sc = load_scenario(scenarios_dir() / "hover.toml")
+    hot = dataclasses.replace(sc, temperature_deviation=20.0,
+                              initial=dataclasses.replace(sc.initial, altitude=1000.0))
+    rho = isa(1000.0, 20.0)[2]
+    assert rho == pytest.approx(89874.6 / (287.05287 * (281.651 + 20.0)), rel=2e-5)  # the ISA table's p, T
+    h_rho = brentq(lambda h: isa(h)[2] - rho, 0.0, 5000.0)
+    assert 1650.0 < h_rho < 1800.0
+    same = dataclasses.replace(sc, initial=dataclasses.replace(sc.initial, altitude=h_rho))
+    isa_day = dataclasses.replace(hot, temperature_deviation=0.0)
+    trims = [Flight(s, rotor="rom").trim for s in (hot, same, isa_day)]
+    np.testing.assert_allclose(trims[0].controls, trims[1].controls, rtol=0, atol=1e-7)
+    assert trims[0].power_main == pytest.approx(trims[1].power_main, rel=1e-6)
+    assert abs(trims[0].controls[0] - trims[2].controls[0]) > 1e-3  # a hot day needs more collective

@@ -603,3 +603,18 @@ def test_the_readme_example_parses():
     assert doc.pop("aircraft") == "my_heli.toml"  # a placeholder name in the example
     s = parse(doc)
     assert s.duration == 35.0 and len(s.pilot.phases) == 2 and s.inputs[0].channel == "theta1c"
+
+
+def test_temperature_deviation_is_read_in_kelvin_and_range_checked():
+    doc = base_doc()
+    assert parse(doc).temperature_deviation == 0.0
+    doc["environment"] = {"temperature_deviation_k": 20.0}
+    assert parse(doc).temperature_deviation == 20.0
+    doc["environment"] = {"temperature_deviation_k": 75.0}
+    with pytest.raises(ScenarioError, match=r"x\.toml: environment\.temperature_deviation_k: value 75\.0 is out "
+                                            r"of range"):
+        parse(doc)
+    doc["environment"] = {"temperature_deviation_deg": 20.0}
+    with pytest.raises(ScenarioError, match=r"environment\.temperature_deviation_deg: wrong unit.*"
+                                            r"temperature_deviation_k"):
+        parse(doc)
