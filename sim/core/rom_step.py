@@ -48,7 +48,15 @@ around it; its module docstring is the reference for the model):
    that range, [rho_lo, rho_hi] in ``consts``, it is held at the nearer end (never extrapolated) and the
    step's status has :data:`STATUS_DENSITY_CLAMPED` set (the scaling holds at any density).
    ``consts`` of the state holds rho_db [kg/m^3] (0: no scaling), m_b [kg] (all blades), rho_lo and rho_hi
-   [kg/m^3].
+   [kg/m^3];
+8. thrust coefficient: ``C_T = T / (rho pi R^2 (Omega R)^2)`` of the aerodynamic thrust along the shaft,
+   ``T = -Z - m_b a_z`` (the hub force at the end of the step without the blades' weight and inertia,
+   ``a_z`` the specific force along the shaft, ``hm[8]``), and its first-order low-pass with time
+   constant ``tau_ct`` (exact discretisation, started at C_T after a reset), in ``info``; when the
+   low-passed value is outside the range [C_T lo, C_T hi] of ``consts`` (the quasi-steady thrust the
+   database was identified about, ``sim.rotor.rom``) the status has :data:`STATUS_THRUST_OUT` set (nothing
+   is clamped: the flag says the loads are an extrapolation). ``consts`` also holds C_T lo, C_T hi and
+   tau_ct [s] (0: no low-pass).
 
 Status (returned): ``>= 0`` the clamp bit mask of ``query_and_step`` (bit d: parameter d was outside the
 envelope and clamped), ``< 0`` an error (``rotor_db.query.STATUS_*``, plus :data:`STATUS_BAD_OMEGA`); on
@@ -69,8 +77,9 @@ from sim.conventions import G0
 
 __all__ = [
     "RomStepState", "rom_step_state", "rom_step", "rom_shaft_loads", "STATUS_BAD_OMEGA", "HOVER_SPEED",
-    "STATUS_DENSITY_CLAMPED",
-    "F_HAVE_PREV", "F_HAVE_PS", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA",
+    "STATUS_DENSITY_CLAMPED", "STATUS_THRUST_OUT",
+    "F_HAVE_PREV", "F_HAVE_PS", "F_HAVE_CT", "INFO_MU", "INFO_MU_Z", "INFO_BETA", "INFO_OMEGA", "INFO_CT",
+    "INFO_CT_SLOW",
 ]
 
 HOVER_SPEED = 1.0
@@ -84,10 +93,15 @@ STATUS_DENSITY_CLAMPED = 1 << 8
 """Status bit 8 (bits 0 .. n_params - 1 are the parameter clamps): the air density was outside the range
 of the database's density correction, which was held at the nearer end (module docstring, item 7)."""
 
-F_HAVE_PREV, F_HAVE_PS = 0, 1
-"""Indices of ``flags``: the inputs of a previous frame are known / the scheduling state is started."""
-INFO_MU, INFO_MU_Z, INFO_BETA, INFO_OMEGA = 0, 1, 2, 3
-"""Indices of ``info`` (set by each successful step): mu, mu_z [-], wind azimuth beta [rad], Omega [rad/s]."""
+STATUS_THRUST_OUT = 1 << 9
+"""Status bit 9: the thrust coefficient was outside the database's range (module docstring, item 8)."""
+
+F_HAVE_PREV, F_HAVE_PS, F_HAVE_CT = 0, 1, 2
+"""Indices of ``flags``: the inputs of a previous frame are known / the scheduling state is started / the
+low-passed thrust coefficient is started."""
+INFO_MU, INFO_MU_Z, INFO_BETA, INFO_OMEGA, INFO_CT, INFO_CT_SLOW = 0, 1, 2, 3, 4, 5
+"""Indices of ``info`` (set by each successful step): mu, mu_z [-], wind azimuth beta [rad], Omega [rad/s],
+thrust coefficient C_T and its low-passed value [-] (module docstring, item 8)."""
 
 
 class RomStepState(NamedTuple):
@@ -112,16 +126,19 @@ class RomStepState(NamedTuple):
     fw: np.ndarray
     """(6,) loads in hub-wind axes at the end of the step."""
     flags: np.ndarray
-    """(2,) int64: ``F_HAVE_PREV``, ``F_HAVE_PS`` (0/1)."""
+    """(3,) int64: ``F_HAVE_PREV``, ``F_HAVE_PS``, ``F_HAVE_CT`` (0/1)."""
     info: np.ndarray
-    """(4,) ``INFO_MU``, ``INFO_MU_Z``, ``INFO_BETA``, ``INFO_OMEGA`` of the last successful step."""
+    """(6,) ``INFO_MU``, ``INFO_MU_Z``, ``INFO_BETA``, ``INFO_OMEGA``, ``INFO_CT``, ``INFO_CT_SLOW`` of the
+    last successful step."""
     azimuth: np.ndarray
     """(2,) cos, sin of the held wind azimuth (1, 0 after a reset)."""
     pitch_prev: np.ndarray
     """(3,) blade pitches theta0, theta1s, theta1c [rad] of the previous frame, shaft axes."""
     consts: np.ndarray
-    """(4,) the database's air density rho_db [kg/m^3] (0 = no density scaling), the blades' mass [kg] and
-    the density range [rho_lo, rho_hi] [kg/m^3] of the density correction (module docstring, item 7)."""
+    """(7,) the database's air density rho_db [kg/m^3] (0 = no density scaling), the blades' mass [kg],
+    the density range [rho_lo, rho_hi] [kg/m^3] of the density correction (module docstring, item 7), the
+    thrust-coefficient range [C_T lo, C_T hi] of the database and the time constant tau_ct [s] of its
+    low-pass (item 8)."""
     loads_mean: np.ndarray
     """(6,) the hub loads on the airframe in shaft axes averaged over the last step (module docstring,
     item 6)."""
@@ -131,17 +148,20 @@ class RomStepState(NamedTuple):
 
 
 def rom_step_state(n_states: int, omega: float = 0.0, rho_db: float = 0.0,
-                   blade_mass: float = 0.0, rho_range=(0.0, np.inf)) -> RomStepState:
+                   blade_mass: float = 0.0, rho_range=(0.0, np.inf),
+                   ct_range=(-np.inf, np.inf), ct_time_constant: float = 0.0) -> RomStepState:
     """Zeroed :class:`RomStepState` for a database of ``n_states`` states (rotor speed ``omega`` in info,
-    the database's air density ``rho_db`` [kg/m^3], the blades' mass [kg] and the density correction's
-    range ``rho_range`` [kg/m^3] in consts)."""
+    the database's air density ``rho_db`` [kg/m^3], the blades' mass [kg], the density correction's
+    range ``rho_range`` [kg/m^3], the thrust-coefficient range ``ct_range`` and the time constant [s] of
+    its low-pass in consts)."""
     z = np.zeros
-    info = z(4)
+    info = z(6)
     info[INFO_OMEGA] = omega
     az = z(2)
     az[0] = 1.0
-    consts = np.array([float(rho_db), float(blade_mass), float(rho_range[0]), float(rho_range[1])])
-    return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(2, np.int64), info,
+    consts = np.array([float(rho_db), float(blade_mass), float(rho_range[0]), float(rho_range[1]),
+                       float(ct_range[0]), float(ct_range[1]), float(ct_time_constant)])
+    return RomStepState(z(n_states), z(9), z(9), z(9), z(9), z(2), z(6), z(6), z(3, np.int64), info,
                         az, z(3), consts, z(6), z(6))
 
 
@@ -276,6 +296,20 @@ def rom_step(m, w, s, hm, theta0, theta1s, theta1c, omega, dt, radius, tau, has_
     rom_shaft_loads(fs, s.g_rho, c, sn, hm, s.consts, s.loads_mean)
     if s.consts[0] > 0.0 and (hm[12] < s.consts[2] or hm[12] > s.consts[3]):
         st |= STATUS_DENSITY_CLAMPED
+    # item 8: the aerodynamic thrust coefficient at the end of the step, its low-passed value against the
+    # database's range
+    den = hm[12] * math.pi * radius * radius * vr * vr
+    if den > 0.0:
+        ct = (-loads[2] - s.consts[1] * hm[8]) / den
+        tau_ct = s.consts[6]
+        if s.flags[F_HAVE_CT] != 0 and tau_ct > 0.0:
+            s.info[INFO_CT_SLOW] += (1.0 - math.exp(-dt / tau_ct)) * (ct - s.info[INFO_CT_SLOW])
+        else:
+            s.info[INFO_CT_SLOW] = ct
+        s.flags[F_HAVE_CT] = 1
+        s.info[INFO_CT] = ct
+        if s.info[INFO_CT_SLOW] < s.consts[4] or s.info[INFO_CT_SLOW] > s.consts[5]:
+            st |= STATUS_THRUST_OUT
     s.info[INFO_MU] = mu
     s.info[INFO_MU_Z] = mu_z
     s.info[INFO_BETA] = math.atan2(sn, c)

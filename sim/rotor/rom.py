@@ -47,7 +47,20 @@ schedule; at a steady condition both give the same loads.
 
 Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
 logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
-``out_of_envelope`` are set. A database whose provenance names another aircraft, another rotor
+``out_of_envelope`` are set; the channel ``rom_envelope`` says which limit (bits of
+``sim.core.rom_step``: 0 mu, 1 mu_z, 8 air density, 9 thrust coefficient).
+
+Out of the database's range, the thrust: the database was identified about its trims (thrust and hub
+moments of the nominal-weight level-flight trims, provenance ``trim_schedule``), with small excitations.
+:attr:`RomRotor.thrust_coefficient_range` is the quasi-steady C_T = T / (rho pi R^2 (Omega R)^2) it
+covers: from the trims' lowest C_T at the build density to their highest carried over the density range
+of the density correction (the same thrust at rho_lo: C_T rho_db / rho_lo; the ROM's trims at 2000 m
+are checked against the full model's by ``helisim validate-db``), both widened by the thrust swing of
+one excitation line of every input at the lowest line frequency (|H_Z,i(j w_min)| times the line
+amplitude of input i, summed, the smallest over the trims). The C_T of every step, low-passed with time
+constant 1 / w_min (slower thrust changes than the identification excited are a change of operating
+point; faster ones, gusts and control inputs, are what it excited), is checked against that range: out
+of it the loads are an extrapolation, nothing is clamped, and the step is flagged as above. A database whose provenance names another aircraft, another rotor
 configuration, another ROM interface, or a different version of the full model (hash of its sources,
 :func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
 Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
@@ -73,13 +86,17 @@ from rotor_db.model import N_RHO_IN, RHO_IN0
 from rotor_db.query import STATUS_BAD_DT
 from sim.conventions import G0
 from sim.core.rom_step import (
+    F_HAVE_CT,
     HOVER_SPEED,
     INFO_BETA,
+    INFO_CT,
+    INFO_CT_SLOW,
     INFO_MU,
     INFO_MU_Z,
     INFO_OMEGA,
     STATUS_BAD_OMEGA,
     STATUS_DENSITY_CLAMPED,
+    STATUS_THRUST_OUT,
     rom_shaft_loads,
     rom_step,
     rom_step_state,
@@ -116,6 +133,22 @@ _ROOT = Path(__file__).resolve().parents[2]
 
 DENSITY_RANGE_TOL = 1e-6
 """Relative widening of the density correction's range [rho_lo, rho_hi] on both sides (round-off)."""
+
+
+_EXCITATION_KEYS = ("u_m_s", "v_m_s", "w_m_s", "p_deg_s", "q_deg_s", "r_deg_s", "theta0_deg", "theta1s_deg",
+                    "theta1c_deg")
+"""The build config's per-line excitation amplitudes of the 9 inputs (``[excitation]``, INPUT_NAMES order)."""
+
+
+def _frequency_response(mats: dict, w: float) -> np.ndarray:
+    """H(j w) (6, 9) of the database's model at one condition (Gori et al. 2014, Eq. 1):
+    ``A2 s^2 + A1 s + A0 + C (s I - A)^-1 B`` at ``s = j w`` [rad/s]."""
+    s = 1j * w
+    n = mats["A"].shape[0]
+    h = mats["A0"] + s * mats["A1"] + mats["C"] @ np.linalg.solve(s * np.eye(n) - mats["A"], mats["B"])
+    if "A2" in mats:
+        h = h + s * s * mats["A2"]
+    return h
 
 
 class DatabaseMismatch(ValueError):
@@ -253,8 +286,10 @@ class RomRotor:
         self.rho_db = float((db.provenance or {}).get("rho_kg_m3") or 0.0)
         self.blade_mass = float(blade_mass_properties(config).mass)
         self.density_range = self._density_range(db)
+        self.thrust_coefficient_range, self.thrust_time_constant = self._thrust_coefficient_range(db)
         self._s = rom_step_state(self.n_states, self.omega_design, self.rho_db, self.blade_mass,
-                                 self.density_range)
+                                 self.density_range, self.thrust_coefficient_range,
+                                 self.thrust_time_constant)
         self.r = self._s.r
         self._xs = np.zeros(9)
         self._hm = np.zeros(14)
@@ -279,6 +314,36 @@ class RomRotor:
         # build density of 1.225 by round-off, and must not flag every sea-level flight
         tol = DENSITY_RANGE_TOL
         return (ratio * self.rho_db * (1.0 - tol), self.rho_db * (1.0 + tol))
+
+    def _thrust_coefficient_range(self, db) -> tuple:
+        """([C_T lo, C_T hi], tau [s]): the quasi-steady thrust coefficient the database was identified
+        about (module docstring, "Out of the database's range"); ((-inf, inf), 0) for a database without a
+        trim schedule (nothing to check against)."""
+        prov = db.provenance or {}
+        thrust = (prov.get("trim_schedule") or {}).get("thrust_N")
+        if self.rho_db <= 0.0 or not thrust:
+            return (-math.inf, math.inf), 0.0
+        vr = self.omega_design * self.radius
+        scale = self.rho_db * math.pi * self.radius**2 * vr * vr  # [N] per unit C_T at the build density
+        # the trims' aerodynamic thrust: the hub force of the schedule plus the blades' weight (1 g trims)
+        ct_trim = (np.asarray(thrust, dtype=float) + self.blade_mass * G0) / scale
+        ex = ((prov.get("build_config") or {}).get("contents") or {}).get("excitation") or {}
+        w_min = float(ex.get("f_min_rad_s") or 0.0)
+        margin = 0.0
+        if w_min > 0.0:
+            # one line of every input at the lowest excitation frequency: the thrust swing the identification
+            # applied about each trim on its slowest line (the smallest over the trims of the schedule)
+            a = np.array([float(ex.get(k, 0.0)) for k in _EXCITATION_KEYS])
+            a[3:] *= math.pi / 180.0
+            sched = prov["trim_schedule"]
+            pts = np.clip(np.column_stack([sched["mu"], sched["mu_z"]]), self.envelope[:, 0],
+                          self.envelope[:, 1])
+            margin = min(float(np.abs(_frequency_response(db.matrices(p), w_min)[2]) @ a)
+                         for p in pts) / scale
+        rho_lo = self.density_range[0] if 0.0 < self.density_range[0] < self.rho_db else self.rho_db
+        lo = float(ct_trim.min()) - margin
+        hi = float(ct_trim.max()) * self.rho_db / rho_lo + margin
+        return (lo, hi), (1.0 / w_min if w_min > 0.0 else 0.0)
 
     # ------------------------------------------------------------------ checks
     def _check(self, db, where, check_model_version):
@@ -337,7 +402,14 @@ class RomRotor:
             return
         if isinstance(trim_state, tuple) and len(trim_state) == 2 and isinstance(trim_state[0], HubMotion):
             hub, controls = trim_state
-            self.r[:] = self._steady(hub, controls)[1]
+            loads, self.r[:] = self._steady(hub, controls)
+            # the low-passed thrust coefficient starts at the steady one (sim.core.rom_step, item 8)
+            vr = float(controls.omega) * self.radius
+            den = float(hub.rho) * math.pi * self.radius**2 * vr * vr
+            if den > 0.0:
+                ct = (-loads[2] - self.blade_mass * float(hub.acc[2])) / den
+                self._s.info[INFO_CT] = self._s.info[INFO_CT_SLOW] = ct
+                self._s.flags[F_HAVE_CT] = 1
             return
         r = np.asarray(trim_state, dtype=float)
         if r.shape != (self.n_states,) or not np.all(np.isfinite(r)):
@@ -422,6 +494,18 @@ class RomRotor:
         return float(self._s.info[INFO_MU_Z])
 
     @property
+    def ct(self) -> float:
+        """Thrust coefficient of the last step (aerodynamic thrust along the shaft, ``sim.core.rom_step``
+        item 8) [-]."""
+        return float(self._s.info[INFO_CT])
+
+    @property
+    def ct_slow(self) -> float:
+        """The thrust coefficient low-passed over :attr:`thrust_time_constant` (what is checked against
+        :attr:`thrust_coefficient_range`) [-]."""
+        return float(self._s.info[INFO_CT_SLOW])
+
+    @property
     def beta(self) -> float:
         """Wind azimuth of the last step [rad]."""
         return float(self._s.info[INFO_BETA])
@@ -436,7 +520,7 @@ class RomRotor:
         if out and not self.out_of_envelope:
             self.excursions += 1
             lo, hi = self.envelope[:, 0], self.envelope[:, 1]
-            if status & ~STATUS_DENSITY_CLAMPED:
+            if status & ~(STATUS_DENSITY_CLAMPED | STATUS_THRUST_OUT):
                 log.warning(
                     "ROM rotor: flight condition mu = %.4f, mu_z = %.4f outside the database envelope "
                     "mu [%.4f, %.4f], mu_z [%.4f, %.4f] of %s: clamped to the envelope (flag "
@@ -457,6 +541,17 @@ class RomRotor:
                     self.rho,
                     self.density_range[0],
                     self.density_range[1],
+                    self.where,
+                )
+            if status & STATUS_THRUST_OUT:
+                log.warning(
+                    "ROM rotor: thrust coefficient %.5f (low-passed over %.1f s) outside the range "
+                    "[%.5f, %.5f] the database %s was identified about (its trims over its density range): "
+                    "the loads are an extrapolation (flag out_of_envelope set until back inside)",
+                    self.ct_slow,
+                    self.thrust_time_constant,
+                    self.thrust_coefficient_range[0],
+                    self.thrust_coefficient_range[1],
                     self.where,
                 )
         elif not out and self.out_of_envelope:
@@ -533,6 +628,10 @@ class RomRotor:
                 "-",
                 "1 when the flight condition is outside the database envelope (clamped)",
             ),
+            Channel("rom_envelope", "-", "why out of the envelope: bit 0 mu, bit 1 mu_z (clamped), bit 8 air "
+                                         "density, bit 9 thrust coefficient (sim.core.rom_step)"),
+            Channel("rom_ct", "-", "thrust coefficient T / (rho pi R^2 (Omega R)^2), aerodynamic thrust"),
+            Channel("rom_ct_slow", "-", "thrust coefficient low-passed (what the envelope check uses)"),
         ]
         ch += [
             Channel(f"rom_r{k}", "-", f"ROM state {k} (units of the database)") for k in range(self.n_states)
@@ -540,7 +639,9 @@ class RomRotor:
         return tuple(ch)
 
     def state_values(self) -> np.ndarray:
-        return np.concatenate(([self.mu, self.mu_z, self.beta, 1.0 if self.out_of_envelope else 0.0], self.r))
+        return np.concatenate(([self.mu, self.mu_z, self.beta, 1.0 if self.out_of_envelope else 0.0,
+                                float(self.status if self.out_of_envelope else 0), self.ct, self.ct_slow],
+                               self.r))
 
     @property
     def hub_load_names(self):

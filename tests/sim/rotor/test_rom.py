@@ -494,3 +494,73 @@ def test_density_correction_is_held_outside_its_range_and_flagged(tmp_path, capl
     # the plain database is never flagged for the density (the scaling holds at any density)
     rom0.step(h_out, c, 0.005)
     assert not rom0.out_of_envelope
+
+
+def test_thrust_coefficient_range_is_the_shipped_trims_over_the_density_range():
+    """The quasi-steady C_T range of the shipped database, recomputed from its provenance: its trims'
+    aerodynamic thrust (trim schedule hub force + the blades' weight) at the build density, the upper end
+    carried to the low end of the density range, both widened by the thrust swing of one excitation line of
+    every input at the lowest line frequency (the database's H(j w) through python-control, a twin of the
+    ROM's own evaluation); the time constant 1 / f_min."""
+    from rotor_db.export import to_statespace
+
+    rom = R.RomRotor()
+    prov = rom.db.provenance
+    sched = prov["trim_schedule"]
+    ex = prov["build_config"]["contents"]["excitation"]
+    scale = prov["rho_kg_m3"] * math.pi * CFG.main_rotor.radius**2 * OMR**2
+    ct = (np.array(sched["thrust_N"]) + BLADE_MASS * 9.80665) / scale
+    w = ex["f_min_rad_s"]
+    amp = np.array([ex["u_m_s"], ex["v_m_s"], ex["w_m_s"]] + [math.radians(ex[k]) for k in (
+        "p_deg_s", "q_deg_s", "r_deg_s", "theta0_deg", "theta1s_deg", "theta1c_deg")])
+    swings = []
+    for p in zip(sched["mu"], sched["mu_z"], strict=True):
+        h = np.asarray(to_statespace(rom.db, np.clip(p, rom.envelope[:, 0], rom.envelope[:, 1]))(1j * w))
+        hz = h[2, :9] + 1j * w * h[2, 9:18] - w * w * h[2, 18:]
+        swings.append(float(np.abs(hz) @ amp))
+    margin = min(swings) / scale
+    lo, hi = rom.thrust_coefficient_range
+    rho_lo = rom.density_range[0]
+    assert lo == pytest.approx(ct.min() - margin, rel=1e-9)
+    assert hi == pytest.approx(ct.max() * prov["rho_kg_m3"] / rho_lo + margin, rel=1e-9)
+    assert 0.005 * ct.min() < margin < 0.05 * ct.min()  # a thrust swing of a few per cent
+    assert rom.thrust_time_constant == pytest.approx(1.0 / w)
+
+
+def test_steady_thrust_outside_the_range_is_flagged_a_short_pulse_is_not(caplog):
+    """The low-passed C_T is checked: a collective held 3 deg above the hover trim (about +40 % of thrust)
+    is flagged after the low-pass, with a warning naming the range and the status bit; the same collective
+    for 0.2 s (a gust-like excursion the identification excited) is not; a database without a trim schedule
+    (the hand-made one) never flags the thrust."""
+    rom = R.RomRotor()
+    h = hub(0.0, 0.0, 0.0, rho=1.225)
+    c = rom.trim_controls(0.0, 0.0)
+    up = c._replace(theta0=c.theta0 + math.radians(3.0))
+    rom.reset((h, c))
+    for _ in range(40):  # 0.2 s
+        rom.step(h, up, 0.005)
+    assert rom.ct > 1.3 * rom.thrust_coefficient_range[0] and not rom.out_of_envelope
+    for _ in range(400):
+        rom.step(h, c, 0.005)
+    ct0 = rom.ct
+    lo, hi = rom.thrust_coefficient_range
+    assert lo < ct0 < hi and not rom.out_of_envelope
+    with caplog.at_level(logging.WARNING, logger="helisim.rom"):
+        for _ in range(4000):  # 20 s, 6 time constants
+            rom.step(h, up, 0.005)
+            if rom.out_of_envelope:
+                break
+    assert rom.out_of_envelope and rom.status & rom_step_mod.STATUS_THRUST_OUT
+    assert rom.ct_slow > hi and rom.ct > hi
+    assert rom.state_values()[4] == rom.status  # the rom_envelope channel says why
+    msgs = [r.getMessage() for r in caplog.records if "thrust coefficient" in r.getMessage()]
+    assert len(msgs) == 1 and f"[{lo:.5f}, {hi:.5f}]" in msgs[0]
+
+
+def test_a_database_without_trim_schedule_has_no_thrust_range(dbfile):
+    rom = R.RomRotor(dbfile)
+    assert rom.thrust_coefficient_range == (-math.inf, math.inf)
+    c = RotorControls(0.5, 0.0, 0.0, CFG.main_rotor.omega)  # far more collective than any trim
+    for _ in range(50):
+        rom.step(hub(0.0, 0.0, -1.0), c, 0.005)
+    assert not rom.out_of_envelope
