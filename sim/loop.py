@@ -28,6 +28,7 @@ quantity; everything flown so far is written before the error is raised.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -209,6 +210,12 @@ class Flight:
             self.trim = trim
             if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
                 self.rotor.set_state(trim.rotor_state)
+        if np.any(self.wind):
+            # the trim is relative to the air (the initial speed is an airspeed): in a steady wind the
+            # aircraft starts moving with the air, the same trim (a uniform wind is Galilean)
+            st = np.array(self.trim.state, dtype=float)
+            st[S.VEL] += quat_to_dcm(st[S.QUAT]).T @ self.wind
+            self.trim = dataclasses.replace(self.trim, state=st)
         self.cp = control_params(self.cfg)
         self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
         self.actuators = Actuators(self.cp, pitch=self.trim.controls)

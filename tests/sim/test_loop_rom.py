@@ -120,3 +120,19 @@ def test_isa_temperature_deviation_flies_at_its_density_altitude():
     np.testing.assert_allclose(trims[0].controls, trims[1].controls, rtol=0, atol=1e-7)
     assert trims[0].power_main == pytest.approx(trims[1].power_main, rel=1e-6)
     assert abs(trims[0].controls[0] - trims[2].controls[0]) > 1e-3  # a hot day needs more collective
+
+
+def test_a_steady_wind_starts_in_the_air_relative_trim():
+    """The initial speed is an airspeed: in a steady 15 kn wind from the north, a trim at 15 kn heading
+    north hovers over the ground (ground speed zero) and flies, relative to the air, the windless 15 kn
+    trim (a uniform wind is Galilean)."""
+    from sim.conventions import KT
+
+    sc = load_scenario(scenarios_dir() / "hover.toml")
+    sc = dataclasses.replace(sc, initial=dataclasses.replace(sc.initial, speed=15 * KT))
+    windy = dataclasses.replace(sc, wind_ned=(-15 * KT, 0.0, 0.0))
+    a, b = (Flight(s, rotor="rom", duration=3.0).run() for s in (sc, windy))
+    np.testing.assert_allclose(b.channel("airspeed"), a.channel("airspeed"), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.channel("theta"), a.channel("theta"), rtol=0, atol=1e-8)
+    assert np.max(np.abs(a.channel("vn") - 15 * KT)) < 0.05
+    assert np.max(np.abs(b.channel("vn"))) < 0.05 and abs(b.channel("x_n")[-1]) < 0.1
