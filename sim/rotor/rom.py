@@ -60,9 +60,11 @@ one excitation line of every input at the lowest line frequency (|H_Z,i(j w_min)
 amplitude of input i, summed, the smallest over the trims). The C_T of every step, low-passed with time
 constant 1 / w_min (slower thrust changes than the identification excited are a change of operating
 point; faster ones, gusts and control inputs, are what it excited), is checked against that range: out
-of it the loads are an extrapolation, nothing is clamped, and the step is flagged as above. A database whose provenance names another aircraft, another rotor
-configuration, another ROM interface, or a different version of the full model (hash of its sources,
-:func:`aeroelastic_model_version`) is refused with a message saying which and how to rebuild.
+of it the loads are an extrapolation, nothing is clamped, and the step is flagged as above.
+
+A database whose provenance names another aircraft, another rotor configuration, another ROM interface,
+or a different version of the full model (hash of its sources, :func:`aeroelastic_model_version`) is
+refused with a message saying which and how to rebuild.
 Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
 hub motion's, the aerodynamic part only, and the database's density correction (the change of the
 blades' Lock number on the steady loads and their pitch derivatives) is added (``sim.core.rom_step``,
