@@ -25,18 +25,18 @@ report), so rebuilding from the same cache gives the same content hash.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 import math
-import os
 import subprocess
 import sys
 import time
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
+
+from tools.cluster import SerialExecutor, make_executor  # shared with helisim batch
 
 log = logging.getLogger("helisim.build_db")
 
@@ -68,64 +68,6 @@ def add_arguments(parser) -> None:
         help="print the sampling plan (mu, mu_z and V kn, shaft angle deg) and exit",
     )
     parser.add_argument("--json", action="store_true", help="print the build summary as JSON")
-
-
-# ============================================================================ executors
-class SerialExecutor(Executor):
-    """A ``concurrent.futures.Executor`` that runs each task in the calling process at submit time."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        f = Future()
-        try:
-            f.set_result(fn(*args, **kwargs))
-        except BaseException as e:  # noqa: BLE001 - handed to the caller through the future
-            f.set_exception(e)
-        return f
-
-
-@contextlib.contextmanager
-def make_executor(workers: int, scheduler: str | None):
-    """The executor of the build (see the module docstring)."""
-    if scheduler == "serial" or (scheduler is None and workers <= 0):
-        yield SerialExecutor(), "serial"
-        return
-    from dask.distributed import Client, LocalCluster
-
-    for name in ("distributed", "dask"):  # after the import: distributed configures its loggers on import
-        logging.getLogger(name).setLevel(logging.WARNING)
-
-    if scheduler:
-        with Client(scheduler) as client:
-            yield client.get_executor(pure=False), f"dask {scheduler}"
-        return
-    env = {
-        "NUMBA_NUM_THREADS": "1",
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "PYTHONPATH": os.pathsep.join(
-            [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
-        ),
-    }
-    old = {k: os.environ.get(k) for k in env}
-    os.environ.update(env)  # inherited by the spawned worker processes
-    try:
-        with (
-            LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                dashboard_address=None,
-                processes=True,
-                silence_logs=logging.ERROR,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
-            yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 # ============================================================================ provenance
