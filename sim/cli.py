@@ -24,6 +24,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "db": ("sim.commands.db", "rotor database files: `helisim db inspect FILE`"),
     "build-db": ("tools.build_db", "build the rotor database from the full aeroelastic model"),
     "validate-db": ("tools.validate_db", "validate a rotor database against the full model"),
+    "batch": ("tools.batch", "fly a campaign of scenario variants on Dask (resumable; runs.parquet)"),
+    "compare": ("sim.commands.compare", "overlay flown runs (of campaigns or fly) in one Rerun recording"),
     "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
 }
 

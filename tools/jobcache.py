@@ -1,10 +1,12 @@
-"""On-disk cache of finished build jobs, so an interrupted build resumes without recomputing.
+"""On-disk cache of finished jobs (database builds, flight campaigns), so an interrupted run resumes without
+recomputing.
 
 A job's key is the SHA-256 of the canonical JSON of (the job spec -- condition, trim, excitation and model
 options, aircraft --, the aircraft file's content hash, the model version, the job-code version), see
 :func:`job_key`. The model version is a hash of the source files of the full aeroelastic model and the
-rotor contract; the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``: editing
-any of them invalidates the cache (a stale result is never reused).
+rotor contract; the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py`` (for a
+flight of a campaign, :func:`flight_code_version`, with the rotor database's content hash as the model
+version): editing any of them invalidates the cache (a stale result is never reused).
 
 Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
 scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
-           "density_code_version", "vehicle_trim_code_version", "aircraft_hash"]
+           "density_code_version", "vehicle_trim_code_version", "flight_code_version", "aircraft_hash"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -66,6 +68,17 @@ def vehicle_trim_code_version() -> str:
              _ROOT / "sim" / "airframe.py", _ROOT / "sim" / "solvers.py",
              *sorted((_ROOT / "sim" / "core").glob("*.py"))]
     return "vehicletrim-" + source_hash(files)[:16]
+
+
+def flight_code_version() -> str:
+    """Version of a flight of ``helisim batch``: ``flight-<16 hex>`` over every source file a headless
+    flight runs (``sim/**/*.py`` but the command-line verbs, ``rotor_db/*.py``, the pilot gains tables in
+    ``sim/config``) and the job, ``tools/flightjob.py``: any change to them recomputes a campaign's runs."""
+    sim = _ROOT / "sim"
+    files = [p for p in sim.rglob("*.py") if p.parent.name != "commands" and p.name != "cli.py"]
+    files += list((_ROOT / "rotor_db").glob("*.py")) + list((sim / "config").glob("*.npz"))
+    files.append(_ROOT / "tools" / "flightjob.py")
+    return "flight-" + source_hash(files)[:16]
 
 
 def aircraft_hash(aircraft) -> str:
