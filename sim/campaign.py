@@ -500,6 +500,9 @@ def apply_values(scenario, aircraft, values: dict):
         changes["wind_ned"] = (-speed * math.cos(frm), -speed * math.sin(frm), wd)
     if "turbulence_wind_20ft_kn" in v or "turbulence_seed" in v:
         tb = sc.turbulence
+        if tb is None and "turbulence_wind_20ft_kn" not in v:
+            raise ScenarioError("turbulence_seed: the scenario has no turbulence (vary "
+                                "turbulence_wind_20ft_kn too)")
         w20 = float(v["turbulence_wind_20ft_kn"]) * KT if "turbulence_wind_20ft_kn" in v else tb.wind_20ft
         seed = int(v["turbulence_seed"]) if "turbulence_seed" in v else (tb.seed if tb else 0)
         changes["turbulence"] = Turbulence(w20, seed)
