@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import warnings
 from concurrent.futures import Executor, Future
 from pathlib import Path
 
@@ -67,16 +68,11 @@ def make_executor(workers: int, scheduler: str | None, setup=None):
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # inherited by the spawned worker processes
     try:
-        with (
-            LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                dashboard_address=None,
-                processes=True,
-                silence_logs=logging.ERROR,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
+        with warnings.catch_warnings():  # "Port 8787 is already in use": another cluster's, harmless here
+            warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
+                                   processes=True, silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as client:
             if setup is not None:
                 client.run(setup)
             yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
