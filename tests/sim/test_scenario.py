@@ -611,8 +611,8 @@ def test_temperature_deviation_is_read_in_kelvin_and_range_checked():
     doc["environment"] = {"temperature_deviation_k": 20.0}
     assert parse(doc).temperature_deviation == 20.0
     doc["environment"] = {"temperature_deviation_k": 75.0}
-    with pytest.raises(ScenarioError, match=r"x\.toml: environment\.temperature_deviation_k: value 75\.0 is out "
-                                            r"of range"):
+    with pytest.raises(ScenarioError,
+                       match=r"x\.toml: environment\.temperature_deviation_k: value 75\.0 is out of range"):
         parse(doc)
     doc["environment"] = {"temperature_deviation_deg": 20.0}
     with pytest.raises(ScenarioError, match=r"environment\.temperature_deviation_deg: wrong unit.*"
