@@ -297,3 +297,39 @@ def test_a_diverging_variant_is_a_failed_row_with_its_message(tmp_path):
     assert rom["status"] == "completed"
     assert full["status"] == "failed" and "control theta0" in full["error"] and "t = 1.0" in full["error"]
     assert 0.99 < full["duration_flown_s"] < 1.01  # the rows up to the divergence are kept
+
+
+@pytest.mark.slow
+def test_an_existing_cluster_started_with_dask_scheduler_and_dask_worker(five, tmp_path):
+    """``--scheduler ADDR``: a cluster started as docs/campaigns.md says (``dask scheduler``, ``dask
+    worker``, separate processes); the workers get the runs as data and the driver writes every output: the
+    table equals the in-process one."""
+    camp, out_serial = five
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
+    sfile = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen(["dask", "scheduler", "--scheduler-file", str(sfile), "--port", "0",
+                               "--no-dashboard"], env=env, start_new_session=True,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        t0 = time.monotonic()
+        while not sfile.is_file():
+            assert time.monotonic() - t0 < 120, "the scheduler did not start"
+            time.sleep(0.1)
+        time.sleep(0.5)
+        addr = json.loads(sfile.read_text())["address"]
+        procs.append(subprocess.Popen(["dask", "worker", addr, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-dashboard"], env=env, cwd=tmp_path, start_new_session=True,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from dask.distributed import Client
+
+        with Client(addr, timeout=120) as c:
+            c.wait_for_workers(1, timeout=120)
+        out = tmp_path / "out"
+        assert main(["batch", str(camp), "--out", str(out), "--scheduler", addr, "--no-progress"]) == 0
+    finally:
+        for p in procs:
+            os.killpg(p.pid, signal.SIGTERM)
+            p.wait(timeout=60)
+    s = json.loads((out / "campaign.json").read_text())
+    assert s["engine"] == f"dask {addr}" and s["computed"] == 5 and s["workers"] is None
+    _same_table(_table(out_serial), _table(out))
