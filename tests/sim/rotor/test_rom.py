@@ -537,8 +537,15 @@ def test_steady_thrust_outside_the_range_is_flagged_a_short_pulse_is_not(caplog)
     c = rom.trim_controls(0.0, 0.0)
     up = c._replace(theta0=c.theta0 + math.radians(3.0))
     rom.reset((h, c))
-    for _ in range(40):  # 0.2 s
-        rom.step(h, up, 0.005)
+    den = 1.225 * math.pi * CFG.main_rotor.radius**2 * OMR**2
+    slow = (-rom.periodic_mean(h, c)[2] - BLADE_MASS * h.acc[2]) / den  # starts at the steady C_T
+    assert rom.ct_slow == pytest.approx(slow, rel=1e-12)
+    g = 1.0 - math.exp(-0.005 / rom.thrust_time_constant)
+    for _ in range(40):  # 0.2 s; the twin: C_T of the returned loads, its exact first-order low-pass
+        loads = rom.step(h, up, 0.005)
+        ct = (-loads[2] - BLADE_MASS * h.acc[2]) / den
+        slow += g * (ct - slow)
+        assert rom.ct == pytest.approx(ct, rel=1e-12) and rom.ct_slow == pytest.approx(slow, rel=1e-12)
     assert rom.ct > 1.3 * rom.thrust_coefficient_range[0] and not rom.out_of_envelope
     for _ in range(400):
         rom.step(h, c, 0.005)
