@@ -334,8 +334,9 @@ class RomRotor:
             a = np.array([float(ex.get(k, 0.0)) for k in _EXCITATION_KEYS])
             a[3:] *= math.pi / 180.0
             sched = prov["trim_schedule"]
-            pts = np.clip(np.column_stack([sched["mu"], sched["mu_z"]]), self.envelope[:, 0],
-                          self.envelope[:, 1])
+            mu = np.asarray(sched.get("mu") or [0.0], dtype=float)
+            mu_z = np.asarray(sched.get("mu_z") or np.zeros(len(mu)), dtype=float)
+            pts = np.clip(np.column_stack([mu, mu_z]), self.envelope[:, 0], self.envelope[:, 1])
             margin = min(float(np.abs(_frequency_response(db.matrices(p), w_min)[2]) @ a)
                          for p in pts) / scale
         rho_lo = self.density_range[0] if 0.0 < self.density_range[0] < self.rho_db else self.rho_db
