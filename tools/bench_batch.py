@@ -1,7 +1,8 @@
 """Benchmark of ``helisim batch``: scaling with Dask workers and the per-run cost of the batch machinery
 against a plain ``helisim fly`` of the same scenario. Writes JSON; asserts nothing.
 
-    python -m tools.bench_batch [--runs 8] [--duration-s 10] [--repeat 3] [--out docs/results/bench_batch.json]
+    python -m tools.bench_batch [--runs 8] [--duration-s 10] [--repeat 3]
+                                [--out docs/results/bench_batch.json]
 
 The campaign: the shipped hover (``scenarios/hover.toml``, ROM rotor, pilot model on) shortened to
 ``--duration-s``, ``--runs`` variants of the gross mass (2150 .. 2250 kg), every run computed (a fresh
@@ -65,7 +66,8 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=8, help="runs per campaign (default 8)")
     ap.add_argument("--duration-s", type=float, default=10.0, help="simulated seconds per run (default 10)")
     ap.add_argument("--repeat", type=int, default=3, help="repetitions (default 3)")
-    ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "bench_batch.json"), help="the JSON written")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "bench_batch.json"),
+                    help="the JSON written (default docs/results/bench_batch.json)")
     args = ap.parse_args(argv)
     machine = machine_info()
     rps: dict[str, list[float]] = {"1": [], "2": []}
