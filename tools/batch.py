@@ -223,16 +223,20 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
     keys = {r.index: run_key(r, camp.outputs, versions) for r in runs}
     with _lock(out):
         cache = JobCache(out / "cache")
-        results: dict[int, dict] = {}
+        results: dict[int, dict] = {}  # the results without their records (the table needs none)
         for r in runs:
-            got = cache.load(keys[r.index])
+            got = cache.load(keys[r.index], arrays=False)
             if got is not None:
                 results[r.index] = got
+        for r in runs:  # a run directory missing or of another version (e.g. killed before it was written)
+            if r.index in results and not _run_dir_current(out / "runs" / r.run_id, keys[r.index]):
+                full = cache.load(keys[r.index])
+                if full is None:  # its record unreadable: fly it again
+                    del results[r.index]
+                else:
+                    _write_run_dir(out, r, keys[r.index], full, camp.outputs)
         cached = set(results)
         todo = [r for r in runs if r.index not in cached]
-        for r in runs:  # a run directory missing or of another version (e.g. killed before it was written)
-            if r.index in cached and not _run_dir_current(out / "runs" / r.run_id, keys[r.index]):
-                _write_run_dir(out, r, keys[r.index], results[r.index], camp.outputs)
         log.info("batch %s: %d runs, %d cached, %d to fly", camp.name, len(runs), len(cached), len(todo))
         bar = None
         if progress and todo:
@@ -245,7 +249,7 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
             if cacheable:
                 cache.save(keys[r.index], res, inputs={"run_id": r.run_id, "values": r.values})
             _write_run_dir(out, r, keys[r.index], res, camp.outputs)
-            results[r.index] = res
+            results[r.index] = {k: v for k, v in res.items() if k != "rows"}
             if bar is not None:
                 bar.update(1)
 

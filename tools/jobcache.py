@@ -127,14 +127,15 @@ class JobCache:
     def has(self, key: str) -> bool:
         return self.load(key) is not None
 
-    def load(self, key: str) -> dict | None:
-        """The cached result of ``key`` or None (missing or unreadable)."""
+    def load(self, key: str, arrays: bool = True) -> dict | None:
+        """The cached result of ``key`` or None (missing or unreadable); ``arrays=False``: its scalars and
+        strings only (the arrays are not read)."""
         p = self.path(key)
         if not p.exists():
             return None
         try:
             with np.load(p, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
+                data = {k: z[k] for k in (z.files if arrays else ["meta"])}
             meta = json.loads(bytes(data.pop("meta").astype(np.uint8)).decode())
         except Exception:  # noqa: BLE001 - any damage means "not cached"
             return None

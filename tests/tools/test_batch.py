@@ -333,3 +333,14 @@ def test_an_existing_cluster_started_with_dask_scheduler_and_dask_worker(five, t
     s = json.loads((out / "campaign.json").read_text())
     assert s["engine"] == f"dask {addr}" and s["computed"] == 5 and s["workers"] is None
     _same_table(_table(out_serial), _table(out))
+
+
+def test_a_deleted_run_directory_is_written_again_from_the_cache(five, tmp_path):
+    camp, out = five
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy, ignore=shutil.ignore_patterns(".batch.lock"))
+    before = (copy / "runs" / "r0000" / "history.npz").read_bytes()
+    shutil.rmtree(copy / "runs" / "r0000")
+    assert main(["batch", str(camp), "--out", str(copy), "--workers", "0", "--no-progress"]) == 0
+    assert json.loads((copy / "campaign.json").read_text())["cached"] == 5
+    assert (copy / "runs" / "r0000" / "history.npz").read_bytes() == before
