@@ -40,6 +40,18 @@ class SerialExecutor(Executor):
         return f
 
 
+def _setup(client, setup) -> None:
+    """``setup()`` on every worker; a worker it fails on (e.g. lost under load) only logs a warning: it
+    loads the kernels on its first task instead."""
+    if setup is None:
+        return
+    try:
+        client.run(setup)
+    except Exception as e:  # noqa: BLE001 - the warm-up is an optimisation, the tasks still run
+        logging.getLogger("helisim.cluster").warning("the workers' warm-up failed (%s: %s); they load the "
+                                                     "kernels on their first task", type(e).__name__, e)
+
+
 @contextlib.contextmanager
 def make_executor(workers: int, scheduler: str | None, setup=None):
     """The executor (see the module docstring): yields ``(executor, description)``."""
@@ -53,8 +65,7 @@ def make_executor(workers: int, scheduler: str | None, setup=None):
 
     if scheduler:
         with Client(scheduler) as client:
-            if setup is not None:
-                client.run(setup)
+            _setup(client, setup)
             yield client.get_executor(pure=False), f"dask {scheduler}"
         return
     env = {
@@ -73,8 +84,7 @@ def make_executor(workers: int, scheduler: str | None, setup=None):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
                                    processes=True, silence_logs=logging.ERROR)
         with cluster, Client(cluster) as client:
-            if setup is not None:
-                client.run(setup)
+            _setup(client, setup)
             yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
     finally:
         for k, v in old.items():
