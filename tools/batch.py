@@ -47,7 +47,7 @@ __all__ = ["add_arguments", "run", "run_campaign", "table_rows", "run_key", "Cam
 def add_arguments(parser) -> None:
     parser.add_argument("campaign", metavar="CAMPAIGN.toml", help="campaign file (see docs/campaigns.md)")
     parser.add_argument("--out", metavar="DIR", help="output directory (default runs/<campaign name>)")
-    parser.add_argument("--workers", type=int, default=2,
+    parser.add_argument("--workers", type=int, default=2, metavar="N",
                         help="local Dask workers (default 2; 0 = in this process, no Dask)")
     parser.add_argument("--scheduler", metavar="ADDR",
                         help="address of an existing Dask scheduler (tcp://host:port), instead of local "

@@ -344,3 +344,14 @@ def test_a_deleted_run_directory_is_written_again_from_the_cache(five, tmp_path)
     assert main(["batch", str(camp), "--out", str(copy), "--workers", "0", "--no-progress"]) == 0
     assert json.loads((copy / "campaign.json").read_text())["cached"] == 5
     assert (copy / "runs" / "r0000" / "history.npz").read_bytes() == before
+
+
+def test_a_bad_campaign_file_is_a_clear_error_naming_file_and_key(tmp_path, capsys):
+    camp = _write(tmp_path, CAMPAIGN.replace("mass_kg", "mass_kgs"))
+    assert main(["batch", str(camp), "--out", str(tmp_path / "out"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "helisim batch: error:" in err
+    assert "c.toml: zip.mass_kgs: unknown key; did you mean 'mass_kg'?" in err
+    assert not (tmp_path / "out").exists()
+    assert main(["batch", str(tmp_path / "none.toml"), "--workers", "0"]) == 2
+    assert "none.toml: campaign file not found" in capsys.readouterr().err
