@@ -27,6 +27,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "batch": ("tools.batch", "fly a campaign of scenario variants on Dask (resumable; runs.parquet)"),
     "compare": ("sim.commands.compare", "overlay flown runs (of campaigns or fly) in one Rerun recording"),
     "bench": ("tools.bench", "benchmarks of the real-time budget (JSON)"),
+    "vibration": ("tools.vibration_sweep", "N_b/rev vibratory hub loads of the full rotor against speed"),
+    "design-study": ("tools.design_study", "response-surface blade design study for low vibration"),
 }
 
 

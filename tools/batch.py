@@ -4,7 +4,7 @@ Pipeline: the campaign file (``sim/campaign.py``: the base scenario and what var
 variant) -> each run's cache key -> the runs not in the cache fan out as jobs (``tools/flightjob.py``:
 trim, fly, expectations, summary figures) on ``--workers N`` local Dask workers (default 2) or an existing
 cluster (``--scheduler tcp://host:port``), or in this process (``--workers 0``); each worker's numba cache
-is loaded before the fan-out (``tools/cluster.py``). Outputs in ``--out DIR`` (default
+is loaded before the fan-out (``tools.jobcache.make_executor``). Outputs in ``--out DIR`` (default
 ``runs/<campaign name>``):
 
 - ``runs.parquet``: one row per run (:func:`table_rows`): run id, every varied parameter, the rotor,
@@ -211,9 +211,8 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
                  plots: bool = False, progress: bool = True) -> CampaignResult:
     """Fly a campaign (module docstring); returns the contents of ``campaign.json`` (and the table rows)."""
     from sim.campaign import FIGURES, PARAMETERS, campaign_sha256, load_campaign
-    from tools.cluster import make_executor
     from tools.flightjob import job_of, run_flight, warm_up
-    from tools.jobcache import JobCache
+    from tools.jobcache import JobCache, make_executor
 
     t_start = time.perf_counter()
     camp = load_campaign(path)

@@ -31,12 +31,13 @@ import logging
 import math
 import sys
 import time
-from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
 
-from tools.cluster import SerialExecutor, make_executor  # shared with helisim batch
+from tools.jobcache import SerialExecutor, make_executor  # noqa: F401 - re-exported (the build's engine)
+from tools.jobcache import cached_stage as _cached_stage
+from tools.jobcache import fan_out as _fan_out
 
 log = logging.getLogger("helisim.build_db")
 
@@ -383,56 +384,6 @@ def build(
     except Exception as e:  # noqa: BLE001 - plots are a convenience; the database is already written
         log.warning("build-db: plots failed: %s", e)
     return report
-
-
-def _fan_out(fn, specs, todo, finish, workers, scheduler) -> str:
-    """Run ``fn(specs[i])`` for each i of ``todo`` on the executor of (workers, scheduler), calling
-    ``finish(i, result)`` as each one ends (serially: one at a time, each cached as soon as it is done).
-    Returns the engine's description."""
-    with make_executor(workers, scheduler) as (ex, engine):
-        if isinstance(ex, SerialExecutor):
-            for i in todo:
-                finish(i, ex.submit(fn, specs[i]).result())
-        else:
-            futs = {ex.submit(fn, specs[i]): i for i in todo}
-            for f in as_completed(futs):
-                finish(futs[f], f.result())
-    return engine
-
-
-def _cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, scheduler, progress,
-                  first_in_driver: bool = False) -> tuple[dict, int, int]:
-    """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
-    each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
-    first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
-    done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
-    todo = [i for i in specs if i not in done]
-    n_cached = len(done)
-    log.info("build-db: %s: %d, %d cached, %d to compute", what, len(specs), n_cached, len(todo))
-    bar = None
-    if progress and todo:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(specs), initial=n_cached, desc=f"build-db {what}", unit="job", file=sys.stderr)
-
-    def finish(i, r):
-        cache.save(keys[i], r, inputs=specs[i])
-        done[i] = r
-        if bar is not None:
-            bar.update(1)
-
-    if todo and first_in_driver:
-        finish(todo[0], fn(specs[todo[0]]))
-        todo_rest = todo[1:]
-    else:
-        todo_rest = todo
-    if todo_rest:
-        _fan_out(fn, specs, todo_rest, finish, workers, scheduler)
-    if bar is not None:
-        bar.close()
-    return done, n_cached, len(todo)
 
 
 def _trim_schedule(cfg, ac, mv, cache, workers, scheduler, progress) -> dict:
