@@ -205,6 +205,8 @@ FIGURES: dict[str, str] = {
     "airspeed_max_kn": "highest airspeed [kn]",
     "roll_max_deg": "largest |roll| [deg]",
     "pitch_max_deg": "largest |pitch| [deg]",
+    "roll_excursion_deg": "largest |roll - roll at the start| (the trim's) [deg]",
+    "pitch_excursion_deg": "largest |pitch - pitch at the start| (the trim's) [deg]",
     "heading_change_deg": "heading at the end minus at the start, wrapped to +-180 [deg]",
     "rate_max_deg_s": "largest |p|, |q|, |r| [deg/s]",
     "load_factor_max": "largest normal load factor -az/g [-]",
@@ -260,10 +262,11 @@ def run_figures(names, rows: np.ndarray, summary: dict | None = None) -> dict[st
     v = col("airspeed")
     if v is not None:
         out.update(airspeed_final_kn=float(v[-1] / KT), airspeed_max_kn=float(v.max() / KT))
-    for n, key in (("phi", "roll_max_deg"), ("theta", "pitch_max_deg")):
+    for n, key in (("phi", "roll"), ("theta", "pitch")):
         c = col(n)
         if c is not None:
-            out[key] = float(np.abs(c).max() / DEG)
+            out[f"{key}_max_deg"] = float(np.abs(c).max() / DEG)
+            out[f"{key}_excursion_deg"] = float(np.abs(c - c[0]).max() / DEG)
     psi = col("psi")
     if psi is not None:
         out["heading_change_deg"] = float(math.remainder(psi[-1] - psi[0], 2 * math.pi) / DEG)

@@ -283,6 +283,7 @@ def test_figures_of_a_record():
     assert set(FIGURES) <= set(f)
     assert f["alt_min_m"] == 98 and f["alt_change_m"] == 1 and f["drift_m"] == pytest.approx(5.0)
     assert f["roll_max_deg"] == pytest.approx(10.0) and f["power_max_kw"] == pytest.approx(300.0)
+    assert f["roll_excursion_deg"] == pytest.approx(10.0)
     assert f["out_of_envelope_s"] == pytest.approx(0.02)
     assert f["envelope_limits"] == "mu_z, thrust coefficient"
     assert (f["ct_min"], f["ct_max"]) == (0.005, 0.006)  # the 0 of the first row is "not computed yet"
