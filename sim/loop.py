@@ -19,6 +19,7 @@ quantity; everything flown so far is written before the error is raised.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -28,7 +29,7 @@ import numpy as np
 
 from sim.airframe import airframe_params, derivs
 from sim.controls import single_rotor_channels
-from sim.conventions import KT
+from sim.conventions import KT, quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, airframe_work, hub_motion_at, hub_motion_kernel
 from sim.io.frame import Channel, FrameSchema, vehicle_schema
@@ -126,6 +127,8 @@ class Flight:
     rotor_model : an already built main rotor (instead of ``make_rotor(rotor)``)
     trim : a :class:`sim.trim.VehicleTrim` of the scenario's initial condition solved before with this rotor
         (skips the trim; the rotor is set to the trim's periodic state)
+    aircraft : an ``AircraftConfig`` flown instead of the scenario's aircraft file (e.g. a mass or
+        centre-of-gravity variant of it, ``sim.campaign``)
     ground_station : optional :class:`sim.io.mavlink.MavlinkEndpoint`: polled every frame; in its direct
         mode its pilot input replaces the commands on the axes it controls (the pilot model or schedule
         keeps the others); in its SAS mode the pilot model stays on and the ground-station deflections from
@@ -142,7 +145,7 @@ class Flight:
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
                  duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None,
-                 trace_rotors: bool = False):
+                 trace_rotors: bool = False, aircraft=None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, frame_times, precompute_inputs
@@ -154,10 +157,11 @@ class Flight:
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
         self.duration = float(duration if duration is not None else scenario.duration)
-        self.cfg = load_aircraft(scenario.aircraft)
+        self.cfg = aircraft if aircraft is not None else load_aircraft(scenario.aircraft)
         self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
         ini = scenario.initial
-        self.ap = airframe_params(self.cfg, altitude0=ini.altitude)
+        self.ap = airframe_params(self.cfg, altitude0=ini.altitude,
+                                  dT=getattr(scenario, "temperature_deviation", 0.0))
         self.wind = np.asarray(scenario.wind_ned, dtype=float)
         cond = FlightCondition(speed=ini.speed, climb_rate=ini.climb_rate, turn_rate=ini.turn_rate,
                                sideslip=ini.sideslip, altitude=ini.altitude, heading=ini.heading)
@@ -167,6 +171,12 @@ class Flight:
             self.trim = trim
             if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
                 self.rotor.set_state(trim.rotor_state)
+        if np.any(self.wind):
+            # the trim is relative to the air (the initial speed is an airspeed): in a steady wind the
+            # aircraft starts moving with the air, the same trim (a uniform wind is Galilean)
+            st = np.array(self.trim.state, dtype=float)
+            st[S.VEL] += quat_to_dcm(st[S.QUAT]).T @ self.wind
+            self.trim = dataclasses.replace(self.trim, state=st)
         self.cp = control_params(self.cfg)
         self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
         self.actuators = Actuators(self.cp, pitch=self.trim.controls)
@@ -594,8 +604,8 @@ def _progress(n: int, enabled: bool, name: str):
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,
         duration: float | None = None, progress: bool = False, sinks=(), ground_station=None,
-        pacer=None) -> FlightResult:
+        pacer=None, aircraft=None) -> FlightResult:
     """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
     flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks,
-                    ground_station=ground_station)
+                    ground_station=ground_station, aircraft=aircraft)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)
