@@ -112,9 +112,13 @@ of steps per revolution; ``settle = 0`` in all ordinary runs.
 
 Options (``ModelOptions.aero``, ``ModelOptions.inflow``; the defaults are the model above)
 -------------------------------------------------------------------------------------------
-- ``aero_model = AERO_UNSTEADY``: the attached-flow indicial (Leishman–Beddoes) lag of the circulatory
-  lift, ``aero.section_loads_indicial``, with two states per blade and station appended to ``y`` (their
-  equations in the same RK4 step); ``n_ua = 2 nb n_st``.
+- ``aero_model = AERO_UNSTEADY``: the attached-flow indicial model of Leishman and Beddoes with
+  compressibility, ``aero.section_loads_indicial``: per blade and station two circulatory lag states
+  (their equations in the same RK4 step) and the INDICIAL_N_LAG stored fast lags, advanced exactly
+  (``aero.lag_update``) and committed once per step after its first stage, followed by one scalar
+  ``tau``, the time since they were committed (d tau/dt = 1 in the RK4 step; ``tau < 0`` starts them in
+  equilibrium); ``n_ua = (2 + INDICIAL_N_LAG) nb n_st + 1``. Its aerodynamic pitching moment (circulatory,
+  pitch-rate and non-circulatory) is the section moment ``m_x`` of the torsion loading.
 - ``inflow_model = INFLOW_PETERS_HE``: the ``n_inflow`` Peters–He states (``peters_he.py``) replace the
   three Pitt–Peters states; the blades see ``kappa`` times the Peters–He inflow, driven by the
   generalised forces of the aerodynamic lift along the shaft (on the effective disc of radius B R, as
@@ -135,7 +139,7 @@ from typing import NamedTuple
 import numpy as np
 
 from rotor_db.jit import njit
-from sim.rotor.aeroelastic.aero import section_loads, section_loads_indicial
+from sim.rotor.aeroelastic.aero import INDICIAL_N_LAG, section_loads, section_loads_indicial
 from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
 from sim.rotor.aeroelastic.peters_he import peters_he_derivs
@@ -296,7 +300,8 @@ def rotor_rhs(
     for k in range(6):
         hub[k] = 0.0
         hub_aero[k] = 0.0
-    # options: scratch layout of wk = [Peters-He solver | tau (n_in) | cos, sin r psi (2 (M+1)) | xdot (2)]
+    # options: scratch layout of wk = [Peters-He solver | tau (n_in) | cos, sin r psi (2 (M+1)) | xdot (2)
+    # | Peters-He derivatives (n_in) | committed fast lags (unsteady)]
     use_ph = P.inflow_model == INFLOW_PETERS_HE
     ua = P.aero_model == AERO_UNSTEADY
     n_in = P.n_inflow
@@ -305,9 +310,17 @@ def rotor_rhs(
     o_tau = _ph_workspace(P)
     o_trig = o_tau + n_in
     o_xd = o_trig + 2 * (mh + 1)
+    o_lag = o_xd + 2 + n_in  # committed fast lags (unsteady), after the Peters-He derivatives
+    ilag = iua + 2 * nb * ns
+    tau_ua = y[ilag + INDICIAL_N_LAG * nb * ns] if ua else 0.0
     if use_ph:
         for k in range(n_in):
             wk[o_tau + k] = 0.0
+    if ua:  # the fast lags are not RK4 states; tau is the time since they were committed
+        nlag = INDICIAL_N_LAG * nb * ns
+        for k in range(nlag):
+            dy[ilag + k] = 0.0
+        dy[ilag + nlag] = 1.0
     for b in range(nb):
         ps = psi + TWO_PI * b / nb
         cp = math.cos(ps)
@@ -451,9 +464,11 @@ def rotor_rhs(
                 Vzd = Vz - dw * Vx
                 if ua:
                     iz = iua + 2 * (b * ns + j)
+                    jl = INDICIAL_N_LAG * (b * ns + j)
                     fx_, fy_, fz_, mx_, al_, ma_ = section_loads_indicial(
                         tab, rho, asound, P.chord[j], -Vyd, -Vzd, Vxd, tht, thd + phd + wx, 0.0, Om * Wx,
-                        y[iz], y[iz + 1], wk[o_xd : o_xd + 2]
+                        y[iz], y[iz + 1], y[ilag + jl : ilag + jl + INDICIAL_N_LAG], tau_ua,
+                        wk[o_xd : o_xd + 2], wk[o_lag + jl : o_lag + jl + INDICIAL_N_LAG],
                     )
                     dy[iz] = wk[o_xd]
                     dy[iz + 1] = wk[o_xd + 1]
@@ -494,6 +509,9 @@ def rotor_rhs(
                 iz = iua + 2 * (b * ns + j)
                 dy[iz] = 0.0
                 dy[iz + 1] = 0.0
+                jl = INDICIAL_N_LAG * (b * ns + j)
+                for i in range(INDICIAL_N_LAG):
+                    wk[o_lag + jl + i] = y[ilag + jl + i]
             # moderate-deflection bending in the principal axes rotated by theta_t, minus K_el part
             kze = ddw * c - ddv * s
             ket = ddv * c + ddw * s
@@ -633,7 +651,23 @@ def _ph_workspace(P):
 @njit
 def workspace_size(P):
     """Length of the scratch array ``wk`` of :func:`rotor_rhs`."""
-    return _ph_workspace(P) + 2 * P.n_inflow + 2 * (P.ph_max_harmonic + 1) + 2
+    n_lag = INDICIAL_N_LAG * P.nb * P.xs.shape[0] if P.aero_model == AERO_UNSTEADY else 0
+    return _ph_workspace(P) + 2 * P.n_inflow + 2 * (P.ph_max_harmonic + 1) + 2 + n_lag
+
+
+@njit
+def _commit_lags(P, y, wk):
+    """Unsteady aerodynamics: store the fast lags that the last :func:`rotor_rhs` call at ``y`` brought to
+    its instant, and restart their clock ``tau``."""
+    if P.aero_model != AERO_UNSTEADY:
+        return
+    ns = P.xs.shape[0]
+    ilag = 2 * P.nb * P.n + P.n_inflow + 2 * P.nb * ns
+    o_lag = _ph_workspace(P) + P.n_inflow + 2 * (P.ph_max_harmonic + 1) + 2 + P.n_inflow
+    nlag = INDICIAL_N_LAG * P.nb * ns
+    for k in range(nlag):
+        y[ilag + k] = wk[o_lag + k]
+    y[ilag + nlag] = 0.0
 
 
 @njit
@@ -799,6 +833,7 @@ def advance(
             for i in range(6):
                 out_hub[k - 1, i] = hub[i]
                 out_hub_aero[k - 1, i] = hub_a[i]
+        _commit_lags(P, y, wk)
         # stage 2
         for i in range(N_INPUT):
             inp[i] = 0.5 * (inputs[r0, i] + inputs[r1, i])
@@ -934,4 +969,5 @@ def advance(
         for i in range(6):
             out_hub[n_steps - 1, i] = hub[i]
             out_hub_aero[n_steps - 1, i] = hub_a[i]
+        _commit_lags(P, y, wk)
     return n_steps

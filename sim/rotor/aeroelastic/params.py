@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sim.rotor.aeroelastic.aero import INDICIAL_N_LAG
 from sim.rotor.aeroelastic.airfoil import AirfoilTable, build_naca23012_table
 from sim.rotor.aeroelastic.dynamics import (
     AERO_QUASI_STEADY,
@@ -44,8 +45,8 @@ class ModelOptions(NamedTuple):
     (B = 1: no tip loss).
 
     Model options (the defaults are the model the shipped rotor database was identified from):
-    ``aero``: ``"quasi-steady"`` (Greenberg, ``aero.section_loads``) or ``"unsteady"`` (attached-flow
-    Leishman–Beddoes indicial lag of the circulatory lift, ``aero.section_loads_indicial``); ``inflow``:
+    ``aero``: ``"quasi-steady"`` (Greenberg, ``aero.section_loads``) or ``"unsteady"`` (the attached-flow
+    indicial model of Leishman and Beddoes with compressibility, ``aero.section_loads_indicial``); ``inflow``:
     ``"pitt-peters"`` (3 states, ``inflow.py``) or ``"peters-he"`` (``peters_he.py``, harmonics
     0..``ph_max_harmonic``, radial shapes up to the power ``ph_max_power``)."""
 
@@ -233,7 +234,7 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         q_limit=f64(q_limit),
         settle_c=f64(2.0 * np.abs(modes.freqs)),
         aero_model=AERO_UNSTEADY if unsteady else AERO_QUASI_STEADY,
-        n_ua=2 * int(mr.blades) * ns if unsteady else 0,
+        n_ua=(2 + INDICIAL_N_LAG) * int(mr.blades) * ns + 1 if unsteady else 0,
         **ph,
     )
 

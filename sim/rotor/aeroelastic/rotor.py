@@ -140,6 +140,8 @@ class AeroelasticRotor:
             self.y[:] = 0.0
             # momentum-theory guess of the mean inflow (Peters-He: lambda0 = phi_1^0 alpha_1^0)
             self.y[2 * self.nb * self.n_modes] = 0.05 / float(self.model.params.ph_eq_scale[0])
+            if self.model.params.n_ua:  # unsteady aerodynamics: fast lags start in equilibrium (tau < 0)
+                self.y[-1] = -1.0
             return
         if isinstance(trim_state, dict):
             y = np.asarray(trim_state["y"], dtype=float)
