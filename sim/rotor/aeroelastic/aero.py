@@ -41,9 +41,9 @@ s' = 2 V t / c, M = V / a, beta^2 = 1 - M^2 (M clamped at INDICIAL_MACH_MAX for 
 modelling choice) and T_I = c / a (the chord's acoustic transit time), the indicial responses to a step
 in angle of attack and in pitch rate q = c theta_dot / V about the quarter chord (the elastic axis) are
 
-    C_N = (4/M) exp(-t / T_a) + (2 pi / beta) phi_c(t),       C_M = -(1/M) phi_aM(t) + cm_c(alpha_E)
-    C_N = (1/M) exp(-t / T_q) + (pi / beta) phi_c(t),         C_M = -(7/(12 M)) exp(-t / T_qM)
-                                                                      - (pi / (8 beta)) (1 - exp(-b5 beta^2 s'))
+    alpha step:  C_N = (4/M) exp(-t / T_a) + (2 pi / beta) phi_c(t),  C_M = -(1/M) phi_aM(t) + cm_c(alpha_E)
+    q step:      C_N = (1/M) exp(-t / T_q) + (pi / beta) phi_c(t),
+                 C_M = -(7/(12 M)) exp(-t / T_qM) - (pi / (8 beta)) (1 - exp(-b5 beta^2 s'))
 
 - Circulatory lift: phi_c = 1 - A1 exp(-b1 beta^2 s') - A2 exp(-b2 beta^2 s') - A0 exp(-t / T_0) with
   R. T. Jones' coefficients A1 = 0.165, b1 = 0.0455, A2 = 0.335, b2 = 0.3 (NACA Rep. 681, 1940: Wagner's

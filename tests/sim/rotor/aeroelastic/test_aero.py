@@ -258,9 +258,11 @@ def test_kernels_run_as_plain_python():
     )
 
 
-# --- attached-flow indicial option (Leishman–Beddoes attached flow, Jones' Wagner coefficients) --------
+# --- attached-flow indicial model (Leishman–Beddoes with compressibility) -----------------------------
 
 from sim.rotor.aeroelastic.aero import (  # noqa: E402
+    INDICIAL_MACH_MAX,
+    INDICIAL_N_LAG,
     JONES_A1,
     JONES_A2,
     JONES_B1,
@@ -268,83 +270,237 @@ from sim.rotor.aeroelastic.aero import (  # noqa: E402
     indicial_steady_states,
     section_loads_indicial,
 )
+from sim.rotor.aeroelastic.airfoil import AirfoilTable  # noqa: E402
+
+
+def _thin_airfoil_table():
+    """Flat-plate table: cl = 2 pi sin(alpha) / beta (Prandtl–Glauert, beta frozen at the indicial Mach
+    limit), no drag, no moment about the quarter chord (x_ac = c/4)."""
+    al = np.linspace(-np.pi, np.pi, 721)
+    ma = np.linspace(0.0, 1.0, 21)
+    beta = np.sqrt(1.0 - np.minimum(ma, INDICIAL_MACH_MAX) ** 2)
+    cl = np.ascontiguousarray(2.0 * np.pi * np.sin(al)[None, :] / beta[:, None])
+    zero = np.zeros_like(cl)
+    return AirfoilTable(-np.pi, al[1] - al[0], 0.0, ma[1] - ma[0], cl, zero, zero.copy())
+
+
+THIN = _thin_airfoil_table()
+
+
+def _indicial(tab, a, ut, up, theta, theta_dot, x, lag, tau):
+    """One evaluation: (loads, d/dt (x1, x2), the fast lags at this instant)."""
+    xd = np.zeros(2)
+    lag_new = np.zeros(INDICIAL_N_LAG)
+    out = section_loads_indicial(
+        tab, RHO, a, C, ut, up, 0.5, theta, theta_dot, 0.0, 0.0, x[0], x[1], lag, tau, xd, lag_new
+    )
+    return np.array(out), xd, lag_new
+
+
+def _march(tab, a, ut, up_f, th_f, thd_f, t_end, dt):
+    """The section marched as in the rotor kernel: RK4 for x1, x2; the fast lags committed after each
+    step's first stage and evaluated exactly at the later stages. Returns rows (t, N, M): the normal
+    force [N/m] (towards the upper surface) and the moment about the quarter chord [N m/m]."""
+    x = np.array(indicial_steady_states(C, ut, up_f(0.0), th_f(0.0), thd_f(0.0)))
+    lag = np.zeros(INDICIAL_N_LAG)
+    tau = -1.0
+    t = 0.0
+    rows = []
+    for _ in range(int(round(t_end / dt))):
+        out, k1, lag = _indicial(tab, a, ut, up_f(t), th_f(t), thd_f(t), x, lag, tau)
+        th = th_f(t)
+        rows.append((t, -out[1] * math.sin(th) + out[2] * math.cos(th), out[3]))
+        th2, th4 = th_f(t + dt / 2), th_f(t + dt)
+        k2 = _indicial(tab, a, ut, up_f(t + dt / 2), th2, thd_f(t + dt / 2), x + dt / 2 * k1, lag, dt / 2)[1]
+        k3 = _indicial(tab, a, ut, up_f(t + dt / 2), th2, thd_f(t + dt / 2), x + dt / 2 * k2, lag, dt / 2)[1]
+        k4 = _indicial(tab, a, ut, up_f(t + dt), th4, thd_f(t + dt), x + dt * k3, lag, dt)[1]
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t += dt
+        tau = dt
+    return np.array(rows)
 
 
 @settings(max_examples=100, deadline=None)
+@given(st.floats(-250.0, 250.0), st.floats(-60.0, 60.0), st.floats(-math.pi, math.pi))
+def test_indicial_equals_quasi_steady_at_equilibrium(ut, up, theta):
+    """Constant inputs, no pitch rate, lags in equilibrium: the quasi-steady loads."""
+    x1, x2 = indicial_steady_states(C, ut, up, theta, 0.0)
+    got = _indicial(TAB, A_SND, ut, up, theta, 0.0, (x1, x2), np.zeros(INDICIAL_N_LAG), -1.0)
+    want = section_loads(TAB, RHO, A_SND, C, ut, up, 0.5, theta, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose(got[0], want, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(got[1], 0.0, atol=1e-9 * (abs(ut) + abs(up) + 1.0) ** 2)
+
+
+def _twin_time_constants(v, a):
+    """The docstring's time constants written out again (slow twin)."""
+    m = min(v / a, INDICIAL_MACH_MAX)
+    beta = math.sqrt(1 - m * m)
+    ti = C / a
+    ab = JONES_A1 * JONES_B1 + JONES_A2 * JONES_B2
+    d_a = 1 - m + math.pi * beta * m * m * ab
+    k_am = math.pi / (8 * (1.5 * 0.25 - 0.5 * 0.1)) / (1 - m)
+    k_qm = 6 / 7 * (3 * math.pi / 32 + math.pi / 40) * 15 / (15 * (1 - m) + 3 * math.pi * beta * m * m * 5)
+    return dict(
+        t0=math.pi * (1 - JONES_A1 - JONES_A2) * m / (2 * beta * d_a * (8 / math.pi - 1)) * ti,
+        ta=math.pi / 8 / d_a * ti,
+        tq=math.pi / 8 / (1 - m + 2 * math.pi * beta * m * m * ab) * ti,
+        tm3=0.25 * k_am * ti,
+        tm4=0.1 * k_am * ti,
+        tqm=k_qm * ti,
+        t5=C / (2 * v * 5 * beta**2),
+        m=m,
+        beta=beta,
+    )
+
+
+def _twin_lag(z, du, tau, t):
+    """Deficiency after tau of dz/dt = du/tau - z/t, by quadrature of the convolution."""
+    from scipy.integrate import quad
+
+    return z * math.exp(-tau / t) + quad(lambda s: math.exp(-(tau - s) / t) * du / tau, 0.0, tau)[0]
+
+
+@settings(max_examples=40, deadline=None)
 @given(
-    st.floats(-250.0, 250.0),
-    st.floats(-60.0, 60.0),
-    st.floats(-math.pi, math.pi),
+    st.floats(20.0, 250.0),
+    st.floats(-30.0, 30.0),
+    st.floats(-0.3, 0.3),
     st.floats(-20.0, 20.0),
-    st.floats(-500.0, 500.0),
+    st.floats(1e-5, 3e-3),
+    st.lists(st.floats(-5.0, 5.0), min_size=INDICIAL_N_LAG + 2, max_size=INDICIAL_N_LAG + 2),
 )
-def test_indicial_equals_quasi_steady_at_equilibrium(ut, up, theta, theta_dot, up_dot):
-    x1, x2 = indicial_steady_states(C, ut, up, theta, theta_dot)
-    xdot = np.empty(2)
-    got = section_loads_indicial(TAB, RHO, A_SND, C, ut, up, 2.0, theta, theta_dot, up_dot, 0.0, x1, x2, xdot)
-    want = section_loads(TAB, RHO, A_SND, C, ut, up, 2.0, theta, theta_dot, up_dot, 0.0)
-    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(xdot, 0.0, atol=1e-9 * (abs(ut) + abs(up) + 1.0) ** 2)
-
-
-def test_indicial_state_derivatives_twin():
-    ut, up, th, thd, a = 120.0, 4.0, 0.1, 0.7, 340.0
-    x1, x2 = 0.3, -0.2
-    xdot = np.empty(2)
-    out = section_loads_indicial(TAB, RHO, a, C, ut, up, 0.0, th, thd, 0.0, 0.0, x1, x2, xdot)
+def test_indicial_section_update_twin(ut, up, theta, theta_dot, tau, vals):
+    """The compiled per-element update against a slow NumPy/SciPy twin: forward flow, the docstring's
+    formulas term by term, the exact lag update by quadrature of the convolution integral."""
+    x = np.array(vals[:2])
+    lag = np.array(vals[2:])
+    lag[7:] += (ut * math.sin(theta) - up * math.cos(theta), ut * math.sin(theta) - up * math.cos(theta),
+                theta_dot)
+    out, xd, lag_new = _indicial(TAB, A_SND, ut, up, theta, theta_dot, x, lag, tau)
     v = math.hypot(ut, up)
-    w34 = ut * math.sin(th) - up * math.cos(th) + B * thd  # forward flow: full 3/4-chord lever
-    rate = 2 * v / C * (1 - (v / a) ** 2)
-    assert xdot[0] == pytest.approx(rate * JONES_B1 * (JONES_A1 * w34 - x1), rel=1e-6)
-    assert xdot[1] == pytest.approx(rate * JONES_B2 * (JONES_A2 * w34 - x2), rel=1e-6)
-    u_t = ut * math.cos(th) + up * math.sin(th)
-    w_e = (1 - JONES_A1 - JONES_A2) * w34 + x1 + x2
-    assert out[4] == pytest.approx(math.atan2(w_e, u_t), rel=1e-6)
+    tc = _twin_time_constants(v, A_SND)
+    u_t = ut * math.cos(theta) + up * math.sin(theta)
+    u_p = ut * math.sin(theta) - up * math.cos(theta)
+    xs = (1 + u_t / math.hypot(u_t, u_p)) / 2  # (1 + cos alpha_g) / 2
+    lever = xs * xs * (3 - 2 * xs)  # smoothstep: the three-quarter-chord lever, 1 - O(alpha^4)
+    w34 = u_p + lever * B * theta_dot
+    rate = 2 * v / C * tc["beta"] ** 2
+    np.testing.assert_allclose(xd, [rate * JONES_B1 * (JONES_A1 * w34 - x[0]),
+                                    rate * JONES_B2 * (JONES_A2 * w34 - x[1])], rtol=1e-9, atol=1e-9)
+    a0 = 1 - JONES_A1 - JONES_A2
+    ins = [a0 * (w34 - lag[7]), u_p - lag[8], theta_dot - lag[9], u_p - lag[8], u_p - lag[8],
+           theta_dot - lag[9], theta_dot - lag[9]]
+    tcs = [tc[k] for k in ("t0", "ta", "tq", "tm3", "tm4", "tqm", "t5")]
+    z = [_twin_lag(lag[i], ins[i], tau, tcs[i]) for i in range(7)]
+    np.testing.assert_allclose(lag_new[:7], z, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(lag_new[7:], [w34, u_p, theta_dot], rtol=1e-12)
+    # loads
+    w_e = a0 * w34 - z[0] + x[0] + x[1]
+    alpha = math.atan2(w_e, u_t)
+    cl, cd, cm = coeffs_twin(TAB, alpha, v / A_SND)
+    q = 0.5 * RHO * v * v
+    air = np.array([0.0, -ut, -up]) / v  # direction of the air velocity in (x_b, y_b, z_b)
+    lift_dir = np.array([0.0, -up, ut]) / v
+    normal = np.array([0.0, -math.sin(theta), math.cos(theta)])
+    n_i = 2 * RHO * A_SND * C * z[1] + 0.5 * RHO * A_SND * C**2 * z[2]
+    f = q * C * (cl * lift_dir + cd * air) + n_i * normal
+    f[0] = 0.5 * RHO * C * cd * v * 0.5
+    m_c = q * C * C * cm - math.pi / 16 * RHO * v * C**3 / tc["beta"] * lever * (theta_dot - z[6])
+    m_i = -0.5 * RHO * A_SND * C**2 * (1.5 * z[3] - 0.5 * z[4]) - 7 / 24 * RHO * A_SND * C**3 * z[5]
+    np.testing.assert_allclose(out[:3], f, rtol=1e-6, atol=1e-6 * (q * C + abs(n_i)))
+    assert out[3] == pytest.approx(m_c + m_i, rel=1e-6, abs=1e-6 * (q * C * C + abs(m_i)))
+    assert out[4] == pytest.approx(alpha, rel=1e-9, abs=1e-12)
 
 
-@pytest.mark.parametrize("k", [0.05, 0.2, 0.6])
-def test_indicial_frequency_response_is_theodorsen(k):
-    """Harmonic plunge at reduced frequency k: the effective normal velocity follows w34 through C(k)
-    (exact Theodorsen function from Hankel functions) within the accuracy of Jones' approximation."""
+@pytest.mark.parametrize("mach", [0.3, 0.5, 0.7])
+def test_indicial_compressible_step_in_alpha(mach):
+    """A step in angle of attack (a pitch step without pitch rate) at Mach M: the normal force starts at
+    the piston-theory 4/M per radian, with the initial slope of the exact linear response
+    dC_N/ds' = -2 (1 - M) / M^2 (Lomax), and ends at the Prandtl–Glauert 2 pi / beta; the moment about the
+    quarter chord starts at -1/M (centre of pressure at mid-chord) and ends at 0 (thin airfoil)."""
+    u = mach * A_SND
+    d = 0.002
+    q = 0.5 * RHO * u * u
+    x = np.zeros(2)
+    lag = _indicial(THIN, A_SND, u, 0.0, 0.0, 0.0, x, np.zeros(INDICIAL_N_LAG), -1.0)[2]
+    _, xd, lag = _indicial(THIN, A_SND, u, 0.0, d, 0.0, x, lag, 0.0)  # the step, at t = 0+
+    out = [_indicial(THIN, A_SND, u, 0.0, d, 0.0, x + xd * t, lag, t)[0] for t in (0.0, 1e-3 * C / (2 * u))]
+    cn = [(-o[1] * math.sin(d) + o[2] * math.cos(d)) / (q * C * d) for o in out]
+    assert cn[0] == pytest.approx(4 / mach, rel=1e-3)
+    assert out[0][3] / (q * C * C * d) == pytest.approx(-1 / mach, rel=1e-3)
+    assert (cn[1] - cn[0]) / 1e-3 == pytest.approx(-2 * (1 - mach) / mach**2, rel=0.02)
+    beta = math.sqrt(1 - mach**2)
+    ds = 0.05
+    zero = lambda t: 0.0  # noqa: E731
+    rows = _march(THIN, A_SND, u, zero, lambda t: d, zero, 400 * C / (2 * u), ds * C / (2 * u))
+    assert rows[-1, 1] / (q * C * d) == pytest.approx(2 * math.pi / beta, rel=1e-3)
+    assert abs(rows[-1, 2]) / (q * C * C * d) < 1e-3
+
+
+@pytest.mark.parametrize("mach", [0.3, 0.6])
+def test_indicial_compressible_step_in_pitch_rate(mach):
+    """A step in pitch rate q = c theta_dot / V about the quarter chord: piston theory, C_N = q/M and
+    C_M = -7 q / (12 M) at t = 0+; steady C_M = -pi q / (8 beta) (the virtual camber of thin-airfoil
+    theory, -C_N_alpha q / 16)."""
+    u = mach * A_SND
+    qr = 0.01
+    thd = qr * u / C
+    q = 0.5 * RHO * u * u
+    x = (0.0, 0.0)
+    lag = _indicial(THIN, A_SND, u, 0.0, 0.0, 0.0, x, np.zeros(INDICIAL_N_LAG), -1.0)[2]
+    lag = _indicial(THIN, A_SND, u, 0.0, 0.0, thd, x, lag, 0.0)[2]
+    out = _indicial(THIN, A_SND, u, 0.0, 0.0, thd, x, lag, 0.0)[0]
+    assert out[2] / (q * C * qr) == pytest.approx(1 / mach, rel=1e-3)
+    assert out[3] / (q * C * C * qr) == pytest.approx(-7 / (12 * mach), rel=1e-3)
+    late = _indicial(THIN, A_SND, u, 0.0, 0.0, thd, x, lag, 1.0)[0]  # lags settled, no pitch change
+    beta = math.sqrt(1 - mach**2)
+    assert late[3] / (q * C * C * qr) == pytest.approx(-math.pi / (8 * beta), rel=1e-9)
+
+
+def _theodorsen(k):
     from scipy.special import hankel2
 
-    u, w0 = 50.0, 0.5
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    return h1 / (h1 + 1j * h0)
+
+
+@pytest.mark.parametrize("motion", ["plunge", "pitch"])
+@pytest.mark.parametrize("k", [0.1, 0.3, 0.6, 1.0])
+def test_indicial_incompressible_limit_is_theodorsen(motion, k):
+    """M -> 0: harmonic plunge and pitch about the quarter chord at reduced frequency k = omega b / U.
+    The normal force and the quarter-chord moment of the compressible model tend to Theodorsen's
+    (NACA Rep. 496; a = -1/2, h down): plunge (h_dot / U = e^{i omega t}) C_N = 2 pi C(k) + i pi k,
+    C_M = -i pi k / 4; pitch (theta = e^{i omega t}) C_N = 2 pi C(k) (1 + i k) + pi (i k - k^2 / 2),
+    C_M = -i pi k / 2 + 3 pi k^2 / 16. With Jones' C(k) the analytic transfer functions agree to 0.3 %
+    (the time step and the b5 lag of the virtual-camber moment); with the exact C(k) the lift agrees
+    within Jones' approximation (2.5 %)."""
+    a_snd = 1e7
+    u, amp = 50.0, 0.01
     omega = k * u / B
     period = 2 * math.pi / omega
-    n_per = 200
-    dt = period / n_per
-    t_settle = 12.0 / ((2 * u / C) * JONES_B1)
-    n_cycles = int(math.ceil(t_settle / period)) + 3
-    x = np.zeros(2)
-    xd = np.empty(2)
-
-    def rhs(t, x):
-        up = -w0 * math.sin(omega * t)  # w34 = -up = w0 sin(omega t)
-        out = section_loads_indicial(TAB, RHO, 1e9, C, u, up, 0.0, 0.0, 0.0, 0.0, 0.0, x[0], x[1], xd)
-        return xd.copy(), out[4]
-
-    ts, we = [], []
-    t = 0.0
-    for i in range(n_cycles * n_per):
-        k1, al = rhs(t, x)
-        if i >= (n_cycles - 2) * n_per:
-            ts.append(t)
-            we.append(u * math.tan(al))
-        k2, _ = rhs(t + dt / 2, x + dt / 2 * k1)
-        k3, _ = rhs(t + dt / 2, x + dt / 2 * k2)
-        k4, _ = rhs(t + dt, x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt
-    ts, we = np.array(ts), np.array(we)
+    n_per = 800
+    if motion == "plunge":
+        up_f, th_f, thd_f = (lambda t: -u * amp * math.sin(omega * t)), (lambda t: 0.0), (lambda t: 0.0)
+    else:
+        up_f = lambda t: 0.0  # noqa: E731
+        th_f = lambda t: amp * math.sin(omega * t)  # noqa: E731
+        thd_f = lambda t: amp * omega * math.cos(omega * t)  # noqa: E731
+    n_cyc = int(math.ceil(14.0 / ((2 * u / C) * JONES_B1) / period)) + 2
+    rows = _march(THIN, a_snd, u, up_f, th_f, thd_f, n_cyc * period, period / n_per)[-n_per:]
+    ts = rows[:, 0]
     basis = np.c_[np.sin(omega * ts), np.cos(omega * ts), np.ones_like(ts)]
-    cs, cc, _ = np.linalg.lstsq(basis, we, rcond=None)[0]
-    c_sim = complex(cs, cc) / w0  # w_E = Re/Im parts of C w0 e^{i omega t}
-    h1, h0 = hankel2(1, k), hankel2(0, k)
-    c_exact = h1 / (h1 + 1j * h0)
+    q = 0.5 * RHO * u * u
+    fit = [np.linalg.lstsq(basis, rows[:, i] / (q * C**i), rcond=None)[0] for i in (1, 2)]
+    cn, cm = (complex(f[0], f[1]) / amp for f in fit)
     c_jones = 1 - JONES_A1 * k / (k - 1j * JONES_B1) - JONES_A2 * k / (k - 1j * JONES_B2)
-    assert abs(c_sim - c_jones) < 2e-3  # the kernel realises Jones' two-pole function
-    assert abs(c_sim - c_exact) < 0.02  # which is Theodorsen's C(k) to about 1-2%
-    assert c_sim.imag < 0.0  # lift lags
+    for ck, tol_n in ((c_jones, 0.004), (_theodorsen(k), 0.025)):
+        if motion == "plunge":
+            cn_t, cm_t = 2 * math.pi * ck + 1j * math.pi * k, -1j * math.pi * k / 4
+        else:
+            cn_t = 2 * math.pi * ck * (1 + 1j * k) + math.pi * (1j * k - k * k / 2)
+            cm_t = -1j * math.pi * k / 2 + 3 * math.pi * k * k / 16
+        assert abs(cn - cn_t) < tol_n * abs(cn_t)
+        assert abs(cm - cm_t) < 0.02 * abs(cm_t)
 
 
 def _wagner_exact(s, k_max=400.0):
@@ -370,80 +526,37 @@ def _wagner_exact(s, k_max=400.0):
 
 
 def test_indicial_step_response_is_wagner():
-    """A step of the three-quarter-chord downwash (a plunge-velocity step) at M -> 0: the effective
-    downwash follows Wagner's function of the distance travelled in semi-chords, within the accuracy of
-    Jones' two-pole approximation (the analytic slow twin integrates Theodorsen's function)."""
+    """A step of the plunge velocity at M -> 0: the effective (circulatory) downwash follows Wagner's
+    function of the distance travelled in semi-chords, within the accuracy of Jones' two-pole
+    approximation (the analytic slow twin integrates Theodorsen's function); the acoustic onset of the
+    compressible model has vanished."""
     u, w0 = 60.0, 0.8
-    x = np.zeros(2)
-    xd = np.empty(2)
     ds = 0.01  # semi-chords per step
     dt = ds * B / u
-    s_out = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 30.0)
+    s_out = (0.5, 1.0, 2.0, 4.0, 8.0, 15.0, 30.0)
     got = {}
+    x = np.zeros(2)
+    lag = _indicial(TAB, 1e9, u, 0.0, 0.0, 0.0, x, np.zeros(INDICIAL_N_LAG), -1.0)[2]
+    tau = 0.0
     s = 0.0
 
-    def f(x):
-        out = section_loads_indicial(TAB, RHO, 1e9, C, u, -w0, 0.0, 0.0, 0.0, 0.0, 0.0, x[0], x[1], xd)
-        return xd.copy(), u * math.tan(out[4])
+    def f(x, tau, lag):
+        out, xd, lag_new = _indicial(TAB, 1e9, u, -w0, 0.0, 0.0, x, lag, tau)
+        return xd, u * math.tan(out[4]), lag_new
 
     for _ in range(int(round(max(s_out) / ds)) + 1):
+        k1, we, lag = f(x, tau, lag)
         for so in s_out:
             if abs(s - so) < 0.5 * ds:
-                got[so] = f(x)[1] / w0
-        k1 = f(x)[0]
-        k2 = f(x + 0.5 * dt * k1)[0]
-        k3 = f(x + 0.5 * dt * k2)[0]
-        k4 = f(x + dt * k3)[0]
+                got[so] = we / w0
+        k2 = f(x + 0.5 * dt * k1, dt / 2, lag)[0]
+        k3 = f(x + 0.5 * dt * k2, dt / 2, lag)[0]
+        k4 = f(x + dt * k3, dt, lag)[0]
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         s += ds
+        tau = dt
     assert _wagner_exact(0.0) == pytest.approx(0.5, abs=1e-6)
     for so in s_out:
         jones = 1 - JONES_A1 * math.exp(-JONES_B1 * so) - JONES_A2 * math.exp(-JONES_B2 * so)
         assert got[so] == pytest.approx(jones, abs=2e-5)
         assert got[so] == pytest.approx(_wagner_exact(so), abs=0.012)
-
-
-@pytest.mark.parametrize("k", [0.02, 0.1, 0.3, 0.8])
-def test_indicial_pitching_follows_theodorsen(k):
-    """Pitching about the quarter chord (the elastic axis) at reduced frequency k, M -> 0: the circulatory
-    downwash is C(k) (U theta + b theta_dot), Theodorsen's with a = -1/2."""
-    from scipy.special import hankel2
-
-    u, th_a = 50.0, 0.01
-    omega = k * u / B
-    n_per = 400
-    dt = 2 * math.pi / omega / n_per
-    n_cycles = int(math.ceil(14.0 / ((2 * u / C) * JONES_B1) / (n_per * dt))) + 2
-    xd = np.empty(2)
-
-    def f(t, x):
-        th = th_a * math.sin(omega * t)
-        thd = th_a * omega * math.cos(omega * t)
-        out = section_loads_indicial(TAB, RHO, 1e9, C, u, 0.0, 0.0, th, thd, 0.0, 0.0, x[0], x[1], xd)
-        u_t = u * math.cos(th)
-        return xd.copy(), u_t * math.tan(out[4])
-
-    th0 = 0.0
-    x = np.array(indicial_steady_states(C, u, 0.0, th0, th_a * omega))
-    ts, we = [], []
-    t = 0.0
-    for i in range(n_cycles * n_per):
-        k1, w_e = f(t, x)
-        if i >= (n_cycles - 1) * n_per:
-            ts.append(t)
-            we.append(w_e)
-        k2 = f(t + dt / 2, x + dt / 2 * k1)[0]
-        k3 = f(t + dt / 2, x + dt / 2 * k2)[0]
-        k4 = f(t + dt, x + dt * k3)[0]
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += dt
-    ts, we = np.array(ts), np.array(we)
-    basis = np.c_[np.sin(omega * ts), np.cos(omega * ts), np.ones_like(ts)]
-    cs, cc, _ = np.linalg.lstsq(basis, we, rcond=None)[0]
-    q_hat = u * th_a + 1j * B * omega * th_a  # complex amplitude of U theta + b theta_dot (sin -> 1)
-    c_sim = complex(cs, cc) / q_hat
-    h1, h0 = hankel2(1, k), hankel2(0, k)
-    c_exact = h1 / (h1 + 1j * h0)
-    c_jones = 1 - JONES_A1 * k / (k - 1j * JONES_B1) - JONES_A2 * k / (k - 1j * JONES_B2)
-    assert abs(c_sim - c_jones) < 3e-3
-    assert abs(c_sim - c_exact) < 0.02

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sim.rotor.aeroelastic import dynamics as dyn
-from sim.rotor.aeroelastic.aero import section_loads, section_loads_indicial
+from sim.rotor.aeroelastic.aero import INDICIAL_N_LAG, section_loads, section_loads_indicial
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
 from sim.rotor.aeroelastic.peters_he import layout, peters_he_derivs, radial_shape, workspace_size
 from sim.rotor.aeroelastic.rotor import AeroelasticRotor
@@ -60,6 +60,8 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
     iua = il + n_in
     tau = np.zeros(n_in)
     dy = np.zeros_like(y)
+    if unsteady:
+        dy[-1] = 1.0  # the clock of the fast lags (advanced exactly, not by the RK4 step)
     hub = np.zeros(6)
     hub_a = np.zeros(6)
     root = np.zeros((nb, 6))
@@ -126,8 +128,12 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
                     Om * Wrot[0])
             if unsteady:
                 iz = iua + 2 * (b * x.size + j)
+                ilag = iua + 2 * nb * x.size + INDICIAL_N_LAG * (b * x.size + j)
                 xd = np.zeros(2)
-                fx, fy, fz, mx, _, _ = section_loads_indicial(*args, y[iz], y[iz + 1], xd)
+                lag = y[ilag : ilag + INDICIAL_N_LAG]
+                fx, fy, fz, mx, _, _ = section_loads_indicial(
+                    *args, y[iz], y[iz + 1], lag, y[-1], xd, np.zeros(INDICIAL_N_LAG)
+                )
                 dy[iz : iz + 2] = xd
             else:
                 fx, fy, fz, mx, _, _ = section_loads(*args)
@@ -208,7 +214,9 @@ def test_kernel_matches_numpy_twin(rotor):
     else:
         y[il : il + P.n_inflow] = rng.normal(size=P.n_inflow) * 0.002
         y[il] = 0.04 / math.sqrt(3.0)
-    y[il + P.n_inflow :] = rng.normal(size=P.n_ua) * 2.0  # indicial states [m/s]
+    y[il + P.n_inflow :] = rng.normal(size=P.n_ua) * 2.0  # indicial states [m/s], stored inputs
+    if P.n_ua:
+        y[-1] = 1.3e-3  # time [s] since the fast lags were stored
     inp = np.array(
         [
             38.0,
