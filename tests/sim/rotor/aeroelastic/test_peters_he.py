@@ -236,3 +236,56 @@ def test_forward_flight_inflow_is_larger_at_the_rear():
     eq = lay.eq_scale * lam[lay.eq_index]
     assert eq[0] > 0.0 and eq[2] > 0.0  # lambda_c > 0: more inflow at psi = 0 (the tail)
     assert abs(eq[1]) < 1e-9 * abs(eq[2])  # no lateral gradient from a symmetric load
+
+
+def _kinner_dphi_dz(x, y, z):
+    """d/dz of the acceleration potential of the elliptic disc loading, Phi = nu (1 - eta arccot eta) in
+    oblate spheroidal coordinates (r^2 = (1 + eta^2)(1 - nu^2), z = nu eta; Phi = nu on the upper face,
+    a pressure jump 2 nu): Kinner's P_1^0(nu) Q_1^0(i eta) solution (Peters, Boyd & He 1989)."""
+    a = x * x + y * y + z * z - 1.0
+    sq = math.sqrt(a * a + 4.0 * z * z)
+    eta = math.sqrt(0.5 * (a + sq)) if a >= 0.0 else math.sqrt(2.0 * z * z / (sq - a))
+    nu = z / eta
+    acot = 0.5 * math.pi - math.atan(eta)
+    d = eta * eta + nu * nu
+    return ((1.0 - eta * acot) * eta * (1.0 - nu * nu) + nu * (eta / (1.0 + eta * eta) - acot) * nu
+            * (1.0 + eta * eta)) / d
+
+
+def _exact_skewed_inflow(r, psi, chi):
+    """Normal velocity through the disc (free stream 1, wake skew chi towards psi = 0) induced by that
+    loading in linear potential flow: minus the integral of dPhi/dz along the free-stream line from far
+    upstream to the point."""
+    from scipy.integrate import quad
+
+    x0, y0 = r * math.cos(psi), r * math.sin(psi)
+    vx, vz = math.sin(chi), math.cos(chi)
+
+    def f(s):
+        return _kinner_dphi_dz(x0 - s * vx, y0, -s * vz)
+
+    edges = (1e-12, 1e-6, 1e-3, 0.1, 0.5, 1.0, 2.0, 5.0, 50.0)
+    v = sum(quad(f, a, b, limit=400, epsabs=1e-11, epsrel=1e-10)[0] for a, b in zip(edges[:-1], edges[1:], strict=True))
+    return -(v + quad(f, 50.0, np.inf, limit=400)[0])
+
+
+@pytest.mark.parametrize("chi_deg", [25.0, 65.0])
+def test_odd_gamma_is_the_skewed_potential_flow(chi_deg):
+    """The r + m odd constant of Gamma (the pi/2 of Peters & He 1991) against the exact linear potential
+    flow of a skewed actuator disc, computed independently: the elliptic loading (the (0, 1) pressure
+    mode, generalised force tau_1^0 = 1/sqrt(3) per unit free stream) induces in skewed flow the axial
+    inflow nu unchanged plus a first harmonic that Peters–He puts in the (1, 2) shape alone,
+    L = 2 X Gamma_21^10 with X = tan(chi/2): X r pi/2 cos(psi). The exact flow has exactly that (and no
+    sine part), at every radius and skew; the other odd entries of that column vanish."""
+    chi = math.radians(chi_deg)
+    X = math.tan(0.5 * chi)
+    tau = 1.0 / math.sqrt(3.0)
+    assert all(gamma(1, j, 0, 1) == 0.0 for j in (4, 6))
+    psis = np.linspace(0.0, 2.0 * math.pi, 17)[:-1]
+    for r in (0.2, 0.5, 0.8):
+        w = np.array([_exact_skewed_inflow(r, p, chi) for p in psis])
+        ph_first = 2.0 * X * gamma(1, 2, 0, 1) * tau * float(radial_shape(2, 1, np.array([r]))[0])
+        assert np.mean(w) == pytest.approx(math.sqrt(1.0 - r * r), rel=1e-7)
+        assert 2.0 * np.mean(w * np.cos(psis)) == pytest.approx(ph_first, rel=1e-6)
+        assert 2.0 * np.mean(w * np.cos(psis)) == pytest.approx(0.5 * math.pi * X * r, rel=1e-6)
+        assert abs(np.mean(w * np.sin(psis))) < 1e-9
