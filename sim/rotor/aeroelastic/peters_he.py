@@ -25,7 +25,8 @@ orthonormal with the weight nu r on [0, 1]. In non-dimensional time Omega t, in 
   L^s = [X^|m-r| - (-1)^min(r,m) X^(m+r)] Gamma_jn^rm, X = tan(chi/2), chi the wake skew;
 - Gamma_jn^rm = (-1)^((n+j-2r)/2) 2 sqrt((2n+1)(2j+1)) / (sqrt(H_n^m H_j^r) (j+n)(j+n+2)((j-n)^2-1))
   for r + m even, (pi/2) sgn(r-m) / (sqrt(H_n^m H_j^r) sqrt((2n+1)(2j+1))) for r + m odd and
-  |j - n| = 1, 0 otherwise;
+  |j - n| = 1, 0 otherwise (the odd constant checked against the exact skewed potential flow of the
+  elliptic loading, whose first harmonic is (pi/2) tan(chi/2) r cos(psi) times its centre inflow);
 - generalised forces tau^0c_n = (1/2pi) sum_blades int L phi_n^0 dr, tau^mc_n = (1/pi) sum int L
   phi_n^m cos(m psi_b) dr, tau^ms_n likewise with sin, L the aerodynamic force per unit span along the
   shaft (up) / (rho Omega^2 R^3).

@@ -265,7 +265,8 @@ def _exact_skewed_inflow(r, psi, chi):
         return _kinner_dphi_dz(x0 - s * vx, y0, -s * vz)
 
     edges = (1e-12, 1e-6, 1e-3, 0.1, 0.5, 1.0, 2.0, 5.0, 50.0)
-    v = sum(quad(f, a, b, limit=400, epsabs=1e-11, epsrel=1e-10)[0] for a, b in zip(edges[:-1], edges[1:], strict=True))
+    spans = zip(edges[:-1], edges[1:], strict=True)
+    v = sum(quad(f, a, b, limit=400, epsabs=1e-11, epsrel=1e-10)[0] for a, b in spans)
     return -(v + quad(f, 50.0, np.inf, limit=400)[0])
 
 
