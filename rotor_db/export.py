@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.io
 
-from rotor_db.store import RotorDatabase, atomic_write
+from rotor_db.atomic import atomic_write
+from rotor_db.store import RotorDatabase
 
 __all__ = ["statespace_parts", "to_statespace", "to_mat"]
 

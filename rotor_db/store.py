@@ -12,9 +12,8 @@ File format (``FORMAT = "rotor_db"``, ``VERSION = 1``): a numpy ``.npz`` archive
 ``content_sha256`` is SHA-256 over the canonical header JSON (sorted keys, without the hash itself) and
 then, in sorted name order, each array's name, dtype, shape and C-ordered bytes. Loading
 (``np.load(..., allow_pickle=False)``) checks the format name, version, array list, shapes, dtypes,
-finiteness and the hash, and names the file and the key that is wrong. Writing is atomic: a temporary
-file in the destination directory, flushed and fsync'ed, then ``os.replace``; on any failure the
-temporary file is removed and an existing destination is left untouched.
+finiteness and the hash, and names the file and the key that is wrong. Writing is atomic
+(:mod:`rotor_db.atomic`): on any failure an existing destination is left untouched.
 """
 
 from __future__ import annotations
@@ -22,8 +21,6 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,10 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from rotor_db import model as _model
+from rotor_db.atomic import atomic_write
 from rotor_db.bspline import TensorBasis, make_tensor_basis
 from rotor_db.model import ModelCoefficients, ModelStructure, expected_shapes
 
-__all__ = ["RotorDatabase", "FORMAT", "VERSION", "content_hash", "atomic_write"]
+__all__ = ["RotorDatabase", "FORMAT", "VERSION", "content_hash"]
 
 FORMAT = "rotor_db"
 VERSION = 1
@@ -273,45 +271,6 @@ def content_hash(header_without_hash: dict, arrays: dict) -> str:
         h.update(str(tuple(a.shape)).encode())
         h.update(a.tobytes())
     return h.hexdigest()
-
-
-def atomic_write(path, write_fn) -> None:
-    """Call ``write_fn(fileobj)`` on a temporary file beside ``path``, fsync, then ``os.replace``.
-
-    On any exception the temporary file is deleted and ``path`` is untouched; the exception propagates.
-    """
-    path = Path(path)
-    d = path.parent if str(path.parent) else Path(".")
-    if not d.is_dir():
-        raise FileNotFoundError(f"{path}: directory {d} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=d)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write_fn(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-        _fsync_dir(d)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def _fsync_dir(d: Path) -> None:
-    """Make the rename durable (POSIX); silently skipped where directories cannot be opened."""
-    try:
-        fd = os.open(d, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _jsonable(obj):

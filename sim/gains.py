@@ -225,7 +225,7 @@ def plot_pole_map(models, path, title: str | None = None) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     fig, (ax, axz) = plt.subplots(1, 2, figsize=(12, 5.5))
     cmap = plt.get_cmap("viridis")
@@ -311,9 +311,9 @@ def main(argv=None) -> int:
     if args.plot_poles:
         plot_pole_map(models, args.plot_poles)
     if args.models_json:
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_text
 
-        atomic_write_bytes(Path(args.models_json), json.dumps([lm.as_dict() for lm in models]).encode())
+        atomic_write_text(args.models_json, json.dumps([lm.as_dict() for lm in models]))
     return 0 if worst < 0 else 1
 
 

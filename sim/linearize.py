@@ -502,7 +502,7 @@ class LinearModel:
 
         from scipy.io import savemat
 
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         buf = io.BytesIO()
         savemat(buf, {

@@ -599,7 +599,7 @@ class PilotGains:
 
     def save(self, path) -> None:
         """Write the table to ``.npz`` (atomic) with a JSON header naming rows, columns and units."""
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         header = {
             "format": "helisim-pilot-gains",

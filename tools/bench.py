@@ -69,7 +69,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tools.benchlib import load_average, machine_info, percentiles, write_json_atomic
+from rotor_db.atomic import atomic_write_json
+from tools.benchlib import load_average, machine_info, percentiles
 
 ROOT = Path(__file__).resolve().parent.parent
 RATES_HZ = (100, 200, 500)
@@ -702,7 +703,7 @@ def run(args) -> int:
         res = json.loads(Path(args.from_json).read_text())
     else:
         res = bench(args)
-        write_json_atomic(args.out, res)
+        atomic_write_json(args.out, res, indent=2, default=str)
     if args.json:
         print(json.dumps(res, indent=2, default=str))
     elif args.markdown:

@@ -141,9 +141,9 @@ def main(argv=None) -> int:
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:
-        from rotor_db.store import atomic_write
+        from rotor_db.atomic import atomic_write_text
 
-        atomic_write(args.out, lambda f: f.write(text.encode()))
+        atomic_write_text(args.out, text)
     return 0
 
 

@@ -1,16 +1,13 @@
-"""Shared helpers of the benchmark scripts in ``tools/``: percentiles, per-call timing, machine description,
-atomic JSON output. Benchmarks print JSON; nothing here asserts a time.
+"""Shared helpers of the benchmark scripts in ``tools/``: percentiles, per-call timing, machine description.
+Benchmarks print JSON (written with ``rotor_db.atomic.atomic_write_json``); nothing here asserts a time.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import platform
-import tempfile
 import time
 from collections.abc import Callable, Iterable
-from pathlib import Path
 
 import numpy as np
 
@@ -21,7 +18,6 @@ __all__ = [
     "cpu_model",
     "machine_info",
     "load_average",
-    "write_json_atomic",
 ]
 
 
@@ -89,25 +85,3 @@ def machine_info() -> dict:
         "numba": numba.__version__,
         "load_average_start": load_average(),
     }
-
-
-def write_json_atomic(path: str | os.PathLike, obj) -> Path:
-    """Write ``obj`` as indented JSON to ``path`` atomically (temp file in the same directory, fsync,
-    ``os.replace``)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(obj, indent=2, default=str) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path

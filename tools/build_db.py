@@ -354,6 +354,7 @@ def build(
     )
     out.parent.mkdir(parents=True, exist_ok=True)
     db.save(out)
+    from rotor_db.atomic import atomic_write_text
     from rotor_db.store import RotorDatabase
 
     saved = RotorDatabase.load(out)
@@ -437,7 +438,7 @@ def build(
         }
     )
     rep_path = out.with_name(out.stem + ".report.json")
-    _atomic_text(rep_path, json.dumps(report, indent=1, default=float))
+    atomic_write_text(rep_path, json.dumps(report, indent=1, default=float))
     try:
         _plots(out, saved, data, cfg)
     except Exception as e:  # noqa: BLE001 - plots are a convenience; the database is already written
@@ -559,19 +560,13 @@ def _grid(cfg, n):
     return np.array([(x, y) for x in a for y in b])
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    from rotor_db.store import atomic_write
-
-    atomic_write(path, lambda f: f.write(text.encode()))
-
-
 def _plots(out: Path, db, data, cfg) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write
 
     pairs = [(2, 6, "Z / theta0"), (3, 8, "L / theta1c"), (4, 7, "M / theta1s"), (2, 2, "Z / w")]
     L = data.points.shape[0]

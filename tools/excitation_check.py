@@ -175,9 +175,9 @@ def main(argv=None) -> int:
     }
     text = json.dumps(doc, indent=1)
     if args.out:
-        from rotor_db.store import atomic_write
+        from rotor_db.atomic import atomic_write_text
 
-        atomic_write(args.out, lambda f: f.write(text.encode()))
+        atomic_write_text(args.out, text)
     print(text)
     return 0
 

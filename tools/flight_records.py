@@ -18,6 +18,8 @@ import json
 
 import numpy as np
 
+from rotor_db.atomic import atomic_savez
+
 FLIGHTS = (("hover.toml", 10.0, False), ("hover.toml", 10.0, True), ("lateral_cyclic_40kn.toml", 6.0, True))
 
 
@@ -36,7 +38,7 @@ def record(path: str) -> None:
         key = f"{name}_pilot_{pilot}"
         out[key] = r.data[:, keep]
         out[key + "_names"] = np.array([r.schema.names[i] for i in keep])
-    np.savez(path, **out)
+    atomic_savez(path, **out)
 
 
 def compare(path_a: str, path_b: str) -> dict:

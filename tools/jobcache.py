@@ -7,20 +7,20 @@ rotor contract; the job-code version a hash of ``tools/buildjob.py`` and ``tools
 any of them invalidates the cache (a stale result is never reused).
 
 Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
-scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
-``os.replace``): a build killed mid-write leaves either no entry or a complete one. An unreadable entry
-(e.g. truncated by a full disk) is treated as missing and recomputed.
+scalars, strings and the key's inputs. Writes are atomic (:mod:`rotor_db.atomic`): a build killed
+mid-write leaves either no entry or a complete one. An unreadable entry (e.g. truncated by a full disk) is
+treated as missing and recomputed.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from rotor_db.atomic import atomic_savez, temporary_files
 
 __all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
            "density_code_version", "vehicle_trim_code_version", "aircraft_hash"]
@@ -105,7 +105,7 @@ class JobCache:
             return
         self.dir.mkdir(parents=True, exist_ok=True)
         # temporary files of a build that was killed mid-write (one build per cache directory at a time)
-        for p in self.dir.glob("*.npz.tmp-*"):
+        for p in temporary_files(self.dir, "*.npz"):
             p.unlink(missing_ok=True)
 
     def path(self, key: str) -> Path:
@@ -138,21 +138,7 @@ class JobCache:
         arrays, meta = _split(result)
         meta = dict(meta, _key=key, _inputs=inputs or {})
         raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
-        dest = self.path(key)
-        fd, tmp = tempfile.mkstemp(prefix=f"{key}.npz.tmp-", dir=self.dir)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, meta=raw, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, dest)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return dest
+        return atomic_savez(self.path(key), meta=raw, **arrays)
 
     def entries(self) -> list[Path]:
         return sorted(p for p in self.dir.glob("*.npz") if len(p.stem) == 64)

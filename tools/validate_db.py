@@ -1096,7 +1096,7 @@ def validate(
     "manoeuvre"} flight lengths [s] (None = the scenario's; ``quick`` shortens them); ``trim_speeds_kn``,
     ``manoeuvre`` (scenario path), ``n_mid``, ``max_train_compute``, ``pole_grid`` override the defaults
     (for tests). Raises ValueError/FileNotFoundError for a bad database (see :func:`open_database`)."""
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write_text
 
     t_all = time.perf_counter()
     ctx = open_database(db_path, build_cache, cache)
@@ -1221,7 +1221,7 @@ def validate(
     timing["total"] = time.perf_counter() - t_all
     out = Path(out) if out is not None else ctx.path.with_name(ctx.path.name + ".validation.json")
     text = json.dumps(_jsonable(doc), indent=1)
-    atomic_write(out, lambda f: f.write(text.encode()))
+    atomic_write_text(out, text)
     doc["_out"] = str(out)
     return doc
 
@@ -1262,7 +1262,7 @@ def _fig():
 
 
 def _save(fig, path: Path) -> None:
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write
 
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=80))

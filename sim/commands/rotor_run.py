@@ -34,9 +34,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 import tomllib
 from pathlib import Path
 
@@ -202,20 +200,9 @@ def load_scenario(path) -> dict:
     return out
 
 
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_history(res, nb: int, out_dir: Path, stem: str, meta: dict) -> tuple[Path, Path]:
-    """Write a RunResult as ``stem.npz`` (arrays + JSON metadata with units) and ``stem.csv``."""
+    """Write a RunResult as ``stem.npz`` (arrays + JSON metadata with units) and ``stem.csv``, atomically."""
+    from rotor_db.atomic import atomic_open, atomic_savez
     from sim.rotor.aeroelastic import dynamics as dyn
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -243,10 +230,8 @@ def write_history(res, nb: int, out_dir: Path, stem: str, meta: dict) -> tuple[P
     table = np.column_stack([c[1] for c in cols]) if len(res) else np.zeros((0, len(cols)))
     csv = out_dir / f"{stem}.csv"
     npz = out_dir / f"{stem}.npz"
-    _atomic_write(
-        csv,
-        lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(names), comments="", fmt="%.9g"),
-    )
+    with atomic_open(csv, "w", encoding="utf-8", newline="\n") as f:
+        np.savetxt(f, table, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
     arrays = {
         "t_s": res.t,
         "psi_rad": res.psi,
@@ -257,12 +242,7 @@ def write_history(res, nb: int, out_dir: Path, stem: str, meta: dict) -> tuple[P
         "inflow_nd": res.lam,
         "inputs": res.inputs,
     }
-
-    def wnpz(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **arrays, meta=np.array(json.dumps(meta)))
-
-    _atomic_write(npz, wnpz)
+    atomic_savez(npz, **arrays, meta=np.array(json.dumps(meta)))
     return npz, csv
 
 

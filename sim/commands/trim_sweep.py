@@ -88,7 +88,7 @@ def plot_trim_curves(points: list[dict], path, title: str = "trim curves") -> No
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     ok = [d for d in points if d.get("converged")]
     v = [d["speed_kn"] for d in ok]

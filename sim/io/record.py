@@ -10,30 +10,27 @@ Formats (all columnar, one column per channel of the frame schema, float64):
 - ``.parquet``: optional, only where ``pyarrow`` is importable (it comes with rerun-sdk); units in the
   field metadata.
 
-Every file is written atomically (temporary file in the same directory, then ``os.replace``): a crash or
-an exception midway leaves either the previous file or none, never a partial one. A run that diverged is
-written too: the rows it flew, and the error in the summary.
+Every file is written atomically (:mod:`rotor_db.atomic`: temporary file in the same directory, then
+``os.replace``): a crash or an exception midway leaves either the previous file or none, never a partial
+one. A run that diverged is written too: the rows it flew, and the error in the summary.
 """
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from rotor_db.atomic import atomic_open, atomic_write_bytes, atomic_write_text
+
 __all__ = [
     "FORMATS",
     "Recording",
-    "atomic_write_bytes",
-    "atomic_open",
     "write_npz",
     "write_csv",
     "write_parquet",
@@ -78,36 +75,6 @@ class Recording:
 
     def __len__(self) -> int:
         return self.data.shape[0]
-
-
-# --------------------------------------------------------------------------------------------------
-# atomic writes
-# --------------------------------------------------------------------------------------------------
-@contextlib.contextmanager
-def atomic_open(path, mode: str = "wb", **kwargs):
-    """Open a temporary file next to ``path``; on normal exit fsync and ``os.replace`` it onto ``path``.
-
-    On an exception the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode, **kwargs) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_bytes(path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically."""
-    with atomic_open(path, "wb") as f:
-        f.write(data)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -329,8 +296,7 @@ def make_summary(
 def write_summary(path, summary: dict) -> Path:
     """``summary.json`` (strict JSON, atomic)."""
     text = json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n"
-    atomic_write_bytes(path, text.encode("utf-8"))
-    return Path(path)
+    return atomic_write_text(path, text)
 
 
 def read_summary(path) -> dict:

@@ -137,7 +137,7 @@ def test_failed_write_leaves_nothing_behind(tmp_path, db, monkeypatch):
 
 def test_failed_serialisation_midway(tmp_path, saved):
     """The writer dies after half of a real archive went out: nothing is left at the destination."""
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write
 
     raw = saved.read_bytes()
 

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tools.benchlib import percentiles, write_json_atomic
+from rotor_db.atomic import atomic_write_json
+from tools.benchlib import percentiles
 
 ROOT = Path(__file__).resolve().parents[2]
 PCT = {"p50", "p90", "p99", "max"}
@@ -31,8 +32,8 @@ def test_percentiles_match_numpy_and_empty_is_none():
 
 def test_write_json_atomic_replaces_and_leaves_no_temp(tmp_path):
     out = tmp_path / "sub" / "b.json"
-    write_json_atomic(out, {"a": 1})
-    write_json_atomic(out, {"a": 2})
+    atomic_write_json(out, {"a": 1}, indent=2, default=str)
+    atomic_write_json(out, {"a": 2}, indent=2, default=str)
     assert json.loads(out.read_text()) == {"a": 2}
     assert [p.name for p in out.parent.iterdir()] == ["b.json"]
 

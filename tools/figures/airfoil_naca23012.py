@@ -6,10 +6,10 @@ python -m tools.figures.airfoil_naca23012 --out naca23012.png [--zoom]
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 
 import numpy as np
+
+from rotor_db.atomic import atomic_write
 
 
 def main(argv=None) -> int:
@@ -41,10 +41,7 @@ def main(argv=None) -> int:
     axs[-1].set_xlabel("angle of attack [deg]")
     fig.suptitle("NACA 23012 tables (sim/rotor/aeroelastic/airfoil.py)")
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(os.path.abspath(args.out)))
-    os.close(fd)
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, args.out)
+    atomic_write(args.out, lambda f: fig.savefig(f, format="png", dpi=90))
     print(args.out)
     return 0
 
