@@ -4,9 +4,11 @@ A scenario says what to fly: the aircraft, the rotor model, the initial conditio
 and step, input schedules on top of trim, the pilot model's phases and targets, stop conditions, outputs,
 and the expected manoeuvre as machine-checkable expectations. Units are part of the key names (``_deg``,
 ``_kn``, ``_fpm``, ``_m``, ``_s``, ``_deg_s``, ``_rad_s``, ``_hz``); inceptor amplitudes are normalised
-travel and have no suffix. Validation is strict: unknown keys, wrong types, a wrong unit suffix, NaN/inf and
-out-of-range values raise :class:`ScenarioError` naming the file and the dotted key, e.g.
-``scenarios/x.toml: inputs[2].amplitude_deg: expected a number, got 'big'``.
+travel and have no suffix. Validation is strict (:mod:`sim.config.toml_tables`): unknown keys (named with
+the closest valid key, before any missing key), wrong types, a wrong unit suffix, NaN/inf and out-of-range
+values raise :class:`ScenarioError` naming the file and the dotted key, e.g.
+``scenarios/x.toml: inputs[2].amplitude_deg: expected a number, got 'big'`` or
+``scenarios/x.toml: duraton_s: unknown key; did you mean duration_s?``.
 
 File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` for complete examples)::
 
@@ -33,15 +35,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sim.config.schema import ConfigError
-from sim.conventions import DEG, FPM, KT, quat_to_euler
+from sim.config.toml_tables import UNITS, ConfigError, read_toml
+from sim.config.toml_tables import Table as TomlTable
+from sim.conventions import DEG, KT, quat_to_euler
 from sim.pilot import (
     EXCLUSIVE,
     INCEPTOR_CHANNELS,
@@ -88,20 +90,6 @@ ROTORS = ("full", "rom")
 INPUT_KINDS = ("step", "doublet", "3211", "multistep", "sine", "sweep", "ramp", "table", "file")
 EXPECT_KINDS = ("change", "mean", "range", "amplitude", "frequency")
 
-# key unit suffix -> factor to SI
-_UNITS = {
-    "s": 1.0,
-    "m": 1.0,
-    "kn": KT,
-    "fpm": FPM,
-    "deg": DEG,
-    "deg_s": DEG,
-    "rad": 1.0,
-    "rad_s": 1.0,
-    "hz": 2.0 * math.pi,
-    "m_s": 1.0,
-    "kn_s": KT,
-}
 # channel unit of the frame schema -> TOML unit suffixes that convert to it
 _COMPATIBLE = {
     "m": ("m",),
@@ -119,197 +107,6 @@ _COMPATIBLE = {
 
 class ScenarioError(ConfigError):
     """A scenario is invalid; the message names the file and the dotted key."""
-
-
-_MISSING = object()
-
-
-def _describe(v: Any) -> str:
-    return repr(v) if isinstance(v, str) else f"{type(v).__name__} {v!r}"
-
-
-class _Table:
-    """One TOML table being read: typed getters that record which keys were used, then :meth:`finish`."""
-
-    def __init__(self, table: Any, path: str, prefix: str):
-        self.path, self.prefix = path, prefix
-        if not isinstance(table, dict):
-            raise ScenarioError(
-                f"{path}: {prefix or '(top level)'}: expected a table, got {_describe(table)}"
-            )
-        self.t = table
-        self.used: set[str] = set()
-        self.declared: set[str] = set()  # every key asked about: for "wrong unit" hints
-
-    def key(self, k: str) -> str:
-        return f"{self.prefix}.{k}" if self.prefix else k
-
-    def error(self, k: str, msg: str) -> ScenarioError:
-        return ScenarioError(f"{self.path}: {self.key(k)}: {msg}")
-
-    def has(self, k: str) -> bool:
-        self.declared.add(k)
-        return k in self.t
-
-    def _get(self, k: str, default):
-        self.used.add(k)
-        self.declared.add(k)
-        if k in self.t:
-            return self.t[k]
-        if default is _MISSING:
-            raise ScenarioError(f"{self.path}: {self.key(k)}: missing key")
-        return default
-
-    def _wrong_unit(self, base: str, unit: str) -> None:
-        for k in self.t:
-            if k.startswith(base + "_") and k[len(base) + 1 :] in _UNITS and k not in self.used:
-                want = base + ("_" + unit if unit else "")
-                raise self.error(k, f"wrong unit: this quantity is given as {want!r}")
-        if unit and base in self.t:
-            raise self.error(base, f"missing unit: give it as {base}_{unit}")
-
-    def number(
-        self,
-        base: str,
-        unit: str = "",
-        default=_MISSING,
-        *,
-        gt=None,
-        ge=None,
-        lt=None,
-        le=None,
-        integer: bool = False,
-    ) -> float:
-        """Read ``base_unit`` (bounds in the TOML unit) and return it in SI."""
-        k = base + ("_" + unit if unit else "")
-        if k not in self.t:
-            self._wrong_unit(base, unit)
-        v = self._get(k, default)
-        if v is default and k not in self.t:
-            return v
-        return self._check_number(k, v, unit, gt, ge, lt, le, integer)
-
-    def _check_number(self, k, v, unit, gt, ge, lt, le, integer):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise self.error(k, f"expected a number, got {_describe(v)}")
-        if integer and not isinstance(v, int):
-            raise self.error(k, f"expected an integer, got {v!r}")
-        x = float(v)
-        if not math.isfinite(x):
-            raise self.error(k, f"value {v!r} is not finite")
-        for op, b, ok in (
-            (">", gt, lambda b: x > b),
-            (">=", ge, lambda b: x >= b),
-            ("<", lt, lambda b: x < b),
-            ("<=", le, lambda b: x <= b),
-        ):
-            if b is not None and not ok(b):
-                raise self.error(k, f"value {v!r} is out of range (must be {op} {b:g})")
-        return int(v) if integer else x * _UNITS.get(unit, 1.0)
-
-    def numbers(self, base: str, unit: str = "", default=_MISSING, *, min_len: int = 1, **bounds) -> tuple:
-        k = base + ("_" + unit if unit else "")
-        if k not in self.t:
-            self._wrong_unit(base, unit)
-        v = self._get(k, default)
-        if v is default and k not in self.t:
-            return v
-        if not isinstance(v, list):
-            raise self.error(k, f"expected a list of numbers, got {_describe(v)}")
-        if len(v) < min_len:
-            raise self.error(k, f"expected at least {min_len} values, got {len(v)}")
-        out = []
-        for i, x in enumerate(v):
-            sub = _Table({f"{k}[{i}]": x}, self.path, self.prefix)
-            out.append(
-                sub._check_number(
-                    f"{k}[{i}]",
-                    x,
-                    unit,
-                    bounds.get("gt"),
-                    bounds.get("ge"),
-                    bounds.get("lt"),
-                    bounds.get("le"),
-                    False,
-                )
-            )
-        return tuple(out)
-
-    def string(self, k: str, default=_MISSING, choices=None) -> str:
-        v = self._get(k, default)
-        if v is default and k not in self.t:
-            return v
-        if not isinstance(v, str) or not v.strip():
-            raise self.error(k, f"expected a non-empty string, got {_describe(v)}")
-        if choices is not None and v not in choices:
-            raise self.error(k, f"{v!r} is not one of {', '.join(choices)}")
-        return v
-
-    def strings(self, k: str, default=(), choices=None) -> tuple[str, ...]:
-        v = self._get(k, default)
-        if v is default and k not in self.t:
-            return tuple(v)
-        if not isinstance(v, list):
-            raise self.error(k, f"expected a list of strings, got {_describe(v)}")
-        for i, s in enumerate(v):
-            if not isinstance(s, str):
-                raise self.error(f"{k}[{i}]", f"expected a string, got {_describe(s)}")
-            if choices is not None and s not in choices:
-                raise self.error(f"{k}[{i}]", f"{s!r} is not one of {', '.join(choices)}")
-        if len(set(v)) != len(v):
-            raise self.error(k, "duplicate entries")
-        return tuple(v)
-
-    def boolean(self, k: str, default=_MISSING) -> bool:
-        v = self._get(k, default)
-        if not isinstance(v, bool):
-            raise self.error(k, f"expected true or false, got {_describe(v)}")
-        return v
-
-    def table(self, k: str, required: bool = False) -> _Table | None:
-        self.used.add(k)
-        if k not in self.t:
-            if required:
-                raise ScenarioError(f"{self.path}: missing table [{self.key(k)}]")
-            return None
-        return _Table(self.t[k], self.path, self.key(k))
-
-    def array_of_tables(self, k: str) -> list[_Table]:
-        self.used.add(k)
-        v = self.t.get(k, [])
-        if not isinstance(v, list):
-            raise self.error(k, f"expected an array of tables ([[{self.key(k)}]]), got {_describe(v)}")
-        return [_Table(x, self.path, f"{self.key(k)}[{i}]") for i, x in enumerate(v)]
-
-    def finish(self) -> None:
-        unknown = [k for k in self.t if k not in self.used]
-        if unknown:
-            k = unknown[0]
-            variants = [
-                d
-                for d in sorted(self.declared)
-                if (b := _base_of(d))
-                and d != k
-                and (k == b or k.startswith(b + "_"))
-                and not k.startswith(b + "_ramp")
-            ]
-            if variants:
-                raise self.error(
-                    k, "wrong unit: this quantity is given as " + " or ".join(repr(d) for d in variants)
-                )
-            kb = _base_of(k)
-            if kb in self.declared:  # e.g. amplitude_deg where the value is normalised (amplitude)
-                raise self.error(k, f"wrong unit: this quantity is given as {kb!r} (no unit suffix)")
-            allowed = ", ".join(sorted(self.declared))
-            raise self.error(k, f"unknown key (allowed here: {allowed})")
-
-
-def _base_of(key: str) -> str | None:
-    """The quantity name of a key with a unit suffix (``speed_kn`` -> ``speed``), else None."""
-    for u in sorted(_UNITS, key=len, reverse=True):
-        if key.endswith("_" + u):
-            return key[: -len(u) - 1]
-    return None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -582,7 +379,8 @@ class Scenario:
 # --------------------------------------------------------------------------------------------------
 # parsing
 # --------------------------------------------------------------------------------------------------
-def _initial(tb: _Table) -> InitialCondition:
+def _initial(tb: TomlTable) -> InitialCondition:
+    tb.check_keys(("speed_kn", "climb_fpm", "heading_deg", "altitude_m", "turn_rate_deg_s", "sideslip_deg"))
     ic = InitialCondition(
         speed=tb.number("speed", "kn", ge=0.0, le=200.0),
         climb_rate=tb.number("climb", "fpm", 0.0, ge=-4000.0, le=4000.0),
@@ -599,7 +397,7 @@ def _initial(tb: _Table) -> InitialCondition:
     return ic
 
 
-def _frequency(tb: _Table, base: str, nyquist: float) -> float:
+def _frequency(tb: TomlTable, base: str, nyquist: float) -> float:
     keys = [k for k in (f"{base}_rad_s", f"{base}_hz") if tb.has(k)]
     if len(keys) > 1:
         raise tb.error(keys[1], f"give either {base}_rad_s or {base}_hz, not both")
@@ -612,7 +410,37 @@ def _frequency(tb: _Table, base: str, nyquist: float) -> float:
     return w
 
 
-def _input(tb: _Table, duration: float, dt: float, base_dir: Path) -> ScheduledInput:
+# the keys of an input besides channel, kind and start_s, per kind; "amplitude" and "values" are in degrees
+# (amplitude_deg, values_deg) on a blade-pitch channel, normalised travel on an inceptor
+_INPUT_KEYS = {
+    "step": ("amplitude", "duration_s"),
+    "doublet": ("amplitude", "pulse_s"),
+    "3211": ("amplitude", "pulse_s"),
+    "multistep": ("amplitude", "pulse_s", "widths", "levels"),
+    "sine": ("amplitude", "frequency_rad_s", "frequency_hz", "phase_deg", "duration_s", "cycles"),
+    "sweep": ("amplitude", "frequency_start_rad_s", "frequency_start_hz", "frequency_end_rad_s",
+              "frequency_end_hz", "duration_s", "law", "fade_s"),
+    "ramp": ("amplitude", "duration_s"),
+    "table": ("times_s", "values"),
+    "file": ("file", "column", "time_column", "scale", "subtract_initial", "unit"),
+}
+
+
+def _input_keys(channel: Any, kind: Any) -> set[str]:
+    """The keys an input of ``channel`` and ``kind`` may have (of every channel or kind not valid)."""
+    kinds = [kind] if isinstance(kind, str) and kind in _INPUT_KEYS else list(_INPUT_KEYS)
+    keys = {"channel", "kind", "start_s", *(k for kd in kinds for k in _INPUT_KEYS[kd])}
+    pitch = channel in PITCH_CHANNELS if isinstance(channel, str) and channel in INPUT_CHANNELS else None
+    for q in ("amplitude", "values"):
+        if q in keys and pitch is not False:
+            keys.add(q + "_deg")
+            if pitch:
+                keys.discard(q)
+    return keys
+
+
+def _input(tb: TomlTable, duration: float, dt: float, base_dir: Path) -> ScheduledInput:
+    tb.check_keys(_input_keys(tb.t.get("channel"), tb.t.get("kind")))
     channel = tb.string("channel", choices=INPUT_CHANNELS)
     kind = tb.string("kind", choices=INPUT_KINDS)
     pitch = channel in PITCH_CHANNELS
@@ -713,7 +541,12 @@ _TARGET_RANGES = {
 }
 
 
-def _phase(tb: _Table, i: int, duration: float) -> Phase:
+_PHASE_KEYS = ("start_s", "name", "hold", "open_loop", "sas", "attitude",
+               *(k for q, (key, _) in QUANTITIES.items() for k in (key, f"{q}_ramp_s", f"{q}_times_s")))
+
+
+def _phase(tb: TomlTable, i: int, duration: float) -> Phase:
+    tb.check_keys(_PHASE_KEYS)
     start = tb.number("start", "s", ge=0.0)
     if start >= duration:
         raise tb.error(
@@ -730,7 +563,7 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
         base = key[: -len(unit) - 1]
         ramp_key, times_key = f"{q}_ramp_s", f"{q}_times_s"
         # present under its key, or under a wrong unit suffix (tb.number then names the right key)
-        if tb.has(key) or any(k.startswith(base + "_") and k[len(base) + 1 :] in _UNITS for k in tb.t):
+        if tb.has(key) or any(k.startswith(base + "_") and k[len(base) + 1 :] in UNITS for k in tb.t):
             if q in hold:
                 raise tb.error(key, f"{q} is both in hold (hold the entry value) and given a target")
             if isinstance(tb.t.get(key), list) or tb.has(times_key):  # a profile: values at times
@@ -764,7 +597,8 @@ def _phase(tb: _Table, i: int, duration: float) -> Phase:
     return Phase(start, name, tuple(targets), sas, attitude, open_loop)
 
 
-def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
+def _pilot(tb: TomlTable, duration: float, base_dir: Path) -> PilotSpec:
+    tb.check_keys(("enabled", "gains", "phases"))
     enabled = tb.boolean("enabled", True)
     gains = tb.string("gains", "designed")
     if gains == "designed":  # the LQR table designed from the linear models (sim.gains)
@@ -796,7 +630,9 @@ def _pilot(tb: _Table, duration: float, base_dir: Path) -> PilotSpec:
     return PilotSpec(enabled, gains, phases)
 
 
-def _stop(tb: _Table, duration: float) -> StopConditions:
+def _stop(tb: TomlTable, duration: float) -> StopConditions:
+    tb.check_keys(("altitude_below_m", "altitude_above_m", "roll_limit_deg", "pitch_limit_deg",
+                   "rate_limit_deg_s", "speed_above_kn", "speed_below_kn", "time_s"))
     s = StopConditions(
         altitude_below=tb.number("altitude_below", "m", None, ge=-400.0, le=10000.0),
         altitude_above=tb.number("altitude_above", "m", None, ge=-400.0, le=10000.0),
@@ -815,9 +651,10 @@ def _stop(tb: _Table, duration: float) -> StopConditions:
     return s
 
 
-def _outputs(tb: _Table) -> Outputs:
+def _outputs(tb: TomlTable) -> Outputs:
     from sim.io.record import FORMATS, parquet_available
 
+    tb.check_keys(("formats", "decimation"))
     fm = tb.strings("formats", ("npz", "csv"), choices=FORMATS)
     if not fm:
         raise tb.error("formats", "at least one format")
@@ -828,10 +665,26 @@ def _outputs(tb: _Table) -> Outputs:
     return Outputs(fm, dec)
 
 
-def _expectation(tb: _Table, duration: float) -> Expectation:
+def _bound_units(schema, channel: Any, kind: Any) -> tuple[str, tuple[str, ...]]:
+    """(unit of the statistic, the TOML unit suffixes of its bounds) of an expectation on ``channel``
+    (every suffix while the channel is not valid)."""
+    if kind == "frequency":
+        return "rad/s", ("rad_s", "hz")
+    if isinstance(channel, str) and channel in schema.names:
+        cunit = schema.channels[schema.index(channel)].unit
+        return cunit, _COMPATIBLE.get(cunit, ("",))
+    return "", tuple(dict.fromkeys(u for us in _COMPATIBLE.values() for u in us))
+
+
+def _expectation(tb: TomlTable, duration: float) -> Expectation:
     from sim.io.frame import vehicle_schema
 
     schema = vehicle_schema()
+    # bounds: min_<unit>, max_<unit> in a unit of the channel (a present one in another unit is named below)
+    _, units = _bound_units(schema, tb.t.get("channel"), tb.t.get("kind"))
+    bounds_keys = {k for k in tb.t if k in ("min", "max") or k.startswith(("min_", "max_"))}
+    bounds_keys |= {side + ("_" + u if u else "") for side in ("min", "max") for u in units}
+    tb.check_keys(("description", "channel", "kind", "window_s", *bounds_keys))
     desc = tb.string("description")
     channel = tb.string("channel", choices=schema.names)
     kind = tb.string("kind", choices=EXPECT_KINDS)
@@ -840,10 +693,7 @@ def _expectation(tb: _Table, duration: float) -> Expectation:
         raise tb.error("window_s", "expected [t0, t1] with t0 < t1")
     if window[1] > duration + 1e-9:
         raise tb.error("window_s", f"window ends after the run ({duration:g} s)")
-    cunit = "rad/s" if kind == "frequency" else schema.channels[schema.index(channel)].unit
-    allowed = _COMPATIBLE.get(cunit, ("",))
-    if kind == "frequency":
-        allowed = ("rad_s", "hz")
+    cunit, allowed = _bound_units(schema, channel, kind)
     bounds: dict[str, float | None] = {"min": None, "max": None}
     for side in ("min", "max"):
         keys = [k for k in tb.t if k == side or k.startswith(side + "_")]
@@ -876,7 +726,9 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
 
     spath = str(path)
     base_dir = Path(path).parent if Path(path).name else Path(".")
-    top = _Table(doc, spath, "")
+    top = TomlTable(doc, spath, "", ScenarioError)
+    top.check_keys(("name", "description", "expected", "aircraft", "rotor", "duration_s", "dt_s", "initial",
+                    "environment", "inputs", "pilot", "stop", "outputs", "expect"))
     name = top.string("name", Path(spath).stem)
     description = top.string("description")
     expected = top.string("expected", "")
@@ -899,6 +751,8 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
     wind = (0.0, 0.0, 0.0)
     turbulence = None
     if env is not None:
+        env.check_keys(("wind_speed_kn", "wind_from_deg", "turbulence", "turbulence_wind_20ft_kn",
+                        "turbulence_seed"))
         ws = env.number("wind_speed", "kn", 0.0, ge=0.0, le=80.0)
         wf = env.number("wind_from", "deg", 0.0, ge=-360.0, le=360.0)
         model = env.string("turbulence", "none", choices=("none", "dryden"))
@@ -942,15 +796,7 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
 
 def load_scenario(path: str | Path, default_rotor: str | None = None) -> Scenario:
     """Read and validate a scenario TOML file; errors name the file and the key."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: scenario file not found")
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{path}: not valid TOML: {e}") from None
-    return parse_scenario(doc, path, default_rotor)
+    return parse_scenario(read_toml(path, "scenario file", ScenarioError), path, default_rotor)
 
 
 def scenarios_dir() -> Path:

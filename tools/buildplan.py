@@ -49,8 +49,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     condition)
     [output]        file (relative to the config file)
 
-Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
-the file, the table and the key.
+Every key is checked (``sim.config.toml_tables``): an unknown table or key (named with the closest valid
+one, before any missing key), a wrong type or a value out of range raises ``ValueError`` naming the file,
+the table and the key.
 """
 
 from __future__ import annotations
@@ -58,13 +59,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from rotor_db.model import DENSITY_RATIO_DEFAULT
+from sim.config.toml_tables import Table, read_toml
 
 __all__ = [
     "BuildConfig",
@@ -204,14 +205,12 @@ def _err(path, table, key, msg):
 
 
 def _check_types(path, raw):
-    for table, val in raw.items():
-        if table not in _SCHEMA:
-            raise ValueError(f"{path}: unknown table [{table}] (known: {', '.join(_SCHEMA)})")
-        if not isinstance(val, dict):
-            raise ValueError(f"{path}: [{table}] must be a table")
-        for key, v in val.items():
-            if key not in _SCHEMA[table]:
-                raise _err(path, table, key, f"unknown key (known: {', '.join(_SCHEMA[table])})")
+    top = Table(raw, path)
+    top.check_keys(_SCHEMA)  # an unknown table or key is named with the closest valid one
+    for table in raw:
+        tb = top.table(table)
+        tb.check_keys(_SCHEMA[table])
+        for key, v in tb.t.items():
             typ = _SCHEMA[table][key]
             ok = (
                 (isinstance(v, (int, float)) and not isinstance(v, bool))
@@ -246,14 +245,7 @@ def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
 
 def load_build_config(path) -> BuildConfig:
     """Read and validate a build config TOML (see the module docstring)."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no such build config")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: not valid TOML: {e}") from None
-    return build_config_from_raw(raw, path)
+    return build_config_from_raw(read_toml(path, "build config"), Path(path))
 
 
 def build_config_from_raw(raw: dict, path) -> BuildConfig:

@@ -35,10 +35,11 @@ from __future__ import annotations
 import json
 import math
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from sim.config.toml_tables import ConfigError, Table, read_toml
 
 INPUT_KEYS = ("theta0_deg", "theta1s_deg", "theta1c_deg", "p_deg_s", "q_deg_s", "r_deg_s")
 _KIND_KEYS = {
@@ -60,7 +61,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print a machine-readable summary")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ConfigError):
     """A rotor-run scenario is malformed (message names the file and the key)."""
 
 
@@ -74,17 +75,11 @@ def _num(path, key, v, lo=None, hi=None, positive=False):
     return float(v)
 
 
-def _table(path, data, key, allowed, required=()):
-    t = data.get(key, {})
-    if not isinstance(t, dict):
-        raise ScenarioError(f"{path}: [{key}] must be a table")
-    unknown = sorted(set(t) - set(allowed))
-    if unknown:
-        raise ScenarioError(f"{path}: unknown key(s) in [{key}]: {', '.join(unknown)}")
-    missing = sorted(set(required) - set(t))
-    if missing:
-        raise ScenarioError(f"{path}: missing key(s) in [{key}]: {', '.join(missing)}")
-    return t
+def _table(top: Table, key: str, allowed, required=()) -> dict:
+    """The sub-table ``key`` ({} when absent) after the key check: unknown keys, then missing ones."""
+    t = top.table(key) or Table({}, top.path, key, ScenarioError)
+    t.check_keys(allowed, required)
+    return t.t
 
 
 class Schedule:
@@ -118,19 +113,11 @@ class Schedule:
 def load_scenario(path) -> dict:
     """Parse and validate a rotor-run scenario (module docstring); ``ScenarioError`` names file and key."""
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: scenario file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ScenarioError(f"{path}: not valid TOML: {e}") from None
-    unknown = sorted(set(data) - {"condition", "start", "run", "inputs"})
-    if unknown:
-        raise ScenarioError(f"{path}: unknown table(s): {', '.join(unknown)}")
+    data = read_toml(path, "scenario file", ScenarioError)
+    top = Table(data, path, "", ScenarioError)
+    top.check_keys(("condition", "start", "run", "inputs"))
     cond = _table(
-        path,
-        data,
+        top,
         "condition",
         {"speed_kn", "shaft_angle_deg", "climb_m_s", "rho_kg_m3", "sound_speed_m_s"},
         ("speed_kn",),
@@ -143,9 +130,8 @@ def load_scenario(path) -> dict:
     out["climb_m_s"] = _num(path, "condition.climb_m_s", cond.get("climb_m_s", 0.0), -30, 30)
     out["rho"] = _num(path, "condition.rho_kg_m3", cond.get("rho_kg_m3", 1.225), positive=True)
     out["a"] = _num(path, "condition.sound_speed_m_s", cond.get("sound_speed_m_s", 340.294), positive=True)
-    start = _table(
-        path, data, "start", {"mode", "ct", "target", "theta0_deg", "theta1s_deg", "theta1c_deg"}, ("mode",)
-    )
+    start = _table(top, "start", {"mode", "ct", "target", "theta0_deg", "theta1s_deg", "theta1c_deg"},
+                   ("mode",))
     mode = start["mode"]
     if mode not in ("trim", "controls"):
         raise ScenarioError(f'{path}: start.mode = {mode!r} must be "trim" or "controls"')
@@ -163,33 +149,28 @@ def load_scenario(path) -> dict:
             if k not in start:
                 raise ScenarioError(f'{path}: start.{k} is required with start.mode = "controls"')
             out[k] = _num(path, f"start.{k}", start[k], -30, 30)
-    run = _table(path, data, "run", {"duration_s", "dpsi_deg", "name"}, ("duration_s",))
+    run = _table(top, "run", {"duration_s", "dpsi_deg", "name"}, ("duration_s",))
     out["duration_s"] = _num(path, "run.duration_s", run["duration_s"], positive=True, hi=600.0)
     out["dpsi_deg"] = _num(path, "run.dpsi_deg", run.get("dpsi_deg", 5.0), positive=True, hi=30.0)
     name = run.get("name", path.stem)
     if not isinstance(name, str) or not name or "/" in name:
         raise ScenarioError(f"{path}: run.name = {name!r} must be a plain file stem")
     out["name"] = name
-    inputs = data.get("inputs", {})
-    if not isinstance(inputs, dict):
-        raise ScenarioError(f"{path}: [inputs] must be a table of input schedules")
+    inputs = top.table("inputs") or Table({}, path, "inputs", ScenarioError)
+    inputs.check_keys(INPUT_KEYS)
     sched = {}
-    for key, t in inputs.items():
-        if key not in INPUT_KEYS:
-            raise ScenarioError(f"{path}: unknown input inputs.{key} (known: {', '.join(INPUT_KEYS)})")
-        if not isinstance(t, dict) or "kind" not in t:
-            raise ScenarioError(f"{path}: inputs.{key} must be a table with a kind")
-        kind = t["kind"]
-        if kind not in _KIND_KEYS:
+    for key in inputs.t:
+        ti = inputs.table(key)
+        kind = ti.t.get("kind")
+        valid = isinstance(kind, str) and kind in _KIND_KEYS
+        # the keys of this kind (of any kind while the kind is not valid), then the missing ones
+        ti.check_keys({"kind"}.union(*(_KIND_KEYS[k] for k in ([kind] if valid else _KIND_KEYS))),
+                      ("kind", *sorted(_REQUIRED[kind] if valid else ())))
+        if not valid:
             raise ScenarioError(
                 f"{path}: inputs.{key}.kind = {kind!r} must be one of {', '.join(_KIND_KEYS)}"
             )
-        extra = sorted(set(t) - _KIND_KEYS[kind] - {"kind"})
-        if extra:
-            raise ScenarioError(f"{path}: unknown key(s) in inputs.{key} ({kind}): {', '.join(extra)}")
-        miss = sorted(_REQUIRED[kind] - set(t))
-        if miss:
-            raise ScenarioError(f"{path}: missing key(s) in inputs.{key} ({kind}): {', '.join(miss)}")
+        t = ti.t
         p = {k: _num(path, f"inputs.{key}.{k}", v) for k, v in t.items() if k != "kind"}
         if kind == "doublet" and p["width_s"] <= 0:
             raise ScenarioError(f"{path}: inputs.{key}.width_s must be positive")

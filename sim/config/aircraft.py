@@ -8,13 +8,13 @@ Kernels never see this object: each subsystem builds its own NamedTuple of float
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from sim.config.schema import ConfigError, parse_table, spec
+from sim.config.toml_tables import Table, read_toml
 
 __all__ = [
     "AircraftConfig",
@@ -270,13 +270,9 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
         For a missing, unknown, mistyped or non-physical value, naming the file and the key.
     """
     path = Path(path) if path is not None else default_aircraft_path()
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: aircraft file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, "aircraft file", missing=ConfigError)
+    top = Table(data, path)
+    top.check_keys(("schema_version", "name", *_SECTIONS))
     version = data.get("schema_version")
     if version != SCHEMA_VERSION:
         raise ConfigError(
@@ -284,12 +280,6 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{path}: missing key name (the aircraft name)")
-    unknown = sorted(set(data) - set(_SECTIONS) - {"schema_version", "name"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s): {', '.join(unknown)}")
-    sections = {}
-    for key, cls in _SECTIONS.items():
-        if key not in data:
-            raise ConfigError(f"{path}: missing table [{key}]")
-        sections[key] = parse_table(cls, data[key], path, key)
+    sections = {key: parse_table(cls, top.table(key, required=True), path, key)
+                for key, cls in _SECTIONS.items()}
     return AircraftConfig(name=name, path=str(path), **sections)

@@ -1,8 +1,9 @@
 """Declarative validation of TOML tables into frozen dataclasses.
 
 A dataclass field declares its unit and admissible range with :func:`spec`; :func:`parse_table` reads one
-TOML table into the dataclass, converting degrees to radians, checking every value (type, finite, range,
-list length) and rejecting missing and unknown keys. Every error names the file and the dotted key.
+TOML table into the dataclass with :class:`sim.config.toml_tables.Table`: unknown keys first (named with
+the closest valid one), then missing ones, then every value (type, finite, range, list length), converting
+degrees to radians. Every error names the file and the dotted key.
 
 The TOML key of a field is ``name + suffix``: a field ``twist`` with ``unit="deg"`` is read from
 ``twist_deg`` and stored in radians; ``radius`` with ``unit="m"`` from ``radius_m``. Fields whose name
@@ -12,21 +13,12 @@ already ends with the unit (``stations_r_over_R``) use ``suffix=""``.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any
 
+from sim.config.toml_tables import MISSING, ConfigError, Table
+
 __all__ = ["ConfigError", "spec", "parse_table", "toml_key"]
-
-
-class ConfigError(ValueError):
-    """A configuration value is missing, unknown, of the wrong type or non-physical.
-
-    The message always names the file and the dotted key.
-    """
-
-
-_DEG = math.pi / 180.0
 
 
 def spec(
@@ -47,7 +39,8 @@ def spec(
     Parameters
     ----------
     unit : str
-        Unit of the stored (SI) value; ``"deg"`` means the TOML value is in degrees and is stored in rad.
+        Unit of the TOML value (``"deg"``: degrees, stored in rad; see ``sim.config.toml_tables.UNITS``);
+        the value is stored in SI.
     suffix : str, optional
         TOML key suffix; default ``"_" + unit`` (``""`` when unit is ``"-"``).
     gt, ge, lt, le : float, optional
@@ -75,48 +68,25 @@ def toml_key(f: dataclasses.Field) -> str:
     return f.name + suffix
 
 
-def _check_number(value: Any, where: str, meta: dict, integer: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
-    if integer and not isinstance(value, int):
-        raise ConfigError(f"{where}: expected an integer, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(f"{where}: value {value!r} is not finite")
-    for op, bound, ok in (
-        ("> ", meta["gt"], lambda a, b: a > b),
-        (">= ", meta["ge"], lambda a, b: a >= b),
-        ("< ", meta["lt"], lambda a, b: a < b),
-        ("<= ", meta["le"], lambda a, b: a <= b),
-    ):
-        if bound is not None and not ok(v, bound):
-            raise ConfigError(f"{where}: value {value!r} is out of range (must be {op}{bound})")
-    return v
-
-
-def _convert(value: Any, where: str, meta: dict) -> Any:
+def _read(tb: Table, f: dataclasses.Field) -> Any:
+    """The value of spec field ``f`` from table ``tb`` (SI; degrees to radians), its default when absent."""
+    meta = f.metadata
+    suffix = toml_key(f)[len(f.name):]
+    unit = suffix[1:]  # "deg" for twist_deg, "" for blades
+    default = f.default if f.default is not dataclasses.MISSING else (
+        f.default_factory() if f.default_factory is not dataclasses.MISSING else MISSING)
+    bounds = {b: meta[b] for b in ("gt", "ge", "lt", "le")}
     kind = meta["kind"]
-    scale = _DEG if meta["unit"] == "deg" else 1.0
     if kind == "str":
-        if not isinstance(value, str) or not value.strip():
-            raise ConfigError(f"{where}: expected a non-empty string, got {value!r}")
-        return value
+        return tb.string(f.name + suffix, default)
     if kind == "int":
-        return int(_check_number(value, where, meta, integer=True))
+        return tb.number(f.name, unit, default, integer=True, **bounds)
     if kind == "float":
-        return _check_number(value, where, meta, integer=False) * scale
-    if kind in ("floats", "float_or_floats"):
-        if kind == "float_or_floats" and not isinstance(value, list):
-            return _check_number(value, where, meta, integer=False) * scale
-        if not isinstance(value, list):
-            raise ConfigError(f"{where}: expected a list of numbers, got {value!r}")
-        if not value:
-            raise ConfigError(f"{where}: the list is empty")
-        if meta["length"] is not None and len(value) != meta["length"]:
-            raise ConfigError(f"{where}: expected {meta['length']} values, got {len(value)}")
-        return tuple(
-            _check_number(v, f"{where}[{i}]", meta, integer=False) * scale for i, v in enumerate(value)
-        )
+        return tb.number(f.name, unit, default, **bounds)
+    if kind == "floats":
+        return tb.numbers(f.name, unit, default, length=meta["length"], **bounds)
+    if kind == "float_or_floats":
+        return tb.number_or_numbers(f.name, unit, default, length=meta["length"], **bounds)
     raise AssertionError(kind)
 
 
@@ -125,49 +95,37 @@ def parse_table(cls, table: Any, path: str | Path, prefix: str):
 
     Nested dataclass fields (declared without :func:`spec`, with a dataclass type) are parsed from
     sub-tables of the same name. ``source`` strings are kept when the dataclass has a ``source`` field.
-    Raises :class:`ConfigError` naming the file and key for every problem.
+    Every key is checked first (an unknown key is named with the closest valid one,
+    :mod:`sim.config.toml_tables`), then every value; raises :class:`ConfigError` naming the file and key.
     """
-    if not isinstance(table, dict):
-        raise ConfigError(f"{path}: [{prefix}] must be a table, got {type(table).__name__}")
+    tb = table if isinstance(table, Table) else Table(table, path, prefix)
+    fields = dataclasses.fields(cls)
+    subs = {f.name: _nested(cls, f) for f in fields}
+    tb.check_keys(f.name if subs[f.name] is not None or not f.metadata else toml_key(f) for f in fields)
     values: dict[str, Any] = {}
-    seen: set[str] = set()
-    for f in dataclasses.fields(cls):
-        if dataclasses.is_dataclass(f.type) or (
-                isinstance(f.type, type) and dataclasses.is_dataclass(f.type)):
-            sub_cls = f.type
+    for f in fields:
+        if subs[f.name] is not None:
+            values[f.name] = parse_table(subs[f.name], tb.table(f.name, required=True), path, tb.key(f.name))
+        elif not f.metadata:  # plain bookkeeping fields such as `source`
+            v = tb.get(f.name, MISSING if f.default is dataclasses.MISSING else None)
+            if f.name in tb.t:
+                values[f.name] = str(v)
         else:
-            sub_cls = _resolve(cls, f)
-        if sub_cls is not None:
-            key = f.name
-            seen.add(key)
-            if key not in table:
-                raise ConfigError(f"{path}: missing table [{prefix}.{key}]")
-            values[f.name] = parse_table(sub_cls, table[key], path, f"{prefix}.{key}")
-            continue
-        if not f.metadata:
-            # plain bookkeeping fields such as `source`
-            key = f.name
-            seen.add(key)
-            if key in table:
-                values[f.name] = str(table[key])
-            elif f.default is dataclasses.MISSING:
-                raise ConfigError(f"{path}: missing key {prefix}.{key}")
-            continue
-        key = toml_key(f)
-        seen.add(key)
-        where = f"{path}: {prefix}.{key}"
-        if key not in table:
-            if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:
-                continue
-            raise ConfigError(f"{path}: missing key {prefix}.{key} [{f.metadata['unit']}]")
-        values[f.name] = _convert(table[key], where, dict(f.metadata))
-    unknown = sorted(set(table) - seen)
-    if unknown:
-        raise ConfigError(f"{path}: unknown key(s) in [{prefix}]: {', '.join(unknown)}")
+            v = _read(tb, f)
+            if toml_key(f) in tb.t:
+                values[f.name] = v
+    tb.finish()
     try:
         return cls(**values)
     except ConfigError as e:
         raise ConfigError(f"{path}: [{prefix}] {e}") from None
+
+
+def _nested(cls, f: dataclasses.Field):
+    """The dataclass type of a nested-table field, else None."""
+    if dataclasses.is_dataclass(f.type) or (isinstance(f.type, type) and dataclasses.is_dataclass(f.type)):
+        return f.type
+    return _resolve(cls, f)
 
 
 def _resolve(cls, f: dataclasses.Field):

@@ -88,7 +88,7 @@ def test_configs_parse_and_plan_in_both_parametrisations():
     [
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nfoo = 1\n",
-            r"\[excitation\] foo: unknown key",
+            r"excitation\.foo: unknown key",
         ),
         ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"\[plan\] mu: values must be strictly increasing"),
         (

@@ -60,7 +60,7 @@ def test_rotor_run_example_writes_history(tmp_path, capsys):
     [
         (("speed_kn = 0.0", 'speed_kn = "fast"'), "condition.speed_kn = 'fast' must be a finite number"),
         (('kind = "step"', 'kind = "ramp"'), "inputs.theta0_deg.kind = 'ramp' must be one of"),
-        (("at_s = 0.2", "at_s = 0.2\nwidth = 3"), "unknown key(s) in inputs.theta0_deg (step): width"),
+        (("at_s = 0.2", "at_s = 0.2\nwidth = 3"), "inputs.theta0_deg.width: unknown key"),
         (("duration_s = 1.0", "duration_s = -1.0"), "run.duration_s = -1.0 must be positive"),
         (("amplitude = 1.0", "amplitude = 5.0"), "theta0 (collective) = 1"),  # trim + 5 deg: above 16 deg
     ],
