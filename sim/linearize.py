@@ -790,7 +790,7 @@ def response_check(lm: LinearModel, control: str, amplitude: float, *, duration:
     if cfg_path is not None:
         doc["aircraft"] = str(cfg_path)
     sc = parse_scenario(doc, "<linear check>")
-    fl = Flight(sc, rotor_model=rotor, trim=lm.trim)
+    fl = Flight(sc, rotor=None if rotor is not None else "full", rotor_model=rotor, trim=lm.trim)
     res = fl.run()
     t = res.channel("t")
     nl = np.column_stack([res.channel(s) for s in STATES])

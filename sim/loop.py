@@ -49,6 +49,7 @@ from sim.core.airframe import (
 )
 from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specialised
 from sim.io.frame import FrameSchema, vehicle_schema
+from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
 from sim.rotor.contract import HubMotion, RotorControls
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
@@ -93,7 +94,7 @@ def make_rotor(kind: str, cfg, **kw):
         from sim.rotor.rom import RomRotor
 
         return RomRotor(config=cfg, **kw)
-    raise ValueError(f"unknown rotor model {kind!r}: use 'full' or 'rom'")
+    raise ValueError(f"unknown rotor model {kind!r}: use one of {', '.join(ROTOR_MODELS)}")
 
 
 # indices of the vehicle channels, resolved once
@@ -165,7 +166,7 @@ class Flight:
     Parameters
     ----------
     scenario : ``sim.scenario.Scenario``
-    rotor : "full" | "rom" (default: the scenario's, else "full")
+    rotor : "full" | "rom" (default: the scenario's, else :data:`sim.rotor.DEFAULT_ROTOR`, the ROM)
     dt : frame length [s] (default: the scenario's)
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
     sinks : objects with ``write(row)`` and ``close()`` (telemetry); ``event(t, text, level)`` if they
@@ -187,7 +188,7 @@ class Flight:
         from sim.trim import FlightCondition, trim_vehicle
 
         self.scenario = scenario
-        self.rotor_kind = rotor or scenario.rotor or "full"
+        self.rotor_kind = rotor or scenario.rotor or DEFAULT_ROTOR
         self.dt = float(dt if dt is not None else scenario.dt)
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")

@@ -12,8 +12,8 @@ values raise :class:`ScenarioError` naming the file and the dotted key, e.g.
 
 File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` for complete examples)::
 
-    name, description, expected, aircraft (path, default the shipped Bo-105), rotor ("full" | "rom"),
-    duration_s, dt_s (default 0.005)
+    name, description, expected, aircraft (path, default the shipped Bo-105), rotor ("full" | "rom",
+    default ``sim.rotor.DEFAULT_ROTOR``, the ROM), duration_s, dt_s (default 0.005)
     [initial]      speed_kn, climb_fpm, heading_deg, altitude_m, turn_rate_deg_s, sideslip_deg
     [environment]  wind_speed_kn, wind_from_deg
     [[inputs]]     channel, kind (step | doublet | 3211 | multistep | sine | sweep | ramp | table | file),
@@ -69,6 +69,7 @@ from sim.pilot import (
     precompute_inputs,
     three_two_one_one,
 )
+from sim.rotor import ROTOR_MODELS
 
 __all__ = [
     "ScenarioError",
@@ -86,7 +87,7 @@ __all__ = [
     "ROTORS",
 ]
 
-ROTORS = ("full", "rom")
+ROTORS = ROTOR_MODELS
 INPUT_KINDS = ("step", "doublet", "3211", "multistep", "sine", "sweep", "ramp", "table", "file")
 EXPECT_KINDS = ("change", "mean", "range", "amplitude", "frequency")
 

@@ -11,6 +11,8 @@ import json
 import sys
 from pathlib import Path
 
+from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+
 
 def add_arguments(p):
     from sim.io.mavlink import add_arguments as add_mavlink_arguments
@@ -18,10 +20,10 @@ def add_arguments(p):
 
     p.add_argument("scenario", nargs="?", default=None,
                    help="scenario TOML (default: the shipped hover scenario)")
-    p.add_argument("--rotor", choices=("full", "rom"), default=None,
+    p.add_argument("--rotor", choices=ROTOR_MODELS, default=None,
                    help="main-rotor model: rom = the shipped rotor database "
                         "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
-                        "(default: the scenario's rotor key, else rom)")
+                        f"(default: the scenario's rotor key, else {DEFAULT_ROTOR})")
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")
@@ -41,7 +43,7 @@ def run(args) -> int:
     path = Path(args.scenario) if args.scenario else scenarios_dir() / "hover.toml"
     sc = load_scenario(path)
     out = Path(args.out) if args.out else Path("runs") / sc.name
-    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=args.duration_s)
+    flight = Flight(sc, rotor=args.rotor, dt=args.dt, duration=args.duration_s)
     sink = sink_from_args(args, flight.schema)
     if sink is not None:
         flight.sinks.append(sink)
