@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.airframe import airframe_params, derivs
-from sim.conventions import KT, dcm_to_euler, quat_to_dcm
+from sim.conventions import dcm_to_euler, quat_to_dcm
 from sim.core import state as S
 from sim.core.actuators import STATUS_NAN
 from sim.core.airframe import (
@@ -51,6 +51,7 @@ from sim.core.frame import frame_buffer, rom_loop_frame, rom_loop_frames, specia
 from sim.io.frame import FrameSchema, vehicle_schema
 from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
 from sim.rotor.contract import HubMotion, RotorControls
+from sim.scenario import first_crossed, stop_message
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly"]
 
@@ -97,9 +98,7 @@ def make_rotor(kind: str, cfg, **kw):
     raise ValueError(f"unknown rotor model {kind!r}: use one of {', '.join(ROTOR_MODELS)}")
 
 
-# indices of the vehicle channels, resolved once
 _VS = vehicle_schema()
-_IX = {c.name: i for i, c in enumerate(_VS.channels)}
 
 
 def _pilot_state(x: np.ndarray) -> np.ndarray:
@@ -320,6 +319,7 @@ class Flight:
         times = self.times.tolist()
         rotor_flagged = bool(getattr(self.rotor, "out_of_envelope", False))
         gcs, autopilot, clock = self.gcs, self.autopilot, time.perf_counter
+        stop = sc.stop.limits(self.schema).as_lists()  # the scenario's stop check over each record row
         try:
             for k in range(n_frames):
                 t = times[k]
@@ -420,10 +420,10 @@ class Flight:
                     s.write(rows[k + 1])
                 if self.gcs is not None:
                     self.gcs.send_due(t1, rows[k + 1])
-                reason = self._stop_condition(rows[k + 1])
-                if reason:
-                    stop_reason = reason
-                    events.append({"t": float(t1), "event": f"stopped: {reason}"})
+                i_stop = first_crossed(stop, rows[k + 1])
+                if i_stop >= 0:
+                    stop_reason = stop_message(stop, i_stop, rows[k + 1], self.schema.names)
+                    events.append({"t": float(t1), "event": f"stopped: {stop_reason}"})
                     break
                 if pacer is not None:
                     pacer.wait_next()
@@ -534,31 +534,6 @@ class Flight:
         if state[0] and not was_active:
             events.append({"t": float(t), "event": f"ground station in control ({gi.source})"})
         self._gcs_state = state
-
-    def _stop_condition(self, row) -> str | None:
-        stop = self.scenario.stop
-        alt = row[_IX["alt"]]
-        if stop.altitude_below is not None and alt < stop.altitude_below:
-            return f"altitude {alt:.1f} m below {stop.altitude_below:g} m"
-        if stop.altitude_above is not None and alt > stop.altitude_above:
-            return f"altitude {alt:.1f} m above {stop.altitude_above:g} m"
-        if stop.roll_limit is not None and abs(row[_IX["phi"]]) > stop.roll_limit:
-            return (f"roll {math.degrees(row[_IX['phi']]):.1f} deg beyond "
-                    f"{math.degrees(stop.roll_limit):g} deg")
-        if stop.pitch_limit is not None and abs(row[_IX["theta"]]) > stop.pitch_limit:
-            return (f"pitch {math.degrees(row[_IX['theta']]):.1f} deg beyond "
-                    f"{math.degrees(stop.pitch_limit):g} deg")
-        if stop.rate_limit is not None:
-            rate = max(abs(row[_IX["p"]]), abs(row[_IX["q"]]), abs(row[_IX["r"]]))
-            if rate > stop.rate_limit:
-                return (f"angular rate {math.degrees(rate):.1f} deg/s beyond "
-                        f"{math.degrees(stop.rate_limit):g} deg/s")
-        spd = row[_IX["airspeed"]]
-        if stop.speed_above is not None and spd > stop.speed_above:
-            return f"airspeed {spd / KT:.1f} kn above {stop.speed_above / KT:g} kn"
-        if stop.speed_below is not None and spd < stop.speed_below:
-            return f"airspeed {spd / KT:.1f} kn below {stop.speed_below / KT:g} kn"
-        return None
 
 
 class _Stop(Exception):

@@ -37,13 +37,13 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from sim.config.toml_tables import UNITS, ConfigError, read_toml
 from sim.config.toml_tables import Table as TomlTable
-from sim.conventions import DEG, KT, quat_to_euler
+from sim.conventions import DEG, KT
 from sim.pilot import (
     EXCLUSIVE,
     INCEPTOR_CHANNELS,
@@ -76,6 +76,9 @@ __all__ = [
     "InitialCondition",
     "PilotSpec",
     "StopConditions",
+    "StopLimits",
+    "first_crossed",
+    "stop_message",
     "Outputs",
     "Expectation",
     "Scenario",
@@ -157,12 +160,81 @@ class PilotSpec:
         return Autopilot(self.load_gains(), self.phases, trim_inceptors, altitude0, wind_ned)
 
 
+STOP_TIME_TOLERANCE_S = 1e-9
+"""[s] A frame that ends within this of the stop time ends the run (frame times are multiples of dt)."""
+
+# record-row channel of a stop limit -> (quantity in messages, message unit, SI value of one message unit)
+_STOP_CHANNELS = {
+    "alt": ("altitude", "m", 1.0),
+    "phi": ("roll", "deg", DEG),
+    "theta": ("pitch", "deg", DEG),
+    "p": ("roll rate", "deg/s", DEG),
+    "q": ("pitch rate", "deg/s", DEG),
+    "r": ("yaw rate", "deg/s", DEG),
+    "airspeed": ("airspeed", "kn", KT),
+}
+
+
+class StopLimits(NamedTuple):
+    """Stop conditions as plain data over a record row (the form a compiled frame kernel evaluates).
+
+    A run stops after the first frame whose record row has, for a limit ``i``, ``v < lower[i]`` or
+    ``v > upper[i]`` with ``v = row[channel[i]]`` (``abs(v)`` where ``use_abs[i]``), or
+    ``row[time_channel] >= time - STOP_TIME_TOLERANCE_S``: :func:`first_crossed` (checked in this order)
+    and :func:`stop_message`. SI units, as the record row.
+    """
+
+    channel: np.ndarray  # (n,) int64: index in the record row
+    lower: np.ndarray  # (n,) float64 [SI]: -inf for none
+    upper: np.ndarray  # (n,) float64 [SI]: +inf for none
+    use_abs: np.ndarray  # (n,) bool: compare |value|
+    time_channel: int  # index of t in the record row
+    time: float  # [s]: inf for none
+
+    def as_lists(self) -> StopLimits:
+        """The same limits with Python lists for the arrays (cheaper to index in a Python loop)."""
+        return self._replace(channel=self.channel.tolist(), lower=self.lower.tolist(),
+                             upper=self.upper.tolist(), use_abs=self.use_abs.tolist())
+
+
+def first_crossed(limits: StopLimits, row) -> int:
+    """Index of the first limit the record ``row`` crosses, ``len(limits.channel)`` for the stop time, -1
+    for none (a NaN crosses nothing: divergence is the loop's own check)."""
+    for i in range(len(limits.channel)):
+        v = row[limits.channel[i]]
+        if limits.use_abs[i]:
+            v = abs(v)
+        if v < limits.lower[i] or v > limits.upper[i]:
+            return i
+    if row[limits.time_channel] >= limits.time - STOP_TIME_TOLERANCE_S:
+        return len(limits.channel)
+    return -1
+
+
+def stop_message(limits: StopLimits, i: int, row, names) -> str:
+    """Why the run stopped at limit ``i`` (:func:`first_crossed`) of ``row``; ``names`` of the row's
+    channels. E.g. ``roll -70.2 deg beyond 60 deg``, ``altitude 4.8 m below 10 m``."""
+    if i == len(limits.channel):
+        return f"time {float(row[limits.time_channel]):.3f} s reached the stop time {limits.time:g} s"
+    quantity, unit, scale = _STOP_CHANNELS[names[limits.channel[i]]]
+    v = float(row[limits.channel[i]])
+    if limits.use_abs[i]:
+        side, bound = "beyond", limits.upper[i]
+    elif v < limits.lower[i]:
+        side, bound = "below", limits.lower[i]
+    else:
+        side, bound = "above", limits.upper[i]
+    return f"{quantity} {v / scale:.1f} {unit} {side} {bound / scale:g} {unit}"
+
+
 @dataclass(frozen=True)
 class StopConditions:
     """Stop the run early when any limit is crossed (None: no limit). SI/radians:
     ``altitude_below``/``altitude_above`` [m], ``roll_limit``/``pitch_limit`` [rad] on |phi|, |theta|,
     ``rate_limit`` [rad/s] on |p|, |q|, |r|, ``speed_above``/``speed_below`` [m/s] (airspeed),
-    ``time`` [s]."""
+    ``time`` [s] (the run ends at the first frame ending at or after it).
+
+    Evaluated over the record row of every frame (:meth:`limits`: the data form, :meth:`check_row`)."""
 
     altitude_below: float | None = None
     altitude_above: float | None = None
@@ -173,43 +245,40 @@ class StopConditions:
     speed_below: float | None = None
     time: float | None = None
 
-    def check(self, t: float, state, altitude0: float = 0.0, airspeed: float | None = None) -> str | None:
-        """The first crossed limit as a message, or None. ``state`` is the packed airframe state."""
-        x = np.asarray(state, float)
-        if not np.all(np.isfinite(x)):
-            return "state is not finite (diverged)"
-        alt = altitude0 - x[12]
-        phi, theta, _ = quat_to_euler(x[6:10])
-        v = float(np.linalg.norm(x[0:3])) if airspeed is None else airspeed
-        tests = (
-            (self.time, lambda b: t >= b, lambda b: f"time {t:.3f} s reached the stop time {b:g} s"),
-            (self.altitude_below, lambda b: alt < b, lambda b: f"altitude {alt:.1f} m below {b:g} m"),
-            (self.altitude_above, lambda b: alt > b, lambda b: f"altitude {alt:.1f} m above {b:g} m"),
-            (
-                self.roll_limit,
-                lambda b: abs(phi) > b,
-                lambda b: f"roll {math.degrees(phi):.1f} deg beyond {math.degrees(b):g} deg",
-            ),
-            (
-                self.pitch_limit,
-                lambda b: abs(theta) > b,
-                lambda b: f"pitch {math.degrees(theta):.1f} deg beyond {math.degrees(b):g} deg",
-            ),
-            (
-                self.rate_limit,
-                lambda b: np.max(np.abs(x[3:6])) > b,
-                lambda b: (
-                    f"angular rate {math.degrees(np.max(np.abs(x[3:6]))):.1f} deg/s beyond "
-                    f"{math.degrees(b):g} deg/s"
-                ),
-            ),
-            (self.speed_above, lambda b: v > b, lambda b: f"airspeed {v / KT:.1f} kn above {b / KT:g} kn"),
-            (self.speed_below, lambda b: v < b, lambda b: f"airspeed {v / KT:.1f} kn below {b / KT:g} kn"),
+    def limits(self, schema=None) -> StopLimits:
+        """The limits over the rows of ``schema`` (a :class:`sim.io.frame.FrameSchema`; default: the
+        vehicle channels, which every record starts with)."""
+        from sim.io.frame import vehicle_schema
+
+        schema = vehicle_schema() if schema is None else schema
+        inf = math.inf
+        rows = [  # (channel, lower, upper, abs), in the order they are checked
+            ("alt", self.altitude_below, self.altitude_above, False),
+            ("phi", None, self.roll_limit, True),
+            ("theta", None, self.pitch_limit, True),
+            *((c, None, self.rate_limit, True) for c in ("p", "q", "r")),
+            ("airspeed", self.speed_below, self.speed_above, False),
+        ]
+        rows = [(schema.index(c), -inf if lo is None else lo, inf if hi is None else hi, a)
+                for c, lo, hi, a in rows if lo is not None or hi is not None]
+        return StopLimits(
+            np.array([r[0] for r in rows], dtype=np.int64),
+            np.array([r[1] for r in rows], dtype=np.float64),
+            np.array([r[2] for r in rows], dtype=np.float64),
+            np.array([r[3] for r in rows], dtype=np.bool_),
+            schema.index("t"),
+            inf if self.time is None else float(self.time),
         )
-        for bound, crossed, msg in tests:
-            if bound is not None and crossed(bound):
-                return msg(bound)
-        return None
+
+    def check_row(self, row, schema=None) -> str | None:
+        """The first limit the record ``row`` (of ``schema``, default the vehicle channels) crosses, as a
+        message, or None."""
+        from sim.io.frame import vehicle_schema
+
+        schema = vehicle_schema() if schema is None else schema
+        lim = self.limits(schema)
+        i = first_crossed(lim, row)
+        return None if i < 0 else stop_message(lim, i, row, schema.names)
 
 
 @dataclass(frozen=True)

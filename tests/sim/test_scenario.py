@@ -525,29 +525,28 @@ def test_toml_text_with_nan_literal_is_rejected(tmp_path):
 # ------------------------------------------------------------------------------------------------
 # stop conditions and expectations
 # ------------------------------------------------------------------------------------------------
-def _state(alt_down=0.0, phi=0.0, u=0.0, p=0.0):
-    from sim.conventions import euler_to_quat
+def _row(**values):
+    """A record row of the vehicle channels (zeros but ``values``, by channel name)."""
+    from sim.io.frame import vehicle_schema
 
-    x = np.zeros(13)
-    x[0], x[3] = u, p
-    x[6:10] = euler_to_quat(phi, 0.0, 0.0)
-    x[12] = alt_down
-    return x
+    sch = vehicle_schema()
+    row = np.zeros(len(sch))
+    for name, v in values.items():
+        row[sch.index(name)] = v
+    return row
 
 
 def test_stop_conditions():
     s = StopConditions(
         altitude_below=10.0, roll_limit=60 * DEG, rate_limit=100 * DEG, speed_above=50 * KT, time=5.0
     )
-    assert s.check(0.0, _state(), altitude0=100.0) is None
-    assert "altitude 5.0 m below 10 m" in s.check(0.0, _state(alt_down=95.0), altitude0=100.0)
-    assert "roll 70.0 deg beyond 60 deg" in s.check(0.0, _state(phi=70 * DEG), altitude0=100.0)
-    assert "angular rate" in s.check(0.0, _state(p=2.0), altitude0=100.0)
-    assert "airspeed 58.3 kn above 50 kn" in s.check(0.0, _state(u=30.0), altitude0=100.0)
-    assert "stop time" in s.check(5.0, _state(), altitude0=100.0)
-    bad = _state()
-    bad[0] = np.nan
-    assert "diverged" in StopConditions().check(0.0, bad)
+    assert s.check_row(_row(alt=100.0)) is None
+    assert "altitude 5.0 m below 10 m" in s.check_row(_row(alt=5.0))
+    assert "roll 70.0 deg beyond 60 deg" in s.check_row(_row(alt=100.0, phi=70 * DEG))
+    assert "roll rate 114.6 deg/s beyond 100 deg/s" in s.check_row(_row(alt=100.0, p=2.0))
+    assert "airspeed 58.3 kn above 50 kn" in s.check_row(_row(alt=100.0, airspeed=30.0))
+    assert "stop time" in s.check_row(_row(t=5.0, alt=100.0))
+    assert StopConditions().check_row(_row(alt=np.nan)) is None  # divergence is the loop's own check
 
 
 def test_expectations_evaluate_on_a_recording():
