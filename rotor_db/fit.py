@@ -43,7 +43,8 @@
   fixed poles (rows of the same design, target zero) and differentiated with the poles in Kaufman's
   Jacobian like the data rows. It needs no data at the centres: it stops terms that cancel at the
   samples (the inflow poles near hover) from swinging between them.
-* :func:`select_order` — J_ave on training and held-out frequencies versus order (rotor-models.md §6.4).
+* :func:`select_order` — J_ave on training and held-out frequencies versus order (docs/identification.md,
+  data-quality gates).
 """
 
 from __future__ import annotations
@@ -251,7 +252,7 @@ class FitConfig:
     ``relative_weight`` (lambda >= 0, default 0): how much the relative error of each frequency point
     counts beside its absolute error (:func:`point_weights`); 0 is the plain per-pair RMS normalisation,
     with lambda above ``|H / rms|^2`` of a point that point counts by its relative error, as it does in the
-    CIFER cost (dB and degrees, rotor-models.md section 6.1). Supported by :func:`fit_global` only.
+    CIFER cost (dB and degrees, docs/identification.md). Supported by :func:`fit_global` only.
     ``ridge`` (mu >= 0, default 0): Tikhonov penalty ``mu ||c'||^2`` on the linear coefficients c' of
     the column-normalised design (each column scaled to unit norm over the weighted data rows and the
     roughness rows, which weigh little): ||c'||^2 is about the energy the terms put into the data, whose
@@ -709,8 +710,8 @@ def point_weights(Hn: np.ndarray, relative_weight: float, floor: float = POINT_W
 
     The weighted squared residual of a point is ``|e|^2 + lambda |e|^2 / |Hn|^2``: its absolute error
     (the plain fit) plus lambda times its squared relative error, which is what the CIFER cost measures
-    (for small errors ``(20 log10 |H_c / H|)^2 + 0.01745 (phase, deg)^2 ~ 66 |e / H|^2``, rotor-models.md
-    section 6.1).
+    (for small errors ``(20 log10 |H_c / H|)^2 + 0.01745 (phase, deg)^2 ~ 66 |e / H|^2``; Tischler and
+    Remple 2012, Eq. 12.23).
     The normalisation keeps each pair's total weight, so the roughness penalties keep their meaning."""
     lam = float(relative_weight)
     if not (math.isfinite(lam) and lam >= 0.0):
@@ -1434,7 +1435,7 @@ def select_order(
     vf_iterations=12,
     J_floor: float = 1.0,
 ):
-    """Model-order selection by per-condition vector fitting (rotor-models.md §6.4).
+    """Model-order selection by per-condition vector fitting (docs/identification.md, data-quality gates).
 
     Every ``holdout_every``-th frequency is held out; for each candidate (n_real, n_complex) of one shared
     pole group, J_ave is reported on the training and on the held-out frequencies (averaged over pairs and

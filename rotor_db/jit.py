@@ -1,8 +1,9 @@
 """The project's one numba configuration: every jitted kernel uses :func:`njit` from here.
 
-``cache=True`` everywhere (on-disk cache, see DESIGN.md "Numba rules"); ``fastmath`` is off so NaN and
-infinity checks in kernels stay valid; ``error_model="numpy"`` so a division by zero gives inf/NaN that
-the kernel turns into a status code instead of raising inside compiled code.
+``cache=True`` everywhere (on-disk cache: a kernel compiles once per machine, not in every process);
+``fastmath`` is off so NaN and infinity checks in kernels stay valid; ``error_model="numpy"`` so a
+division by zero gives inf/NaN that the kernel turns into a status code instead of raising inside
+compiled code.
 
 Cache invalidation. Numba keys a cached kernel on its own source file only: a kernel that calls a jitted
 function of another module keeps running the old callee after that module changes. So the cache lives in

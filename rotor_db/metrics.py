@@ -1,6 +1,6 @@
 """Fit-quality metrics: CIFER cost, relative and maximum error, pole-locus smoothness.
 
-CIFER cost (Tischler & Remple 2012, Eq. 12.23; reference/rotor-models.md §2) per input-output pair::
+CIFER cost (Tischler & Remple 2012, Eq. 12.23; docs/identification.md) per input-output pair::
 
     J = 20/n_w * sum_w W_gamma [ W_g (|Hc|_dB - |H|_dB)^2 + W_p (angle(Hc) - angle(H))_deg^2 ]
 
@@ -16,8 +16,8 @@ __all__ = ["cifer_cost", "coherence_weight", "relative_error", "max_error", "pol
            "amplitude_coherence", "cifer_cost_gated", "GAMMA2_MIN"]
 
 GAMMA2_MIN = 0.8
-"""Frequency points with linearity coherence below this are left out of the gated cost (reference/
-rotor-models.md section 6.4: tighter than CIFER's 0.6 because the data are simulated)."""
+"""Frequency points with linearity coherence below this are left out of the gated cost (tighter than
+CIFER's 0.6 for measured data because the data are simulated; docs/identification.md)."""
 
 W_G = 1.0
 W_P = 0.01745
@@ -56,7 +56,7 @@ def amplitude_coherence(H_a, H_b, a: float, b: float) -> np.ndarray:
 
     the ordinary coherence |S_xy|^2 / (S_xx S_yy) over the two records (x_k = k u, y_k = k H_k u), so
     the fraction of the output power explained by one linear response at that line
-    (rotor-models.md section 3: a "linearity coherence" for noise-free simulated data). 1 when the two
+    (a "linearity coherence" for noise-free simulated data, docs/identification.md). 1 when the two
     agree, lower as the response stops scaling with the input (e.g. 0.36 for H_b = -H_a at b = a / 2).
     Lines where both are exactly zero count as coherent."""
     Ha = np.asarray(H_a, dtype=np.complex128)

@@ -1,6 +1,6 @@
 """The parametric model form and its (slow, clear) NumPy evaluation.
 
-Model (Gori et al. 2014, Eqs. 1 and 3; seed 000)::
+Model (Gori et al. 2014, Eqs. 1 and 3)::
 
     f = f0(p) + A0(p) dx + A1(p) dx' + A2(p) dx'' + C(p) r,     r' = A(p) r + B dx,   dx = x - x0(p)
     H(s; p) = A2(p) s^2 + A1(p) s + A0(p) + C(p) (sI - A(p))^-1 B

@@ -1,6 +1,6 @@
 """``helisim build-db CONFIG``: build the rotor database from the full aeroelastic model.
 
-Pipeline (DESIGN.md "Offline build"): the sampling plan of the build config (``tools/buildplan.py``) ->
+Pipeline: the sampling plan of the build config (``tools/buildplan.py``) ->
 one job per flight condition (``tools/buildjob.py``: rotor trim, multisine excitation of the 9 inputs
 with the full model, 0th-harmonic FRFs, linearity check) -> the global b-spline identification of
 ``rotor_db.fit.fit_global`` over all conditions -> the database file (``rotor_db.store``; provenance:
@@ -421,7 +421,7 @@ def build(
                 ),
                 "coherence_min": float(min(np.min(results[i]["coherence"]) for i in ok)),
                 "note": "two-amplitude check: |H_a - H_b| / peak |H_a| of the pair over significant pairs "
-                "(rotor-models.md 6.4 asks <= 5%); coherence: in-band power on the excited lines",
+                "(docs/identification.md asks <= 5%); coherence: in-band power on the excited lines",
             },
             "poles": {
                 "grid": [21, 21],
@@ -466,8 +466,8 @@ def _cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, schedu
     """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
     each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
     first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
+    before the workers read the numba cache: concurrent first-time cache writes by several workers have
+    crashed numba, numba issues #4807 and #10128). Returns ({i: result}, cached, computed)."""
     done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
     todo = [i for i in specs if i not in done]
     n_cached = len(done)

@@ -1,14 +1,15 @@
 """Build configuration and sampling plan of the rotor database (``helisim build-db CONFIG``).
 
-The database is parametrised by flight parameters that are smooth through hover (DESIGN.md, "The rotor
-database"): in hub-wind axes, the in-plane advance ratio ``mu = |v_inplane| / (Omega R)`` (>= 0) and the
-axial velocity ratio ``mu_z = -v_z / (Omega R)`` (air through the disc along the shaft, positive DOWN
-through the disc: climb gives mu_z > 0; same sign as the Pitt–Peters inflow, ``sim/rotor/aeroelastic/
-inflow.py``), with ``v`` the hub velocity relative to the air in shaft axes. The plan is a tensor grid of
-(mu, mu_z) with non-uniform points (denser near hover); it is also reported as (V [kn], shaft angle [deg])
-of steady flight: ``V = Omega R sqrt(mu^2 + mu_z^2)``, ``alpha_s = -atan2(mu_z, mu)`` (positive nose up /
-disc aft, the ``steady_hub_motion`` convention; level flight: the shaft angle; with a climb the same (mu,
-mu_z) is any combination with the same velocity through the disc).
+The database is parametrised by flight parameters that are smooth through hover (unlike speed and shaft
+angle, singular at V = 0): in hub-wind axes, the in-plane advance ratio ``mu = |v_inplane| / (Omega R)``
+(>= 0) and the axial velocity ratio ``mu_z = -v_z / (Omega R)`` (air through the disc along the shaft,
+positive DOWN through the disc: climb gives mu_z > 0; same sign as the Pitt–Peters inflow,
+``sim/rotor/aeroelastic/inflow.py``), with ``v`` the hub velocity relative to the air in shaft axes. The
+plan is a tensor grid of (mu, mu_z) with non-uniform points (denser near hover); it is also reported as
+(V [kn], shaft angle [deg]) of steady flight: ``V = Omega R sqrt(mu^2 + mu_z^2)``, ``alpha_s =
+-atan2(mu_z, mu)`` (positive nose up / disc aft, the ``steady_hub_motion`` convention; level flight: the
+shaft angle; with a climb the same (mu, mu_z) is any combination with the same velocity through the
+disc).
 
 Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/bo105_default.toml``::
 

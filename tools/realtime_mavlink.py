@@ -170,7 +170,7 @@ def main(argv=None) -> int:
         mp_lines = _Lines(mp)
         pwm = int(round(1000 + 1000 * coll))
 
-        def drive():  # MAVProxy's one-shot commands after it saw the vehicle (ecosystem.md §2.2)
+        def drive():  # MAVProxy's one-shot commands after it saw the vehicle (docs/mavlink.md, MAVProxy)
             if mp_lines.wait_for("Detected vehicle", 60.0):
                 mp.stdin.write(f"mode 1\nparam fetch\nrc 3 {pwm}\n")
                 mp.stdin.flush()

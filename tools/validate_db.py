@@ -1,17 +1,17 @@
 """``helisim validate-db [DB] [--json] [--plots DIR] [--quick]``: the ROM against the full model.
 
-Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for one rotor database file
+Reproduces the validation of Gori et al. (2014) with our models, for one rotor database file
 (default ``rotor_db/data/bo105_default.npz``) and the build config stored in its provenance:
 
 (a) **transfer functions**, sampled (full aeroelastic model, ``tools.buildjob.run_job``) against
     identified (``RotorDatabase.frequency_response``) at the training conditions (the build's job cache
     ``<db>.cache/`` read-only when its entries are there, else recomputed) and at **held-out**
-    conditions that are not in the database: 30 kn and 50 kn at shaft angle -7.5 deg (seed 000) and
+    conditions that are not in the database: 30 kn and 50 kn at shaft angle -7.5 deg (Gori et al.) and
     mid-cell points of the sampling plan, computed with the DB's own build config and cached in
     ``<db>.validate-cache/`` (``tools.jobcache``), so a rerun is fast. Per set: the CIFER cost
     (``rotor_db.metrics.cifer_cost``) averaged (``J_ave``) and maximised (``J_max``) over the significant
     pairs of every condition (peak within 30 dB of the largest pair of its output row with the inputs
-    scaled by their excitation amplitudes, ``tools.excitation.significant_pairs``; rotor-models.md §6.1),
+    scaled by their excitation amplitudes, ``tools.excitation.significant_pairs``; docs/identification.md),
     and the relative error ``||H_id - H_s|| / ||H_s||`` over frequency per significant pair
     (``rel_err``: mean over the pairs and conditions, ``rel_err_max``: the largest); every pair above
     J = 150 (``n_pairs_above``; ``pairs_above``: worst first, with its peak in dB below the largest pair
@@ -27,7 +27,7 @@ Reproduces the validation of seed 000 (Gori et al. 2014) with our models, for on
     (:class:`RecordingRotor`: every HubMotion and RotorControls given to the rotor), which gives the hub
     motion and blade pitches of the manoeuvre with its airframe motion; then the same hub motion and
     controls prescribed to the full rotor (isolated, started in its periodic steady state at the first
-    frame) and to the ROM (reset to its steady state there) -- the method of seed 000, whose hub motion
+    frame) and to the ROM (reset to its steady state there) -- the method of Gori et al., whose hub motion
     came "from a flight dynamics solver with lower-order rotor aeroelastic modeling". (Flying the full
     rotor in the loop instead would measure the loop as well: through the explicit rotor-airframe
     coupling its progressing lag mode, (1 + 0.744) Omega = 77 rad/s, grew in closed-loop flight until
@@ -289,8 +289,8 @@ def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dic
 def gated_metrics(H_id, H, significant, gamma2, gamma2_min: float | None = None) -> dict:
     """CIFER's cost as defined for measured data (``rotor_db.metrics.cifer_cost_gated``): each frequency
     point weighted by W_gamma of its linearity coherence ``gamma2`` (L, n_out, n_in, n_f) and only the
-    points with gamma^2 >= ``gamma2_min`` (default ``rotor_db.metrics.GAMMA2_MIN``, rotor-models.md
-    section 6.4) taken, over the significant pairs. Returns J_ave, J_max, the worst pair, the points used
+    points with gamma^2 >= ``gamma2_min`` (default ``rotor_db.metrics.GAMMA2_MIN``, docs/identification.md)
+    taken, over the significant pairs. Returns J_ave, J_max, the worst pair, the points used
     and the pairs left with none."""
     from rotor_db.metrics import GAMMA2_MIN, cifer_cost_gated
 
@@ -804,7 +804,7 @@ def time_domain(
     series = out.pop("_series")
     out.update(
         scenario=sc.name,
-        hub_motion="flown closed loop with the ROM, prescribed to both rotors (seed 000)",
+        hub_motion="flown closed loop with the ROM, prescribed to both rotors (as Gori et al. 2014)",
         flight_status=summary.get("status"),
         flight_error=flight_error,
         trim_wall_s=t_trim,
@@ -998,7 +998,7 @@ def acceptance(doc: dict) -> list[dict]:
         ),
         _crit(
             "the same, the CIFER cost as defined for measured data: each frequency point weighted by its "
-            "linearity coherence (two amplitudes), only points with gamma^2 >= 0.8 (rotor-models.md 6.4)",
+            "linearity coherence (two amplitudes), only points with gamma^2 >= 0.8 (docs/identification.md)",
             g("heldout", "coherence_gated", "J_max"),
             J_PAIR_LIMIT,
             "<=",

@@ -6,7 +6,8 @@ input) and :meth:`~MavlinkEndpoint.send_due` (send the telemetry that is due, fr
 blocks. Every I/O error is caught and counted in :meth:`~MavlinkEndpoint.stats`; nothing here may crash
 the physics.
 
-What a ground station sees (see reference/ecosystem.md §2 and §5):
+What a ground station sees (docs/mavlink.md, "What the vehicle sends and answers" and "What a ground
+station needs from a vehicle"):
 
 * HEARTBEAT at 1 Hz (wall clock) from component 1, ``MAV_TYPE_HELICOPTER``, ``MAV_AUTOPILOT_GENERIC``.
   base_mode: MANUAL_INPUT_ENABLED always (the pilot flies); SAFETY_ARMED when armed; STABILIZE_ENABLED in
@@ -85,8 +86,8 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
-# The v20 dialect module is MAVLink 2 whatever MAVLINK20 says (importing it directly avoids the
-# mavutil pitfall of ecosystem.md §2.1); "all" decodes anything a ground station may send.
+# The v20 dialect module is MAVLink 2 whatever MAVLINK20 says (importing it directly avoids mavutil's
+# MAVLink 1 default, docs/mavlink.md); "all" decodes anything a ground station may send.
 from pymavlink.dialects.v20 import all as mavlink2
 
 from sim.io.frame import FrameSchema, vehicle_schema

@@ -1,4 +1,5 @@
-"""CIFER cost and error metrics against the values tabulated in reference/rotor-models.md §2."""
+"""CIFER cost and error metrics against the values tabulated in docs/identification.md (Tischler and
+Remple 2012, Eq. 12.23)."""
 
 import numpy as np
 import pytest

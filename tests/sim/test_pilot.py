@@ -357,7 +357,7 @@ def fly_linear(ap, x0, t_end, dt=0.01, trim=(0.0, 0.0, 0.5, 0.0), sched=None, di
 
 def test_hover_derivatives_have_the_published_orders_of_magnitude():
     d = bo105_hover_derivatives()
-    assert 4.5 < d["gamma"] < 5.8  # Bo-105 Lock number ~5 (reference/bo105.md: 5.2)
+    assert 4.5 < d["gamma"] < 5.8  # Bo-105 Lock number ~5 (docs/bo105_data.md: 5.2)
     assert -5.0 < d["Mq"] < -2.5
     assert -16.0 < d["Lp"] < -8.0
     assert -0.5 < d["Zw"] < -0.2

@@ -26,7 +26,7 @@ def hover(cfg, rotor):
 
 
 def test_hover_trim_matches_flight_test(hover):
-    """bo105.md development check: hover at 2200 kg, ISA sea level (flight test and CR-3144 agree)."""
+    """The hover check of docs/bo105_data.md: 2200 kg, ISA sea level (flight test and CR-3144 agree)."""
     d = hover.as_user_dict()
     print({k: round(v, 3) if isinstance(v, float) else v for k, v in d.items()})
     assert d["converged"] and d["residual"] <= 1e-6

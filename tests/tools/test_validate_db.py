@@ -151,7 +151,7 @@ def test_transfer_functions_training_matches_build_report_and_heldout_is_cached(
     assert abs(ho["conditions"][0]["shaft_angle_deg"] + 7.5) < 1e-9
     for k in ("J_ave", "J_max", "rel_err"):
         assert math.isfinite(ho[k]) and ho[k] > 0.0  # held out: not identical to the fit
-    # the coherence-weighted cost over the points with gamma^2 >= 0.8 (rotor-models.md 6.4): the CI
+    # the coherence-weighted cost over the points with gamma^2 >= 0.8 (docs/identification.md): the CI
     # database's data are nearly linear, most points pass
     for m in (tr, ho):
         cg = m["coherence_gated"]

@@ -7,7 +7,7 @@ import math
 import os
 import time
 
-os.environ["MAVLINK20"] = "1"  # before pymavlink.mavutil is imported (ecosystem.md §2.1)
+os.environ["MAVLINK20"] = "1"  # before pymavlink.mavutil is imported (docs/mavlink.md)
 
 from pymavlink import mavutil  # noqa: E402
 

@@ -13,8 +13,8 @@ RC_CHANNELS_OVERRIDE at 10 Hz with channel 3 (collective, 1000..2000 us -> 0..1)
 channels released (0). The trim collective of the Bo-105 in hover is about 0.88.
 
 One-shot MAVProxy commands are sent through its stdin after it has detected the vehicle (``--cmd`` runs
-them before the first heartbeat, when a ``udpin`` link has no peer yet: ecosystem.md §2.2 pitfall 1);
-``set param_ftp 0`` makes ``param fetch`` use PARAM_REQUEST_LIST (pitfall 2).
+them before the first heartbeat, when a ``udpin`` link has no peer yet: docs/mavlink.md, MAVProxy);
+``set param_ftp 0`` makes ``param fetch`` use PARAM_REQUEST_LIST.
 
 Install (as .ci/run does; the plain install pulls ~1 GB of GUI dependencies):
     pip install --no-deps MAVProxy==1.8.75 && pip install pyserial defusedxml pynmeagps

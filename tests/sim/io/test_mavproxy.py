@@ -3,11 +3,11 @@
 The vehicle side is driven by a paced 100 Hz loop sending frames of a state advanced here (the helicopter
 loop does not exist yet; the end-to-end flight test with the vehicle responding is the lead's). MAVProxy
 must: detect the vehicle from its heartbeat, download the parameters with PARAM_REQUEST_LIST
-(``set param_ftp 0``, ecosystem.md §2.2 pitfall 2), show its attitude and position, set a parameter,
+(``set param_ftp 0``, docs/mavlink.md, MAVProxy), show its attitude and position, set a parameter,
 and its ``rc 3 1700`` override must reach the endpoint as collective input 0.7. When MAVProxy goes away
 the link-loss failsafe must hold the trim collective.
 
-Install (as in ecosystem.md; the plain install pulls ~1 GB of GUI dependencies):
+Install (as in docs/mavlink.md; the plain install pulls ~1 GB of GUI dependencies):
     pip install --no-deps MAVProxy==1.8.75 && pip install pyserial defusedxml pynmeagps
 """
 
@@ -81,7 +81,7 @@ class MavProxy:
     def stop(self):
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.close()  # EOF: MAVProxy exits (exit code 1, ecosystem.md 2.2)
+                self.proc.stdin.close()  # EOF: MAVProxy exits (exit code 1, docs/mavlink.md)
             except (BrokenPipeError, OSError):
                 pass
             try:
@@ -115,7 +115,7 @@ def test_mavproxy_connects_downloads_params_and_flies_collective(tmp_path):
                 pytest.fail(f"mavproxy exited early ({mp.proc.returncode}):\n{mp.tail()}")
             c = ep.stats()["counts"]
             if step == "wait_heartbeat" and c.get("gcs_heartbeats", 0) > 0:
-                # one-shot commands only now: MAVProxy knows where we are (ecosystem.md §2.2 pitfall 1)
+                # one-shot commands only now: MAVProxy knows where we are (docs/mavlink.md)
                 mp.send("param fetch", "rc 3 1700")
                 step = "wait_params"
             elif (

@@ -118,7 +118,7 @@ def test_hover_pitt_peters_inflow_is_momentum_theory(rotor_no_tip_loss, rotor):
 
 def test_hover_development_check_collective(rotor):
     """Isolated rotor in hover carrying 2200 kg (-Z = 2200 g, blade weight included in the hub loads)
-    needs theta0 within 1 deg of 14.3 deg (r = 0 reference; reference/bo105.md)."""
+    needs theta0 within 1 deg of 14.3 deg (r = 0 reference; docs/bo105_data.md)."""
     rotor.reset()
     tr = trim_rotor(rotor, steady_hub_motion(0.0, 0.0), W_2200)
     assert abs(-tr.periodic.mean[2] - W_2200) / W_2200 < 2e-3

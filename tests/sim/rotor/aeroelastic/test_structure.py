@@ -1,4 +1,5 @@
-"""Rotating-beam FEM of the blade against analytic results (reference/rotor-models.md §4.4)."""
+"""Rotating-beam FEM of the blade against analytic results (Hodges and Dowell, NASA TN D-7818, 1974; the
+rotating uniform cantilever of Wright et al. 1982)."""
 
 import math
 
