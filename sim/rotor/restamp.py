@@ -50,7 +50,7 @@ def _json_dump_like(path: Path, doc) -> bytes:
 def _update_sidecars(path: Path, old_sha: str, new_sha: str, new_key: str, dry_run: bool) -> list[str]:
     """Point the validation and build reports beside ``path`` at the re-stamped file (only those that
     named the file's former content hash)."""
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write_bytes
 
     done = []
     for side, where in ((path.with_name(path.name + ".validation.json"), ("database",)),
@@ -68,7 +68,7 @@ def _update_sidecars(path: Path, old_sha: str, new_sha: str, new_key: str, dry_r
             node["model_version"] = new_key
         if not dry_run:
             data = _json_dump_like(side, doc)
-            atomic_write(side, lambda f, data=data: f.write(data))
+            atomic_write_bytes(side, data)
         done.append(str(side))
     return done
 

@@ -14,9 +14,9 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   (wrapped into [-pi, pi)), no small-angle approximation.
 - Circulatory part, quasi-steady Theodorsen/Greenberg (C(k) = 1): the boundary condition is taken at
   the three-quarter chord, so the pitch rate about the quarter chord adds b theta_dot to U_P
-  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, ch. 5;
-  reference/rotor-models.md sec. 4.3): alpha = atan2(U_P + s b theta_dot, U_T). In reversed flow the
-  trailing edge leads and the three-quarter-chord point of the reversed section is the quarter chord,
+  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, ch. 5):
+  alpha = atan2(U_P + s b theta_dot, U_T). In reversed flow the trailing edge leads and the
+  three-quarter-chord point of the reversed section is the quarter chord,
   where a pitch rate induces nothing; the lever is blended smoothly with
   s = smoothstep((1 + cos alpha_g)/2) (1 in forward flow to O(alpha^4), 0 at 180 deg; a modelling choice).
   Lift L = q c cl(alpha, M) perpendicular to the relative wind, direction (-up, ut)/V in (y_b, z_b);
@@ -36,9 +36,9 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
 
 Attached-flow unsteady option (:func:`section_loads_indicial`, Leishman–Beddoes attached flow in
 continuous state-space form; Leishman, *Principles of Helicopter Aerodynamics*, 2nd ed., ch. 8;
-Leishman & Nguyen 1990, AIAA J. 28(5); the same structure as OpenFAST UA model 4's first two states,
-reference/rotor-models.md sec. 4.3): the circulatory lift lags the three-quarter-chord normal velocity
-w34 = U_P + s b theta_dot through the two-pole indicial (Wagner) function
+Leishman & Nguyen 1990, AIAA J. 28(5); the same structure as OpenFAST UA model 4's first two states):
+the circulatory lift lags the three-quarter-chord normal velocity w34 = U_P + s b theta_dot through the
+two-pole indicial (Wagner) function
 phi(s') = 1 - A1 exp(-b1 beta^2 s') - A2 exp(-b2 beta^2 s'), s' = 2 V t / c, with R. T. Jones'
 coefficients A1 = 0.165, b1 = 0.0455, A2 = 0.335, b2 = 0.3 (NACA Rep. 681, 1940; within about 1% of the
 exact Wagner function and, in the frequency domain, of Theodorsen's C(k)) and Leishman's compressibility

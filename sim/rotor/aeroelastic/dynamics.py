@@ -94,8 +94,8 @@ pulsating free stream ``ut_dot = Omega W_x`` of the rigid rotation through the h
 is neglected). Tip loss (Johnson, *Helicopter Theory*, sec. 2.6.1): no circulatory lift outboard of
 ``B R`` (drag and moment kept), B = 0.97 by default (``ModelOptions.tip_loss_B``; 1 disables it).
 
-Hub loads (force summation, seed 002 Eq. 12 with zero precone)
---------------------------------------------------------------
+Hub loads (force summation, Bhat & Ganguli Eq. 12 with zero precone)
+--------------------------------------------------------------------
 Root loads of blade b on the hub, at the hub centre, in its blade frame:
 ``F_b = int f dx``, ``M_b = int (p x f + m_x x_b) dx`` with the complete distributed loads (aerodynamic
 plus inertial including ``-m p_ddot``); in shaft axes ``T F_b``, ``T M_b``; the hub loads on the airframe

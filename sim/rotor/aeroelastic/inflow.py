@@ -4,8 +4,8 @@ State ``lam = [lambda0, lambda_s, lambda_c]``, non-dimensional with Omega R, pos
 disc; induced inflow ``lambda(r, psi) = lambda0 + r (lambda_s sin psi + lambda_c cos psi)`` with r = r/R
 and psi from the tail in the direction of rotation (``sim/conventions.py``). Time is Omega t.
 
-Equations (Pitt & Peters 1981; Peters & HaQuang 1988, JAHS 33(4); Chen 1990, NASA TM-102219;
-reference/rotor-models.md sec. 4.1), written in hub-WIND axes (psi' = psi - psi_w, psi_w the azimuth of
+Equations (Pitt & Peters 1981; Peters & HaQuang 1988, JAHS 33(4); Chen 1990, NASA TM-102219), written
+in hub-WIND axes (psi' = psi - psi_w, psi_w the azimuth of
 the downstream direction, psi_w = 0 in forward flight):
 
     M dlam'/dpsi + D Lt^-1 lam' = tau'

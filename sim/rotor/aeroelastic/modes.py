@@ -55,7 +55,7 @@ about +x_b (nose up). The elastic deflections are u(r, t) = Σ_k q_k(t) u_k(r), 
   (e.g. Σ weight · m · w_k = ∫ m w_k dr).
 
 Fan plot: :func:`fan_plot` (frequencies vs rotor speed) and :func:`save_fan_plot` (matplotlib PNG).
-Reference: reference/rotor-models.md §4.4; Hodges & Dowell, NASA TN D-7818 (1974).
+Reference: Hodges & Dowell, NASA TN D-7818 (1974); the rotating uniform cantilever of Wright et al. (1982).
 """
 
 from __future__ import annotations

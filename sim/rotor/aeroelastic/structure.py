@@ -14,7 +14,7 @@ Node DOF layout (global, before the clamp is removed): node i holds ``[w, w', v,
 ``5 i .. 5 i + 4``; the mid-element torsion DOF of element e is at ``5 (n_el + 1) + e``. Node 0 is the
 clamp; its five DOFs are removed (``BladeFE.free``).
 
-Matrices (reference/rotor-models.md §4.4; Hodges & Dowell, NASA TN D-7818, 1974, linearised about the
+Matrices (Hodges & Dowell, NASA TN D-7818, 1974, linearised about the
 undeformed pitched blade, elastic axis = mass axis = aerodynamic centre):
 
 - consistent mass ``M``: ∫ m (δw w + δv v) + m k_m² δphi phi dx;

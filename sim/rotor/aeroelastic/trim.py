@@ -15,7 +15,7 @@ Rotor trim (:func:`trim_rotor`): Newton iteration on (theta0, theta1s, theta1c) 
 finite-difference Jacobian (each column a warm-started periodic state) and Broyden updates, to meet
 the thrust (hub ``-Z``, N) and either the hub roll/pitch moments (default 0) or zero first-harmonic
 tip flapping (``beta1c = beta1s = 0``). It raises :class:`TrimError` when it does not converge or
-needs controls outside their range (seed 002 sec. 3, Eqs. 13–14, for the rotor alone).
+needs controls outside their range (Bhat & Ganguli sec. 3, Eqs. 13–14, for the rotor alone).
 """
 
 from __future__ import annotations
