@@ -107,7 +107,8 @@ def warm_up(spec: dict) -> float:
     """Compile (first time) or load from the numba cache every kernel a job uses, with a tiny run of
     the same rotor model: two revolutions at constant inputs (trim path) and one with input rows
     (excitation path). Returns the wall time [s]. Run once in the driver before fanning out, so that
-    workers only read the cache (concurrent first-time cache writes crash numba, ecosystem.md §3)."""
+    workers only read the cache (concurrent first-time cache writes crash numba: numba issues #4807,
+    #10128)."""
     from sim.rotor.aeroelastic.trim import periodic_state
     from sim.rotor.contract import RotorControls
 

@@ -3,14 +3,14 @@
 (Written here because ``rotor_db.frf`` was not yet available on the ``rotordb`` branch when the build
 tool was written; the maths is generic: a periodic multisine on a frequency grid, DFT projection.)
 
-Design (rotor-models.md §4.5–4.6, §6.4): the analysis window holds ``M`` whole rotor revolutions, so
-the base frequency is ``w_f = Omega / M`` and every excitation line is a harmonic ``k w_f`` of it; the
-window therefore holds whole periods of every line AND of the rotor revolution (no leakage; the
-periodic trim response f0(psi) and its N_b/rev harmonics fall on multiples of ``M`` and are removed
-exactly). Each input gets its own lines (nominally log-spaced from ``f_min`` to ``f_max``; a line taken
-by another input is moved to the nearest free harmonic), so one run excites all 9 inputs without them
-aliasing each other; Schroeder phases keep the crest factor low. The response of an LTP rotor to a line
-at w appears at w and at w +- k N_b Omega; the ROM's H(i w) is the component at w (the 0th harmonic
+Design (docs/identification.md, excitation and data-quality gates): the analysis window holds ``M`` whole
+rotor revolutions, so the base frequency is ``w_f = Omega / M`` and every excitation line is a harmonic
+``k w_f`` of it; the window therefore holds whole periods of every line AND of the rotor revolution (no
+leakage; the periodic trim response f0(psi) and its N_b/rev harmonics fall on multiples of ``M`` and are
+removed exactly). Each input gets its own lines (nominally log-spaced from ``f_min`` to ``f_max``; a line
+taken by another input is moved to the nearest free harmonic), so one run excites all 9 inputs without
+them aliasing each other; Schroeder phases keep the crest factor low. The response of an LTP rotor to a
+line at w appears at w and at w +- k N_b Omega; the ROM's H(i w) is the component at w (the 0th harmonic
 transfer function); with ``f_max < N_b Omega / 2`` the sidebands fall outside the band.
 
 Linearity checks: (1) two (or more) amplitudes: ``|H_a - H_b|`` relative to the peak of the pair;
@@ -213,7 +213,7 @@ def linearity_metrics(H_a: np.ndarray, H_b: np.ndarray, significant: np.ndarray 
 
 def significant_pairs(H: np.ndarray, db_below: float = 30.0) -> np.ndarray:
     """(n_out, n_in) mask: pairs whose peak |H| in normalised units is within ``db_below`` dB of the
-    largest pair of its output row (rotor-models.md §6.1), with inputs normalised by their amplitude
+    largest pair of its output row (docs/identification.md), with inputs normalised by their amplitude
     scale -- callers pass H already scaled by the input amplitudes."""
     peak = np.abs(H).max(axis=2)
     row = peak.max(axis=1, keepdims=True)

@@ -1,4 +1,4 @@
-"""The physics of one flight-loop frame with the ROM main rotor as one compiled call (DESIGN.md, One frame).
+"""The physics of one flight-loop frame with the ROM main rotor as one compiled call (the frame of sim.loop).
 
 :func:`rom_airframe_frame` = what :meth:`sim.loop.Flight.run` does per frame between the actuators and
 the record, for a :class:`sim.rotor.rom.RomRotor`:
