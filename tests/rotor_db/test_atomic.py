@@ -176,8 +176,9 @@ _WRITE_PRIMITIVES = re.compile(r"\b(tempfile\.mkstemp|os\.replace|os\.rename)\("
 # files that rename what a library streamed itself (the Rerun SDK writes the .rrd; the sink renames the
 # finished .partial file), not a file this project writes
 _STREAMED = {"sim/io/telemetry.py"}
-# the fan plot of the blade modes: the bytes of sim/rotor/aeroelastic/*.py are the full model's version
-# key (sim.rotor.rom.aeroelastic_model_version), so editing the file would make the shipped database stale
+# the fan plot of the blade modes: the code of sim/rotor/aeroelastic/*.py is in the full model's version
+# key (sim.rotor.model_version), so changing it makes the shipped database stale until it is re-stamped
+# (helisim db restamp)
 _VERSION_KEYED = {"sim/rotor/aeroelastic/modes.py"}
 
 
