@@ -11,7 +11,8 @@ import json
 import sys
 from pathlib import Path
 
-from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+from sim.commands import add_rotor_argument
+from sim.rotor import DEFAULT_ROTOR
 
 
 def add_arguments(p):
@@ -20,10 +21,9 @@ def add_arguments(p):
 
     p.add_argument("scenario", nargs="?", default=None,
                    help="scenario TOML (default: the shipped hover scenario)")
-    p.add_argument("--rotor", choices=ROTOR_MODELS, default=None,
-                   help="main-rotor model: rom = the shipped rotor database "
-                        "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
-                        f"(default: the scenario's rotor key, else {DEFAULT_ROTOR})")
+    add_rotor_argument(p, "main-rotor model: rom = the shipped rotor database "
+                          "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
+                          f"(default: the scenario's rotor key, else {DEFAULT_ROTOR})", default=None)
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 
-from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+from sim.commands import add_rotor_argument
 
 
 def add_arguments(p):
@@ -23,9 +23,8 @@ def add_arguments(p):
                         "pole map over speed")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=ROTOR_MODELS, default=DEFAULT_ROTOR,
-                   help="main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
-                        f"linear model with the ROM's rotor states); default: {DEFAULT_ROTOR}")
+    add_rotor_argument(p, "main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
+                          "linear model with the ROM's rotor states)")
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     p.add_argument("--no-check", action="store_true", help="skip the half-step convergence check")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+from sim.commands import add_rotor_argument
 
 
 def add_arguments(p):
@@ -14,8 +14,7 @@ def add_arguments(p):
     p.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="rate of turn [deg/s] (positive right)")
     p.add_argument("--sideslip-deg", type=float, default=0.0, help="sideslip [deg]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=ROTOR_MODELS, default=DEFAULT_ROTOR,
-                   help=f"main-rotor model (default: {DEFAULT_ROTOR})")
+    add_rotor_argument(p)
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
 

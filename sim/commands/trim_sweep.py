@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+from sim.commands import add_rotor_argument
 
 __all__ = ["parse_speeds", "trim_unknowns", "trim_sweep", "plot_trim_curves", "add_arguments", "run"]
 
@@ -125,8 +125,7 @@ def add_arguments(p):
                    help="START:STOP:STEP (stop included) or a list A,B,C [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=ROTOR_MODELS, default=DEFAULT_ROTOR,
-                   help=f"main-rotor model (default: {DEFAULT_ROTOR})")
+    add_rotor_argument(p)
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON (a list of trims)")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trim curves as a PNG")

@@ -43,6 +43,7 @@ __all__ = [
     "read_toml",
     "check_keys",
     "closest_key",
+    "similarity",
     "key_problem",
     "unit_base",
 ]
@@ -115,10 +116,16 @@ def unit_base(key: str) -> str | None:
     return None
 
 
+def similarity(a: str, b: str) -> float:
+    """How alike two keys are, 0..1: difflib's ratio, taken both ways (it is not symmetric)."""
+    return max(difflib.SequenceMatcher(None, a, b).ratio(), difflib.SequenceMatcher(None, b, a).ratio())
+
+
 def closest_key(key: str, valid: Iterable[str]) -> str | None:
-    """The valid key most similar to ``key`` (difflib ratio at least 0.6), else None."""
-    near = difflib.get_close_matches(key, sorted(set(valid)), n=1, cutoff=_CLOSE)
-    return near[0] if near else None
+    """The valid key most similar to ``key`` (:func:`similarity` at least 0.6; the first in sorted order
+    of equally similar ones), else None."""
+    best = max(sorted(set(valid)), key=lambda v: similarity(key, v), default=None)
+    return best if best is not None and similarity(key, best) >= _CLOSE else None
 
 
 def key_problem(key: str, valid: Iterable[str]) -> str:
@@ -243,13 +250,17 @@ class Table:
                integer: bool = False) -> Any:
         """Read ``<base>_<unit>`` (``base`` when ``unit`` is ""), bounds in the TOML unit; return it in SI
         (an int with ``integer``), or ``default`` when absent."""
-        k = base + ("_" + unit if unit else "")
-        if k not in self.t:
-            self._wrong_unit(base, unit)
-        v = self.get(k, default)
+        k, v = self._value(base, unit, default)
         if k not in self.t:
             return v
         return self._check_number(k, v, unit, gt, ge, lt, le, integer)
+
+    def _value(self, base: str, unit: str, default: Any) -> tuple[str, Any]:
+        """(key, raw value or ``default``) of ``<base>_<unit>``, after the check for another unit."""
+        k = base + ("_" + unit if unit else "")
+        if k not in self.t:
+            self._wrong_unit(base, unit)
+        return k, self.get(k, default)
 
     def _check_number(self, k, v, unit, gt, ge, lt, le, integer):
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -273,10 +284,7 @@ class Table:
                 length: int | None = None, gt=None, ge=None, lt=None, le=None) -> Any:
         """Read a list of numbers ``<base>_<unit>`` (element-wise bounds in the TOML unit) as a tuple in SI;
         at least ``min_len`` values, exactly ``length`` when given."""
-        k = base + ("_" + unit if unit else "")
-        if k not in self.t:
-            self._wrong_unit(base, unit)
-        v = self.get(k, default)
+        k, v = self._value(base, unit, default)
         if k not in self.t:
             return v
         if not isinstance(v, list):

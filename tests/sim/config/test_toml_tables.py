@@ -27,7 +27,8 @@ KEYS = st.from_regex(r"[a-z][a-z0-9_]{2,14}", fullmatch=True)
 
 
 def _ratio(a, b):
-    return difflib.SequenceMatcher(None, a, b).ratio()
+    """difflib's ratio both ways (what closest_key ranks by), computed here on its own."""
+    return max(difflib.SequenceMatcher(None, a, b).ratio(), difflib.SequenceMatcher(None, b, a).ratio())
 
 
 def _check_names_a_valid_key(problem: str, typo: str, meant: str, valid=None):
@@ -59,6 +60,14 @@ def _one_edit(key: str, data) -> str:
     return key[:i] + key[j] + key[i] + key[j + 1 :] if j > i else key[:-2] + key[-1] + key[-2]
 
 
+def _typo_of_one(valid, data) -> tuple[str, str]:
+    """(a valid key, a one-edit typo of it that is not valid)."""
+    meant = data.draw(st.sampled_from(sorted(valid)))
+    typo = _one_edit(meant, data)
+    assume(typo and typo not in valid)
+    return meant, typo
+
+
 # --------------------------------------------------------------------------------------------------
 # the key matching
 # --------------------------------------------------------------------------------------------------
@@ -83,9 +92,7 @@ def test_messages_of_the_kinds_of_unknown_key():
 @settings(max_examples=300, deadline=None)
 @given(st.sets(KEYS, min_size=1, max_size=12), st.data())
 def test_a_one_edit_typo_is_named_with_a_closest_valid_key(valid, data):
-    meant = data.draw(st.sampled_from(sorted(valid)))
-    typo = _one_edit(meant, data)
-    assume(typo and typo not in valid)
+    meant, typo = _typo_of_one(valid, data)
     with pytest.raises(ConfigError) as e:
         check_keys({typo: 1.0}, valid, path="f.toml", prefix="tab")
     msg = str(e.value)
@@ -99,9 +106,7 @@ def test_a_one_edit_typo_is_named_with_a_closest_valid_key(valid, data):
 @given(st.sets(KEYS, min_size=2, max_size=12), st.data())
 def test_unknown_keys_are_reported_before_missing_ones(valid, data):
     """The typo of a required key is reported as an unknown key, not as the missing key it meant."""
-    meant = data.draw(st.sampled_from(sorted(valid)))
-    typo = _one_edit(meant, data)
-    assume(typo and typo not in valid)
+    meant, typo = _typo_of_one(valid, data)
     others = {k: 1 for k in sorted(valid - {meant})[: data.draw(st.integers(0, len(valid) - 1))]}
     table = {**others, typo: 2}
     with pytest.raises(ConfigError) as e:
