@@ -15,12 +15,14 @@ returns SI (degrees to radians, knots to m/s, ...). A loader reads a file like t
 
     doc = read_toml(path, "campaign file")
     top = Table(doc, path)
-    top.check_keys(("name", "scenario", "duration_s", "runs"))
-    duration = top.number("duration", "s", 30.0, gt=0.0)      # 30 s when absent
-    for run in top.array_of_tables("runs"):                  # runs[0], runs[1], ... in messages
+    top.check_keys(("name", "duration_s", "runs"))
+    name = top.string("name", "campaign")                      # "campaign" when absent
+    duration = top.number("duration", "s", 30.0, gt=0.0)       # 30 s when absent
+    for run in top.array_of_tables("runs"):                   # runs[0], runs[1], ... in messages
         run.check_keys(("speed_kn", "label"))
-        speed = run.number("speed", "kn", ge=0.0)             # required: "runs[1].speed_kn: missing key"
-        run.finish()
+        speed = run.number("speed", "kn", ge=0.0)              # required: "runs[1].speed_kn: missing key"
+        label = run.string("label", "")
+        run.finish()                                          # a key no getter read is an error
     top.finish()
 """
 
