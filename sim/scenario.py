@@ -200,14 +200,15 @@ class StopLimits(NamedTuple):
 def first_crossed(limits: StopLimits, row) -> int:
     """Index of the first limit the record ``row`` crosses, ``len(limits.channel)`` for the stop time, -1
     for none (a NaN crosses nothing: divergence is the loop's own check)."""
-    for i in range(len(limits.channel)):
-        v = row[limits.channel[i]]
-        if limits.use_abs[i]:
+    channel, lower, upper, use_abs = limits.channel, limits.lower, limits.upper, limits.use_abs
+    for i in range(len(channel)):
+        v = row[channel[i]]
+        if use_abs[i]:
             v = abs(v)
-        if v < limits.lower[i] or v > limits.upper[i]:
+        if v < lower[i] or v > upper[i]:
             return i
     if row[limits.time_channel] >= limits.time - STOP_TIME_TOLERANCE_S:
-        return len(limits.channel)
+        return len(channel)
     return -1
 
 
