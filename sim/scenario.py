@@ -45,6 +45,7 @@ from sim.config.toml_tables import UNITS, ConfigError, read_toml
 from sim.config.toml_tables import Table as TomlTable
 from sim.conventions import DEG, KT
 from sim.pilot import (
+    DESIGNED_GAINS_PATH,
     EXCLUSIVE,
     INCEPTOR_CHANNELS,
     INPUT_CHANNELS,
@@ -63,6 +64,7 @@ from sim.pilot import (
     Table,
     Target,
     default_gains,
+    designed_gains,
     doublet,
     frame_times,
     load_recorded,
@@ -150,8 +152,6 @@ class PilotSpec:
 
     def load_gains(self) -> PilotGains:
         if self.gains == "designed":
-            from sim.gains import designed_gains
-
             return designed_gains()
         return default_gains() if self.gains == "default" else PilotGains.load(self.gains)
 
@@ -673,8 +673,6 @@ def _pilot(tb: TomlTable, duration: float, base_dir: Path) -> PilotSpec:
     enabled = tb.boolean("enabled", True)
     gains = tb.string("gains", "designed")
     if gains == "designed":  # the LQR table designed from the linear models (sim.gains)
-        from sim.gains import DESIGNED_GAINS_PATH
-
         if not DESIGNED_GAINS_PATH.is_file():
             raise tb.error("gains", f"designed gains {str(DESIGNED_GAINS_PATH)!r} not found "
                                     "(python -m sim.gains)")
