@@ -16,14 +16,16 @@ SKIP_DIRS = {".git", ".venv", ".venv-ci", "venv", "build", "dist", "__pycache__"
              ".hypothesis", ".ruff_cache", ".numba_cache", "runs", "out"}
 UNSHIPPED = re.compile(
     r"DESIGN\.md|ecosystem\.md|rotor-models\.md|bo105\.md|style\.md|\.\./shared|/work/shared"
-    r"|\breference/|\bseeds/|\bseed \d{3}\b"
+    r"|\breference/|\bseeds/|\bseed \d{3}\b|\b\d{3}_[0-9a-f]{16}\b"
 )
 # Text that stays until the artefact it keys is rebuilt: the results a command wrote (they change when
-# the command runs again), and a source string hashed into the rotor configuration the shipped database
-# was built for (sim.rotor.rom.rotor_config_hash).
+# the command runs again: helisim validate-db, build-db, then helisim report, which renders the validation
+# results into docs/validation.md), and a source string hashed into the rotor configuration the shipped
+# database was built for (sim.rotor.rom.rotor_config_hash).
 UNTIL_REBUILT = {
     "rotor_db/data/bo105_default.npz.validation.json": ("(seed 000)", "(rotor-models.md 6.4)"),
     "rotor_db/data/bo105_default.report.json": ("(rotor-models.md 6.4 asks <= 5%)",),
+    "docs/validation.md": ("only points with gamma^2 >= 0.8 (rotor-models.md 6.4) |",),
     "sim/config/bo105.toml": ('source = "Padfield / Bhat & Ganguli (seed 002): blade pitch ranges"',),
 }
 THIS = Path(__file__).resolve()

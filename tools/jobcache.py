@@ -237,8 +237,8 @@ def cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, schedul
     """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
     each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
     first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
+    before the workers read the numba cache: concurrent first-time cache writes by several workers have
+    crashed numba, numba issues #4807 and #10128). Returns ({i: result}, cached, computed)."""
     done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
     todo = [i for i in specs if i not in done]
     n_cached = len(done)
