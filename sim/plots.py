@@ -97,7 +97,7 @@ def png_bytes(fig, metadata: dict | None = None, dpi: int = 110) -> bytes:
 
 def save_png(fig, path, metadata: dict | None = None, dpi: int = 110) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (see :func:`png_bytes`)."""
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     path = Path(path)
     atomic_write_bytes(path, png_bytes(fig, metadata, dpi))

@@ -675,7 +675,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     cfg = load_study(args.config)
     out = Path(args.out)

@@ -289,7 +289,7 @@ def render_report(root=None, out: str = DEFAULT_OUT, readme: str = DEFAULT_READM
 # ============================================================================ files
 def _write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically (the project's atomic-write helper)."""
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     atomic_write_bytes(path, data)
 

@@ -392,7 +392,7 @@ def save_figure(fig, path) -> None:
     """A matplotlib figure to a PNG, written atomically."""
     import io
 
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
@@ -427,7 +427,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     speeds = parse_speeds(args.speeds_kn)
     if args.ct_sigma is not None and not (math.isfinite(args.ct_sigma) and 0 < args.ct_sigma < 0.3):

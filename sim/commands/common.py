@@ -27,7 +27,7 @@ def emit_json(args, doc, indent: int = 2) -> None:
     print it with ``--json``."""
     text = json.dumps(doc, indent=indent, sort_keys=True) + "\n"
     if getattr(args, "out", None):
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         atomic_write_bytes(Path(args.out), text.encode())
     if args.json:

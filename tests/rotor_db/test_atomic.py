@@ -193,3 +193,21 @@ def test_one_atomic_write_implementation():
         if _WRITE_PRIMITIVES.search(p.read_text(encoding="utf-8")):
             own.append(rel)
     assert own == [], f"write through rotor_db.atomic instead: {own}"
+
+
+_IMPORTED_ELSEWHERE = re.compile(
+    r"^\s*from\s+(?!rotor_db\.atomic\b)([\w.]+)\s+import\s+[^\n]*\batomic_(open|write\w*|savez)\b", re.M
+)
+
+
+def test_the_atomic_writers_are_imported_from_rotor_db_atomic():
+    """Regression: modules took the helper from a module that happened to import it (sim.io.record),
+    which hides where it lives and invites a copy there."""
+    bad = []
+    for p in sorted(ROOT.glob("*/**/*.py")):
+        rel = p.relative_to(ROOT).as_posix()
+        if rel.startswith("."):
+            continue
+        for m in _IMPORTED_ELSEWHERE.finditer(p.read_text(encoding="utf-8")):
+            bad.append(f"{rel}: from {m.group(1)}")
+    assert bad == [], f"import the atomic writers from rotor_db.atomic: {bad}"
