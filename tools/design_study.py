@@ -37,10 +37,11 @@ import json
 import math
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
+
+from sim.config.toml_tables import ConfigError, Table, read_toml
 
 __all__ = [
     "add_arguments",
@@ -58,138 +59,99 @@ __all__ = [
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CONFIG = ROOT / "scenarios" / "design" / "bo105_vibration.toml"
 
-_SCHEMA = {
-    "study": {
-        "name": str,
-        "aircraft": str,
-        "mu": float,
-        "ct_sigma": float,
-        "shaft_angle_deg": float,
-        "max_stages": int,
-        "stall_pct": float,
-        "range_shrink": float,
-    },
-    "variables": None,  # name -> range (checked separately)
-    "optimizer": {"penalty": float, "population": int, "generations": int, "seed": int},
-    "model": None,  # ModelOptions fields (checked by the rotor)
+_STUDY_DEFAULTS = {
+    "name": "design study",
+    "aircraft": "",
+    "mu": 0.3,
+    "ct_sigma": 0.07,
+    "shaft_angle_deg": -6.0,
+    "max_stages": 4,
+    "stall_pct": 1.0,
+    "range_shrink": 0.5,
 }
-_DEFAULTS = {
-    "study": {
-        "name": "design study",
-        "aircraft": "",
-        "mu": 0.3,
-        "ct_sigma": 0.07,
-        "shaft_angle_deg": -6.0,
-        "max_stages": 4,
-        "stall_pct": 1.0,
-        "range_shrink": 0.5,
-    },
-    "optimizer": {"penalty": 100.0, "population": 60, "generations": 80, "seed": 1},
-}
+_OPTIMIZER_DEFAULTS = {"penalty": 100.0, "population": 60, "generations": 80, "seed": 1}
 
 
-class StudyConfigError(ValueError):
+class StudyConfigError(ConfigError):
     """A design-study config that cannot be used (the message names file, key and value)."""
 
 
-def _closest(name, valid):
-    import difflib
-
-    m = difflib.get_close_matches(name, list(valid), n=1)
-    return f" (did you mean {m[0]!r}?)" if m else ""
-
-
 def load_study(path=None) -> dict:
-    """Read and check a design-study config (module docstring; the shipped default when ``path`` is None).
-    Raises :class:`StudyConfigError` naming the file, the key and the value."""
+    """Read and check a design-study config (module docstring; the shipped default when ``path`` is None)
+    with the one TOML helper (:mod:`sim.config.toml_tables`: every table's keys first, an unknown one named
+    with the closest valid key, then the values). Raises :class:`StudyConfigError` naming the file, the
+    key path and the value."""
     from sim.rotor.aeroelastic.params import ModelOptions
     from tools.vibration_sweep import DESIGN_VARIABLES
 
     p = Path(path) if path else DEFAULT_CONFIG
-    try:
-        raw = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise StudyConfigError(f"{p}: design-study config not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise StudyConfigError(f"{p}: not valid TOML: {e}") from None
-    for t in raw:
-        if t not in _SCHEMA:
-            raise StudyConfigError(f"{p}: unknown table [{t}]{_closest(t, _SCHEMA)}; valid: {list(_SCHEMA)}")
-    out = {"path": str(p)}
-    for t, keys in _SCHEMA.items():
-        tab = raw.get(t, {})
-        if not isinstance(tab, dict):
-            raise StudyConfigError(f"{p}: [{t}] must be a table, got {tab!r}")
-        if keys is None:
-            continue
-        d = dict(_DEFAULTS.get(t, {}))
-        for k, v in tab.items():
-            if k not in keys:
-                raise StudyConfigError(
-                    f"{p}: [{t}] unknown key {k!r}{_closest(k, keys)}; valid: {list(keys)}"
-                )
-            typ = keys[k]
-            ok = (
-                isinstance(v, str)
-                if typ is str
-                else (
-                    isinstance(v, int) and not isinstance(v, bool)
-                    if typ is int
-                    else isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                )
-            )
-            if not ok:
-                raise StudyConfigError(f"{p}: [{t}] {k} = {v!r} must be {typ.__name__}")
-            d[k] = typ(v)
-        out[t] = d
-    s, o = out["study"], out["optimizer"]
-    checks = [
-        ("study", "mu", 0.0 <= s["mu"] < 0.5, "in [0, 0.5)"),
-        ("study", "ct_sigma", 0.0 < s["ct_sigma"] < 0.3, "in (0, 0.3)"),
-        ("study", "max_stages", s["max_stages"] >= 1, ">= 1"),
-        ("study", "stall_pct", s["stall_pct"] >= 0.0, ">= 0"),
-        ("study", "range_shrink", 0.0 < s["range_shrink"] <= 1.0, "in (0, 1]"),
-        ("optimizer", "penalty", o["penalty"] > 0.0, "> 0"),
-        ("optimizer", "population", o["population"] >= 4, ">= 4"),
-        ("optimizer", "generations", o["generations"] >= 1, ">= 1"),
-    ]
-    for t, k, good, what in checks:
-        if not good:
-            raise StudyConfigError(f"{p}: [{t}] {k} = {out[t][k]!r} must be {what}")
-    var = raw.get("variables", {})
-    if not var:
-        raise StudyConfigError(
-            f"{p}: [variables] is empty: name at least one design variable of "
-            f"{list(DESIGN_VARIABLES)} with its stage-1 range (a fraction, e.g. flap = 0.25)"
-        )
-    for k, v in var.items():
-        if k not in DESIGN_VARIABLES:
-            raise StudyConfigError(
-                f"{p}: [variables] unknown design variable {k!r}{_closest(k, DESIGN_VARIABLES)}"
-                f"; valid: {list(DESIGN_VARIABLES)}"
-            )
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise StudyConfigError(
-                f"{p}: [variables] {k} = {v!r}: the range must be a number > 0 (a fraction "
-                "of the baseline, e.g. 0.25 for +-25%)"
-            )
-        if v * math.sqrt(len(var)) >= 1.0:
-            raise StudyConfigError(
-                f"{p}: [variables] {k} = {v!r}: the axial points (sqrt(k) ranges = "
-                f"{v * math.sqrt(len(var)):.3g}) would reach a zero or negative factor"
-            )
-    out["variables"] = {k: float(var[k]) for k in DESIGN_VARIABLES if k in var}
-    model = raw.get("model", {})
-    for k in model:
-        if k not in ModelOptions._fields:
-            raise StudyConfigError(f"{p}: [model] unknown key {k!r}{_closest(k, ModelOptions._fields)}")
-    try:
-        from sim.rotor.aeroelastic.params import check_options
+    top = Table(read_toml(p, "design-study config", StudyConfigError, StudyConfigError), p,
+                error=StudyConfigError)
+    top.check_keys(("study", "variables", "optimizer", "model"))
+    st, var, opt, mod = (top.table(t) or Table({}, p, t, StudyConfigError)
+                         for t in ("study", "variables", "optimizer", "model"))
+    st.check_keys(_STUDY_DEFAULTS)
+    var.check_keys(DESIGN_VARIABLES)
+    opt.check_keys(_OPTIMIZER_DEFAULTS)
+    mod.check_keys(ModelOptions._fields)
 
-        check_options(ModelOptions()._replace(**model))
-    except (ValueError, TypeError) as e:
-        raise StudyConfigError(f"{p}: [model] {e}") from None
-    out["model"] = dict(model)
+    d = _STUDY_DEFAULTS
+    study = {
+        "name": st.string("name", d["name"]),
+        "aircraft": st.string("aircraft", d["aircraft"]),
+        "mu": st.number("mu", "", d["mu"], ge=0.0, lt=0.5),
+        "ct_sigma": st.number("ct_sigma", "", d["ct_sigma"], gt=0.0, lt=0.3),
+        # kept in degrees, as given (the job specs carry it so)
+        "shaft_angle_deg": st.number("shaft_angle_deg", "", d["shaft_angle_deg"]),
+        "max_stages": st.number("max_stages", "", d["max_stages"], ge=1, integer=True),
+        "stall_pct": st.number("stall_pct", "", d["stall_pct"], ge=0.0),
+        "range_shrink": st.number("range_shrink", "", d["range_shrink"], gt=0.0, le=1.0),
+    }
+    d = _OPTIMIZER_DEFAULTS
+    optimizer = {
+        "penalty": opt.number("penalty", "", d["penalty"], gt=0.0),
+        "population": opt.number("population", "", d["population"], ge=4, integer=True),
+        "generations": opt.number("generations", "", d["generations"], ge=1, integer=True),
+        "seed": opt.number("seed", "", d["seed"], integer=True),
+    }
+    given = [k for k in DESIGN_VARIABLES if k in var.t]
+    if not given:
+        raise StudyConfigError(
+            f"{p}: variables: [variables] is empty: name at least one design variable of "
+            f"{', '.join(DESIGN_VARIABLES)} with its stage-1 range (a fraction, e.g. flap = 0.25)"
+        )
+    variables = {}
+    for k in given:
+        v = var.number(k, "", gt=0.0)  # the range: a fraction of the baseline, e.g. 0.25 for +-25%
+        axial = v * math.sqrt(len(given))
+        if axial >= 1.0:
+            raise var.error(k, f"range {v!r}: the axial points (sqrt(k) ranges = {axial:.3g}) would reach "
+                               "a zero or negative factor")
+        variables[k] = v
+    model = _model_options(mod, ModelOptions())
+    for t in (st, var, opt, mod, top):
+        t.finish()
+    return {"path": str(p), "study": study, "variables": variables, "optimizer": optimizer, "model": model}
+
+
+def _model_options(tab: Table, defaults) -> dict:
+    """The full-model options of ``[model]`` (``ModelOptions`` fields, each of its default's type),
+    checked by the rotor's own option check."""
+    from sim.rotor.aeroelastic.params import check_options
+
+    out = {}
+    for k in tab.t:
+        d = getattr(defaults, k)
+        if isinstance(d, str):
+            out[k] = tab.string(k)
+        elif isinstance(d, int):
+            out[k] = tab.number(k, "", integer=True)
+        else:
+            out[k] = tab.number(k, "")
+    try:
+        check_options(defaults._replace(**out))
+    except ValueError as e:
+        raise tab.error_class(f"{tab.path}: model: {e}") from None
     return out
 
 

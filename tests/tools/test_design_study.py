@@ -111,18 +111,27 @@ def test_default_config_loads():
 @pytest.mark.parametrize(
     "text,words",
     [
-        ("[variables]\nflapp = 0.2\n", ["study.toml", "flapp", "'flap'", "[variables]"]),
-        ("[variables]\nflap = 0.0\n", ["study.toml", "flap = 0.0", "> 0"]),
-        ("[variables]\nlag = -0.1\n", ["study.toml", "lag = -0.1"]),
-        ("[study]\nmu = 0.3\n", ["study.toml", "[variables] is empty"]),
+        ("[variables]\nflapp = 0.2\n", ["study.toml: variables.flapp: unknown key; did you mean flap?"]),
+        ("[variables]\nflap = 0.0\n", ["study.toml: variables.flap: value 0.0", "> 0"]),
+        ("[variables]\nlag = -0.1\n", ["study.toml: variables.lag: value -0.1"]),
+        ("[study]\nmu = 0.3\n", ["study.toml: variables:", "[variables] is empty"]),
         ("[variables]\n", ["study.toml", "[variables] is empty"]),
-        ("[study]\nmax_stage = 3\n[variables]\nflap = 0.2\n", ["study.toml", "max_stage", "'max_stages'"]),
-        ("[optimiser]\n[variables]\nflap = 0.2\n", ["study.toml", "[optimiser]", "'optimizer'"]),
-        ("[study]\nct_sigma = 0.5\n[variables]\nflap = 0.2\n", ["study.toml", "ct_sigma = 0.5"]),
+        ("[study]\nmax_stage = 3\n[variables]\nflap = 0.2\n",
+         ["study.toml: study.max_stage: unknown key; did you mean max_stages?"]),
+        ("[optimiser]\n[variables]\nflap = 0.2\n",
+         ["study.toml: optimiser: unknown key; did you mean optimizer?"]),
+        ("[study]\nct_sigma = 0.5\n[variables]\nflap = 0.2\n", ["study.toml: study.ct_sigma: value 0.5"]),
         ("[variables]\nflap = 0.6\n[model]\n", None),
-        ("[variables]\nflap = 0.2\ntorsion = 0.8\n", ["study.toml", "torsion = 0.8", "zero or negative"]),
-        ('[variables]\nflap = 0.2\n[model]\naero = "fast"\n', ["study.toml", "[model]", "aero"]),
-        ('[variables]\nflap = "big"\n', ["study.toml", "flap = 'big'"]),
+        ("[variables]\nflap = 0.2\ntorsion = 0.8\n",
+         ["study.toml: variables.torsion: range 0.8", "zero or negative"]),
+        ('[variables]\nflap = 0.2\n[model]\naero = "fast"\n', ["study.toml: model:", "aero"]),
+        ('[variables]\nflap = "big"\n', ["study.toml: variables.flap: expected a number, got 'big'"]),
+        ("[variables]\nflap = 0.2\n[model]\nn_flp = 2\n",
+         ["study.toml: model.n_flp: unknown key; did you mean n_flap?"]),
+        ("[study]\nshaft_angle_rad = 0.1\n[variables]\nflap = 0.2\n",
+         ["study.toml: study.shaft_angle_rad: wrong unit", "'shaft_angle_deg'"]),
+        ("[optimizer]\npopulation = 10.5\n[variables]\nflap = 0.2\n",
+         ["study.toml: optimizer.population: expected an integer"]),
     ],
 )
 def test_bad_configs_named(tmp_path, text, words):
@@ -134,3 +143,19 @@ def test_bad_configs_named(tmp_path, text, words):
         load_study(p)
     for w in words:
         assert w in str(e.value), (w, str(e.value))
+
+
+def test_unknown_keys_are_named_before_missing_ones(tmp_path):
+    """Regression: a misspelt key of [model] was reported as the empty [variables] (the misspelling is the
+    user's real mistake: every table's keys are checked before any value or missing entry)."""
+    p = _write(tmp_path, "[variables]\n[model]\nn_flp = 2\n")
+    with pytest.raises(StudyConfigError, match=r"model\.n_flp: unknown key; did you mean n_flap\?"):
+        load_study(p)
+
+
+def test_a_study_config_error_is_a_config_error(tmp_path):
+    """One error type for every configuration file (sim.config.toml_tables.ConfigError)."""
+    from sim.config.toml_tables import ConfigError
+
+    with pytest.raises(ConfigError, match="design-study config not found"):
+        load_study(tmp_path / "none.toml")
