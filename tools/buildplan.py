@@ -66,7 +66,7 @@ from pathlib import Path
 import numpy as np
 
 from rotor_db.model import DENSITY_RATIO_DEFAULT
-from sim.config.toml_tables import Table, read_toml
+from sim.config.toml_tables import ConfigError, Table, read_toml
 
 __all__ = [
     "BuildConfig",
@@ -202,17 +202,25 @@ class BuildConfig:
 
 
 def _err(path, table, key, msg):
-    return ValueError(f"{path}: [{table}] {key}: {msg}")
+    """The error about ``[table] key`` of the build config ``path``, worded like every loader's
+    (:mod:`sim.config.toml_tables`: ``<file>: <table>.<key>: <msg>``)."""
+    return ConfigError(f"{path}: {table}.{key}: {msg}")
+
+
+_EXPECTED = {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list"}
 
 
 def _check_types(path, raw):
+    """Every table's keys first (an unknown table or key named with the closest valid one, before any
+    value or missing entry is looked at), then the type of every value."""
     top = Table(raw, path)
-    top.check_keys(_SCHEMA)  # an unknown table or key is named with the closest valid one
-    for table in raw:
-        tb = top.table(table)
-        tb.check_keys(_SCHEMA[table])
+    top.check_keys(_SCHEMA)
+    tables = {name: top.table(name) for name in raw}
+    for name, tb in tables.items():
+        tb.check_keys(_SCHEMA[name])
+    for name, tb in tables.items():
         for key, v in tb.t.items():
-            typ = _SCHEMA[table][key]
+            typ = _SCHEMA[name][key]
             ok = (
                 (isinstance(v, (int, float)) and not isinstance(v, bool))
                 if typ is float
@@ -221,9 +229,9 @@ def _check_types(path, raw):
                 else isinstance(v, typ)
             )
             if not ok:
-                raise _err(path, table, key, f"expected {typ.__name__}, got {v!r}")
+                raise tb.error(key, f"expected {_EXPECTED[typ]}, got {v!r}")
             if typ is float and not math.isfinite(v):
-                raise _err(path, table, key, f"must be finite, got {v!r}")
+                raise tb.error(key, f"must be finite, got {v!r}")
 
 
 def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
@@ -256,8 +264,10 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     path = Path(path)
     _check_types(path, raw)
     plan = raw.get("plan", {})
-    if "mu" not in plan or "mu_z" not in plan:
-        raise ValueError(f"{path}: [plan] needs both 'mu' and 'mu_z' (lists of sample points)")
+    for k in ("mu", "mu_z"):
+        if k not in plan:
+            raise _err(path, "plan", k, "missing key (the plan needs both mu and mu_z: lists of sample "
+                       "points)")
     mu = _floats(path, "plan", "mu", plan["mu"], 2, True, lo=0.0, hi=0.6)
     mu_z = _floats(path, "plan", "mu_z", plan["mu_z"], 2, True, lo=-0.2, hi=0.2)
 

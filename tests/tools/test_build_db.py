@@ -90,100 +90,100 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nfoo = 1\n",
             r"excitation\.foo: unknown key",
         ),
-        ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"\[plan\] mu: values must be strictly increasing"),
+        ("[plan]\nmu = [0.1, 0.0]\nmu_z = [0.0, 0.1]\n", r"plan\.mu: values must be strictly increasing"),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 3\n",
-            r"\[identification\] degree_mu: 4 b-spline coefficients need",
+            r"identification\.degree_mu: 4 b-spline coefficients need",
         ),
-        ("[plan]\nmu = [0.0, 0.1]\n", r"\[plan\] needs both"),
+        ("[plan]\nmu = [0.0, 0.1]\n", r"plan\.mu_z: missing key"),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\nload_factor = -1.0\n",
-            r"\[trim\] load_factor: must be > 0",
+            r"trim\.load_factor: must be > 0",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ntargets = 'aircraft'\n",
-            r"\[trim\] targets: must be 'fixed' or 'vehicle', got 'aircraft'",
+            r"trim\.targets: must be 'fixed' or 'vehicle', got 'aircraft'",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ntargets = 'vehicle'\n"
             "pitch_moment_N_m = 0.0\n",
-            r"\[trim\] pitch_moment_N_m: is set, but targets = 'vehicle' takes the thrust and hub moments",
+            r"trim\.pitch_moment_N_m: is set, but targets = 'vehicle' takes the thrust and hub moments",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = -1.0\n",
-            r"\[trim\] cyclic_margin_deg: must be in \[0, 10\] deg, got -1.0",
+            r"trim\.cyclic_margin_deg: must be in \[0, 10\] deg, got -1.0",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = 12.5\n",
-            r"\[trim\] cyclic_margin_deg: must be in \[0, 10\] deg, got 12.5",
+            r"trim\.cyclic_margin_deg: must be in \[0, 10\] deg, got 12.5",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = nan\n",
-            r"\[trim\] cyclic_margin_deg: must be finite, got nan",
+            r"trim\.cyclic_margin_deg: must be finite, got nan",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[trim]\ncyclic_margin_deg = 'two'\n",
-            r"\[trim\] cyclic_margin_deg: expected float",
+            r"trim\.cyclic_margin_deg: expected a number",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nu_m_s = 'big'\n",
-            r"\[excitation\] u_m_s: expected float",
+            r"excitation\.u_m_s: expected a number",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\nf_knee_rad_s = 50.0\n",
-            r"\[excitation\] f_knee_rad_s: .*f_min < f_knee < f_max",
+            r"excitation\.f_knee_rad_s: .*f_min < f_knee < f_max",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[excitation]\namplitude_ratios = [-1.0, 1.0]\n",
-            r"\[excitation\] amplitude_ratios: .*positive first ratio",
+            r"excitation\.amplitude_ratios: .*positive first ratio",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nsigma_min_1_s = -0.1\n",
-            r"\[identification\] sigma_min_1_s: must be finite and >= 0",
+            r"identification\.sigma_min_1_s: must be finite and >= 0",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nrelative_weight = -0.5\n",
-            r"\[identification\] relative_weight: must be finite and >= 0, got -0.5",
+            r"identification\.relative_weight: must be finite and >= 0, got -0.5",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nrelative_weight = 'dB'\n",
-            r"\[identification\] relative_weight: expected float",
+            r"identification\.relative_weight: expected a number",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nridge = -1e-6\n",
-            r"\[identification\] ridge: must be finite and >= 0, got -1e-06",
+            r"identification\.ridge: must be finite and >= 0, got -1e-06",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nridge = 'small'\n",
-            r"\[identification\] ridge: expected float",
+            r"identification\.ridge: expected a number",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\npenalty_response = -0.01\n",
-            r"\[identification\] penalty_response: must be finite and >= 0, got -0.01",
+            r"identification\.penalty_response: must be finite and >= 0, got -0.01",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = 1\n",
-            r"\[identification\] blade_inertia: expected bool, got 1",
+            r"identification\.blade_inertia: expected true or false, got 1",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nblade_inertia = true\n"
             "terms = [true, false, false]\n",
-            r"\[identification\] blade_inertia: fixes entries of A1, but terms .* does not fit A1",
+            r"identification\.blade_inertia: fixes entries of A1, but terms .* does not fit A1",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
             "[density]\nratio = 1.0\n",
-            r"\[density\] ratio: must be in \[0.3, 0.95\] \(rho / rho_db\), got 1.0",
+            r"density\.ratio: must be in \[0.3, 0.95\] \(rho / rho_db\), got 1.0",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
             "[density]\npitch_step_deg = 0.0\n",
-            r"\[density\] pitch_step_deg: must be in \(0, 3\] deg, got 0.0",
+            r"density\.pitch_step_deg: must be in \(0, 3\] deg, got 0.0",
         ),
         (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\ndegree_mu = 1\ndegree_mu_z = 1\n"
             "[density]\nenabled = 'yes'\n",
-            r"\[density\] enabled: expected bool",
+            r"density\.enabled: expected true or false",
         ),
     ],
 )

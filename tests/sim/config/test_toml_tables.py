@@ -205,6 +205,13 @@ def _rotor_run(text, path):
     load_scenario(path)
 
 
+def _design_study(text, path):
+    from tools.design_study import load_study
+
+    path.write_text(text)
+    load_study(path)
+
+
 LOADERS = {
     "scenario": (_scenario, ROOT / "scenarios" / "hover.toml", ("duration_s = 30.0", "duraton_s = 30.0"),
                  "duraton_s: unknown key; did you mean duration_s?"),
@@ -215,6 +222,9 @@ LOADERS = {
     "rotor-run": (_rotor_run, ROOT / "scenarios" / "rotor" / "hover_collective_step.toml",
                   ("duration_s = 1.0", "duraton_s = 1.0"),
                   "run.duraton_s: unknown key; did you mean duration_s?"),
+    "design study": (_design_study, ROOT / "scenarios" / "design" / "bo105_vibration.toml",
+                     ("max_stages = 4", "max_stage = 4"),
+                     "study.max_stage: unknown key; did you mean max_stages?"),
 }
 
 
