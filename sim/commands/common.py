@@ -1,9 +1,30 @@
-"""What several commands share: ``--json`` (print the result as JSON) and ``--out FILE.json`` (save it)."""
+"""What several commands share: ``--rotor`` (the main-rotor model), ``--json`` (print the result as JSON)
+and ``--out FILE.json`` (save it)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+
+from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+
+
+def add_rotor_argument(parser, help: str = "main-rotor model", default: str | None = DEFAULT_ROTOR) -> None:
+    """The ``--rotor`` option: one of :data:`sim.rotor.ROTOR_MODELS`, by default
+    :data:`sim.rotor.DEFAULT_ROTOR` (``default=None``: decided later, e.g. by the scenario)."""
+    shown = f"; default: {default}" if default is not None else ""
+    parser.add_argument("--rotor", choices=ROTOR_MODELS, default=default, help=help + shown)
+
+
+def rotor_of(args, cfg):
+    """The main rotor of ``--rotor`` for aircraft ``cfg`` (``sim.loop.make_rotor``); a model that cannot
+    be loaded here is a ``ValueError`` naming the option."""
+    from sim.loop import make_rotor
+
+    try:
+        return make_rotor(args.rotor, cfg)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
 
 
 def add_json_arguments(p, what: str = "the result") -> None:

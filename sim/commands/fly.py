@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from sim.commands import add_rotor_argument
+from sim.commands.common import add_rotor_argument
 from sim.rotor import DEFAULT_ROTOR
 
 

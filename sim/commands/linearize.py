@@ -10,7 +10,7 @@ pitch-rate loads, zero otherwise; outputs are the states), ``eigenvalues`` as [r
 
 from __future__ import annotations
 
-from sim.commands import add_rotor_argument
+from sim.commands.common import add_rotor_argument
 
 
 def add_arguments(p):
@@ -34,10 +34,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
     from sim.linearize import linearize_vehicle
-    from sim.loop import make_rotor
     from sim.trim import FlightCondition
 
     if args.mat is not None and not str(args.mat).lower().endswith(".mat"):
@@ -46,10 +45,7 @@ def run(args) -> int:
         raise ValueError(f"--plot-poles {args.plot_poles!r}: expected a FILE.png")
     check_out(args)
     cfg = load_aircraft(args.config)
-    try:
-        rotor = make_rotor(args.rotor, cfg)
-    except ImportError as e:
-        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    rotor = rotor_of(args, cfg)
     if args.speeds_kn is not None:
         return _sweep(args, cfg, rotor)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sim.commands import add_rotor_argument
+from sim.commands.common import add_rotor_argument
 
 
 def add_arguments(p):
@@ -21,14 +21,13 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
 
     check_out(args)
     cfg = load_aircraft(args.config)
-    rotor = make_rotor(args.rotor, cfg)
+    rotor = rotor_of(args, cfg)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      turn_rate_deg_s=args.turn_rate_deg_s, sideslip_deg=args.sideslip_deg,
                                      altitude_m=args.altitude_m)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from sim.commands import add_rotor_argument
+from sim.commands.common import add_rotor_argument
 
 __all__ = ["add_arguments", "run"]
 
@@ -31,9 +31,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.sweep import parse_speeds, trim_sweep
 
     speeds = parse_speeds(args.speeds_kn)
@@ -41,10 +40,7 @@ def run(args) -> int:
         raise ValueError(f"--plot {args.plot!r}: the trim curves are written as PNG (FILE.png)")
     check_out(args)
     cfg = load_aircraft(args.config)
-    try:
-        rotor = make_rotor(args.rotor, cfg)
-    except ImportError as e:
-        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    rotor = rotor_of(args, cfg)
 
     def progress(d):
         if not args.json:
