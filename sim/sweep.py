@@ -63,8 +63,8 @@ def parse_speeds(text: str) -> list[float]:
         else:
             out = [float(p) for p in text.split(",") if p.strip()]
     except ValueError:
-        raise ValueError(f"--speeds-kn {text!r}: expected START:STOP:STEP (STEP > 0) "
-                         "or a comma list") from None
+        raise ValueError(f"--speeds-kn {text!r}: expected START:STOP:STEP (STEP > 0, STOP >= START) "
+                         "or a comma-separated list of speeds in knots") from None
     if not out or any(not math.isfinite(v) or v < 0 for v in out):
         raise ValueError(f"--speeds-kn {text!r}: speeds must be finite and >= 0 kn")
     return out

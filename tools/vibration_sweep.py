@@ -36,7 +36,6 @@ __all__ = [
     "sweep",
     "run_target",
     "run_case",
-    "parse_speeds",
     "scaled_aircraft",
     "code_version",
     "DESIGN_VARIABLES",
@@ -62,29 +61,6 @@ def code_version() -> str:
     for rel in ("tools/vibration_sweep.py", "sim/vibration.py", "sim/trim.py"):
         h.update(rel.encode() + b"\0" + normalised_source((ROOT / rel).read_text(), rel).encode() + b"\0")
     return "vibration-" + h.hexdigest()[:16]
-
-
-def parse_speeds(text: str) -> list[float]:
-    """``"0:140:20"`` (start:stop:step, stop included) or ``"0,40,80"`` [kn] -> list; ``ValueError``
-    naming the text when malformed, empty or negative."""
-    t = text.strip()
-    try:
-        if ":" in t:
-            a, b, s = (float(v) for v in t.split(":"))
-            if not (s > 0 and b >= a):
-                raise ValueError
-            n = int(math.floor((b - a) / s + 1e-9)) + 1
-            out = [a + i * s for i in range(n)]
-        else:
-            out = [float(v) for v in t.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(
-            f"--speeds-kn {text!r}: expected START:STOP:STEP (STEP > 0, STOP >= START) or a "
-            "comma-separated list of speeds in knots"
-        ) from None
-    if not out or any(not math.isfinite(v) or v < 0 for v in out):
-        raise ValueError(f"--speeds-kn {text!r}: need at least one finite speed >= 0 kn")
-    return out
 
 
 def scaled_aircraft(cfg, factors: dict):
@@ -428,6 +404,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from rotor_db.atomic import atomic_write_bytes
+    from sim.sweep import parse_speeds
 
     speeds = parse_speeds(args.speeds_kn)
     if args.ct_sigma is not None and not (math.isfinite(args.ct_sigma) and 0 < args.ct_sigma < 0.3):

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from sim.config.aircraft import load_aircraft
 from sim.rotor.aeroelastic.structure import structure_from_config
-from tools.vibration_sweep import parse_speeds, run_case, scaled_aircraft
+from sim.sweep import parse_speeds
+from tools.vibration_sweep import run_case, scaled_aircraft
 
 
 def test_parse_speeds():
