@@ -8,7 +8,7 @@ inputs (``theta0``, ``theta1s``, ``theta1c``, ``theta0_tail``). :func:`precomput
 schedule of a run into two ``(n_frames, 4)`` arrays so the loop does no Python per frame for schedules.
 
 Part 2, the pilot model (:class:`Autopilot`). One linear law for all modes, written so that gains designed
-later from linear models (python-control LQR with integral action, issue 9) drop in unchanged::
+from linear models (python-control LQR with integral action, :mod:`sim.gains`) drop in unchanged::
 
     e      = mask * (r(t) - y(x))                    tracking errors, 10 channels (ERROR_CHANNELS)
     I'     = imask * e   (frozen where it would wind a saturated inceptor further)
@@ -648,8 +648,9 @@ class PilotGains:
 def default_gains() -> PilotGains:
     """A hand-set gain table for a Bo-105-like helicopter at 0, 40, 80 and 120 kn.
 
-    NOTE: these are placeholders for the gains to be DESIGNED (LQR with integral action on the linearized
-    vehicle, issue 9) and tuned closed loop against the real vehicle. They were set by hand with the
+    The designed gains (:mod:`sim.gains`: LQR with integral action on the linearized vehicle, the default
+    of the scenarios, ``gains = "designed"``) replace them; these stay as ``gains = "default"``, a
+    reference that depends on no linear model. They were set by hand with the
     quasi-steady hover derivatives of a hingeless rotor (Padfield, Helicopter Flight Dynamics, 2nd ed.,
     2007, Ch. 4; see ``tests/sim/test_pilot.py``) so that the attitude loops have roughly 2.5-3 rad/s
     bandwidth and the outer loops are several times slower. Sign convention assumed of the airframe:
@@ -694,7 +695,7 @@ def default_gains() -> PilotGains:
     i_limit = np.array([20.0, 20.0, 10.0, 50.0, 0.5, 0.5, 1.0, 1.0, 1.0, 1.0])
     rate_limit = np.full(4, 4.0)
     return PilotGains(
-        speeds, K, Ki, i_limit, rate_limit, note="hand-set default (replace with designed gains, issue 9)"
+        speeds, K, Ki, i_limit, rate_limit, note="hand-set default (the designed gains are sim.gains)"
     )
 
 
@@ -945,3 +946,52 @@ class Autopilot:
         lim = self.gains.i_limit
         self.integrators = np.minimum(np.maximum(self.integrators + de * dt, -lim), lim)
         return cmd
+
+
+# --------------------------------------------------------------------------------------------------
+# The pilot model as data for the compiled law (sim.core.pilot_law)
+# --------------------------------------------------------------------------------------------------
+_FLAG_QUANTITIES = ("speed", "pitch", "roll", "altitude", "yaw_rate")  # sim.core.pilot_law.F_* order
+
+
+def pilot_tables(autopilot: Autopilot | None, trim_inceptors=None):
+    """The :class:`Autopilot` ``autopilot`` as :class:`sim.core.pilot_law.PilotTables` (its gains, trim,
+    wind, phases with their masks and targets, in the order :meth:`Autopilot.references` evaluates them);
+    ``None``: tables that the kernel does not fly (the trim inceptors ``trim_inceptors`` (4,) only)."""
+    from sim.core.pilot_law import T_FLIGHT_PATH, T_HEADING, T_PLAIN, PilotTables
+
+    f = np.float64
+    if autopilot is None:
+        trim = np.zeros(4) if trim_inceptors is None else np.asarray(trim_inceptors, f).copy()
+        z = np.zeros
+        return PilotTables(z(1), z((1, 4, N_ERR)), z((1, 4, N_ERR)), np.ones(N_ERR), np.ones(4), trim, z(3),
+                           np.array([0.0, 1.0, 0.0]), z(1), z((1, N_ERR)), z((1, N_ERR)), z((1, 4)),
+                           z((1, 5), np.int64), z(2, np.int64), z((0, 4)), z((0, 2), np.int64), z(0), z(0))
+    g = autopilot.gains
+    phases = autopilot.phases
+    masks, imasks, rows, flags, offsets = [], [], [], [], [0]
+    tg, prof, prof_t, prof_v = [], [], [], []
+    for ph in phases:
+        m, im = ph.masks()
+        masks.append(m)
+        imasks.append(im)
+        rows.append([0.0 if c in ph.open_loop else 1.0 for c in INCEPTOR_CHANNELS])
+        flags.append([1 if ph.target(q) is not None else 0 for q in _FLAG_QUANTITIES])
+        for t in sorted(ph.targets, key=lambda x: x.quantity == "flight_path"):
+            kind = (T_FLIGHT_PATH if t.quantity == "flight_path" else
+                    T_HEADING if t.quantity == "heading" else T_PLAIN)
+            tg.append([_E[QUANTITIES[t.quantity][1]], kind, math.nan if t.value is None else t.value,
+                       t.ramp])
+            prof.append([len(prof_t), len(t.times)])
+            prof_t.extend(float(v) for v in t.times)
+            prof_v.extend(float(v) for v in t.values)
+        offsets.append(len(tg))
+    c = np.ascontiguousarray
+    return PilotTables(
+        c(g.speeds, f), c(g.K, f), c(g.Ki, f), c(g.i_limit, f), c(g.rate_limit, f), c(autopilot.trim, f),
+        c(autopilot.wind, f).reshape(3), np.array([autopilot.altitude0, 1.0 if autopilot.anti_windup else 0.0,
+                                                   1.0]),
+        np.array([p.start for p in phases], f), c(masks, f), c(imasks, f), c(rows, f),
+        np.array(flags, np.int64).reshape(-1, 5), np.array(offsets, np.int64),
+        np.array(tg, f).reshape(-1, 4), np.array(prof, np.int64).reshape(-1, 2), np.array(prof_t, f),
+        np.array(prof_v, f))

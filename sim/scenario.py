@@ -37,13 +37,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from sim.config.toml_tables import UNITS, ConfigError, read_toml
 from sim.config.toml_tables import Table as TomlTable
 from sim.conventions import DEG, KT
+from sim.core.stop_table import StopTable, first_crossed
 from sim.pilot import (
     DESIGNED_GAINS_PATH,
     EXCLUSIVE,
@@ -78,8 +79,6 @@ __all__ = [
     "InitialCondition",
     "PilotSpec",
     "StopConditions",
-    "StopLimits",
-    "first_crossed",
     "stop_message",
     "Outputs",
     "Expectation",
@@ -160,9 +159,6 @@ class PilotSpec:
         return Autopilot(self.load_gains(), self.phases, trim_inceptors, altitude0, wind_ned)
 
 
-STOP_TIME_TOLERANCE_S = 1e-9
-"""[s] A frame that ends within this of the stop time ends the run (frame times are multiples of dt)."""
-
 # record-row channel of a stop limit -> (quantity in messages, message unit, SI value of one message unit)
 _STOP_CHANNELS = {
     "alt": ("altitude", "m", 1.0),
@@ -175,46 +171,9 @@ _STOP_CHANNELS = {
 }
 
 
-class StopLimits(NamedTuple):
-    """Stop conditions as plain data over a record row (the form a compiled frame kernel evaluates).
-
-    A run stops after the first frame whose record row has, for a limit ``i``, ``v < lower[i]`` or
-    ``v > upper[i]`` with ``v = row[channel[i]]`` (``abs(v)`` where ``use_abs[i]``), or
-    ``row[time_channel] >= time - STOP_TIME_TOLERANCE_S``: :func:`first_crossed` (checked in this order)
-    and :func:`stop_message`. SI units, as the record row.
-    """
-
-    channel: np.ndarray  # (n,) int64: index in the record row
-    lower: np.ndarray  # (n,) float64 [SI]: -inf for none
-    upper: np.ndarray  # (n,) float64 [SI]: +inf for none
-    use_abs: np.ndarray  # (n,) bool: compare |value|
-    time_channel: int  # index of t in the record row
-    time: float  # [s]: inf for none
-
-    def as_lists(self) -> StopLimits:
-        """The same limits with Python lists for the arrays (cheaper to index in a Python loop)."""
-        return self._replace(channel=self.channel.tolist(), lower=self.lower.tolist(),
-                             upper=self.upper.tolist(), use_abs=self.use_abs.tolist())
-
-
-def first_crossed(limits: StopLimits, row) -> int:
-    """Index of the first limit the record ``row`` crosses, ``len(limits.channel)`` for the stop time, -1
-    for none (a NaN crosses nothing: divergence is the loop's own check)."""
-    channel, lower, upper, use_abs = limits.channel, limits.lower, limits.upper, limits.use_abs
-    for i in range(len(channel)):
-        v = row[channel[i]]
-        if use_abs[i]:
-            v = abs(v)
-        if v < lower[i] or v > upper[i]:
-            return i
-    if row[limits.time_channel] >= limits.time - STOP_TIME_TOLERANCE_S:
-        return len(channel)
-    return -1
-
-
-def stop_message(limits: StopLimits, i: int, row, names) -> str:
-    """Why the run stopped at limit ``i`` (:func:`first_crossed`) of ``row``; ``names`` of the row's
-    channels. E.g. ``roll -70.2 deg beyond 60 deg``, ``altitude 4.8 m below 10 m``."""
+def stop_message(limits: StopTable, i: int, row, names) -> str:
+    """Why the run stopped at limit ``i`` (``sim.core.stop_table.first_crossed``) of ``row``; ``names`` of
+    the row's channels. E.g. ``roll -70.2 deg beyond 60 deg``, ``altitude 4.8 m below 10 m``."""
     if i == len(limits.channel):
         return f"time {float(row[limits.time_channel]):.3f} s reached the stop time {limits.time:g} s"
     quantity, unit, scale = _STOP_CHANNELS[names[limits.channel[i]]]
@@ -246,7 +205,7 @@ class StopConditions:
     speed_below: float | None = None
     time: float | None = None
 
-    def limits(self, schema=None) -> StopLimits:
+    def limits(self, schema=None) -> StopTable:
         """The limits over the rows of ``schema`` (a :class:`sim.io.frame.FrameSchema`; default: the
         vehicle channels, which every record starts with)."""
         from sim.io.frame import vehicle_schema
@@ -262,7 +221,7 @@ class StopConditions:
         ]
         rows = [(schema.index(c), -inf if lo is None else lo, inf if hi is None else hi, a)
                 for c, lo, hi, a in rows if lo is not None or hi is not None]
-        return StopLimits(
+        return StopTable(
             np.array([r[0] for r in rows], dtype=np.int64),
             np.array([r[1] for r in rows], dtype=np.float64),
             np.array([r[2] for r in rows], dtype=np.float64),

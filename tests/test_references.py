@@ -10,14 +10,13 @@ import os
 import re
 from pathlib import Path
 
+from tests import work_items
+
 ROOT = Path(__file__).resolve().parents[1]
 TEXT = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".json", ".sh", ".yml", ".yaml"}
 SKIP_DIRS = {".git", ".venv", ".venv-ci", "venv", "build", "dist", "__pycache__", ".pytest_cache",
              ".hypothesis", ".ruff_cache", ".numba_cache", "runs", "out"}
-UNSHIPPED = re.compile(
-    r"DESIGN\.md|ecosystem\.md|rotor-models\.md|bo105\.md|style\.md|\.\./shared|/work/shared"
-    r"|\breference/|\bseeds/|\bseed \d{3}\b|\b\d{3}_[0-9a-f]{16}\b"
-)
+UNSHIPPED = re.compile(work_items.UNSHIPPED, re.IGNORECASE)
 # Text that stays until the artefact it keys is rebuilt: the results a command wrote (they change when
 # the command runs again: helisim validate-db, build-db, then helisim report, which renders the validation
 # results into docs/validation.md), and a source string hashed into the rotor configuration the shipped
@@ -27,8 +26,10 @@ UNTIL_REBUILT = {
     "rotor_db/data/bo105_default.report.json": ("(rotor-models.md 6.4 asks <= 5%)",),
     "docs/validation.md": ("only points with gamma^2 >= 0.8 (rotor-models.md 6.4) |",),
     "sim/config/bo105.toml": ('source = "Padfield / Bhat & Ganguli (seed 002): blade pitch ranges"',),
+    # the pattern's own tests
+    "tests/sim/test_cli.py": ('"seed 000\'s manoeuvre"', '"see reference/ecosystem.md"'),
 }
-THIS = Path(__file__).resolve()
+THIS = {Path(__file__).resolve(), Path(work_items.__file__).resolve()}  # the pattern and its use
 
 
 def _files():
@@ -37,7 +38,7 @@ def _files():
         for name in sorted(names):
             p = Path(d) / name
             rel = p.relative_to(ROOT).as_posix()
-            if (p.suffix in TEXT or rel == ".ci/run") and p.resolve() != THIS:
+            if (p.suffix in TEXT or rel == ".ci/run") and p.resolve() not in THIS:
                 yield rel, p
 
 

@@ -1,4 +1,5 @@
-"""The one stop check (sim.scenario.StopConditions) over the record row, as the flight loop uses it.
+"""The one stop check (sim.scenario.StopConditions as a sim.core.stop_table.StopTable) over the record
+row, as the compiled flight loop uses it.
 
 Regression: ``[stop] time_s`` was validated but ignored by the loop, whose own copy of the check did not
 know the stop time.
@@ -13,15 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sim.conventions import DEG, KT
+from sim.core.stop_table import STOP_TIME_TOLERANCE_S, first_crossed
 from sim.io.frame import vehicle_schema
-from sim.scenario import (
-    STOP_TIME_TOLERANCE_S,
-    StopConditions,
-    first_crossed,
-    parse_scenario,
-    scenarios_dir,
-    stop_message,
-)
+from sim.scenario import StopConditions, parse_scenario, scenarios_dir, stop_message
 
 SCHEMA = vehicle_schema()
 
@@ -132,7 +127,7 @@ def test_the_data_form_is_the_definition(s, row):
     assert lim.channel.dtype == np.int64 and lim.use_abs.dtype == np.bool_
     assert lim.lower.dtype == lim.upper.dtype == np.float64
     i = first_crossed(lim, row)
-    assert i == first_crossed(lim.as_lists(), row) == _first_crossed_numpy(lim, row)
+    assert i == _first_crossed_numpy(lim, row)
     crossed = _crossed_by_definition(s, row)
     if i < 0:
         assert crossed == []
@@ -168,12 +163,13 @@ def test_messages_carry_the_bounds_in_user_units():
 
 
 def test_the_data_form_compiles():
-    """The limits are plain arrays and scalars in a NamedTuple: numba evaluates the same function."""
-    import numba
+    """The limits are plain arrays and scalars in a NamedTuple: the flight kernel's compiled function is
+    this one."""
+    from sim.core.flight import first_crossed as compiled
 
     s = StopConditions(altitude_below=10.0, roll_limit=1.0, rate_limit=2.0, time=5.0)
     lim = s.limits(SCHEMA)
-    compiled = numba.njit(first_crossed)
+    assert compiled.py_func is first_crossed
     for kw in ({}, {"alt": 5.0}, {"phi": -1.5}, {"q": 3.0}, {"t": 5.0}):
         row = np.zeros(len(SCHEMA))
         row[SCHEMA.index("alt")] = 100.0
