@@ -43,12 +43,10 @@ speed) is built with its ``error`` set: it becomes a failed row, the others fly.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import itertools
 import json
 import math
-import tomllib
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.config.schema import ConfigError
+from sim.config.toml_tables import ConfigError, check_keys, closest_key, read_toml
 from sim.conventions import DEG, FPM, KT
 
 __all__ = [
@@ -579,15 +577,8 @@ def _describe(v) -> str:
 
 def _check_keys(table: dict, allowed, required, path: str, prefix: str) -> None:
     """Unknown keys (named with the closest valid one) before missing ones, file and dotted key in every
-    message."""
-    for k in table:
-        if k not in allowed:
-            near = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.6)
-            hint = f"; did you mean {near[0]!r}?" if near else f" (allowed: {', '.join(sorted(allowed))})"
-            raise CampaignError(f"{path}: {prefix}{k}: unknown key{hint}")
-    for k in required:
-        if k not in table:
-            raise CampaignError(f"{path}: {prefix}{k}: missing key")
+    message (:func:`sim.config.toml_tables.check_keys`)."""
+    check_keys(table, allowed, required, path=path, prefix=prefix.rstrip("."), error=CampaignError)
 
 
 def _value(p: Parameter, v, path: str, key: str, aircraft):
@@ -629,8 +620,8 @@ def _distribution(p: Parameter, t, path: str, key: str, aircraft) -> Distributio
              "choice": ({"distribution", "values", "weights"}, {"values"})}
     kind = t.get("distribution")
     if kind not in kinds:
-        near = difflib.get_close_matches(str(kind), list(kinds), n=1)
-        hint = f"; did you mean {near[0]!r}?" if near else ""
+        near = closest_key(str(kind), kinds)
+        hint = f"; did you mean {near!r}?" if near else ""
         raise CampaignError(f"{path}: {key}.distribution: {_describe(kind)} is not one of "
                             f"{', '.join(kinds)}{hint}")
     allowed, required = kinds[kind]
@@ -774,8 +765,8 @@ def parse_campaign(doc: dict, path: str | Path = "<campaign>") -> Campaign:
     if isinstance(ch, list):
         for i, c in enumerate(ch):
             if c not in names and c not in _CHANNELS_VEHICLE_EXTRA:
-                near = difflib.get_close_matches(str(c), list(names), n=1)
-                hint = f"; did you mean {near[0]!r}?" if near else ""
+                near = closest_key(str(c), names)
+                hint = f"; did you mean {near}?" if near else ""
                 raise CampaignError(f"{spath}: outputs.channels[{i}]: no channel {_describe(c)}{hint}")
         ch = tuple(ch)
     elif ch not in ("vehicle", "all"):
@@ -795,8 +786,8 @@ def parse_campaign(doc: dict, path: str | Path = "<campaign>") -> Campaign:
             raise CampaignError(f"{spath}: plots.{key}: expected a list, got {_describe(vals)}")
         for i, c in enumerate(vals):
             if c not in known:
-                near = difflib.get_close_matches(str(c), list(known), n=1)
-                hint = f"; did you mean {near[0]!r}?" if near else ""
+                near = closest_key(str(c), known)
+                hint = f"; did you mean {near}?" if near else ""
                 raise CampaignError(f"{spath}: plots.{key}[{i}]: unknown {key[:-1]} {_describe(c)}{hint}")
     plots = Plots(tuple(pc), tuple(pf))
     return Campaign(spath, name, doc["description"], scenario, aircraft, duration, rotor, grid, zipped,
@@ -806,14 +797,7 @@ def parse_campaign(doc: dict, path: str | Path = "<campaign>") -> Campaign:
 def load_campaign(path: str | Path) -> Campaign:
     """Read and validate a campaign file; errors name the file and the key."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: campaign file not found")
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except tomllib.TOMLDecodeError as e:
-        raise CampaignError(f"{path}: not valid TOML: {e}") from None
-    return parse_campaign(doc, path)
+    return parse_campaign(read_toml(path, "campaign file", error=CampaignError), path)
 
 
 def campaign_sha256(path: str | Path) -> str:

@@ -29,11 +29,13 @@ import numpy as np
 
 from sim.airframe import airframe_params, derivs
 from sim.controls import single_rotor_channels
-from sim.conventions import KT, quat_to_dcm
+from sim.conventions import quat_to_dcm
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, airframe_work, hub_motion_at, hub_motion_kernel
+from sim.core.stop_table import first_crossed
 from sim.io.frame import Channel, FrameSchema, vehicle_schema
 from sim.pilot import PITCH_CHANNELS
+from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
 from sim.rotor.contract import HUB_LOAD_NAMES, HUB_LOAD_UNITS, RotorControls
 from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
     ROTOR_RATE_FILTER_RAD_S,
@@ -44,6 +46,7 @@ from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRat
     rotor_error,
     uses_rate_filter,
 )
+from sim.scenario import stop_message
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES"]
 
@@ -93,20 +96,12 @@ def make_rotor(kind: str, cfg, **kw):
         from sim.rotor.rom import RomRotor
 
         return RomRotor(config=cfg, **kw)
-    raise ValueError(f"unknown rotor model {kind!r}: use 'full' or 'rom'")
+    raise ValueError(f"unknown rotor model {kind!r}: use one of {', '.join(ROTOR_MODELS)}")
 
 
 # indices of the vehicle channels, resolved once
 _VS = vehicle_schema()
 _IX = {c.name: i for i, c in enumerate(_VS.channels)}
-
-_PILOT_ORDER = np.array([S.I_U, S.I_V, S.I_W, S.I_P, S.I_Q, S.I_R, S.I_Q0, S.I_Q1, S.I_Q2, S.I_Q3,
-                         S.I_XN, S.I_YE, S.I_ZD])
-
-
-def _pilot_state(x: np.ndarray) -> np.ndarray:
-    """The state layout of the pilot model (u v w p q r q0..q3 x y z) from the airframe state."""
-    return x[_PILOT_ORDER]
 
 
 def _slug(name: str) -> str:
@@ -119,7 +114,7 @@ class Flight:
     Parameters
     ----------
     scenario : ``sim.scenario.Scenario``
-    rotor : "full" | "rom" (default: the scenario's, else "full")
+    rotor : "full" | "rom" (default: the scenario's, else :data:`sim.rotor.DEFAULT_ROTOR`, the ROM)
     dt : frame length [s] (default: the scenario's)
     duration : override of the scenario duration [s] (e.g. shortened runs in CI)
     sinks : objects with ``write(row)`` (or ``write_rows(rows)``, preferred: a block at a time) and
@@ -152,7 +147,7 @@ class Flight:
         from sim.trim import FlightCondition, trim_vehicle
 
         self.scenario = scenario
-        self.rotor_kind = rotor or scenario.rotor or "full"
+        self.rotor_kind = rotor or scenario.rotor or DEFAULT_ROTOR
         self.dt = float(dt if dt is not None else scenario.dt)
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
@@ -268,10 +263,7 @@ class Flight:
                 if ev & E_ERROR:
                     raise _Stop(self._error_message(k_))
                 if ev & E_STOP:
-                    stop_reason = self._stop_condition(rows[k1])
-                    if stop_reason is None:  # the kernel's check and the Python one disagree: a bug
-                        raise RuntimeError(f"t = {times[k1]:.3f} s: the compiled stop check fired, the "
-                                           f"scenario's does not (row {rows[k1].tolist()})")
+                    stop_reason = self._stop_reason(k_.stops, rows[k1])
                     events.append({"t": float(times[k1]), "event": f"stopped: {stop_reason}"})
                     break
                 if pacer is not None:
@@ -373,7 +365,7 @@ class Flight:
         cols = self._cols
         rec = Record(rows, cols["chan"], cols["loads"], cols["state"], np.array([self._mu_scale]),
                      np.zeros((3, 3)), np.zeros(3), np.zeros(3))
-        stops = self._stop_table()
+        stops = self.scenario.stop.limits(self.schema)  # the scenario's one stop check, as data
         trace = kr.trace(n_frames if (self.trace_rotors or self._watcher is not None) else 0)
         ctl = np.zeros(N_CTL, np.int64)
         # row 0: the trim state, the trim's loads, inceptors and pitches; the rotors' states as they are
@@ -391,7 +383,7 @@ class Flight:
         next(gen)
         self._start_rotors(x, xdot, fv.gust)
         kr.start()
-        return _Kernel(ctl, rows, gen.__next__, args, trace, gcs)
+        return _Kernel(ctl, rows, gen.__next__, args, trace, gcs, stops)
 
     def _start_rotors(self, x, xdot, gust) -> None:
         """Put every rotor in its trim state before a run. A time-marching rotor (``get_state``) is left in
@@ -416,21 +408,14 @@ class Flight:
             th = [float(pitch[ch]) if ch >= 0 else 0.0 for ch in spec.channels]
             rotor.reset((hub_motion_of(hm), RotorControls(th[0], th[1], th[2], float(rs.omega[i]))))
 
-    def _stop_table(self):
-        """The scenario's stop conditions as the kernel's data (``sim.core.flight.StopTable``);
-        :meth:`_stop_condition` is the same check in Python, and gives the message."""
-        from sim.core.flight import StopTable
-
-        st = self.scenario.stop
-        inf = math.inf
-        rows = [("alt", st.altitude_below, st.altitude_above, False), ("phi", None, st.roll_limit, True),
-                ("theta", None, st.pitch_limit, True), *((c, None, st.rate_limit, True) for c in "pqr"),
-                ("airspeed", st.speed_below, st.speed_above, False)]
-        rows = [(_IX[c], -inf if lo is None else lo, inf if hi is None else hi, a) for c, lo, hi, a in rows
-                if lo is not None or hi is not None]
-        return StopTable(np.array([r[0] for r in rows], np.int64), np.array([r[1] for r in rows], float),
-                         np.array([r[2] for r in rows], float), np.array([r[3] for r in rows], np.bool_),
-                         _IX["t"], inf)
+    def _stop_reason(self, stops, row) -> str:
+        """Why the kernel stopped after ``row``: the limit of the scenario's stop table it crossed
+        (``sim.scenario.stop_message``)."""
+        i = first_crossed(stops, row)
+        if i < 0:  # the compiled function and the same function in Python disagree: a bug
+            raise RuntimeError(f"the compiled stop check fired, the uncompiled one does not (row "
+                               f"{row.tolist()})")
+        return stop_message(stops, i, row, self.schema.names)
 
     # ------------------------------------------------------------------ I/O and events
     def _to_sinks(self, rows) -> None:
@@ -521,38 +506,15 @@ class Flight:
             events.append({"t": float(t), "event": f"ground station in control ({gi.source})"})
         self._gcs_state = state
 
-    def _stop_condition(self, row) -> str | None:
-        stop = self.scenario.stop
-        alt = row[_IX["alt"]]
-        if stop.altitude_below is not None and alt < stop.altitude_below:
-            return f"altitude {alt:.1f} m below {stop.altitude_below:g} m"
-        if stop.altitude_above is not None and alt > stop.altitude_above:
-            return f"altitude {alt:.1f} m above {stop.altitude_above:g} m"
-        if stop.roll_limit is not None and abs(row[_IX["phi"]]) > stop.roll_limit:
-            return (f"roll {math.degrees(row[_IX['phi']]):.1f} deg beyond "
-                    f"{math.degrees(stop.roll_limit):g} deg")
-        if stop.pitch_limit is not None and abs(row[_IX["theta"]]) > stop.pitch_limit:
-            return (f"pitch {math.degrees(row[_IX['theta']]):.1f} deg beyond "
-                    f"{math.degrees(stop.pitch_limit):g} deg")
-        if stop.rate_limit is not None:
-            rate = max(abs(row[_IX["p"]]), abs(row[_IX["q"]]), abs(row[_IX["r"]]))
-            if rate > stop.rate_limit:
-                return (f"angular rate {math.degrees(rate):.1f} deg/s beyond "
-                        f"{math.degrees(stop.rate_limit):g} deg/s")
-        spd = row[_IX["airspeed"]]
-        if stop.speed_above is not None and spd > stop.speed_above:
-            return f"airspeed {spd / KT:.1f} kn above {stop.speed_above / KT:g} kn"
-        if stop.speed_below is not None and spd < stop.speed_below:
-            return f"airspeed {spd / KT:.1f} kn below {stop.speed_below / KT:g} kn"
-        return None
-
 
 class _Kernel:
     """One run's kernel: ``ctl`` (the control array), ``rows`` (the record), ``fly`` (one resume), ``args``
-    (what the kernel was given, in its order), ``trace``, ``gcs`` (the ground-station input arrays)."""
+    (what the kernel was given, in its order), ``trace``, ``gcs`` (the ground-station input arrays),
+    ``stops`` (the stop table it checks)."""
 
-    def __init__(self, ctl, rows, fly, args, trace, gcs):
+    def __init__(self, ctl, rows, fly, args, trace, gcs, stops):
         self.ctl, self.rows, self.fly, self.args, self.trace, self.gcs = ctl, rows, fly, args, trace, gcs
+        self.stops = stops
 
 
 def _schema(specs, channel_names) -> tuple[FrameSchema, dict]:

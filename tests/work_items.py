@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import re
 
-WORK_ITEM = re.compile(
-    r"\bissues? ?#?\d+"
-    r"|\bsessions?\b"
-    r"|\bwork items?\b"
-    r"|\bseeds? ?\d{3}\b"
-    r"|\b(?:DESIGN|BRIEF|ecosystem|rotor-models|bo105|style)\.md\b"
-    r"|\breference/",
-    re.IGNORECASE,
+UNSHIPPED = (
+    r"\b(?:DESIGN|BRIEF|ecosystem|rotor-models|bo105|style)\.md\b"
+    r"|\.\./shared|/work/shared|\breference/|\bseeds?/"
+    r"|\bseeds? ?\d{3}\b|\b\d{3}_[0-9a-f]{16}\b"
 )
+"""Files users do not have: the planning and reference notes, and the source papers by their internal
+number ("seed 000") or file name (``tests/test_references.py`` checks every file of the repository)."""
+
+WORK_ITEM = re.compile(r"\bissues? ?#?\d+|\bsessions?\b|\bwork items?\b|" + UNSHIPPED, re.IGNORECASE)
 
 
 def work_items(text: str) -> list[str]:

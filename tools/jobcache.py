@@ -16,9 +16,9 @@ coefficient does not); the job-code version a hash of ``tools/buildjob.py`` and 
 model version): editing either invalidates the cache (a stale result is never reused).
 
 Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
-scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
-``os.replace``): a build killed mid-write leaves either no entry or a complete one. An unreadable entry
-(e.g. truncated by a full disk) is treated as missing and recomputed.
+scalars, strings and the key's inputs. Writes are atomic (:mod:`rotor_db.atomic`): a build killed
+mid-write leaves either no entry or a complete one. An unreadable entry (e.g. truncated by a full disk) is
+treated as missing and recomputed.
 """
 
 from __future__ import annotations
@@ -29,12 +29,13 @@ import json
 import logging
 import os
 import sys
-import tempfile
 import warnings
 from concurrent.futures import Executor, Future, as_completed
 from pathlib import Path
 
 import numpy as np
+
+from rotor_db.atomic import atomic_savez, temporary_files
 
 log = logging.getLogger("helisim.jobcache")
 
@@ -132,7 +133,7 @@ class JobCache:
             return
         self.dir.mkdir(parents=True, exist_ok=True)
         # temporary files of a build that was killed mid-write (one build per cache directory at a time)
-        for p in self.dir.glob("*.npz.tmp-*"):
+        for p in temporary_files(self.dir, "*.npz"):
             p.unlink(missing_ok=True)
 
     def path(self, key: str) -> Path:
@@ -166,21 +167,7 @@ class JobCache:
         arrays, meta = _split(result)
         meta = dict(meta, _key=key, _inputs=inputs or {})
         raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
-        dest = self.path(key)
-        fd, tmp = tempfile.mkstemp(prefix=f"{key}.npz.tmp-", dir=self.dir)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, meta=raw, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, dest)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return dest
+        return atomic_savez(self.path(key), meta=raw, **arrays)
 
     def entries(self) -> list[Path]:
         return sorted(p for p in self.dir.glob("*.npz") if len(p.stem) == 64)
@@ -278,8 +265,8 @@ def cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, schedul
     """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
     each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
     first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
+    before the workers read the numba cache: concurrent first-time cache writes by several workers have
+    crashed numba, numba issues #4807 and #10128). Returns ({i: result}, cached, computed)."""
     done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
     todo = [i for i in specs if i not in done]
     n_cached = len(done)

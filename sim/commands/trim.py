@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import sys
 
+from sim.commands.common import add_rotor_argument
+
 
 def add_arguments(p):
     from sim.commands.common import add_json_arguments
@@ -13,20 +15,19 @@ def add_arguments(p):
     p.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="rate of turn [deg/s] (positive right)")
     p.add_argument("--sideslip-deg", type=float, default=0.0, help="sideslip [deg]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
+    add_rotor_argument(p)
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     add_json_arguments(p, "the trim")
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
 
     check_out(args)
     cfg = load_aircraft(args.config)
-    rotor = make_rotor(args.rotor, cfg)
+    rotor = rotor_of(args, cfg)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      turn_rate_deg_s=args.turn_rate_deg_s, sideslip_deg=args.sideslip_deg,
                                      altitude_m=args.altitude_m)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import sys
 
+from sim.commands.common import add_rotor_argument
+
 __all__ = ["add_arguments", "run"]
 
 COLUMNS = ("speed_kn", "theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg",
@@ -22,16 +24,15 @@ def add_arguments(p):
                    help="START:STOP:STEP (stop included) or a list A,B,C [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
+    add_rotor_argument(p)
     p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
     add_json_arguments(p, "the list of trims")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trim curves as a PNG")
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.sweep import parse_speeds, trim_sweep
 
     speeds = parse_speeds(args.speeds_kn)
@@ -39,10 +40,7 @@ def run(args) -> int:
         raise ValueError(f"--plot {args.plot!r}: the trim curves are written as PNG (FILE.png)")
     check_out(args)
     cfg = load_aircraft(args.config)
-    try:
-        rotor = make_rotor(args.rotor, cfg)
-    except ImportError as e:
-        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    rotor = rotor_of(args, cfg)
 
     def progress(d):
         if not args.json:

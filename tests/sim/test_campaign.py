@@ -199,9 +199,9 @@ def test_duration_shortens_every_run_and_drops_expectations_beyond_it():
 
 BAD = [
     (lambda d: d["grid"].update(mas_kg=[1.0]),
-     r"c\.toml: grid\.mas_kg: unknown key; did you mean 'mass_kg'\?"),
+     r"c\.toml: grid\.mas_kg: unknown key; did you mean mass_kg\?"),
     (lambda d: (d.pop("description"), d.update(scenaro="x")), r"c\.toml: scenaro: unknown key; did you mean "
-                                                             r"'scenario'\?"),
+                                                             r"scenario\?"),
     (lambda d: d.pop("description"), r"c\.toml: description: missing key"),
     (lambda d: d["grid"].update(mass_kg=[2200.0, 9000.0]),
      r"c\.toml: grid\.mass_kg\[1\]: value 9000\.0 is out of range \[1100, 3300\]"),
@@ -224,7 +224,7 @@ BAD = [
     (lambda d: d.update(dispersions={"samples": 3, "seed": 1,
                                      "cg_x_m": {"distribution": "normal", "mean": 0.0, "sd": 0.1,
                                                 "hgh": 0.2}}),
-     r"dispersions\.cg_x_m\.hgh: unknown key; did you mean 'high'\?"),
+     r"dispersions\.cg_x_m\.hgh: unknown key; did you mean high\?"),
     (lambda d: d.update(dispersions={"samples": 3, "cg_x_m": {"distribution": "uniform", "low": 0.1,
                                                              "high": 0.0}}),
      r"dispersions\.seed: missing key"),
@@ -238,7 +238,7 @@ BAD = [
      r"outputs\.channels\[1\]: no channel 'altitude'"),
     (lambda d: d.update(outputs={"formats": ["xls"]}), r"outputs\.formats: expected a non-empty list"),
     (lambda d: d.update(plots={"figures": ["power_max"]}),
-     r"plots\.figures\[0\]: unknown figure 'power_max'; did you mean 'power_max_kw'\?"),
+     r"plots\.figures\[0\]: unknown figure 'power_max'; did you mean power_max_kw\?"),
     (lambda d: d.update(scenario="nowhere.toml"),
      r"c\.toml: scenario: base scenario file .*nowhere\.toml.* not found"),
     (lambda d: d.update(rotor="both"), r"c\.toml: rotor: 'both' is not one of full, rom"),

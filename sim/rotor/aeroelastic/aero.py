@@ -14,9 +14,9 @@ Model (per unit span, elastic axis = aerodynamic centre = quarter chord, b = c/2
   (wrapped into [-pi, pi)), no small-angle approximation.
 - Circulatory part, quasi-steady Theodorsen/Greenberg (C(k) = 1): the boundary condition is taken at
   the three-quarter chord, so the pitch rate about the quarter chord adds b theta_dot to U_P
-  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, ch. 5;
-  reference/rotor-models.md sec. 4.3): alpha = atan2(U_P + s b theta_dot, U_T). In reversed flow the
-  trailing edge leads and the three-quarter-chord point of the reversed section is the quarter chord,
+  (Greenberg 1947, NACA TN-1326; Bisplinghoff, Ashley & Halfman, *Aeroelasticity*, ch. 5):
+  alpha = atan2(U_P + s b theta_dot, U_T). In reversed flow the trailing edge leads and the
+  three-quarter-chord point of the reversed section is the quarter chord,
   where a pitch rate induces nothing; the lever is blended smoothly with
   s = smoothstep((1 + cos alpha_g)/2) (1 in forward flow to O(alpha^4), 0 at 180 deg; a modelling choice).
   Lift L = q c cl(alpha, M) perpendicular to the relative wind, direction (-up, ut)/V in (y_b, z_b);
