@@ -98,8 +98,11 @@ Hub loads (force summation, seed 002 Eq. 12 with zero precone)
 --------------------------------------------------------------
 Root loads of blade b on the hub, at the hub centre, in its blade frame:
 ``F_b = int f dx``, ``M_b = int (p x f + m_x x_b) dx`` with the complete distributed loads (aerodynamic
-plus inertial including ``-m p_ddot``); in shaft axes ``T F_b``, ``T M_b``; the hub loads on the airframe
-are their sum over the blades. The aerodynamic part alone drives the inflow: ``C_T = -Z_a/(rho pi R^2
+plus inertial including ``-m p_ddot``, also its radial part ``m d2(u_fs)/dt2``: without it the mean of the
+blades' inertial forces over a revolution is not their weight, as the conservation of their momentum
+requires, but carries a spurious in-plane force of the coning times the 1/rev flapping); in shaft axes
+``T F_b``, ``T M_b``; the hub loads on the airframe are their sum over the blades. The aerodynamic part
+alone drives the inflow: ``C_T = -Z_a/(rho pi R^2
 (Omega R)^2)``, ``C_L = L_a/(rho pi R^3 (Omega R)^2)``, ``C_M = M_a/(rho pi R^3 (Omega R)^2)``.
 
 Periodic "settling" force (trim only)
@@ -109,6 +112,23 @@ every modal equation: a delayed feedback that damps transients at frequencies th
 Omega (the lightly damped lag modes) and vanishes identically on a periodic solution, so the converged
 periodic state is that of the unmodified equations. Only valid at constant Omega with an integer number
 of steps per revolution; ``settle = 0`` in all ordinary runs.
+
+Switches (``KernelParams``; the defaults are the physical model)
+----------------------------------------------------------------
+- ``harmonic_inflow = 0``: uniform momentum inflow, lambda0 only (``inflow.uniform_momentum_derivs``),
+  the blades see no first-harmonic inflow.
+- ``wake_curvature = K_R > 0``: the first-harmonic Pitt–Peters states relax to their own value plus the
+  wake-curvature inflow of the tip-path-plane roll and pitch rates (``inflow.wake_curvature_inflow``;
+  Keller 1996, Zhao, Prasad & Peters 2004): the states passed to the Pitt–Peters derivative are
+  ``lam - (0, dlambda_s, dlambda_c)``, so ``lambda0`` is unchanged and the steady harmonics are those
+  of Pitt–Peters plus the curvature term. The tip-path-plane rates are the hub rates plus the rates of
+  the disc tilt relative to the shaft, from the multiblade coordinates of the tip flapping
+  ``beta_b = w_tip / flap_arm``: ``p_tpp = p - d(beta1s)/dt``, ``q_tpp = q - d(beta1c)/dt``.
+- ``hub_rate_blades = 0`` / ``hub_rate_loads = 0`` (ablation diagnostics, not physics): the part of the
+  section acceleration that depends on the hub angular velocity (the gyroscopic and hub-rate
+  centrifugal and Coriolis terms, ``A - A(omega = Omega z_b, alpha = Omega_dot z_b)``) is left out of the
+  inertial loads in the blades' equations of motion, or of those summed into the hub loads. The hub rate
+  stays in the aerodynamic velocities.
 
 Input row layout (``inputs[k]``, held at the step boundaries, linear in between):
 ``[vel(3), omega_hub(3), acc(3), alpha_hub(3), rho, a, theta0, theta1s, theta1c, Omega]`` in shaft
@@ -125,7 +145,7 @@ import numpy as np
 from rotor_db.jit import njit
 from sim.rotor.aeroelastic.aero import section_loads
 from sim.rotor.aeroelastic.airfoil import airfoil_coeffs
-from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
+from sim.rotor.aeroelastic.inflow import pitt_peters_derivs, uniform_momentum_derivs, wake_curvature_inflow
 
 __all__ = [
     "KernelParams",
@@ -175,6 +195,11 @@ class KernelParams(NamedTuple):
     ``inflow_scale`` = 1/B^2: the inflow is driven by the load coefficients on the effective disc of
     radius B R (tip loss, 1 without); ``kappa``: empirical induced-power factor, the blades see kappa
     times the Pitt-Peters inflow (1: ideal momentum theory).
+    Model switches (module docstring, "Switches"): ``harmonic_inflow`` 1.0 (Pitt–Peters) or 0.0 (uniform
+    momentum inflow); ``wake_curvature`` the wake-curvature factor K_R (0: off); ``flap_arm`` = R minus
+    the flap hinge or clamp radius [m] (tip flapping beta = w_tip / flap_arm); ``hub_rate_blades``,
+    ``hub_rate_loads`` 1.0, or 0.0 to leave the hub angular velocity out of the blades' inertial loads
+    in their equations of motion or in the hub-load summation (ablation diagnostics only).
     """
 
     nb: int
@@ -214,6 +239,11 @@ class KernelParams(NamedTuple):
     C: np.ndarray
     q_limit: np.ndarray
     settle_c: np.ndarray
+    harmonic_inflow: float = 1.0
+    wake_curvature: float = 0.0
+    flap_arm: float = 1.0
+    hub_rate_blades: float = 1.0
+    hub_rate_loads: float = 1.0
 
 
 @njit
@@ -249,6 +279,12 @@ def rotor_rhs(
     for k in range(6):
         hub[k] = 0.0
         hub_aero[k] = 0.0
+    curved = P.wake_curvature != 0.0 and P.harmonic_inflow > 0.0
+    ablate = P.hub_rate_blades != 1.0 or P.hub_rate_loads != 1.0
+    tpp_c = 0.0
+    tpp_s = 0.0
+    tpp_cd = 0.0
+    tpp_sd = 0.0
     for b in range(nb):
         ps = psi + TWO_PI * b / nb
         cp = math.cos(ps)
@@ -287,6 +323,16 @@ def rotor_rhs(
         thdd = -Om2 * (th1s * sp + th1c * cp)
         iq = b * n
         iqd = nb * n + b * n
+        if curved:  # multiblade sums of the tip flapping (tip-path plane)
+            tw = 0.0
+            twd = 0.0
+            for i in range(n):
+                tw += P.W_tip[i] * y[iq + i]
+                twd += P.W_tip[i] * y[iqd + i]
+            tpp_c += tw * cp
+            tpp_s += tw * sp
+            tpp_cd += twd * cp
+            tpp_sd += twd * sp
         for i in range(n):
             Q[i] = 0.0
         fax_s = 0.0
@@ -353,6 +399,20 @@ def rotor_rhs(
             fIx = -m * (a0x + ax_ + cx + kx)
             fIy = -m * (a0y + ay_ + cy + ky)
             fIz = -m * (a0z + az_ + cz + kz)
+            fLx = fIx  # the inertial loads summed into the hub loads
+            fLy = fIy
+            fLz = fIz
+            if ablate:
+                # hub-rate part of the acceleration: A minus A at omega = Omega z_b, alpha = Omega_dot z_b
+                hx = ax_ + cx + kx - (-Omd * py - Om2 * px - 2.0 * Om * vry)
+                hy = ay_ + cy + ky - (Omd * px - Om2 * py + 2.0 * Om * vrx)
+                hz = az_ + cz + kz
+                fLx = fIx + m * (1.0 - P.hub_rate_loads) * hx
+                fLy = fIy + m * (1.0 - P.hub_rate_loads) * hy
+                fLz = fIz + m * (1.0 - P.hub_rate_loads) * hz
+                fIx += m * (1.0 - P.hub_rate_blades) * hx
+                fIy += m * (1.0 - P.hub_rate_blades) * hy
+                fIz += m * (1.0 - P.hub_rate_blades) * hz
             tht = th_c + P.twist * x / R + ph
             c = math.cos(tht)
             s = math.sin(tht)
@@ -367,7 +427,7 @@ def rotor_rhs(
             faz = 0.0
             mxa = 0.0
             if P.aero[j] > 0.0:
-                lam_loc = P.kappa * (lam0 + (x / R) * (lams * sp + lamc * cp))
+                lam_loc = P.kappa * (lam0 + P.harmonic_inflow * (x / R) * (lams * sp + lamc * cp))
                 Vx = Wx - (oxpx + vrx)
                 Vy = Wy - (oxpy + vry)
                 Vz = Wz - lam_loc * OR - (oxpz + vrz)
@@ -420,9 +480,9 @@ def rotor_rhs(
                     - gp * P.PHI[i, j]
                 )
             if want:
-                fst[j, 0] = fIx + fax
-                fst[j, 1] = fIy + fay
-                fst[j, 2] = fIz + faz
+                fst[j, 0] = fLx + fax
+                fst[j, 1] = fLy + fay
+                fst[j, 2] = fLz + faz
                 fst[j, 3] = mI + mxa
                 fst[j, 4] = px
                 fst[j, 5] = py
@@ -452,13 +512,16 @@ def rotor_rhs(
                 wdd = 0.0
                 vdd = 0.0
                 pdd = 0.0
+                udd = 0.0  # radial acceleration of the foreshortening, d2/dt2 (q^T G q / 2)
                 for i in range(n):
                     a_ = dy[iqd + i]
                     wdd += P.W[i, j] * a_
                     vdd += P.V[i, j] * a_
                     pdd += P.PHI[i, j] * a_
+                    for k in range(n):
+                        udd += P.G[j, i, k] * (y[iqd + i] * y[iqd + k] + y[iq + i] * dy[iqd + k])
                 m = P.mass[j]
-                fx = fst[j, 0]
+                fx = fst[j, 0] + m * udd
                 fy = fst[j, 1] - m * vdd
                 fz = fst[j, 2] - m * wdd
                 mx = fst[j, 3] - m * P.kmsq[j] * pdd
@@ -508,7 +571,20 @@ def rotor_rhs(
     cm = hub_aero[4] / (qa * R)
     for k in range(3):
         lamv[k] = y[il + k]
-    pitt_peters_derivs(lamv, ct, cl, cm, vx / OR, vy / OR, -vz / OR, lamd)
+    if P.harmonic_inflow > 0.0:
+        if curved:  # Pitt-Peters relaxing to its own inflow plus the wake-curvature inflow
+            sc = 2.0 / (nb * P.flap_arm)
+            b1c = sc * tpp_c
+            b1s = sc * tpp_s
+            p_tpp = inp[IN_OMEGA_HUB] - (sc * tpp_sd + Om * b1c)
+            q_tpp = inp[IN_OMEGA_HUB + 1] - (sc * tpp_cd - Om * b1s)
+            dls, dlc = wake_curvature_inflow(P.wake_curvature, lam0, vx / OR, vy / OR, -vz / OR, p_tpp / Om,
+                                             q_tpp / Om)
+            lamv[1] -= dls
+            lamv[2] -= dlc
+        pitt_peters_derivs(lamv, ct, cl, cm, vx / OR, vy / OR, -vz / OR, lamd)
+    else:
+        uniform_momentum_derivs(lamv, ct, vx / OR, vy / OR, -vz / OR, lamd)
     for k in range(3):
         dy[il + k] = Om * lamd[k]
     return 0

@@ -65,6 +65,8 @@ __all__ = [
     "induced_inflow",
     "steady_inflow",
     "InflowError",
+    "uniform_momentum_derivs",
+    "wake_curvature_inflow",
 ]
 
 M_DIAG = (8.0 / (3.0 * math.pi), 16.0 / (45.0 * math.pi), 16.0 / (45.0 * math.pi))
@@ -156,6 +158,45 @@ def pitt_peters_forcing_weights(r, psi, out):
     out[1] = r * math.sin(psi)
     out[2] = r * math.cos(psi)
     return 0
+
+
+@njit
+def uniform_momentum_derivs(lam, ct, mu_x, mu_y, mu_z, out):
+    """d(lam)/d(Omega t) of a uniform inflow (no first-harmonic states): Glauert's momentum theory for
+    lambda0 with the Pitt–Peters apparent mass, ``M0 dlambda0 + 2 V_T lambda0 = C_T`` (the lambda0 row
+    of the Pitt–Peters model without its lambda_c coupling), and the harmonic states relaxing to zero
+    at the rate ``Omega`` (they are not seen by the blades). Arguments as for
+    :func:`pitt_peters_derivs`. Returns 0."""
+    lam0 = lam[0]
+    lt = mu_z + lam0
+    vt = math.sqrt(mu_x * mu_x + mu_y * mu_y + lt * lt)
+    out[0] = (ct - 2.0 * vt * lam0) / _M0
+    out[1] = -lam[1]
+    out[2] = -lam[2]
+    return 0
+
+
+@njit
+def wake_curvature_inflow(k_r, lam0, mu_x, mu_y, mu_z, p_bar, q_bar):
+    """First-harmonic inflow (lambda_s, lambda_c) induced by the curvature of the wake when the tip-path
+    plane turns at the non-dimensional roll and pitch rates ``p_bar``, ``q_bar`` (shaft axes, / Omega):
+    returns ``(lambda_s, lambda_c) = K_R lambda0 / V_T (p_bar, q_bar)``.
+
+    Wake-curvature correction of the Pitt–Peters model (Keller, J. D., "An Investigation of Helicopter
+    Dynamic Coupling Using an Analytical Model", JAHS 41(4), 1996; Zhao, J., Prasad, J. V. R., Peters,
+    D. A., "Rotor Dynamic Wake Distortion Model for Helicopter Maneuvering Flight", JAHS 49(4), 2004):
+    the wake is shed from the tip-path plane and convected away at V_T Omega R, so a tip-path-plane rate
+    Omega p_bar bends it with the curvature kappa R = p_bar / V_T; the vortex tube then induces an
+    inflow gradient across the disc proportional to its strength (lambda0) and to kappa R, with the
+    factor K_R (1.5 from Keller's vortex-tube analysis in hover). The older wake lies under the side of
+    the disc that moves down (the tail in a nose-up pitch, the advancing side in a right roll), so the
+    inflow grows there: lambda_c > 0 for q > 0 (psi = 0 at the tail), lambda_s > 0 for p > 0. In hover
+    lambda0 / V_T = 1 and the gradient is K_R times the rate; in forward flight it falls as the wake is
+    swept away (lambda0 / V_T about 0.07 at mu = 0.2)."""
+    lt = mu_z + lam0
+    vt = math.sqrt(mu_x * mu_x + mu_y * mu_y + lt * lt)
+    g = k_r * lam0 / vt if vt > 0.0 else 0.0
+    return g * p_bar, g * q_bar
 
 
 class InflowModel(NamedTuple):

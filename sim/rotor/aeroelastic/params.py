@@ -6,6 +6,18 @@ cut-out to the tip-loss radius B R (structure, inertia and aerodynamics) and ``n
 to the tip (no lift; drag and moment only). The coupled modes come from the rotating-beam
 FEM (``modes.py``) at the operating speed and a reference root pitch ``theta_ref`` (the nonlinear kernel
 corrects for the actual pitch, see ``dynamics.py``).
+
+Blade models (``ModelOptions.blade``):
+
+- ``"elastic"`` (default): the coupled flap-lag-torsion modes of the ``[blade]`` beam;
+- ``"rigid"``: the centre-spring rigid blade (Padfield, *Helicopter Flight Dynamics*, 2nd ed., sec.
+  3.2.1, the Helisim rotor): one flap degree of freedom beta about a hinge at the rotor centre with the
+  hub spring ``main_rotor.flap_spring_N_m_per_rad`` K_beta and the flap inertia
+  ``main_rotor.flap_inertia_kg_m2`` I_beta; the ``[blade]`` mass distribution scaled so that
+  ``int m r^2 dr = I_beta``, no lag or torsion (stiff), the same aerodynamics, inflow and hub-load
+  summation as the elastic blade. Mode shape ``w = r beta``; in unit modal mass ``q = sqrt(I_beta) beta``,
+  ``K_el = K_beta / I_beta``, ``K_cf = 1`` (the centrifugal stiffness of a centre hinge), so the
+  flap frequency is ``lambda_beta^2 = 1 + K_beta / (I_beta Omega^2)`` per rev.
 """
 
 from __future__ import annotations
@@ -20,7 +32,11 @@ from sim.rotor.aeroelastic.dynamics import KernelParams
 from sim.rotor.aeroelastic.modes import BladeModes, blade_modes, foreshortening, modes_at
 from sim.rotor.aeroelastic.structure import properties_at
 
-__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params"]
+__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params", "rigid_blade_modes", "BLADE_MODELS",
+           "INFLOW_MODELS"]
+
+BLADE_MODELS = ("elastic", "rigid")
+INFLOW_MODELS = ("pitt-peters", "uniform")
 
 
 class ModelOptions(NamedTuple):
@@ -34,7 +50,13 @@ class ModelOptions(NamedTuple):
     gives a bending deflection above this fraction of R or a twist above this angle; ``tip_loss_B``:
     no lift outboard of B R (Johnson, *Helicopter Theory* sec. 2.6.1: B about 0.97, or
     1 - sqrt(2 C_T)/N_b = 0.975 at the Bo-105 design C_T), with ``n_tip`` drag-only stations there
-    (B = 1: no tip loss)."""
+    (B = 1: no tip loss).
+
+    Physics switches (``dynamics.py``, "Switches"): ``blade`` "elastic" | "rigid" (module docstring);
+    ``inflow`` "pitt-peters" | "uniform" (momentum lambda0 only, no first-harmonic inflow);
+    ``wake_curvature``: the wake-curvature inflow with ``main_rotor.wake_curvature_factor`` K_R;
+    ``hub_rate_blades``, ``hub_rate_loads``: False leaves the hub angular velocity out of the blades'
+    inertial loads in their equations / in the hub-load summation (ablation diagnostics, not physics)."""
 
     n_flap: int = 3
     n_lag: int = 2
@@ -48,6 +70,11 @@ class ModelOptions(NamedTuple):
     q_limit_twist_rad: float = 1.0
     tip_loss_B: float = 0.97
     n_tip: int = 3
+    blade: str = "elastic"
+    inflow: str = "pitt-peters"
+    wake_curvature: bool = True
+    hub_rate_blades: bool = True
+    hub_rate_loads: bool = True
 
 
 class RotorModel(NamedTuple):
@@ -95,6 +122,13 @@ def check_options(opt: ModelOptions) -> ModelOptions:
         raise ValueError(f"rotor option n_tip: need an integer >= 1, got {opt.n_tip!r}")
     if not math.isfinite(opt.theta_ref_deg):
         raise ValueError(f"rotor option theta_ref_deg: must be finite, got {opt.theta_ref_deg!r}")
+    for name, allowed in (("blade", BLADE_MODELS), ("inflow", INFLOW_MODELS)):
+        if getattr(opt, name) not in allowed:
+            raise ValueError(f"rotor option {name}: must be one of {', '.join(allowed)}, got "
+                             f"{getattr(opt, name)!r}")
+    for name in ("wake_curvature", "hub_rate_blades", "hub_rate_loads"):
+        if not isinstance(getattr(opt, name), (bool, np.bool_)):
+            raise ValueError(f"rotor option {name}: must be true or false, got {getattr(opt, name)!r}")
     return opt
 
 
@@ -103,7 +137,8 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
     mr = cfg.main_rotor
     s = modes.structure
     R = s.radius
-    e = s.clamp
+    rigid = opt.blade == "rigid"
+    e = cfg.blade.clamp_offset * R if rigid else s.clamp  # the blade's mass starts here
     rc = mr.root_cutout * R
     if not e < rc < R:
         raise ValueError(
@@ -122,15 +157,21 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
     wq = np.concatenate((w_in, w_a, w_t))
     aero = np.concatenate((np.zeros(x_in.size), np.ones(x_a.size + x_t.size)))
     lift_factor = np.concatenate((np.ones(x_in.size + x_a.size), np.zeros(x_t.size)))
-    sh = modes_at(modes, xs)
-    tip = modes_at(modes, np.array([R]))
-    G = foreshortening(modes, xs)
+    if rigid:
+        sh, tip, G = _rigid_shapes(float(mr.flap_inertia), xs, R)
+    else:
+        sh = modes_at(modes, xs)
+        tip = modes_at(modes, np.array([R]))
+        G = foreshortening(modes, xs)
     p = properties_at(s, xs)
+    if rigid:  # no bending strain energy: the hub spring is K_el
+        p = p._replace(ei_flap=np.zeros_like(p.ei_flap), ei_lag=np.zeros_like(p.ei_lag))
     th_ref = modes.theta0 + s.twist * xs / R
     c, sn = np.cos(th_ref), np.sin(th_ref)
     n = modes.n_modes
     # divergence thresholds per mode (from the dominant motion)
-    fine = modes_at(modes, np.linspace(e, R, 101))
+    r_fine = np.linspace(e, R, 101)
+    fine = _rigid_shapes(float(mr.flap_inertia), r_fine, R)[0] if rigid else modes_at(modes, r_fine)
     q_limit = np.empty(n)
     for i, kind in enumerate(modes.kinds):
         if kind == "torsion":
@@ -177,20 +218,71 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         C=f64(modes.C),
         q_limit=f64(q_limit),
         settle_c=f64(2.0 * np.abs(modes.freqs)),
+        harmonic_inflow=1.0 if opt.inflow == "pitt-peters" else 0.0,
+        wake_curvature=float(mr.wake_curvature_factor) if opt.wake_curvature else 0.0,
+        flap_arm=float(R - s.clamp),
+        hub_rate_blades=1.0 if opt.hub_rate_blades else 0.0,
+        hub_rate_loads=1.0 if opt.hub_rate_loads else 0.0,
     )
+
+
+def rigid_blade_modes(cfg, damping_ratio: float | None = None) -> BladeModes:
+    """The single flap mode of the centre-spring rigid blade (module docstring) as a :class:`BladeModes`
+    (``structure.clamp`` = 0: the hinge; mass scaled to ``I_beta``; ``dofs`` unused)."""
+    from sim.rotor.aeroelastic.structure import structure_from_config
+
+    mr = cfg.main_rotor
+    s = structure_from_config(cfg)
+    r = np.linspace(s.clamp, s.radius, 4001)
+    J = float(np.trapezoid(properties_at(s, r).mass * r * r, r))
+    ib, kb, om = float(mr.flap_inertia), float(mr.flap_spring), float(mr.omega)
+    s = s._replace(clamp=0.0, mass=s.mass * (ib / J))
+    zeta = s.damping_ratio if damping_ratio is None else float(damping_ratio)
+    k_el = kb / ib
+    freq = math.sqrt(k_el + om * om)
+    one = np.ones((1, 1))
+    return BladeModes(omega_ref=om, theta0=0.0, freqs=np.array([freq]), kinds=("flap",), kind_index=(1,),
+                      fractions=np.array([[1.0, 0.0, 0.0]]), M=one.copy(), K_el=np.array([[k_el]]),
+                      K_cf=one.copy(), C=np.array([[2.0 * zeta * freq]]), damping_ratio=zeta,
+                      nodes=np.array([0.0, s.radius]), dofs=np.zeros((1, 11)), structure=s)
+
+
+class _Shapes(NamedTuple):
+    w: np.ndarray
+    dw: np.ndarray
+    ddw: np.ndarray
+    v: np.ndarray
+    dv: np.ndarray
+    ddv: np.ndarray
+    phi: np.ndarray
+
+
+def _rigid_shapes(i_beta: float, xs: np.ndarray, R: float):
+    """(shapes at ``xs``, shapes at the tip ``R``, foreshortening G (n_st, 1, 1)) of the rigid blade in unit
+    modal mass: w = r / sqrt(I_beta), G(r) = int_0^r w'^2 = r / I_beta (hinge at the rotor centre)."""
+    a = 1.0 / math.sqrt(i_beta)
+
+    def shapes(x):
+        z = np.zeros((1, x.size))
+        return _Shapes(w=a * x[None, :], dw=np.full((1, x.size), a), ddw=z, v=z, dv=z, ddv=z, phi=z)
+
+    return shapes(xs), shapes(np.array([R])), (xs / i_beta)[:, None, None]
 
 
 def build_model(cfg, options: ModelOptions | None = None) -> RotorModel:
     """Assemble the aeroelastic rotor of an ``AircraftConfig``."""
     opt = check_options(options or ModelOptions())
-    modes = blade_modes(
-        cfg,
-        theta=math.radians(opt.theta_ref_deg),
-        n_elements=int(opt.n_elements),
-        n_flap=int(opt.n_flap),
-        n_lag=int(opt.n_lag),
-        n_torsion=int(opt.n_torsion),
-    )
+    if opt.blade == "rigid":
+        modes = rigid_blade_modes(cfg)
+    else:
+        modes = blade_modes(
+            cfg,
+            theta=math.radians(opt.theta_ref_deg),
+            n_elements=int(opt.n_elements),
+            n_flap=int(opt.n_flap),
+            n_lag=int(opt.n_lag),
+            n_torsion=int(opt.n_torsion),
+        )
     mr = cfg.main_rotor
     cr = mr.control_range
     return RotorModel(

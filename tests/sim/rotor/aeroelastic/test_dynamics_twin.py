@@ -57,6 +57,7 @@ def twin(P, tab, y, psi, inp, theta_ref0):
     root = np.zeros((nb, 6))
     zhat = np.array([0.0, 0.0, 1.0])
     xhat = np.array([1.0, 0.0, 0.0])
+    tpp = np.zeros(4)  # sums of the tip flapping and its rate times cos, sin psi_b
     for b in range(nb):
         ps = psi + 2 * math.pi * b / nb
         T = T_blade(ps)
@@ -79,8 +80,13 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         p = np.stack((x - ufs, v, w), axis=1)
         pdot = np.stack((-ufsd, vd, wd), axis=1)
         A = a0 + np.cross(alpha, p) + np.cross(omega, np.cross(omega, p)) + 2 * np.cross(omega, pdot)
+        # the same without the hub angular velocity (the ablation switches)
+        A0 = (a0 + np.cross(Om * zhat, np.cross(Om * zhat, p)) + 2 * np.cross(Om * zhat, pdot))
         m = P.mass[:, None]
-        fI = -m * A
+        fI = -m * (A0 + P.hub_rate_blades * (A - A0))
+        fL = -m * (A0 + P.hub_rate_loads * (A - A0))
+        tw, twd = P.W_tip @ q, P.W_tip @ qd
+        tpp += (tw * math.cos(ps), tw * math.sin(ps), twd * math.cos(ps), twd * math.sin(ps))
         theta_g = th_c + P.twist * x / R
         th_t = theta_g + ph
         # section inertia tensor in the blade frame and Euler's equation (rigid pitch acceleration)
@@ -101,7 +107,8 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         for j in range(x.size):
             if P.aero[j] == 0:
                 continue
-            lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
+            lam_loc = P.kappa * (lam[0] + P.harmonic_inflow * x[j] / R * (lam[1] * math.sin(ps)
+                                                                          + lam[2] * math.cos(ps)))
             Wair = T.T @ (-vel + np.array([0.0, 0.0, lam_loc * Om * R]))
             V = Wair - (np.cross(omega, p[j]) + pdot[j])
             Td = np.array([[1.0, dv[j], dw[j]], [-dv[j], 1.0, 0.0], [-dw[j], 0.0, 1.0]])
@@ -136,9 +143,10 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         qdd = P.Minv @ (Q - P.C @ qd - K @ q)
         dy[b * n : (b + 1) * n] = qd
         dy[nb * n + b * n : nb * n + (b + 1) * n] = qdd
-        # root loads: full distributed loads, incl. elastic accelerations
-        pdd = np.stack((0 * x, P.V.T @ qdd, P.W.T @ qdd), axis=1)
-        f_full = fI + fa - m * pdd
+        # root loads: full distributed loads, incl. elastic accelerations (radial: the foreshortening's)
+        udd = np.einsum("i,jik,k->j", qd, P.G, qd) + np.einsum("i,jik,k->j", q, P.G, qdd)
+        pdd = np.stack((-udd, P.V.T @ qdd, P.W.T @ qdd), axis=1)
+        f_full = fL + fa - m * pdd
         m_full = mI + ma - P.mass * P.kmsq * (P.PHI.T @ qdd)
         F_b = P.wq @ f_full
         M_b = P.wq @ (np.cross(p, f_full) + np.outer(m_full, xhat))
@@ -151,8 +159,23 @@ def twin(P, tab, y, psi, inp, theta_ref0):
         hub_a[3:] += T @ Ma_b
     qa = rho * math.pi * R**2 * (Om * R) ** 2 / P.inflow_scale
     out = np.zeros(3)
+    mu = vel / (Om * R)
+    if P.harmonic_inflow == 0.0:  # uniform momentum inflow, the harmonics relax to zero
+        vt = math.hypot(math.hypot(mu[0], mu[1]), -mu[2] + lam[0])
+        out = np.array([(-hub_a[2] / qa - 2 * vt * lam[0]) / (8 / (3 * math.pi)), -lam[1], -lam[2]])
+        dy[2 * nb * n :] = Om * out
+        return dy, hub, hub_a, root
+    lam_pp = lam.copy()
+    if P.wake_curvature:
+        # tip-path-plane rates: hub rates plus the rates of the disc tilt (multiblade coordinates)
+        sc = 2.0 / (nb * P.flap_arm)
+        b1c, b1s = sc * tpp[0], sc * tpp[1]
+        p_tpp = om_h[0] - (sc * tpp[3] + Om * b1c)
+        q_tpp = om_h[1] - (sc * tpp[2] - Om * b1s)
+        vt = math.hypot(math.hypot(mu[0], mu[1]), -mu[2] + lam[0])
+        lam_pp[1:] -= P.wake_curvature * lam[0] / vt * np.array([p_tpp, q_tpp]) / Om
     pitt_peters_derivs(
-        lam.copy(),
+        lam_pp,
         -hub_a[2] / qa,
         hub_a[3] / (qa * R),
         hub_a[4] / (qa * R),
@@ -165,9 +188,11 @@ def twin(P, tab, y, psi, inp, theta_ref0):
     return dy, hub, hub_a, root
 
 
-@pytest.fixture(scope="module")
-def rotor():
-    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0)
+@pytest.fixture(scope="module", params=[{}, {"wake_curvature": False}, {"inflow": "uniform"},
+                                        {"hub_rate_blades": False, "hub_rate_loads": False},
+                                        {"hub_rate_loads": False}, {"blade": "rigid"}])
+def rotor(request):
+    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0, **request.param)
 
 
 def test_kernel_matches_numpy_twin(rotor):

@@ -142,3 +142,30 @@ def test_wind_direction_invariance(mu, mz, delta, ct, f_s, f_c, l0, ls, lc):
 def test_steady_inflow_bad_input():
     with pytest.raises(InflowError, match="mu_x"):
         steady_inflow(0.005, 0.0, 0.0, math.nan, 0.0, 0.0)
+
+
+def test_uniform_momentum_inflow_is_glauert_without_harmonics():
+    from sim.rotor.aeroelastic.inflow import uniform_momentum_derivs
+
+    ct, mu, mz = 0.005, 0.2, 0.01
+    l0 = steady_inflow(ct, 0.0, 0.0, mu, 0.0, mz)[0]
+    out = np.empty(3)
+    uniform_momentum_derivs(np.array([l0, 0.01, -0.02]), ct, mu, 0.0, mz, out)
+    assert out[0] == pytest.approx(0.0, abs=1e-12)  # the same lambda0 as Pitt-Peters
+    assert out[1] == pytest.approx(-0.01) and out[2] == pytest.approx(0.02)  # harmonics relax to zero
+    uniform_momentum_derivs(np.array([0.0, 0.0, 0.0]), ct, 0.0, 0.0, 0.0, out)
+    assert out[0] == pytest.approx(ct / M_DIAG[0])
+
+
+def test_wake_curvature_inflow_signs_and_scaling():
+    """More inflow under the side of the disc that moves down (the tail in a nose-up pitch, the advancing
+    side in a right roll); K_R times the rate in hover, falling with lambda0 / V_T in forward flight."""
+    from sim.rotor.aeroelastic.inflow import wake_curvature_inflow
+
+    ls, lc = wake_curvature_inflow(1.5, 0.05, 0.0, 0.0, 0.0, 0.0, 0.01)
+    assert ls == 0.0 and lc == pytest.approx(0.015)
+    ls, lc = wake_curvature_inflow(1.5, 0.05, 0.0, 0.0, 0.0, 0.01, 0.0)
+    assert ls == pytest.approx(0.015) and lc == 0.0
+    ls, lc = wake_curvature_inflow(1.5, 0.012, 0.19, 0.0, 0.0, 0.0, 0.01)
+    assert lc == pytest.approx(0.015 * 0.012 / math.hypot(0.19, 0.012))
+
