@@ -123,6 +123,7 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
                            ixy=-inertia[0, 1], iyz=-inertia[1, 2])
     fkw = dict(fuselage_kw or {})
     fkw.setdefault("k_wash", fuselage_downwash)
+    fkw.setdefault("r_hub", rh)
     skw = dict(surface_kw or {})
     tp = surface_params(cfg.tailplane, TAILPLANE, k_wash=tail_downwash, **skw)
     fin = surface_params(cfg.fin, FIN, k_wash=0.0, **skw)

@@ -114,8 +114,11 @@ class VehicleTrim:
 
     Attributes: ``condition``; ``controls`` = (theta0, theta1s, theta1c, theta0_tail) [rad]; ``phi``,
     ``theta``, ``psi`` [rad]; ``state`` the packed airframe state; ``hub_loads`` (6,) shaft axes;
-    ``rotor_state`` (a warm start for the rotor); ``power_main``, ``power_tail`` [W]; ``residual`` max-norm
-    (normalised); ``residuals`` the vector; ``converged``; ``iterations``; ``evaluations``.
+    ``rotor_state`` (a warm start for the rotor); ``power_main``, ``power_tail`` [W] shaft powers;
+    ``residual`` max-norm (normalised); ``residuals`` the vector; ``converged``; ``iterations``;
+    ``evaluations``;
+    ``power_breakdown`` the power budget [W] (:func:`sim.power.power_breakdown`; its ``total`` is the engine
+    power).
     """
 
     condition: FlightCondition
@@ -134,11 +137,18 @@ class VehicleTrim:
     iterations: int
     evaluations: int
     method: str
+    power_breakdown: dict | None = None
 
     @property
     def power(self) -> float:
         """Main plus tail rotor shaft power [W]."""
         return self.power_main + self.power_tail
+
+    @property
+    def power_engine(self) -> float:
+        """Engine power [W]: the shaft power through the drive train plus the accessories (what flight tests
+        measure); the shaft power when there is no power budget."""
+        return self.power if self.power_breakdown is None else float(self.power_breakdown["total"])
 
     def as_user_dict(self) -> dict:
         """The trim in user units (degrees, kW, knots), as printed by ``helisim trim --json``."""
@@ -153,9 +163,12 @@ class VehicleTrim:
             "pitch_deg": math.degrees(self.theta),
             "roll_deg": math.degrees(self.phi),
             "heading_deg": math.degrees(self.psi),
-            "power_kw": self.power / 1e3,
+            "power_kw": self.power_engine / 1e3,
+            "power_shaft_kw": self.power / 1e3,
             "power_main_kw": self.power_main / 1e3,
             "power_tail_kw": self.power_tail / 1e3,
+            "power_breakdown_kw": None if self.power_breakdown is None else {
+                k: (None if v is None else v / 1e3) for k, v in self.power_breakdown.items()},
             "residual": self.residual,
             "converged": bool(self.converged),
             "iterations": self.iterations,
@@ -239,7 +252,8 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
             vb = st[S.VEL]
             res.append(math.asin(max(-1.0, min(1.0, vb[1] / max(np.linalg.norm(vb), 1e-9)))) - cond.sideslip)
         res.append(xdot[S.I_LAM_TR] / tr_omega)
-        last.update(state=st, loads=loads, diag=diag)
+        last.update(state=st, loads=loads, diag=diag, hub=hub,
+                    controls=RotorControls(float(th0), float(th1s), float(th1c), omega))
         return np.array(res)
 
     def fun(xr):
@@ -267,6 +281,13 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
     rotor_state = rotor.get_state() if hasattr(rotor, "get_state") else None
     diag = last["diag"]
     from sim.core.airframe import D_TR_POWER
+    from sim.power import power_breakdown
+
+    budget = None
+    if converged:
+        p_main = float(last["loads"][5] * omega)
+        budget = power_breakdown(cfg, rotor, last["hub"], last["controls"], diag, p_main,
+                                 hub_drag_loads=_hub_drag(ap, last["state"], diag))
 
     result = VehicleTrim(
         condition=cond, controls=xf[:4].copy(), phi=float(xf[4]), theta=float(xf[5]),
@@ -274,7 +295,7 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
         hub_loads=np.asarray(last["loads"]).copy(), rotor_state=rotor_state,
         power_main=float(last["loads"][5] * omega), power_tail=float(diag[D_TR_POWER]),
         residual=norm, residuals=r, converged=converged, iterations=sol.iterations,
-        evaluations=sol.evaluations, method=sol.method)
+        evaluations=sol.evaluations, method=sol.method, power_breakdown=budget)
     if not converged:
         names = ("theta0", "theta1s", "theta1c", "theta0_tail", "phi", "theta", "dpsi", "lambda_tail")
         at = [names[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
@@ -298,3 +319,14 @@ def _describe(cond: FlightCondition) -> str:
     if cond.sideslip:
         s += f", sideslip {math.degrees(cond.sideslip):.1f} deg"
     return s
+
+
+def _hub_drag(ap, state, diag):
+    """The hub-and-mast drag loads (6,) at O, body axes, contained in the airframe's fuselage part."""
+    from sim.core.airframe import D_RHO, D_VAIR
+    from sim.core.fuselage import hub_drag_add
+
+    out = np.zeros(6)
+    hub_drag_add(float(diag[D_VAIR]), float(diag[D_VAIR + 1]), float(diag[D_VAIR + 2]), float(state[S.I_P]),
+                 float(state[S.I_Q]), float(state[S.I_R]), float(diag[D_RHO]), ap.fus, out)
+    return out

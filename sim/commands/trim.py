@@ -45,8 +45,11 @@ def run(args) -> int:
               f"({args.rotor} rotor)")
         for k in ("theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg"):
             print(f"  {k:18s} {d[k]:9.3f}")
-        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   "
-              f"(main {d['power_main_kw']:.1f}, tail {d['power_tail_kw']:.1f})")
+        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   (engine; shaft: main {d['power_main_kw']:.1f}, "
+              f"tail {d['power_tail_kw']:.1f})")
+        for k, v in (d.get("power_breakdown_kw") or {}).items():
+            if v is not None and k not in ("total", "main_rotor_shaft"):
+                print(f"    {k:30s} {v:9.1f}")
         print(f"  {'residual':18s} {d['residual']:9.2e}   converged: {d['converged']}")
         if code:
             print(f"error: {d['error']}", file=sys.stderr)

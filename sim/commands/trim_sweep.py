@@ -78,8 +78,20 @@ def trim_sweep(cfg, rotor, speeds_kn, *, climb_fpm: float = 0.0, altitude_m: flo
     return out
 
 
+BREAKDOWN_LABELS = {
+    "main_rotor_induced": "main rotor induced", "main_rotor_profile": "main rotor profile",
+    "main_rotor_induced_and_profile": "main rotor induced + profile",
+    "parasite_fuselage": "fuselage parasite", "parasite_hub": "hub and mast parasite",
+    "parasite_empennage": "empennage parasite", "parasite_tail_rotor": "tail-rotor drag",
+    "climb_and_other": "climb and other", "tail_rotor": "tail rotor",
+    "transmission_and_accessories": "transmission and accessories"}
+"""Parts of ``power_breakdown_kw`` drawn by :func:`plot_trim_curves` (stacked, in this order)."""
+
+
 def plot_trim_curves(points: list[dict], path, title: str = "trim curves") -> None:
-    """PNG of the controls, attitudes and power against speed (matplotlib Agg, atomic write)."""
+    """PNG of the controls, attitudes and power against speed, and the power budget
+    (``power_breakdown_kw``) stacked against speed when the points carry it (matplotlib Agg, atomic
+    write)."""
     import io
     from pathlib import Path
 
@@ -92,7 +104,8 @@ def plot_trim_curves(points: list[dict], path, title: str = "trim curves") -> No
 
     ok = [d for d in points if d.get("converged")]
     v = [d["speed_kn"] for d in ok]
-    fig, axs = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    budget = [d for d in ok if d.get("power_breakdown_kw")]
+    fig, axs = plt.subplots(3 if budget else 2, 2, figsize=(10, 10 if budget else 7), sharex=True)
     for key, lab in (("theta0_deg", "θ0 (r=0)"), ("theta0_tail_deg", "θ0 tail")):
         axs[0, 0].plot(v, [d[key] for d in ok], "o-", label=lab)
     axs[0, 0].set_ylabel("collective [deg]")
@@ -102,9 +115,25 @@ def plot_trim_curves(points: list[dict], path, title: str = "trim curves") -> No
     for key, lab in (("pitch_deg", "pitch θ"), ("roll_deg", "roll φ")):
         axs[1, 0].plot(v, [d[key] for d in ok], "o-", label=lab)
     axs[1, 0].set_ylabel("attitude [deg]")
-    axs[1, 1].plot(v, [d["power_kw"] for d in ok], "o-", label="total")
+    axs[1, 1].plot(v, [d["power_kw"] for d in ok], "o-", label="total (engine)")
     axs[1, 1].plot(v, [d.get("power_tail_kw", float("nan")) for d in ok], "s--", label="tail rotor")
     axs[1, 1].set_ylabel("power [kW]")
+    if budget:
+        gs = axs[2, 0].get_gridspec()
+        for ax in axs[2]:
+            ax.remove()
+        axb = fig.add_subplot(gs[2, :])
+        vb = [d["speed_kn"] for d in budget]
+        parts = [k for k in BREAKDOWN_LABELS
+                 if any(abs(d["power_breakdown_kw"].get(k) or 0.0) > 0.05 for d in budget)]
+        ys = [[d["power_breakdown_kw"].get(k) or 0.0 for d in budget] for k in parts]
+        axb.stackplot(vb, ys, labels=[BREAKDOWN_LABELS[k] for k in parts], alpha=0.85)
+        axb.plot(vb, [d["power_breakdown_kw"]["total"] for d in budget], "k.-", label="total (engine)")
+        axb.set_ylabel("power budget [kW]")
+        axb.set_xlabel("airspeed [kn]")
+        axb.grid(True, alpha=0.4)
+        axb.legend(fontsize=7, ncol=2, loc="upper center")
+        axs = axs[:2]
     for ax in axs.flat:
         ax.grid(True, alpha=0.4)
         ax.legend()

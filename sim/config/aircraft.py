@@ -47,6 +47,9 @@ class Vehicle:
     hub_above_cg: float = spec("m", ge=0.0)
     cg_ahead_of_hub: float = spec("m")
     shaft_tilt_forward: float = spec("deg", ge=-20.0, le=20.0)
+    # drive train (optional): engine power = rotor shaft powers / transmission_efficiency + accessory_power
+    transmission_efficiency: float = spec("-", gt=0.5, le=1.0, default=1.0)
+    accessory_power: float = spec("W", ge=0.0, default=0.0)
 
     def __post_init__(self):
         if self.ixx * self.izz - self.ixz**2 <= 0.0:
@@ -90,6 +93,9 @@ class MainRotor:
     flap_inertia: float = spec("kg_m2", gt=0.0)
     flap_spring: float = spec("N_m_per_rad", ge=0.0)
     induced_power_factor: float = spec("-", ge=1.0, le=1.5, default=1.0)
+    # wake-curvature factor K_R of the full model's inflow (sim.rotor.aeroelastic.inflow), used only when
+    # the rotor option wake_curvature is on
+    wake_curvature_factor: float = spec("-", ge=0.0, le=5.0, default=0.0)
 
     @property
     def solidity(self) -> float:
@@ -226,6 +232,8 @@ class Fuselage:
     reference_length: float = spec("m", gt=0.0)
     plan_area: float = spec("m2", gt=0.0)
     side_area: float = spec("m2", gt=0.0)
+    # drag area of the rotor hub and mast (optional), acting at the hub (sim.core.fuselage.hub_drag_add)
+    hub_drag_area: float = spec("m2", ge=0.0, default=0.0)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from rotor_db.jit import njit
 from sim.core import state as S
 from sim.core.atmosphere import atmosphere
 from sim.core.empennage import SurfaceParams, surface_loads, wake_factor
-from sim.core.fuselage import FuselageParams, fuselage_loads
+from sim.core.fuselage import FuselageParams, fuselage_loads, hub_drag_add
 from sim.core.integrator import rk4_combine, rk4_stage_state
 from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
@@ -134,6 +134,7 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, out
         tot[i] = 0.0
     # fuselage
     alpha_f, beta_f = fuselage_loads(ua, va, wa, rho, v_i, ap.fus, part)
+    hub_drag_add(ua, va, wa, p, q, r, rho, ap.fus, part)  # the rotor hub and mast, with the fuselage
     _copy6(part, diag, D_FUS)
     for i in range(6):
         tot[i] += part[i]

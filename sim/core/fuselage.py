@@ -28,6 +28,12 @@ side flow gives no axial drag; inside the seams this share is 1 and the polynomi
 
 Optional main-rotor downwash on the fuselage: the air moves down (body z) at ``k_wash v_i`` where ``v_i`` is
 the main-rotor mean induced velocity [m/s], i.e. ``w_f = w - k_wash v_i`` (``k_wash = 0`` switches it off).
+
+Rotor hub and mast (:func:`hub_drag_add`): a bluff body of drag area ``f_hub`` (``[fuselage]``
+hub_drag_area_m2) at the hub, with the drag ``-1/2 rho |v| v f_hub`` along the velocity ``v`` of the hub
+relative to the air (the hub's drag coefficient taken independent of the flow direction, as for the
+near-axisymmetric hub); it acts at the hub, so it also pitches (and rolls) the airframe about O. The
+airframe adds it to the fuselage part.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ import numpy as np
 
 from rotor_db.jit import njit
 
-__all__ = ["FuselageParams", "fuselage_params", "fuselage_loads", "RHO_REF"]
+__all__ = ["FuselageParams", "fuselage_params", "fuselage_loads", "hub_drag_add", "RHO_REF"]
 
 RHO_REF = 1.225
 """Density at which the polynomials are dimensional (ISA sea level) [kg/m^3]."""
@@ -65,11 +71,18 @@ class FuselageParams(NamedTuple):
     cn90: float
     k_wash: float
     """Main-rotor downwash factor on the fuselage (0 = off)."""
+    hub_drag_area: float = 0.0
+    """Drag area of the rotor hub and mast [m^2] (0 = none)."""
+    hub_x: float = 0.0
+    hub_y: float = 0.0
+    hub_z: float = 0.0
+    """Hub centre from the reference point O, body axes [m]."""
 
 
 def fuselage_params(fus_cfg, *, cz90: float = 0.8, cy90: float = 0.8, cm90: float = 0.1, cn90: float = 0.1,
-                    delta_deg: float = 10.0, k_wash: float = 0.0) -> FuselageParams:
-    """Build :class:`FuselageParams` from the ``[fuselage]`` config section (``AircraftConfig.fuselage``)."""
+                    delta_deg: float = 10.0, k_wash: float = 0.0, r_hub=(0.0, 0.0, 0.0)) -> FuselageParams:
+    """Build :class:`FuselageParams` from the ``[fuselage]`` config section (``AircraftConfig.fuselage``);
+    ``r_hub`` [m]: the hub centre from O, body axes (where the hub drag acts)."""
     c = np.array([fus_cfg.x_coeffs, fus_cfg.z_coeffs, fus_cfg.m_coeffs, fus_cfg.y_coeffs, fus_cfg.n_coeffs],
                  dtype=float)
     if not (delta_deg > 0.0 and k_wash >= 0.0):
@@ -77,7 +90,8 @@ def fuselage_params(fus_cfg, *, cz90: float = 0.8, cy90: float = 0.8, cm90: floa
     q_ref = 0.5 * RHO_REF * fus_cfg.reference_speed**2
     return FuselageParams(c, q_ref, float(fus_cfg.polynomial_limit), math.radians(delta_deg),
                           float(fus_cfg.plan_area), float(fus_cfg.side_area), float(fus_cfg.reference_length),
-                          float(cz90), float(cy90), float(cm90), float(cn90), float(k_wash))
+                          float(cz90), float(cy90), float(cm90), float(cn90), float(k_wash),
+                          float(fus_cfg.hub_drag_area), float(r_hub[0]), float(r_hub[1]), float(r_hub[2]))
 
 
 @njit
@@ -169,3 +183,24 @@ def fuselage_loads(u, v, w, rho, v_i, fp, out):
     out[1] = k_lat * _coef(fp, 3, beta)
     out[5] = k_lat * _coef(fp, 4, beta)
     return alpha, beta
+
+
+@njit
+def hub_drag_add(u, v, w, p, q, r, rho, fp, out):
+    """Add the drag of the rotor hub and mast (module docstring) to the loads ``out`` (6,) at O, body axes.
+
+    ``u, v, w``: velocity of O relative to the air, ``p, q, r``: body rates (body axes, SI)."""
+    if fp.hub_drag_area <= 0.0:
+        return
+    hx, hy, hz = fp.hub_x, fp.hub_y, fp.hub_z
+    uh = u + q * hz - r * hy
+    vh = v + r * hx - p * hz
+    wh = w + p * hy - q * hx
+    k = -0.5 * rho * math.sqrt(uh * uh + vh * vh + wh * wh) * fp.hub_drag_area
+    fx, fy, fz = k * uh, k * vh, k * wh
+    out[0] += fx
+    out[1] += fy
+    out[2] += fz
+    out[3] += hy * fz - hz * fy
+    out[4] += hz * fx - hx * fz
+    out[5] += hx * fy - hy * fx

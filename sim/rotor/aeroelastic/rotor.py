@@ -385,6 +385,13 @@ class AeroelasticRotor:
 
         return periodic_state(self, hub, controls, tol=tol, per_tol=per_tol).mean.copy()
 
+    def power_split(self, hub: HubMotion, controls: RotorControls):
+        """Shaft, induced, profile and propulsive power [W] of the periodic state at (hub, controls)
+        (:func:`sim.rotor.aeroelastic.power.rotor_power_split`); the rotor is left in that state."""
+        from sim.rotor.aeroelastic.power import rotor_power_split
+
+        return rotor_power_split(self, hub, controls)
+
     @property
     def state_channels(self) -> tuple:
         ch = [
