@@ -6,15 +6,14 @@ Mass bookkeeping. The main-rotor hub loads returned by a rotor include the blade
 The rigid body integrated by the airframe is therefore the vehicle WITHOUT the main-rotor blades:
 
 - blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``) to the tip,
-  with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x 6.46 kg/m x 0.98 x 4.91 m =
-  124.3 kg);
+  with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x m0 x 0.98 R);
 - rigid-body mass ``m_vehicle - m_b``; its CG sits at ``c = -m_b r_hub / (m_vehicle - m_b)`` from the
   vehicle CG O (so that the whole vehicle's CG stays at O with the blades' mass centred at the hub);
 - the blades' rotational inertia stays in the rigid body by default (``subtract_blade_inertia=False``),
   and the flight loop gives the rotor the hub motion WITHOUT the angular acceleration (``sim/loop.py``):
   the rotor's inertial reaction to the hub angular acceleration is an added inertia that an explicit,
-  one-frame-lagged coupling cannot carry when it exceeds the remaining body inertia (in roll the blades
-  reflect about 780 kg m^2 against 649 kg m^2 left in the body: a growing high-frequency roll-yaw
+  one-frame-lagged coupling cannot carry when it approaches the remaining body inertia (in roll the
+  blades' inertia about O is about half of the vehicle's: a growing high-frequency roll-yaw
   oscillation). With ``subtract_blade_inertia=True`` also the blades' inertia about O is removed from
   the vehicle inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the
   in-plane axes, ``J = integral of m r^2 dr``) plus the parallel-axis term

@@ -55,7 +55,8 @@ independent of the state units):
    lateral;
 3. an oscillatory rigid-body pair in which p and q each take at least 0.25 is the
    "roll-pitch subsidence (coupled)" (the roll and pitch subsidences merged by the hingeless rotor's
-   cross-coupling, found at 80 kn and above with the quasi-static Bo-105 model);
+   cross-coupling: the full Bo-105 model in hover, where the wake curvature turns the hub moment per
+   body rate far off axis);
    otherwise the lowest-frequency longitudinal pair is the "phugoid", other longitudinal pairs
    "short period"; the lowest-frequency lateral pair is the "Dutch roll" at 15 kn and above and the
    "lateral phugoid" (the hover sway-roll oscillation) below, other lateral pairs "lateral oscillation";

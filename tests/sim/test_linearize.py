@@ -289,16 +289,21 @@ def hover():
 
 
 def test_hover_classical_modes_and_unstable_phugoid(hover):
+    """With the wake curvature the hub moment per body rate is turned about 45-50 deg off axis in hover
+    (docs/model_validation.md): the roll and pitch subsidences merge into one stable oscillatory pair."""
+    from sim.linearize import COUPLED_ROLL_PITCH
+
     _, _, lm = hover
     names = {m.name: m for m in lm.modes}
-    for n in ("phugoid", "lateral phugoid", "roll subsidence", "pitch subsidence", "heave subsidence",
-              "yaw subsidence"):
+    for n in ("phugoid", "lateral phugoid", COUPLED_ROLL_PITCH, "heave subsidence", "yaw subsidence"):
         assert n in names, [m.name for m in lm.modes]
     ph = names["phugoid"]
     assert ph.oscillatory and ph.eigenvalue.real > 0.0  # hingeless-rotor hover phugoid: unstable
     # heave subsidence ~ Z_w of a hovering helicopter (Padfield Table 4.x range: -0.2 .. -0.4 1/s)
     assert -0.5 < names["heave subsidence"].eigenvalue.real < -0.15
-    assert names["roll subsidence"].eigenvalue.real < names["pitch subsidence"].eigenvalue.real < -2.0
+    rp = names[COUPLED_ROLL_PITCH]
+    assert rp.oscillatory and rp.eigenvalue.real < -2.0
+    assert rp.participation["p"] > 0.25 and rp.participation["q"] > 0.25
 
 
 def test_hover_eigenvalues_converge_with_the_perturbation_size(hover):

@@ -206,7 +206,7 @@ def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
     cfg = bp.load_build_config(DEFAULT_CONFIG)
     assert cfg.identification["blade_inertia"] is True
     mb = blade_mass_properties(load_aircraft(cfg.aircraft)).mass
-    assert 120.0 < mb < 130.0  # four Bo-105 blades, about 124.3 kg
+    assert 110.0 < mb < 130.0  # four Bo-105 blades, about 113 kg
     fc = fit_config_of(cfg)
     X, Y, u, v = bp.OUTPUT_NAMES.index("X"), bp.OUTPUT_NAMES.index("Y"), bp.INPUT_NAMES.index("u"), \
         bp.INPUT_NAMES.index("v")

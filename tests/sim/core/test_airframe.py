@@ -26,9 +26,11 @@ HOVER_HUB = np.array([0.0, 0.0, -2200.0 * G0, 0.0, 0.0, 8000.0])
 
 def test_blade_mass_bookkeeping():
     bm = blade_mass_properties(CFG)
-    m0, R = 6.46, 4.91
+    m0, R = CFG.blade.mass_per_length, 4.91  # uniform blade from 0.02 R
     assert bm.mass_per_blade == pytest.approx(m0 * 0.98 * R, rel=1e-12)
-    assert bm.mass == pytest.approx(4 * m0 * 0.98 * R, rel=1e-12)  # 124.3 kg
+    assert bm.mass == pytest.approx(4 * m0 * 0.98 * R, rel=1e-12)  # 113.0 kg
+    # the flap inertia of the uniform blade is Helisim's I_beta (the configuration's mass per length)
+    assert bm.second_moment_per_blade == pytest.approx(CFG.main_rotor.flap_inertia, rel=1e-3)
     assert bm.second_moment_per_blade == pytest.approx(m0 * R**3 * (1 - 0.02**3) / 3, rel=1e-6)
     rb = AP.rb
     assert rb.mass == pytest.approx(2200.0 - bm.mass)

@@ -95,6 +95,12 @@ def fuselage_loads(u, v, w, rho, F, k_wash=0.0, v_i=0.0):
     return np.array([kl * Fn(0, al), kt * Fn(3, be), kl * Fn(1, al), 0.0, kl * Fn(2, al), kt * Fn(4, be)])
 
 
+def hub_drag_loads(v_hub, rho, area, r_hub):
+    """Drag of the rotor hub and mast: -1/2 rho |v| v f at the hub, as loads (6,) about O."""
+    F = -0.5 * rho * np.linalg.norm(v_hub) * area * np.asarray(v_hub, dtype=float)
+    return np.concatenate([F, np.cross(r_hub, F)])
+
+
 def surface_cl_cd(alpha, a, cl_max, c_n, cd0, a_st, d):
     s, c = math.sin(alpha), math.cos(alpha)
     ae = math.atan(s / c) if c != 0 else math.copysign(math.pi / 2, s)
@@ -157,7 +163,8 @@ def wake_factor(d_shaft, v_hub_shaft, v_i, R):
         return 0.0
     centre = -d_shaft[2] * np.asarray(v_hub_shaft[:2]) / lam
     d = np.linalg.norm(np.asarray(d_shaft[:2]) - centre)
-    return 1.0 / (1.0 + math.exp(-(R - d) / (0.1 * R)))
+    z = -(R - d) / (0.1 * R)
+    return 0.0 if z > 700.0 else 1.0 / (1.0 + math.exp(z))  # exp overflows to inf in the kernel: 0
 
 
 def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, fus_cfg):
@@ -170,6 +177,7 @@ def airframe_derivs(x, hub_loads, theta0_tail, wind_ned, gust_body, v_i, ap, fus
     S = ap.body_to_shaft
     total = np.zeros(6)
     total += fuselage_loads(*v_air, rho, fus_cfg, ap.fus.k_wash, v_i)
+    total += hub_drag_loads(v_air + np.cross(w, ap.r_hub), rho, fus_cfg.hub_drag_area, ap.r_hub)
     F_hub = S.T @ np.asarray(hub_loads[:3])
     M_hub = S.T @ np.asarray(hub_loads[3:]) + np.cross(ap.r_hub, F_hub)
     total += np.concatenate([F_hub, M_hub])

@@ -27,7 +27,7 @@ from sim.rotor import rom as R
 from sim.rotor.contract import HubMotion, RotorControls
 
 CFG = load_aircraft()
-BLADE_MASS = __import__("sim.airframe", fromlist=["x"]).blade_mass_properties(CFG).mass  # about 124.3 kg
+BLADE_MASS = __import__("sim.airframe", fromlist=["x"]).blade_mass_properties(CFG).mass  # about 113 kg
 OMR = CFG.main_rotor.omega * CFG.main_rotor.radius
 ENV = ((0.0, 0.3), (-0.02, 0.06))
 
@@ -401,7 +401,7 @@ def test_density_scales_the_aerodynamic_loads_not_the_blade_weight(tmp_path):
     """At another air density than the database's, the loads are sigma F + (1 - sigma)(-m_b acc) and
     sigma M (sigma = rho / rho_db), in the step (against the twin), the steady state and the linear
     model."""
-    assert abs(BLADE_MASS - 124.3) < 0.1  # the four Bo-105 blades
+    assert abs(BLADE_MASS - 4 * CFG.blade.mass_per_length * 0.98 * CFG.main_rotor.radius) < 0.1  # four blades
     p = tmp_path / "db.npz"
     make_db(seed=4, rho_db=1.225).save(p)
     rom = R.RomRotor(p)

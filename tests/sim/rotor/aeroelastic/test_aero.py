@@ -19,6 +19,7 @@ B = 0.5 * C
 TAB = build_naca23012_table(load_aircraft().airfoil)
 A0 = 6.0
 ALPHA0 = -1.2 * D
+CD_MIN = load_aircraft().airfoil.cd_min
 
 
 def coeffs_twin(tab, alpha, mach):
@@ -78,7 +79,7 @@ def test_thin_airfoil_small_angles():
     assert alpha == pytest.approx(theta - math.atan(up / ut), abs=1e-14)
     # in-plane: induced drag (lift tilted back by phi) plus profile drag, both opposing motion
     cl = A0 * (alpha - ALPHA0)
-    cd = 0.006 + 0.2 * alpha**2
+    cd = CD_MIN + 0.2 * alpha**2
     assert fy == pytest.approx(-q * C * (cl * up / ut + cd), rel=2e-3)
     assert fx == 0.0 and mx == pytest.approx(0.0, abs=1e-12)
     # compressible: Prandtl-Glauert on the lift slope

@@ -125,8 +125,9 @@ def test_cl_max_near_16_deg(af):
 def test_cd_min(tab):
     alpha = np.linspace(-10 * D, 10 * D, 2001)
     cd = np.array([airfoil_coeffs(tab, a, 0.0)[1] for a in alpha])
-    assert cd.min() == pytest.approx(0.006, abs=1e-5)
-    assert airfoil_coeffs(tab, 10 * D, 0.0)[1] < 0.015  # smooth-section polar magnitude
+    cd_min = load_aircraft().airfoil.cd_min
+    assert cd.min() == pytest.approx(cd_min, abs=1e-5)
+    assert airfoil_coeffs(tab, 10 * D, 0.0)[1] < cd_min + 0.009  # cd_min + 0.2 alpha^2
 
 
 def test_flat_plate_limits(tab):
@@ -155,7 +156,7 @@ def test_drag_rise_above_mdd(tab, af):
     h = 1e-5
     dcd = (naca23012_coeffs(af, 0.0, 0.75 + h)[1] - naca23012_coeffs(af, 0.0, 0.75 - h)[1]) / (2 * h)
     assert float(dcd) == pytest.approx(0.1, rel=1e-6)
-    assert airfoil_coeffs(tab, 0.0, 0.9)[1] == pytest.approx(0.006 + 20.0 * (0.9 - m_cr) ** 4, rel=1e-9)
+    assert airfoil_coeffs(tab, 0.0, 0.9)[1] == pytest.approx(af.cd_min + 20.0 * (0.9 - m_cr) ** 4, rel=1e-9)
 
 
 def test_reversed_flow(tab):

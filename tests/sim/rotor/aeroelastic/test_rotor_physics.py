@@ -221,7 +221,7 @@ def test_shaft_yaw_rate_is_a_change_of_rotor_speed(rotor):
     for h, c in ((hub._replace(omega_b=np.array([0.0, 0.0, r])), RotorControls(0.21, 0.0, 0.0, om)),
                  (hub, RotorControls(0.21, 0.0, 0.0, om - r))):
         rotor.reset()
-        ps = periodic_state(rotor, h, c, tol=1e-6, max_revs=200)
+        ps = periodic_state(rotor, h, c, tol=1e-8, per_tol=2e-5, max_revs=300)
         out.append((ps.mean, ps.rev.tip[-1, 0]))
     (mA, tA), (mB, tB) = out
     T = -mB[2]

@@ -197,7 +197,7 @@ def test_tension_closed_form_with_hub_offset():
 def test_config_structure_is_dimensional():
     cfg = load_aircraft()
     s = structure_from_config(cfg)
-    R, om, m0 = cfg.main_rotor.radius, cfg.main_rotor.omega, 6.46
+    R, om, m0 = cfg.main_rotor.radius, cfg.main_rotor.omega, cfg.blade.mass_per_length
     assert s.clamp == pytest.approx(0.02 * R)
     assert s.ei_flap[0] == pytest.approx(0.0108 * m0 * om**2 * R**4)
     assert s.k_m2[0] == pytest.approx(0.0283 * R)
