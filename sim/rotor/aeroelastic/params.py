@@ -28,15 +28,19 @@ from typing import NamedTuple
 import numpy as np
 
 from sim.rotor.aeroelastic.airfoil import AirfoilTable, build_naca23012_table
-from sim.rotor.aeroelastic.dynamics import KernelParams
+from sim.rotor.aeroelastic.dynamics import (
+    AERO_QUASI_STEADY,
+    AERO_UNSTEADY,
+    INFLOW_PETERS_HE,
+    INFLOW_PITT_PETERS,
+    KernelParams,
+)
 from sim.rotor.aeroelastic.modes import BladeModes, blade_modes, foreshortening, modes_at
+from sim.rotor.aeroelastic.peters_he import layout as ph_layout
 from sim.rotor.aeroelastic.structure import properties_at
 
-__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params", "rigid_blade_modes", "BLADE_MODELS",
-           "INFLOW_MODELS"]
-
-BLADE_MODELS = ("elastic", "rigid")
-INFLOW_MODELS = ("pitt-peters", "uniform")
+__all__ = ["ModelOptions", "RotorModel", "build_model", "kernel_params", "rigid_blade_modes", "AERO_MODELS",
+           "BLADE_MODELS", "INFLOW_MODELS"]
 
 
 class ModelOptions(NamedTuple):
@@ -52,11 +56,18 @@ class ModelOptions(NamedTuple):
     1 - sqrt(2 C_T)/N_b = 0.975 at the Bo-105 design C_T), with ``n_tip`` drag-only stations there
     (B = 1: no tip loss).
 
+    Model options (the defaults are the model the shipped rotor database was identified from):
+    ``aero``: ``"quasi-steady"`` (Greenberg, ``aero.section_loads``) or ``"unsteady"`` (attached-flow
+    Leishman–Beddoes indicial lag of the circulatory lift, ``aero.section_loads_indicial``); ``inflow``:
+    ``"pitt-peters"`` (3 states, ``inflow.py``), ``"peters-he"`` (``peters_he.py``, harmonics
+    0..``ph_max_harmonic``, radial shapes up to the power ``ph_max_power``) or ``"uniform"`` (momentum
+    lambda0 only, no first-harmonic inflow: an ablation of the Pitt–Peters model).
+
     Physics switches (``dynamics.py``, "Switches"): ``blade`` "elastic" | "rigid" (module docstring);
-    ``inflow`` "pitt-peters" | "uniform" (momentum lambda0 only, no first-harmonic inflow);
-    ``wake_curvature``: the wake-curvature inflow with ``main_rotor.wake_curvature_factor`` K_R;
-    ``hub_rate_blades``, ``hub_rate_loads``: False leaves the hub angular velocity out of the blades'
-    inertial loads in their equations / in the hub-load summation (ablation diagnostics, not physics)."""
+    ``wake_curvature``: the wake-curvature inflow with ``main_rotor.wake_curvature_factor`` K_R (with the
+    Pitt–Peters inflow; the Peters–He option has no wake-curvature term); ``hub_rate_blades``,
+    ``hub_rate_loads``: False leaves the hub angular velocity out of the blades' inertial loads in their
+    equations / in the hub-load summation (ablation diagnostics, not physics)."""
 
     n_flap: int = 3
     n_lag: int = 2
@@ -70,11 +81,19 @@ class ModelOptions(NamedTuple):
     q_limit_twist_rad: float = 1.0
     tip_loss_B: float = 0.97
     n_tip: int = 3
-    blade: str = "elastic"
+    aero: str = "quasi-steady"
     inflow: str = "pitt-peters"
+    ph_max_harmonic: int = 5
+    ph_max_power: int = 6
+    blade: str = "elastic"
     wake_curvature: bool = True
     hub_rate_blades: bool = True
     hub_rate_loads: bool = True
+
+
+AERO_MODELS = ("quasi-steady", "unsteady")
+INFLOW_MODELS = ("pitt-peters", "peters-he", "uniform")
+BLADE_MODELS = ("elastic", "rigid")
 
 
 class RotorModel(NamedTuple):
@@ -122,10 +141,19 @@ def check_options(opt: ModelOptions) -> ModelOptions:
         raise ValueError(f"rotor option n_tip: need an integer >= 1, got {opt.n_tip!r}")
     if not math.isfinite(opt.theta_ref_deg):
         raise ValueError(f"rotor option theta_ref_deg: must be finite, got {opt.theta_ref_deg!r}")
+    if opt.aero not in AERO_MODELS:
+        raise ValueError(f"rotor option aero: must be one of {', '.join(AERO_MODELS)}, got {opt.aero!r}")
     for name, allowed in (("blade", BLADE_MODELS), ("inflow", INFLOW_MODELS)):
         if getattr(opt, name) not in allowed:
             raise ValueError(f"rotor option {name}: must be one of {', '.join(allowed)}, got "
                              f"{getattr(opt, name)!r}")
+    for name in ("ph_max_harmonic", "ph_max_power"):
+        v = getattr(opt, name)
+        if int(v) != v or v < 1:
+            raise ValueError(f"rotor option {name}: must be an integer >= 1, got {v!r}")
+    if opt.ph_max_power < opt.ph_max_harmonic:
+        raise ValueError(f"rotor option ph_max_power = {opt.ph_max_power!r} must be >= ph_max_harmonic = "
+                         f"{opt.ph_max_harmonic!r}")
     for name in ("wake_curvature", "hub_rate_blades", "hub_rate_loads"):
         if not isinstance(getattr(opt, name), (bool, np.bool_)):
             raise ValueError(f"rotor option {name}: must be true or false, got {getattr(opt, name)!r}")
@@ -180,6 +208,29 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
             amp = max(np.max(np.abs(fine.w[i])), np.max(np.abs(fine.v[i])), 1e-12)
             q_limit[i] = opt.q_limit_deflection_R * R / amp
     f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)
+    i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)
+    ns = xs.size
+    if opt.inflow == "peters-he":
+        lay = ph_layout(int(opt.ph_max_harmonic), int(opt.ph_max_power))
+        shp = lay.shapes(xs / R) * aero[None, :]
+        ph = dict(inflow_model=INFLOW_PETERS_HE, n_inflow=lay.n_states, ph_harm=i64(lay.harm), ph_n0=lay.n0,
+                  ph_nc=lay.nc, ph_ns=lay.ns, ph_K=f64(lay.K), ph_gamma_c=f64(lay.gamma_c),
+                  ph_gamma_s=f64(lay.gamma_s), ph_e1_c=i64(lay.e1_c), ph_e2_c=i64(lay.e2_c),
+                  ph_c2_c=f64(lay.c2_c), ph_e1_s=i64(lay.e1_s), ph_e2_s=i64(lay.e2_s), ph_c2_s=f64(lay.c2_s),
+                  ph_max_harmonic=lay.max_harmonic, ph_phi=f64(shp),
+                  ph_force=f64(shp * lay.force_scale[:, None]), ph_eq_index=i64(lay.eq_index),
+                  ph_eq_scale=f64(lay.eq_scale))
+    else:
+        z2, z2i = np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int64)
+        ph = dict(inflow_model=INFLOW_PITT_PETERS, n_inflow=3, ph_harm=np.zeros(0, dtype=np.int64), ph_n0=0,
+                  ph_nc=0, ph_ns=0, ph_K=np.zeros(0), ph_gamma_c=z2, ph_gamma_s=z2, ph_e1_c=z2i, ph_e2_c=z2i,
+                  ph_c2_c=z2, ph_e1_s=z2i, ph_e2_s=z2i, ph_c2_s=z2, ph_max_harmonic=0,
+                  ph_phi=np.zeros((0, ns)), ph_force=np.zeros((0, ns)),
+                  ph_eq_index=np.zeros(3, dtype=np.int64),
+                  ph_eq_scale=np.ones(3))
+    unsteady = opt.aero == "unsteady"
+    curved = opt.wake_curvature and opt.inflow == "pitt-peters"
+    k_r = float(mr.wake_curvature_factor) if curved else 0.0
     return KernelParams(
         nb=int(mr.blades),
         n=int(n),
@@ -218,8 +269,11 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         C=f64(modes.C),
         q_limit=f64(q_limit),
         settle_c=f64(2.0 * np.abs(modes.freqs)),
-        harmonic_inflow=1.0 if opt.inflow == "pitt-peters" else 0.0,
-        wake_curvature=float(mr.wake_curvature_factor) if opt.wake_curvature else 0.0,
+        aero_model=AERO_UNSTEADY if unsteady else AERO_QUASI_STEADY,
+        n_ua=2 * int(mr.blades) * ns if unsteady else 0,
+        **ph,
+        harmonic_inflow=0.0 if opt.inflow == "uniform" else 1.0,
+        wake_curvature=k_r,
         flap_arm=float(R - s.clamp),
         hub_rate_blades=1.0 if opt.hub_rate_blades else 0.0,
         hub_rate_loads=1.0 if opt.hub_rate_loads else 0.0,
