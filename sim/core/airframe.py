@@ -23,7 +23,7 @@ from rotor_db.jit import njit
 from sim.core import state as S
 from sim.core.atmosphere import atmosphere
 from sim.core.empennage import SurfaceParams, surface_loads, wake_factor
-from sim.core.fuselage import FuselageParams, fuselage_loads
+from sim.core.fuselage import FuselageParams, fuselage_loads, hub_drag_add
 from sim.core.integrator import rk4_combine, rk4_stage_state
 from sim.core.rigid_body import RigidBodyParams, rigid_body_derivs
 from sim.core.rotations import ned_to_body, quat_normalise
@@ -184,6 +184,7 @@ def _derivs_core(x, theta0_tail, wind_ned, gust_body, v_i, ap, out, diag, scratc
     part[3] += rfu[1] * part[2] - rfu[2] * part[1]
     part[4] += rfu[2] * part[0] - rfu[0] * part[2]
     part[5] += rfu[0] * part[1] - rfu[1] * part[0]
+    hub_drag_add(ua, va, wa, p, q, r, rho, ap.fus, part)  # the rotor hub and mast, with the fuselage
     _copy6(part, diag, D_FUS)
     for i in range(6):
         tot[i] += part[i]
