@@ -186,7 +186,7 @@ def main(argv=None) -> int:
             print(f"{out}: differs from what the results give; run python -m tools.model_validation")
             return 1
         return 0
-    from sim.io.record import atomic_write_bytes
+    from rotor_db.atomic import atomic_write_bytes
 
     atomic_write_bytes(out, text.encode())
     return 0

@@ -96,7 +96,7 @@ def textbook(cfg, rotor, trim) -> dict:
 
 
 def run(speeds_kn, log=print) -> dict:
-    from sim.commands.trim_sweep import trim_sweep
+    from sim.sweep import trim_sweep
     from sim.config.aircraft import load_aircraft
     from sim.loop import make_rotor
 
@@ -118,7 +118,7 @@ def run(speeds_kn, log=print) -> dict:
 
 
 def main(argv=None) -> int:
-    from sim.commands.trim_sweep import parse_speeds
+    from sim.sweep import parse_speeds
 
     p = argparse.ArgumentParser(prog="python -m tools.power_budget", description=__doc__.split("\n\n")[0])
     p.add_argument("--speeds-kn", default="0:100:10", help="START:STOP:STEP or a list [kn]")
@@ -133,7 +133,7 @@ def main(argv=None) -> int:
     if a.out:
         from pathlib import Path
 
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(a.out, (text + "\n").encode())

@@ -326,7 +326,7 @@ def main(argv=None) -> int:
     res = run(names, speeds, Path(a.cache) if a.cache else None, log=lambda s: print(s, file=sys.stderr))
     text = json.dumps(res, indent=1)
     if a.out:
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(a.out, (text + "\n").encode())
