@@ -37,7 +37,7 @@ def test_readme_is_within_budget_with_the_quick_start_and_the_headline_block():
 
 @pytest.mark.parametrize("path", user_files(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_work_items_in_what_users_read(path):
-    found = work_items(path.read_text(encoding="utf-8"))
+    found = work_items(path.read_text(encoding="utf-8"), path.relative_to(ROOT).as_posix())
     assert not found, f"{path.relative_to(ROOT)} names internal work items: {found}"
 
 

@@ -17,18 +17,7 @@ TEXT = {".py", ".md", ".toml", ".txt", ".cfg", ".ini", ".json", ".sh", ".yml", "
 SKIP_DIRS = {".git", ".venv", ".venv-ci", "venv", "build", "dist", "__pycache__", ".pytest_cache",
              ".hypothesis", ".ruff_cache", ".numba_cache", "runs", "out"}
 UNSHIPPED = re.compile(work_items.UNSHIPPED, re.IGNORECASE)
-# Text that stays until the artefact it keys is rebuilt: the results a command wrote (they change when
-# the command runs again: helisim validate-db, build-db, then helisim report, which renders the validation
-# results into docs/validation.md), and a source string hashed into the rotor configuration the shipped
-# database was built for (sim.rotor.rom.rotor_config_hash).
-UNTIL_REBUILT = {
-    "rotor_db/data/bo105_default.npz.validation.json": ("(seed 000)", "(rotor-models.md 6.4)"),
-    "rotor_db/data/bo105_default.report.json": ("(rotor-models.md 6.4 asks <= 5%)",),
-    "docs/validation.md": ("only points with gamma^2 >= 0.8 (rotor-models.md 6.4) |",),
-    "sim/config/bo105.toml": ('source = "Padfield / Bhat & Ganguli (seed 002): blade pitch ranges"',),
-    # the pattern's own tests
-    "tests/sim/test_cli.py": ('"seed 000\'s manoeuvre"', '"see reference/ecosystem.md"'),
-}
+UNTIL_REBUILT = work_items.UNTIL_REBUILT
 THIS = {Path(__file__).resolve(), Path(work_items.__file__).resolve()}  # the pattern and its use
 
 
