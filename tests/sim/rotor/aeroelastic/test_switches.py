@@ -35,7 +35,7 @@ def forward(speed=51.4, tilt=0.105):
     return HubMotion(vel, np.zeros(3), acc, np.zeros(3), 1.225, 340.3)
 
 
-@pytest.mark.parametrize("field, value", [("blade", "flexible"), ("inflow", "peters-he"),
+@pytest.mark.parametrize("field, value", [("blade", "flexible"), ("inflow", "free-wake"),
                                           ("wake_curvature", 1), ("hub_rate_loads", "no")])
 def test_bad_switch_names_the_option(field, value):
     with pytest.raises(ValueError, match=field):
