@@ -153,7 +153,7 @@ def _write_parquet(path: Path, rows: list[dict], meta: dict) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from sim.io.record import atomic_open
+    from rotor_db.atomic import atomic_open
 
     table = pa.Table.from_pylist(rows)
     table = table.replace_schema_metadata({b"helisim": json.dumps(meta).encode()})
@@ -325,7 +325,8 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
 
             summary["plots"] = [str(p) for p in write_plots(out, camp, runs, rows)]
         summary["wall_time_s"] = time.perf_counter() - t_start
-        from sim.io.record import _jsonable, atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
+        from sim.io.record import _jsonable
 
         atomic_write_bytes(out / "campaign.json",
                            (json.dumps(_jsonable(dict(summary)), indent=1, allow_nan=False) + "\n").encode())

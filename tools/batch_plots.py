@@ -36,7 +36,7 @@ def _histories(out: Path, campaign, runs) -> dict:
 
 
 def _save(fig, path: Path) -> Path:
-    from sim.io.record import atomic_open
+    from rotor_db.atomic import atomic_open
 
     with atomic_open(path, "wb") as f:
         fig.savefig(f, format="png", dpi=90)
