@@ -184,7 +184,7 @@ class ModelCoefficients:
     ``C (n_out, n_states, Q)``; ``A0, A1, A2 (n_out, n_in, Q)`` (zero when the term is absent);
     ``f0 (n_out, Q)``, ``x0 (n_in, Q)``: trim reference outputs and inputs.
 
-    The air-density correction (zero when not built; ``sim.core.rom_step``, item 7): the database holds
+    The air-density correction (zero when not built; ``sim.rotor.rom_step``, item 7): the database holds
     the rotor at one density rho_db, and scaling its aerodynamic loads by rho / rho_db misses the change of
     the blades' Lock number (flapping, so the hub moments, are not proportional to the density at the same
     pitches). ``f0_rho (n_out, Q)`` [load / (kg/m^3)]: the part of d f0 / d rho at the trim pitches that

@@ -100,7 +100,7 @@ class ActuatorChannels:
     theta0_tail; any other is appended), ranges ``lo``, ``hi`` [rad] and rate limits ``rate`` [rad/s]
     (n,), the mixing ``g0`` (n,), ``G`` (n, 4) from the clipped inceptors (stick_lat, stick_lon,
     collective, pedal) to each channel's normalised travel ``s = g0 + G u`` (command ``lo + s (hi - lo)``).
-    A rotor names the channels of its collective and cyclics (``sim.rotor.kernel.RotorSpec.channels``)."""
+    A rotor names the channels of its collective and cyclics (``sim.rotorset.RotorSpec.channels``)."""
 
     names: tuple
     lo: np.ndarray

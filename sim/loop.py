@@ -37,7 +37,7 @@ from sim.io.frame import Channel, FrameSchema, vehicle_schema
 from sim.pilot import PITCH_CHANNELS
 from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
 from sim.rotor.contract import HUB_LOAD_NAMES, HUB_LOAD_UNITS, RotorControls
-from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
+from sim.rotorset import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRateFilter, uses_rate_filter: API
     ROTOR_RATE_FILTER_RAD_S,
     RotorRateFilter,
     bo105_rotors,
@@ -134,7 +134,7 @@ class Flight:
     ``record_trace(trace, dt)``, e.g. ``tools.validate_db.RecordingRotor``) is handed the main rotor's trace
     (``sim.core.rotors.N_TRACE`` columns per frame) after the run.
 
-    ``rotors`` (after construction) is the aircraft's rotor list (:class:`sim.rotor.kernel.RotorSpec`: the
+    ``rotors`` (after construction) is the aircraft's rotor list (:class:`sim.rotorset.RotorSpec`: the
     main rotor, the tail rotor); ``block_frames`` the frames per kernel call of a headless run.
     """
 
@@ -196,7 +196,7 @@ class Flight:
         self._runs = 0
 
     def set_rotors(self, rotors, channels=None, pitch=None) -> None:
-        """Fly this list of rotors (:class:`sim.rotor.kernel.RotorSpec`; the first is the record's main rotor)
+        """Fly this list of rotors (:class:`sim.rotorset.RotorSpec`; the first is the record's main rotor)
         with these actuator channels (:class:`sim.controls.ActuatorChannels`, default the ones set) starting
         at the pitches ``pitch`` (n_channels,) [rad] (default: the trim's for the four standard channels).
         The schema follows (each further rotor's loads and states, each further channel's pitch)."""

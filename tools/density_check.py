@@ -1,7 +1,7 @@
 """The ROM's air-density handling against the full rotor, at the first frame of two validate-db flights.
 
 ``python -m tools.density_check [DB] [--replay]`` prints JSON (what the density correction of
-``sim.core.rom_step`` is for; ``docs/model-notes.md``, air density):
+``sim.rotor.rom_step`` is for; ``docs/model-notes.md``, air density):
 
 * ``steady``: per scenario (``decelerated_descent``, 1000 m; ``lateral_cyclic_40kn``, 300 m), the hub
   motion and pitches of the first frame flown with the ROM; the periodic mean hub loads of the full

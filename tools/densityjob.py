@@ -1,7 +1,7 @@
 """The air-density correction of one database condition (``helisim build-db``, after its condition job).
 
 The database holds the rotor at one air density rho_db; at another density the ROM scales the aerodynamic
-part of its loads by sigma = rho / rho_db (``sim.core.rom_step``, item 7). That misses the change of the
+part of its loads by sigma = rho / rho_db (``sim.rotor.rom_step``, item 7). That misses the change of the
 blades' Lock number gamma = rho a c R^4 / I_b: on a hingeless rotor the flapping at the same pitches, so
 the hub moments, are not proportional to the density (the flap spring (nu^2 - 1) is not large against
 gamma / 8). This job measures what the scaling misses with the full model, at the condition's trim:

@@ -96,9 +96,9 @@ def textbook(cfg, rotor, trim) -> dict:
 
 
 def run(speeds_kn, log=print) -> dict:
-    from sim.sweep import trim_sweep
     from sim.config.aircraft import load_aircraft
     from sim.loop import make_rotor
+    from sim.sweep import trim_sweep
 
     cfg = load_aircraft()
     rotor = make_rotor("full", cfg)

@@ -34,7 +34,7 @@ each figure the median over ``--n`` calls [us]:
     ``sim.controls.Actuators.step`` from Python (what the loop called per frame before the actuators were
     folded into the compiled frame).
 ``rom_step_compiled``
-    ``sim.core.rom_step.rom_step`` alone in one compiled loop at the flight's last hub motion (the state
+    ``sim.rotor.rom_step.rom_step`` alone in one compiled loop at the flight's last hub motion (the state
     reset every call).
 
 All in one process, one after the other: on a shared machine compare figures of the same run.
@@ -158,7 +158,7 @@ from rotor_db.query import query_and_step as __query_and_step  # noqa: E402
 from sim.core.airframe import airframe_frame as __airframe_frame  # noqa: E402
 from sim.core.flight import record_row as __record_row  # noqa: E402
 from sim.core.pilot_law import pilot_step as __pilot_step  # noqa: E402
-from sim.core.rom_step import rom_step as __rom_step  # noqa: E402
+from sim.rotor.rom_step import rom_step as __rom_step  # noqa: E402
 
 
 def _time(fn, n: int) -> dict:

@@ -113,7 +113,7 @@ TRIM_SPEEDS_KN = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0, 120.0, 140.0)
 TRIM_SPEEDS_QUICK_KN = (0.0, 60.0, 120.0)
 TRIM_ALTITUDE_M = 2000.0
 """[m] Part (e) trims at sea level (the database's density) and again at this altitude (ISA density
-0.82 of sea level): the ROM's density scaling and correction (``sim.core.rom_step``, air density)."""
+0.82 of sea level): the ROM's density scaling and correction (``sim.rotor.rom_step``, air density)."""
 HUB_MOTION_NOTE = "flown closed loop with the ROM, prescribed to both rotors (as in Gori et al. 2014)"
 """How the time-domain cases get their hub motion (``time_domain.<case>.hub_motion`` of the JSON)."""
 LOWPASS_ORDER = 4
@@ -678,7 +678,7 @@ class RecordingRotor:
         hub motion, pitches, rotor speed, loads returned), while recording."""
         if not self.recording:
             return
-        from sim.rotor.kernel import trace_hubs
+        from sim.rotorset import trace_hubs
 
         hubs, ctls, loads = trace_hubs(trace)
         self.hubs += hubs

@@ -1,12 +1,12 @@
 """The compiled rotor interface: every frame-stepped rotor of the aircraft stepped inside the flight kernel.
 
-An aircraft has a list of rotors (``sim.rotor.kernel.RotorSpec`` on the Python side): the main rotors and
+An aircraft has a list of rotors (``sim.rotorset.RotorSpec`` on the Python side): the main rotors and
 the tail rotor, each with its hub position ``r_hub`` (body axes from the reference point O [m]), its
 shaft axes ``S`` (``v_shaft = S v_body``), its sense of rotation, the actuator channels of its collective
 and cyclic pitches (``sim.core.flight``: the mixing from the four inceptors), and its model. Per model
 the coupling rule with the airframe (the rotor and the airframe exchange held values once per frame):
 
-``ROTOR_ROM`` (a step-mean rotor: the ROM, :func:`sim.core.rom_step.rom_step`), coupling CENTRED
+``ROTOR_ROM`` (a step-mean rotor: the ROM, :func:`sim.rotor.rom_step.rom_step`), coupling CENTRED
     the rotor gets the hub motion of the state predicted at the middle of the frame, ``x + (dt/2) x'``,
     and the airframe holds the rotor's loads averaged over the step (``RomStepState.loads_mean``): second
     order in the coupling (at 200 Hz the responses to 0.1 deg pitch steps match the continuous linear
@@ -38,7 +38,7 @@ Numba wants one type per list, so the kernel takes the rotors grouped by model: 
 naming its place ``i`` in the list; everything per rotor that does not depend on the model is in the
 arrays of one :class:`RotorSet`, row ``i``. A new model is a new entry type, a group and its step.
 Statuses, never exceptions: :func:`step_rotors` returns ``(code, i)`` (``RS_*``; ``RotorSet.status[i]``
-the model's own status); the Python side (``sim.rotor.kernel``) turns them into messages.
+the model's own status); the Python side (``sim.rotorset``) turns them into messages.
 No allocation, no I/O.
 """
 
@@ -52,8 +52,8 @@ import numpy as np
 from rotor_db.jit import njit
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, hub_motion_at, shaft_to_body_loads
-from sim.core.rom_step import INFO_BETA, INFO_MU, INFO_MU_Z, rom_step
 from sim.rotor.aeroelastic import dynamics as dyn
+from sim.rotor.rom_step import INFO_BETA, INFO_MU, INFO_MU_Z, rom_step
 
 __all__ = [
     "ROTOR_ROM", "ROTOR_FULL", "ROTOR_RATE_FILTER_RAD_S", "RS_OK", "RS_ROM_ERROR", "RS_FULL_CONTROL",
@@ -135,7 +135,7 @@ def rotor_set(r_hub, shaft, mirror, omega, chan) -> RotorSet:
 
 class RomEntry(NamedTuple):
     """A ROM rotor of the list (``sim.rotor.rom.RomRotor.frame_arrays``): its place ``i``, the query model
-    and work ``m``, ``w``, its :class:`~sim.core.rom_step.RomStepState` ``s``, ``radius`` [m], scheduling
+    and work ``m``, ``w``, its :class:`~sim.rotor.rom_step.RomStepState` ``s``, ``radius`` [m], scheduling
     time constant ``tau`` [s], ``has_a2``, and ``loads`` (6,) the rotor's own loads array (its model
     frame)."""
 
@@ -150,7 +150,7 @@ class RomEntry(NamedTuple):
 
 
 class FullEntry(NamedTuple):
-    """A full aeroelastic rotor of the list (``sim.rotor.kernel.full_entry``): its place ``i``; the
+    """A full aeroelastic rotor of the list (``sim.rotorset.full_entry``): its place ``i``; the
     model's ``P`` (``dynamics.KernelParams``) and airfoil table ``tab``; its state ``y``, ``clock`` (t,
     psi), ``hist``, ``hist_info`` (the rotor object's own arrays, updated in place); the input row ``row``
     (1, N_INPUT) and the output buffers of ``dynamics.advance`` for ``n_sub`` sub-steps of ``dt_sub`` [s]

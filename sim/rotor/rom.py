@@ -10,7 +10,7 @@ Every frame (:meth:`RomRotor.step`):
    azimuth psi_w = psi + beta: ``theta1s_w = theta1s cos b + theta1c sin b``, ``theta1c_w = -theta1s
    sin b + theta1c cos b``) -- the isolated rotor is symmetric under a rotation about its shaft, so one
    database for the wind along +x serves every wind direction, and (mu, mu_z) are smooth through hover;
-   below an in-plane speed of :data:`HOVER_SPEED` (1 m/s) the hover mode of ``sim.core.rom_step``: the
+   below an in-plane speed of :data:`HOVER_SPEED` (1 m/s) the hover mode of ``sim.rotor.rom_step``: the
    azimuth is held and the database is queried at mu = 0, the in-plane velocity going through the
    identified hover dynamics;
 3. the database query + exact state step (``rotor_db.query.query_and_step``) and the output
@@ -19,7 +19,7 @@ Every frame (:meth:`RomRotor.step`):
    (as the full model does) and the loads returned are those at the end of the step;
 4. the loads rotated back to shaft axes (X, Y, Z on the airframe [N], L, M, N [N m]).
 
-All of it is one compiled call, :func:`sim.core.rom_step.rom_step` (this class wraps it; the flight
+All of it is one compiled call, :func:`sim.rotor.rom_step.rom_step` (this class wraps it; the flight
 kernel steps it through the compiled rotor interface, ``sim.core.rotors``, on the arrays of
 :meth:`RomRotor.frame_arrays`, the loop acting on its statuses with :meth:`RomRotor.frame_status`).
 
@@ -48,7 +48,7 @@ schedule; at a steady condition both give the same loads.
 Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
 logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
 ``out_of_envelope`` are set; the channel ``rom_envelope`` says which limit (bits of
-``sim.core.rom_step``: 0 mu, 1 mu_z, 8 air density, 9 thrust coefficient).
+``sim.rotor.rom_step``: 0 mu, 1 mu_z, 8 air density, 9 thrust coefficient).
 
 Out of the database's range, the thrust: the database was identified about its trims (thrust and hub
 moments of the nominal-weight level-flight trims, provenance ``trim_schedule``), with small excitations.
@@ -68,7 +68,7 @@ computes) is refused with a message saying which and how to rebuild or, if the p
 re-stamp it (``helisim db restamp FILE``).
 Air density: the loads are scaled from the database's build density (provenance ``rho_kg_m3``) to the
 hub motion's, the aerodynamic part only, and the database's density correction (the change of the
-blades' Lock number on the steady loads and their pitch derivatives) is added (``sim.core.rom_step``,
+blades' Lock number on the steady loads and their pitch derivatives) is added (``sim.rotor.rom_step``,
 item 7). Limitations: the database holds one rotor speed (that of its build); a change of it is only
 seen through mu and mu_z; the density's effect on the rotor's dynamics (flap damping goes with the Lock
 number) is only scaled.
@@ -88,7 +88,9 @@ import numpy as np
 from rotor_db.model import N_RHO_IN, RHO_IN0
 from rotor_db.query import STATUS_BAD_DT
 from sim.conventions import G0
-from sim.core.rom_step import (
+from sim.io.frame import Channel
+from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
+from sim.rotor.rom_step import (
     F_HAVE_CT,
     HOVER_SPEED,
     INFO_BETA,
@@ -104,8 +106,6 @@ from sim.core.rom_step import (
     rom_step,
     rom_step_state,
 )
-from sim.io.frame import Channel
-from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
 
 log = logging.getLogger("helisim.rom")
 
@@ -194,7 +194,7 @@ def aeroelastic_model_version() -> str:
 def flight_parameters(vel, omega: float, radius: float) -> tuple[float, float, float]:
     """(mu, mu_z, beta) of a hub velocity relative to the air ``vel`` (3,) [m/s] in shaft axes, rotor
     speed ``omega`` [rad/s] and radius [m]; beta [rad] = wind azimuth of the in-plane velocity (0 below
-    :data:`HOVER_SPEED`, where mu = 0 too: the hover mode of ``sim.core.rom_step``)."""
+    :data:`HOVER_SPEED`, where mu = 0 too: the hover mode of ``sim.rotor.rom_step``)."""
     vr = omega * radius
     vx, vy, vz = float(vel[0]), float(vel[1]), float(vel[2])
     vxy = math.hypot(vx, vy)
@@ -278,7 +278,7 @@ class RomRotor:
         self.envelope = db.envelope.copy()
         self.param_names = tuple(db.param_names)
         self.has_a2 = bool(st.terms[2])
-        # the state and work arrays of the compiled step (sim/core/rom_step.py)
+        # the state and work arrays of the compiled step (sim/rotor/rom_step.py)
         from sim.airframe import blade_mass_properties
 
         self.rho_db = float((db.provenance or {}).get("rho_kg_m3") or 0.0)
@@ -405,7 +405,7 @@ class RomRotor:
         if isinstance(trim_state, tuple) and len(trim_state) == 2 and isinstance(trim_state[0], HubMotion):
             hub, controls = trim_state
             loads, self.r[:] = self._steady(hub, controls)
-            # the low-passed thrust coefficient starts at the steady one (sim.core.rom_step, item 8)
+            # the low-passed thrust coefficient starts at the steady one (sim.rotor.rom_step, item 8)
             vr = float(controls.omega) * self.radius
             den = float(hub.rho) * math.pi * self.radius**2 * vr * vr
             if den > 0.0:
@@ -438,7 +438,7 @@ class RomRotor:
     def step(self, hub: HubMotion, controls: RotorControls, dt: float) -> np.ndarray:
         """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
         airframe in shaft axes at the end of the step. One compiled call
-        (:func:`sim.core.rom_step.rom_step`)."""
+        (:func:`sim.rotor.rom_step.rom_step`)."""
         hm = self._hm
         hm[0:3] = hub.vel
         hm[3:6] = hub.omega_b
@@ -462,7 +462,7 @@ class RomRotor:
         return (self._m, self._w, self._s, self.radius, self.param_time_constant, self.has_a2, self._loads)
 
     def frame_status(self, status: int, hm, controls, dt: float) -> None:
-        """Act on the status of a compiled step (:func:`sim.core.rom_step.rom_step`) with the hub motion
+        """Act on the status of a compiled step (:func:`sim.rotor.rom_step.rom_step`) with the hub motion
         ``hm`` (14,) and the ``controls`` (theta0, theta1s, theta1c, omega) it was given: a clear
         ``ValueError`` for an error, the out-of-envelope flag, warning and count otherwise."""
         if status < 0:
@@ -497,7 +497,7 @@ class RomRotor:
 
     @property
     def ct(self) -> float:
-        """Thrust coefficient of the last step (aerodynamic thrust along the shaft, ``sim.core.rom_step``
+        """Thrust coefficient of the last step (aerodynamic thrust along the shaft, ``sim.rotor.rom_step``
         item 8) [-]."""
         return float(self._s.info[INFO_CT])
 
@@ -564,7 +564,7 @@ class RomRotor:
         """Loads ``fw`` (6,) in hub-wind axes at the database's density to shaft axes at wind azimuth
         ``beta``, air density ``rho`` and specific force ``acc`` (shaft axes), with the density scaling and
         the database's density correction at the matrices ``mats`` and input deviation ``dx`` (9,): the
-        compiled step's own transform (``sim.core.rom_step``, items 6 and 7), so the steady state and
+        compiled step's own transform (``sim.rotor.rom_step``, items 6 and 7), so the steady state and
         the linear model use the same numbers as the flight."""
         hm = np.zeros(14)
         hm[6:9] = acc
@@ -606,7 +606,7 @@ class RomRotor:
     @property
     def loads_mean(self) -> np.ndarray:
         """(6,) the hub loads averaged over the last step (shaft axes, as :attr:`loads`): what the flight
-        loop holds on the airframe over the frame (``sim.core.rotors``; ``sim.core.rom_step``, item 6)."""
+        loop holds on the airframe over the frame (``sim.core.rotors``; ``sim.rotor.rom_step``, item 6)."""
         return self._s.loads_mean.copy()
 
     @property
@@ -631,7 +631,7 @@ class RomRotor:
                 "1 when the flight condition is outside the database envelope (clamped)",
             ),
             Channel("rom_envelope", "-", "why out of the envelope: bit 0 mu, bit 1 mu_z (clamped), bit 8 air "
-                                         "density, bit 9 thrust coefficient (sim.core.rom_step)"),
+                                         "density, bit 9 thrust coefficient (sim.rotor.rom_step)"),
             Channel("rom_ct", "-", "thrust coefficient T / (rho pi R^2 (Omega R)^2), aerodynamic thrust"),
             Channel("rom_ct_slow", "-", "thrust coefficient low-passed (what the envelope check uses)"),
         ]

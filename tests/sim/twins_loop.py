@@ -3,7 +3,7 @@
 What the loop did before its frame was compiled, kept as the reference: the Python pilot model
 (:class:`sim.pilot.Autopilot`), the Python actuators (:class:`sim.controls.Actuators`), the rotor through
 its contract (``rotor.step(HubMotion, RotorControls, dt)``, the full rotor's body rates through
-:class:`sim.rotor.kernel.RotorRateFilter`, the ROM coupled centred on ``loads_mean``), one compiled airframe
+:class:`sim.rotorset.RotorRateFilter`, the ROM coupled centred on ``loads_mean``), one compiled airframe
 frame per call (``airframe_frame``, itself checked against its NumPy twin in
 ``tests/sim/core/test_airframe.py``) and the record row in NumPy. It flies a :class:`sim.loop.Flight`'s
 scenario from the same trim on its own copies of the state (the rotor object is the flight's: fly the
@@ -29,7 +29,7 @@ from sim.core.airframe import (
 )
 from sim.pilot import pilot_state as _pilot_state
 from sim.rotor.contract import HubMotion, RotorControls
-from sim.rotor.kernel import RotorRateFilter, uses_rate_filter
+from sim.rotorset import RotorRateFilter, uses_rate_filter
 
 
 def _hub(hm):

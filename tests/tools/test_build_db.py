@@ -424,7 +424,7 @@ def test_ci_database_density_correction_matches_the_full_rotor_at_altitude(ci_bu
     """From the build's air density to 85 % of it (about 1600 m), with pitches off the database trim,
     the change of the ROM's steady hub moments follows the full rotor's (same model options as the
     build) with the density correction much better than with the density scaling alone (the Lock number
-    changes with the density: sim.core.rom_step, item 7). The change, not the moments: the coarse CI
+    changes with the density: sim.rotor.rom_step, item 7). The change, not the moments: the coarse CI
     database's own error at the build density is not what is tested."""
     import dataclasses
 

@@ -118,10 +118,10 @@ Switches (``KernelParams``; the defaults are the physical model)
 - ``harmonic_inflow = 0``: uniform momentum inflow, lambda0 only (``inflow.uniform_momentum_derivs``),
   the blades see no first-harmonic inflow.
 - ``wake_curvature = K_R > 0`` (Pitt–Peters inflow only): the first-harmonic states relax to their own
-  value plus the wake-curvature inflow of the tip-path-plane roll and pitch rates (``inflow.wake_curvature_inflow``;
-  Keller 1996, Zhao, Prasad & Peters 2004): the states passed to the Pitt–Peters derivative are
-  ``lam - (0, dlambda_s, dlambda_c)``, so ``lambda0`` is unchanged and the steady harmonics are those
-  of Pitt–Peters plus the curvature term. The tip-path-plane rates are the hub rates plus the rates of
+  value plus the wake-curvature inflow of the tip-path-plane roll and pitch rates
+  (``inflow.wake_curvature_inflow``; Keller 1996, Zhao, Prasad & Peters 2004): the states passed to the
+  Pitt–Peters derivative are ``lam - (0, dlambda_s, dlambda_c)``, so ``lambda0`` is unchanged and the
+  steady harmonics are those of Pitt–Peters plus the curvature term. The tip-path-plane rates are the hub rates plus the rates of
   the disc tilt relative to the shaft, from the multiblade coordinates of the tip flapping
   ``beta_b = w_tip / flap_arm``: ``p_tpp = p - d(beta1s)/dt``, ``q_tpp = q - d(beta1c)/dt``.
 - ``hub_rate_blades = 0`` / ``hub_rate_loads = 0`` (ablation diagnostics, not physics): the part of the

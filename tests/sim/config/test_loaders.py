@@ -1,6 +1,6 @@
 """Every TOML loader (scenario, aircraft, database build config, rotor-run scenario, design study, flight
-campaign) names a misspelt key as unknown, with the closest valid key, before any key it lacks because of it, and every
-message starts with the file and the key path.
+campaign) names a misspelt key as unknown, with the closest valid key, before any key it lacks because of
+it, and every message starts with the file and the key path.
 
 Regression: ``duraton_s = 30.0`` in a scenario gave "duration_s: missing key", and each loader had its
 own validator (now all go through sim.config.toml_tables).
@@ -58,7 +58,8 @@ def _campaign(text, path):
     from sim.campaign import load_campaign
 
     # the shipped campaign names its base scenario relative to its own directory
-    path.write_text(re.sub(r'^("?scenario"?\s*=\s*")\.\./', lambda m: f"{m.group(1)}{ROOT / 'scenarios'}/", text,
+    scenarios = ROOT / "scenarios"
+    path.write_text(re.sub(r'^("?scenario"?\s*=\s*")\.\./', lambda m: f"{m.group(1)}{scenarios}/", text,
                            flags=re.M))
     load_campaign(path)
 

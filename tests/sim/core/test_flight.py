@@ -238,8 +238,8 @@ def _twin_rotor_flight(swap: bool):
     off, both rotors at the trim pitches (twice the thrust: it climbs), 1 s; ``swap``: the right rotor
     first in the list."""
     from sim.controls import ActuatorChannels, inceptor_mixing
-    from sim.rotor.kernel import RotorSpec
     from sim.rotor.rom import RomRotor
+    from sim.rotorset import RotorSpec
 
     sc = load_scenario(scenarios_dir() / "hover.toml")
     fl = Flight(sc, rotor="rom", duration=1.0, trace_rotors=True)

@@ -22,8 +22,8 @@ from sim.core.rotors import (
     step_rotors,
 )
 from sim.rotor.contract import HubMotion, RotorControls
-from sim.rotor.kernel import RotorRateFilter, RotorSpec, kernel_rotors
 from sim.rotor.rom import RomRotor
+from sim.rotorset import RotorRateFilter, RotorSpec, kernel_rotors
 from tests.sim.core.rom_synthetic import make_flyable_db
 
 CFG = load_aircraft()
@@ -61,7 +61,7 @@ def test_mirror_of_the_loads_reflects_the_force_and_the_moment(v):
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.floats(-2.0, 2.0), min_size=30, max_size=30))
 def test_rate_filter_kernel_is_the_python_filter(u):
-    """sim.core.rotors.rate_filter_apply = sim.rotor.kernel.RotorRateFilter (the loop's filter before it
+    """sim.core.rotors.rate_filter_apply = sim.rotorset.RotorRateFilter (the loop's filter before it
     was compiled), bit for bit, started at the first input."""
     c = rate_filter_coefficients(DT)
     y, on = np.zeros((3, 2)), np.zeros(1, np.int64)
@@ -153,7 +153,7 @@ def test_full_rotor_record_channels_are_its_state_values(inflow):
     states), the modal amplitudes."""
     from sim.core.rotors import rotor_state_values
     from sim.rotor.aeroelastic.rotor import AeroelasticRotor
-    from sim.rotor.kernel import full_entry
+    from sim.rotorset import full_entry
 
     rotor = AeroelasticRotor(CFG, inflow=inflow)
     rng = np.random.default_rng(1)
