@@ -121,9 +121,9 @@ Switches (``KernelParams``; the defaults are the physical model)
   value plus the wake-curvature inflow of the tip-path-plane roll and pitch rates
   (``inflow.wake_curvature_inflow``; Keller 1996, Zhao, Prasad & Peters 2004): the states passed to the
   Pitt–Peters derivative are ``lam - (0, dlambda_s, dlambda_c)``, so ``lambda0`` is unchanged and the
-  steady harmonics are those of Pitt–Peters plus the curvature term. The tip-path-plane rates are the hub rates plus the rates of
-  the disc tilt relative to the shaft, from the multiblade coordinates of the tip flapping
-  ``beta_b = w_tip / flap_arm``: ``p_tpp = p - d(beta1s)/dt``, ``q_tpp = q - d(beta1c)/dt``.
+  steady harmonics are those of Pitt–Peters plus the curvature term. The tip-path-plane rates are the
+  hub rates plus the rates of the disc tilt relative to the shaft, from the multiblade coordinates of
+  the tip flapping ``beta_b = w_tip / flap_arm``: ``p_tpp = p - d(beta1s)/dt``, ``q_tpp = q - d(beta1c)/dt``.
 - ``hub_rate_blades = 0`` / ``hub_rate_loads = 0`` (ablation diagnostics, not physics): the part of the
   section acceleration that depends on the hub angular velocity (the gyroscopic and hub-rate
   centrifugal and Coriolis terms, ``A - A(omega = Omega z_b, alpha = Omega_dot z_b)``) is left out of the
