@@ -25,8 +25,8 @@ _FWD = "docs/results/trim_80kn.json"
 
 
 @section("trim", "Trim of the helicopter", order=20, inputs={
-    "hover": (_HOVER, f"helisim trim --speed-kn 0 --json --out {_HOVER}"),
-    "fwd": (_FWD, f"helisim trim --speed-kn 80 --json --out {_FWD}"),
+    "hover": (_HOVER, f"helisim trim --speed-kn 0 --rotor full --json --out {_HOVER}"),
+    "fwd": (_FWD, f"helisim trim --speed-kn 80 --rotor full --json --out {_FWD}"),
 })
 def _trim(r) -> str:
     hover, fwd = r.json("hover"), r.json("fwd")
@@ -45,7 +45,7 @@ def _draw_trim_curves(data):
 
 @section("trim-curves", "Trim curves against speed", order=30, inputs={
     "sweep": ("docs/results/trim_sweep.json",
-              "helisim trim-sweep --speeds-kn 0:140:10 --json --out docs/results/trim_sweep.json"),
+              "helisim trim-sweep --speeds-kn 0:140:10 --rotor full --json --out docs/results/trim_sweep.json"),
 })
 def _trim_curves(r) -> str:
     pts = r.json("sweep")
@@ -53,10 +53,10 @@ def _trim_curves(r) -> str:
         raise ValueError(f"{r.path('sweep')}: expected the list of trims of `helisim trim-sweep --json`")
     ok = [d for d in pts if d.get("converged")]
     rotor = pts[0].get("rotor", "")
-    r.headline("trim sweep (full rotor): speeds trimmed",
+    r.headline(f"trim sweep ({rotor} rotor): speeds trimmed",
                f"{len(ok)} of {len(pts)}, {r.num(pts[0].get('speed_kn'), 'g')} to "
                f"{r.num(pts[-1].get('speed_kn'), 'g')} kn")
-    keys = ("speed_kn", "converged", *(k for k, _, _ in _TRIM_COLUMNS), "power_tail_kw")
+    keys = ("speed_kn", "converged", *(k for k, _, _ in _TRIM_COLUMNS), "power_tail_kw", "power_breakdown_kw")
     fig = r.figure("controls", _draw_trim_curves,
                    {"points": [{k: d.get(k) for k in keys} for d in pts],
                     "title": f"trim curves ({rotor} rotor)"},
@@ -71,7 +71,7 @@ def _draw_poles(data):
 
 @section("linear-models", "Linear models about trim", order=40, inputs={
     "lin": ("docs/results/linearize.json",
-            "helisim linearize --speeds-kn 0,40,80,120 --json --out docs/results/linearize.json"),
+            "helisim linearize --speeds-kn 0,40,80,120 --rotor full --json --out docs/results/linearize.json"),
 })
 def _linear_models(r) -> str:
     models = r.json("lin")
