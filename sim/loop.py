@@ -44,11 +44,28 @@ from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRat
     uses_rate_filter,
 )
 
-__all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES"]
+__all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES", "STREAM_WINDOW",
+           "CONVERT_MAX_ROWS", "ENDLESS_FRAMES"]
 
 BLOCK_FRAMES = 200
 """Frames per kernel call of a headless flight (one second at 200 Hz): the sinks get rows in batches of
-this many; the numbers do not depend on it."""
+this many (fewer when a block would take longer than ``BLOCK_WALL_S``); the numbers do not depend on it."""
+
+BLOCK_WALL_S = 0.05
+"""[s] A headless block is shortened to about this much wall time, so that a stop request (Ctrl-C) is
+seen soon whatever the rotor model costs."""
+
+STREAM_WINDOW = 2000
+"""Frames of the per-frame arrays held in memory by a windowed flight (``Flight(window_frames=...)``; ten
+seconds at 200 Hz): its memory does not grow with its duration. Also the rows per chunk of the record
+stream (``history.arrows``)."""
+
+CONVERT_MAX_ROWS = 720_000
+"""A windowed flight's ``history.npz`` / ``csv`` / ``parquet`` are converted from the record stream at the
+end when it holds at most this many rows (an hour at 200 Hz); longer flights keep the stream only."""
+
+ENDLESS_FRAMES = 2**62
+"""The frame count of a flight without an end (``duration = inf``): it flies until stopped."""
 
 
 class FlightDiverged(RuntimeError):
@@ -63,7 +80,9 @@ class FlightDiverged(RuntimeError):
 class FlightResult:
     """What a flight produced: the schema, the recorded rows (``rows[:n_rows]``), the summary dict, the trim
     it started from, the events, the output paths (when written), and with ``Flight(trace_rotors=True)``
-    the inputs of every rotor per frame (``trace[name]`` (n_rows - 1, ``sim.core.rotors.N_TRACE``))."""
+    the inputs of every rotor per frame (``trace[name]`` (n_rows - 1, ``sim.core.rotors.N_TRACE``)).
+    A windowed flight (``Flight(window_frames=...)``) keeps its last window in memory: ``rows[0]`` is frame
+    ``first_frame`` (0 when the whole flight is there); the whole record is on disk (``history.arrows``)."""
 
     schema: FrameSchema
     rows: np.ndarray
@@ -73,6 +92,7 @@ class FlightResult:
     events: list = field(default_factory=list)
     paths: dict = field(default_factory=dict)
     trace: dict = field(default_factory=dict)
+    first_frame: int = 0
 
     @property
     def data(self) -> np.ndarray:
@@ -142,7 +162,7 @@ class Flight:
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
                  duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None,
-                 trace_rotors: bool = False):
+                 trace_rotors: bool = False, window_frames: int | None = None):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
@@ -154,6 +174,15 @@ class Flight:
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
         self.duration = float(duration if duration is not None else scenario.duration)
+        if not (self.duration >= 0.0):  # NaN or negative
+            raise ValueError(f"flight duration {self.duration!r} s must be >= 0 (or inf: until stopped)")
+        if window_frames is None and not math.isfinite(self.duration):
+            window_frames = STREAM_WINDOW
+        if window_frames is not None and (int(window_frames) < 1 or int(window_frames) != window_frames):
+            raise ValueError(f"window_frames = {window_frames!r} must be a positive integer")
+        self.window_frames = None if window_frames is None else int(window_frames)
+        if self.window_frames is not None and trace_rotors:
+            raise ValueError("trace_rotors keeps every frame in memory: fly it without window_frames")
         self.cfg = load_aircraft(scenario.aircraft)
         self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
         ini = scenario.initial
@@ -170,8 +199,15 @@ class Flight:
         self.cp = control_params(self.cfg)
         self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
         self.actuators = Actuators(self.cp, pitch=self.trim.controls)
-        self.times = frame_times(self.duration, self.dt)
-        self.plan = precompute_inputs(scenario.inputs, self.times)
+        if math.isfinite(self.duration):
+            self.n_frames = int(math.floor(self.duration / self.dt + 1e-9))  # as frame_times
+        else:
+            self.n_frames = ENDLESS_FRAMES
+        if self.window_frames is None:  # the whole flight in memory
+            self.times = frame_times(self.duration, self.dt)
+            self.plan = precompute_inputs(scenario.inputs, self.times)
+        else:  # a window of it at a time (Flight._fill_window)
+            self.times = self.plan = None
         self.autopilot = None
         if scenario.pilot is not None and scenario.pilot.enabled:
             gains = (default_gains() if scenario.pilot.gains == "default"
@@ -183,6 +219,8 @@ class Flight:
         if ground_station is not None:
             self.attach_ground_station(ground_station)
         self._watcher = self.rotor if hasattr(self.rotor, "record_trace") else None
+        if self._watcher is not None and self.window_frames is not None:
+            raise ValueError("a rotor that records the trace needs every frame in memory: no window_frames")
         self.trace_rotors = bool(trace_rotors)
         self.block_frames = BLOCK_FRAMES
         self.n_vehicle = len(_VS)
@@ -217,53 +255,95 @@ class Flight:
         self.gcs = endpoint
 
     # ------------------------------------------------------------------ the loop
-    def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None) -> FlightResult:
-        """Fly the scenario; write the outputs to ``out_dir`` (if given) even when the run fails."""
-        from sim.core.flight import C_END, C_K, E_END, E_ERROR, E_FLAG, E_STOP
-        from sim.io.record import make_summary, write_run
+    def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None,
+            stop=None) -> FlightResult:
+        """Fly the scenario; write the outputs to ``out_dir`` (if given) even when the run fails or is
+        stopped.
+
+        ``stop`` (e.g. a :class:`sim.stopping.StopRequest`) is looked at before every block: once true the
+        flight ends at that frame boundary with status ``interrupted`` and its ``reason``. With ``out_dir``
+        the record streams to ``history.arrows`` as it flies (:mod:`sim.io.stream`) and the configured
+        formats are written at the end (from memory, or converted from the stream for a windowed flight
+        of at most ``CONVERT_MAX_ROWS`` rows). A write that fails is reported with its path in the events
+        and the summary's ``record``; the record in memory then goes to a rescue directory
+        (:func:`rescue_dir`)."""
+        from sim.core.flight import C_BASE, C_END, C_K, C_LAST, E_END, E_ERROR, E_FLAG, E_STOP
+        from sim.io.record import make_summary
 
         sc = self.scenario
+        stream = self._open_stream(out_dir) if out_dir is not None else None
         k_ = self._kernel()
-        ctl, rows, times = k_.ctl, k_.rows, self.times
-        n_frames = len(times) - 1
+        ctl, rows = k_.ctl, k_.rows
+        n_frames = self.n_frames
+        ctl[C_LAST] = n_frames
+        W = rows.shape[0] - 1  # frames per window (the whole flight when not windowed)
+        dt = self.dt
         events: list[dict] = []
-        stop_reason = error = None
+        stop_reason = error = interrupted = None
         gcs = self.gcs
         self._gcs_state = (False, False)
-        block = 1 if (pacer is not None or gcs is not None) else max(1, int(self.block_frames))
+        paced = pacer is not None or gcs is not None
+        block_max = 1 if paced else max(1, int(self.block_frames))
+        block = block_max
         wall_col = _IX["frame_wall"]
         rows[0, wall_col] = 0.0
         self._to_sinks(rows[0:1])
+        flushed = 0  # the first frame whose row has not gone to the stream
+        chunk = STREAM_WINDOW
+
+        def flush(k_end):  # rows of frames flushed .. k_end to the stream
+            nonlocal flushed
+            if stream is not None and k_end >= flushed:
+                b = int(ctl[C_BASE])
+                stream.write(rows[flushed - b:k_end - b + 1], flushed, k_end * dt)
+                if stream.error is not None and not any(e.get("kind") == "record" for e in events):
+                    events.append({"t": k_end * dt, "event": stream.error, "kind": "record"})
+            flushed = k_end + 1
+
         if pacer is not None:
             pacer.start()
         wall0 = time.perf_counter()
-        bar = _progress(n_frames, progress, sc.name)
+        bar = _progress(None if n_frames == ENDLESS_FRAMES else n_frames, progress, sc.name)
         clock = time.perf_counter
         fly = k_.fly
         try:
             while ctl[C_K] < n_frames:
+                if stop:
+                    interrupted = getattr(stop, "reason", None) or "stop requested"
+                    events.append({"t": float(ctl[C_K]) * dt, "event": f"interrupted: {interrupted}"})
+                    break
                 k0 = int(ctl[C_K])
+                base = int(ctl[C_BASE])
+                if k0 == base + W:  # the window is full: its rows to the stream, the next window
+                    flush(k0)
+                    self._next_window(k_, k0)
+                    base = k0
                 if gcs is not None:
-                    self._poll_ground_station(k_, times[k0], events)
-                ctl[C_END] = min(k0 + block, n_frames)
+                    self._poll_ground_station(k_, k0 * dt, events)
+                ctl[C_END] = min(k0 + block, n_frames, base + W)
                 f0 = clock()
                 ev = fly()
                 k1 = int(ctl[C_K])
                 if k1 > k0:
-                    rows[k0 + 1:k1 + 1, wall_col] = (clock() - f0) / (k1 - k0)
-                    self._to_sinks(rows[k0 + 1:k1 + 1])
+                    w_frame = (clock() - f0) / (k1 - k0)
+                    rows[k0 + 1 - base:k1 + 1 - base, wall_col] = w_frame
+                    self._to_sinks(rows[k0 + 1 - base:k1 + 1 - base])
                     if gcs is not None:
-                        gcs.send_due(times[k1], rows[k1])
+                        gcs.send_due(k1 * dt, rows[k1 - base])
+                    if not paced:  # about BLOCK_WALL_S per block: a stop request is seen soon
+                        block = max(1, min(block_max, int(BLOCK_WALL_S / max(w_frame, 1e-9))))
+                    if k1 - flushed + 1 >= chunk:
+                        flush(k1)
                 if ev & E_FLAG:
                     self._rom_flags()
                 if ev & E_ERROR:
                     raise _Stop(self._error_message(k_))
                 if ev & E_STOP:
-                    stop_reason = self._stop_condition(rows[k1])
+                    stop_reason = self._stop_condition(rows[k1 - base])
                     if stop_reason is None:  # the kernel's check and the Python one disagree: a bug
-                        raise RuntimeError(f"t = {times[k1]:.3f} s: the compiled stop check fired, the "
-                                           f"scenario's does not (row {rows[k1].tolist()})")
-                    events.append({"t": float(times[k1]), "event": f"stopped: {stop_reason}"})
+                        raise RuntimeError(f"t = {k1 * dt:.3f} s: the compiled stop check fired, the "
+                                           f"scenario's does not (row {rows[k1 - base].tolist()})")
+                    events.append({"t": k1 * dt, "event": f"stopped: {stop_reason}"})
                     break
                 if pacer is not None:
                     pacer.wait_next()
@@ -273,37 +353,48 @@ class Flight:
                     break
         except _Stop as e:
             error = str(e)
-            events.append({"t": float(times[int(ctl[C_K])]), "event": f"diverged: {error}"})
+            events.append({"t": float(ctl[C_K]) * dt, "event": f"diverged: {error}"})
         finally:
             k_done = int(ctl[C_K])
+            base = int(ctl[C_BASE])
             self._sync_roms()
             if pacer is not None and hasattr(pacer, "stop"):
                 pacer.stop()
             if bar is not None:
                 bar.close()
-            self._close_sinks(events, times[k_done])
+            status = ("failed" if error else "interrupted" if interrupted
+                      else "stopped" if stop_reason else "completed")
+            if gcs is not None and hasattr(gcs, "announce_end"):
+                gcs.announce_end(status, error or interrupted or stop_reason)
+            self._close_sinks(events, k_done * dt)
+            if stream is not None:
+                flush(k_done)
+                stream.close(rows[k_done - base], k_done)
+                if stream.error is not None and not any(e.get("kind") == "record" for e in events):
+                    events.append({"t": k_done * dt, "event": stream.error, "kind": "record"})
         wall = time.perf_counter() - wall0
-        n_rows = k_done + 1
-        end = {name: float(rows[k_done, i]) for i, name in enumerate(self.schema.names[: self.n_vehicle])}
-        status = "failed" if error else ("stopped" if stop_reason else "completed")
+        n_rows = k_done + 1 - base  # rows of this run in memory (the last window's when windowed)
+        end = {name: float(rows[k_done - base, i])
+               for i, name in enumerate(self.schema.names[: self.n_vehicle])}
         summary = make_summary(
-            scenario=sc.name, duration=float(times[k_done]), frames=k_done, dt=self.dt, wall_time=wall,
+            scenario=sc.name, duration=k_done * dt, frames=k_done, dt=self.dt, wall_time=wall,
             end_state=end, events=events, error=error, status=status,
+            reason=error or interrupted or stop_reason,
             extra={"rotor": self.rotor_kind, "trim": self.trim.as_user_dict(), "aircraft": self.cfg.name,
                    "pacing": pacer.stats() if pacer is not None and hasattr(pacer, "stats") else None,
-                   "mavlink": self.gcs.stats() if self.gcs is not None else None})
+                   "mavlink": self.gcs.stats() if self.gcs is not None else None,
+                   "record": self._record_info(stream, base)})
         trace = ({s.name: k_.trace[:k_done, i].copy() for i, s in enumerate(self._kr.specs)}
                  if self.trace_rotors else {})
         if self._watcher is not None:
             self._watcher.record_trace(k_.trace[:k_done, 0], self.dt)
-        result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events, trace=trace)
+        result = FlightResult(self.schema, rows, n_rows, summary, self.trim, events, trace=trace,
+                              first_frame=base)
         if out_dir is not None:
-            result.paths = write_run(out_dir, self.schema.names, self.schema.units, rows, summary,
-                                     formats=sc.outputs.formats, n_rows=n_rows,
-                                     decimation=sc.outputs.decimation,
-                                     descriptions=tuple(c.description for c in self.schema.channels))
+            result.paths = self._write_outputs(out_dir, result, stream)
         if error:
-            raise FlightDiverged(error + (f" (what was flown is in {out_dir})" if out_dir else ""), result)
+            where = result.paths.get("summary")
+            raise FlightDiverged(error + (f" (what was flown is in {where.parent})" if where else ""), result)
         return result
 
     # ------------------------------------------------------------------ the kernel's arrays
@@ -322,21 +413,15 @@ class Flight:
             flight_frames,
         )
         from sim.core.pilot_law import pilot_reset, pilot_state
-        from sim.core.wind import DrydenParams, dryden_noise, milf8785c_low_altitude
+        from sim.core.wind import N_DRYDEN_STATE, DrydenParams, dryden_noise, milf8785c_low_altitude
         from sim.pilot import pilot_tables
 
         sc, dt, kr = self.scenario, self.dt, self._kr
-        n_frames = len(self.times) - 1
+        n_frames = self.n_frames if self.window_frames is None else min(self.window_frames, self.n_frames)
         c = np.ascontiguousarray
-        inc_sched = c(self.plan.inceptors, float)
         ch = self.channels
         n_ch = len(ch.names)
-        pitch_plan = np.zeros((n_frames + 1, n_ch))  # the scenario's direct pitch inputs, by channel name
-        for j, name in enumerate(PITCH_CHANNELS):
-            if name in ch.names:
-                pitch_plan[:, ch.names.index(name)] = self.plan.pitches[:, j]
-        plan = FlightPlan(c(self.times, float), inc_sched, c(self.trim_inceptors + inc_sched), pitch_plan,
-                          np.array([dt]))
+        plan = FlightPlan(*self._plan_arrays(0, n_frames), np.array([dt]))
         act = Actuators(c(ch.lo, float), c(ch.hi, float), c(ch.rate, float), c(ch.g0, float), c(ch.G, float),
                         self._act_pitch, np.zeros(n_ch), np.zeros(n_ch), np.zeros(4),
                         np.array([kr.tail_channel], np.int64))
@@ -352,7 +437,12 @@ class Flight:
         if turb is not None:
             # MIL-F-8785C low-altitude intensities and scales (the model holds to 1000 ft: clamped there)
             dp = milf8785c_low_altitude(min(max(sc.initial.altitude, 3.0), 300.0), turb.wind_20ft)
-            tu = Turbulence(np.ones(1, np.int64), dryden_noise(turb.seed, n_frames), dp, np.zeros(5))
+            if self.window_frames is None:
+                noise = dryden_noise(turb.seed, n_frames)
+            else:  # the same sequence, a window at a time (Flight._next_window)
+                self._noise_gen = np.random.Generator(np.random.PCG64(int(turb.seed)))
+                noise = self._noise_gen.standard_normal((n_frames, N_DRYDEN_STATE))
+            tu = Turbulence(np.ones(1, np.int64), noise, dp, np.zeros(5))
         else:
             off = DrydenParams(np.zeros(3), np.ones(3), 1.0)
             tu = Turbulence(np.zeros(1, np.int64), np.zeros((0, 5)), off, np.zeros(5))
@@ -383,6 +473,103 @@ class Flight:
         self._start_rotors(x, xdot, fv.gust)
         kr.start()
         return _Kernel(ctl, rows, gen.__next__, args, trace, gcs)
+
+    def _plan_arrays(self, base: int, n: int):
+        """The scheduled inputs of frames ``base`` .. ``base + n - 1`` (``FlightPlan`` without ``dt``): the
+        frame start times ``(base + i) dt`` (i = 0..n, exact multiples as ``sim.pilot.frame_times``), the
+        inceptor increments, trim + those, the direct pitch increments by actuator channel."""
+        from sim.pilot import precompute_inputs
+
+        c = np.ascontiguousarray
+        if base == 0 and self.plan is not None:
+            times, ip = self.times, self.plan
+        else:
+            times = (base + np.arange(n + 1, dtype=float)) * self.dt
+            ip = precompute_inputs(self.scenario.inputs, times)
+        inc_sched = c(ip.inceptors, float)
+        ch = self.channels
+        pitch_plan = np.zeros((n + 1, len(ch.names)))  # the scenario's direct pitch inputs, by channel name
+        for j, name in enumerate(PITCH_CHANNELS):
+            if name in ch.names:
+                pitch_plan[:, ch.names.index(name)] = ip.pitches[:, j]
+        return c(times, float), inc_sched, c(self.trim_inceptors + inc_sched), pitch_plan
+
+    def _next_window(self, k_, base: int) -> None:
+        """Move a windowed flight's per-frame arrays on to frames ``base`` .. (in place: the kernel holds
+        them): the last row becomes row 0, the scheduled inputs and the turbulence noise of the new frames."""
+        from sim.core.flight import C_BASE
+
+        ctl, rows = k_.ctl, k_.rows
+        W = rows.shape[0] - 1
+        rows[0] = rows[W]
+        rows[1:] = np.nan
+        plan = k_.args[1]
+        for dst, src in zip(plan[:4], self._plan_arrays(base, W), strict=True):
+            dst[:] = src
+        turb = k_.args[5]
+        if turb.noise.shape[0]:
+            turb.noise[:] = self._noise_gen.standard_normal(turb.noise.shape)
+        ctl[C_BASE] = base
+
+    def _open_stream(self, out_dir):
+        """The record stream ``out_dir/history.arrows``; an output directory that cannot be written is an
+        ``OSError`` naming it, before anything is flown."""
+        from sim.io.stream import RecordStream
+
+        out = Path(out_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OSError(e.errno, f"cannot create the output directory {out}: {e.strerror or e}") from e
+        sch, sc = self.schema, self.scenario
+        return RecordStream(out / "history.arrows", sch.names, sch.units,
+                            tuple(ch.description for ch in sch.channels),
+                            meta={"scenario": sc.name}, decimation=sc.outputs.decimation)
+
+    @staticmethod
+    def _record_info(stream, base: int) -> dict:
+        if stream is None:
+            return {"stream": None, "in_memory_from_frame": base}
+        return {"stream": stream.path.name, "stream_rows": stream.rows_written, "rows_lost": stream.rows_lost,
+                "error": stream.error, "in_memory_from_frame": base}
+
+    def _write_outputs(self, out_dir, result, stream) -> dict:
+        """``history.<format>`` and ``summary.json`` in ``out_dir`` (from memory when the whole flight is
+        there, else converted from the stream up to ``CONVERT_MAX_ROWS`` rows); if that fails, the record
+        in memory goes to :func:`rescue_dir` and both places are named in the summary and the events."""
+        from sim.io.record import write_run, write_summary
+        from sim.io.stream import read_stream
+
+        sc, sch = self.scenario, self.schema
+        desc = tuple(c.description for c in sch.channels)
+        summary = result.summary
+        rec = summary["record"]
+        formats = sc.outputs.formats
+        whole = result.first_frame == 0
+        try:
+            if whole:
+                return write_run(out_dir, sch.names, sch.units, result.rows, summary, formats=formats,
+                                 n_rows=result.n_rows, decimation=sc.outputs.decimation, descriptions=desc)
+            paths = {"stream": stream.path}
+            if stream.error is None and stream.rows_written <= CONVERT_MAX_ROWS:
+                data = read_stream(stream.path).data
+                paths.update(write_run(out_dir, sch.names, sch.units, data, summary, formats=formats,
+                                       decimated=sc.outputs.decimation, descriptions=desc))
+            else:
+                rec["converted"] = False
+                paths["summary"] = write_summary(Path(out_dir) / "summary.json", summary)
+            return paths
+        except OSError as e:
+            where = rescue_dir(sc.name)
+            text = (f"writing the flight's outputs to {out_dir} failed: {e}; the record in memory (frames "
+                    f"{result.first_frame} .. {result.first_frame + result.n_rows - 1}) is in {where}")
+            result.events.append({"t": summary["duration_s"], "event": text, "kind": "record"})
+            rec["rescued_to"] = str(where)
+            rec["error"] = rec.get("error") or str(e)
+            return write_run(where, sch.names, sch.units, result.rows, summary, formats=("npz",),
+                             n_rows=result.n_rows, decimation=1 if not whole else sc.outputs.decimation,
+                             descriptions=desc)
+
 
     def _start_rotors(self, x, xdot, gust) -> None:
         """Put every rotor in its trim state before a run. A time-marching rotor (``get_state``) is left in
@@ -487,7 +674,7 @@ class Flight:
 
         ctl = k_.ctl
         k = int(ctl[C_K])
-        t = float(self.times[k])
+        t = k * self.dt
         what = int(ctl[C_ERROR])
         if what == ERR_INCEPTOR:  # the error of Actuators.step (pitches held): raised as before
             i = k_.args[4].inc
@@ -583,7 +770,7 @@ class _Stop(Exception):
     pass
 
 
-def _progress(n: int, enabled: bool, name: str):
+def _progress(n: int | None, enabled: bool, name: str):
     if not enabled:
         return None
     try:
@@ -610,3 +797,11 @@ def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = Non
     flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks,
                     ground_station=ground_station)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)
+
+
+def rescue_dir(name: str) -> Path:
+    """Where a flight's record goes when its output directory cannot be written: a new directory in the
+    system's temporary directory (``$TMPDIR``)."""
+    import tempfile
+
+    return Path(tempfile.mkdtemp(prefix=f"helisim-rescue-{_slug(name)}-"))

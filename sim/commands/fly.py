@@ -2,7 +2,9 @@
 
 Options for live use: ``--realtime`` paces the fixed-step loop against the wall clock; ``--mavlink [URL]``
 makes the simulator a MAVLink 2 vehicle a ground station can fly; ``--rerun TARGET`` streams telemetry to
-the Rerun viewer or an ``.rrd`` file.
+the Rerun viewer or an ``.rrd`` file. The record streams to ``history.arrows`` as it flies (memory does not
+grow with the duration); SIGINT (Ctrl-C) and SIGTERM end the flight at the next frame, write what was
+flown (status ``interrupted``) and exit with 130 / 143.
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ def add_arguments(p):
                         "(default: the scenario's rotor key, else rom)")
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
-    p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")
+    p.add_argument("--duration-s", type=_duration, default=None,
+                   help="fly this long [s] (default: the scenario's; 'inf' flies until stopped with Ctrl-C "
+                        "or SIGTERM; with --realtime and a ground station (--mavlink) the default is inf)")
     p.add_argument("--realtime", action="store_true", help="pace the loop against the wall clock")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -32,16 +36,34 @@ def add_arguments(p):
     add_rerun_arguments(p)
 
 
+def _duration(text: str) -> float:
+    import argparse
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--duration-s {text!r}: a number of seconds or 'inf'") from None
+    if math.isnan(v) or v < 0:
+        raise argparse.ArgumentTypeError(f"--duration-s {text!r}: must be >= 0 (or inf)")
+    return v
+
+
 def run(args) -> int:
     from sim.io.mavlink import endpoint_from_args
     from sim.io.telemetry import sink_from_args
-    from sim.loop import Flight, FlightDiverged
+    from sim.loop import STREAM_WINDOW, Flight, FlightDiverged
     from sim.scenario import load_scenario, scenarios_dir
+    from sim.stopping import stop_on_signals
 
     path = Path(args.scenario) if args.scenario else scenarios_dir() / "hover.toml"
     sc = load_scenario(path)
     out = Path(args.out) if args.out else Path("runs") / sc.name
-    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=args.duration_s)
+    duration = args.duration_s
+    if duration is None and args.realtime and args.mavlink is not None:
+        duration = float("inf")  # a ground-station session ends when the user stops it
+    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=duration,
+                    window_frames=STREAM_WINDOW)
     sink = sink_from_args(args, flight.schema)
     if sink is not None:
         flight.sinks.append(sink)
@@ -54,16 +76,27 @@ def run(args) -> int:
 
         pacer = Pacer(flight.dt)
     try:
-        res = flight.run(out_dir=out, progress=not args.no_progress and sys.stderr.isatty(), pacer=pacer)
-        code = 0
+        with stop_on_signals() as stop:
+            res = flight.run(out_dir=out, progress=not args.no_progress and sys.stderr.isatty(), pacer=pacer,
+                             stop=stop)
+        code = stop.exit_code if stop else 0
     except FlightDiverged as e:
         res = e.result
         print(f"helisim fly: {e}", file=sys.stderr)
         code = 1
+    except OSError as e:  # the output directory cannot be written: said before anything is flown
+        print(f"helisim fly: error: {e}", file=sys.stderr)
+        return 2
     finally:
         if endpoint is not None:
             endpoint.close()
     s = res.summary
+    for ev in res.events:
+        if ev.get("kind") == "record":  # the record could not be written where asked: say where it is
+            print(f"helisim fly: {ev['event']}", file=sys.stderr)
+    if s["status"] == "interrupted":
+        print(f"helisim fly: {s['reason']}: stopped at t = {s['duration_s']:.2f} s, what was flown is "
+              f"written", file=sys.stderr)
     if args.json:
         print(json.dumps(s, indent=2, default=str))
     else:

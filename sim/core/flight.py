@@ -46,7 +46,7 @@ from sim.core.wind import dryden_step
 __all__ = [
     "FlightPlan", "Actuators", "GcsInput", "FlightVars", "Turbulence", "Record", "StopTable",
     "flight_frames", "fly_frames", "record_row", "C_K", "C_END", "C_EVENT", "C_ERROR", "C_ROTOR",
-    "C_CODE", "C_ROW0", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
+    "C_CODE", "C_ROW0", "C_BASE", "C_LAST", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
     "ERR_ROTOR",
     "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_TIME_TOLERANCE_S",
     "first_crossed", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
@@ -70,7 +70,13 @@ derivative statuses (``10 * step + derivative``)."""
 C_ROW0 = 6
 """1: the next call writes row 0 (the state as it is, the inceptors ``act.inc``, pitches ``act.out``, the
 rotors' loads and power as set) and flies nothing; reset to 0."""
-N_CTL = 7
+C_BASE = 7
+"""The frame whose start is row 0 of the per-frame arrays (``FlightPlan``, ``Turbulence.noise``,
+``Record.rows``): they hold a window of the flight, frames ``C_BASE`` .. ``C_BASE + len - 1``; 0 when they
+hold the whole flight. The Python side moves the window (a flight of any length in fixed memory)."""
+C_LAST = 8
+"""The number of frames of the whole flight (``E_END`` after frame ``C_LAST - 1``)."""
+N_CTL = 9
 
 E_BLOCK = 1
 """Frame ``ctl[C_END] - 1`` was flown."""
@@ -110,7 +116,8 @@ N_VEHICLE = 45
 
 
 class FlightPlan(NamedTuple):
-    """Per-frame inputs of a flight of ``n`` frames: ``times`` (n + 1,) frame start times [s]; ``inc``
+    """Per-frame inputs of ``n`` frames of a flight (the whole flight, or a window of it from frame
+    ``ctl[C_BASE]``; index ``k - ctl[C_BASE]``): ``times`` (n + 1,) frame start times [s]; ``inc``
     (n, 4) the scheduled inceptor increments; ``inc_plan`` (n, 4) trim + those (the inceptors without the
     pilot model); ``pitch`` (n, n_channels) the scheduled direct pitch increments of each actuator channel
     [rad]; ``dt`` (1,) the frame length [s]."""
@@ -172,7 +179,7 @@ class FlightVars(NamedTuple):
 
 
 class Turbulence(NamedTuple):
-    """Dryden turbulence: ``on`` (1,) int64, ``noise`` (n, 5) the white noise of every frame
+    """Dryden turbulence: ``on`` (1,) int64, ``noise`` (n, 5) the white noise of every frame of the window
     (``sim.core.wind.dryden_noise``; (0, 5) when off), ``dp`` the ``DrydenParams``, ``xt`` (5,) the filter
     states."""
 
@@ -183,7 +190,8 @@ class Turbulence(NamedTuple):
 
 
 class Record(NamedTuple):
-    """Where the frame rows go: ``rows`` (n + 1, n_columns) (row k + 1 after frame k); ``chan_cols``
+    """Where the frame rows go: ``rows`` (n + 1, n_columns) (row k + 1 - ``ctl[C_BASE]`` after frame k);
+    ``chan_cols``
     (n_ch,) int64 the column of each actuator channel's pitch; ``load_cols`` (n_rotors,) int64 the column
     of each rotor's six loads (rotor 0: ``hub_X``; -1: not recorded); ``state_cols`` (n_rotors,) int64 the
     first column of each rotor's state channels (-1: none); ``consts`` (1,): the first rotor's
@@ -318,17 +326,18 @@ def first_crossed(lim, row):
 def _frame(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stops, trace):
     """Frame ``ctl[C_K]`` (module docstring); returns its event bits (0: flown, nothing to report)."""
     k = ctl[C_K]
-    t = plan.times[k]
+    w = k - ctl[C_BASE]  # the frame's place in the window of per-frame arrays
+    t = plan.times[w]
     dt = plan.dt[0]
     inc = fv.inc
     # 1. inputs
     if tb.consts[2] != 0.0:
-        pilot_step(tb, ps, fv.x, t, dt, plan.inc[k])
+        pilot_step(tb, ps, fv.x, t, dt, plan.inc[w])
         for j in range(4):
             inc[j] = ps.cmd[j]
     else:
         for j in range(4):
-            inc[j] = plan.inc_plan[k, j]
+            inc[j] = plan.inc_plan[w, j]
     mode = gcs.mode[0]
     if mode != GCS_NONE:
         if mode == GCS_SAS and tb.consts[2] != 0.0:
@@ -355,12 +364,12 @@ def _frame(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stop
         dmax = act.rate[j] * dt
         dp = min(dmax, max(-dmax, cmd - act.pitch[j]))
         act.pitch[j] = min(hi, max(lo, act.pitch[j] + dp))
-        act.out[j] = act.pitch[j] + plan.pitch[k, j]
+        act.out[j] = act.pitch[j] + plan.pitch[w, j]
     # 3. turbulence
     if turb.on[0] != 0:
         for j in range(3):
             fv.gust_hub[j] = fv.gust[j]
-        dryden_step(turb.xt, fv.diag[D_AIRSPEED], dt, turb.noise[k], turb.dp, fv.gust)
+        dryden_step(turb.xt, fv.diag[D_AIRSPEED], dt, turb.noise[w], turb.dp, fv.gust)
     # 4. rotors
     code, i = step_rotors(rs, roms, fulls, fv.x, fv.xdot, fv.wind, fv.gust_hub, ap, dt, act.out, trace, k)
     if code != RS_OK:
@@ -384,8 +393,8 @@ def _frame(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stop
         ctl[C_CODE] = 10 * st + st2
         return E_ERROR
     # 6. record, stop checks
-    row = rec.rows[k + 1]
-    record_row(row, plan.times[k + 1], x, fv.xdot, fv.diag, act.inc, rs, roms, fulls, fv.hm_rec, ap, rec,
+    row = rec.rows[w + 1]
+    record_row(row, plan.times[w + 1], x, fv.xdot, fv.diag, act.inc, rs, roms, fulls, fv.hm_rec, ap, rec,
                act.out)
     k += 1
     ctl[C_K] = k
@@ -395,7 +404,7 @@ def _frame(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stop
             ev |= E_FLAG
     if first_crossed(stops, row) >= 0:
         ev |= E_STOP
-    if k >= plan.times.shape[0] - 1:
+    if k >= ctl[C_LAST]:
         ev |= E_END
     return ev
 

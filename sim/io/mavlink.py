@@ -80,8 +80,10 @@ import math
 import os
 import select
 import socket
+import sys
+import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
@@ -266,6 +268,8 @@ def default_param_specs() -> list[ParamSpec]:
             specs.append(ParamSpec(f"IN_{axis}_DZ", 0.0, 0.0, 0.5, False, "", f"{what} deadband (fraction)"))
             specs.append(ParamSpec(f"IN_{axis}_EXPO", 0.0, 0.0, 1.0, False, "", f"{what} expo (0 linear)"))
     specs.append(ParamSpec("IN_FS_TIME", 0.5, 0.1, 10.0, False, "s", "link-loss failsafe time"))
+    specs.append(ParamSpec("SYSID_MYGCS", 0, 0, 255, True, "",
+                           "system id of the one ground station whose control is taken (0: the first one)"))
     for msg, (pname, hz) in _STREAMS.items():
         specs.append(ParamSpec(pname, hz, 0.0, STREAM_MAX_HZ, False, "Hz", f"{msg} stream rate (0 off)"))
     return specs
@@ -618,11 +622,13 @@ class _Tcp:
 class _Writer:
     """The ``file`` pymavlink writes packed messages to."""
 
-    def __init__(self, transport):
+    def __init__(self, transport, lock):
         self.t = transport
+        self.lock = lock
 
     def write(self, data: bytes) -> None:
-        self.t.send(bytes(data))
+        with self.lock:
+            self.t.send(bytes(data))
 
 
 # ----------------------------------------------------------------------------------------- endpoint
@@ -699,6 +705,8 @@ class MavlinkEndpoint:
         param_burst: int = 10,
         clock: Callable[[], float] = time.perf_counter,
         on_param_change: Callable[[str, float], None] | None = None,
+        receive_thread: bool = False,
+        my_gcs: int = 0,
     ):
         kind, host, port = parse_url(url)
         if not (1 <= system_id <= 255 and 1 <= component_id <= 255):
@@ -719,6 +727,11 @@ class MavlinkEndpoint:
         if missing:
             raise ValueError(f"MavlinkEndpoint: the frame schema lacks channels {missing}")
         self._ix = {n: self.schema.index(n) for n in need}
+        if not 0 <= int(my_gcs) <= 255:
+            raise ValueError(f"my_gcs = {my_gcs!r}: a MAVLink system id 1..255, or 0 for the first one")
+        params = dict(params or {})
+        if my_gcs:
+            params.setdefault("SYSID_MYGCS", int(my_gcs))
         self.params = ParamTable(list(default_param_specs()) + list(extra_params), params)
         if on_param_change is not None:
             self.params.listeners.append(on_param_change)
@@ -738,7 +751,8 @@ class MavlinkEndpoint:
         self.set_trim(*trim)
 
         self._t = self._udp_or_tcp(kind, host, port)
-        self._tx = M.MAVLink(_Writer(self._t), srcSystem=system_id, srcComponent=component_id)
+        self._io_lock = threading.Lock()  # the transport: the receive thread reads, the frame writes
+        self._tx = M.MAVLink(_Writer(self._t, self._io_lock), srcSystem=system_id, srcComponent=component_id)
         # decoding uses a separate codec with no key: signatures are verified here (see _check_signature)
         self._rx = M.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self._key: bytes | None = None
@@ -809,6 +823,19 @@ class MavlinkEndpoint:
         self._msg_ids = {name: getattr(M, f"MAVLINK_MSG_ID_{name}") for name in _STREAMS}
         self._id_to_stream = {v: k for k, v in self._msg_ids.items()}
 
+        # the one ground station in control (SYSID_MYGCS; 0: not chosen yet)
+        self.my_gcs = int(self.params["SYSID_MYGCS"])
+        self.params.listeners.append(self._on_my_gcs_param)
+        # the receive thread (receive_thread=True): it decodes, the frame's poll acts
+        self._latest: dict[str, object] = {}  # the newest MANUAL_CONTROL / RC_CHANNELS_OVERRIDE
+        self._queue: deque = deque()
+        self.queue_max = 256
+        self._thread: threading.Thread | None = None
+        self._stop_thread = threading.Event()
+        self._switch_interval = None
+        if receive_thread:
+            self.start_receiving()
+
     @staticmethod
     def _udp_or_tcp(kind, host, port):
         try:
@@ -858,12 +885,118 @@ class MavlinkEndpoint:
             self.mode,
         )
 
+    def start_receiving(self) -> None:
+        """Receive and decode on a thread of its own from now on (idempotent): :meth:`poll` then only acts
+        on what it decoded -- the newest pilot input of each kind and the queued requests, within its
+        budget -- and never reads the socket. Control from any system but the ground station in control
+        (``SYSID_MYGCS``) is dropped on the thread, counted. While it runs the interpreter switches threads
+        every 0.2 ms (``sys.setswitchinterval``) so that the frame never waits long for the thread."""
+        if self._thread is not None:
+            return
+        self._switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch_interval, 0.0002))
+        self._stop_thread.clear()
+        self._thread = threading.Thread(target=self._receive_loop, name="helisim-mavlink-rx", daemon=True)
+        self._thread.start()
+
+    def stop_receiving(self) -> None:
+        """Stop the receive thread (idempotent; :meth:`close` does it)."""
+        th = self._thread
+        if th is None:
+            return
+        self._stop_thread.set()
+        th.join(timeout=2.0)
+        self._thread = None
+        if self._switch_interval is not None:
+            sys.setswitchinterval(self._switch_interval)
+            self._switch_interval = None
+
+    @property
+    def receiving(self) -> bool:
+        return self._thread is not None
+
+    def _receive_loop(self) -> None:
+        """The receive thread: wait for data (50 ms at most), then read, frame and decode in slices of at
+        most ``max_poll_s``, giving the interpreter back between slices."""
+        budget = self.max_poll_ns
+        while not self._stop_thread.is_set():
+            try:
+                sock = self._rx_socket()
+                if sock is None:
+                    self._stop_thread.wait(0.02)
+                    continue
+                try:
+                    r, _, _ = select.select([sock], [], [], 0.05)
+                except (OSError, ValueError):  # closed under us (reconnect): look again
+                    self._stop_thread.wait(0.02)
+                    continue
+                if not r:
+                    continue
+                t0 = time.perf_counter_ns()
+                while time.perf_counter_ns() - t0 < budget:
+                    fr = self._next_frame()
+                    if fr is None:
+                        with self._io_lock:
+                            data = self._t.recv()
+                        if data is None:
+                            break
+                        self._feed(data)
+                        continue
+                    start, length = fr
+                    msg = self._decode(bytes(self._rxbuf[start:start + length]))
+                    if msg is False:
+                        self.counts["garbage_bytes"] += 1
+                        self._rxpos = start + 1
+                        continue
+                    self._rxpos = start + length
+                    if msg is not None:
+                        self._take(msg)
+                else:
+                    self.counts["receive_slices_full"] += 1
+                time.sleep(0.0002)  # the frame's turn
+            except Exception:  # never let the link thread die; count and go on
+                self.counts["internal_errors"] += 1
+                log.exception("MAVLink receive failed (counted, continuing)")
+                self._stop_thread.wait(0.01)
+
+    def _rx_socket(self):
+        t = self._t
+        if isinstance(t, _Udp):
+            return t.sock
+        return t.conn if (t.conn is not None and not t.connecting) else None
+
+    def _take(self, msg) -> None:
+        """On the receive thread: heartbeats at once, control from another system dropped, the newest
+        pilot input kept, everything else queued (bounded: the oldest dropped, counted)."""
+        mtype = msg.get_type()
+        if mtype == "HEARTBEAT":
+            self._on_heartbeat(msg)
+            return
+        if mtype in CONTROL_MESSAGES and not self._from_my_gcs(msg):
+            return
+        if mtype in ("MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE"):
+            if mtype in self._latest:
+                self.counts["input_superseded"] += 1
+            self._latest[mtype] = msg
+            return
+        if len(self._queue) >= self.queue_max:
+            self._queue.popleft()
+            self.counts["queue_dropped"] += 1
+        self._queue.append(msg)
+
     def poll(self, now: float | None = None) -> int:
-        """Drain received data within the budget, answer requests; returns the number of frames handled."""
+        """Act on received data within the budget, answer requests; returns the number of frames handled.
+
+        Without the receive thread it reads the socket too (at most ``max_messages`` frames and
+        ``max_poll_s``); with it (:meth:`start_receiving`) it takes the newest pilot input and the queued
+        requests the thread decoded."""
+        if self._thread is not None:
+            return self._poll_queued(now)
         t0 = time.perf_counter_ns()
         handled = 0
         try:
-            self._t.service()
+            with self._io_lock:
+                self._t.service()
             while handled < self.max_messages:
                 if time.perf_counter_ns() - t0 > self.max_poll_ns:
                     self.counts["poll_budget_hits"] += 1
@@ -895,6 +1028,51 @@ class MavlinkEndpoint:
         self._poll_ns_total += dt
         self._poll_ns_max = max(self._poll_ns_max, dt)
         return handled
+
+    def _poll_queued(self, now: float | None) -> int:
+        t0 = time.perf_counter_ns()
+        handled = 0
+        try:
+            with self._io_lock:
+                self._t.service()
+            for mtype in ("MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE"):
+                msg = self._latest.pop(mtype, None)
+                if msg is not None:
+                    self._dispatch(msg)
+                    handled += 1
+            q = self._queue
+            while q and handled < self.max_messages:
+                if time.perf_counter_ns() - t0 > self.max_poll_ns:
+                    self.counts["poll_budget_hits"] += 1
+                    break
+                self._dispatch(q.popleft())
+                handled += 1
+            now = self._clock() if now is None else now
+            self._update_failsafe(now)
+            self._drain_params()
+        except Exception:
+            self.counts["internal_errors"] += 1
+            log.exception("MAVLink poll failed (counted, continuing)")
+        dt = time.perf_counter_ns() - t0
+        self._polls += 1
+        self._poll_ns_total += dt
+        self._poll_ns_max = max(self._poll_ns_max, dt)
+        return handled
+
+    def announce_end(self, status: str, reason: str | None = None) -> None:
+        """Tell the ground station the flight is over: a STATUSTEXT with the status and the reason and a
+        last HEARTBEAT with system status POWEROFF (sent at once, whatever the schedule)."""
+        try:
+            text = f"helisim: flight {status}" + (f": {reason}" if reason else "")
+            self._statustext(M.MAV_SEVERITY_NOTICE if status != "failed" else M.MAV_SEVERITY_CRITICAL, text)
+            self._ending = True
+            self._send_heartbeat()
+            with self._io_lock:
+                self._t.service()  # a TCP link: push what is buffered
+            self.counts["end_announced"] += 1
+        except Exception:
+            self.counts["internal_errors"] += 1
+            log.exception("MAVLink end of flight not sent (counted)")
 
     def send_due(self, t: float, row, now: float | None = None) -> int:
         """Send the heartbeat and every stream that is due at wall time ``now``; ``t`` is simulated time [s]
@@ -947,12 +1125,16 @@ class MavlinkEndpoint:
             "failsafe_time_s": self.counts.get("failsafe_time_ns", 0) / 1e9
             + ((self._clock() - self._fs_started) if self._failsafe else 0.0),
             "signing": self._key is not None,
+            "my_gcs": self.my_gcs or None,
+            "receive_thread": self._thread is not None,
+            "queued": len(self._queue),
             "poll_time_max_s": self._poll_ns_max / 1e9,
             "poll_time_mean_s": (self._poll_ns_total / self._polls / 1e9) if self._polls else 0.0,
             "polls": self._polls,
         }
 
     def close(self) -> None:
+        self.stop_receiving()
         try:
             self._t.close()
         except OSError:
@@ -1012,6 +1194,18 @@ class MavlinkEndpoint:
 
     def _handle_frame(self, frame: bytes) -> bool:
         """Decode and act on one frame; False if it is not a valid frame (resync by one byte)."""
+        msg = self._decode(frame)
+        if msg is False:
+            return False
+        if msg is not None:
+            if msg.get_type() in CONTROL_MESSAGES and not self._from_my_gcs(msg):
+                return True
+            self._dispatch(msg)
+        return True
+
+    def _decode(self, frame: bytes):
+        """The message of one frame (None: valid but not to act on -- unknown id, rejected by signing;
+        False: not a valid frame). Counts what it finds; the only state it changes is the signing's."""
         try:
             msg = self._rx.decode(bytearray(frame))
         except Exception:
@@ -1019,7 +1213,7 @@ class MavlinkEndpoint:
             return False
         if isinstance(msg, M.MAVLink_unknown):
             self.counts["unknown_msgid"] += 1
-            return True
+            return None
         mtype = msg.get_type()
         signed = frame[0] == 0xFD and bool(frame[2] & 0x01)
         if self._key is not None:
@@ -1028,23 +1222,50 @@ class MavlinkEndpoint:
                 why = self._check_signature(frame, hdr.srcSystem, hdr.srcComponent)
                 if why is not None:
                     self.counts[f"rejected_{why}"] += 1
-                    return True
+                    return None
             elif mtype in CONTROL_MESSAGES:
                 self.counts["rejected_unsigned"] += 1
-                return True
+                return None
         self.rx_types[mtype] += 1
         if self._key is None or signed:
             self._t.confirm_peer()
+        return msg
+
+    def _dispatch(self, msg) -> None:
+        mtype = msg.get_type()
         h = self._handlers.get(mtype)
         if h is None:
             self.ignored_types[mtype] += 1
-            return True
+            return
         try:
             h(msg)
         except Exception:
             self.counts["handler_errors"] += 1
             log.exception("MAVLink handler for %s failed (counted, continuing)", mtype)
-        return True
+
+    # ------------------------------------------------------------------ the ground station in control
+    def _from_my_gcs(self, msg) -> bool:
+        """Control from the ground station in control (``SYSID_MYGCS``): if none is chosen yet, the sender
+        of this control message becomes it. Control from any other system: counted, False."""
+        src = msg.get_header().srcSystem
+        mine = self.my_gcs
+        if mine == 0:
+            self._choose_gcs(src, "its control message")
+            return True
+        if src == mine:
+            return True
+        self.counts["ignored_not_my_gcs"] += 1
+        self.counts[f"ignored_not_my_gcs_{msg.get_type()}"] += 1
+        return False
+
+    def _choose_gcs(self, sysid: int, why: str) -> None:
+        self.my_gcs = int(sysid)
+        self.params.values["SYSID_MYGCS"] = float(sysid)  # what PARAM_REQUEST shows; not a user's set
+        log.info("helisim MAVLink: ground station in control: system %d (%s)", sysid, why)
+
+    def _on_my_gcs_param(self, name: str, value: float) -> None:
+        if name == "SYSID_MYGCS":
+            self.my_gcs = int(value)  # 0: the next ground station to send a heartbeat or control
 
     def _sign_now(self) -> int:
         return int((time.time() - _SIGN_EPOCH) * 100_000)
@@ -1081,6 +1302,8 @@ class MavlinkEndpoint:
     def _on_heartbeat(self, m) -> None:
         h = m.get_header()
         key = (h.srcSystem, h.srcComponent)
+        if self.my_gcs == 0 and m.type == M.MAV_TYPE_GCS and h.srcSystem != self.sysid:
+            self._choose_gcs(h.srcSystem, "the first ground-station heartbeat")
         if key in self.gcs or len(self.gcs) < 16:  # bounded: a flood of fake ids cannot grow it
             self.gcs[key] = self._clock()
         self.counts["gcs_heartbeats"] += 1
@@ -1383,7 +1606,9 @@ class MavlinkEndpoint:
         return b
 
     def _send_heartbeat(self) -> None:
-        if self._failsafe:
+        if getattr(self, "_ending", False):
+            status = M.MAV_STATE_POWEROFF
+        elif self._failsafe:
             status = M.MAV_STATE_CRITICAL
         else:
             status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
@@ -1590,6 +1815,9 @@ def add_arguments(parser) -> None:
         help="MAVLink 2 signing key file (32 raw bytes, 64 hex digits or base64); enables signing",
     )
     g.add_argument("--mavlink-sysid", type=int, default=1, metavar="N", help="our MAVLink system id")
+    g.add_argument("--mavlink-gcs", type=int, default=0, metavar="SYSID",
+                   help="take control only from the ground station with this system id (parameter "
+                        "SYSID_MYGCS; default 0: the first ground station that sends a heartbeat)")
     g.add_argument(
         "--home",
         default=None,
@@ -1631,6 +1859,8 @@ def endpoint_from_args(args, schema: FrameSchema, frame_dt: float, **kw) -> Mavl
         system_id=args.mavlink_sysid,
         signing_key=args.mavlink_key,
         frame_dt=frame_dt,
+        my_gcs=getattr(args, "mavlink_gcs", 0),
+        receive_thread=True,
         **kw,
     )
 

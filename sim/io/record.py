@@ -46,9 +46,11 @@ __all__ = [
     "read_summary",
     "write_run",
     "parquet_available",
+    "STATUSES",
 ]
 
 FORMATS = ("npz", "csv", "parquet")
+STATUSES = ("completed", "stopped", "interrupted", "failed")
 _FORMAT_ID = "helisim-record"
 _VERSION = 1
 
@@ -257,9 +259,11 @@ def read_parquet(path) -> Recording:
 
 
 def read_record(path) -> Recording:
-    """Load a record by extension (.npz, .csv, .parquet)."""
+    """Load a record by extension (.npz, .csv, .parquet, .arrows: the stream written while flying)."""
     path = Path(path)
-    readers = {".npz": read_npz, ".csv": read_csv, ".parquet": read_parquet}
+    from sim.io.stream import read_stream
+
+    readers = {".npz": read_npz, ".csv": read_csv, ".parquet": read_parquet, ".arrows": read_stream}
     if path.suffix not in readers:
         raise ValueError(f"{path}: unknown record format {path.suffix!r}")
     return readers[path.suffix](path)
@@ -299,16 +303,19 @@ def make_summary(
     events=(),
     error: str | None = None,
     status: str | None = None,
+    reason: str | None = None,
     extra: dict | None = None,
 ) -> dict:
     """The run summary: simulated ``duration`` [s] actually flown, ``frames``, ``wall_time`` [s],
     ``real_time_factor`` (simulated / wall time), ``end_state`` (channel -> value), ``events``
-    (list of {"t": s, "event": text}), ``error`` (None, or why the run stopped early) and ``status``
-    ("completed", "stopped" by a stop condition, or "failed")."""
+    (list of {"t": s, "event": text}), ``error`` (None, or why the run stopped early), ``status``
+    ("completed", "stopped" by a stop condition, "interrupted" by a signal or a stop request, or
+    "failed") and ``reason`` (why it ended before its duration: the stop condition, the signal, the
+    error; None when completed)."""
     if status is None:
         status = "failed" if error else "completed"
-    if status not in ("completed", "stopped", "failed"):
-        raise ValueError(f"summary status {status!r} must be completed, stopped or failed")
+    if status not in STATUSES:
+        raise ValueError(f"summary status {status!r} must be one of {', '.join(STATUSES)}")
     s = {
         "scenario": scenario,
         "status": status,
@@ -320,6 +327,7 @@ def make_summary(
         "end_state": dict(end_state or {}),
         "events": list(events),
         "error": error,
+        "reason": reason,
     }
     if extra:
         s.update(extra)
@@ -350,13 +358,18 @@ def write_run(
     decimation: int = 1,
     basename: str = "history",
     descriptions=(),
+    decimated: int | None = None,
 ) -> dict[str, Path]:
     """Write a run: ``history.<fmt>`` for each format and ``summary.json`` in ``out_dir``.
 
     ``rows`` (n, m) is the preallocated buffer; only the first ``n_rows`` are written (a partial run),
     keeping every ``decimation``-th frame (and always the last one flown, so the end state is on disk).
-    The summary is written last, so its presence means the history files are complete. Returns the paths.
+    ``decimated``: the rows are already every ``decimated``-th frame (a record stream's): written as they
+    are, with that decimation in the metadata. The summary is written last, so its presence means the
+    history files are complete. Returns the paths.
     """
+    if decimated is not None:
+        decimation = 1
     out_dir = Path(out_dir)
     rows = np.asarray(rows, dtype=np.float64)
     n = rows.shape[0] if n_rows is None else int(n_rows)
@@ -369,7 +382,7 @@ def write_run(
         idx = np.append(idx, n - 1)
     data = rows[idx]
     paths: dict[str, Path] = {}
-    meta = {"scenario": summary.get("scenario"), "decimation": decimation}
+    meta = {"scenario": summary.get("scenario"), "decimation": decimated or decimation}
     for fmt in formats:
         if fmt not in FORMATS:
             raise ValueError(f"write_run: unknown format {fmt!r}; one of {FORMATS}")
