@@ -1227,8 +1227,8 @@ class MavlinkEndpoint:
                 self.counts["rejected_unsigned"] += 1
                 return None
         self.rx_types[mtype] += 1
-        if self._key is None or signed:
-            self._t.confirm_peer()
+        if (self._key is None or signed) and self.my_gcs in (0, msg.get_header().srcSystem):
+            self._t.confirm_peer()  # udpin: telemetry goes to the ground station in control
         return msg
 
     def _dispatch(self, msg) -> None:
