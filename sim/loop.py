@@ -632,6 +632,8 @@ class Flight:
                 s.close()
             except Exception as e:  # noqa: BLE001 - a sink must never lose the flight record
                 events.append({"t": float(t_end), "event": f"telemetry sink error: {e}"})
+            for w in getattr(s, "warnings", ()):  # e.g. a viewer lost (each reported once by the sink)
+                events.append({"t": float(t_end), "event": f"telemetry: {w}"})
 
     def _poll_ground_station(self, k_, t, events) -> None:
         """Poll the ground station and give its input to the next frame (``sim.core.flight.GcsInput``)."""

@@ -33,22 +33,61 @@ unfreezes. ``gc_freeze=False`` leaves the collector alone.
 
 Statistics (:meth:`Pacer.stats`) give frame work time (from the wake-up of the previous wait to the call
 of ``wait_next``) and wake jitter (wake-up time minus the deadline, on frames that were on time) as
-p50/p90/p99/max, the overrun count, the maximum lateness, the slip, and the real-time factor. Samples are
-kept as int64 nanoseconds in ``array('q')`` (8 bytes per frame and series: a 1 h run at 200 Hz is 11 MB).
+p50/p90/p99/max, the overrun count, the maximum lateness, the slip, and the real-time factor. Samples go
+into fixed histograms (:class:`DurationHistogram`: logarithmic bins 1 % wide from 100 ns to 100 s), so a
+session of any length keeps the same few kilobytes; percentiles are exact to the bin (1 %), maxima exact.
 """
 
 from __future__ import annotations
 
 import gc
+import math
 import time
-from array import array
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["Pacer"]
+__all__ = ["Pacer", "DurationHistogram"]
 
 _NS = 1_000_000_000
+
+
+class DurationHistogram:
+    """Durations [ns] counted in logarithmic bins (ratio ``1 + rel`` between bin edges, from ``lo_ns`` to
+    ``hi_ns``; below and above counted in the first and last bin): fixed memory for any number of samples.
+    :meth:`percentile` gives the geometric centre of the bin holding it (within ``rel / 2``); the maximum
+    and the count are exact."""
+
+    def __init__(self, lo_ns: float = 100.0, hi_ns: float = 100.0 * _NS, rel: float = 0.01):
+        self._lo = float(lo_ns)
+        self._log_ratio = float(np.log1p(rel))
+        self._n_bins = int(np.ceil(np.log(hi_ns / lo_ns) / self._log_ratio)) + 1
+        self.counts = np.zeros(self._n_bins, np.int64)
+        self.n = 0
+        self.max_ns = 0
+        self.total_ns = 0
+
+    def __len__(self) -> int:
+        return self.n
+
+    def add(self, ns: int) -> None:
+        if ns > self.max_ns:
+            self.max_ns = ns
+        self.n += 1
+        self.total_ns += ns
+        i = 0 if ns <= self._lo else int(math.log(ns / self._lo) / self._log_ratio) + 1
+        self.counts[min(i, self._n_bins - 1)] += 1
+
+    def percentile(self, q: float) -> float:
+        """The ``q``-th percentile [ns] (0 <= q <= 100); NaN without samples."""
+        if self.n == 0:
+            return math.nan
+        rank = max(1, int(math.ceil(q / 100.0 * self.n)))
+        i = int(np.searchsorted(np.cumsum(self.counts), rank))
+        if i == 0:
+            return min(self._lo, float(self.max_ns))
+        centre = self._lo * math.exp((i - 0.5) * self._log_ratio)
+        return min(centre, float(self.max_ns))
 
 
 class Pacer:
@@ -103,14 +142,14 @@ class Pacer:
         self.resyncs = 0
         self._slip_ns = 0
         self._max_late_ns = 0
-        self._work = array("q")
-        self._jitter = array("q")
-        self._late = array("q")
+        self._work = DurationHistogram()
+        self._jitter = DurationHistogram()
+        self._late = DurationHistogram()
         self._gc_freeze = bool(gc_freeze)
         self._gc_on = False
         self._gc_t = 0
         self._gc_n = [0, 0, 0]
-        self._gc_pause = array("q")
+        self._gc_pause = DurationHistogram()
         self._gc_initial_ns = 0
 
     def _gc_callback(self, phase: str, info: dict) -> None:
@@ -118,7 +157,7 @@ class Pacer:
         if phase == "start":
             self._gc_t = time.perf_counter_ns()
         else:
-            self._gc_pause.append(time.perf_counter_ns() - self._gc_t)
+            self._gc_pause.add(time.perf_counter_ns() - self._gc_t)
             self._gc_n[info.get("generation", 2)] += 1
 
     # ------------------------------------------------------------------ schedule
@@ -158,13 +197,13 @@ class Pacer:
         if self._t0 is None:
             self.start()
         now = self._clock()
-        self._work.append(now - self._wake)
+        self._work.add(now - self._wake)
         deadline = self._deadline
         self.frames += 1
         late = now - deadline
         if late > 0:
             self.overruns += 1
-            self._late.append(late)
+            self._late.add(late)
             if late > self._max_late_ns:
                 self._max_late_ns = late
             if late > self._catchup_ns:
@@ -183,7 +222,7 @@ class Pacer:
         now = self._clock()
         while now < deadline:
             now = self._clock()
-        self._jitter.append(now - deadline)
+        self._jitter.add(max(0, now - deadline))
         self._deadline = deadline + self._dt_ns
         self._wake = now
         return 0.0
@@ -206,12 +245,13 @@ class Pacer:
         # wall time up to the end of the last paced frame (not "now": stats may be read much later)
         wall = (self._wake - self._t0) / _NS if self._t0 is not None else 0.0
 
-        def pct(a: array) -> dict:
-            if len(a) == 0:
-                return {"p50": None, "p90": None, "p99": None, "max": None}
-            x = np.frombuffer(a, dtype=np.int64).astype(np.float64) / _NS
-            p50, p90, p99 = np.percentile(x, [50.0, 90.0, 99.0])
-            return {"p50": float(p50), "p90": float(p90), "p99": float(p99), "max": float(x.max())}
+        def pct(h: DurationHistogram) -> dict:
+            if len(h) == 0:
+                return {"p50": None, "p90": None, "p99": None, "p999": None, "max": None}
+            out = {k: h.percentile(q) / _NS for k, q in (("p50", 50.0), ("p90", 90.0), ("p99", 99.0),
+                                                          ("p999", 99.9))}
+            out["max"] = h.max_ns / _NS
+            return out
 
         return {
             "dt_s": self.dt,
@@ -229,6 +269,6 @@ class Pacer:
             "lateness_s": pct(self._late),
             "gc": {"frozen": self._gc_freeze, "initial_full_collection_s": self._gc_initial_ns / _NS,
                    "collections": list(self._gc_n),
-                   "max_pause_s": (max(self._gc_pause) / _NS) if len(self._gc_pause) else 0.0,
-                   "total_pause_s": sum(self._gc_pause) / _NS},
+                   "max_pause_s": self._gc_pause.max_ns / _NS,
+                   "total_pause_s": self._gc_pause.total_ns / _NS},
         }

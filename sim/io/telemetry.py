@@ -34,6 +34,7 @@ import socket
 import threading
 import uuid
 import warnings
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -430,6 +431,8 @@ class _Streams:
         self.partial: list[tuple[str, str]] = []  # (temp path, final path)
         self.live_uris: list[str] = []
         self.closed = False
+        self.watched: list[str] = []  # the viewer URLs we connected to (watched, reconnected)
+        self.dropped: list = []  # live streams replaced after a loss (disconnected at close)
 
     @property
     def all(self):
@@ -480,6 +483,11 @@ class RerunSink:
         True: the sends of a closed batch run a few per ``write`` over the next frames (bounded cost per
         frame). False: all at once in the ``write`` that closes the batch (one burst per batch, the same
         total).
+    watch_period : float
+        [s] How often a thread probes the live viewers connected to (``connect``, ``spawn``); a viewer
+        that stops listening is reported once (a warning and an event) and its data are dropped (nothing
+        buffers up for it) until it listens again, when the live stream is opened anew (the static
+        scene and the blueprint sent again) and the reconnection is logged. 0: not watched.
     file_footer : bool
         Write the ``.rrd`` footer (chunk manifest; needed by ``RrdReader.store()``). Rerun keeps the
         manifest in memory until the end (about 200 chunks per second of flight): for flights of hours
@@ -513,6 +521,7 @@ class RerunSink:
         trail_period: float = 0.5,
         file_footer: bool = True,
         spread: bool = True,
+        watch_period: float = 1.0,
     ):
         import rerun as rr
 
@@ -612,7 +621,17 @@ class RerunSink:
             )
             self._owner = True
         self.recording_id = self._streams.recording_id
+        self._bp = bp if share is None else None
         self._log_static(rr)
+        # a viewer killed and restarted mid-flight: watched from a thread, reported once, reconnected
+        self.watch_period = float(watch_period)
+        self._link_events: deque = deque()
+        self._watch_stop = threading.Event()
+        self._watch_thread = None
+        if self._owner and self._streams.watched and self.watch_period > 0:
+            self._watch_thread = threading.Thread(target=self._watch_loop, name="helisim-rerun-watch",
+                                                  daemon=True)
+            self._watch_thread.start()
         self._pending_events.insert(
             0,
             (
@@ -645,6 +664,7 @@ class RerunSink:
                 if err is None:
                     live.append(rr.GrpcSink(t.arg))
                     st.live_uris.append(t.arg)
+                    st.watched.append(t.arg)
                 else:
                     self._warn_unreachable(t.arg, err, files)
             elif t.kind == "serve":
@@ -665,6 +685,7 @@ class RerunSink:
                 if err is None:
                     live.append(rr.GrpcSink(url))
                     st.live_uris.append(url)
+                    st.watched.append(url)
                 else:
                     self._warn_unreachable(url, f"spawned viewer did not come up: {err}", files)
         if files:
@@ -731,10 +752,11 @@ class RerunSink:
         proc.wait()
         return err
 
-    def _log_static(self, rr) -> None:
-        """Static scene and series styles; also the warm-up of Rerun before the loop."""
+    def _log_static(self, rr, streams=None) -> None:
+        """Static scene and series styles (to ``streams``, default all); also the warm-up of Rerun before
+        the loop."""
         geo = self.geometry
-        for rec in self._streams.all:
+        for rec in self._streams.all if streams is None else streams:
             rec.log(self._world, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
             rec.log(
                 f"{self._world}/heli", rr.TransformAxes3D(axis_length=0.4 * geo.rotor_radius), static=True
@@ -792,6 +814,8 @@ class RerunSink:
         """Record one frame row (``len(schema)`` float64 values in schema order). Cheap; see module doc."""
         if self._closed:
             raise RuntimeError("RerunSink.write after close()")
+        if self._link_events:
+            self._link_changed()
         i = self._frame
         self._frame = i + 1
         self._frames_since_close += 1
@@ -813,6 +837,8 @@ class RerunSink:
         flight loop hands its rows over a block at a time)."""
         if self._closed:
             raise RuntimeError("RerunSink.write_rows after close()")
+        if self._link_events:
+            self._link_changed()
         rows = np.asarray(rows)
         width = self._bufs[self._cur].shape[1]
         if rows.ndim != 2 or rows.shape[1] != width:
@@ -871,10 +897,54 @@ class RerunSink:
         if self._n_trail > 1:  # the partial trail segment
             self._trail_task()()
 
+    # ------------------------------------------------------------------ the live viewers, watched
+    def _watch_loop(self) -> None:
+        """On its thread: probe every watched viewer each ``watch_period``; a change (lost / back) is
+        queued for the loop side (:meth:`_link_changed`), which alone touches the streams."""
+        up = dict.fromkeys(self._streams.watched, True)
+        while not self._watch_stop.wait(self.watch_period):
+            for url in up:
+                host, port = _url_host_port(url, "Rerun target")
+                now_up = _probe(host, port, min(0.2, self.watch_period)) is None
+                if now_up != up[url]:
+                    up[url] = now_up
+                    self._link_events.append((url, now_up))
+
+    def _link_changed(self) -> None:
+        """A watched viewer was lost (report once; its data dropped from now on) or is back (reconnect:
+        a new live stream with the static scene and the blueprint)."""
+        import rerun as rr
+
+        st = self._streams
+        t = self._t_last if self._t_last == self._t_last else 0.0
+        while self._link_events:
+            url, back = self._link_events.popleft()
+            self._lost = getattr(self, "_lost", set())
+            if not back:
+                self._lost.add(url)
+                self.viewer_losses = getattr(self, "viewer_losses", 0) + 1
+                self._warn(f"Rerun viewer at {url} lost at t = {t:.2f} s; flying on, the file sinks are "
+                           f"unharmed; reconnecting when it listens again")
+            else:
+                self._lost.discard(url)
+                self.viewer_reconnects = getattr(self, "viewer_reconnects", 0) + 1
+                self._pending_events.append((math.nan, -1, f"Rerun viewer at {url} reconnected at t = "
+                                             f"{t:.2f} s", "INFO"))
+            if st.live is not None:
+                st.dropped.append(st.live)
+                st.live = None
+            urls = [u for u in st.watched if u not in self._lost]
+            if urls:
+                rec = rr.RecordingStream(st.application_id, recording_id=st.recording_id)
+                rec.set_sinks(*[rr.GrpcSink(u) for u in urls], default_blueprint=self._bp)
+                self._log_static(rr, [rec])
+                st.live = rec
+
     def close(self, timeout: float | None = None) -> None:
         """Send the rest, then close the sinks with bounded waits; rename the files into place."""
         if self._closed:
             return
+        self._watch_stop.set()
         self.flush_batch()
         self._log_events([])
         self._closed = True
@@ -891,6 +961,8 @@ class RerunSink:
             except Exception as e:  # viewer gone or stuck: its data are lost, the file is not
                 self._warn(f"Rerun live viewer did not take the last data ({e}); the file sinks are complete")
             _bounded(st.live.disconnect, min(tmo, 2.0))
+        for rec in st.dropped:  # streams of a lost viewer: nothing to wait for
+            _bounded(rec.disconnect, 0.2)
         if st.file is not None:
             try:
                 st.file.flush(timeout_sec=max(tmo, 10.0))
