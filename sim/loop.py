@@ -45,7 +45,7 @@ from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRat
 )
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES", "STREAM_WINDOW",
-           "CONVERT_MAX_ROWS", "ENDLESS_FRAMES"]
+           "CONVERT_MAX_FRAMES", "ENDLESS_FRAMES"]
 
 BLOCK_FRAMES = 200
 """Frames per kernel call of a headless flight (one second at 200 Hz): the sinks get rows in batches of
@@ -60,9 +60,10 @@ STREAM_WINDOW = 2000
 seconds at 200 Hz): its memory does not grow with its duration. Also the rows per chunk of the record
 stream (``history.arrows``)."""
 
-CONVERT_MAX_ROWS = 720_000
+CONVERT_MAX_FRAMES = 120_000
 """A windowed flight's ``history.npz`` / ``csv`` / ``parquet`` are converted from the record stream at the
-end when it holds at most this many rows (an hour at 200 Hz); longer flights keep the stream only."""
+end (in one pass, a chunk at a time) when it holds at most this many frames (ten minutes at 200 Hz); longer
+flights keep ``history.arrows`` only (``sim.io.record.read_record`` reads it)."""
 
 ENDLESS_FRAMES = 2**62
 """The frame count of a flight without an end (``duration = inf``): it flies until stopped."""
@@ -264,7 +265,7 @@ class Flight:
         flight ends at that frame boundary with status ``interrupted`` and its ``reason``. With ``out_dir``
         the record streams to ``history.arrows`` as it flies (:mod:`sim.io.stream`) and the configured
         formats are written at the end (from memory, or converted from the stream for a windowed flight
-        of at most ``CONVERT_MAX_ROWS`` rows). A write that fails is reported with its path in the events
+        of at most ``CONVERT_MAX_FRAMES`` frames). A write that fails is reported with its path in the events
         and the summary's ``record``; the record in memory then goes to a rescue directory
         (:func:`rescue_dir`)."""
         from sim.core.flight import C_BASE, C_END, C_K, C_LAST, E_END, E_ERROR, E_FLAG, E_STOP
@@ -524,21 +525,23 @@ class Flight:
         sch, sc = self.schema, self.scenario
         return RecordStream(out / "history.arrows", sch.names, sch.units,
                             tuple(ch.description for ch in sch.channels),
-                            meta={"scenario": sc.name}, decimation=sc.outputs.decimation)
+                            meta={"scenario": sc.name}, decimation=sc.outputs.decimation,
+                            rescue=lambda: rescue_dir(sc.name))
 
     @staticmethod
     def _record_info(stream, base: int) -> dict:
         if stream is None:
             return {"stream": None, "in_memory_from_frame": base}
-        return {"stream": stream.path.name, "stream_rows": stream.rows_written, "rows_lost": stream.rows_lost,
-                "error": stream.error, "in_memory_from_frame": base}
+        return {"stream": stream.first_path.name, "stream_rows": stream.rows_written,
+                "rows_lost": stream.rows_lost, "error": stream.error, "in_memory_from_frame": base,
+                "stream_rescued_to": None if stream.rescued is None else str(stream.rescued)}
 
     def _write_outputs(self, out_dir, result, stream) -> dict:
         """``history.<format>`` and ``summary.json`` in ``out_dir`` (from memory when the whole flight is
-        there, else converted from the stream up to ``CONVERT_MAX_ROWS`` rows); if that fails, the record
+        there, else converted from the stream up to ``CONVERT_MAX_FRAMES`` frames); if that fails, the record
         in memory goes to :func:`rescue_dir` and both places are named in the summary and the events."""
         from sim.io.record import write_run, write_summary
-        from sim.io.stream import read_stream
+        from sim.io.stream import convert_stream
 
         sc, sch = self.scenario, self.schema
         desc = tuple(c.description for c in sch.channels)
@@ -551,13 +554,18 @@ class Flight:
                 return write_run(out_dir, sch.names, sch.units, result.rows, summary, formats=formats,
                                  n_rows=result.n_rows, decimation=sc.outputs.decimation, descriptions=desc)
             paths = {"stream": stream.path}
-            if stream.error is None and stream.rows_written <= CONVERT_MAX_ROWS:
-                data = read_stream(stream.path).data
-                paths.update(write_run(out_dir, sch.names, sch.units, data, summary, formats=formats,
-                                       decimated=sc.outputs.decimation, descriptions=desc))
+            summary = dict(summary)
+            if stream.rescued is not None:  # the disk filled: the stream went on in a rescue directory
+                out_dir = stream.rescued.parent
+                rec["converted"] = False
+            elif stream.error is None and stream.rows_written - 1 <= CONVERT_MAX_FRAMES:
+                paths.update(convert_stream(stream.path, out_dir, formats))
+                rec["converted"] = True
             else:
                 rec["converted"] = False
-                paths["summary"] = write_summary(Path(out_dir) / "summary.json", summary)
+            summary["files"] = {k: v.name for k, v in paths.items()}
+            summary["recorded_frames"] = stream.rows_written
+            paths["summary"] = write_summary(Path(out_dir) / "summary.json", summary)
             return paths
         except OSError as e:
             where = rescue_dir(sc.name)

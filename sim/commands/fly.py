@@ -94,6 +94,7 @@ def run(args) -> int:
     for ev in res.events:
         if ev.get("kind") == "record":  # the record could not be written where asked: say where it is
             print(f"helisim fly: {ev['event']}", file=sys.stderr)
+            code = code or 1
     if s["status"] == "interrupted":
         print(f"helisim fly: {s['reason']}: stopped at t = {s['duration_s']:.2f} s, what was flown is "
               f"written", file=sys.stderr)

@@ -46,8 +46,8 @@ from sim.core.wind import dryden_step
 __all__ = [
     "FlightPlan", "Actuators", "GcsInput", "FlightVars", "Turbulence", "Record", "StopTable",
     "flight_frames", "fly_frames", "record_row", "C_K", "C_END", "C_EVENT", "C_ERROR", "C_ROTOR",
-    "C_CODE", "C_ROW0", "C_BASE", "C_LAST", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
-    "ERR_ROTOR",
+    "C_CODE", "C_ROW0", "C_BASE", "C_LAST", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END",
+    "ERR_INCEPTOR", "ERR_ROTOR",
     "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_TIME_TOLERANCE_S",
     "first_crossed", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
     "REC_OE", "REC_FRAME_WALL",
