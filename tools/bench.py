@@ -129,6 +129,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="skip the cold/warm start processes (start_s null with a reason)",
     )
     p.add_argument(
+        "--soak", type=float, default=None, metavar="S",
+        help="instead: a live session of S seconds (helisim fly --realtime with a MAVLink ground station and "
+             "Rerun) measured from outside: resident-memory growth, overruns, lateness percentiles "
+             "(default --out soak.json)",
+    )
+    p.add_argument(
+        "--flood", choices=("garbage", "valid", "mixed"), default=None,
+        help="with --soak: a loopback sender at the vehicle's port: garbage datagrams (1 MB/s), valid "
+             "MAVLink from a second system (5000 messages/s), or half of each",
+    )
+    p.add_argument("--flood-rate", type=float, default=None, metavar="R",
+                   help="the flood's rate: bytes/s (garbage) or messages/s (valid)")
+    p.add_argument(
         "--start-timeout",
         type=float,
         default=600.0,
@@ -832,6 +845,10 @@ def run(args) -> int:
     if not hasattr(args, "_argv"):
         cli = len(sys.argv) > 1 and sys.argv[1] == "bench"
         args._argv = sys.argv[2:] if cli else sys.argv[1:]
+    if getattr(args, "soak", None) is not None:
+        return _run_soak(args)
+    if getattr(args, "flood", None) is not None:
+        raise ValueError("--flood goes with --soak S")
     if args.from_json:
         res = json.loads(Path(args.from_json).read_text())
     else:
@@ -845,6 +862,36 @@ def run(args) -> int:
         print(_table(res))
         if not args.from_json:
             print(f"written: {args.out}")
+    return 0
+
+
+def _run_soak(args) -> int:
+    import json
+
+    from tools.soak import soak
+
+    out = args.out if args.out != "bench.json" else "soak.json"
+    t0 = time.perf_counter()
+
+    def progress(t, kb):
+        if sys.stderr.isatty():
+            mb = kb / 1024 if kb else float("nan")
+            print(f"\rsoak: {t:7.0f} s, RSS {mb:.1f} MB", end="", file=sys.stderr)
+
+    res = soak(args.soak, flood=args.flood, flood_rate=args.flood_rate, progress=progress)
+    res["wall_s"] = time.perf_counter() - t0
+    write_json_atomic(out, res)
+    if args.json:
+        print(json.dumps(res, indent=2, default=str))
+    else:
+        lt, rm = res["lateness_s"] or {}, res["rss_mb"]
+        p99 = lt.get("p99")
+        growth = rm["growth_after_warmup"]
+        print(f"soak {res['soak_s']:g} s{' flood ' + res['flood'] if res['flood'] else ''}: "
+              f"{res['overruns']} overruns in {res['frames']} frames, lateness p99 "
+              f"{p99 * 1e3 if p99 is not None else 0.0:.2f} ms, RSS growth "
+              f"{growth if growth is not None else float('nan'):.1f} MB")
+        print(f"written: {out}")
     return 0
 
 

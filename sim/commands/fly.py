@@ -36,6 +36,11 @@ def add_arguments(p):
     add_rerun_arguments(p)
 
 
+FOOTER_MAX_S = 600.0
+"""[s] Flights longer than this (or endless) write their ``.rrd`` files without the footer (its chunk
+manifest would grow in memory with the flight); ``rerun rrd optimize`` adds it afterwards."""
+
+
 def _duration(text: str) -> float:
     import argparse
     import math
@@ -64,7 +69,8 @@ def run(args) -> int:
         duration = float("inf")  # a ground-station session ends when the user stops it
     flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=duration,
                     window_frames=STREAM_WINDOW)
-    sink = sink_from_args(args, flight.schema)
+    # the .rrd footer's chunk manifest stays in memory until the end: not for sessions of more than 10 min
+    sink = sink_from_args(args, flight.schema, file_footer=flight.duration <= FOOTER_MAX_S)
     if sink is not None:
         flight.sinks.append(sink)
     endpoint = endpoint_from_args(args, flight.schema, flight.dt, sas_available=flight.autopilot is not None)

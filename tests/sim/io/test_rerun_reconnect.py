@@ -15,8 +15,8 @@ from tests.sim.io.test_telemetry import SCHEMA, closed_port, flight_rows, read_s
 
 
 def _serve(exe, port, path):
-    p = subprocess.Popen([exe, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(path)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd = [exe, "--serve-grpc", "--port", str(port), "--bind", "127.0.0.1", "--save", str(path)]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline:
         try:
