@@ -10,7 +10,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import signal
 import sys
+
+from sim.stopping import exit_code
 
 # verb -> (module, one-line help). The CLI is the outermost shell: it may dispatch to `tools`.
 VERBS: dict[str, tuple[str, str]] = {
@@ -65,11 +68,21 @@ def main(argv: list[str] | None = None) -> int:
         module.add_arguments(sub_parser)
     args = parser.parse_args(argv)
     module = importlib.import_module(args._module)
+    from sim.stopping import Interrupted, interrupt_on_signals
+
     try:
-        return int(module.run(args) or 0)
+        # SIGINT / SIGTERM end a verb where it is, with what it finished kept (the flight loop and the
+        # job runners install their own handlers to stop at a step boundary)
+        with interrupt_on_signals():
+            return int(module.run(args) or 0)
     except (ValueError, FileNotFoundError) as e:  # user-fixable: clear message, no traceback
         print(f"helisim {args._verb}: error: {e}", file=sys.stderr)
         return 2
+    except (Interrupted, KeyboardInterrupt) as e:
+        signum = getattr(e, "signum", signal.SIGINT)
+        print(f"helisim {args._verb}: {Interrupted(signum)}: what finished is kept (results cached as they "
+              f"finish, files written whole); the same command resumes from there", file=sys.stderr)
+        return exit_code(signum)
 
 
 if __name__ == "__main__":
