@@ -2,7 +2,8 @@
 
 The flight is the user's command, ``helisim fly --realtime --mavlink udpin:... --rerun FILE.rrd[,connect]``,
 in a process of its own. This process is its ground station (pymavlink: a heartbeat at 1 Hz and
-MANUAL_CONTROL at 25 Hz, centred sticks at the trim collective, as QGC sends them) and samples the flight
+MANUAL_CONTROL at 25 Hz with every axis "not controlled", so that the scenario's pilot model holds the
+hover for as long as the soak lasts) and samples the flight
 process's resident memory (``/proc/PID/status``, VmRSS) every second. A live Rerun viewer is a headless
 ``rerun --serve-grpc`` when the Rerun CLI is there. With ``--flood`` a third process sends, at the
 vehicle's port:
@@ -36,6 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 WARMUP_S = 10.0
+INT16_MAX = 32767
 FLOOD_KINDS = ("garbage", "valid", "mixed")
 DEFAULT_RATE = {"garbage": 1_000_000.0, "valid": 5000.0}
 
@@ -197,8 +199,8 @@ def soak(seconds: float, flood: str | None = None, flood_rate: float | None = No
             if now >= next_hb:
                 _heartbeat(gcs)
                 next_hb += 1.0
-            if now >= next_mc:
-                gcs.mav.manual_control_send(1, 0, 0, 500, 0, 0)
+            if now >= next_mc:  # the link active, the pilot model flying: every axis "not controlled"
+                gcs.mav.manual_control_send(1, INT16_MAX, INT16_MAX, INT16_MAX, INT16_MAX, 0)
                 next_mc += 0.04
             if now >= next_rss:
                 kb = _rss_kb(proc.pid)

@@ -132,6 +132,9 @@ CONTROL_MESSAGES = frozenset(
     {"MANUAL_CONTROL", "RC_CHANNELS_OVERRIDE", "COMMAND_LONG", "COMMAND_INT", "PARAM_SET", "SET_MODE"}
 )
 
+RECEIVE_PERIOD_S = 0.002
+"""[s] The receive thread drains the socket at most this often (its latency for pilot input)."""
+
 _UINT16_MAX = 65535
 _INT16_MAX = 32767
 _SIGN_EPOCH = 1420070400  # 2015-01-01 00:00:00 UTC, the MAVLink signing epoch
@@ -943,6 +946,14 @@ class MavlinkEndpoint:
                         self._feed(data)
                         continue
                     start, length = fr
+                    pre = self._prefilter(start, length)
+                    if pre is not None:
+                        if pre:  # a whole frame not to act on (control from another system)
+                            self._rxpos = start + length
+                        else:  # not a frame: resync by one byte
+                            self.counts["garbage_bytes"] += 1
+                            self._rxpos = start + 1
+                        continue
                     msg = self._decode(bytes(self._rxbuf[start:start + length]))
                     if msg is False:
                         self.counts["garbage_bytes"] += 1
@@ -953,11 +964,37 @@ class MavlinkEndpoint:
                         self._take(msg)
                 else:
                     self.counts["receive_slices_full"] += 1
-                time.sleep(0.0002)  # the frame's turn
+                # the frame's turn: at most one drain per RECEIVE_PERIOD_S (a flood wakes us that often, not
+                # once per datagram: each wake-up takes the interpreter from the frame)
+                time.sleep(RECEIVE_PERIOD_S)
             except Exception:  # never let the link thread die; count and go on
                 self.counts["internal_errors"] += 1
                 log.exception("MAVLink receive failed (counted, continuing)")
                 self._stop_thread.wait(0.01)
+
+    def _prefilter(self, start: int, length: int) -> bool | None:
+        """Before decoding (pymavlink's decode is the costly part of a flood): a candidate whose payload is
+        longer than its message allows is not a frame (False); control from a system other than the
+        ground station in control is dropped and counted from the header alone (True); else None."""
+        buf = self._rxbuf
+        if buf[start] == 0xFD:
+            plen, sysid = buf[start + 1], buf[start + 5]
+            msgid = buf[start + 7] | (buf[start + 8] << 8) | (buf[start + 9] << 16)
+        else:
+            plen, sysid, msgid = buf[start + 1], buf[start + 3], buf[start + 5]
+        cls = M.mavlink_map.get(msgid)
+        if cls is None:
+            return None  # pymavlink reports it (unknown_msgid)
+        if plen > cls.unpacker.size:
+            self.counts["malformed"] += 1
+            return False
+        mine = self.my_gcs
+        # MAVLink 2 only: its 24-bit id makes a random match of garbage negligible; v1 goes through the CRC
+        if mine and sysid != mine and buf[start] == 0xFD and cls.msgname in CONTROL_MESSAGES:
+            self.counts["ignored_not_my_gcs"] += 1
+            self.counts[f"ignored_not_my_gcs_{cls.msgname}"] += 1
+            return True
+        return None
 
     def _rx_socket(self):
         t = self._t
