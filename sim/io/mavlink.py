@@ -1263,6 +1263,7 @@ class MavlinkEndpoint:
             elif mtype in CONTROL_MESSAGES:
                 self.counts["rejected_unsigned"] += 1
                 return None
+        msg._signed = self._key is not None and signed  # verified against our key (get_signed())
         self.rx_types[mtype] += 1
         if (self._key is None or signed) and self.my_gcs in (0, msg.get_header().srcSystem):
             self._t.confirm_peer()  # udpin: telemetry goes to the ground station in control
@@ -1339,7 +1340,10 @@ class MavlinkEndpoint:
     def _on_heartbeat(self, m) -> None:
         h = m.get_header()
         key = (h.srcSystem, h.srcComponent)
-        if self.my_gcs == 0 and m.type == M.MAV_TYPE_GCS and h.srcSystem != self.sysid:
+        # with signing on only a signed heartbeat chooses the ground station: an unsigned sender that
+        # beat the real one to it would lock the real one out
+        if (self.my_gcs == 0 and m.type == M.MAV_TYPE_GCS and h.srcSystem != self.sysid
+                and (self._key is None or m.get_signed())):
             self._choose_gcs(h.srcSystem, "the first ground-station heartbeat")
         if key in self.gcs or len(self.gcs) < 16:  # bounded: a flood of fake ids cannot grow it
             self.gcs[key] = self._clock()

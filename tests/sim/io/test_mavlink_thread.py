@@ -86,3 +86,34 @@ def test_a_configured_gcs_id_is_the_only_one_obeyed():
         g2.close()
         ep.close()
     assert not ep.receiving
+
+
+def test_with_signing_an_unsigned_sender_neither_flies_nor_becomes_the_gcs_in_control():
+    """Signing on: an unsigned ground station that sends its heartbeat first does not become SYSID_MYGCS
+    (it would lock the real one out); its control is rejected and counted; the signed one flies."""
+    import hashlib
+
+    key = hashlib.sha256(b"helisim thread test key").digest()
+    ep = MavlinkEndpoint("udpin:127.0.0.1:0", receive_thread=True, signing_key=key)
+    port = ep.local_address[1]
+    plain, good = _sender(port, 42), _sender(port, 255)
+    good.setup_signing(key, sign_outgoing=True)
+    try:
+        plain.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        for _ in range(5):
+            plain.mav.manual_control_send(1, 1000, 1000, 0, 0, 0)
+        assert _until(lambda: ep.counts["rejected_unsigned"] == 5 and ep.counts["gcs_heartbeats"] >= 1)
+        ep.poll()
+        assert ep.my_gcs == 0 and not any(ep.pilot_input().active)
+        good.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        assert _until(lambda: ep.my_gcs == 255)
+        good.mav.manual_control_send(1, -400, 0, 700, 0, 0)
+        assert _until(lambda: "MANUAL_CONTROL" in ep._latest)
+        ep.poll()
+        gi = ep.pilot_input()
+        assert gi.lon == pytest.approx(-0.4) and gi.coll == pytest.approx(0.7)
+        assert ep.counts["rejected_unsigned"] == 5 and ep.counts["input_manual_control"] == 1
+    finally:
+        plain.close()
+        good.close()
+        ep.close()
