@@ -32,8 +32,12 @@ run itself allocated), and times every collection during the run (``gc.callbacks
 unfreezes. ``gc_freeze=False`` leaves the collector alone.
 
 Statistics (:meth:`Pacer.stats`) give frame work time (from the wake-up of the previous wait to the call
-of ``wait_next``) and wake jitter (wake-up time minus the deadline, on frames that were on time) as
-p50/p90/p99/max, the overrun count, the maximum lateness, the slip, and the real-time factor. Samples go
+of ``wait_next``), the CPU time the loop's thread spent in it (``time.thread_time_ns``) and wake jitter
+(wake-up time minus the deadline, on frames that were on time) as p50/p90/p99/max, the overrun count, the
+maximum lateness, the slip, and the real-time factor. ``overruns_waiting`` counts the overruns whose frame
+used less CPU than one period: the frame's own work fitted, the time went to waiting (for a CPU taken by
+other processes, for the interpreter lock held by another thread, or a late wake-up) -- on a loaded
+machine, the overruns the load caused. Samples go
 into fixed histograms (:class:`DurationHistogram`: logarithmic bins 1 % wide from 100 ns to 100 s), so a
 session of any length keeps the same few kilobytes; percentiles are exact to the bin (1 %), maxima exact.
 """
@@ -139,10 +143,13 @@ class Pacer:
         self._wake = 0
         self.frames = 0
         self.overruns = 0
+        self.overruns_waiting = 0
         self.resyncs = 0
         self._slip_ns = 0
         self._max_late_ns = 0
         self._work = DurationHistogram()
+        self._cpu = DurationHistogram()
+        self._wake_cpu = 0
         self._jitter = DurationHistogram()
         self._late = DurationHistogram()
         self._gc_freeze = bool(gc_freeze)
@@ -175,6 +182,7 @@ class Pacer:
         self._t0 = now
         self._deadline = now + self._dt_ns
         self._wake = now
+        self._wake_cpu = time.thread_time_ns()
 
     def stop(self) -> None:
         """End of the paced run: stop timing the collections and unfreeze the heap (idempotent)."""
@@ -197,12 +205,17 @@ class Pacer:
         if self._t0 is None:
             self.start()
         now = self._clock()
+        cpu = time.thread_time_ns()  # the thread's CPU time, always real (not the injectable clock)
         self._work.add(now - self._wake)
+        cpu_frame = cpu - self._wake_cpu
+        self._cpu.add(cpu_frame)
         deadline = self._deadline
         self.frames += 1
         late = now - deadline
         if late > 0:
             self.overruns += 1
+            if cpu_frame < self._dt_ns:
+                self.overruns_waiting += 1
             self._late.add(late)
             if late > self._max_late_ns:
                 self._max_late_ns = late
@@ -214,6 +227,7 @@ class Pacer:
             else:
                 self._deadline = deadline + self._dt_ns
             self._wake = now
+            self._wake_cpu = cpu
             return late / _NS
         # on time: coarse sleep, then spin to the deadline
         remaining = deadline - now - self._spin_ns
@@ -225,6 +239,7 @@ class Pacer:
         self._jitter.add(max(0, now - deadline))
         self._deadline = deadline + self._dt_ns
         self._wake = now
+        self._wake_cpu = time.thread_time_ns()
         return 0.0
 
     # ------------------------------------------------------------------ reporting
@@ -260,11 +275,13 @@ class Pacer:
             "wall_time_s": wall,
             "realtime_factor": (self.sim_time / wall) if wall > 0 else None,
             "overruns": self.overruns,
+            "overruns_waiting": self.overruns_waiting,
             "overrun_fraction": (self.overruns / self.frames) if self.frames else 0.0,
             "max_lateness_s": self._max_late_ns / _NS,
             "resyncs": self.resyncs,
             "slip_s": self._slip_ns / _NS,
             "frame_time_s": pct(self._work),
+            "frame_cpu_s": pct(self._cpu),
             "jitter_s": pct(self._jitter),
             "lateness_s": pct(self._late),
             "gc": {"frozen": self._gc_freeze, "initial_full_collection_s": self._gc_initial_ns / _NS,

@@ -887,10 +887,13 @@ def _run_soak(args) -> int:
         lt, rm = res["lateness_s"] or {}, res["rss_mb"]
         p99 = lt.get("p99")
         growth = rm["growth_after_warmup"]
+        mc = res["machine"]
         print(f"soak {res['soak_s']:g} s{' flood ' + res['flood'] if res['flood'] else ''}: "
-              f"{res['overruns']} overruns in {res['frames']} frames, lateness p99 "
-              f"{p99 * 1e3 if p99 is not None else 0.0:.2f} ms, RSS growth "
-              f"{growth if growth is not None else float('nan'):.1f} MB")
+              f"{res['overruns']} overruns ({res['overruns_waiting']} waiting for the CPU) in {res['frames']} "
+              f"frames, lateness p99 {p99 * 1e3 if p99 is not None else 0.0:.2f} ms, RSS growth "
+              f"{growth if growth is not None else float('nan'):.1f} MB; load average "
+              f"{mc['loadavg_1min_mean'] if mc['loadavg_1min_mean'] is not None else float('nan'):.2f} on "
+              f"{mc['cores']} cores")
         print(f"written: {out}")
     return 0
 

@@ -13,7 +13,10 @@ vehicle's port:
   PARAM_SET, COMMAND_LONG and HEARTBEAT in turn, at ``--flood-rate`` messages per second (default 5000);
 - ``mixed``: both, each at half its default rate.
 
-The JSON: the flight's pacing (overruns, frame time and lateness percentiles, slip), the resident memory
+The JSON: the flight's pacing (overruns, of which ``overruns_waiting`` spent waiting rather than
+computing, frame time, frame CPU time and lateness percentiles, slip), the machine's load during the soak
+(the 1-minute load average at the start, the end, its mean and maximum; the share of the time some task
+waited for a CPU, from ``/proc/pressure/cpu``; the flight process's CPU use), the resident memory
 (after the warm-up, at the end, the growth between and the slope of a straight line fitted after the
 warm-up, MB per hour), the link's counters, the flood actually sent. The first ``WARMUP_S`` seconds
 (startup, first allocations) are not counted in the growth.
@@ -120,6 +123,49 @@ def _rss_kb(pid: int) -> int | None:
     return None
 
 
+def _machine_sample() -> dict:
+    """The machine's load now: the 1-minute load average and the CPU pressure stall counter
+    (``/proc/pressure/cpu`` "some": microseconds during which a runnable task waited for a CPU)."""
+    out = {"load1": os.getloadavg()[0], "cpu_stall_us": None}
+    try:
+        for line in Path("/proc/pressure/cpu").read_text().splitlines():
+            if line.startswith("some"):
+                out["cpu_stall_us"] = int(line.rsplit("total=", 1)[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return out
+
+
+def _process_cpu(pid: int) -> dict | None:
+    """A process's CPU time [s] (user + system, all threads) and its involuntary context switches."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        tick = os.sysconf("SC_CLK_TCK")
+        cpu = (int(fields[11]) + int(fields[12])) / tick
+        nvcs = None
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("nonvoluntary_ctxt_switches:"):
+                nvcs = int(line.split()[1])
+        return {"cpu_s": cpu, "nonvoluntary_switches": nvcs}
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _load_summary(start: dict, end: dict, load1: list, wall: float, cpu0, cpu1) -> dict:
+    stall = None
+    if start["cpu_stall_us"] is not None and end["cpu_stall_us"] is not None and wall > 0:
+        stall = (end["cpu_stall_us"] - start["cpu_stall_us"]) / 1e6 / wall
+    flight = None
+    if cpu0 and cpu1 and wall > 0:
+        flight = {"cpu_fraction": (cpu1["cpu_s"] - cpu0["cpu_s"]) / wall,
+                  "nonvoluntary_switches_per_s": None if cpu0["nonvoluntary_switches"] is None else
+                  (cpu1["nonvoluntary_switches"] - cpu0["nonvoluntary_switches"]) / wall}
+    return {"cores": os.cpu_count(), "loadavg_1min_start": start["load1"], "loadavg_1min_end": end["load1"],
+            "loadavg_1min_mean": float(np.mean(load1)) if load1 else None,
+            "loadavg_1min_max": float(np.max(load1)) if load1 else None,
+            "cpu_pressure_some": stall, "flight_process": flight}
+
+
 def _viewer(tmp: Path):
     """A headless Rerun viewer (``rerun --serve-grpc``) on a free port, or (None, None)."""
     from sim.io.telemetry import rerun_executable
@@ -192,6 +238,7 @@ def soak(seconds: float, flood: str | None = None, flood_rate: float | None = No
                                    str(valid_hz), str(seconds)], stdout=subprocess.PIPE, text=True)
             fl.stdout.readline()
         t0 = time.monotonic()
+        m0, cpu0, load1 = _machine_sample(), _process_cpu(proc.pid), []
         next_hb = next_mc = next_rss = t0
         while (now := time.monotonic()) - t0 < seconds:
             if proc.poll() is not None:
@@ -206,12 +253,15 @@ def soak(seconds: float, flood: str | None = None, flood_rate: float | None = No
                 kb = _rss_kb(proc.pid)
                 if kb is not None:
                     samples.append((now - t0, kb))
+                load1.append(os.getloadavg()[0])
                 next_rss += 1.0
                 if progress is not None:
                     progress(now - t0, kb)
             while gcs.recv_match(blocking=False) is not None:  # drain the telemetry
                 pass
             time.sleep(0.005)
+        wall = time.monotonic() - t0
+        m1, cpu1 = _machine_sample(), _process_cpu(proc.pid)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=300)
         if fl is not None:
@@ -244,9 +294,11 @@ def soak(seconds: float, flood: str | None = None, flood_rate: float | None = No
         "frames": pc.get("frames"),
         "dt_s": pc.get("dt_s"),
         "overruns": pc.get("overruns"),
+        "overruns_waiting": pc.get("overruns_waiting"),
         "max_lateness_s": pc.get("max_lateness_s"),
         "lateness_s": pc.get("lateness_s"),
         "frame_time_s": pc.get("frame_time_s"),
+        "frame_cpu_s": pc.get("frame_cpu_s"),
         "jitter_s": pc.get("jitter_s"),
         "slip_s": pc.get("slip_s"),
         "realtime_factor": pc.get("realtime_factor"),
@@ -255,6 +307,7 @@ def soak(seconds: float, flood: str | None = None, flood_rate: float | None = No
                    "after_warmup": float(rss[after][0]) if after.any() else None,
                    "end": float(rss[-1]) if len(rss) else None, "max": float(rss.max()) if len(rss) else None,
                    "growth_after_warmup": growth, "slope_mb_per_h": slope, "samples": len(rss)},
+        "machine": _load_summary(m0, m1, load1, wall, cpu0, cpu1),
         "mavlink": {k: mv.get(k) for k in ("counts", "my_gcs", "poll_time_max_s", "poll_time_mean_s",
                                             "receive_thread")},
         "events": [e["event"] for e in summary.get("events", [])][:20],

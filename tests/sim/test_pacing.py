@@ -183,3 +183,21 @@ def test_gc_freeze_off_leaves_the_collector_alone():
         "frozen": False, "initial_full_collection_s": 0.0, "collections": [0, 0, 0], "max_pause_s": 0.0,
         "total_pause_s": 0.0}
     p.stop()
+
+
+def test_an_overrun_spent_waiting_is_told_from_one_spent_computing():
+    """The frame's thread CPU time tells them apart: a frame that slept past its deadline (as one that
+    waits for a CPU taken by another process) is ``overruns_waiting``; one that computed past it is not."""
+    dt = 0.005
+    p = Pacer(dt, spin_s=0.0)
+    p.start()
+    p.wait_next()
+    time.sleep(0.04)  # waiting: almost no CPU
+    assert p.wait_next() > 0.0
+    c0 = time.thread_time_ns()
+    while time.thread_time_ns() - c0 < 15_000_000:  # computing: 15 ms of this thread's CPU, 3 periods
+        pass
+    assert p.wait_next() > 0.0
+    s = p.stats()
+    assert s["overruns"] >= 2 and s["overruns_waiting"] == s["overruns"] - 1
+    assert s["frame_cpu_s"]["max"] >= 0.015
