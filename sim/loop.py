@@ -537,8 +537,10 @@ class Flight:
 
     def _write_outputs(self, out_dir, result, stream) -> dict:
         """``history.<format>`` and ``summary.json`` in ``out_dir`` (from memory when the whole flight is
-        there, else converted from the stream up to ``CONVERT_MAX_FRAMES`` frames); if that fails, the record
-        in memory goes to :func:`rescue_dir` and both places are named in the summary and the events."""
+        there, else converted from the stream up to ``CONVERT_MAX_FRAMES`` frames; where the stream went
+        on after the disk filled, when it did). If that fails, the record in memory goes to
+        :func:`rescue_dir` and every place is named in the summary and the events; if even that fails, the
+        events say so (nothing is raised: what reached the disk stays there)."""
         from sim.io.record import write_run, write_summary
         from sim.io.stream import convert_stream
 
@@ -548,35 +550,70 @@ class Flight:
         rec = summary["record"]
         formats = sc.outputs.formats
         whole = result.first_frame == 0
+        if stream is not None and stream.rescued is not None:  # the disk filled: the rest goes where it went
+            out_dir = stream.rescued.parent
         try:
             if whole:
-                return write_run(out_dir, sch.names, sch.units, result.rows, summary, formats=formats,
-                                 n_rows=result.n_rows, decimation=sc.outputs.decimation, descriptions=desc)
+                rec["converted"] = False  # written from memory
+                paths = write_run(out_dir, sch.names, sch.units, result.rows, summary, formats=formats,
+                                  n_rows=result.n_rows, decimation=sc.outputs.decimation, descriptions=desc)
+                if stream is not None:
+                    paths["stream"] = stream.path
+                return paths
             paths = {"stream": stream.path}
             summary = dict(summary)
-            if stream.rescued is not None:  # the disk filled: the stream went on in a rescue directory
-                out_dir = stream.rescued.parent
-                rec["converted"] = False
-            elif stream.error is None and stream.rows_written - 1 <= CONVERT_MAX_FRAMES:
+            rec["converted"] = (stream.error is None and stream.rescued is None
+                                and stream.rows_written - 1 <= CONVERT_MAX_FRAMES)
+            if rec["converted"]:
                 paths.update(convert_stream(stream.path, out_dir, formats))
-                rec["converted"] = True
-            else:
-                rec["converted"] = False
             summary["files"] = {k: v.name for k, v in paths.items()}
             summary["recorded_frames"] = stream.rows_written
             paths["summary"] = write_summary(Path(out_dir) / "summary.json", summary)
             return paths
         except OSError as e:
-            where = rescue_dir(sc.name)
-            text = (f"writing the flight's outputs to {out_dir} failed: {e}; the record in memory (frames "
-                    f"{result.first_frame} .. {result.first_frame + result.n_rows - 1}) is in {where}")
-            result.events.append({"t": summary["duration_s"], "event": text, "kind": "record"})
-            rec["rescued_to"] = str(where)
-            rec["error"] = rec.get("error") or str(e)
-            return write_run(where, sch.names, sch.units, result.rows, summary, formats=("npz",),
-                             n_rows=result.n_rows, decimation=1 if not whole else sc.outputs.decimation,
-                             descriptions=desc)
+            return self._rescue(out_dir, result, stream, e)
 
+    def _rescue(self, out_dir, result, stream, e: OSError) -> dict:
+        """Writing to ``out_dir`` failed with ``e``: the record in memory (the whole flight, or its last
+        window) and the summary go to a new :func:`rescue_dir`; the events and the summary's ``record`` say
+        where everything is."""
+        from sim.io.record import write_run
+
+        sc, sch = self.scenario, self.schema
+        summary = result.summary
+        rec = summary["record"]
+        rec["converted"] = False
+        rec["error"] = rec.get("error") or f"{out_dir}: {e}"
+        first, last = result.first_frame, result.first_frame + result.n_rows - 1
+        whole_stream = stream is not None and stream.error is None
+        text = f"writing the flight's outputs to {out_dir} failed: {e}"
+        if whole_stream:
+            text += f"; the whole record is in {stream.path}"
+        try:
+            where = rescue_dir(sc.name)
+            rec["rescued_to"] = str(where)
+            text += f"; the record in memory (frames {first} .. {last}) and the summary are in {where}"
+            ev = {"t": summary["duration_s"], "event": text, "kind": "record"}
+            result.events.append(ev)
+            summary["events"].append(ev)
+            paths = write_run(where, sch.names, sch.units, result.rows, summary, formats=("npz",),
+                              n_rows=result.n_rows, decimation=sc.outputs.decimation if first == 0 else 1,
+                              descriptions=tuple(c.description for c in sch.channels))
+        except OSError as e2:
+            text = f"{text}; the rescue failed too ({e2}): " + (
+                "the record on disk is the stream" if whole_stream else
+                f"frames {first} .. {last} are lost")
+            if result.events and result.events[-1].get("kind") == "record":
+                result.events[-1]["event"] = text  # the same dict as the summary's
+            else:
+                ev = {"t": summary["duration_s"], "event": text, "kind": "record"}
+                result.events.append(ev)
+                summary["events"].append(ev)
+            rec["rescued_to"] = None
+            paths = {}
+        if stream is not None:
+            paths["stream"] = stream.path
+        return paths
 
     def _start_rotors(self, x, xdot, gust) -> None:
         """Put every rotor in its trim state before a run. A time-marching rotor (``get_state``) is left in

@@ -130,7 +130,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--soak", type=float, default=None, metavar="S",
-        help="instead: a live session of S seconds (helisim fly --realtime with a MAVLink ground station and "
+        help="instead: a live flight of S seconds (helisim fly --realtime with a MAVLink ground station and "
              "Rerun) measured from outside: resident-memory growth, overruns, lateness percentiles "
              "(default --out soak.json)",
     )

@@ -358,18 +358,13 @@ def write_run(
     decimation: int = 1,
     basename: str = "history",
     descriptions=(),
-    decimated: int | None = None,
 ) -> dict[str, Path]:
     """Write a run: ``history.<fmt>`` for each format and ``summary.json`` in ``out_dir``.
 
     ``rows`` (n, m) is the preallocated buffer; only the first ``n_rows`` are written (a partial run),
     keeping every ``decimation``-th frame (and always the last one flown, so the end state is on disk).
-    ``decimated``: the rows are already every ``decimated``-th frame (a record stream's): written as they
-    are, with that decimation in the metadata. The summary is written last, so its presence means the
-    history files are complete. Returns the paths.
+    The summary is written last, so its presence means the history files are complete. Returns the paths.
     """
-    if decimated is not None:
-        decimation = 1
     out_dir = Path(out_dir)
     rows = np.asarray(rows, dtype=np.float64)
     n = rows.shape[0] if n_rows is None else int(n_rows)
@@ -382,7 +377,7 @@ def write_run(
         idx = np.append(idx, n - 1)
     data = rows[idx]
     paths: dict[str, Path] = {}
-    meta = {"scenario": summary.get("scenario"), "decimation": decimated or decimation}
+    meta = {"scenario": summary.get("scenario"), "decimation": decimation}
     for fmt in formats:
         if fmt not in FORMATS:
             raise ValueError(f"write_run: unknown format {fmt!r}; one of {FORMATS}")

@@ -147,3 +147,49 @@ def test_a_disk_that_fills_mid_flight_is_reported_and_the_record_goes_on_elsewhe
     assert np.array_equal(t, np.arange(len(t)) * 0.005)  # every frame once, in order
     s = json.loads((rescued[0].parent / "summary.json").read_text())
     assert s["record"]["stream_rescued_to"] == str(rescued[0]) and s["record"]["rows_lost"] == 0
+
+
+def _fly_limited(tmp_path, limit_bytes, *args, formats='["npz"]'):
+    """``helisim fly`` with writes past ``limit_bytes`` per file refused by the kernel (RLIMIT_FSIZE, as
+    a full disk refuses them) and $TMPDIR (the rescue directories) in ``tmp_path/rescue``."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), TMPDIR=str(tmp_path / "rescue"))
+    (tmp_path / "rescue").mkdir()
+    out = tmp_path / "run"
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+
+    r = subprocess.run(_fly_cmd(_scenario(tmp_path, formats=formats), out, *args), cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=600, preexec_fn=limit)
+    return r, out
+
+
+def test_a_conversion_that_fails_names_the_whole_stream_and_rescues_the_window(tmp_path):
+    """12 s (2401 rows, 2.8 MB of stream) fit under a 4 MB limit; their CSV (about 7 MB) does not: the
+    failure names the directory, the stream that holds the whole record and the rescue directory with the
+    last window in memory and the summary."""
+    r, out = _fly_limited(tmp_path, 4_000_000, "--duration-s", "12", formats='["csv"]')
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    assert f"writing the flight's outputs to {out} failed" in r.stderr
+    assert f"the whole record is in {out / 'history.arrows'}" in r.stderr
+    assert not list(out.glob("history.csv*")) and not list(out.glob(".history.csv*"))
+    stream = read_record(out / "history.arrows")
+    assert len(stream) == 2401 and stream["t"][-1] == pytest.approx(12.0)
+    (rescued,) = (tmp_path / "rescue").glob("helisim-rescue-hover-*")
+    assert str(rescued) in r.stderr
+    s = json.loads((rescued / "summary.json").read_text())
+    assert s["status"] == "completed" and s["record"]["rescued_to"] == str(rescued)
+    assert not s["record"]["converted"] and any(e.get("kind") == "record" for e in s["events"])
+    window = read_record(rescued / "history.npz")
+    assert np.array_equal(window.data, stream.data[-len(window):], equal_nan=True)
+
+
+def test_when_nothing_can_be_written_it_is_said_without_a_traceback(tmp_path):
+    """Every file refused past 100 kB (a 2 s flight's record is about 470 kB): the stream, its rescue, the
+    history and its rescue all fail; the exit code is 1 and the message says what was lost."""
+    r, out = _fly_limited(tmp_path, 100_000, "--duration-s", "2")
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    assert f"{out / 'history.arrows'} failed" in r.stderr
+    assert "the rescue failed too" in r.stderr and "frames 0 .. 400 are lost" in r.stderr
