@@ -889,8 +889,8 @@ def _run_soak(args) -> int:
         growth = rm["growth_after_warmup"]
         mc = res["machine"]
         print(f"soak {res['soak_s']:g} s{' flood ' + res['flood'] if res['flood'] else ''}: "
-              f"{res['overruns']} overruns ({res['overruns_waiting']} waiting for the CPU) in {res['frames']} "
-              f"frames, lateness p99 {p99 * 1e3 if p99 is not None else 0.0:.2f} ms, RSS growth "
+              f"{res['overruns']} overruns ({res['overruns_waiting']} waiting) in {res['frames']} frames, "
+              f"lateness p99 {p99 * 1e3 if p99 is not None else 0.0:.2f} ms, RSS growth "
               f"{growth if growth is not None else float('nan'):.1f} MB; load average "
               f"{mc['loadavg_1min_mean'] if mc['loadavg_1min_mean'] is not None else float('nan'):.2f} on "
               f"{mc['cores']} cores")
