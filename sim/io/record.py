@@ -43,9 +43,11 @@ __all__ = [
     "read_summary",
     "write_run",
     "parquet_available",
+    "STATUSES",
 ]
 
 FORMATS = ("npz", "csv", "parquet")
+STATUSES = ("completed", "stopped", "interrupted", "failed")
 _FORMAT_ID = "helisim-record"
 _VERSION = 1
 
@@ -224,9 +226,11 @@ def read_parquet(path) -> Recording:
 
 
 def read_record(path) -> Recording:
-    """Load a record by extension (.npz, .csv, .parquet)."""
+    """Load a record by extension (.npz, .csv, .parquet, .arrows: the stream written while flying)."""
     path = Path(path)
-    readers = {".npz": read_npz, ".csv": read_csv, ".parquet": read_parquet}
+    from sim.io.stream import read_stream
+
+    readers = {".npz": read_npz, ".csv": read_csv, ".parquet": read_parquet, ".arrows": read_stream}
     if path.suffix not in readers:
         raise ValueError(f"{path}: unknown record format {path.suffix!r}")
     return readers[path.suffix](path)
@@ -266,16 +270,19 @@ def make_summary(
     events=(),
     error: str | None = None,
     status: str | None = None,
+    reason: str | None = None,
     extra: dict | None = None,
 ) -> dict:
     """The run summary: simulated ``duration`` [s] actually flown, ``frames``, ``wall_time`` [s],
     ``real_time_factor`` (simulated / wall time), ``end_state`` (channel -> value), ``events``
-    (list of {"t": s, "event": text}), ``error`` (None, or why the run stopped early) and ``status``
-    ("completed", "stopped" by a stop condition, or "failed")."""
+    (list of {"t": s, "event": text}), ``error`` (None, or why the run stopped early), ``status``
+    ("completed", "stopped" by a stop condition, "interrupted" by a signal or a stop request, or
+    "failed") and ``reason`` (why it ended before its duration: the stop condition, the signal, the
+    error; None when completed)."""
     if status is None:
         status = "failed" if error else "completed"
-    if status not in ("completed", "stopped", "failed"):
-        raise ValueError(f"summary status {status!r} must be completed, stopped or failed")
+    if status not in STATUSES:
+        raise ValueError(f"summary status {status!r} must be one of {', '.join(STATUSES)}")
     s = {
         "scenario": scenario,
         "status": status,
@@ -287,6 +294,7 @@ def make_summary(
         "end_state": dict(end_state or {}),
         "events": list(events),
         "error": error,
+        "reason": reason,
     }
     if extra:
         s.update(extra)
