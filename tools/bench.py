@@ -881,7 +881,7 @@ def _run_soak(args) -> int:
 
     res = soak(args.soak, flood=args.flood, flood_rate=args.flood_rate, progress=progress)
     res["wall_s"] = time.perf_counter() - t0
-    write_json_atomic(out, res)
+    atomic_write_json(out, res)
     if args.json:
         print(json.dumps(res, indent=2, default=str))
     else:

@@ -44,8 +44,8 @@ def _draw_trim_curves(data):
 
 
 @section("trim-curves", "Trim curves against speed", order=30, inputs={
-    "sweep": ("docs/results/trim_sweep.json",
-              "helisim trim-sweep --speeds-kn 0:140:10 --rotor full --json --out docs/results/trim_sweep.json"),
+    "sweep": ("docs/results/trim_sweep.json", "helisim trim-sweep --speeds-kn 0:140:10 --rotor full --json "
+                                              "--out docs/results/trim_sweep.json"),
 })
 def _trim_curves(r) -> str:
     pts = r.json("sweep")
@@ -70,8 +70,8 @@ def _draw_poles(data):
 
 
 @section("linear-models", "Linear models about trim", order=40, inputs={
-    "lin": ("docs/results/linearize.json",
-            "helisim linearize --speeds-kn 0,40,80,120 --rotor full --json --out docs/results/linearize.json"),
+    "lin": ("docs/results/linearize.json", "helisim linearize --speeds-kn 0,40,80,120 --rotor full --json "
+                                           "--out docs/results/linearize.json"),
 })
 def _linear_models(r) -> str:
     models = r.json("lin")
