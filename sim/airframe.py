@@ -5,7 +5,8 @@ Mass bookkeeping. The main-rotor hub loads returned by a rotor include the blade
 (the rotor computes the blade inertial loads with the specific force and the angular motion of the hub).
 The rigid body integrated by the airframe is therefore the vehicle WITHOUT the main-rotor blades:
 
-- blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``) to the tip,
+- blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``; the inboard
+  hinge of an articulated blade) to the tip,
   with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x 6.46 kg/m x 0.98 x 4.91 m =
   124.3 kg);
 - rigid-body mass ``m_vehicle - m_b``; its CG sits at ``c = -m_b r_hub / (m_vehicle - m_b)`` from the
@@ -73,7 +74,7 @@ def blade_mass_properties(cfg, n: int = 4001) -> BladeMass:
     exact for the uniform blade's mass)."""
     R = cfg.main_rotor.radius
     nb = cfg.main_rotor.blades
-    xs = np.linspace(cfg.blade.clamp_offset, 1.0, n)
+    xs = np.linspace(cfg.blade_root, 1.0, n)
     m = cfg.blade.distribution("mass_per_length", xs)
     r = xs * R
     mb = float(np.trapezoid(m, r))

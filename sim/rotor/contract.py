@@ -12,6 +12,18 @@ shaft z); azimuth psi from the tail in the direction of rotation.
 Hub loads are the forces and moments ON the airframe AT the hub centre in shaft axes,
 ``(X, Y, Z, L, M, N)`` [N, N m]; thrust is ``T = -Z``; the rotor torque appears as ``N > 0`` (the blades
 drag the hub round clockwise seen from above, i.e. nose right) and the shaft power is ``N * Omega``.
+
+Sense of rotation (``Rotor.sense``): +1 is the reference rotor above (anticlockwise seen from above);
+-1 turns clockwise. A clockwise rotor is the mirror image of the reference rotor in the shaft x-z plane
+(mirror-image blades, the same sections, pitch nose up): the equations of motion are those of the
+reference rotor with every vector reflected, ``y -> -y``. Its loads at a hub motion are therefore the
+reflected loads of the reference rotor at the reflected hub motion (:func:`mirror_hub_motion`,
+:func:`mirror_loads`): velocities and forces change the sign of their y component, angular velocities,
+angular accelerations and moments (axial vectors) the signs of their x and z components. Azimuth,
+blade pitches and blade deflections are each rotor's own: psi from the tail in its direction of rotation,
+``theta1s``/``theta1c`` on that azimuth, flap up, lag back. So the same pitches give the mirror-image
+response, and the torque of a clockwise rotor appears as ``N < 0``; its shaft power is ``-N * Omega``
+(:func:`shaft_power`).
 """
 
 from __future__ import annotations
@@ -23,7 +35,9 @@ import numpy as np
 
 from sim.conventions import G0
 
-__all__ = ["HubMotion", "RotorControls", "Rotor", "steady_hub_motion", "HUB_LOAD_NAMES", "HUB_LOAD_UNITS"]
+__all__ = ["HubMotion", "RotorControls", "Rotor", "steady_hub_motion", "HUB_LOAD_NAMES", "HUB_LOAD_UNITS",
+           "MIRROR_VECTOR", "MIRROR_AXIAL", "MIRROR_LOADS", "MIRROR_HUB_COMPONENTS", "mirror_hub_motion",
+           "mirror_loads", "check_sense", "shaft_power"]
 
 HUB_LOAD_NAMES = ("X", "Y", "Z", "L", "M", "N")
 HUB_LOAD_UNITS = ("N", "N", "N", "N m", "N m", "N m")
@@ -62,6 +76,43 @@ class RotorControls(NamedTuple):
     omega: float
 
 
+MIRROR_VECTOR = np.array([1.0, -1.0, 1.0])
+"""Reflection y -> -y of a (polar) vector: velocity, acceleration, force."""
+MIRROR_AXIAL = np.array([-1.0, 1.0, -1.0])
+"""The same reflection of an axial vector: angular velocity and acceleration, moment."""
+MIRROR_LOADS = np.concatenate((MIRROR_VECTOR, MIRROR_AXIAL))
+"""Reflection of the hub loads (X, Y, Z, L, M, N)."""
+MIRROR_HUB_COMPONENTS = np.concatenate((MIRROR_VECTOR, MIRROR_AXIAL, MIRROR_VECTOR, MIRROR_AXIAL))
+"""Reflection of the 12 hub-motion components (vel, omega_b, acc, alpha)."""
+
+
+def check_sense(sense) -> int:
+    """``sense`` as +1 (anticlockwise seen from above, the reference) or -1 (clockwise); ``ValueError``
+    otherwise."""
+    if sense not in (1, -1) or isinstance(sense, bool):
+        raise ValueError(f"sense of rotation must be +1 (anticlockwise seen from above) or -1 (clockwise), "
+                         f"got {sense!r}")
+    return int(sense)
+
+
+def mirror_hub_motion(hub: HubMotion) -> HubMotion:
+    """The hub motion reflected in the shaft x-z plane (module docstring); an involution."""
+    return HubMotion(vel=np.asarray(hub.vel, float) * MIRROR_VECTOR,
+                     omega_b=np.asarray(hub.omega_b, float) * MIRROR_AXIAL,
+                     acc=np.asarray(hub.acc, float) * MIRROR_VECTOR,
+                     alpha=np.asarray(hub.alpha, float) * MIRROR_AXIAL, rho=hub.rho, a=hub.a)
+
+
+def mirror_loads(loads) -> np.ndarray:
+    """Hub loads (6,) or (n, 6) reflected in the shaft x-z plane (module docstring)."""
+    return np.asarray(loads, dtype=float) * MIRROR_LOADS
+
+
+def shaft_power(loads, omega: float, sense: int = 1) -> float:
+    """Shaft power [W] from the hub loads (6,) of a rotor turning with ``sense`` at ``omega`` [rad/s]."""
+    return float(sense * loads[5] * omega)
+
+
 def steady_hub_motion(
     speed: float, shaft_angle: float, rho: float = 1.225, a: float = 340.294, climb: float = 0.0
 ) -> HubMotion:
@@ -96,6 +147,8 @@ class Rotor(Protocol):
     """What a main-rotor model offers the airframe."""
 
     n_states: int
+    sense: int
+    """+1 anticlockwise seen from above (the reference), -1 clockwise (module docstring)."""
 
     def reset(self, trim_state=None) -> None:
         """Reset the internal states (to a given trim state, or to rest)."""

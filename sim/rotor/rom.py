@@ -45,6 +45,11 @@ change only quasi-steadily, through f0(p) and the trim schedule x0(p). With tau 
 changes (gusts, heave) go through the identified dynamics (inflow lag) and slow ones through the
 schedule; at a steady condition both give the same loads.
 
+Sense of rotation (``sense=-1``, clockwise seen from above): one database, identified on the reference
+(anticlockwise) rotor, serves the mirror-image rotor too: the hub motion is reflected in the shaft x-z
+plane before the query and the loads reflected back (``sim.rotor.contract``); pitches, azimuth and the
+ROM states are the rotor's own.
+
 Outside the envelope of the database the parameters are clamped (never extrapolated), a warning is
 logged once per excursion, and :attr:`RomRotor.out_of_envelope` and the telemetry channel
 ``out_of_envelope`` are set. A database whose provenance names another aircraft, another rotor
@@ -85,7 +90,15 @@ from sim.core.rom_step import (
     rom_step_state,
 )
 from sim.io.frame import Channel
-from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
+from sim.rotor.contract import (
+    HUB_LOAD_NAMES,
+    MIRROR_HUB_COMPONENTS,
+    MIRROR_LOADS,
+    HubMotion,
+    RotorControls,
+    check_sense,
+    mirror_hub_motion,
+)
 
 log = logging.getLogger("helisim.rom")
 
@@ -135,8 +148,10 @@ def _canon(obj):
 
 
 def rotor_config_hash(aircraft) -> str:
-    """SHA-256 of what the rotor database depends on in an ``AircraftConfig``: its name, the main rotor,
-    blade and airfoil sections, and the vehicle mass (the thrust target of the build)."""
+    """SHA-256 of what the rotor database depends on in an ``AircraftConfig`` (seen from one rotor,
+    ``AircraftConfig.for_rotor``): its name, the main rotor, blade and airfoil sections, the hinges of an
+    articulated rotor, and the vehicle mass (the thrust target of the build). Not the sense of rotation:
+    one database serves both senses by mirror symmetry."""
     doc = {
         "name": aircraft.name,
         "main_rotor": _canon(aircraft.main_rotor),
@@ -144,6 +159,8 @@ def rotor_config_hash(aircraft) -> str:
         "airfoil": _canon(aircraft.airfoil),
         "mass": repr(float(aircraft.vehicle.mass)),
     }
+    if getattr(aircraft, "hinges", None) is not None:
+        doc["hinges"] = _canon(aircraft.hinges)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -209,10 +226,12 @@ class RomRotor:
     config : the ``AircraftConfig`` flown (default: the shipped Bo-105) -- checked against the provenance.
     check_model_version : refuse a database built from other sources of the full model (default True).
     param_time_constant : tau [s] of the low-pass on the scheduling parameters (module doc; 0 = none).
+    sense : +1 anticlockwise seen from above (the rotor the database was identified on), -1 clockwise: the
+        mirror image (module doc).
     """
 
     def __init__(self, database=None, config=None, check_model_version: bool = True,
-                 param_time_constant: float = 0.0):
+                 param_time_constant: float = 0.0, sense: int = 1):
         from rotor_db.query import make_query
         from rotor_db.store import RotorDatabase
         from sim.config.aircraft import load_aircraft
@@ -220,6 +239,7 @@ class RomRotor:
         if config is None or isinstance(config, (str, bytes)) or hasattr(config, "__fspath__"):
             config = load_aircraft(config)
         self.config = config
+        self.sense = check_sense(sense)
         if database is None:
             database = DEFAULT_DATABASE
         if isinstance(database, RotorDatabase):
@@ -337,7 +357,7 @@ class RomRotor:
             return
         if isinstance(trim_state, tuple) and len(trim_state) == 2 and isinstance(trim_state[0], HubMotion):
             hub, controls = trim_state
-            self.r[:] = self._steady(hub, controls)[1]
+            self.r[:] = self._steady(mirror_hub_motion(hub) if self.sense < 0 else hub, controls)[1]
             return
         r = np.asarray(trim_state, dtype=float)
         if r.shape != (self.n_states,) or not np.all(np.isfinite(r)):
@@ -365,6 +385,8 @@ class RomRotor:
         """Advance the ROM states by ``dt`` [s] with the inputs held; returns the hub loads (6,) on the
         airframe in shaft axes at the end of the step. One compiled call
         (:func:`sim.core.rom_step.rom_step`)."""
+        if self.sense < 0:
+            hub = mirror_hub_motion(hub)
         hm = self._hm
         hm[0:3] = hub.vel
         hm[3:6] = hub.omega_b
@@ -377,6 +399,8 @@ class RomRotor:
                       self.param_time_constant, self.has_a2, self._loads)
         if st != 0 or self.out_of_envelope:
             self.frame_status(st, hm, controls, dt)
+        if self.sense < 0:
+            self._loads *= MIRROR_LOADS
         return self._loads.copy()
 
     def frame_arrays(self) -> tuple:
@@ -384,7 +408,10 @@ class RomRotor:
         ``(m, w, s, radius, tau, has_a2, loads)`` -- the query model and work, the :class:`RomStepState`,
         the radius [m], the scheduling time constant [s], the A2 flag and the loads array (6,) the step
         writes (this rotor's :attr:`loads`). After each compiled step call :meth:`frame_status` when the
-        status is not 0 or :attr:`out_of_envelope` is set."""
+        status is not 0 or :attr:`out_of_envelope` is set. Only for the reference sense of rotation (a
+        compiled frame reflects the hub motion and loads of a clockwise rotor itself)."""
+        if self.sense < 0:
+            raise ValueError("RomRotor.frame_arrays: this compiled frame steps only anticlockwise rotors")
         return (self._m, self._w, self._s, self.radius, self.param_time_constant, self.has_a2, self._loads)
 
     def frame_status(self, status: int, hm, controls, dt: float) -> None:
@@ -500,6 +527,8 @@ class RomRotor:
                       per_tol: float | None = None) -> np.ndarray:
         """Mean hub loads (6,) at a steady condition: the ROM's steady state ``f0 + (A0 - C A^-1 B) dx``
         (exact: the tolerances of the time-marching rotor's version are accepted and not needed)."""
+        if self.sense < 0:
+            return self._steady(mirror_hub_motion(hub), controls)[0] * MIRROR_LOADS
         return self._steady(hub, controls)[0]
 
     @property
@@ -510,15 +539,16 @@ class RomRotor:
     def loads_mean(self) -> np.ndarray:
         """(6,) the hub loads averaged over the last step (shaft axes, as :attr:`loads`): what the flight
         loop holds on the airframe over the frame (``sim.core.frame``; ``sim.core.rom_step``, item 6)."""
-        return self._s.loads_mean.copy()
+        return self._s.loads_mean * (MIRROR_LOADS if self.sense < 0 else 1.0)
 
     @property
     def torque(self) -> float:
-        return float(self._loads[5])
+        """Shaft torque [N m] (positive driving the rotor: ``sense * N`` of the last loads)."""
+        return float(self.sense * self._loads[5])
 
     @property
     def power(self) -> float:
-        return float(self._loads[5] * self._omega)
+        return float(self.sense * self._loads[5] * self._omega)
 
     @property
     def state_channels(self) -> tuple:
@@ -580,6 +610,16 @@ class RomRotor:
         return names + (["rom_mu_s", "rom_mu_z_s"] if self.param_time_constant > 0.0 else [])
 
     def linear_model(self, hub: HubMotion, controls: RotorControls, step_scale: float = 1.0):
+        """Linear state model of the ROM about a steady condition (:meth:`_linear_model_reference`); for a
+        clockwise rotor that of the reference rotor at the reflected hub motion, with its hub-motion
+        inputs and load outputs reflected."""
+        if self.sense > 0:
+            return self._linear_model_reference(hub, controls, step_scale)
+        A, B, Cm, D = self._linear_model_reference(mirror_hub_motion(hub), controls, step_scale)
+        mh = np.r_[MIRROR_HUB_COMPONENTS, 1.0, 1.0, 1.0]
+        return A, B * mh, MIRROR_LOADS[:, None] * Cm, MIRROR_LOADS[:, None] * D * mh
+
+    def _linear_model_reference(self, hub: HubMotion, controls: RotorControls, step_scale: float = 1.0):
         """Linear state model of the ROM about a steady condition, for :mod:`sim.linearize`:
         ``z' = A z + B [h; c]``, ``dloads = C z + D [h; c]`` with ``h`` the 12 hub-motion components
         (shaft-axes velocity, angular velocity, specific force, angular acceleration) and ``c`` the 3 blade
@@ -642,6 +682,12 @@ class RomRotor:
         return A, B, Cm, D
 
     def control_rate_feedthrough(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
+        """(6, 3) :meth:`_control_rate_feedthrough_reference` (reflected for a clockwise rotor)."""
+        if self.sense > 0:
+            return self._control_rate_feedthrough_reference(hub, controls)
+        return MIRROR_LOADS[:, None] * self._control_rate_feedthrough_reference(mirror_hub_motion(hub), controls)
+
+    def _control_rate_feedthrough_reference(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
         """(6, 3) derivative of the hub loads (shaft axes) with respect to the blade-pitch rates
         (dtheta0/dt, dtheta1s/dt, dtheta1c/dt) [N s/rad, N m s/rad] about a steady condition: the
         database's A1 terms on the pitch inputs, which :meth:`linear_model` cannot hold (a load

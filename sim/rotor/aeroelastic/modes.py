@@ -70,6 +70,7 @@ import scipy.linalg
 
 from sim.rotor.aeroelastic.structure import (
     NODE_DOFS,
+    articulation_from_config,
     BladeFE,
     BladeStructure,
     assemble,
@@ -118,6 +119,10 @@ class BladeModes(NamedTuple):
     nodes: np.ndarray
     dofs: np.ndarray
     structure: BladeStructure
+    elem_map: np.ndarray | None = None
+    """(n_el, 11) global DOFs of each element of an articulated blade (None: the standard layout)."""
+    hinges: object = None
+    """The :class:`~sim.rotor.aeroelastic.structure.Articulation` of an articulated blade, else None."""
 
     @property
     def n_modes(self) -> int:
@@ -198,19 +203,31 @@ def modes_from_fe(fe: BladeFE, omega: float, n_flap: int = 3, n_lag: int = 2,
             chosen.append((j, k, counts[k]))
     for k, n in want.items():
         if counts[k] < n:
+            hint = ("a blade rigid outboard of its hinges has one flap and one lag mode" if fe.rigid
+                    else "use more elements")
             raise ValueError(
                 f"only {counts[k]} {KINDS[k]} modes in the FE model ({fe.nodes.size - 1} elements), "
-                f"{n} requested: use more elements"
+                f"{n} requested: {hint}"
             )
     idx = np.array([c[0] for c in chosen])
     kinds = np.array([c[1] for c in chosen])
-    Phi = X[:, idx] * _signs(fe, X[:, idx], kinds)
     s = fe.structure
     sym = lambda A: 0.5 * (A + A.T)
-    Mm = sym(Phi.T @ fe.M @ Phi)
     f = freqs[idx]
-    dofs = np.zeros((len(idx), fe.n_dof))
-    dofs[:, fe.free] = Phi.T
+    if fe.basis is not None:  # articulated blade: coordinates -> global layout through the basis
+        G = fe.basis @ X[:, idx]
+        n_el = fe.nodes.size - 1
+        tip = np.array([NODE_DOFS * n_el + 0, NODE_DOFS * n_el + 2, NODE_DOFS * n_el + 4])[kinds]
+        sg = np.where(G[tip, np.arange(len(idx))] < 0.0, -1.0, 1.0)
+        Phi = X[:, idx] * sg
+        dofs = (G * sg).T
+        C = np.diag(2.0 * s.damping_ratio * np.abs(f)) + sym(Phi.T @ fe.C_hinge @ Phi)
+    else:
+        Phi = X[:, idx] * _signs(fe, X[:, idx], kinds)
+        dofs = np.zeros((len(idx), fe.n_dof))
+        dofs[:, fe.free] = Phi.T
+        C = np.diag(2.0 * s.damping_ratio * np.abs(f))
+    Mm = sym(Phi.T @ fe.M @ Phi)
     return BladeModes(
         omega_ref=float(omega),
         theta0=fe.theta0,
@@ -221,21 +238,25 @@ def modes_from_fe(fe: BladeFE, omega: float, n_flap: int = 3, n_lag: int = 2,
         M=Mm,
         K_el=sym(Phi.T @ fe.K_el @ Phi),
         K_cf=sym(Phi.T @ fe.K_cf @ Phi),
-        C=np.diag(2.0 * s.damping_ratio * np.abs(f)),
+        C=C,
         damping_ratio=s.damping_ratio,
         nodes=fe.nodes.copy(),
         dofs=dofs,
         structure=s,
+        elem_map=None if fe.elem_map is None else fe.elem_map.copy(),
+        hinges=fe.hinges,
     )
 
 
-def _structure_and_omega(cfg, omega):
+def _structure_and_omega(cfg, omega, hinges=None):
+    """(structure, rotor speed, hinges) of an ``AircraftConfig`` (its ``[hinges]``) or a
+    :class:`BladeStructure` (with the given ``hinges``)."""
     if isinstance(cfg, BladeStructure):
         if omega is None:
             raise ValueError("blade_modes: omega [rad/s] is required with a BladeStructure")
-        return cfg, float(omega)
+        return cfg, float(omega), hinges
     s = structure_from_config(cfg)
-    return s, float(cfg.main_rotor.omega if omega is None else omega)
+    return s, float(cfg.main_rotor.omega if omega is None else omega), articulation_from_config(cfg)
 
 
 def blade_modes(
@@ -247,19 +268,22 @@ def blade_modes(
     n_lag: int = 2,
     n_torsion: int = 1,
     nodes=None,
+    hinges=None,
 ) -> BladeModes:
     """Coupled rotating modes of the blade.
 
     Parameters
     ----------
-    cfg : ``AircraftConfig`` (main-rotor blade) or a :class:`BladeStructure`.
+    cfg : ``AircraftConfig`` (main-rotor blade, with its ``[hinges]`` if articulated) or a
+        :class:`BladeStructure` (with ``hinges``, an :class:`~sim.rotor.aeroelastic.structure.Articulation`,
+        for an articulated blade).
     omega : rotor speed [rad/s] (default: the configuration's operating speed).
     theta : root pitch theta0 [rad] at r = 0 (the built-in twist is added: θ = theta + twist r/R).
     n_elements : number of equal finite elements from the clamp to the tip (or give ``nodes`` [m]).
     n_flap, n_lag, n_torsion : modes kept of each kind.
     """
-    s, om = _structure_and_omega(cfg, omega)
-    fe = assemble(s, n_elements=n_elements, theta0=theta, nodes=nodes)
+    s, om, hg = _structure_and_omega(cfg, omega, hinges)
+    fe = assemble(s, n_elements=n_elements, theta0=theta, nodes=nodes, hinges=hg)
     return modes_from_fe(fe, om, n_flap=n_flap, n_lag=n_lag, n_torsion=n_torsion)
 
 
@@ -284,11 +308,15 @@ def modes_at(modes: BladeModes, r) -> ModeShapes:
     r, e, h, xi, inside, n_el = _locate(modes, r)
     N, dN, ddN = hermite(xi, h)  # (4, n_r)
     L, dL = lagrange2(xi, h)  # (3, n_r)
-    a, b = NODE_DOFS * e, NODE_DOFS * (e + 1)
     D = modes.dofs
-    iw = np.stack((a, a + 1, b, b + 1))  # (4, n_r)
-    iv = iw + 2
-    ip = np.stack((a + 4, NODE_DOFS * (n_el + 1) + e, b + 4))
+    if modes.elem_map is not None:  # articulated blade: its own element DOF maps
+        em = modes.elem_map[e].T  # (11, n_r)
+        iw, iv, ip = em[0:4], em[4:8], em[8:11]
+    else:
+        a, b = NODE_DOFS * e, NODE_DOFS * (e + 1)
+        iw = np.stack((a, a + 1, b, b + 1))  # (4, n_r)
+        iv = iw + 2
+        ip = np.stack((a + 4, NODE_DOFS * (n_el + 1) + e, b + 4))
     Dw, Dv, Dp = D[:, iw], D[:, iv], D[:, ip]  # (n, 4|3, n_r)
     mask = inside.astype(float)
 
@@ -387,9 +415,9 @@ def fan_plot(cfg, omegas, theta: float = 0.0, n_elements: int = 20, n_flap: int 
     Returns ``{"omega_rad_s": [...], "omega_ref_rad_s": Omega_ref or None, "modes": [{"kind", "index",
     "freq_rad_s": [...]}, ...]}``; modes are tracked by kind and index within kind.
     """
-    s, om_ref = _structure_and_omega(cfg, None if not isinstance(cfg, BladeStructure) else 1.0)
+    s, om_ref, hg = _structure_and_omega(cfg, None if not isinstance(cfg, BladeStructure) else 1.0)
     omegas = np.asarray(omegas, dtype=float)
-    fe = assemble(s, n_elements=n_elements, theta0=theta)
+    fe = assemble(s, n_elements=n_elements, theta0=theta, hinges=hg)
     table: dict[tuple, list] = {}
     for om in omegas:
         m = modes_from_fe(fe, float(om), n_flap, n_lag, n_torsion)

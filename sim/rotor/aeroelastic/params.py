@@ -69,6 +69,18 @@ def _gauss(a: float, b: float, n: int):
     return 0.5 * (a + b) + 0.5 * (b - a) * x, 0.5 * (b - a) * w
 
 
+def _gauss_split(a: float, b: float, n: int, at: float):
+    """``n`` Gauss points on [a, b], split into two rules at ``at`` when it lies inside (in proportion to
+    the lengths, at least 2 on each side)."""
+    tol = 1e-9 * (b - a)
+    if not a + tol < at < b - tol or n < 4:
+        return _gauss(a, b, n)
+    n1 = min(n - 2, max(2, int(round(n * (at - a) / (b - a)))))
+    x1, w1 = _gauss(a, at, n1)
+    x2, w2 = _gauss(at, b, n - n1)
+    return np.concatenate((x1, x2)), np.concatenate((w1, w2))
+
+
 def check_options(opt: ModelOptions) -> ModelOptions:
     """Validate the options; ``ValueError`` naming the option."""
     for name in ("n_flap", "n_lag", "n_torsion"):
@@ -110,14 +122,25 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
             f"{cfg.path}: main_rotor.root_cutout_r_over_R = {mr.root_cutout:g} must lie between the clamp "
             f"({e / R:g} R) and the tip"
         )
-    x_in, w_in = _gauss(e, rc, int(opt.n_inboard))
     B = float(opt.tip_loss_B)
-    if B < 1.0:
-        x_a, w_a = _gauss(rc, B * R, int(opt.n_aero))
-        x_t, w_t = _gauss(B * R, R, int(opt.n_tip))
-    else:
-        x_a, w_a = _gauss(rc, R, int(opt.n_aero))
-        x_t, w_t = np.zeros(0), np.zeros(0)
+    hinges = modes.hinges
+    if hinges is None:
+        x_in, w_in = _gauss(e, rc, int(opt.n_inboard))
+        if B < 1.0:
+            x_a, w_a = _gauss(rc, B * R, int(opt.n_aero))
+            x_t, w_t = _gauss(B * R, R, int(opt.n_tip))
+        else:
+            x_a, w_a = _gauss(rc, R, int(opt.n_aero))
+            x_t, w_t = np.zeros(0), np.zeros(0)
+    else:  # the interval that holds the outboard hinge is split there (the shapes have a kink)
+        kink = max(hinges.flap, hinges.lag)
+        x_in, w_in = _gauss_split(e, rc, int(opt.n_inboard), kink)
+        if B < 1.0:
+            x_a, w_a = _gauss_split(rc, B * R, int(opt.n_aero), kink)
+            x_t, w_t = _gauss(B * R, R, int(opt.n_tip))
+        else:
+            x_a, w_a = _gauss_split(rc, R, int(opt.n_aero), kink)
+            x_t, w_t = np.zeros(0), np.zeros(0)
     xs = np.concatenate((x_in, x_a, x_t))
     wq = np.concatenate((w_in, w_a, w_t))
     aero = np.concatenate((np.zeros(x_in.size), np.ones(x_a.size + x_t.size)))
@@ -181,8 +204,14 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
 
 
 def build_model(cfg, options: ModelOptions | None = None) -> RotorModel:
-    """Assemble the aeroelastic rotor of an ``AircraftConfig``."""
+    """Assemble the aeroelastic rotor of an ``AircraftConfig`` (its first main rotor: pass
+    ``AircraftConfig.for_rotor(i)`` for another). A blade rigid outboard of its hinges has exactly one flap
+    and one lag mode (its hinge rotations) and no torsion: the mode counts are capped there."""
     opt = check_options(options or ModelOptions())
+    hg = getattr(cfg, "hinges", None)
+    if hg is not None and hg.rigid:
+        opt = opt._replace(n_flap=min(int(opt.n_flap), 1), n_lag=min(int(opt.n_lag), 1), n_torsion=0)
+        check_options(opt)
     modes = blade_modes(
         cfg,
         theta=math.radians(opt.theta_ref_deg),

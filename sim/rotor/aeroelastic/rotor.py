@@ -4,6 +4,11 @@
 Pitt–Peters inflow states and the azimuth, and advances them with the compiled kernel
 :func:`sim.rotor.aeroelastic.dynamics.advance` (one call per batch of fixed azimuth steps).
 
+Sense of rotation (``sense=-1``, clockwise seen from above): the mirror image of the reference rotor
+(``sim.rotor.contract``), marched by the same kernel on the reflected input rows (velocity and
+specific force y, angular velocity and acceleration x and z change sign) with the hub loads reflected back;
+azimuth, blade loads and deflections, inflow states and pitches are the rotor's own.
+
 Python-side checks: controls must be finite and inside the configuration's control ranges, the hub
 motion finite with positive density and speed of sound (``ValueError`` naming the quantity); a run
 whose modal amplitudes or inflow leave their admissible range raises :class:`RotorDivergence` naming
@@ -21,7 +26,15 @@ from sim.config.aircraft import load_aircraft
 from sim.io.frame import Channel
 from sim.rotor.aeroelastic import dynamics as dyn
 from sim.rotor.aeroelastic.params import ModelOptions, RotorModel, build_model
-from sim.rotor.contract import HUB_LOAD_NAMES, HubMotion, RotorControls
+from sim.rotor.contract import (
+    HUB_LOAD_NAMES,
+    MIRROR_AXIAL,
+    MIRROR_LOADS,
+    MIRROR_VECTOR,
+    HubMotion,
+    RotorControls,
+    check_sense,
+)
 
 __all__ = ["AeroelasticRotor", "RunResult", "RotorDivergence", "input_row"]
 
@@ -33,7 +46,9 @@ class RunResult(NamedTuple):
     (X, Y, Z [N], L, M, N [N m]), ``hub_aero`` (n, 6) their aerodynamic part, ``root`` (n, nb, 6) root
     loads of each blade on the hub in its blade frame (radial, lead, up; moments about those axes),
     ``tip`` (n, nb, 3) tip flap w [m], lag v [m], elastic twist [rad], ``lam`` (n, 3) inflow states,
-    ``y`` (n, ny) full states or None, ``inputs`` (n, 18) the input rows at those times, ``dt`` [s].
+    ``y`` (n, ny) full states or None, ``inputs`` (n, 18) the input rows at those times, ``dt`` [s],
+    ``sense`` of rotation (hub loads and input rows in the shaft axes of the airframe; the rest the
+    rotor's own).
     """
 
     t: np.ndarray
@@ -46,6 +61,7 @@ class RunResult(NamedTuple):
     y: np.ndarray | None
     inputs: np.ndarray
     dt: float
+    sense: int = 1
 
     @property
     def thrust(self) -> np.ndarray:
@@ -53,7 +69,7 @@ class RunResult(NamedTuple):
 
     @property
     def power(self) -> np.ndarray:
-        return self.hub[:, 5] * self.inputs[:, dyn.IN_OMEGA]
+        return self.sense * self.hub[:, 5] * self.inputs[:, dyn.IN_OMEGA]
 
     def __len__(self) -> int:
         return self.t.shape[0]
@@ -71,6 +87,14 @@ class RotorDivergence(RuntimeError):
 
 
 _CONTROL_NAMES = ("theta0 (collective)", "theta1s (longitudinal cyclic)", "theta1c (lateral cyclic)")
+
+
+MIRROR_ROW = np.ones(dyn.N_INPUT)
+"""Reflection of a kernel input row (shaft x-z plane): a clockwise rotor runs on ``row * MIRROR_ROW``."""
+MIRROR_ROW[dyn.IN_VEL:dyn.IN_VEL + 3] = MIRROR_VECTOR
+MIRROR_ROW[dyn.IN_OMEGA_HUB:dyn.IN_OMEGA_HUB + 3] = MIRROR_AXIAL
+MIRROR_ROW[dyn.IN_ACC:dyn.IN_ACC + 3] = MIRROR_VECTOR
+MIRROR_ROW[dyn.IN_ALPHA_HUB:dyn.IN_ALPHA_HUB + 3] = MIRROR_AXIAL
 
 
 def input_row(hub: HubMotion, controls: RotorControls) -> np.ndarray:
@@ -97,12 +121,14 @@ class AeroelasticRotor:
     config : ``AircraftConfig`` (default: the shipped Bo-105) or a path to an aircraft TOML.
     options : :class:`~sim.rotor.aeroelastic.params.ModelOptions` (modes, stations, azimuth step); keyword
         arguments override single fields, e.g. ``AeroelasticRotor(dpsi_deg=2.5)``.
+    sense : +1 anticlockwise seen from above (the reference rotor), -1 clockwise (module docstring).
     """
 
-    def __init__(self, config=None, options: ModelOptions | None = None, **kw):
+    def __init__(self, config=None, options: ModelOptions | None = None, sense: int = 1, **kw):
         if config is None or isinstance(config, (str, bytes)) or hasattr(config, "__fspath__"):
             config = load_aircraft(config)
         opt = (options or ModelOptions())._replace(**kw) if kw else (options or ModelOptions())
+        self.sense = check_sense(sense)
         self.config = config
         self.model: RotorModel = build_model(config, opt)
         P = self.model.params
@@ -232,6 +258,9 @@ class AeroelasticRotor:
         rows = np.ascontiguousarray(np.atleast_2d(rows), dtype=np.float64)
         if check:
             self.check_rows(rows)
+        phys = rows
+        if self.sense < 0:  # the mirror-image rotor: the reference kernel on the reflected rows
+            rows = np.ascontiguousarray(rows * MIRROR_ROW)
         if rows.shape[0] not in (1, n_steps + 1):
             raise ValueError(f"input rows: need 1 or n_steps + 1 = {n_steps + 1} rows, got {rows.shape[0]}")
         if not (math.isfinite(dt) and dt > 0.0):
@@ -273,10 +302,13 @@ class AeroelasticRotor:
             out_y,
             status,
         )
-        if rows.shape[0] == 1:
-            inputs = np.repeat(rows, N, axis=0)
+        if self.sense < 0:
+            out_hub *= MIRROR_LOADS
+            out_hub_a *= MIRROR_LOADS
+        if phys.shape[0] == 1:
+            inputs = np.repeat(phys, N, axis=0)
         else:
-            inputs = rows[1:]
+            inputs = phys[1:]
         res = RunResult(
             out_t[:k],
             out_psi[:k],
@@ -288,6 +320,7 @@ class AeroelasticRotor:
             out_y[:k] if store_states else None,
             inputs[:k],
             float(dt),
+            self.sense,
         )
         if status[0] != dyn.STATUS_OK:
             raise self._divergence(status, res)
@@ -353,14 +386,18 @@ class AeroelasticRotor:
                    np.zeros(4, dtype=np.int64))
             self._step_buffers[n_sub] = buf
         row = input_row(hub, controls)[None, :]
-        k = dyn.advance(self.model.params, self.model.table, self.y, self.clock, row, n_sub, dt / n_sub, 0.0,
+        krow = row if self.sense > 0 else row * MIRROR_ROW
+        k = dyn.advance(self.model.params, self.model.table, self.y, self.clock, krow, n_sub, dt / n_sub, 0.0,
                         self._hist, self._hist_info, *buf)
         if buf[-1][0] != dyn.STATUS_OK:
-            res = RunResult(buf[0][:k].copy(), buf[1][:k].copy(), buf[2][:k].copy(), buf[3][:k].copy(),
+            m = MIRROR_LOADS if self.sense < 0 else 1.0
+            res = RunResult(buf[0][:k].copy(), buf[1][:k].copy(), buf[2][:k] * m, buf[3][:k] * m,
                             buf[4][:k].copy(), buf[5][:k].copy(), buf[6][:k].copy(), None,
-                            np.repeat(row, k, axis=0), dt / n_sub)
+                            np.repeat(row, k, axis=0), dt / n_sub, self.sense)
             raise self._divergence(buf[-1], res)
         self._loads[:] = buf[2][n_sub - 1]
+        if self.sense < 0:
+            self._loads *= MIRROR_LOADS
         self._omega = float(controls.omega)
         return self._loads.copy()
 
@@ -370,11 +407,12 @@ class AeroelasticRotor:
 
     @property
     def torque(self) -> float:
-        return float(self._loads[5])
+        """Shaft torque [N m] (positive driving the rotor: ``sense * N`` of the last loads)."""
+        return float(self.sense * self._loads[5])
 
     @property
     def power(self) -> float:
-        return float(self._loads[5] * self._omega)
+        return float(self.sense * self._loads[5] * self._omega)
 
     def periodic_mean(self, hub: HubMotion, controls: RotorControls, tol: float = 2e-5,
                       per_tol: float | None = None) -> np.ndarray:

@@ -32,6 +32,21 @@ undeformed pitched blade, elastic axis = mass axis = aerodynamic centre):
 Mesh convergence: the elements are conforming and the mass is consistent, so the frequencies are
 Rayleigh–Ritz upper bounds and decrease monotonically on nested meshes.
 
+Articulated blades (:class:`Articulation`, ``assemble(..., hinges=...)``): the beam starts at the inboard
+hinge instead of a clamp. There w, v and phi stay fixed and the slope of the hinged motion (w' for the
+flap hinge, v' for the lag hinge) is free, held by the hinge spring ``k`` to the hub: energy
+½ k (slope)²; the outboard hinge is a node of the mesh where that slope is discontinuous: the elements
+on its two sides get their own slope DOF (the outboard one appended to the global layout), joined by the
+hinge spring, energy ½ k (slope_out − slope_in)². Hinge dampers ``c`` give the damping matrix
+``C_hinge`` of the same pattern. Everything else (the centrifugal stiffening with the tension from the
+rotor centre, the lag softening) is the beam's, so the rigid-blade limits follow:
+ν_β² = 1 + e S_β / I_β + k_β/(I_β Ω²) and ν_ζ² = e S_ζ / I_ζ + k_ζ/(I_ζ Ω²), S and I the first and
+second mass moments about each hinge of the blade outboard of it (for a uniform blade and one hinge,
+ν_β² = 1 + 3e/(2(1 − e)) + k_β/(I_β Ω²); Johnson, *Rotorcraft Aeromechanics*, 2013, ch. 17). A blade
+"rigid outboard" (``Articulation.rigid``) keeps only the two hinge rotations: the FE matrices are reduced
+on the rigid shapes w = (r − e_β) β, v = (r − e_ζ) ζ outboard of each hinge (``BladeFE.basis``); its
+bending stiffness does not enter. An infinite hinge spring is a clamp: the hingeless blade.
+
 All inputs and outputs are SI (m, kg/m, N m², rad). Bad input raises ``ValueError`` naming the field.
 """
 
@@ -43,6 +58,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = [
+    "Articulation",
+    "articulation_from_config",
     "BladeStructure",
     "BladeFE",
     "blade_structure",
@@ -92,6 +109,48 @@ class BladeStructure(NamedTuple):
     k_m2: np.ndarray
     twist: float
     damping_ratio: float
+
+
+class Articulation(NamedTuple):
+    """Flap and lag hinges of an articulated blade (SI): ``flap``, ``lag`` hinge radii from the rotor
+    centre [m], ``k_flap``, ``k_lag`` hinge springs [N m/rad], ``c_flap``, ``c_lag`` hinge dampers
+    [N m s/rad], ``rigid``: the blade is rigid outboard of the hinges (module docstring)."""
+
+    flap: float
+    lag: float
+    k_flap: float
+    k_lag: float
+    c_flap: float
+    c_lag: float
+    rigid: bool = False
+
+    @property
+    def root(self) -> float:
+        """Radius of the inboard hinge, the root of the beam [m]."""
+        return min(self.flap, self.lag)
+
+
+def validate_articulation(h: Articulation, s: BladeStructure) -> Articulation:
+    """Check the hinges against the blade (``ValueError`` naming the field)."""
+    for name in Articulation._fields[:6]:
+        v = getattr(h, name)
+        if not (isinstance(v, (int, float, np.floating, np.integer)) and math.isfinite(float(v)) and v >= 0.0):
+            raise ValueError(f"Articulation.{name}: must be a finite number >= 0, got {v!r}")
+    if abs(h.root - s.clamp) > 1e-12 * s.radius:
+        raise ValueError(f"Articulation: the inboard hinge ({h.root:g} m) must be the root of the blade structure "
+                         f"(BladeStructure.clamp = {s.clamp:g} m)")
+    if max(h.flap, h.lag) >= s.radius:
+        raise ValueError(f"Articulation: hinges ({h.flap:g}, {h.lag:g} m) must lie inboard of the tip")
+    return h
+
+
+def articulation_from_config(cfg) -> Articulation | None:
+    """The :class:`Articulation` of the ``[hinges]`` of an ``AircraftConfig`` (None for a hingeless rotor)."""
+    hg = getattr(cfg, "hinges", None)
+    if hg is None:
+        return None
+    return Articulation(float(hg.flap_hinge_offset), float(hg.lag_hinge_offset), float(hg.flap_spring),
+                        float(hg.lag_spring), float(hg.flap_damper), float(hg.lag_damper), bool(hg.rigid))
 
 
 _POSITIVE = ("mass", "ei_flap", "ei_lag", "gj", "k_m")
@@ -183,21 +242,29 @@ def structure_from_config(cfg) -> BladeStructure:
 
     The published stiffnesses are non-dimensional with m0 Omega_ref² R⁴ (m0 = mass per length at the first
     station, Omega_ref = ``main_rotor.omega``) and become dimensional here; radii of gyration given in r/R
-    are multiplied by R.
+    are multiplied by R. An articulated blade (``[hinges]``) starts at its inboard hinge; a blade rigid
+    outboard of its hinges has no stiffnesses (1 N m² stands in: a rigid blade's shapes have no curvature,
+    so they do not enter).
     """
     b, mr = cfg.blade, cfg.main_rotor
     R = mr.radius
     st = np.asarray(b.stations, dtype=float)
     m = b.distribution("mass_per_length", st)
     scale = float(m[0]) * mr.omega**2 * R**4
+    hg = getattr(cfg, "hinges", None)
+    clamp = b.clamp_offset * R if hg is None else min(hg.flap_hinge_offset, hg.lag_hinge_offset)
+
+    def stiff(name):
+        return b.distribution(name, st) * scale if getattr(b, name) is not None else np.ones_like(st)
+
     return blade_structure(
         radius=R,
-        clamp=b.clamp_offset * R,
+        clamp=clamp,
         stations=st * R,
         mass=m,
-        ei_flap=b.distribution("flap_stiffness", st) * scale,
-        ei_lag=b.distribution("lag_stiffness", st) * scale,
-        gj=b.distribution("torsion_stiffness", st) * scale,
+        ei_flap=stiff("flap_stiffness"),
+        ei_lag=stiff("lag_stiffness"),
+        gj=stiff("torsion_stiffness"),
         k_m=b.distribution("mass_radius_of_gyration", st) * R,
         k_m1=b.distribution("km1", st) * R,
         k_m2=b.distribution("km2", st) * R,
@@ -311,6 +378,10 @@ class BladeFE(NamedTuple):
     ``nodes``: radii [m] of the FE nodes (nodes[0] = clamp, nodes[-1] = R). ``free``: indices of the free
     DOFs in the global layout (see module docstring); ``n_dof``: size of the global layout.
     ``kind_of_dof``: 0 flap, 1 lag, 2 torsion per free DOF. ``theta0``: pitch at r = 0 [rad].
+    Articulated blades (module docstring) also have: ``C_hinge`` the hinge dampers' damping matrix,
+    ``basis`` (n_dof, n) the global DOFs of each coordinate of M, K (None: the identity on ``free``),
+    ``elem_map`` (n_el, 11) the global DOFs of each element (w 4, v 4, phi 3; None: the standard layout
+    of :func:`element_dofs`), ``hinges`` and ``rigid`` (coordinates = the two hinge rotations).
     """
 
     M: np.ndarray
@@ -322,33 +393,155 @@ class BladeFE(NamedTuple):
     kind_of_dof: np.ndarray
     theta0: float
     structure: BladeStructure
+    C_hinge: np.ndarray | None = None
+    basis: np.ndarray | None = None
+    elem_map: np.ndarray | None = None
+    hinges: Articulation | None = None
+    rigid: bool = False
 
 
-def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes=None) -> BladeFE:
+HINGE_TOL = 1e-6
+"""Hinges closer than this fraction of the radius are one (coincident) hinge at the inboard radius."""
+
+
+def hinged_nodes(s: BladeStructure, hinges: Articulation, n_elements: int) -> np.ndarray:
+    """``n_elements`` elements from the inboard hinge to the tip with the outboard hinge on a node: equal
+    elements on each side, in proportion to the lengths (at least one inboard of the outboard hinge)."""
+    e0, e1 = hinges.root, max(hinges.flap, hinges.lag)
+    n = int(n_elements)
+    if e1 - e0 <= HINGE_TOL * s.radius:
+        return np.linspace(e0, s.radius, n + 1)
+    if n < 2:
+        raise ValueError("assemble: an articulated blade with separate hinges needs at least 2 elements")
+    n1 = min(n - 1, max(1, int(round(n * (e1 - e0) / (s.radius - e0)))))
+    return np.concatenate((np.linspace(e0, e1, n1 + 1), np.linspace(e1, s.radius, n - n1 + 1)[1:]))
+
+
+def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes=None,
+             hinges: Articulation | None = None) -> BladeFE:
     """Assemble M, K_el, K_cf of the rotating blade at root pitch ``theta0`` [rad] (at r = 0).
 
     ``nodes`` (optional): radii [m] of the FE nodes, strictly increasing from ``s.clamp`` to ``s.radius``;
-    by default ``n_elements`` equal elements.
+    by default ``n_elements`` equal elements. ``hinges``: an articulated blade (module docstring); the
+    outboard hinge must then be a node.
     """
     validate_structure(s)
-    if nodes is None:
-        if int(n_elements) != n_elements or n_elements < 1:
-            raise ValueError(f"assemble: n_elements must be a positive integer, got {n_elements!r}")
-        nodes = np.linspace(s.clamp, s.radius, int(n_elements) + 1)
-    else:
-        nodes = np.asarray(nodes, dtype=float)
-        if (nodes.ndim != 1 or nodes.size < 2 or np.any(np.diff(nodes) <= 0)
-                or abs(nodes[0] - s.clamp) > 1e-9 * s.radius or abs(nodes[-1] - s.radius) > 1e-9 * s.radius):
-            raise ValueError("assemble: nodes must increase strictly from the clamp to the tip radius")
+    if hinges is not None:
+        return _assemble_hinged(s, n_elements, theta0, nodes, validate_articulation(hinges, s))
+    nodes = _mesh(s, n_elements, nodes, None)
     if not math.isfinite(theta0):
         raise ValueError(f"assemble: theta0 must be finite, got {theta0!r}")
     n_el = nodes.size - 1
     n_dof = NODE_DOFS * (n_el + 1) + n_el
-    M = np.zeros((n_dof, n_dof))
-    Ke = np.zeros((n_dof, n_dof))
-    Kc = np.zeros((n_dof, n_dof))
+    elem = np.array([np.concatenate(element_dofs(e, n_el)) for e in range(n_el)], dtype=np.int64)
+    M, Ke, Kc = assemble_global(s, nodes, theta0, elem, n_dof)
+    free = np.arange(NODE_DOFS, n_dof)  # clamp: node 0 fully fixed
+    kind = np.empty(n_dof, dtype=np.int64)
+    kind[: NODE_DOFS * (n_el + 1)] = np.tile([0, 0, 1, 1, 2], n_el + 1)
+    kind[NODE_DOFS * (n_el + 1):] = 2
+    ix = np.ix_(free, free)
+    return BladeFE(
+        M=M[ix], K_el=Ke[ix], K_cf=Kc[ix], nodes=nodes, free=free, n_dof=n_dof,
+        kind_of_dof=kind[free], theta0=float(theta0), structure=s,
+    )
+
+
+def _mesh(s: BladeStructure, n_elements, nodes, hinges: Articulation | None) -> np.ndarray:
+    """The FE nodes [m]: given (checked) or ``n_elements`` equal elements (:func:`hinged_nodes` for an
+    articulated blade)."""
+    if nodes is None:
+        if int(n_elements) != n_elements or n_elements < 1:
+            raise ValueError(f"assemble: n_elements must be a positive integer, got {n_elements!r}")
+        if hinges is not None:
+            return hinged_nodes(s, hinges, int(n_elements))
+        return np.linspace(s.clamp, s.radius, int(n_elements) + 1)
+    nodes = np.asarray(nodes, dtype=float)
+    if (nodes.ndim != 1 or nodes.size < 2 or np.any(np.diff(nodes) <= 0)
+            or abs(nodes[0] - s.clamp) > 1e-9 * s.radius or abs(nodes[-1] - s.radius) > 1e-9 * s.radius):
+        raise ValueError("assemble: nodes must increase strictly from the clamp to the tip radius")
+    return nodes
+
+
+def _assemble_hinged(s: BladeStructure, n_elements, theta0: float, nodes, h: Articulation) -> BladeFE:
+    """:func:`assemble` of an articulated blade (module docstring)."""
+    nodes = _mesh(s, n_elements, nodes, h)
+    if not math.isfinite(theta0):
+        raise ValueError(f"assemble: theta0 must be finite, got {theta0!r}")
+    n_el = nodes.size - 1
+    tol = 1e-9 * s.radius
+    e_out = max(h.flap, h.lag)
+    separate = e_out - h.root > HINGE_TOL * s.radius
+    j_out = int(np.argmin(np.abs(nodes - e_out)))
+    if separate and abs(nodes[j_out] - e_out) > tol:
+        raise ValueError(f"assemble: the outboard hinge at {e_out:g} m must be a node of the mesh")
+    # global layout: the standard one plus, with separate hinges, the outboard side's slope at the hinge
+    n_std = NODE_DOFS * (n_el + 1) + n_el
+    n_dof = n_std + (1 if separate else 0)
+    # element maps; the slope DOF of each kind: 1 (w') for flap, 3 (v') for lag within a node
+    slope = {0: 1, 1: 3}
+    kinds = {0: (h.flap, h.k_flap, h.c_flap), 1: (h.lag, h.k_lag, h.c_lag)}
+    if not separate:  # coincident hinges: both at the root
+        kinds = {k: (h.root, kk, cc) for k, (_, kk, cc) in kinds.items()}
+    out_kind = (0 if h.flap > h.lag else 1) if separate else None
+    elem = np.empty((n_el, 11), dtype=np.int64)
+    for e in range(n_el):
+        dw, dv, dp = element_dofs(e, n_el)
+        elem[e] = np.concatenate((dw, dv, dp))
+    if separate:
+        col = 1 if out_kind == 0 else 5  # the left-end slope entry of the w (0..3) or v (4..7) block
+        elem[j_out, col] = n_std
+    # matrices in the global layout: the standard ones re-assembled through the element maps
+    M, Ke, Kc = assemble_global(s, nodes, theta0, elem, n_dof)
+    Ch = np.zeros((n_dof, n_dof))
+    fixed = {0, 2, 4}  # w, v, phi at the root
+    for k, (e_k, k_k, c_k) in kinds.items():
+        if separate and k == out_kind:
+            a, b = NODE_DOFS * j_out + slope[k], n_std
+            for A, val in ((Ke, k_k), (Ch, c_k)):
+                A[a, a] += val
+                A[b, b] += val
+                A[a, b] -= val
+                A[b, a] -= val
+        else:  # the hinge at the root: a spring to the hub
+            Ke[slope[k], slope[k]] += k_k
+            Ch[slope[k], slope[k]] += c_k
+    if separate:
+        fixed.add(slope[out_kind])  # the root slope of the kind hinged further out is clamped
+    free = np.array([i for i in range(n_dof) if i not in fixed])
+    kind = np.empty(n_dof, dtype=np.int64)
+    kind[:n_std] = np.concatenate((np.tile([0, 0, 1, 1, 2], n_el + 1), np.full(n_el, 2)))
+    if separate:
+        kind[n_std] = out_kind
+    if not h.rigid:
+        ix = np.ix_(free, free)
+        basis = np.zeros((n_dof, free.size))
+        basis[free, np.arange(free.size)] = 1.0
+        return BladeFE(M=M[ix], K_el=Ke[ix], K_cf=Kc[ix], nodes=nodes, free=free, n_dof=n_dof,
+                       kind_of_dof=kind[free], theta0=float(theta0), structure=s, C_hinge=Ch[ix], basis=basis,
+                       elem_map=elem, hinges=h, rigid=False)
+    # rigid outboard: w = (r - e_flap) beta, v = (r - e_lag) zeta outboard of each hinge
+    T = np.zeros((n_dof, 2))
+    for k in (0, 1):
+        e_k = kinds[k][0]
+        for j, r in enumerate(nodes):
+            if r < e_k - tol:
+                continue
+            T[NODE_DOFS * j + 2 * k, k] = r - e_k
+            if separate and k == out_kind and j == j_out:
+                T[n_std, k] = 1.0  # the outboard side's slope; the inboard side's stays 0
+            else:
+                T[NODE_DOFS * j + slope[k], k] = 1.0
+    sym = lambda A: 0.5 * (A + A.T)
+    return BladeFE(M=sym(T.T @ M @ T), K_el=sym(T.T @ Ke @ T), K_cf=sym(T.T @ Kc @ T), nodes=nodes,
+                   free=free, n_dof=n_dof, kind_of_dof=np.array([0, 1]), theta0=float(theta0), structure=s,
+                   C_hinge=sym(T.T @ Ch @ T), basis=T, elem_map=elem, hinges=h, rigid=True)
+
+
+def assemble_global(s: BladeStructure, nodes: np.ndarray, theta0: float, elem: np.ndarray, n_dof: int):
+    """M, K_el, K_cf (n_dof, n_dof) of the beam on ``nodes`` with the element DOF maps ``elem`` (n_el, 11)
+    (the element matrices of :func:`assemble`, gathered into any global layout)."""
+    n_el = nodes.size - 1
     h = np.diff(nodes)
-    # Gauss points of every element, split at the property stations (exact for piecewise-linear data)
     rg, wg, eg = mesh_quadrature(nodes, s.stations)
     xi = (rg - nodes[eg]) / h[eg]
     p = properties_at(s, rg)
@@ -359,21 +552,22 @@ def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes
     ei_wv = (p.ei_lag - p.ei_flap) * sn * c
     That = tension_per_omega2(s, rg)
     prop = p.mass * (p.k_m2**2 - p.k_m1**2) * np.cos(2 * th)
-    N, dN, ddN = hermite(xi, h[eg])  # (4, n_points)
-    L, dL = lagrange2(xi, h[eg])  # (3, n_points)
+    N, dN, ddN = hermite(xi, h[eg])
+    L, dL = lagrange2(xi, h[eg])
 
-    def elem(A, B, f):  # element matrices sum_p f_p A_ap B_bp, grouped by element: (n_el, a, b)
+    def el(A, B, f):
         out = np.zeros((n_el, A.shape[0], B.shape[0]))
         np.add.at(out, eg, np.einsum("ap,bp,p->pab", A, B, f * wg))
         return out
 
-    mNN = elem(N, N, p.mass)
-    tNN = elem(dN, dN, That)
-    mLL = elem(L, L, p.mass * p.k_m**2)
-    kww, kvv, kwv = elem(ddN, ddN, ei_ww), elem(ddN, ddN, ei_vv), elem(ddN, ddN, ei_wv)
-    kpp, cpp = elem(dL, dL, p.gj), elem(L, L, prop)
+    mNN, tNN, mLL = el(N, N, p.mass), el(dN, dN, That), el(L, L, p.mass * p.k_m**2)
+    kww, kvv, kwv = el(ddN, ddN, ei_ww), el(ddN, ddN, ei_vv), el(ddN, ddN, ei_wv)
+    kpp, cpp = el(dL, dL, p.gj), el(L, L, prop)
+    M = np.zeros((n_dof, n_dof))
+    Ke = np.zeros((n_dof, n_dof))
+    Kc = np.zeros((n_dof, n_dof))
     for e in range(n_el):
-        dw, dv, dp = element_dofs(e, n_el)
+        dw, dv, dp = elem[e, 0:4], elem[e, 4:8], elem[e, 8:11]
         M[np.ix_(dw, dw)] += mNN[e]
         M[np.ix_(dv, dv)] += mNN[e]
         M[np.ix_(dp, dp)] += mLL[e]
@@ -385,12 +579,4 @@ def assemble(s: BladeStructure, n_elements: int = 20, theta0: float = 0.0, nodes
         Kc[np.ix_(dw, dw)] += tNN[e]
         Kc[np.ix_(dv, dv)] += tNN[e] - mNN[e]
         Kc[np.ix_(dp, dp)] += cpp[e]
-    free = np.arange(NODE_DOFS, n_dof)  # clamp: node 0 fully fixed
-    kind = np.empty(n_dof, dtype=np.int64)
-    kind[: NODE_DOFS * (n_el + 1)] = np.tile([0, 0, 1, 1, 2], n_el + 1)
-    kind[NODE_DOFS * (n_el + 1):] = 2
-    ix = np.ix_(free, free)
-    return BladeFE(
-        M=M[ix], K_el=Ke[ix], K_cf=Kc[ix], nodes=nodes, free=free, n_dof=n_dof,
-        kind_of_dof=kind[free], theta0=float(theta0), structure=s,
-    )
+    return M, Ke, Kc
