@@ -113,7 +113,7 @@ def _convert(value: Any, where: str, meta: dict) -> Any:
         if not value:
             raise ConfigError(f"{where}: the list is empty")
         if meta["length"] is not None and len(value) != meta["length"]:
-            raise ConfigError(f"{where}: expected {meta['length']} values, got {len(value)}")
+            raise ConfigError(f"{where}: expected {meta['length']} values, got {len(value)}: {value!r}")
         return tuple(
             _check_number(v, f"{where}[{i}]", meta, integer=False) * scale for i, v in enumerate(value)
         )
