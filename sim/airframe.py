@@ -64,28 +64,42 @@ class BladeMass(NamedTuple):
     """(3, 3) azimuth-averaged inertia of all blades about the vehicle CG O, body axes [kg m^2]."""
 
 
-def hub_position(cfg) -> np.ndarray:
-    """Hub centre from the vehicle CG, body axes [m]: ``(-cg_ahead_of_hub, 0, -hub_above_cg)``."""
-    return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
+def hub_position(cfg, rotor: int = 0) -> np.ndarray:
+    """Hub centre of main rotor ``rotor`` from the vehicle CG, body axes [m] (single-rotor layout:
+    ``(-cg_ahead_of_hub, 0, -hub_above_cg)``; otherwise the rotor's ``position_m``)."""
+    if cfg.vehicle.hub_above_cg is not None:
+        return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
+    return cfg.rotors[rotor].position
 
 
-def blade_mass_properties(cfg, n: int = 4001) -> BladeMass:
-    """Blade mass, moments and inertia from the ``[blade]`` mass distribution (trapezoid on ``n`` points,
-    exact for the uniform blade's mass)."""
-    R = cfg.main_rotor.radius
-    nb = cfg.main_rotor.blades
-    xs = np.linspace(cfg.blade_root, 1.0, n)
-    m = cfg.blade.distribution("mass_per_length", xs)
+def blade_mass_properties(cfg, n: int = 4001, rotor: int = 0) -> BladeMass:
+    """Blade mass, moments and inertia of main rotor ``rotor`` from its ``[blade]`` mass distribution
+    (trapezoid on ``n`` points, exact for the uniform blade's mass), from the clamp or the inboard hinge."""
+    c = cfg.for_rotor(rotor) if cfg.rotors else cfg
+    R = c.main_rotor.radius
+    nb = c.main_rotor.blades
+    xs = np.linspace(c.blade_root, 1.0, n)
+    m = c.blade.distribution("mass_per_length", xs)
     r = xs * R
     mb = float(np.trapezoid(m, r))
     s1 = float(np.trapezoid(m * r, r))
     J = float(np.trapezoid(m * r * r, r))
-    Ss = body_to_shaft_dcm(cfg.vehicle.shaft_tilt_forward)
+    if cfg.vehicle.shaft_tilt_forward is not None:
+        Ss = body_to_shaft_dcm(cfg.vehicle.shaft_tilt_forward)
+    else:
+        Ss = cfg.rotors[rotor].body_to_shaft
     I_shaft = np.diag([0.5 * nb * J, 0.5 * nb * J, nb * J])
     I_b = Ss.T @ I_shaft @ Ss
-    rh = hub_position(cfg)
+    rh = hub_position(cfg, rotor)
     I_b = I_b + nb * mb * (float(rh @ rh) * np.eye(3) - np.outer(rh, rh))
     return BladeMass(mb, nb * mb, s1, J, I_b)
+
+
+def is_multi_rotor(cfg) -> bool:
+    """True for the layout with ``[[main_rotors]]`` (any number of rotors, each at its own hub): the
+    airframe kernel then takes the main rotors' loads summed in body axes at the CG
+    (:func:`airframe_params`, ``sim.vehicle``)."""
+    return cfg.vehicle.hub_above_cg is None
 
 
 def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia: bool = False,
@@ -110,6 +124,11 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
         Altitude of the NED origin [m]; ``dT`` ISA temperature offset [K].
     """
     v = cfg.vehicle
+    if is_multi_rotor(cfg):
+        return _multi_rotor_params(cfg, subtract_blades=subtract_blades,
+                                   subtract_blade_inertia=subtract_blade_inertia, tr_dynamic=tr_dynamic,
+                                   tr_spin=tr_spin, altitude0=altitude0, dT=dT, g=g, fuselage_kw=fuselage_kw,
+                                   surface_kw=surface_kw, fuselage_downwash=fuselage_downwash)
     rh = hub_position(cfg)
     inertia = np.array([[v.ixx, 0.0, -v.ixz], [0.0, v.iyy, 0.0], [-v.ixz, 0.0, v.izz]])
     mass = v.mass
@@ -140,6 +159,60 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
         altitude0=float(altitude0),
         dT=float(dT),
     )
+
+
+class _Absent(NamedTuple):
+    """Stand-in data of a part the aircraft does not have: a tail rotor without blades (solidity 0: no
+    thrust, no torque; quasi-steady inflow, so its inflow state stays put) or a surface of zero area."""
+
+    radius: float = 1.0
+    omega: float = 1.0
+    solidity: float = 0.0
+    lift_slope: float = 5.7
+    profile_drag: float = 0.0
+    twist: float = 0.0
+    x: float = 0.0
+    z: float = 0.0
+    induced_power_factor: float = 1.0
+    area: float = 0.0
+    incidence: float = 0.0
+    cl_max: float = 1.0
+
+
+def _multi_rotor_params(cfg, *, subtract_blades, subtract_blade_inertia, tr_dynamic, tr_spin, altitude0, dT, g,
+                        fuselage_kw, surface_kw, fuselage_downwash) -> AirframeParams:
+    """:func:`airframe_params` of an aircraft with ``[[main_rotors]]``: the kernel's "hub" is the CG with
+    body axes (``r_hub = 0``, ``body_to_shaft = I``): ``sim.vehicle`` gives it the sum of every main
+    rotor's loads moved to the CG. The rigid body is the vehicle without the blades of every rotor (their
+    mass at each hub, module docstring); an absent tail rotor, tailplane or fin is a part that makes no
+    load (:class:`_Absent`)."""
+    v = cfg.vehicle
+    inertia = v.inertia
+    mass = v.mass
+    cg = np.zeros(3)
+    if subtract_blades:
+        first = np.zeros(3)
+        for i in range(cfg.n_rotors):
+            bm = blade_mass_properties(cfg, rotor=i)
+            mass -= bm.mass
+            first += bm.mass * hub_position(cfg, i)
+            if subtract_blade_inertia:
+                inertia = inertia - bm.inertia_body
+        cg = -first / mass
+    rb = rigid_body_params(mass, inertia[0, 0], inertia[1, 1], inertia[2, 2], -inertia[0, 2], cg=cg, g=g,
+                           ixy=-inertia[0, 1], iyz=-inertia[1, 2])
+    fkw = dict(fuselage_kw or {})
+    fkw.setdefault("k_wash", fuselage_downwash)
+    skw = dict(surface_kw or {})
+    absent = _Absent()
+    tp = surface_params(cfg.tailplane or absent, TAILPLANE, k_wash=0.0, **skw)
+    fin = surface_params(cfg.fin or absent, FIN, k_wash=0.0, **skw)
+    tr = (tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic) if cfg.tail_rotor is not None
+          else tail_rotor_params(absent, dynamic=False))
+    mr = cfg.main_rotor
+    return AirframeParams(rb=rb, fus=fuselage_params(cfg.fuselage, **fkw), tp=tp, fin=fin, tr=tr,
+                          r_hub=np.zeros(3), body_to_shaft=np.eye(3), mr_radius=float(mr.radius),
+                          mr_omega=float(mr.omega), altitude0=float(altitude0), dT=float(dT))
 
 
 def _vec3(a, name) -> np.ndarray:

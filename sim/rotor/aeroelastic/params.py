@@ -199,8 +199,24 @@ def kernel_params(cfg, modes: BladeModes, opt: ModelOptions) -> KernelParams:
         K_cf=f64(modes.K_cf),
         C=f64(modes.C),
         q_limit=f64(q_limit),
-        settle_c=f64(2.0 * np.abs(modes.freqs)),
+        settle_c=f64(_settle_coefficients(modes)),
     )
+
+
+def _settle_coefficients(modes: BladeModes) -> np.ndarray:
+    """Gains of the periodic settling force per mode (``dynamics.py``): ``2 |omega_k|``. On an articulated
+    blade a mode that needs no settling gets none: one damped by its hinge damper (damping ratio of the
+    modal damping above 0.2, it settles by itself) or one within 0.2/rev of a harmonic (the delayed
+    feedback makes it a slow near-harmonic transient: a flap mode at 1.12/rev on a rotor of Lock number 2
+    took hundreds of revolutions)."""
+    c = 2.0 * np.abs(modes.freqs)
+    if modes.hinges is None:
+        return c
+    f = np.abs(modes.freqs)
+    zeta = np.diag(modes.C) / np.maximum(2.0 * f, 1e-12)
+    per_rev = f / modes.omega_ref
+    off = (zeta > 0.2) | (np.abs(per_rev - np.round(per_rev)) < 0.2)
+    return np.where(off, 0.0, c)
 
 
 def build_model(cfg, options: ModelOptions | None = None) -> RotorModel:

@@ -104,8 +104,7 @@ def test_mirrored_rom_equals_the_full_model_of_the_mirrored_rotor():
     hub = _asymmetric(0.15 * cfg.main_rotor.omega * R)
     errs = {}
     for sense in (1, -1):
-        # the full model's code version is not yet part of the database check here (see ROM docstring)
-        rom = RomRotor(config=cfg, check_model_version=False, sense=sense)
+        rom = RomRotor(config=cfg, sense=sense)
         full = AeroelasticRotor(cfg, sense=sense)
         c = rom.trim_controls(0.15, 0.0)
         fr, ff = rom.periodic_mean(hub, c), full.periodic_mean(hub, c)
@@ -122,7 +121,7 @@ def test_mirrored_rom_linear_model_is_its_steady_gain():
     """The clockwise ROM's linear model (the reference model with reflected inputs and outputs) has the
     steady gain D - C A^-1 B of its own steady loads, differenced at an asymmetric condition."""
     cfg = load_aircraft()
-    rom = RomRotor(config=cfg, check_model_version=False, sense=-1)
+    rom = RomRotor(config=cfg, sense=-1)
     hub = _asymmetric(0.12 * cfg.main_rotor.omega * cfg.main_rotor.radius)
     c = rom.trim_controls(0.12, 0.0)
     A, B, C, D = rom.linear_model(hub, c)

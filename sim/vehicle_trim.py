@@ -1,0 +1,183 @@
+"""Trim of an aircraft with any number of main rotors (``[[main_rotors]]`` layout): the four inceptors
+and the attitude for a steady flight condition.
+
+Unknowns ``x = [stick_lat, stick_lon, collective, pedal, phi, theta, dpsi, lambda_tail]`` (the pilot's
+inceptors, which the control mixing turns into every rotor's pitches, ``sim.vehicle``; roll and pitch
+attitude; heading of the nose relative to the track; tail-rotor inflow, only with a tail rotor), found
+so that the body-axis accelerations vanish (``du..dr = 0``), the sideslip is the condition's and the
+tail-rotor inflow is steady; in hover the heading relative to the track is free (fixed, sideslip equation
+dropped). Every rotor enters through the rotor contract's ``periodic_mean`` at its own hub motion, so the
+full aeroelastic model and the ROM trim the same way (as :func:`sim.trim.trim_vehicle` for the
+single-rotor layout, whose residual normalisation and solver this uses: translational accelerations / g,
+angular accelerations * R / g with R the first rotor's radius).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.config.aircraft import INCEPTORS
+from sim.conventions import G0
+from sim.core import state as S
+from sim.solvers import newton_solve
+from sim.trim import FlightCondition, TrimFailure, VehicleTrim, _describe, trim_state_vector
+from sim.vehicle import INCEPTOR_LOWER, INCEPTOR_UPPER, Vehicle, momentum_pitch_guess
+
+__all__ = ["MultiRotorTrim", "trim_aircraft", "UNKNOWNS"]
+
+UNKNOWNS = (*INCEPTORS, "phi", "theta", "dpsi", "lambda_tail")
+
+
+@dataclass
+class MultiRotorTrim(VehicleTrim):
+    """A trim of an aircraft with ``[[main_rotors]]``. Besides :class:`sim.trim.VehicleTrim` (there
+    ``controls`` are the pitches in the mixing's order, ``hub_loads`` the sum on the airframe at the CG in
+    body axes, ``power_main`` the sum over the main rotors): ``inceptors`` (4,), per rotor ``names``,
+    ``pitches`` (n, 3) [rad], ``rotor_loads`` (n, 6) each in its shaft axes at its hub, ``rotor_hubs``
+    (their hub motions), ``rotor_states`` (warm starts) and ``rotor_powers`` (n,) [W]."""
+
+    inceptors: np.ndarray = None
+    names: tuple = ()
+    pitches: np.ndarray = None
+    rotor_loads: np.ndarray = None
+    rotor_hubs: list = field(default_factory=list)
+    rotor_states: list = field(default_factory=list)
+    rotor_powers: np.ndarray = None
+
+    def as_user_dict(self) -> dict:
+        """The trim in user units: the inceptors, every rotor's pitches and power, attitude, totals."""
+        c = self.condition
+        from sim.conventions import FPM, KT
+
+        d = {
+            "speed_kn": c.speed / KT,
+            "climb_fpm": c.speed * math.sin(c.gamma) / FPM if c.speed > 0 else c.climb_rate / FPM,
+            **{f"{n}": float(v) for n, v in zip(INCEPTORS, self.inceptors, strict=True)},
+            "pitch_deg": math.degrees(self.theta),
+            "roll_deg": math.degrees(self.phi),
+            "heading_deg": math.degrees(self.psi),
+            "power_kw": self.power / 1e3,
+            "power_main_kw": self.power_main / 1e3,
+            "power_tail_kw": self.power_tail / 1e3,
+            "residual": self.residual,
+            "converged": bool(self.converged),
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "method": self.method,
+        }
+        for name, p, pw, f in zip(self.names, self.pitches, self.rotor_powers, self.rotor_loads, strict=True):
+            d[f"{name}_theta0_deg"] = math.degrees(p[0])
+            d[f"{name}_theta1s_deg"] = math.degrees(p[1])
+            d[f"{name}_theta1c_deg"] = math.degrees(p[2])
+            d[f"{name}_thrust_N"] = float(-f[2])
+            d[f"{name}_power_kw"] = float(pw) / 1e3
+        return d
+
+
+def _initial_guess(veh: Vehicle, cond: FlightCondition) -> np.ndarray:
+    cfg = veh.cfg
+    th0 = momentum_pitch_guess(cfg, cond.speed, 1.0 / veh.n_rotors)
+    mu = cond.speed / (cfg.main_rotor.omega * cfg.main_rotor.radius)
+    pitches = [(th0, -min(0.12, 0.5 * mu), 0.0) for _ in veh.places]
+    inc = veh.inceptors_for(pitches, math.radians(9.0))
+    theta = -min(math.radians(8.0), 0.6 * mu)
+    return np.r_[inc, 0.0, theta, 0.0, 0.05]
+
+
+def trim_aircraft(cfg, rotors, cond: FlightCondition, *, ap=None, x0=None, tol: float = 1e-6,
+                  max_iter: int = 25, periodic_tol: float = 1e-8) -> MultiRotorTrim:
+    """Trim the aircraft ``cfg`` with its main-rotor models ``rotors`` (a list, one per ``cfg.rotors``
+    entry, or a :class:`sim.vehicle.Vehicle`) at ``cond``. ``x0`` (8,) warm-starts the unknowns
+    (:data:`UNKNOWNS`). Raises :class:`sim.trim.TrimFailure` when no trim is found."""
+    from sim.airframe import airframe_params
+    from sim.core.airframe import D_TR_POWER
+    from sim.core.tail_rotor import steady_inflow as tail_steady_inflow
+
+    veh = rotors if isinstance(rotors, Vehicle) else Vehicle(cfg, rotors, ap or airframe_params(
+        cfg, altitude0=cond.altitude))
+    has_tail = veh.tail_row is not None
+    hover = cond.speed < 0.5  # [m/s]: below this the heading relative to the track is free
+    free = [0, 1, 2, 3, 4, 5] + ([] if hover else [6]) + ([7] if has_tail else [])
+    x_full = np.array(_initial_guess(veh, cond) if x0 is None else x0, dtype=float)
+    if x0 is None and has_tail:
+        x_full[7] = tail_steady_inflow(veh.pitches(x_full[:4])[1], 0.0, 0.0, veh.ap.tr)
+    lo_full = np.r_[INCEPTOR_LOWER, -math.radians(60), -math.radians(45), -math.radians(60), -0.3]
+    hi_full = np.r_[INCEPTOR_UPPER, math.radians(60), math.radians(45), math.radians(60), 0.3]
+    gains = np.max(np.abs(veh.matrix), axis=0)
+    steps_full = np.r_[math.radians(0.05) / np.where(gains > 0, gains, 1.0), [math.radians(0.05)] * 3, 1e-4]
+    ang_scale = cfg.main_rotor.radius / G0
+    tr_omega = cfg.tail_rotor.omega if has_tail else 1.0
+    last = {}
+    pm_kw = []
+    for rot in veh.rotors:
+        params = inspect.signature(rot.periodic_mean).parameters
+        pm_kw.append({"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {})
+
+    def evaluate(xf):
+        inc, (phi, theta, dpsi, lam_t) = xf[:4], xf[4:8]
+        st = trim_state_vector(cond, phi, theta, dpsi, lam_t if has_tail else 0.0)
+        hubs = veh.hub_motions(st, np.zeros(S.N_STATE))
+        ctl, _ = veh.rotor_controls(inc)
+        loads = [rot.periodic_mean(h, c, **kw) for rot, h, c, kw in zip(veh.rotors, hubs, ctl, pm_kw,
+                                                                         strict=True)]
+        xdot, diag = veh.derivs(st, loads, inc)
+        res = [xdot[S.I_U] / G0, xdot[S.I_V] / G0, xdot[S.I_W] / G0,
+               xdot[S.I_P] * ang_scale, xdot[S.I_Q] * ang_scale, xdot[S.I_R] * ang_scale]
+        if not hover:
+            vb = st[S.VEL]
+            res.append(math.asin(max(-1.0, min(1.0, vb[1] / max(np.linalg.norm(vb), 1e-9)))) - cond.sideslip)
+        if has_tail:
+            res.append(xdot[S.I_LAM_TR] / tr_omega)
+        last.update(state=st, loads=loads, hubs=hubs, diag=diag)
+        return np.array(res)
+
+    def fun(xr):
+        xf = x_full.copy()
+        xf[free] = xr
+        try:
+            return evaluate(xf)
+        except RuntimeError as e:  # a rotor found no periodic state, or diverged, at this trial point
+            last["rotor_error"] = str(e)
+            return np.full(len(free), 1e3)
+
+    try:
+        sol = newton_solve(fun, x_full[free], steps=steps_full[free], tol=tol, max_iter=max_iter,
+                           lower=lo_full[free], upper=hi_full[free])
+    except ValueError as e:
+        raise TrimFailure(f"trim of {cfg.name} at {_describe(cond)} failed: {e}") from None
+    xf = x_full.copy()
+    xf[free] = sol.x
+    try:
+        r = evaluate(xf)  # leaves every rotor in the periodic state of the solution
+    except RuntimeError as e:
+        raise TrimFailure(f"no trim of {cfg.name} at {_describe(cond)}: main rotor: {e}") from None
+    norm = float(np.max(np.abs(r)))
+    loads = np.array(last["loads"])
+    pitches, tail = veh.pitches(xf[:4])
+    powers = veh.powers(loads)
+    controls = veh.offset + veh.matrix @ xf[:4]
+    result = MultiRotorTrim(
+        condition=cond, controls=controls, phi=float(xf[4]), theta=float(xf[5]),
+        psi=float(cond.heading + xf[6]), state=last["state"].copy(), hub_loads=veh.body_loads(loads),
+        rotor_state=None, power_main=float(np.sum(powers)), power_tail=float(last["diag"][D_TR_POWER]),
+        residual=norm, residuals=r, converged=norm < tol, iterations=sol.iterations,
+        evaluations=sol.evaluations, method=sol.method, inceptors=xf[:4].copy(),
+        names=tuple(p.name for p in veh.places), pitches=np.array(pitches), rotor_loads=loads,
+        rotor_hubs=list(last["hubs"]),
+        rotor_states=[rot.get_state() if hasattr(rot, "get_state") else None for rot in veh.rotors],
+        rotor_powers=powers)
+    del tail
+    if not result.converged:
+        at = [UNKNOWNS[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
+        extra = f"; at their limits: {', '.join(at)}" if at else ""
+        if "rotor_error" in last:
+            extra += f"; main rotor: {last['rotor_error']}"
+        err = TrimFailure(f"no trim of {cfg.name} at {_describe(cond)}: residual {norm:.3g} > {tol:g} after "
+                          f"{sol.iterations} iterations{extra}")
+        err.result = result
+        raise err
+    return result
