@@ -56,10 +56,12 @@ def test_mixing_is_the_side_by_side_scheme():
     row = mx.row
     lat, lon, col, ped = range(4)
     assert M[row("left.theta0"), lat] > 0 > M[row("right.theta0"), lat]
-    assert M[row("left.theta1s"), lon] < 0 and M[row("right.theta1s"), lon] < 0
-    assert M[row("left.theta1s"), ped] < 0 < M[row("right.theta1s"), ped]
+    for side, sign in (("left", -1.0), ("right", 1.0)):  # the phased cyclic: theta1s and theta1c together
+        s, c = M[row(f"{side}.theta1s")], M[row(f"{side}.theta1c")]
+        assert s[lon] < 0 < c[lon]
+        assert sign * s[ped] > 0 > sign * c[ped]
+        assert s[lat] == c[lat] == 0.0
     assert M[row("left.theta0"), col] == M[row("right.theta0"), col] > 0
-    assert not np.any(M[[row("left.theta1c"), row("right.theta1c")]])
 
 
 def test_bo105_mixing_is_its_end_stop_mapping():
@@ -101,7 +103,7 @@ def _variant(tmp_path, regex, repl, count=1):
     (r"^rotation = \"clockwise\"$", 'rotation = "widdershins"', "main_rotors[0]", "widdershins"),
     (r"^position_m = \[0.0, -0.645, 0.066\]$", "position_m = [0.0, -0.645]", "main_rotors[0].position_m",
      "[0.0, -0.645]"),
-    (r"^    \[0.0, 0.0, 0.0, 0.0\],       # right.theta1c\n", "", "mixing.matrix_deg", "wrong shape"),
+    (r"^    \[0.0, 7.305, 0.0, -3.653\],      # right.theta1c\n", "", "mixing.matrix_deg", "wrong shape"),
     (r"^    \[3.0, 0.0, 20.0, 0.0\],", "    [3.0, 0.0, 20.0],", "mixing.matrix_deg", "[3.0, 0.0, 20.0]"),
     (r"^offset_deg = .*$", "offset_deg = [-4.0, 0.0]", "mixing.offset_deg", "[-4.0, 0.0]"),
     (r"\"right.theta1c\"\]", '"right.theta1c", "tail.theta0"]', "mixing.pitches", "tail.theta0"),
