@@ -273,7 +273,8 @@ def match_eigenvalues(a, b) -> np.ndarray:
 class Mode:
     """One mode: ``name``, ``eigenvalue`` (complex, the one with im >= 0 of a pair), ``damping`` ratio,
     ``frequency`` (undamped natural frequency |lambda| [rad/s]), ``participation`` {state: share},
-    ``index`` into the eigenvalue array."""
+    ``index`` into the eigenvalue array; ``rotor``: for a rotor mode of an aircraft with several rotors,
+    the rotor it belongs to or ``symmetric``/``antisymmetric`` (``sim.linearize_multi``), else None."""
 
     name: str
     eigenvalue: complex
@@ -281,6 +282,7 @@ class Mode:
     frequency: float
     participation: dict
     index: int = 0
+    rotor: str | None = None
 
     @property
     def oscillatory(self) -> bool:
@@ -296,6 +298,8 @@ class Mode:
              "damping_ratio": self.damping,
              "frequency_rad_s": self.frequency, "stable": bool(self.stable),
              "participation": {k: float(v) for k, v in self.participation.items()}}
+        if self.rotor is not None:
+            d["rotor"] = self.rotor
         if self.oscillatory:
             d["period_s"] = 2 * math.pi / abs(lam.imag)
         elif abs(lam.real) > 1e-12:
