@@ -12,7 +12,10 @@ mu_z) is any combination with the same velocity through the disc).
 
 Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/bo105_default.toml``::
 
-    [aircraft]      config = "bo105" | path      (default: the shipped Bo-105)
+    [aircraft]      config = "bo105" | "side_by_side" | path   (a shipped aircraft by name, or a TOML file
+                    relative to the config; default: the shipped Bo-105). For an aircraft with several main
+                    rotors the database is that of its reference (anticlockwise) rotor; it serves every
+                    rotor of that design, the clockwise ones by mirror symmetry
     [model]         dpsi_deg, n_flap, n_lag, n_torsion, ...   (aeroelastic ModelOptions overrides)
     [plan]          mu = [...], mu_z = [...]     (sample points; or the *_kn / *_deg forms are reported)
     [trim]          targets ("fixed", default: load_factor * m g or thrust_N, and roll_moment_N_m,
@@ -430,8 +433,12 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         idr[f"breakpoints_{k}"] = None if bp is None else list(bp)
     model = dict(raw.get("model", {}))
     aircraft = raw.get("aircraft", {}).get("config")
+    from sim.config.aircraft import shipped_aircraft
+
     if aircraft in (None, "bo105", "default"):
         aircraft = None  # the shipped Bo-105 (sim/config/bo105.toml)
+    elif aircraft in shipped_aircraft():
+        aircraft = str(shipped_aircraft()[aircraft])  # a shipped aircraft by name (sim/config/NAME.toml)
     else:
         ap = (path.parent / aircraft).resolve()
         if not ap.exists():

@@ -19,7 +19,10 @@ limit, yet the database needs its reference point there). Climb and descent at t
 level-flight thrust and moments: the targets are scheduled on mu only (a climbing vehicle trim per
 (mu, mu_z) would be the next refinement).
 The moments are turned into hub-wind axes (x along the hub's in-plane velocity relative to the air), as
-the database's inputs and outputs are.
+the database's inputs and outputs are. An aircraft with several main rotors (``[[main_rotors]]``) is
+trimmed as a whole (``sim.vehicle_trim.trim_aircraft``, every rotor the full model) and the targets are
+those of its first anticlockwise rotor, the reference rotor the database is built for (the clockwise ones
+are its mirror images; with none, the first rotor's loads reflected).
 
 ``run_vehicle_trim(spec) -> dict`` is one job (plain dicts, like ``tools.buildjob.run_job``: the build
 fans these out and caches them like its condition jobs); :func:`targets_at` reads the schedule of
@@ -72,12 +75,36 @@ def _widened(cfg, collective_margin: float, cyclic_margin: float):
     """``cfg`` with its main-rotor pitch ranges widened by the margins [rad] on both sides."""
     from dataclasses import replace
 
-    cr = cfg.main_rotor.control_range
     w = lambda r, d: (r[0] - d, r[1] + d)  # noqa: E731
-    cr = replace(cr, collective=w(cr.collective, collective_margin),
-                 lateral_cyclic=w(cr.lateral_cyclic, cyclic_margin),
-                 longitudinal_cyclic=w(cr.longitudinal_cyclic, cyclic_margin))
-    return replace(cfg, main_rotor=replace(cfg.main_rotor, control_range=cr))
+
+    def widen(mr):
+        cr = mr.control_range
+        cr = replace(cr, collective=w(cr.collective, collective_margin),
+                     lateral_cyclic=w(cr.lateral_cyclic, cyclic_margin),
+                     longitudinal_cyclic=w(cr.longitudinal_cyclic, cyclic_margin))
+        return replace(mr, control_range=cr)
+
+    rotors = tuple(replace(e, main_rotor=widen(e.main_rotor)) for e in cfg.rotors)
+    return replace(cfg, main_rotor=widen(cfg.main_rotor), rotors=rotors)
+
+
+def _multi_rotor_trim(cfg, spec, alt, V, x0):
+    """Level-flight trim of an aircraft with ``[[main_rotors]]`` (every rotor the full model, ranges
+    widened); returns (trim, hub motion and loads of the reference rotor, reflected for a clockwise one)."""
+    from sim.airframe import airframe_params
+    from sim.rotor.contract import mirror_hub_motion, mirror_loads
+    from sim.trim import FlightCondition
+    from sim.vehicle import make_rotors
+    from sim.vehicle_trim import trim_aircraft
+
+    rotors = make_rotors(cfg, "full", **spec["model"])
+    tr = trim_aircraft(cfg, rotors, FlightCondition(speed=V, altitude=alt), ap=airframe_params(cfg, altitude0=alt),
+                       x0=x0, tol=spec.get("tol", 1e-6))
+    ref = next((i for i, e in enumerate(cfg.rotors) if e.sense > 0), 0)
+    hub, loads = tr.rotor_hubs[ref], tr.rotor_loads[ref]
+    if cfg.rotors[ref].sense < 0:
+        hub, loads = mirror_hub_motion(hub), mirror_loads(loads)
+    return tr, hub, loads
 
 
 def run_vehicle_trim(spec: dict) -> dict:
@@ -101,24 +128,32 @@ def run_vehicle_trim(spec: dict) -> dict:
     out = {"mu_target": mu, "pid": os.getpid()}
     dc, ds = (math.radians(spec.get(k, 0.0)) for k in ("collective_margin_deg", "cyclic_margin_deg"))
     cfg = _widened(load_aircraft(spec["aircraft"]), dc, ds)
-    rotor = _rotor(spec["aircraft"], spec["model"], dc, ds)
-    rotor.reset()
+    multi = cfg.n_rotors > 1
+    if not multi:
+        rotor = _rotor(spec["aircraft"], spec["model"], dc, ds)
+        rotor.reset()
     omega_r = cfg.main_rotor.omega * cfg.main_rotor.radius
     alt = isa_altitude(spec["rho_kg_m3"])
     ap = airframe_params(cfg, altitude0=alt)
     V, x0, tr, hub, n_trims = mu * omega_r, None, None, None, 0
     try:
         for n_trims in range(1, MAX_SPEED_ITER + 1):  # noqa: B007 - reported after the loop
-            tr = trim_vehicle(cfg, rotor, FlightCondition(speed=V, altitude=alt), ap=ap, x0=x0,
-                              tol=spec.get("tol", 1e-6))
-            hub = hub_motion(ap, tr.state, np.zeros(len(tr.state)))
+            if multi:
+                tr, hub, ref_loads = _multi_rotor_trim(cfg, spec, alt, V, x0)
+            else:
+                tr = trim_vehicle(cfg, rotor, FlightCondition(speed=V, altitude=alt), ap=ap, x0=x0,
+                                  tol=spec.get("tol", 1e-6))
+                hub = hub_motion(ap, tr.state, np.zeros(len(tr.state)))
+                ref_loads = tr.hub_loads
             mu_v, mu_z, beta = flight_parameters(hub.vel, cfg.main_rotor.omega, cfg.main_rotor.radius)
             # mu_v is 0 below the ROM's hover speed (sim.rotor.rom.HOVER_SPEED): the ROM flies that as hover
             if mu_v == 0.0 or abs(mu_v - mu) < MU_TOL:
                 break
             V *= mu / mu_v  # the shaft tilt makes the in-plane speed V cos(tilt): converges in 2-3 trims
-            # warm start: (theta0, theta1s, theta1c, theta0_tail, phi, theta, heading offset, tail inflow)
-            x0 = np.array([*tr.controls, tr.phi, tr.theta, tr.psi, tr.state[S.I_LAM_TR]])
+            # warm start: (theta0, theta1s, theta1c, theta0_tail | the inceptors, phi, theta, heading offset,
+            # tail inflow)
+            head = tr.inceptors if multi else tr.controls
+            x0 = np.array([*head, tr.phi, tr.theta, tr.psi, tr.state[S.I_LAM_TR]])
         else:
             raise TrimFailure(f"airspeed for mu {mu:.4f} not found in {MAX_SPEED_ITER} trims "
                               f"(last mu {mu_v:.6f} at {V:.3f} m/s)")
@@ -127,8 +162,8 @@ def run_vehicle_trim(spec: dict) -> dict:
                    f"{alt:.0f} m): {e}", wall_s=time.perf_counter() - t0)
         return out
     # the hub moments into hub-wind axes: from_wind at -beta is the inverse rotation
-    Lw, Mw = (float(v) for v in from_wind(np.asarray(tr.hub_loads, float), -beta, np.empty(6))[3:5])
-    out.update(status="ok", message="", thrust_N=float(-tr.hub_loads[2]), roll_moment_N_m=Lw,
+    Lw, Mw = (float(v) for v in from_wind(np.asarray(ref_loads, float), -beta, np.empty(6))[3:5])
+    out.update(status="ok", message="", thrust_N=float(-ref_loads[2]), roll_moment_N_m=Lw,
                pitch_moment_N_m=Mw, speed_m_s=float(V), mu=float(mu_v), mu_z=float(mu_z),
                wind_azimuth_rad=float(beta),
                controls_rad=[float(v) for v in tr.controls], attitude_rad=[float(tr.phi), float(tr.theta)],
