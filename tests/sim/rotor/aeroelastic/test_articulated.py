@@ -167,3 +167,28 @@ def test_uav_blade_is_the_rigid_articulated_blade():
         assert (md.freqs[i] / om) ** 2 == pytest.approx(nu2, rel=1e-6)
         if kind == "lag":
             assert md.C[i, i] == pytest.approx(hg.lag_damper / inertia, rel=1e-6)
+
+
+def test_hub_moment_of_the_articulated_rotor_follows_its_disc_tilt():
+    """The full model's hub moments (force summation of the blade root loads) against the rigid
+    articulated rotor's: per tip-path-plane tilt (N_b / 2) (k_beta + e S Omega^2) (the hinge spring and the
+    centrifugal force at the hinge offset; Johnson, Rotorcraft Aeromechanics, ch. 17), at hover with a
+    1 deg cyclic, on the UAV's rotor."""
+    from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+    from sim.rotor.aeroelastic.trim import flapping, periodic_state
+    from sim.rotor.contract import RotorControls, steady_hub_motion
+
+    cfg = load_aircraft("side_by_side")
+    rot = AeroelasticRotor(cfg)
+    om, R, hg = cfg.main_rotor.omega, cfg.main_rotor.radius, cfg.hinges
+    e = hg.flap_hinge_offset
+    r = np.linspace(e, R, 20001)
+    static = np.trapezoid(np.interp(r / R, cfg.blade.stations, cfg.blade.mass_per_length) * (r - e), r)
+    k = 0.5 * cfg.main_rotor.blades * (hg.flap_spring + om**2 * e * static)
+    for th1s, th1c in ((0.0, math.radians(1.0)), (math.radians(1.0), 0.0)):
+        ps = periodic_state(rot, steady_hub_motion(0.0, 0.0),
+                            RotorControls(math.radians(9.25), th1s, th1c, om), tol=1e-10, per_tol=1e-7)
+        _, b1c, b1s = flapping(ps.rev, R - e)
+        # beta1c > 0 tilts the disc forward (nose-down hub moment), beta1s > 0 to the left (roll left)
+        assert ps.mean[4] == pytest.approx(-k * b1c, rel=0.03)
+        assert ps.mean[3] == pytest.approx(-k * b1s, rel=0.03)
