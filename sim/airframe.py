@@ -179,8 +179,8 @@ class _Absent(NamedTuple):
     cl_max: float = 1.0
 
 
-def _multi_rotor_params(cfg, *, subtract_blades, subtract_blade_inertia, tr_dynamic, tr_spin, altitude0, dT, g,
-                        fuselage_kw, surface_kw, fuselage_downwash) -> AirframeParams:
+def _multi_rotor_params(cfg, *, subtract_blades, subtract_blade_inertia, tr_dynamic, tr_spin, altitude0,
+                        dT, g, fuselage_kw, surface_kw, fuselage_downwash) -> AirframeParams:
     """:func:`airframe_params` of an aircraft with ``[[main_rotors]]``: the kernel's "hub" is the CG with
     body axes (``r_hub = 0``, ``body_to_shaft = I``): ``sim.vehicle`` gives it the sum of every main
     rotor's loads moved to the CG. The rigid body is the vehicle without the blades of every rotor (their

@@ -30,8 +30,6 @@ coupling with heave and pitch) or ``antisymmetric`` (opposite: coupling with rol
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sim.airframe import hub_motion_array
@@ -42,18 +40,15 @@ from sim.linearize import (
     DEFAULT_ROTOR_STEPS,
     STATES,
     LinearModel,
-    Mode,
-    _hub_motion,
     _hub12,
+    _hub_motion,
     _jac,
     _x9_of,
     airframe_jacobians,
     modes_of,
-    participation,
     residualise,
     rotor_load_jacobian,
 )
-from sim.rotor.contract import RotorControls
 from sim.rotor.mbc import coordinate_of
 
 __all__ = ["linearize_multi", "name_rotor_modes", "load_transform"]
@@ -108,16 +103,18 @@ def linearize_multi(cfg, vehicle, trim, *, rotor_states: bool = False, steps=Non
         h0, rho, a = hub14[:12].copy(), float(hub14[12]), float(hub14[13])
         Mi = veh.matrix[pl.rows]  # (3, 4): the pitches of rotor i from the inceptors
         T = load_transform(pl.S, pl.r) if veh.multi else np.eye(6)
-        parts.append(dict(rot=rot, Hx=Hx[:, :nx], Hxd=Hxd[:, :nx], h0=h0, rho=rho, a=a, M=Mi, T=T, c=ctl[i]))
+        parts.append(dict(rot=rot, Hx=Hx[:, :nx], Hxd=Hxd[:, :nx], h0=h0, rho=rho, a=a, M=Mi, T=T,
+                          c=ctl[i]))
         if rotor_states and not hasattr(rot, "linear_model"):
-            raise RotorLinearError(f"main rotor {pl.name!r} ({type(rot).__name__}) offers no linear state model; "
-                                   f"wrap the full rotor in sim.rotor.mbc.MultiBladeRotor or use the ROM")
+            raise RotorLinearError(f"main rotor {pl.name!r} ({type(rot).__name__}) offers no linear state "
+                                   f"model; wrap the full rotor in sim.rotor.mbc.MultiBladeRotor or use the "
+                                   f"ROM")
 
     def rotor_mats(p, scale):
         if rotor_states:
             kw = {"step_scale": scale} if scale != 1.0 else {}
-            return tuple(np.asarray(m, float) for m in p["rot"].linear_model(_hub_motion(p["h0"], p["rho"], p["a"]),
-                                                                             p["c"], **kw))
+            hub = _hub_motion(p["h0"], p["rho"], p["a"])
+            return tuple(np.asarray(m, float) for m in p["rot"].linear_model(hub, p["c"], **kw))
         st = trim.rotor_states[parts.index(p)] if trim.rotor_states else None
         J = rotor_load_jacobian(p["rot"], p["h0"], p["c"], p["rho"], p["a"], scale * steps, rotor_state=st,
                                 periodic_tol=periodic_tol)
@@ -131,7 +128,7 @@ def linearize_multi(cfg, vehicle, trim, *, rotor_states: bool = False, steps=Non
         nz = sum(nzs)
         Az = np.zeros((nx, nz))
         off = np.cumsum([0] + nzs)
-        for p, (Ar, Br, Cr, Dr), o in zip(parts, mats, off[:-1], strict=True):
+        for p, (Ar, _, Cr, Dr), o in zip(parts, mats, off[:-1], strict=True):
             G = FL @ p["T"]
             Dh, Dc = Dr[:, :12], Dr[:, 12:]
             Mlhs -= G @ Dh @ p["Hxd"]
@@ -143,7 +140,7 @@ def linearize_multi(cfg, vehicle, trim, *, rotor_states: bool = False, steps=Non
         A = np.zeros((nx + nz, nx + nz))
         B = np.zeros((nx + nz, len(INCEPTORS)))
         A[:nx, :nx], A[:nx, nx:], B[:nx] = Ax, Az, Bu
-        for p, (Ar, Br, Cr, Dr), o in zip(parts, mats, off[:-1], strict=True):
+        for p, (Ar, Br, _, _), o in zip(parts, mats, off[:-1], strict=True):
             sl = slice(nx + o, nx + o + Ar.shape[0])
             Bh, Bc = Br[:, :12], Br[:, 12:]
             # z' = Ar z + Bh (H x + Hd x') + Bc M u, with x' from the rows above
@@ -222,18 +219,18 @@ def name_rotor_modes(lam, V, names, rotor_names, prefixes, omega=None) -> dict:
     for i in range(n):
         if lam[i].imag < -1e-9 * max(1.0, abs(lam[i])):
             continue
-        share = {}
+        share = {}  # (rotor, kind, coordinate) -> participation
         for k, g in groups.items():
             share[g] = share.get(g, 0.0) + P[k, i]
         if sum(share.values()) < 0.5:
             continue
-        by_kind = {}
-        for (rname, kind, coord), v in share.items():
-            by_kind[(kind, "cyclic" if coord not in ("0", "d", "uniform", "harmonic") else coord)] = \
-                by_kind.get((kind, "cyclic" if coord not in ("0", "d", "uniform", "harmonic") else coord), 0.0) + v
+        by_kind = {}  # (kind, coordinate class) -> participation, over the rotors
+        for (_, kind, coord), v in share.items():
+            key = (kind, coord if coord in ("0", "d", "uniform", "harmonic") else "cyclic")
+            by_kind[key] = by_kind.get(key, 0.0) + v
         kind, coord = max(by_kind, key=by_kind.get)
         per_rotor = {}
-        for (rname, k_, c_), v in share.items():
+        for (rname, k_, _), v in share.items():
             if k_ == kind:
                 per_rotor[rname] = per_rotor.get(rname, 0.0) + v
         cand.append((i, kind, coord, per_rotor))
@@ -260,7 +257,7 @@ def _attribution(i, V, names, groups, per_rotor, kind) -> str:
     a, b = ranked[0][0], ranked[1][0]
     # the same coordinate in each rotor's own azimuth: equal -> the mirror-image (symmetric) motion
     va, vb = {}, {}
-    for k, (rname, k_, c_) in groups.items():
+    for k, (rname, k_, _) in groups.items():
         if k_ != kind:
             continue
         key = names[k].split("_", 1)[1]

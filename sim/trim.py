@@ -200,8 +200,17 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
     """Trim the helicopter ``cfg`` with main rotor ``rotor`` (any object of the rotor contract) at
     ``cond``. Raises :class:`TrimFailure` when no trim is found.
 
-    ``x0`` (8,) warm-starts the unknowns (e.g. the trim at the previous speed of a sweep).
+    ``x0`` (8,) warm-starts the unknowns (e.g. the trim at the previous speed of a sweep). An aircraft with
+    ``[[main_rotors]]`` is trimmed in its inceptors by :func:`sim.vehicle_trim.trim_aircraft` (``rotor``
+    then a list with one rotor model per main rotor, or a ``sim.vehicle.Vehicle``).
     """
+    from sim.airframe import is_multi_rotor
+
+    if is_multi_rotor(cfg):
+        from sim.vehicle_trim import trim_aircraft
+
+        return trim_aircraft(cfg, rotor, cond, ap=ap, x0=x0, tol=tol, max_iter=max_iter,
+                             periodic_tol=periodic_tol)
     ap = ap if ap is not None else airframe_params(cfg, altitude0=cond.altitude)
     mr = cfg.main_rotor
     R, omega = mr.radius, mr.omega

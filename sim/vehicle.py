@@ -98,8 +98,8 @@ class Vehicle:
         places = []
         for i, (e, rot) in enumerate(zip(cfg.rotors, self.rotors, strict=True)):
             if getattr(rot, "sense", 1) != e.sense:
-                raise ValueError(f"main rotor {e.name!r} turns {e.placement.rotation} (sense {e.sense:+d}), its "
-                                 f"rotor model has sense {getattr(rot, 'sense', 1):+d}")
+                raise ValueError(f"main rotor {e.name!r} turns {e.placement.rotation} (sense {e.sense:+d}), "
+                                 f"its rotor model has sense {getattr(rot, 'sense', 1):+d}")
             cr = e.main_rotor.control_range
             rows = np.array([mx.row(f"{e.name}.{p}") for p in ROTOR_PITCHES])
             lo = np.array([cr.collective[0], cr.longitudinal_cyclic[0], cr.lateral_cyclic[0]])

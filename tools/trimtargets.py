@@ -98,8 +98,8 @@ def _multi_rotor_trim(cfg, spec, alt, V, x0):
     from sim.vehicle_trim import trim_aircraft
 
     rotors = make_rotors(cfg, "full", **spec["model"])
-    tr = trim_aircraft(cfg, rotors, FlightCondition(speed=V, altitude=alt), ap=airframe_params(cfg, altitude0=alt),
-                       x0=x0, tol=spec.get("tol", 1e-6))
+    tr = trim_aircraft(cfg, rotors, FlightCondition(speed=V, altitude=alt),
+                       ap=airframe_params(cfg, altitude0=alt), x0=x0, tol=spec.get("tol", 1e-6))
     ref = next((i for i, e in enumerate(cfg.rotors) if e.sense > 0), 0)
     hub, loads = tr.rotor_hubs[ref], tr.rotor_loads[ref]
     if cfg.rotors[ref].sense < 0:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 
+from sim.commands import add_aircraft_argument
+
 
 def add_arguments(p):
     g = p.add_mutually_exclusive_group(required=True)
@@ -24,7 +26,11 @@ def add_arguments(p):
     p.add_argument("--rotor", choices=("full", "rom"), default="full",
                    help="main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
                         "linear model with the ROM's rotor states)")
-    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    p.add_argument("--rotor-states", action="store_true",
+                   help="keep every main rotor's own states in the full model: the ROM's identified states, "
+                        "or for the full rotor its flap, lag (and torsion) modes in multi-blade coordinates "
+                        "and its inflow (sim.rotor.mbc)")
+    add_aircraft_argument(p)
     p.add_argument("--no-check", action="store_true", help="skip the half-step convergence check")
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
     p.add_argument("--mat", default=None, metavar="FILE.mat", help="write the matrices to a MATLAB .mat file")
@@ -35,7 +41,6 @@ def add_arguments(p):
 def run(args) -> int:
     from sim.config.aircraft import load_aircraft
     from sim.linearize import linearize_vehicle
-    from sim.loop import make_rotor
     from sim.trim import FlightCondition
 
     if args.mat is not None and not str(args.mat).lower().endswith(".mat"):
@@ -44,14 +49,21 @@ def run(args) -> int:
         raise ValueError(f"--plot-poles {args.plot_poles!r}: expected a FILE.png")
     cfg = load_aircraft(args.config)
     try:
-        rotor = make_rotor(args.rotor, cfg)
+        rotor = _rotors(cfg, args)
     except ImportError as e:
         raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
     if args.speeds_kn is not None:
         return _sweep(args, cfg, rotor)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      altitude_m=args.altitude_m)
-    lm = linearize_vehicle(cfg, rotor, cond, rotor_states=(args.rotor == "rom"), check=not args.no_check)
+    if cfg.n_rotors > 1:
+        from sim.linearize_multi import linearize_multi
+        from sim.trim import trim_vehicle
+
+        lm = linearize_multi(cfg, rotor, trim_vehicle(cfg, rotor, cond), rotor_states=_states(args),
+                             check=not args.no_check)
+    else:
+        lm = linearize_vehicle(cfg, rotor, cond, rotor_states=_states(args), check=not args.no_check)
     if args.mat:
         lm.save_mat(args.mat)
     if args.plot_poles:
@@ -61,10 +73,30 @@ def run(args) -> int:
     if args.json:
         d = lm.as_dict()
         d["rotor"] = args.rotor
+        d["aircraft"] = cfg.name
         print(json.dumps(d, indent=2))
         return 0
     _print_model(cfg, lm, args)
     return 0
+
+
+def _states(args) -> bool:
+    """Whether the rotors' own states are kept: always with the ROM, with ``--rotor-states`` for the full
+    rotor."""
+    return args.rotor == "rom" or bool(args.rotor_states)
+
+
+def _rotors(cfg, args):
+    """The main-rotor model of a single-rotor aircraft, or the ``sim.vehicle.Vehicle`` of one with several;
+    the full rotor wrapped with its multi-blade linear model when its states are kept."""
+    from sim.rotor.mbc import MultiBladeRotor
+    from sim.vehicle import Vehicle, make_rotors
+
+    rotors = make_rotors(cfg, args.rotor)
+    if args.rotor == "full" and args.rotor_states:
+        rotors = [MultiBladeRotor(r, prefix=f"{e.name}_" if cfg.n_rotors > 1 else "")
+                  for r, e in zip(rotors, cfg.rotors, strict=True)]
+    return rotors[0] if cfg.n_rotors == 1 else Vehicle(cfg, rotors)
 
 
 def _sweep(args, cfg, rotor) -> int:
@@ -79,7 +111,12 @@ def _sweep(args, cfg, rotor) -> int:
         cond = FlightCondition.from_user(speed_kn=v, climb_fpm=args.climb_fpm, altitude_m=args.altitude_m)
         tr = trim_vehicle(cfg, rotor, cond, x0=x0)
         x0 = trim_unknowns(tr)
-        lm = linearize_at(cfg, rotor, tr, rotor_states=(args.rotor == "rom"), check=not args.no_check)
+        if cfg.n_rotors > 1:
+            from sim.linearize_multi import linearize_multi
+
+            lm = linearize_multi(cfg, rotor, tr, rotor_states=_states(args), check=not args.no_check)
+        else:
+            lm = linearize_at(cfg, rotor, tr, rotor_states=_states(args), check=not args.no_check)
         models.append(lm)
         if not args.json:
             _print_model(cfg, lm, args)
@@ -88,7 +125,8 @@ def _sweep(args, cfg, rotor) -> int:
 
         plot_pole_map(models, args.plot_poles)
     if args.json:
-        print(json.dumps([dict(lm.as_dict(), rotor=args.rotor) for lm in models], indent=2))
+        docs = [dict(lm.as_dict(), rotor=args.rotor, aircraft=cfg.name) for lm in models]
+        print(json.dumps(docs, indent=2))
     return 0
 
 
@@ -102,6 +140,13 @@ def _print_model(cfg, lm, args) -> None:
         ev = f"{lam.real:9.4f} {'+-' if lam.imag else '  '} {abs(lam.imag):8.4f}j"
         print(f"  {m.name:24s} {ev:>24s} {m.damping:8.3f} {m.frequency:10.4f}  "
               + ", ".join(f"{k} {v:.2f}" for k, v in dom))
+    rotor_modes = [m for m in lm.full_modes if m.rotor is not None]
+    if rotor_modes:
+        print(f"  rotor modes of the full model ({lm.full.nstates} states):")
+        for m in rotor_modes:
+            lam = m.eigenvalue
+            ev = f"{lam.real:9.2f} {'+-' if lam.imag else '  '} {abs(lam.imag):8.2f}j"
+            print(f"  {m.name + ' (' + m.rotor + ')':38s} {ev:>22s} {m.damping:8.3f} {m.frequency:10.2f}")
     if lm.convergence:
         print(f"  convergence: max relative eigenvalue change with half the perturbations "
               f"{lm.convergence['max_relative_change']:.2e}")

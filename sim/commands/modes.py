@@ -11,11 +11,13 @@ import math
 
 import numpy as np
 
+from sim.commands import add_aircraft_argument
+
 
 def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fan plot (0..1.2 Omega_ref) into a PNG")
-    parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(parser)
     parser.add_argument("--theta0-deg", type=float, default=0.0,
                         help="root pitch at r = 0 [deg] (default 0)")
     parser.add_argument("--elements", type=int, default=20, help="number of finite elements (default 20)")

@@ -42,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.commands import add_aircraft_argument
+
 INPUT_KEYS = ("theta0_deg", "theta1s_deg", "theta1c_deg", "p_deg_s", "q_deg_s", "r_deg_s")
 _KIND_KEYS = {
     "step": {"amplitude", "at_s"},
@@ -58,7 +60,7 @@ _REQUIRED = {
 def add_arguments(parser) -> None:
     parser.add_argument("scenario", metavar="SCENARIO.toml", help="rotor-run scenario file")
     parser.add_argument("--out", metavar="DIR", default=".", help="output directory (default: .)")
-    parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(parser)
     parser.add_argument("--json", action="store_true", help="print a machine-readable summary")
 
 

@@ -15,6 +15,8 @@ import json
 import math
 import time
 
+from sim.commands import add_aircraft_argument
+
 
 def add_arguments(parser) -> None:
     parser.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
@@ -40,7 +42,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rho", type=float, default=1.225, help="air density [kg/m^3] (default ISA SL)")
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
     parser.add_argument("--dpsi-deg", type=float, default=None, help="azimuth step [deg] (default 5)")
-    parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(parser)
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
+from sim.commands import add_aircraft_argument
+
 
 def add_arguments(p):
     p.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
@@ -13,17 +15,18 @@ def add_arguments(p):
     p.add_argument("--sideslip-deg", type=float, default=0.0, help="sideslip [deg]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
-    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(p)
     p.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
 
 def run(args) -> int:
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
+    from sim.vehicle import make_rotors
 
     cfg = load_aircraft(args.config)
-    rotor = make_rotor(args.rotor, cfg)
+    rotors = make_rotors(cfg, args.rotor)
+    rotor = rotors[0] if cfg.n_rotors == 1 else rotors
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      turn_rate_deg_s=args.turn_rate_deg_s, sideslip_deg=args.sideslip_deg,
                                      altitude_m=args.altitude_m)
@@ -38,12 +41,13 @@ def run(args) -> int:
         d["error"] = str(e)
         code = 1
     d["rotor"] = args.rotor
+    d["aircraft"] = cfg.name
     if args.json:
         print(json.dumps(d, indent=2))
     else:
         print(f"{cfg.name} trim at {args.speed_kn:g} kn, climb {args.climb_fpm:g} ft/min "
               f"({args.rotor} rotor)")
-        for k in ("theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg"):
+        for k in _printed(cfg):
             print(f"  {k:18s} {d[k]:9.3f}")
         print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   "
               f"(main {d['power_main_kw']:.1f}, tail {d['power_tail_kw']:.1f})")
@@ -51,3 +55,16 @@ def run(args) -> int:
         if code:
             print(f"error: {d['error']}", file=sys.stderr)
     return code
+
+
+def _printed(cfg) -> list[str]:
+    """The controls and attitudes printed: the pitches of a single-rotor aircraft; the inceptors and every
+    rotor's pitches and thrust of one with several main rotors."""
+    if cfg.n_rotors == 1:
+        return ["theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg"]
+    from sim.config.aircraft import INCEPTORS
+
+    keys = [*INCEPTORS]
+    for name in cfg.rotor_names:
+        keys += [f"{name}_theta0_deg", f"{name}_theta1s_deg", f"{name}_theta1c_deg", f"{name}_thrust_N"]
+    return keys + ["pitch_deg", "roll_deg"]

@@ -14,6 +14,8 @@ import sys
 
 import numpy as np
 
+from sim.commands import add_aircraft_argument
+
 __all__ = ["parse_speeds", "trim_unknowns", "trim_sweep", "plot_trim_curves", "add_arguments", "run"]
 
 COLUMNS = ("speed_kn", "theta0_deg", "theta1s_deg", "theta1c_deg", "theta0_tail_deg", "pitch_deg", "roll_deg",
@@ -124,7 +126,7 @@ def add_arguments(p):
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
-    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(p)
     p.add_argument("--json", action="store_true", help="print machine-readable JSON (a list of trims)")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trim curves as a PNG")
 

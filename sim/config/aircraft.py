@@ -551,8 +551,8 @@ def _load_single(data: dict, path: Path, name: str) -> AircraftConfig:
     v = sections["vehicle"]
     for f in _HUB_KEYS:
         if getattr(v, f) is None:
-            raise ConfigError(f"{path}: missing key vehicle.{_HUB_TOML[f]} (the single-rotor layout gives the "
-                              f"hub position and shaft tilt in [vehicle])")
+            raise ConfigError(f"{path}: missing key vehicle.{_HUB_TOML[f]} (the single-rotor layout gives "
+                              f"the hub position and shaft tilt in [vehicle])")
     hinges = parse_table(Hinges, data["hinges"], path, "hinges") if "hinges" in data else None
     mr, blade = sections["main_rotor"], sections["blade"]
     _check_design(path, "", mr, blade, hinges)
@@ -574,27 +574,29 @@ def _check_design(path, prefix: str, mr: MainRotor, blade: Blade, hinges: Hinges
     R = mr.radius
     if hinges is None:
         if blade.clamp_offset is None:
-            raise ConfigError(f"{path}: missing key {prefix}blade.clamp_offset_r_over_R (a hingeless blade is "
-                              f"clamped there; an articulated one needs a [{prefix}hinges] table)")
+            raise ConfigError(f"{path}: missing key {prefix}blade.clamp_offset_r_over_R (a hingeless blade "
+                              f"is clamped there; an articulated one needs a [{prefix}hinges] table)")
         if not blade.has_stiffness:
             raise ConfigError(f"{path}: missing key(s) {prefix}blade.flap_stiffness_nd, lag_stiffness_nd, "
-                              f"torsion_stiffness_nd (only a blade rigid outboard of its hinges may omit them)")
+                              f"torsion_stiffness_nd (only a blade rigid outboard of its hinges may omit "
+                              f"them)")
         root = blade.clamp_offset
     else:
         if blade.clamp_offset is not None:
             raise ConfigError(f"{path}: {prefix}blade.clamp_offset_r_over_R = {blade.clamp_offset:g} with "
-                              f"[{prefix}hinges]: an articulated blade starts at its inboard hinge; remove it")
+                              f"[{prefix}hinges]: an articulated blade starts at its inboard hinge; remove "
+                              f"it")
         if not hinges.rigid and not blade.has_stiffness:
             raise ConfigError(f"{path}: {prefix}hinges.outboard = \"elastic\" needs {prefix}blade."
                               f"flap_stiffness_nd, lag_stiffness_nd and torsion_stiffness_nd")
         for key in ("flap_hinge_offset", "lag_hinge_offset"):
             e = getattr(hinges, key)
             if not e < 0.5 * R:
-                raise ConfigError(f"{path}: {prefix}hinges.{key}_m = {e:g} must lie inboard of half the radius "
-                                  f"({0.5 * R:g} m)")
+                raise ConfigError(f"{path}: {prefix}hinges.{key}_m = {e:g} must lie inboard of half the "
+                                  f"radius ({0.5 * R:g} m)")
         if not hinges.root < mr.root_cutout * R:
-            raise ConfigError(f"{path}: the inboard hinge ({prefix}hinges, {hinges.root:g} m) must lie inboard of "
-                              f"the root cut-out ({prefix}main_rotor.root_cutout_r_over_R x R = "
+            raise ConfigError(f"{path}: the inboard hinge ({prefix}hinges, {hinges.root:g} m) must lie "
+                              f"inboard of the root cut-out ({prefix}main_rotor.root_cutout_r_over_R x R = "
                               f"{mr.root_cutout * R:g} m)")
         root = hinges.root / R
     if blade.stations[0] > root + 1e-12 or blade.stations[-1] < 1.0 - 1e-12:
@@ -678,8 +680,8 @@ def _load_multi(data: dict, path: Path, name: str) -> AircraftConfig:
     vehicle = parse_table(Vehicle, data["vehicle"], path, "vehicle")
     for f in _HUB_KEYS:
         if getattr(vehicle, f) is not None:
-            raise ConfigError(f"{path}: vehicle.{_HUB_TOML[f]}: with [[main_rotors]] each rotor gives its own "
-                              f"position_m and shaft tilt; remove it from [vehicle]")
+            raise ConfigError(f"{path}: vehicle.{_HUB_TOML[f]}: with [[main_rotors]] each rotor gives its "
+                              f"own position_m and shaft tilt; remove it from [vehicle]")
     designs_t = data["designs"]
     if not isinstance(designs_t, dict) or not designs_t:
         raise ConfigError(f"{path}: [designs] must hold at least one rotor design ([designs.NAME.main_rotor] "
@@ -719,7 +721,8 @@ def _load_multi(data: dict, path: Path, name: str) -> AircraftConfig:
                 db = (path.parent / db).resolve()
             pl = dataclasses.replace(pl, database=str(db))
         entries.append(MainRotorEntry(pl, *designs[pl.design]))
-    opt = {k: (parse_table(cls, data[k], path, k) if k in data else None) for k, cls in _MULTI_OPTIONAL.items()}
+    opt = {k: (parse_table(cls, data[k], path, k) if k in data else None)
+           for k, cls in _MULTI_OPTIONAL.items()}
     mixing = _parse_mixing(data["mixing"], path, entries, opt["tail_rotor"] is not None)
     first = entries[0]
     return AircraftConfig(

@@ -40,7 +40,13 @@ import math
 
 import numpy as np
 
-from sim.rotor.contract import MIRROR_HUB_COMPONENTS, MIRROR_LOADS, HubMotion, RotorControls, mirror_hub_motion
+from sim.rotor.contract import (
+    MIRROR_HUB_COMPONENTS,
+    MIRROR_LOADS,
+    HubMotion,
+    RotorControls,
+    mirror_hub_motion,
+)
 
 __all__ = ["mbc_matrix", "mbc_names", "MultiBladeRotor", "linear_model", "coordinate_of"]
 
@@ -152,7 +158,8 @@ def linear_model(rotor, hub: HubMotion, controls: RotorControls, n_azimuth: int 
                  step_scale: float = 1.0, periodic=None):
     """(A, B, C, D) of the full rotor ``rotor`` (an ``AeroelasticRotor``) in MBC about its periodic steady
     state at (hub, controls) (module docstring); ``n_azimuth`` samples over a revolution (default 4 N_b,
-    exact for the N_b/rev-periodic coefficients' harmonics below 4 N_b/rev); ``periodic``: a ``PeriodicResult`` with stored states at this condition
+    exact for the N_b/rev-periodic coefficients' harmonics below 4 N_b/rev); ``periodic``: a
+    ``PeriodicResult`` with stored states at this condition
     (computed when None). The rotor is left in that periodic state."""
     psi_s, y_s = _periodic_states(rotor, hub, controls, periodic)
     ref_hub = mirror_hub_motion(hub) if rotor.sense < 0 else hub

@@ -242,10 +242,11 @@ class RomRotor:
             db, where = database, "the given database"
         else:
             if not Path(database).exists():
-                raise FileNotFoundError(
-                    f"{database}: no rotor database; build one with "
-                    f"`helisim build-db rotor_db/data/bo105_default.toml` (or bo105_ci.toml for a coarse one)"
-                )
+                cfg_toml = Path(database).with_suffix(".toml")
+                how = (f"`helisim build-db {cfg_toml}`" if cfg_toml.exists() else
+                       "`helisim build-db rotor_db/data/bo105_default.toml` (or bo105_ci.toml for a coarse "
+                       "one)")
+                raise FileNotFoundError(f"{database}: no rotor database; build one with {how}")
             db, where = RotorDatabase.load(database), str(database)
         self._check(db, where, check_model_version)
         tau = float(param_time_constant)
@@ -684,7 +685,8 @@ class RomRotor:
         """(6, 3) :meth:`_control_rate_feedthrough_reference` (reflected for a clockwise rotor)."""
         if self.sense > 0:
             return self._control_rate_feedthrough_reference(hub, controls)
-        return MIRROR_LOADS[:, None] * self._control_rate_feedthrough_reference(mirror_hub_motion(hub), controls)
+        E = self._control_rate_feedthrough_reference(mirror_hub_motion(hub), controls)
+        return MIRROR_LOADS[:, None] * E
 
     def _control_rate_feedthrough_reference(self, hub: HubMotion, controls: RotorControls) -> np.ndarray:
         """(6, 3) derivative of the hub loads (shaft axes) with respect to the blade-pitch rates

@@ -74,8 +74,8 @@ def test_bo105_mixing_is_its_end_stop_mapping():
     rng = np.random.default_rng(1)
     for _ in range(20):
         inc = np.r_[rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0, 1), rng.uniform(-1, 1)]
-        np.testing.assert_allclose(c.mixing.offset_array + c.mixing.matrix_array @ inc, command_pitch(cp, *inc),
-                                   atol=1e-15)
+        mixed = c.mixing.offset_array + c.mixing.matrix_array @ inc
+        np.testing.assert_allclose(mixed, command_pitch(cp, *inc), atol=1e-15)
 
 
 def test_names_and_files():
@@ -109,8 +109,8 @@ def _variant(tmp_path, regex, repl, count=1):
     (r"\"right.theta1c\"\]", '"right.theta1c", "tail.theta0"]', "mixing.pitches", "tail.theta0"),
     (r"^design = \"uav_rotor\"$", 'design = "uav_rotr"', "main_rotors[0].design", "uav_rotr"),
     (r"^outboard = \"rigid\"", 'outboard = "elastic"', "hinges.outboard", "flap_stiffness_nd"),
-    (r"^lag_hinge_offset_m = 0.075$", "lag_hinge_offset_m = 0.3", "designs.uav_rotor.hinges.lag_hinge_offset_m",
-     "0.3"),
+    (r"^lag_hinge_offset_m = 0.075$", "lag_hinge_offset_m = 0.3",
+     "designs.uav_rotor.hinges.lag_hinge_offset_m", "0.3"),
     (r"^ixz_kg_m2 = -0.052$", "ixz_kg_m2 = -5.0", "vehicle", "not positive definite"),
     (r"^mass_kg = 20.62$", "mass_kg = 20.62\nhub_above_cg_m = 0.1", "vehicle.hub_above_cg_m", "position_m"),
 ])
@@ -123,7 +123,7 @@ def test_bad_values_name_file_key_and_value(tmp_path, regex, repl, key, value):
 
 
 def test_database_path_is_relative_to_the_aircraft_file(tmp_path):
-    p = _variant(tmp_path, r'^database = "../../rotor_db/data/side_by_side_default.npz"$', 'database = "db/x.npz"',
-                 count=2)
+    p = _variant(tmp_path, r'^database = "../../rotor_db/data/side_by_side_default.npz"$',
+                 'database = "db/x.npz"', count=2)
     c = load_aircraft(p)
     assert c.rotors[0].placement.database == str((tmp_path / "db" / "x.npz").resolve())

@@ -56,7 +56,8 @@ def test_hub_motion_and_loads_of_each_rotor():
 @pytest.fixture(scope="module")
 def hover():
     rotors = make_rotors(UAV, "full")
-    veh = Vehicle(UAV, [MultiBladeRotor(r, prefix=f"{e.name}_") for r, e in zip(rotors, UAV.rotors, strict=True)])
+    wrapped = [MultiBladeRotor(r, prefix=f"{e.name}_") for r, e in zip(rotors, UAV.rotors, strict=True)]
+    veh = Vehicle(UAV, wrapped)
     return veh, trim_aircraft(UAV, veh, FlightCondition(speed=0.0))
 
 

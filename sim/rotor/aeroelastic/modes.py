@@ -70,9 +70,9 @@ import scipy.linalg
 
 from sim.rotor.aeroelastic.structure import (
     NODE_DOFS,
-    articulation_from_config,
     BladeFE,
     BladeStructure,
+    articulation_from_config,
     assemble,
     hermite,
     lagrange2,

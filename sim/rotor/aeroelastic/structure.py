@@ -134,11 +134,12 @@ def validate_articulation(h: Articulation, s: BladeStructure) -> Articulation:
     """Check the hinges against the blade (``ValueError`` naming the field)."""
     for name in Articulation._fields[:6]:
         v = getattr(h, name)
-        if not (isinstance(v, (int, float, np.floating, np.integer)) and math.isfinite(float(v)) and v >= 0.0):
+        number = isinstance(v, (int, float, np.floating, np.integer))
+        if not (number and math.isfinite(float(v)) and v >= 0.0):
             raise ValueError(f"Articulation.{name}: must be a finite number >= 0, got {v!r}")
     if abs(h.root - s.clamp) > 1e-12 * s.radius:
-        raise ValueError(f"Articulation: the inboard hinge ({h.root:g} m) must be the root of the blade structure "
-                         f"(BladeStructure.clamp = {s.clamp:g} m)")
+        raise ValueError(f"Articulation: the inboard hinge ({h.root:g} m) must be the root of the blade "
+                         f"structure (BladeStructure.clamp = {s.clamp:g} m)")
     if max(h.flap, h.lag) >= s.radius:
         raise ValueError(f"Articulation: hinges ({h.flap:g}, {h.lag:g} m) must lie inboard of the tip")
     return h
@@ -494,7 +495,7 @@ def _assemble_hinged(s: BladeStructure, n_elements, theta0: float, nodes, h: Art
     M, Ke, Kc = assemble_global(s, nodes, theta0, elem, n_dof)
     Ch = np.zeros((n_dof, n_dof))
     fixed = {0, 2, 4}  # w, v, phi at the root
-    for k, (e_k, k_k, c_k) in kinds.items():
+    for k, (_, k_k, c_k) in kinds.items():
         if separate and k == out_kind:
             a, b = NODE_DOFS * j_out + slope[k], n_std
             for A, val in ((Ke, k_k), (Ch, c_k)):

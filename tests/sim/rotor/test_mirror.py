@@ -132,4 +132,5 @@ def test_mirrored_rom_linear_model_is_its_steady_gain():
         hm[k] -= d
         fp = rom.periodic_mean(hub._replace(vel=hp[:3], omega_b=hp[3:]), c)
         fm = rom.periodic_mean(hub._replace(vel=hm[:3], omega_b=hm[3:]), c)
-        np.testing.assert_allclose(G[:, k], (fp - fm) / (2 * d), rtol=2e-3, atol=1e-3 * np.max(np.abs(G[:, k])))
+        np.testing.assert_allclose(G[:, k], (fp - fm) / (2 * d), rtol=2e-3,
+                                   atol=1e-3 * np.max(np.abs(G[:, k])))

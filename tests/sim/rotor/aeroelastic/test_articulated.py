@@ -109,7 +109,8 @@ def test_elastic_hinged_modes_are_consistent_with_their_shapes():
     np.testing.assert_allclose(Kcf, md.K_cf, atol=1e-8 * np.max(np.abs(md.K_cf)))
     np.testing.assert_allclose(Kel, md.K_el, atol=1e-8 * scale)
     # the lag shapes are continuous across the hinge; their slope jumps
-    assert np.max(np.abs(modes_at(md, np.array([0.4 + eps])).v - modes_at(md, np.array([0.4 - eps])).v)) < 1e-7
+    side = lambda r: modes_at(md, np.array([r])).v  # noqa: E731
+    assert np.max(np.abs(side(0.4 + eps) - side(0.4 - eps))) < 1e-7
     lag1 = md.kinds.index("lag")
     assert abs(jump[lag1]) > 1e-3
 
