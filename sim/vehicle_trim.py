@@ -27,7 +27,8 @@ from sim.solvers import newton_solve
 from sim.trim import FlightCondition, TrimFailure, VehicleTrim, _describe, trim_state_vector
 from sim.vehicle import INCEPTOR_LOWER, INCEPTOR_UPPER, Vehicle, momentum_pitch_guess
 
-__all__ = ["MultiRotorTrim", "trim_aircraft", "UNKNOWNS"]
+__all__ = ["MultiRotorTrim", "trim_aircraft", "UNKNOWNS", "multi_trim_unknowns", "trim_sweep_multi",
+           "trim_curves_multi_figure"]
 
 UNKNOWNS = (*INCEPTORS, "phi", "theta", "dpsi", "lambda_tail")
 
@@ -181,3 +182,84 @@ def trim_aircraft(cfg, rotors, cond: FlightCondition, *, ap=None, x0=None, tol: 
         err.result = result
         raise err
     return result
+
+
+def multi_trim_unknowns(trim: MultiRotorTrim) -> np.ndarray:
+    """The unknowns of :func:`trim_aircraft` (its ``x0``, :data:`UNKNOWNS`) of a solved trim."""
+    return np.array([*trim.inceptors, trim.phi, trim.theta, trim.psi - trim.condition.heading,
+                     trim.state[S.I_LAM_TR]], dtype=float)
+
+
+def trim_sweep_multi(cfg, rotors, speeds_kn, *, climb_fpm: float = 0.0, altitude_m: float = 0.0,
+                     on_point=None):
+    """Trims of an aircraft with several main rotors at every speed [kn], each warm-started from the
+    previous solution (its unknowns and every rotor's periodic state); a speed that does not trim gives
+    ``converged: false`` with the error and the sweep goes on. Returns ``(MultiRotorTrim or None, user
+    dict)`` per speed; ``on_point(d)`` after each."""
+    veh = rotors if isinstance(rotors, Vehicle) else Vehicle(cfg, rotors)
+    out, x0, states = [], None, None
+    for v in speeds_kn:
+        cond = FlightCondition.from_user(speed_kn=v, climb_fpm=climb_fpm, altitude_m=altitude_m)
+        if states is not None:
+            for rot, st in zip(veh.rotors, states, strict=True):
+                if st is not None:
+                    rot.set_state(st)
+        try:
+            tr = trim_aircraft(cfg, veh, cond, x0=x0)
+            d = tr.as_user_dict()
+            x0, states = multi_trim_unknowns(tr), tr.rotor_states
+        except TrimFailure as e:
+            tr = getattr(e, "result", None)
+            d = tr.as_user_dict() if tr is not None else {"speed_kn": v, "converged": False}
+            d.update(error=str(e), converged=False)
+            tr = None
+        out.append((tr, d))
+        if on_point is not None:
+            on_point(d)
+    return out
+
+
+def trim_curves_multi_figure(points: list[dict], names, title: str = "trim curves"):
+    """Matplotlib figure of the trim curves of an aircraft with several main rotors against airspeed
+    (the layout of Mazzeo et al. 2024, Fig. 6): the pilot's controls (inceptors, normalised travel) and the
+    attitude, then every rotor's blade pitches and the power. ``points``: the user dicts of
+    :func:`trim_sweep_multi` (or several sweeps, each dict with a ``rotor`` key: drawn per rotor model)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True)
+    models = sorted({d.get("rotor", "") for d in points})
+    styles = {m: s for m, s in zip(models, ("-", "--", ":", "-."), strict=False)}
+    marks = {m: k for m, k in zip(models, ("o", "s", "^", "v"), strict=False)}
+    for m in models:
+        ok = [d for d in points if d.get("converged") and d.get("rotor", "") == m]
+        if not ok:
+            continue
+        v = [d["speed_kn"] * 0.514444 for d in ok]
+        tag = f" ({m})" if m else ""
+        ls, mk = styles[m], marks[m]
+        for k, c in zip(INCEPTORS, ("C0", "C1", "C2", "C3"), strict=True):
+            axs[0, 0].plot(v, [d[k] for d in ok], ls, marker=mk, color=c, label=k + tag)
+        for k, c in (("pitch_deg", "C4"), ("roll_deg", "C5")):
+            axs[0, 1].plot(v, [d[k] for d in ok], ls, marker=mk, color=c, label=k.split("_")[0] + tag)
+        for j, name in enumerate(names):
+            for k, c in (("theta0", f"C{2 * j}"), ("theta1s", f"C{2 * j + 1}"), ("theta1c", f"C{2 * j + 6}")):
+                key = f"{name}_{k}_deg"
+                if key in ok[0]:
+                    axs[1, 0].plot(v, [d[key] for d in ok], ls, marker=mk, color=c, ms=4,
+                                   label=f"{name} {k}{tag}")
+        axs[1, 1].plot(v, [d["power_kw"] for d in ok], ls, marker=mk, color="k", label="total" + tag)
+    axs[0, 0].set_ylabel("inceptors [-]")
+    axs[0, 1].set_ylabel("attitude [deg]")
+    axs[1, 0].set_ylabel("blade pitch [deg]")
+    axs[1, 1].set_ylabel("power [kW]")
+    for ax in axs.flat:
+        ax.grid(True, alpha=0.4)
+        ax.legend(fontsize=7)
+    for ax in axs[1]:
+        ax.set_xlabel("airspeed [m/s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

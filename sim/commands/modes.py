@@ -48,6 +48,8 @@ def run(args) -> int:
     if not math.isfinite(args.theta0_deg):
         raise ValueError(f"--theta0-deg must be finite, got {args.theta0_deg}")
     cfg = load_aircraft(args.config)
+    if cfg.hinges is not None and cfg.hinges.rigid:  # a rigid blade: its two hinge rotations only
+        args.flap, args.lag, args.torsion = min(args.flap, 1), min(args.lag, 1), 0
     theta0 = math.radians(args.theta0_deg)
     out = modes_summary(cfg, theta0, args.elements, args.flap, args.lag, args.torsion)
     if args.plot:

@@ -6,7 +6,10 @@ normally needs a negative, forward shaft tilt), ISA sea level unless ``--rho``/`
 given, gravity on the blades included. Targets: hub thrust ``-Z = C_T rho pi R^2 (Omega R)^2`` and zero
 hub roll and pitch moments (default) or zero first-harmonic flapping (``--target flapping``).
 Prints theta0 (at r = 0), theta1s, theta1c [deg], the mean hub loads on the airframe in shaft axes, their
-N_b/rev amplitudes, power and inflow.
+N_b/rev amplitudes, power and inflow. For an aircraft with several main rotors ``--main-rotor NAME`` picks
+the rotor (default the first: its design and sense of rotation). ``--control-phase`` adds the hub-moment
+derivatives with respect to the cyclic pitches at the trim and the control phase angle
+(``sim.rotor.control_phase``).
 """
 
 from __future__ import annotations
@@ -43,6 +46,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
     parser.add_argument("--dpsi-deg", type=float, default=None, help="azimuth step [deg] (default 5)")
     add_aircraft_argument(parser)
+    parser.add_argument("--main-rotor", default=None, metavar="NAME",
+                        help="which main rotor of the aircraft (default: the first)")
+    parser.add_argument("--control-phase", action="store_true",
+                        help="also the hub-moment derivatives of the cyclic and the control phase angle")
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
 
 
@@ -78,8 +85,8 @@ def trim_summary(
         "units": {"forces": "N", "moments": "N m", "power": "W"},
         "thrust_N": float(-mean[2]),
         "ct": float(-mean[2] / qa),
-        "power_W": float(mean[5] * om),
-        "torque_N_m": float(mean[5]),
+        "power_W": float(rotor.sense * mean[5] * om),
+        "torque_N_m": float(rotor.sense * mean[5]),
         "inflow": {"lambda0": float(lam[0]), "lambda_s": float(lam[1]), "lambda_c": float(lam[2])},
         "flapping_deg": {
             "beta0": math.degrees(tr.flapping[0]),
@@ -116,7 +123,15 @@ def run(args) -> int:
         raise ValueError(f"--speed-kn must be >= 0, got {args.speed_kn}")
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
     t0 = time.perf_counter()
-    rotor = AeroelasticRotor(args.config, **kw)
+    from sim.config.aircraft import load_aircraft
+
+    cfg = load_aircraft(args.config)
+    names = cfg.rotor_names
+    which = args.main_rotor if args.main_rotor is not None else names[0]
+    if which not in names:
+        raise ValueError(f"--main-rotor {which!r}: {cfg.path} has the main rotors {', '.join(names)}")
+    i = names.index(which)
+    rotor = AeroelasticRotor(cfg.for_rotor(i), sense=cfg.rotors[i].sense, **kw)
     hub = steady_hub_motion(
         kn_to_m_s(args.speed_kn),
         math.radians(args.shaft_angle_deg),
@@ -132,12 +147,18 @@ def run(args) -> int:
         print(f"helisim rotor-trim: error: {e}", file=sys.stderr)
         return 2
     out = trim_summary(rotor, tr, hub, args.speed_kn, args.shaft_angle_deg, args.ct, time.perf_counter() - t0)
+    out["main_rotor"] = which
+    if args.control_phase:
+        from sim.rotor.control_phase import control_phase
+
+        rotor.set_state(tr.state)
+        out["control_phase"] = control_phase(rotor, hub, tr.controls, tol=1e-9, per_tol=1e-6).as_dict()
     if args.json:
         print(json.dumps(out))
         return 0
     c = out["controls_deg"]
     print(
-        f"{rotor.config.name} isolated rotor trim at {args.speed_kn:g} kn, "
+        f"{rotor.config.name} isolated rotor ({which}) trim at {args.speed_kn:g} kn, "
         f"shaft angle {args.shaft_angle_deg:g} deg "
         f"(mu = {out['condition']['mu']:.4f}), C_T = {out['ct']:.5f} ({out['iterations']} Newton iterations)"
     )
@@ -161,4 +182,11 @@ def run(args) -> int:
         f"  flapping: beta0 = {f['beta0']:.3f} deg, beta1c = {f['beta1c']:.3f} deg, "
         f"beta1s = {f['beta1s']:.3f} deg"
     )
+    if args.control_phase:
+        cp = out["control_phase"]
+        d = {k: cp[f"d{k}_N_m_per_rad"] for k in ("L_dtheta1s", "L_dtheta1c", "M_dtheta1s", "M_dtheta1c")}
+        print("  hub moments per cyclic [N m/rad]: " + ", ".join(f"d{k.replace('_', '/')} {v:.1f}"
+                                                              for k, v in d.items()))
+        print(f"  control phase angle {cp['control_phase_deg']:.2f} deg: (theta1s, theta1c) = k (cos, sin) "
+              f"of it pitches the hub by {cp['pitch_moment_N_m_per_rad']:.1f} N m/rad, no roll")
     return 0

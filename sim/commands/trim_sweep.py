@@ -48,6 +48,10 @@ def trim_unknowns(trim) -> np.ndarray:
     """The unknown vector of :func:`sim.trim.trim_vehicle` (its ``x0``) of a solved trim."""
     from sim.core import state as S
 
+    if getattr(trim, "inceptors", None) is not None:  # an aircraft with several main rotors
+        from sim.vehicle_trim import multi_trim_unknowns
+
+        return multi_trim_unknowns(trim)
     return np.array([*trim.controls[:4], trim.phi, trim.theta, trim.psi - trim.condition.heading,
                      trim.state[S.I_LAM_TR]], dtype=float)
 
@@ -139,6 +143,8 @@ def run(args) -> int:
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot {args.plot!r}: the trim curves are written as PNG (FILE.png)")
     cfg = load_aircraft(args.config)
+    if cfg.n_rotors > 1:
+        return _run_multi(args, cfg, speeds)
     try:
         rotor = make_rotor(args.rotor, cfg)
     except ImportError as e:
@@ -166,9 +172,49 @@ def run(args) -> int:
     return 0
 
 
-def _row(d: dict) -> str:
+def _run_multi(args, cfg, speeds) -> int:
+    """The sweep of an aircraft with several main rotors (``sim.vehicle_trim.trim_sweep_multi``)."""
+    from sim.config.aircraft import INCEPTORS
+    from sim.vehicle import make_rotors
+    from sim.vehicle_trim import trim_curves_multi_figure, trim_sweep_multi
+
+    cols = ("speed_kn", *INCEPTORS, "pitch_deg", "roll_deg", "power_kw", "residual", "converged")
+
+    def progress(d):
+        if not args.json:
+            print(_row(d, cols), flush=True)
+
+    if not args.json:
+        print(f"{cfg.name} trim sweep ({args.rotor} rotor), climb {args.climb_fpm:g} ft/min")
+        print("  ".join(f"{c:>15s}" for c in cols))
+    res = trim_sweep_multi(cfg, make_rotors(cfg, args.rotor), speeds, climb_fpm=args.climb_fpm,
+                           altitude_m=args.altitude_m, on_point=progress)
+    pts = [d for _, d in res]
+    for d in pts:
+        d.update(rotor=args.rotor, aircraft=cfg.name)
+    if args.plot:
+        import io
+        from pathlib import Path
+
+        from sim.io.record import atomic_write_bytes
+
+        title = f"{cfg.name} trim curves ({args.rotor} rotor)"
+        fig = trim_curves_multi_figure(pts, cfg.rotor_names, title=title)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
+        atomic_write_bytes(Path(args.plot), buf.getvalue())
+    if args.json:
+        print(json.dumps(pts, indent=2))
+    bad = [d["speed_kn"] for d in pts if not d.get("converged")]
+    if bad:
+        print(f"error: no trim at {', '.join(f'{v:g}' for v in bad)} kn", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _row(d: dict, columns=COLUMNS) -> str:
     cells = []
-    for c in COLUMNS:
+    for c in columns:
         v = d.get(c, float("nan"))
         if c == "converged":
             cells.append(f"{str(bool(v)):>15s}")
