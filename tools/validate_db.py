@@ -853,7 +853,21 @@ def _x0_of(tr) -> np.ndarray:
     """The trim unknowns (8,) of a VehicleTrim, to warm-start the next speed."""
     from sim.core import state as S
 
+    if getattr(tr, "inceptors", None) is not None:  # an aircraft with several main rotors
+        from sim.vehicle_trim import multi_trim_unknowns
+
+        return multi_trim_unknowns(tr)
     return np.array([*tr.controls, tr.phi, tr.theta, tr.psi - tr.condition.heading, tr.state[S.I_LAM_TR]])
+
+
+def trim_speeds(ctx: Context, quick: bool) -> tuple:
+    """The speeds [kn] of part (e): the Bo-105's (:data:`TRIM_SPEEDS_KN`) for a single-rotor aircraft; for
+    one with several main rotors hover to 90 % of the envelope's in-plane speed (level flight), 6 speeds
+    (3 with ``quick``)."""
+    if ctx.aircraft.n_rotors == 1:
+        return TRIM_SPEEDS_QUICK_KN if quick else TRIM_SPEEDS_KN
+    top = 0.9 * float(ctx.db.envelope[0, 1]) * ctx.omega_r / 0.514444
+    return tuple(float(v) for v in np.round(np.linspace(0.0, top, 3 if quick else 6), 1))
 
 
 def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
@@ -867,9 +881,15 @@ def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
 
     ac = ctx.aircraft
     ap = airframe_params(ac, altitude0=altitude_m)
-    rotors = {"full": make_rotor("full", ac), "rom": ctx.rom()}
+    if ac.n_rotors > 1:  # every rotor of the aircraft, the ROM ones on this database
+        from sim.vehicle import make_rotors
+
+        rotors = {"full": make_rotors(ac, "full"), "rom": make_rotors(ac, "rom", database=ctx.path)}
+        names = (*ac.mixing.pitches, "pitch", "roll")
+    else:
+        rotors = {"full": make_rotor("full", ac), "rom": ctx.rom()}
+        names = ("theta0", "theta1s", "theta1c", "theta0_tail", "pitch", "roll")
     prev = {"full": None, "rom": None}
-    names = ("theta0", "theta1s", "theta1c", "theta0_tail", "pitch", "roll")
     rows = []
     for v in speeds_kn:
         cond = FlightCondition.from_user(speed_kn=float(v), altitude_m=altitude_m)
@@ -893,7 +913,7 @@ def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
             vals = [*np.degrees(tr.controls), math.degrees(tr.theta), math.degrees(tr.phi)]
             row[kind] = dict(zip(names, (float(x) for x in vals), strict=True))
             if kind == "rom":
-                hub = hub_motion(ap, tr.state, np.zeros(S.N_STATE))
+                hub = (tr.rotor_hubs[0] if ac.n_rotors > 1 else hub_motion(ap, tr.state, np.zeros(S.N_STATE)))
                 mu, mu_z, _ = flight_parameters(hub.vel, ac.main_rotor.omega, ac.main_rotor.radius)
                 env = ctx.db.envelope
                 row["rom_mu"], row["rom_mu_z"] = mu, mu_z
@@ -1193,11 +1213,7 @@ def validate(
             ),
         )
     if "e" in parts:
-        speeds = (
-            trim_speeds_kn
-            if trim_speeds_kn is not None
-            else (TRIM_SPEEDS_QUICK_KN if quick else TRIM_SPEEDS_KN)
-        )
+        speeds = trim_speeds_kn if trim_speeds_kn is not None else trim_speeds(ctx, quick)
         tr = part("trim", lambda: trim_comparison(ctx, speeds))
         if tr is not None:
             doc["trim"] = tr
