@@ -45,6 +45,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rho", type=float, default=1.225, help="air density [kg/m^3] (default ISA SL)")
     parser.add_argument("--sound-speed", type=float, default=340.294, help="speed of sound [m/s]")
     parser.add_argument("--dpsi-deg", type=float, default=None, help="azimuth step [deg] (default 5)")
+    parser.add_argument("--aero", choices=("quasi-steady", "unsteady"), default="quasi-steady",
+                        help="blade-element aerodynamics (default quasi-steady; unsteady: indicial lift lag)")
+    parser.add_argument("--inflow", choices=("pitt-peters", "peters-he"), default="pitt-peters",
+                        help="dynamic inflow model (default pitt-peters)")
     add_aircraft_argument(parser)
     parser.add_argument("--main-rotor", default=None, metavar="NAME",
                         help="which main rotor of the aircraft (default: the first)")
@@ -63,7 +67,7 @@ def trim_summary(
     R, om = m.radius, tr.controls.omega
     qa = hub.rho * math.pi * R * R * (om * R) ** 2
     mean = tr.periodic.mean
-    lam = tr.periodic.rev.lam.mean(axis=0)
+    lam = tr.periodic.rev.lam.mean(axis=0)  # Peters-He: the Pitt-Peters-equivalent components
     c = tr.controls
     return {
         "condition": {
@@ -101,6 +105,8 @@ def trim_summary(
         "iterations": tr.iterations,
         "residual": [float(v) for v in tr.residual],
         "dpsi_deg": m.options.dpsi_deg,
+        "aero_model": m.options.aero,
+        "inflow_model": m.options.inflow,
         "wall_s": wall,
     }
 
@@ -122,6 +128,10 @@ def run(args) -> int:
     if args.speed_kn < 0:
         raise ValueError(f"--speed-kn must be >= 0, got {args.speed_kn}")
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
+    if args.aero != "quasi-steady":
+        kw["aero"] = args.aero
+    if args.inflow != "pitt-peters":
+        kw["inflow"] = args.inflow
     t0 = time.perf_counter()
     from sim.config.aircraft import load_aircraft
 
