@@ -140,15 +140,21 @@ def test_clamp_limit_reproduces_the_hingeless_rotor():
     """The full model of the Bo-105 with stiff hinges at the clamp gives the hingeless rotor's periodic
     hub loads in forward flight."""
     from sim.rotor.aeroelastic.rotor import AeroelasticRotor
+    from sim.rotor.aeroelastic.trim import periodic_state
     from sim.rotor.contract import RotorControls, steady_hub_motion
 
     hub = steady_hub_motion(40.0, -0.06)
     c = RotorControls(math.radians(7.0), math.radians(-4.0), math.radians(1.5), 44.4)
-    ref = AeroelasticRotor(load_aircraft()).periodic_mean(hub, c)
-    hinged = AeroelasticRotor(clamped_config(1e12)).periodic_mean(hub, c)
-    F = -ref[2]
-    np.testing.assert_allclose(hinged[:3], ref[:3], atol=2e-4 * F)
-    np.testing.assert_allclose(hinged[3:], ref[3:], atol=2e-4 * F * 4.91)
+    # the true periodic states, marched without the periodic settling force: the two models apply it
+    # differently (an articulated blade's flap mode near 1/rev gets none, params._settle_coefficients),
+    # and where it acts it shifts the periodic mean a little
+    kw = dict(tol=1e-8, per_tol=1e-5, max_revs=600, settle=0.0)
+    ref = periodic_state(AeroelasticRotor(load_aircraft()), hub, c, **kw).mean
+    hinged = periodic_state(AeroelasticRotor(clamped_config(1e12)), hub, c, **kw).mean
+    R, om = 4.91, 44.4
+    F = 1.225 * math.pi * R**2 * (om * R) ** 2 * 0.005  # the thrust of C_T = 0.005 (the trim's load scale)
+    np.testing.assert_allclose(hinged[:3], ref[:3], atol=2e-5 * F)
+    np.testing.assert_allclose(hinged[3:], ref[3:], atol=2e-5 * F * R)
 
 
 def test_uav_blade_is_the_rigid_articulated_blade():
