@@ -38,15 +38,17 @@ from sim.core.airframe import (
     STATUS_OK,
     AirframeParams,
     airframe_derivs,
-    hub_motion_kernel,
+    airframe_derivs_body,
+    hub_motion_at,
+    shaft_to_body_loads,
 )
 from sim.core.empennage import FIN, TAILPLANE, surface_params
 from sim.core.fuselage import fuselage_params
 from sim.core.rigid_body import rigid_body_params
 from sim.core.tail_rotor import tail_rotor_params
 
-__all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "hub_motion",
-           "hub_motion_array", "hub_position"]
+__all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "derivs_body", "hub_motion",
+           "hub_motion_array", "rotor_loads_body", "hub_position"]
 
 
 class BladeMass(NamedTuple):
@@ -244,12 +246,49 @@ def derivs(ap: AirframeParams, x, hub_loads, theta0_tail: float, wind_ned=None, 
     return out, diag
 
 
-def hub_motion_array(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None) -> np.ndarray:
-    """The (14,) hub-motion vector of :func:`sim.core.airframe.hub_motion_kernel`."""
+def hub_motion_array(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None, r_hub=None,
+                     shaft=None) -> np.ndarray:
+    """The (14,) hub-motion vector of :func:`sim.core.airframe.hub_motion_at` at the hub ``r_hub`` (3,)
+    [m, body axes from the reference point] with shaft axes ``shaft`` (3, 3), by default ``ap``'s main-rotor
+    hub (:func:`sim.core.airframe.hub_motion_kernel`): what the flight kernel gives every rotor."""
     out = np.empty(N_HUB_MOTION)
-    hub_motion_kernel(np.asarray(x, dtype=float), np.asarray(xdot, dtype=float), _vec3(wind_ned, "wind_ned"),
-                      _vec3(gust_body, "gust_body"), ap, out)
+    rh = ap.r_hub if r_hub is None else np.ascontiguousarray(r_hub, dtype=float).reshape(3)
+    sm = ap.body_to_shaft if shaft is None else np.ascontiguousarray(shaft, dtype=float).reshape(3, 3)
+    hub_motion_at(np.asarray(x, dtype=float), np.asarray(xdot, dtype=float), _vec3(wind_ned, "wind_ned"),
+                  _vec3(gust_body, "gust_body"), rh, sm, ap, out)
     return out
+
+
+def rotor_loads_body(loads, r_hubs, shafts) -> np.ndarray:
+    """(6,) the loads of several rotors, each (6,) in its shaft axes at its hub (``shafts[i]``,
+    ``r_hubs[i]``), as one load about the reference point in body axes
+    (:func:`sim.core.airframe.shaft_to_body_loads`, summed in list order as the flight kernel does)."""
+    tot = np.zeros(6)
+    tmp = np.empty(6)
+    for f, r, sm in zip(loads, r_hubs, shafts, strict=True):
+        shaft_to_body_loads(np.asarray(f, dtype=float).reshape(6), np.ascontiguousarray(sm, dtype=float),
+                            np.ascontiguousarray(r, dtype=float), tmp, 0)
+        tot += tmp
+    return tot
+
+
+def derivs_body(ap: AirframeParams, x, rotor_body, rotor_power: float, theta0_tail: float, wind_ned=None,
+                gust_body=None, v_i: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`derivs` with the rotors' loads given about the reference point in body axes (``rotor_body``
+    (6,), :func:`rotor_loads_body`) and their shaft power [W]: the airframe derivative of an aircraft with
+    any number of rotors (:func:`sim.core.airframe.airframe_derivs_body`, as the flight kernel)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (S.N_STATE,):
+        raise ValueError(f"derivs_body: state must have shape ({S.N_STATE},), got {x.shape}")
+    rb = np.asarray(rotor_body, dtype=float).reshape(6)
+    out = np.empty(S.N_STATE)
+    diag = np.empty(N_DIAG)
+    st = airframe_derivs_body(x, rb, float(rotor_power), float(theta0_tail), _vec3(wind_ned, "wind_ned"),
+                              _vec3(gust_body, "gust_body"), float(v_i), ap, out, diag, np.empty(12))
+    if st != STATUS_OK:
+        bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(out[i])]
+        raise ValueError(f"derivs_body: non-finite derivative of {bad} (state {x}, rotor loads {rb})")
+    return out, diag
 
 
 def hub_motion(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None):

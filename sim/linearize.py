@@ -150,15 +150,16 @@ def _airframe_f(ap, trim, xa, loads, th0t) -> np.ndarray:
                      xd[S.I_LAM_TR]])
 
 
-def _hub12(ap, trim, xa, xad) -> np.ndarray:
-    """The 12 hub-motion components at the state ``xa`` with state derivative ``xad``."""
+def _hub12(ap, trim, xa, xad, r_hub=None, shaft=None) -> np.ndarray:
+    """The 12 hub-motion components at the state ``xa`` with state derivative ``xad`` (of the hub at
+    ``r_hub`` with shaft axes ``shaft``, default ``ap``'s: :func:`sim.airframe.hub_motion_array`)."""
     st = _packed(trim, xa)
     xd = np.zeros(S.N_STATE)
     # as in the flight loop (sim/loop.py): the rotor gets the hub motion WITHOUT the angular acceleration,
     # the blades' rotational inertia being part of the rigid body (sim/airframe.py)
     xd[S.I_U], xd[S.I_W] = xad[0], xad[1]
     xd[S.I_V] = xad[4]
-    return hub_motion_array(ap, st, xd)[:12]
+    return hub_motion_array(ap, st, xd, r_hub=r_hub, shaft=shaft)[:12]
 
 
 def _hub_motion(h12, rho, a) -> HubMotion:

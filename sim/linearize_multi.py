@@ -5,7 +5,8 @@ States ``x = [u w q theta v p phi r]`` (and the tail-rotor inflow ``lam_tr`` wit
 the Bo-105 (``sim.linearize``); inputs the four inceptors (stick_lat, stick_lon, collective, pedal), which
 the control mixing turns into every rotor's pitches (``sim.vehicle``). For rotor i at its hub (position
 ``r_i``, body-to-shaft ``S_i``) the hub motion is ``h_i = H_i x + Hd_i x'`` and its loads in body axes at
-the CG ``T_i L_i`` with ``T_i = [[S_i^T, 0], [r_i x S_i^T, S_i^T]]``. With rotor states z_i (the rotor's
+the reference point ``T_i L_i`` with ``T_i = [[S_i^T, 0], [r_i x S_i^T, S_i^T]]`` (the flight kernel's sum,
+``sim.core.rotors``). With rotor states z_i (the rotor's
 ``linear_model``: ``z_i' = A_i z_i + B_i [h_i; c_i]``, ``L_i = C_i z_i + D_i [h_i; c_i]``, ``c_i = M_i u``)
 
     (I - F_L sum_i T_i Dh_i Hd_i) x' = (F_x + F_L sum_i T_i Dh_i H_i) x + F_L sum_i T_i (C_i z_i + Dc_i M_i u)
@@ -32,11 +33,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.airframe import hub_motion_array
+from sim.airframe import hub_motion_array, rotor_loads_body
 from sim.config.aircraft import INCEPTORS
 from sim.conventions import KT
 from sim.core import state as S
 from sim.linearize import (
+    _AF_STEPS,
     DEFAULT_ROTOR_STEPS,
     STATES,
     LinearModel,
@@ -53,25 +55,18 @@ from sim.rotor.mbc import coordinate_of
 
 __all__ = ["linearize_multi", "name_rotor_modes", "load_transform"]
 
-_AF_STEPS = np.array([1e-3, 1e-3, 1e-5, 1e-6, 1e-3, 1e-5, 1e-6, 1e-5, 1e-6])
-
 
 def load_transform(S_: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """(6, 6) from loads in shaft axes at the hub to body axes at the CG (module docstring)."""
-    T = np.zeros((6, 6))
-    St = S_.T
-    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-    T[:3, :3] = St
-    T[3:, :3] = rx @ St
-    T[3:, 3:] = St
-    return T
+    """(6, 6) the linear map from loads in shaft axes at a hub (axes ``S_``, at ``r``) to body axes about
+    the reference point: the columns of :func:`sim.airframe.rotor_loads_body` (the flight kernel's sum)."""
+    return np.column_stack([rotor_loads_body([e], [r], [S_]) for e in np.eye(6)])
 
 
-def _hub_jacobians(ap_i, trim):
+def _hub_jacobians(ap, trim, r, S_):
     x0 = _x9_of(trim)
     z9 = np.zeros(9)
-    Hx = _jac(lambda x: _hub12(ap_i, trim, x, z9), x0, _AF_STEPS)
-    Hxd = _jac(lambda xd: _hub12(ap_i, trim, x0, xd), z9, np.full(9, 1e-3))
+    Hx = _jac(lambda x: _hub12(ap, trim, x, z9, r, S_), x0, _AF_STEPS)
+    Hxd = _jac(lambda xd: _hub12(ap, trim, x0, xd, r, S_), z9, np.full(9, 1e-3))
     return Hx, Hxd
 
 
@@ -98,8 +93,8 @@ def linearize_multi(cfg, vehicle, trim, *, rotor_states: bool = False, steps=Non
     ctl, _ = veh.rotor_controls(u0)
     parts = []
     for i, (rot, pl) in enumerate(zip(veh.rotors, veh.places, strict=True)):
-        Hx, Hxd = _hub_jacobians(veh._ap_of[i], trim)
-        hub14 = hub_motion_array(veh._ap_of[i], trim.state, np.zeros(S.N_STATE))
+        Hx, Hxd = _hub_jacobians(ap, trim, pl.r, pl.S)
+        hub14 = hub_motion_array(ap, trim.state, np.zeros(S.N_STATE), r_hub=pl.r, shaft=pl.S)
         h0, rho, a = hub14[:12].copy(), float(hub14[12]), float(hub14[13])
         Mi = veh.matrix[pl.rows]  # (3, 4): the pitches of rotor i from the inceptors
         T = load_transform(pl.S, pl.r) if veh.multi else np.eye(6)

@@ -3,18 +3,20 @@ its blade pitches from the control mixing, the loads of all of them on the airfr
 
 An :class:`Vehicle` holds the aircraft configuration, one rotor model per ``[[main_rotors]]`` entry (any
 object of the rotor contract, ``sim.rotor.contract``) and the airframe parameters
-(:func:`sim.airframe.airframe_params`). For the layout with ``[[main_rotors]]`` the airframe kernel's
-"hub" is the CG in body axes, so the vehicle gives it the sum of the rotors' loads moved there:
+(:func:`sim.airframe.airframe_params`). The rotors' loads reach the airframe as the flight kernel sums
+them (``sim.core.rotors``):
 
     F_b = S_i^T F_i,   M_b = S_i^T M_i + r_i x F_b      (summed over the rotors i)
 
-with ``r_i`` the hub position and ``S_i`` the body-to-shaft matrix of rotor i (``MainRotorEntry``). The
-hub motion of rotor i is the airframe's hub kinematics at ``r_i`` in the axes ``S_i``
-(:func:`sim.core.airframe.hub_motion_kernel`). The mixing ``pitch = offset + M (stick_lat, stick_lon,
+with ``r_i`` the hub position and ``S_i`` the body-to-shaft matrix of rotor i (``MainRotorEntry``)
+(:func:`sim.airframe.rotor_loads_body`, :func:`sim.core.airframe.shaft_to_body_loads`), and the hub
+motion of rotor i is the airframe's hub kinematics at ``r_i`` in the axes ``S_i``
+(:func:`sim.core.airframe.hub_motion_at`). The mixing ``pitch = offset + M (stick_lat, stick_lon,
 collective, pedal)`` gives every rotor's (theta0, theta1s, theta1c) (each on its own azimuth) and the tail
 rotor's collective; pitches are held inside each rotor's control ranges.
 
-This is the Python-level vehicle of trim and linearisation; in flight the loop steps the same rotors.
+This is the vehicle of trim and linearisation; in flight the compiled loop steps the same rotors
+(:meth:`Vehicle.rotor_specs`, :meth:`Vehicle.actuator_channels`: ``sim.loop.Flight``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.airframe import airframe_params, derivs, hub_motion_array, is_multi_rotor
+from sim.airframe import (
+    airframe_params,
+    derivs,
+    derivs_body,
+    hub_motion_array,
+    is_multi_rotor,
+    rotor_loads_body,
+)
 from sim.config.aircraft import INCEPTORS, ROTOR_PITCHES, TAIL_PITCH
 from sim.rotor.contract import HubMotion, RotorControls
 
@@ -112,7 +121,7 @@ class Vehicle:
         self.tail_row = mx.row(TAIL_PITCH) if cfg.tail_rotor is not None else None
         if self.tail_row is not None:
             self.tail_range = tuple(cfg.tail_rotor.collective_range)
-        self._ap_of = [self.ap._replace(r_hub=p.r, body_to_shaft=p.S) for p in places]
+        self.rates = [float(e.main_rotor.control_range.actuator_rate) for e in cfg.rotors]
 
     @property
     def n_rotors(self) -> int:
@@ -151,24 +160,19 @@ class Vehicle:
     def hub_motions(self, x, xdot, wind_ned=None, gust_body=None) -> list:
         """The :class:`HubMotion` of every rotor at airframe state ``x`` and derivative ``xdot``."""
         out = []
-        for ap in self._ap_of:
-            h = hub_motion_array(ap, x, xdot, wind_ned, gust_body)
+        for pl in self.places:
+            h = hub_motion_array(self.ap, x, xdot, wind_ned, gust_body, r_hub=pl.r, shaft=pl.S)
             out.append(HubMotion(vel=h[0:3].copy(), omega_b=h[3:6].copy(), acc=h[6:9].copy(),
                                  alpha=h[9:12].copy(), rho=float(h[12]), a=float(h[13])))
         return out
 
     def body_loads(self, loads) -> np.ndarray:
-        """(6,) the rotors' loads (each (6,) in its shaft axes at its hub) on the airframe, body axes at the
-        CG; for the single-rotor layout the one rotor's loads as they are (the kernel moves them)."""
+        """(6,) the rotors' loads (each (6,) in its shaft axes at its hub) on the airframe, body axes about
+        the reference point (:func:`sim.airframe.rotor_loads_body`); for the single-rotor layout the one
+        rotor's loads as they are (the airframe kernel moves them)."""
         if not self.multi:
             return np.asarray(loads[0], dtype=float).copy()
-        tot = np.zeros(6)
-        for f, pl in zip(loads, self.places, strict=True):
-            fb = pl.S.T @ np.asarray(f[:3], float)
-            mb = pl.S.T @ np.asarray(f[3:], float) + np.cross(pl.r, fb)
-            tot[:3] += fb
-            tot[3:] += mb
-        return tot
+        return rotor_loads_body(loads, [pl.r for pl in self.places], [pl.S for pl in self.places])
 
     def steady_loads(self, x, inceptors, **pm_kw) -> tuple[list, list]:
         """(per-rotor mean hub loads, hub motions) of a steady state ``x`` (zero body-axis derivatives)
@@ -181,11 +185,65 @@ class Vehicle:
     def derivs(self, x, loads, inceptors):
         """Airframe derivative ``(xdot, diag)`` with the rotors' ``loads`` and the inceptors' tail pitch."""
         _, tail = self.pitches(inceptors)
-        return derivs(self.ap, x, self.body_loads(loads), tail)
+        if not self.multi:
+            return derivs(self.ap, x, self.body_loads(loads), tail)
+        return derivs_body(self.ap, x, self.body_loads(loads), float(np.sum(self.powers(loads))), tail)
 
     def powers(self, loads) -> np.ndarray:
         """Shaft power [W] of every rotor from its loads (``sense * N * Omega``)."""
         return np.array([pl.sense * float(f[5]) * pl.omega for f, pl in zip(loads, self.places, strict=True)])
+
+    # ------------------------------------------------------------------ the compiled loop's view
+    def channel_names(self) -> tuple:
+        """The record names of the actuator channels (:meth:`actuator_channels`): ``<rotor>_theta0`` ...
+        in the mixing's order of every rotor, then ``theta0_tail`` with a tail rotor."""
+        names = []
+        for pl in self.places:
+            slug = "".join(c if c.isalnum() else "_" for c in pl.name.lower()).strip("_")
+            names += [f"{slug}_{p}" for p in ROTOR_PITCHES]
+        return tuple(names + (["theta0_tail"] if self.tail_row is not None else []))
+
+    def actuator_channels(self):
+        """The flight kernel's actuator channels (:class:`sim.controls.ActuatorChannels`): one per rotor
+        pitch (rotor after rotor, theta0, theta1s, theta1c) and the tail collective, with the rotors' control
+        ranges and actuator rates and the mixing as the kernel's normalised travel ``s = g0 + G u``:
+        ``g0 = (offset - lo) / (hi - lo)``, ``G = M / (hi - lo)`` (so ``lo + s (hi - lo)`` is the mixing's
+        pitch, held in range as :meth:`pitches`)."""
+        from sim.controls import ActuatorChannels
+
+        rows = [r for pl in self.places for r in pl.rows]
+        lo = np.concatenate([pl.lo for pl in self.places])
+        hi = np.concatenate([pl.hi for pl in self.places])
+        rate = np.repeat(self.rates, 3)
+        if self.tail_row is not None:
+            rows.append(self.tail_row)
+            lo = np.r_[lo, self.tail_range[0]]
+            hi = np.r_[hi, self.tail_range[1]]
+            rate = np.r_[rate, self.cfg.tail_rotor.collective_rate]
+        span = hi - lo
+        g0 = (self.offset[rows] - lo) / span
+        G = self.matrix[rows] / span[:, None]
+        return ActuatorChannels(self.channel_names(), lo, hi, rate, g0, G)
+
+    def channel_pitches(self, inceptors) -> np.ndarray:
+        """The pitches [rad] of :meth:`actuator_channels` for these inceptors (the actuators at rest)."""
+        ps, tail = self.pitches(inceptors)
+        return np.r_[np.concatenate(ps), [tail] if self.tail_row is not None else []]
+
+    def rotor_specs(self) -> list:
+        """The rotors for the flight kernel (:class:`sim.rotor.kernel.RotorSpec`): every main rotor at its
+        hub, shaft and sense with its three channels of :meth:`actuator_channels`, then the tail-rotor disc
+        (its channel the last) when the aircraft has one."""
+        from sim.rotor.kernel import RotorSpec
+
+        specs = [RotorSpec(pl.name, rot, pl.r.copy(), pl.S.copy(), pl.sense, (3 * i, 3 * i + 1, 3 * i + 2),
+                           pl.omega)
+                 for i, (pl, rot) in enumerate(zip(self.places, self.rotors, strict=True))]
+        if self.tail_row is not None:
+            tr = self.ap.tr
+            specs.append(RotorSpec("tail rotor", "disc", np.array(tr.r, float), np.eye(3), int(tr.spin),
+                                   (3 * len(self.places), -1, -1), float(tr.omega)))
+        return specs
 
     def describe(self) -> str:
         return ", ".join(f"{pl.name} ({'anti' if pl.sense > 0 else ''}clockwise)" for pl in self.places)

@@ -53,6 +53,33 @@ def test_hub_motion_and_loads_of_each_rotor():
     assert right[3] == pytest.approx(-T * 0.645)  # lift on the right rolls left
 
 
+def test_load_transform_is_the_loops_sum_of_rotor_loads():
+    """The linear model's load map T_i = [[S^T, 0], [r x S^T, S^T]] is the flight kernel's
+    shaft-to-body transform (sim.core.airframe.shaft_to_body_loads), here with a tilted shaft."""
+    from sim.conventions import body_to_shaft_dcm
+    from sim.linearize_multi import load_transform
+
+    Sm, r = body_to_shaft_dcm(math.radians(7.0)), np.array([0.3, -0.645, 0.066])
+    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    T = np.zeros((6, 6))
+    T[:3, :3], T[3:, :3], T[3:, 3:] = Sm.T, rx @ Sm.T, Sm.T
+    np.testing.assert_allclose(load_transform(Sm, r), T, atol=1e-15)
+
+
+@settings(max_examples=30, deadline=None)
+@given(inc=st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2), st.floats(-0.2, 1.2), st.floats(-1.2, 1.2)))
+def test_actuator_channels_are_the_mixing(inc):
+    """The flight kernel's channels (lo + (g0 + G u) (hi - lo), held in range, inceptors clipped) give the
+    mixing's pitches of every rotor (Vehicle.pitches)."""
+    veh = Vehicle(UAV, make_rotors(UAV, "rom"))
+    ch = veh.actuator_channels()
+    u = np.clip(np.array(inc), [-1, -1, 0, -1], [1, 1, 1, 1])
+    kernel = np.clip(ch.lo + (ch.g0 + ch.G @ u) * (ch.hi - ch.lo), ch.lo, ch.hi)
+    np.testing.assert_allclose(kernel, veh.channel_pitches(u), atol=1e-14)
+    assert ch.names == ("left_theta0", "left_theta1s", "left_theta1c", "right_theta0", "right_theta1s",
+                        "right_theta1c")
+
+
 @pytest.fixture(scope="module")
 def hover():
     rotors = make_rotors(UAV, "full")
