@@ -145,7 +145,7 @@ class Flight:
                  trace_rotors: bool = False):
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
-        from sim.pilot import Autopilot, default_gains, frame_times, precompute_inputs
+        from sim.pilot import Autopilot, frame_times, precompute_inputs
         from sim.trim import FlightCondition, trim_vehicle
 
         self.scenario = scenario
@@ -174,8 +174,7 @@ class Flight:
         self.plan = precompute_inputs(scenario.inputs, self.times)
         self.autopilot = None
         if scenario.pilot is not None and scenario.pilot.enabled:
-            gains = (default_gains() if scenario.pilot.gains == "default"
-                     else _load_gains(scenario.pilot.gains))
+            gains = scenario.pilot.load_gains()  # the gains are data here (sim.gains designs them)
             self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors,
                                        altitude0=ini.altitude, wind_ned=self.wind)
         self.sinks = list(sinks)
@@ -591,16 +590,6 @@ def _progress(n: int, enabled: bool, name: str):
     except ImportError:  # pragma: no cover - tqdm is a dependency
         return None
     return tqdm(total=n, desc=f"fly {name}", unit="frame", mininterval=0.5, leave=False)
-
-
-def _load_gains(path):
-    from sim.pilot import PilotGains
-
-    if path == "designed":  # the LQR table of sim.gains (issue 9)
-        from sim.gains import designed_gains
-
-        return designed_gains()
-    return PilotGains.load(path)
 
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,

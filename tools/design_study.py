@@ -334,8 +334,8 @@ def optimise(
 
 # ============================================================================ the study
 def _frequencies(aircraft, factors) -> list:
-    from sim.commands.modes import modes_summary
     from sim.config.aircraft import load_aircraft
+    from sim.rotor.blade_modes import modes_summary
     from tools.vibration_sweep import scaled_aircraft
 
     m = modes_summary(scaled_aircraft(load_aircraft(aircraft or None), factors))

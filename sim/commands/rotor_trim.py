@@ -14,7 +14,6 @@ derivatives with respect to the cyclic pitches at the trim and the control phase
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
@@ -22,6 +21,8 @@ from sim.commands import add_aircraft_argument
 
 
 def add_arguments(parser) -> None:
+    from sim.commands.common import add_json_arguments
+
     parser.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
     parser.add_argument(
         "--shaft-angle-deg",
@@ -54,7 +55,7 @@ def add_arguments(parser) -> None:
                         help="which main rotor of the aircraft (default: the first)")
     parser.add_argument("--control-phase", action="store_true",
                         help="also the hub-moment derivatives of the cyclic and the control phase angle")
-    parser.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    add_json_arguments(parser, "the rotor trim")
 
 
 def trim_summary(
@@ -127,6 +128,9 @@ def run(args) -> int:
         raise ValueError(f"--ct must be in (0, 0.03), got {args.ct}")
     if args.speed_kn < 0:
         raise ValueError(f"--speed-kn must be >= 0, got {args.speed_kn}")
+    from sim.commands.common import check_out, emit_json
+
+    check_out(args)
     kw = {} if args.dpsi_deg is None else {"dpsi_deg": args.dpsi_deg}
     if args.aero != "quasi-steady":
         kw["aero"] = args.aero
@@ -163,8 +167,8 @@ def run(args) -> int:
 
         rotor.set_state(tr.state)
         out["control_phase"] = control_phase(rotor, hub, tr.controls, tol=1e-9, per_tol=1e-6).as_dict()
+    emit_json(args, out)
     if args.json:
-        print(json.dumps(out))
         return 0
     c = out["controls_deg"]
     print(

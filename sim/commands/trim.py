@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 from sim.commands import add_aircraft_argument
 
 
 def add_arguments(p):
+    from sim.commands.common import add_json_arguments
+
     p.add_argument("--speed-kn", type=float, required=True, help="airspeed [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min] (negative: descent)")
     p.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="rate of turn [deg/s] (positive right)")
@@ -16,14 +17,16 @@ def add_arguments(p):
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
     add_aircraft_argument(p)
-    p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    add_json_arguments(p, "the trim")
 
 
 def run(args) -> int:
+    from sim.commands.common import check_out, emit_json
     from sim.config.aircraft import load_aircraft
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
     from sim.vehicle import make_rotors
 
+    check_out(args)
     cfg = load_aircraft(args.config)
     rotors = make_rotors(cfg, args.rotor)
     rotor = rotors[0] if cfg.n_rotors == 1 else rotors
@@ -42,9 +45,8 @@ def run(args) -> int:
         code = 1
     d["rotor"] = args.rotor
     d["aircraft"] = cfg.name
-    if args.json:
-        print(json.dumps(d, indent=2))
-    else:
+    emit_json(args, d)
+    if not args.json:
         print(f"{cfg.name} trim at {args.speed_kn:g} kn, climb {args.climb_fpm:g} ft/min "
               f"({args.rotor} rotor)")
         for k in _printed(cfg):
