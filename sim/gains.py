@@ -38,7 +38,14 @@ from pathlib import Path
 import numpy as np
 
 from sim.conventions import euler_to_quat, quat_to_dcm
-from sim.pilot import DESIGNED_GAINS_PATH, ERROR_CHANNELS, PilotGains, default_gains, measure, pilot_state
+from sim.pilot import (
+    ERROR_CHANNELS,
+    PilotGains,
+    default_gains,
+    designed_gains_path,
+    measure,
+    pilot_state,
+)
 
 __all__ = ["MAX_DEVIATION", "MAX_INCEPTOR", "design_model", "inceptor_matrix", "lqr_gains", "design_gains",
            "closed_loop_poles", "phase_stability", "main"]
@@ -57,7 +64,8 @@ MAX_INCEPTOR = np.array([0.06, 0.05, 0.06, 0.1])
 
 def inceptor_matrix(cfg) -> np.ndarray:
     """(4, 4) d(pitch)/d(inceptor): rows (theta0, theta1s, theta1c, theta0_tail), columns
-    (stick_lat, stick_lon, collective, pedal) [rad per unit travel] (:mod:`sim.core.actuators`)."""
+    (stick_lat, stick_lon, collective, pedal) [rad per unit travel] (:mod:`sim.core.actuators`) of a
+    single-rotor aircraft (the linear models of ``sim.linearize_multi`` take the inceptors already)."""
     from sim.controls import control_params
 
     cp = control_params(cfg)
@@ -122,7 +130,10 @@ def design_model(lm, cfg):
     A[:8, :8] = A8
     A[8:, :] = K
     B = np.zeros((10, 4))
-    B[:8] = B8 @ inceptor_matrix(cfg)
+    from sim.config.aircraft import INCEPTORS
+
+    inceptors = tuple(lm.reduced.input_labels) == INCEPTORS  # sim.linearize_multi: already in travel
+    B[:8] = B8 if inceptors else B8 @ inceptor_matrix(cfg)
     C = _jac(lambda x: _pilot_y(trim, x), x0)
     # heading errors are wrapped: differentiate psi away from the +-pi seam (C[psi, psi] = 1 exactly)
     C[_E["psi"]] = 0.0
@@ -206,13 +217,16 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.gains", description=__doc__.split("\n\n")[0])
     p.add_argument("--speeds-kn", default="0,20,40,80,120",
                    help="design speeds [kn] (comma list or A:B:STEP)")
-    p.add_argument("--out", default=str(DESIGNED_GAINS_PATH), help="gain table to write (.npz)")
-    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    p.add_argument("--out", default=None, help="gain table to write (.npz; default: the aircraft's, "
+                   "sim/config/<aircraft>_pilot_gains.npz)")
+    p.add_argument("--aircraft", "--config", dest="config", default=None,
+                   help="aircraft: a shipped name (bo105, side_by_side) or a TOML file (default: the Bo-105)")
     p.add_argument("--plot-poles", default=None, metavar="FILE.png", help="pole map over the design speeds")
     p.add_argument("--models-json", default=None, metavar="FILE.json", help="also write the linear models")
     args = p.parse_args(argv)
     import json
 
+    from sim.airframe import is_multi_rotor
     from sim.config.aircraft import load_aircraft
     from sim.linearize import linearize_at
     from sim.loop import make_rotor
@@ -222,19 +236,35 @@ def main(argv=None) -> int:
 
     speeds = parse_speeds(args.speeds_kn)
     cfg = load_aircraft(args.config)
-    rotor = make_rotor("full", cfg)
+    out = args.out or str(designed_gains_path(None if args.config is None else cfg))
+    multi = is_multi_rotor(cfg)
+    if multi:
+        from sim.linearize_multi import linearize_multi
+        from sim.vehicle import Vehicle, make_rotors
+        from sim.vehicle_trim import multi_trim_unknowns, trim_aircraft
+
+        veh = Vehicle(cfg, make_rotors(cfg, "full"))
+    else:
+        rotor = make_rotor("full", cfg)
     models = []
     x0 = None
     for v in speeds:
-        tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=v), x0=x0)
-        x0 = trim_unknowns(tr)
-        lm = linearize_at(cfg, rotor, tr, check=False)
+        if multi:
+            tr = trim_aircraft(cfg, veh, FlightCondition.from_user(speed_kn=v), x0=x0)
+            x0 = multi_trim_unknowns(tr)
+            lm = linearize_multi(cfg, veh, tr, check=False)
+        else:
+            tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=v), x0=x0)
+            x0 = trim_unknowns(tr)
+            lm = linearize_at(cfg, rotor, tr, check=False)
         models.append(lm)
         print(f"{v:g} kn: " + ", ".join(f"{m.name} {m.eigenvalue.real:.3f}{m.eigenvalue.imag:+.3f}j"
                                        for m in lm.modes), flush=True)
     gains = design_gains(models, cfg, note=f"LQR with integral action on the quasi-static linear models at "
                                           f"{', '.join(f'{v:g}' for v in speeds)} kn (python -m sim.gains)")
-    phases = [ph for path in shipped_scenarios() for ph in load_scenario(path).pilot.phases]
+    scen = [load_scenario(path) for path in shipped_scenarios()]
+    phases = [ph for sc in scen if Path(sc.aircraft).resolve() == Path(cfg.path).resolve()
+              for ph in sc.pilot.phases]
     worst, worst_open = -math.inf, -math.inf
     for lm in models:
         A, B, C = design_model(lm, cfg)
@@ -247,8 +277,8 @@ def main(argv=None) -> int:
                 worst = max(worst, s)
     print(f"largest closed-loop real part over the design speeds and every closed-loop shipped phase: "
           f"{worst:.4f} 1/s (phases with open-loop inceptors: {worst_open:.4f} 1/s)")
-    gains.save(args.out)
-    print(f"wrote {args.out}")
+    gains.save(out)
+    print(f"wrote {out}")
     if args.plot_poles:
         from sim.plots import pole_map_figure, save_png
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.airframe import airframe_params, derivs
+from sim.airframe import airframe_params, derivs, derivs_body
 from sim.controls import single_rotor_channels
 from sim.conventions import KT
 from sim.core import state as S
@@ -43,6 +43,7 @@ from sim.rotor.kernel import (  # noqa: F401 - ROTOR_RATE_FILTER_RAD_S, RotorRat
     rotor_error,
     uses_rate_filter,
 )
+from sim.vehicle import INCEPTOR_LOWER, INCEPTOR_UPPER
 
 __all__ = ["FlightResult", "FlightDiverged", "Flight", "make_rotor", "fly", "BLOCK_FRAMES"]
 
@@ -142,7 +143,8 @@ class Flight:
 
     def __init__(self, scenario, rotor: str | None = None, dt: float | None = None,
                  duration: float | None = None, sinks=(), ground_station=None, rotor_model=None, trim=None,
-                 trace_rotors: bool = False):
+                 trace_rotors: bool = False, aircraft=None):
+        from sim.airframe import is_multi_rotor
         from sim.config.aircraft import load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
         from sim.pilot import Autopilot, frame_times, precompute_inputs
@@ -154,27 +156,38 @@ class Flight:
         if not (math.isfinite(self.dt) and 0.0 < self.dt <= 0.05):
             raise ValueError(f"frame length dt = {self.dt!r} s must be in (0, 0.05]")
         self.duration = float(duration if duration is not None else scenario.duration)
-        self.cfg = load_aircraft(scenario.aircraft)
-        self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
+        self.cfg = load_aircraft(aircraft if aircraft is not None else scenario.aircraft)
         ini = scenario.initial
         self.ap = airframe_params(self.cfg, altitude0=ini.altitude)
         self.wind = np.asarray(scenario.wind_ned, dtype=float)
         cond = FlightCondition(speed=ini.speed, climb_rate=ini.climb_rate, turn_rate=ini.turn_rate,
                                sideslip=ini.sideslip, altitude=ini.altitude, heading=ini.heading)
-        if trim is None:
-            self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
-        else:  # a trim of this condition solved before (e.g. shared by several runs): start the rotor in it
-            self.trim = trim
-            if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
-                self.rotor.set_state(trim.rotor_state)
-        self.cp = control_params(self.cfg)
-        self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
-        self.actuators = Actuators(self.cp, pitch=self.trim.controls)
+        self.vehicle = None
+        if is_multi_rotor(self.cfg):  # every main rotor at its hub, the mixing as actuator channels
+            self._init_vehicle(rotor, rotor_model, trim, cond)
+        else:
+            self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
+            if trim is None:
+                self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
+            else:  # a trim of this condition solved before (e.g. shared by several runs): start the rotor in
+                # it
+                self.trim = trim
+                if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
+                    self.rotor.set_state(trim.rotor_state)
+            self.cp = control_params(self.cfg)
+            self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
+            self.actuators = Actuators(self.cp, pitch=self.trim.controls)
         self.times = frame_times(self.duration, self.dt)
         self.plan = precompute_inputs(scenario.inputs, self.times)
+        if self.vehicle is not None:
+            bad = sorted({i.channel for i in scenario.inputs if i.channel in PITCH_CHANNELS})
+            if bad:
+                raise ValueError(f"{scenario.name}: inputs on the blade-pitch channel(s) {bad} of a "
+                                 f"single-rotor helicopter; {self.cfg.name} has the inceptors (stick_lat, "
+                                 f"stick_lon, collective, pedal) and its mixing")
         self.autopilot = None
         if scenario.pilot is not None and scenario.pilot.enabled:
-            gains = scenario.pilot.load_gains()  # the gains are data here (sim.gains designs them)
+            gains = scenario.pilot.load_gains(self.cfg)  # the gains are data here (sim.gains designs them)
             self.autopilot = Autopilot(gains, scenario.pilot.phases, self.trim_inceptors,
                                        altitude0=ini.altitude, wind_ned=self.wind)
         self.sinks = list(sinks)
@@ -185,10 +198,39 @@ class Flight:
         self.trace_rotors = bool(trace_rotors)
         self.block_frames = BLOCK_FRAMES
         self.n_vehicle = len(_VS)
-        self.set_rotors(bo105_rotors(self.cfg, self.ap, getattr(self.rotor, "kernel_model", self.rotor)),
-                        single_rotor_channels(self.cp))
+        if self.vehicle is not None:
+            self.set_rotors(self.vehicle.rotor_specs(), self.vehicle.actuator_channels(), self._pitch0)
+        else:
+            self.set_rotors(bo105_rotors(self.cfg, self.ap, getattr(self.rotor, "kernel_model", self.rotor)),
+                            single_rotor_channels(self.cp))
         self._mu_scale = 1.0 / (self.cfg.main_rotor.omega * self.cfg.main_rotor.radius)
         self._runs = 0
+
+    def _init_vehicle(self, rotor, rotor_model, trim, cond) -> None:
+        """An aircraft with ``[[main_rotors]]`` (``sim.vehicle``): one rotor model per main rotor (``rotor``
+        for all of them, else each rotor's own ``model``; ``rotor_model`` a list of built ones), trimmed in
+        its inceptors (``sim.vehicle_trim``), flown with one actuator channel per rotor pitch and the
+        mixing of its configuration."""
+        from sim.vehicle import Vehicle, make_rotors
+        from sim.vehicle_trim import trim_aircraft
+
+        kinds = {rotor} if rotor else {e.placement.model for e in self.cfg.rotors}
+        self.rotor_kind = kinds.pop() if len(kinds) == 1 else "mixed"
+        rotors = list(rotor_model) if rotor_model is not None else make_rotors(self.cfg, rotor or None)
+        self.vehicle = veh = Vehicle(self.cfg, rotors, self.ap)
+        self.rotor = rotors[0]
+        if trim is None:
+            self.trim = trim_aircraft(self.cfg, veh, cond, ap=self.ap)
+        else:
+            self.trim = trim
+            for rot, st in zip(rotors, trim.rotor_states or (), strict=False):
+                if st is not None and hasattr(rot, "set_state"):
+                    rot.set_state(st)
+        self.cp = None
+        self.actuators = None
+        self.trim_inceptors = np.asarray(self.trim.inceptors, float).copy()
+        self._pitch0 = veh.channel_pitches(self.trim_inceptors)
+        self._tail0 = veh.pitches(self.trim_inceptors)[1]
 
     def set_rotors(self, rotors, channels=None, pitch=None) -> None:
         """Fly this list of rotors (:class:`sim.rotor.kernel.RotorSpec`; the first is the record's main rotor)
@@ -200,7 +242,7 @@ class Flight:
         if channels is not None:
             self.channels = channels
         ch = self.channels
-        if tuple(ch.names) == CHANNELS:
+        if tuple(ch.names) == CHANNELS and self.actuators is not None:
             self._act_pitch = self.actuators.pitch  # the Python actuators' state: one pitch per channel
         else:
             if pitch is None:
@@ -341,7 +383,12 @@ class Flight:
                         np.array([kr.tail_channel], np.int64))
         gcs = GcsInput(np.zeros(1, np.int64), np.zeros(4), np.zeros(4))
         x = self.trim.state.astype(float).copy()
-        xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
+        if self.vehicle is None:
+            xdot, diag = derivs(self.ap, x, self.trim.hub_loads, self.trim.controls[3], self.wind)
+        else:
+            self._act_pitch[:] = self._pitch0  # every run starts with the actuators at the trim pitches
+            xdot, diag = derivs_body(self.ap, x, self.trim.hub_loads, float(np.sum(self.trim.rotor_powers)),
+                                     self._tail0, self.wind)
         hm_rec = np.zeros(N_HUB_MOTION)
         zero3 = np.zeros(3)
         hub_motion_kernel(x, xdot, self.wind, zero3, self.ap, hm_rec)
@@ -370,11 +417,16 @@ class Flight:
         rs = kr.rs
         kr.start()
         rs.loads[:] = 0.0
-        rs.loads[0] = self.trim.hub_loads
-        rs.power[1] = float(self.trim.hub_loads[5]) * float(rs.omega[0])
-        controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
-        act.inc[:] = controls.inceptors()
-        act.out[:] = self.trim.controls if n_ch == 4 else self._act_pitch
+        if self.vehicle is None:
+            rs.loads[0] = self.trim.hub_loads
+            rs.power[1] = float(self.trim.hub_loads[5]) * float(rs.omega[0])
+            controls = self.actuators.step(*self.trim_inceptors, 0.0, source="trim", t=0.0)
+            act.inc[:] = controls.inceptors()
+        else:
+            rs.loads[: len(self.trim.rotor_loads)] = self.trim.rotor_loads
+            rs.power[1] = float(np.sum(self.trim.rotor_powers))
+            act.inc[:] = np.clip(self.trim_inceptors, INCEPTOR_LOWER, INCEPTOR_UPPER)
+        act.out[:] = self.trim.controls if n_ch == 4 and self.vehicle is None else self._act_pitch
         args = (ctl, plan, act, gcs, fv, tu, self.ap, rs, kr.roms, kr.fulls, tb, ps, rec, stops, trace)
         gen = flight_frames(*args)
         ctl[C_ROW0] = 1
@@ -393,15 +445,16 @@ class Flight:
         xdot_hub[S.I_P:S.I_R + 1] = 0.0  # as the loop: no angular acceleration in the hub motion
         rs = self._kr.rs
         pitch = np.asarray(self.trim.controls if len(self.channels.names) == 4 else self._act_pitch, float)
+        states = (list(self.trim.rotor_states) if self.vehicle is not None else [self.trim.rotor_state])
         for i, spec in enumerate(self._kr.specs):
             rotor = spec.model
             if hasattr(rotor, "get_state"):
-                if i == 0 and self.trim.rotor_state is not None and runs:
-                    rotor.set_state(self.trim.rotor_state)
+                if i < len(states) and states[i] is not None and runs:
+                    rotor.set_state(states[i])
                 continue
             hm = np.empty(N_HUB_MOTION)
             hub_motion_at(x, xdot_hub, self.wind, gust, rs.r_hub[i], rs.shaft[i], self.ap, hm)
-            if rs.mirror[i]:
+            if rs.mirror[i] and getattr(rotor, "sense", 1) != spec.sense:  # else the object mirrors itself
                 hm[[1, 3, 5, 7, 9, 11]] *= -1.0
             th = [float(pitch[ch]) if ch >= 0 else 0.0 for ch in spec.channels]
             rotor.reset((hub_motion_of(hm), RotorControls(th[0], th[1], th[2], float(rs.omega[i]))))
@@ -490,6 +543,8 @@ class Flight:
         what = int(ctl[C_ERROR])
         if what == ERR_INCEPTOR:  # the error of Actuators.step (pitches held): raised as before
             i = k_.args[4].inc
+            if self.actuators is None:
+                raise ValueError(f"Actuators.step: non-finite inceptor at t = {t} s: {tuple(i.tolist())}")
             self.actuators.step(float(i[0]), float(i[1]), float(i[2]), float(i[3]), self.dt, t=t)
         if what == ERR_ROTOR:
             return rotor_error(self._kr, int(ctl[C_ROTOR]), int(ctl[C_CODE]), self.dt, t + self.dt)
@@ -594,8 +649,8 @@ def _progress(n: int, enabled: bool, name: str):
 
 def fly(scenario, rotor: str | None = None, out_dir=None, dt: float | None = None,
         duration: float | None = None, progress: bool = False, sinks=(), ground_station=None,
-        pacer=None) -> FlightResult:
+        pacer=None, aircraft=None) -> FlightResult:
     """Trim at the scenario's initial condition and fly it (see :class:`Flight`)."""
     flight = Flight(scenario, rotor=rotor, dt=dt, duration=duration, sinks=sinks,
-                    ground_station=ground_station)
+                    ground_station=ground_station, aircraft=aircraft)
     return flight.run(out_dir=out_dir, progress=progress, pacer=pacer)

@@ -64,6 +64,7 @@ __all__ = [
     "default_gains",
     "DESIGNED_GAINS_PATH",
     "designed_gains",
+    "designed_gains_path",
     "Measurements",
     "pilot_state",
     "measure",
@@ -703,11 +704,24 @@ DESIGNED_GAINS_PATH = Path(__file__).resolve().parent / "config" / "bo105_pilot_
 """The committed designed gain table (``sim.gains`` designs it; regenerate with ``python -m sim.gains``)."""
 
 
-def designed_gains(path=None) -> PilotGains:
-    """The designed gain table (``[pilot] gains = "designed"`` in a scenario)."""
-    p = Path(path) if path is not None else DESIGNED_GAINS_PATH
+def designed_gains_path(aircraft=None) -> Path:
+    """The designed gain table of an aircraft (an ``AircraftConfig``, its file, or None for the Bo-105):
+    ``<aircraft file stem>_pilot_gains.npz`` beside its TOML (``sim/config/bo105_pilot_gains.npz``,
+    ``sim/config/side_by_side_pilot_gains.npz``)."""
+    if aircraft is None:
+        return DESIGNED_GAINS_PATH
+    p = Path(getattr(aircraft, "path", aircraft))
+    return p.with_name(p.stem + "_pilot_gains.npz")
+
+
+def designed_gains(path=None, aircraft=None) -> PilotGains:
+    """The designed gain table (``[pilot] gains = "designed"`` in a scenario): ``path``, or that of
+    ``aircraft`` (:func:`designed_gains_path`)."""
+    p = Path(path) if path is not None else designed_gains_path(aircraft)
     if not p.is_file():
-        raise FileNotFoundError(f"{p}: designed pilot gains not found; regenerate with `python -m sim.gains`")
+        how = "" if aircraft is None else f" --aircraft {Path(getattr(aircraft, 'path', aircraft)).stem}"
+        raise FileNotFoundError(f"{p}: designed pilot gains not found; regenerate with "
+                                f"`python -m sim.gains{how}`")
     return PilotGains.load(p)
 
 

@@ -10,7 +10,8 @@ out-of-range values raise :class:`ScenarioError` naming the file and the dotted 
 
 File layout (every table but ``[initial]`` optional; see ``scenarios/*.toml`` for complete examples)::
 
-    name, description, expected, aircraft (path, default the shipped Bo-105), rotor ("full" | "rom"),
+    name, description, expected, aircraft (a shipped name, ``bo105`` or ``side_by_side``, or a path; default
+    the Bo-105), rotor ("full" | "rom"),
     duration_s, dt_s (default 0.005)
     [initial]      speed_kn, climb_fpm, heading_deg, altitude_m, turn_rate_deg_s, sideslip_deg
     [environment]  wind_speed_kn, wind_from_deg
@@ -349,9 +350,11 @@ class PilotSpec:
     gains: str = "designed"
     phases: tuple[Phase, ...] = (Phase(),)
 
-    def load_gains(self) -> PilotGains:
+    def load_gains(self, aircraft=None) -> PilotGains:
+        """The gains: ``designed`` (the aircraft's table, :func:`sim.pilot.designed_gains_path`; default
+        the Bo-105's), ``default`` (hand-set) or a file."""
         if self.gains == "designed":
-            return designed_gains()
+            return designed_gains(aircraft=aircraft)
         return default_gains() if self.gains == "default" else PilotGains.load(self.gains)
 
     def autopilot(self, trim_inceptors, altitude0: float = 0.0, wind_ned=(0.0, 0.0, 0.0)) -> Autopilot:
@@ -880,9 +883,13 @@ def parse_scenario(doc: dict, path: str | Path = "<scenario>", default_rotor: st
     expected = top.string("expected", "")
     ac = top.string("aircraft", "")
     if ac:
-        acp = Path(ac) if Path(ac).is_absolute() else base_dir / ac
+        from sim.config.aircraft import shipped_aircraft
+
+        shipped = shipped_aircraft()
+        acp = shipped[ac] if ac in shipped else (Path(ac) if Path(ac).is_absolute() else base_dir / ac)
         if not acp.is_file():
-            raise top.error("aircraft", f"aircraft file {str(acp)!r} not found")
+            raise top.error("aircraft", f"aircraft file {str(acp)!r} not found (nor is {ac!r} a shipped "
+                                        f"aircraft: {', '.join(shipped)})")
     else:
         acp = default_aircraft_path()
     rotor = top.string("rotor", default_rotor, choices=ROTORS) if top.has("rotor") else default_rotor

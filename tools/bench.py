@@ -122,6 +122,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--realtime-s", type=float, default=None, help="seconds of paced flight (default 60; 5 with --quick)"
     )
+    p.add_argument(
+        "--aircraft",
+        default=None,
+        metavar="NAME|FILE.toml",
+        help="aircraft to time (default: the Bo-105): a shipped name (bo105, side_by_side) or a file; an "
+        "aircraft with several main rotors flies its hover scenario (scenarios/<aircraft>_hover.toml) with "
+        "the ROM on its own database and with the full model",
+    )
     p.add_argument("--no-peer", action="store_true", help="skip the JSBSim peer even when installed")
     p.add_argument(
         "--no-start",
@@ -664,14 +672,30 @@ def bench(args) -> dict:
         "dt_s": DT,
     }
     t_all = time.perf_counter()
-    sc = load_scenario(scenarios_dir() / SCENARIO)
+    scenario_file, headless_file, multi = _scenarios(args)
+    out["scenario"] = scenario_file
+    sc = load_scenario(scenarios_dir() / scenario_file)
     cfg = load_aircraft(sc.aircraft)
+    out["aircraft"] = cfg.name
 
     # ROM
-    rom_path, why = rom_database(args.rom_db)
     rom = None
-    rom_info: dict = {"available": False, "reason": why}
-    if rom_path is not None:
+    if multi:  # every main rotor's ROM on the database its configuration names (one database, mirrored)
+        rom_path = Path(cfg.rotors[0].placement.database)
+        why = "the aircraft's"
+        rom_info: dict = {"available": False, "reason": f"{rom_path}: no such file"}
+        if rom_path.exists():
+            try:
+                rom = Bench(sc, "rom")
+                rom_info = {"available": True, "flown": True, "source": why, "database": str(rom_path),
+                            "n_rotors": len(cfg.rotors),
+                            "n_states": int(sum(r.n_states for r in rom.flight.vehicle.rotors))}
+            except Exception as e:  # noqa: BLE001 - reported, the other figures still run
+                rom_info = {"available": False, "reason": f"{rom_path}: {type(e).__name__}: {e}"}
+    else:
+        rom_path, why = rom_database(args.rom_db)
+        rom_info = {"available": False, "reason": why}
+    if rom_path is not None and not multi:
         try:
             rotor, info = make_rom(cfg, rom_path)
             rom = Bench(sc, "rom", rotor_model=rotor)
@@ -688,7 +712,7 @@ def bench(args) -> dict:
         phys, _, rres = rom.frames(plan["frames_s"], pilot=False)
         rom_info["flight_status"] = rres.summary["status"]
         rom_info["frames"] = int(len(phys))
-        rom_info["step_us"] = rom_step(rom, plan["query_calls"] // 4)
+        rom_info["step_us"] = None if multi else rom_step(rom, plan["query_calls"] // 4)
         if rom.error is None:
             rom_phys = phys
             out["rom_frame_us"] = _us(rom_phys)
@@ -738,15 +762,19 @@ def bench(args) -> dict:
     _progress(args, "io", t_all)
 
     # headless flights (a whole shipped scenario, pilot model on, record kept) and JSBSim's scripted flight
-    hl_sc = load_scenario(scenarios_dir() / HEADLESS_SCENARIO)
+    hl_sc = load_scenario(scenarios_dir() / headless_file)
     if args.quick:
         hl_sc = hl_sc.with_overrides(duration=3.0)
     out["headless_flight"] = {}
-    same = HEADLESS_SCENARIO == SCENARIO  # the benches' trims are of this scenario's condition
+    same = headless_file == scenario_file  # the benches' trims are of this scenario's condition
+
+    def models(b):
+        return b.flight.vehicle.rotors if multi else b.flight.rotor
+
     if rom is not None:
-        out["headless_flight"]["rom"] = headless_flight(hl_sc, "rom", rom.flight.rotor,
+        out["headless_flight"]["rom"] = headless_flight(hl_sc, "rom", models(rom),
                                                         rom.flight.trim if same else None)
-    out["headless_flight"]["full"] = headless_flight(hl_sc, "full", full.flight.rotor,
+    out["headless_flight"]["full"] = headless_flight(hl_sc, "full", models(full),
                                                      full.flight.trim if same else None)
     _progress(args, "headless flights", t_all)
     if args.no_peer:
@@ -803,12 +831,13 @@ def bench(args) -> dict:
     _progress(args, "peer", t_all)
 
     # start times (fresh processes; last, so the in-process figures above are not disturbed)
-    if args.no_start:
+    if args.no_start or multi:
+        why = "--no-start" if args.no_start else "start processes time the Bo-105's loop only"
         out["start_s"] = {
             "cold": None,
             "warm": None,
-            "cold_reason": "--no-start",
-            "warm_reason": "--no-start",
+            "cold_reason": why,
+            "warm_reason": why,
         }
     else:
         out["start_s"] = start_times(
@@ -819,6 +848,24 @@ def bench(args) -> dict:
     out["machine"]["load_average_end"] = load_average()
     out["wall_s"] = round(time.perf_counter() - t_all, 1)
     return out
+
+
+def _scenarios(args) -> tuple[str, str, bool]:
+    """(timed scenario, headless scenario, several main rotors) of ``--aircraft``: the Bo-105's
+    :data:`SCENARIO` and :data:`HEADLESS_SCENARIO`, or the aircraft's ``<name>_hover.toml`` for both."""
+    from sim.airframe import is_multi_rotor
+    from sim.config.aircraft import aircraft_path, load_aircraft
+    from sim.scenario import scenarios_dir
+
+    if getattr(args, "aircraft", None) is None:
+        return SCENARIO, HEADLESS_SCENARIO, False
+    cfg = load_aircraft(args.aircraft)
+    if not is_multi_rotor(cfg):
+        return SCENARIO, HEADLESS_SCENARIO, False
+    name = f"{aircraft_path(args.aircraft).stem}_hover.toml"
+    if not (scenarios_dir() / name).is_file():
+        raise ValueError(f"bench --aircraft {args.aircraft}: no hover scenario scenarios/{name} to time")
+    return name, name, True
 
 
 def _progress(args, what: str, t0: float) -> None:

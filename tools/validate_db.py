@@ -126,8 +126,16 @@ def add_arguments(parser) -> None:
         "db",
         metavar="DB",
         nargs="?",
-        default=str(DEFAULT_DATABASE),
+        default=None,
         help="rotor database file (default: rotor_db/data/bo105_default.npz)",
+    )
+    parser.add_argument(
+        "--aircraft",
+        metavar="NAME|FILE.toml",
+        default=None,
+        help="validate this aircraft's database (the one its main rotors name) when DB is not given; an "
+        "aircraft with several main rotors runs parts a, b and e (c and d fly the Bo-105's manoeuvres) with "
+        "its own manoeuvre (scenarios/<aircraft>_doublets.toml)",
     )
     parser.add_argument("--json", action="store_true", help="print the validation JSON")
     parser.add_argument("--plots", metavar="DIR", help="write PNG plots to DIR")
@@ -951,7 +959,13 @@ def manoeuvre_comparison(ctx: Context, scenario, duration: float | None = None, 
     sc = load_scenario(scenario)
     res, summ, errs = {}, {}, {}
     for kind in ("full", "rom"):
-        fl = Flight(sc, rotor=kind, rotor_model=ctx.rom() if kind == "rom" else None, duration=duration)
+        if ctx.aircraft.n_rotors > 1:  # every main rotor, the ROM ones on this database
+            from sim.vehicle import make_rotors
+
+            model = make_rotors(ctx.aircraft, "rom", database=ctx.path) if kind == "rom" else None
+        else:
+            model = ctx.rom() if kind == "rom" else None
+        fl = Flight(sc, rotor=kind, rotor_model=model, duration=duration, aircraft=ctx.aircraft.path)
         try:
             r = fl.run()
         except FlightDiverged as e:
@@ -1469,14 +1483,25 @@ def run(args) -> int:
     for name in ("distributed", "dask", "numba"):
         logging.getLogger(name).setLevel(logging.WARNING)
     try:
+        db, parts, manoeuvre = args.db, args.parts, None
+        if args.aircraft is not None:
+            from sim.config.aircraft import aircraft_path, load_aircraft
+
+            ac = load_aircraft(args.aircraft)
+            if ac.n_rotors > 1:
+                db = db or ac.rotors[0].placement.database
+                if parts == "a,b,c,d,e":
+                    parts = "a,b,e"
+                manoeuvre = SCENARIOS / f"{aircraft_path(args.aircraft).stem}_doublets.toml"
         doc = validate(
-            args.db,
+            db or str(DEFAULT_DATABASE),
             out=args.out,
             plots=args.plots,
             quick=args.quick,
-            parts=args.parts,
+            parts=parts,
             build_cache=args.build_cache,
             cache=args.cache,
+            manoeuvre=manoeuvre,
         )
     except (FileNotFoundError, ValueError) as e:  # bad database or arguments: clear message, exit 2
         print(f"helisim validate-db: error: {e}", file=sys.stderr)

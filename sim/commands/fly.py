@@ -17,11 +17,14 @@ def add_arguments(p):
     from sim.io.telemetry import add_rerun_arguments
 
     p.add_argument("scenario", nargs="?", default=None,
-                   help="scenario TOML (default: the shipped hover scenario)")
+                   help="scenario TOML (default: the aircraft's shipped hover scenario)")
+    p.add_argument("--aircraft", default=None, metavar="NAME|FILE.toml",
+                   help="aircraft: a shipped name (bo105, side_by_side) or a configuration file (default: "
+                        "the scenario's aircraft key, else the Bo-105)")
     p.add_argument("--rotor", choices=("full", "rom"), default=None,
-                   help="main-rotor model: rom = the shipped rotor database "
-                        "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
-                        "(default: the scenario's rotor key, else rom)")
+                   help="main-rotor model of every main rotor: rom = the aircraft's rotor database "
+                        "(rotor_db/data/bo105_default.npz for the Bo-105), full = the nonlinear aeroelastic "
+                        "model (default: the scenario's rotor key, else rom)")
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")
@@ -33,16 +36,25 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from sim.config.aircraft import aircraft_path
     from sim.io.mavlink import endpoint_from_args
+    from sim.io.rerun_geometry import geometry_from_aircraft
     from sim.io.telemetry import sink_from_args
     from sim.loop import Flight, FlightDiverged
     from sim.scenario import load_scenario, scenarios_dir
 
-    path = Path(args.scenario) if args.scenario else scenarios_dir() / "hover.toml"
+    if args.scenario:
+        path = Path(args.scenario)
+    else:  # the aircraft's own hover scenario (scenarios/<aircraft>_hover.toml), the Bo-105's hover.toml
+        stem = aircraft_path(args.aircraft).stem if args.aircraft else "bo105"
+        path = scenarios_dir() / ("hover.toml" if stem == "bo105" else f"{stem}_hover.toml")
+        if not path.is_file():
+            path = scenarios_dir() / "hover.toml"
     sc = load_scenario(path)
     out = Path(args.out) if args.out else Path("runs") / sc.name
-    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=args.duration_s)
-    sink = sink_from_args(args, flight.schema)
+    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=args.duration_s,
+                    aircraft=args.aircraft)
+    sink = sink_from_args(args, flight.schema, geometry=geometry_from_aircraft(flight.cfg))
     if sink is not None:
         flight.sinks.append(sink)
     endpoint = endpoint_from_args(args, flight.schema, flight.dt, sas_available=flight.autopilot is not None)
@@ -68,11 +80,12 @@ def run(args) -> int:
         print(json.dumps(s, indent=2, default=str))
     else:
         end = s["end_state"]
-        print(f"flew {sc.name} ({s['rotor']} rotor): {s['duration_s']:.2f} s in {s['frames']} frames, "
+        print(f"flew {sc.name} ({s['aircraft']}, {s['rotor']} rotor): {s['duration_s']:.2f} s in "
+              f"{s['frames']} frames, "
               f"wall {s['wall_time_s']:.2f} s, real-time factor {s['real_time_factor']:.2f}, "
               f"status {s['status']}")
         print(f"  end: alt {end['alt']:.1f} m, airspeed {end['airspeed'] / 0.514444:.1f} kn, "
-              f"hub thrust {-end['hub_Z']:.0f} N, power {end['power'] / 1e3:.1f} kW")
+              f"hub thrust {-end['hub_Z']:.0f} N (first rotor), power {end['power'] / 1e3:.1f} kW")
         if s.get("pacing"):
             pc = s["pacing"]
             ft = pc.get("frame_time_s") or {}

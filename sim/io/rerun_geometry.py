@@ -18,6 +18,8 @@ import numpy as np
 
 __all__ = [
     "HeliGeometry",
+    "RotorDisc",
+    "rotor_disc_quat_xyzw",
     "bo105_geometry",
     "geometry_from_aircraft",
     "quat_mul_xyzw",
@@ -28,8 +30,20 @@ __all__ = [
 ]
 
 
+class RotorDisc(NamedTuple):
+    """One main rotor of an aircraft with several: its entity name, hub position from the CG (body axes
+    [m]), radius [m] and body-to-shaft matrix."""
+
+    name: str
+    hub: tuple[float, float, float]
+    radius: float
+    body_to_shaft: tuple
+
+
 class HeliGeometry(NamedTuple):
-    """Display geometry of a single-main-rotor helicopter (body axes, m; angles rad)."""
+    """Display geometry of a helicopter (body axes, m; angles rad): the single main rotor's fields, and for
+    an aircraft with several main rotors ``discs`` (one :class:`RotorDisc` each; the first is also
+    ``rotor_radius`` and ``hub``). A part the aircraft does not have has zero size."""
 
     rotor_radius: float  # main rotor R [m]
     hub: tuple[float, float, float]  # hub position from the CG, body axes [m]
@@ -41,10 +55,37 @@ class HeliGeometry(NamedTuple):
     tailplane_span: float  # [m]
     fin: tuple[float, float, float]  # fin centre from the CG [m]
     fin_height: float  # [m]
+    discs: tuple = ()  # RotorDisc of every main rotor (aircraft with [[main_rotors]])
+
+
+def rotor_disc_quat_xyzw(body_to_shaft) -> np.ndarray:
+    """Rotation (xyzw) of a rotor's shaft axes into body axes (the disc in its shaft x-y plane)."""
+    from sim.conventions import dcm_to_quat
+
+    q = dcm_to_quat(np.asarray(body_to_shaft, float).T)  # v_body = S^T v_shaft (scalar first)
+    return np.array([q[1], q[2], q[3], q[0]])
 
 
 def geometry_from_aircraft(cfg) -> HeliGeometry:
     """Display geometry from an ``AircraftConfig`` (``sim.config.aircraft.load_aircraft``)."""
+    from sim.airframe import is_multi_rotor
+
+    if is_multi_rotor(cfg):
+        discs = tuple(RotorDisc("".join(c if c.isalnum() else "_" for c in e.name.lower()),
+                                tuple(float(a) for a in e.position), float(e.main_rotor.radius),
+                                tuple(map(tuple, np.asarray(e.body_to_shaft, float))))
+                      for e in cfg.rotors)
+        tr, tp, fin = cfg.tail_rotor, cfg.tailplane, cfg.fin
+        return HeliGeometry(
+            rotor_radius=discs[0].radius, hub=discs[0].hub, shaft_tilt_forward=0.0,
+            tail_rotor_radius=tr.radius if tr is not None else 0.0,
+            tail_rotor=(tr.x, 0.0, tr.z) if tr is not None else (0.0, 0.0, 0.0),
+            fuselage_length=cfg.fuselage.reference_length,
+            tailplane_x=tp.x if tp is not None else 0.0,
+            tailplane_span=math.sqrt(5.0 * tp.area) if tp is not None else 0.0,
+            fin=(fin.x, 0.0, fin.z) if fin is not None else (0.0, 0.0, 0.0),
+            fin_height=math.sqrt(1.8 * fin.area) if fin is not None else 0.0,
+            discs=discs)
     v, mr, tr = cfg.vehicle, cfg.main_rotor, cfg.tail_rotor
     # hub: cg_ahead_of_hub > 0 puts the hub behind the CG; hub_above_cg > 0 is up (negative z)
     hub = (-v.cg_ahead_of_hub, 0.0, -v.hub_above_cg)
@@ -168,9 +209,34 @@ def log_static_shapes(rec, world: str, geo: HeliGeometry, color=(200, 200, 210))
 
     L = geo.fuselage_length
     hub = geo.hub
+    rr_col = [*color, 255]
+    if geo.discs:  # several main rotors: a body between them, every disc at its hub in its shaft axes
+        span = max(abs(d.hub[1]) for d in geo.discs)
+        rec.log(
+            f"{world}/heli/fuselage",
+            rr.Ellipsoids3D(centers=[(0.0, 0.0, 0.3 * hub[2])],
+                            half_sizes=[(0.3 * L, 0.25 * L, 0.15 * L)], colors=[rr_col], fill_mode="solid"),
+            static=True,
+        )
+        rec.log(  # the arms to the hubs
+            f"{world}/heli/tail",
+            rr.Boxes3D(centers=[(0.0, 0.0, hub[2])], half_sizes=[(0.03, span, 0.02)], colors=[rr_col],
+                       fill_mode="solid"),
+            static=True,
+        )
+        for d in geo.discs:
+            path = f"{world}/heli/rotors/{d.name}"
+            rec.log(path, rr.Transform3D(translation=d.hub,
+                                         quaternion=rr.Quaternion(xyzw=rotor_disc_quat_xyzw(d.body_to_shaft))),
+                    static=True)
+            rec.log(f"{path}/disc", rr.Ellipsoids3D(half_sizes=[(d.radius, d.radius, 0.01 * d.radius)],
+                                                    colors=[[90, 140, 255, 70]], fill_mode="solid"),
+                    static=True)
+            rec.log(f"{path}/ring", rr.LineStrips3D([disc_ring(d.radius)], colors=[[60, 100, 255, 255]],
+                                                    radii=[0.006 * d.radius]), static=True)
+        return
     cabin_half = (0.27 * L, 0.095 * L, 0.1 * L)
     cabin_c = (0.04 * L, 0.0, hub[2] + 1.2 * cabin_half[2] + 0.15)
-    rr_col = [*color, 255]
     rec.log(
         f"{world}/heli/fuselage",
         rr.Ellipsoids3D(centers=[cabin_c], half_sizes=[cabin_half], colors=[rr_col], fill_mode="solid"),

@@ -223,13 +223,22 @@ def _series_groups(schema: FrameSchema, extra_groups: Mapping[str, Sequence[str]
     buckets: dict[str, list[str]] = {}
     for c in extras:
         low = c.name.lower()
+        # a further rotor's channels (``sim.loop``: "<rotor name>: ..." descriptions) in panels of their own
+        owner = c.description.split(": ", 1)[0] if ": " in (c.description or "") else ""
+        pre = f"{_slug(owner).lower()}_" if owner else ""
+        if pre and low.startswith(pre):
+            low = low[len(pre):]
+        else:
+            pre = ""
         if low.startswith("beta"):
             key = "flapping"
         elif low.startswith(("lam", "nu")):
             key = "inflow"
+        elif low.startswith("hub_"):
+            key = "hub_loads"
         else:
             key = f"states_{_slug(c.unit)}"
-        buckets.setdefault(key, []).append(c.name)
+        buckets.setdefault(pre + key, []).append(c.name)
     for key, names in buckets.items():
         groups.append((f"rotor/{key}", tuple(names), "Rotor " + key.replace("_", " ")))
     return groups
@@ -240,10 +249,25 @@ def entity_table(
     root: str = "/sim",
     envelope: Mapping | None = None,
     extra_groups: Mapping[str, Sequence[str]] | None = None,
+    geometry: HeliGeometry | None = None,
 ) -> list[tuple[str, str]]:
-    """(entity path, content with units) of everything a :class:`RerunSink` logs for this schema."""
+    """(entity path, content with units) of everything a :class:`RerunSink` logs for this schema (and
+    this display ``geometry``: with several main rotors, one disc per rotor under ``heli/rotors``)."""
     root = _check_root(root)
     units = dict(zip(schema.names, schema.units, strict=True))
+    if geometry is not None and geometry.discs:
+        rows = [(f"{root}/world", "ViewCoordinates RIGHT_HAND_Z_DOWN (NED), static"),
+                (f"{root}/world/heli", "Transform3D: translation (x_n, y_e, z_d) [m], quaternion body->NED; "
+                                       "TransformAxes3D body axes (x fwd, y right, z down)"),
+                (f"{root}/world/heli/fuselage", "Ellipsoids3D body, body axes [m], static"),
+                (f"{root}/world/heli/tail", "Boxes3D arms to the hubs, body axes [m], static")]
+        for d in geometry.discs:
+            p = f"{root}/world/heli/rotors/{d.name}"
+            rows += [(p, "Transform3D hub position [m] and shaft axes, static"),
+                     (f"{p}/disc", "Ellipsoids3D rotor disc radius R [m], static"),
+                     (f"{p}/ring", "LineStrips3D tip path circle [m], static")]
+        rows.append((f"{root}/world/trail", "LineStrips3D trajectory segment per batch, NED [m]"))
+        return rows + _series_rows(schema, root, units, envelope, extra_groups)
     rows = [
         (f"{root}/world", "ViewCoordinates RIGHT_HAND_Z_DOWN (NED), static"),
         (
@@ -263,6 +287,11 @@ def entity_table(
         (f"{root}/world/heli/tail_rotor", "Ellipsoids3D tail-rotor disc [m], static"),
         (f"{root}/world/trail", "LineStrips3D trajectory segment per batch, NED [m]"),
     ]
+    return rows + _series_rows(schema, root, units, envelope, extra_groups)
+
+
+def _series_rows(schema, root, units, envelope, extra_groups) -> list[tuple[str, str]]:
+    rows = []
     for path, names, _ in _series_groups(schema, extra_groups):
         rows.append((f"{root}/telemetry/{path}", "Scalars: " + ", ".join(f"{n} [{units[n]}]" for n in names)))
     for name in envelope or {}:
@@ -740,7 +769,7 @@ class RerunSink:
                 f"{self._world}/heli", rr.TransformAxes3D(axis_length=0.4 * geo.rotor_radius), static=True
             )
             log_static_shapes(rec, self._world, geo)
-            if self._flap_cols is None:
+            if self._flap_cols is None and not geo.discs:
                 q = shaft_to_body_quat_xyzw(geo.shaft_tilt_forward)
                 rec.log(
                     f"{self._world}/heli/main_rotor",

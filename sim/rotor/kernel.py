@@ -128,6 +128,9 @@ def kernel_rotors(specs, dt: float) -> KernelRotors:
     for s in stepped:
         if s.sense not in (1, -1):
             raise ValueError(f"rotor {s.name!r}: sense must be +1 or -1, got {s.sense!r}")
+        own = getattr(s.model, "sense", SENSE_MODEL)
+        if own not in (SENSE_MODEL, s.sense):  # the kernel mirrors; a model object may know its sense too
+            raise ValueError(f"rotor {s.name!r}: its model turns with sense {own:+d}, the rotor {s.sense:+d}")
         if not (math.isfinite(s.omega) and s.omega > 0.0):
             raise ValueError(f"rotor {s.name!r}: rotor speed omega = {s.omega!r} rad/s must be > 0")
     rs = rotor_set([s.r_hub for s in stepped], [s.shaft for s in stepped],

@@ -408,10 +408,9 @@ class RomRotor:
         ``(m, w, s, radius, tau, has_a2, loads)`` -- the query model and work, the :class:`RomStepState`,
         the radius [m], the scheduling time constant [s], the A2 flag and the loads array (6,) the step
         writes (this rotor's :attr:`loads`). After each compiled step call :meth:`frame_status` when the
-        status is not 0 or :attr:`out_of_envelope` is set. Only for the reference sense of rotation (a
-        compiled frame reflects the hub motion and loads of a clockwise rotor itself)."""
-        if self.sense < 0:
-            raise ValueError("RomRotor.frame_arrays: this compiled frame steps only anticlockwise rotors")
+        status is not 0 or :attr:`out_of_envelope` is set. The arrays are the reference rotor's whatever
+        the sense: the compiled frame reflects a clockwise rotor's hub motion and loads itself
+        (``sim.core.rotors``, ``RotorSet.mirror``), and ``loads`` then holds the reference rotor's."""
         return (self._m, self._w, self._s, self.radius, self.param_time_constant, self.has_a2, self._loads)
 
     def frame_status(self, status: int, hm, controls, dt: float) -> None:

@@ -81,7 +81,11 @@ def test_shipped_scenario_parses_and_documents_itself(path):
     assert s.name == path.stem
     assert len(s.description) > 80 and s.expected
     assert s.expect, "each shipped scenario states machine-checkable expectations"
-    assert s.aircraft.is_file() and s.aircraft.name == "bo105.toml"
+    from sim.config.aircraft import shipped_aircraft
+
+    # the Bo-105's scenarios, and each other shipped aircraft's named <aircraft>_*.toml
+    want = next((a for a in shipped_aircraft() if a != "bo105" and path.stem.startswith(a + "_")), "bo105")
+    assert s.aircraft.is_file() and s.aircraft.name == f"{want}.toml"
     assert s.rotor is None and load_scenario(path, default_rotor="rom").rotor == "rom"
     assert s.dt == 0.005
     for e in s.expect:
