@@ -4,6 +4,7 @@ naming the file, the key and the value."""
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,7 +45,10 @@ def test_side_by_side_loads_from_appendix_a():
     assert c.blade_root == pytest.approx(0.0075 / 0.505)
     assert c.for_rotor(1).main_rotor == mr
     assert left.body_to_shaft.shape == (3, 3)
-    assert c.rotors[0].placement.database.endswith("rotor_db/data/side_by_side_default.npz")
+    # one database for both rotors (mirrored for the clockwise one), shipped in rotor_db/data/
+    db = c.rotors[0].placement.database
+    assert db == c.rotors[1].placement.database and re.search(r"rotor_db/data/side_by_side_\w+\.npz$", db)
+    assert Path(db).is_file()
 
 
 def test_mixing_is_the_side_by_side_scheme():
@@ -123,7 +127,7 @@ def test_bad_values_name_file_key_and_value(tmp_path, regex, repl, key, value):
 
 
 def test_database_path_is_relative_to_the_aircraft_file(tmp_path):
-    p = _variant(tmp_path, r'^database = "../../rotor_db/data/side_by_side_default.npz"$',
+    p = _variant(tmp_path, r'^database = "../../rotor_db/data/side_by_side_\w+\.npz"$',
                  'database = "db/x.npz"', count=2)
     c = load_aircraft(p)
     assert c.rotors[0].placement.database == str((tmp_path / "db" / "x.npz").resolve())

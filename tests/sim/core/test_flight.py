@@ -1,8 +1,8 @@
 """The compiled flight loop (sim/core/flight.py, flown by sim.loop.Flight) against its slow twin
 (tests/sim/twins_loop.py: the Python pilot model, actuators and rotor contract, frame by frame): the same
-record bit for bit on every shipped scenario with the ROM and, shorter, with the full rotor; the same
-whatever the blocks; the ground station's direct and SAS inputs; the errors; the stop table against the
-scenario's check; no allocation per frame; the kernel source in pure Python."""
+record bit for bit on every shipped scenario of a single-rotor aircraft with the ROM and, shorter, with the
+full rotor; the same whatever the blocks; the ground station's direct and SAS inputs; the errors; the stop
+table against the scenario's check; no allocation per frame; the kernel source in pure Python."""
 
 import dataclasses
 import os
@@ -22,6 +22,19 @@ from sim.scenario import StopConditions, Turbulence, load_scenario, scenarios_di
 from tests.sim.twins_loop import twin_fly
 
 NAMES = [c.name for c in VEHICLE_CHANNELS]
+
+
+def _single_rotor_scenarios():
+    """The shipped scenarios of single-rotor aircraft: the twin (tests/sim/twins_loop.py) flies one main
+    rotor and a tail rotor; an aircraft with several main rotors is flown against itself with its rotor
+    list reversed (test_a_twin_rotor_aircraft_flies_two_rotor_entries) and in tests/sim/test_loop_multi.py."""
+    from sim.airframe import is_multi_rotor
+    from sim.config.aircraft import load_aircraft
+
+    return [p for p in shipped_scenarios() if not is_multi_rotor(load_aircraft(load_scenario(p).aircraft))]
+
+
+SINGLE_ROTOR_SCENARIOS = _single_rotor_scenarios()
 
 
 def test_record_layout_is_the_vehicle_schema():
@@ -47,7 +60,7 @@ def _pair(sc, rotor, duration=None, **kw):
     return a, b
 
 
-@pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", SINGLE_ROTOR_SCENARIOS, ids=lambda p: p.stem)
 def test_every_shipped_scenario_flies_the_twins_record_with_the_rom(path):
     sc = load_scenario(path)
     a, b = _pair(sc, "rom")
@@ -68,7 +81,7 @@ def test_the_full_rotor_flies_the_twins_record(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", SINGLE_ROTOR_SCENARIOS, ids=lambda p: p.stem)
 def test_every_shipped_scenario_flies_the_twins_record_with_the_full_rotor(path):
     sc = load_scenario(path)
     a, b = _pair(sc, "full", duration=3.0)

@@ -149,8 +149,15 @@ def _row_at(t_rec, t):
     return int(np.argmin(np.abs(t_rec - t)))
 
 
+# the aircraft flown (--aircraft) and the range of its trim collective (normalised travel) in hover
+AIRCRAFT = {"bo105": (0.8, 0.95), "side_by_side": (0.55, 0.75)}
+
+
 @needs_mavproxy
-def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
+@pytest.mark.parametrize("aircraft", list(AIRCRAFT))
+def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path, aircraft):
+    """The Bo-105, and the side-by-side UAV (the same scenario with ``--aircraft side_by_side``: its own
+    designed gains, its mixing, both ROM rotors on its database)."""
     port = _free_udp_port()
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -169,6 +176,8 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
             "--out",
             str(out),
             "--no-progress",
+            "--aircraft",
+            aircraft,
             # a 2 s failsafe time: a stall of MAVProxy's 10 Hz override on a loaded machine must not trip the
             # failsafe in this test (the failsafe itself is tested in test_mavproxy.py and test_mavlink.py)
             "--mavlink-param",
@@ -243,7 +252,8 @@ def test_mavproxy_flies_the_helicopter_collective_up_it_climbs(tmp_path):
     col, alt = rec["collective"], rec["alt"]
     before = t < t_in
     after = t > t_in + 1.0
-    assert np.ptp(col[before]) < 1e-9 and 0.8 < col[0] < 0.95  # the trim collective (row 0) until then
+    lo, hi = AIRCRAFT[aircraft]
+    assert np.ptp(col[before]) < 1e-9 and lo < col[0] < hi  # the trim collective (row 0) until then
     assert col[after] == pytest.approx(np.full(after.sum(), COLLECTIVE_PWM / 1000.0 - 1.0), abs=1e-3)
     assert np.ptp(alt[before]) < 0.5  # a steady hover before the input
     k_in = _row_at(t, t_in)

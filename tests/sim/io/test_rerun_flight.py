@@ -239,3 +239,33 @@ def test_two_flights_in_one_recording_under_two_roots(scenario, flown, tmp_path)
     common = np.isin(np.round(t_f, 9), np.round(t_c, 9))
     d_alt = fine.channel("alt")[common] - coarse.channel("alt")[np.isin(np.round(t_c, 9), np.round(t_f, 9))]
     assert np.max(np.abs(d_alt)) < 0.05 and math.isfinite(d_alt[-1])
+
+
+def test_twin_rotor_flight_draws_both_discs_and_plots_each_rotor(tmp_path):
+    """The side-by-side UAV (two ROM rotors, one clockwise) flown with a Rerun file sink: one disc per rotor
+    at its hub (entity_table with the aircraft's geometry), the right rotor's loads in panels of its own,
+    and the logged altitude the record's."""
+    from sim.io.rerun_geometry import geometry_from_aircraft
+    from sim.scenario import scenarios_dir
+
+    sc = load_scenario(scenarios_dir() / "side_by_side_doublets.toml")
+    flight = Flight(sc, rotor="rom", duration=1.6)
+    geo = geometry_from_aircraft(flight.cfg)
+    assert [d.name for d in geo.discs] == ["left", "right"]
+    assert geo.discs[0].hub[1] == pytest.approx(-0.645) and geo.discs[1].hub[1] == pytest.approx(0.645)
+    sink = RerunSink(flight.schema, str(tmp_path / "uav.rrd"), recording_id="uav", decimation=DECIMATION,
+                     geometry=geo)
+    flight.sinks.append(sink)
+    res = flight.run()
+    assert res.summary["status"] == "completed"
+    store = _store(tmp_path / "uav.rrd")
+    have = _entities(store)
+    want = {p for p, _ in entity_table(flight.schema, "/sim", geometry=geo)}
+    assert want <= have, sorted(want - have)
+    assert {"/sim/world/heli/rotors/left/disc", "/sim/world/heli/rotors/right/ring"} <= have
+    assert "/sim/world/heli/main_rotor" not in have
+    assert any(p.startswith("/sim/telemetry/rotor/right_hub_loads") for p in have), sorted(have)
+    _, frames, vals = _temporal(store, "/sim/telemetry/flight/altitude")
+    kept = np.arange(0, res.n_rows, DECIMATION)
+    np.testing.assert_array_equal(frames, kept)
+    np.testing.assert_array_equal(np.array([v[0] for v in vals]), res.channel("alt")[kept])
