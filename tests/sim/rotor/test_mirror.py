@@ -134,3 +134,31 @@ def test_mirrored_rom_linear_model_is_its_steady_gain():
         fm = rom.periodic_mean(hub._replace(vel=hm[:3], omega_b=hm[3:]), c)
         np.testing.assert_allclose(G[:, k], (fp - fm) / (2 * d), rtol=2e-3,
                                    atol=1e-3 * np.max(np.abs(G[:, k])))
+
+
+def test_mirrored_uav_rom_equals_the_full_model_of_the_mirrored_uav_rotor():
+    """The side-by-side UAV's database (identified on its anticlockwise right rotor) serves its clockwise
+    left rotor: the mirrored ROM against the full model of the clockwise articulated rotor, at a condition
+    with no symmetry inside the database's envelope, as close as the ROM is to the reference rotor's full
+    model; leaving the reflection out would err by the size of the side force, roll moment and torque."""
+    cfg = load_aircraft("side_by_side")
+    db = cfg.rotors[0].placement.database
+    T = cfg.vehicle.mass * 9.80665 / 2.0  # each rotor carries half the weight
+    R = cfg.main_rotor.radius
+    scale = np.array([T, T, T, T * R, T * R, T * R])
+    mu = 0.07
+    hub = _asymmetric(mu * cfg.main_rotor.omega * R)
+    errs = {}
+    for sense in (1, -1):
+        rom = RomRotor(database=db, config=cfg, sense=sense)
+        full = AeroelasticRotor(cfg, sense=sense)
+        c = rom.trim_controls(mu, 0.0)
+        fr, ff = rom.periodic_mean(hub, c), full.periodic_mean(hub, c)
+        errs[sense] = np.abs(fr - ff) / scale
+        if sense == -1:
+            wrong = np.abs(mirror_loads(fr) - ff) / scale
+    assert np.max(errs[-1]) < 0.03, errs[-1]  # the coarse CI identification: its thrust error dominates
+    assert np.max(errs[-1]) < 3.0 * np.max(errs[1]) + 2e-3, (errs[-1], errs[1])
+    # the loads the reflection turns over (side force, roll moment, torque), each ten times closer
+    for k in (1, 3, 5):
+        assert wrong[k] > 10 * errs[-1][k], (k, wrong, errs[-1])
