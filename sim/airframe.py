@@ -7,15 +7,14 @@ The rigid body integrated by the airframe is therefore the vehicle WITHOUT the m
 
 - blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``; the inboard
   hinge of an articulated blade) to the tip,
-  with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x 6.46 kg/m x 0.98 x 4.91 m =
-  124.3 kg);
+  with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x m0 x 0.98 R);
 - rigid-body mass ``m_vehicle - m_b``; its CG sits at ``c = -m_b r_hub / (m_vehicle - m_b)`` from the
   vehicle CG O (so that the whole vehicle's CG stays at O with the blades' mass centred at the hub);
 - the blades' rotational inertia stays in the rigid body by default (``subtract_blade_inertia=False``),
   and the flight loop gives the rotor the hub motion WITHOUT the angular acceleration (``sim/loop.py``):
   the rotor's inertial reaction to the hub angular acceleration is an added inertia that an explicit,
-  one-frame-lagged coupling cannot carry when it exceeds the remaining body inertia (in roll the blades
-  reflect about 780 kg m^2 against 649 kg m^2 left in the body: a growing high-frequency roll-yaw
+  one-frame-lagged coupling cannot carry when it approaches the remaining body inertia (in roll the
+  blades' inertia about O is about half of the vehicle's: a growing high-frequency roll-yaw
   oscillation). With ``subtract_blade_inertia=True`` also the blades' inertia about O is removed from
   the vehicle inertia: the azimuth-averaged rotor (``N_b J`` about the shaft, ``N_b J / 2`` about the
   in-plane axes, ``J = integral of m r^2 dr``) plus the parallel-axis term
@@ -48,7 +47,7 @@ from sim.core.rigid_body import rigid_body_params
 from sim.core.tail_rotor import tail_rotor_params
 
 __all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "derivs_body", "hub_motion",
-           "hub_motion_array", "rotor_loads_body", "hub_position"]
+           "hub_motion_array", "rotor_loads_body", "hub_position", "cg_offset"]
 
 
 class BladeMass(NamedTuple):
@@ -66,12 +65,22 @@ class BladeMass(NamedTuple):
     """(3, 3) azimuth-averaged inertia of all blades about the vehicle CG O, body axes [kg m^2]."""
 
 
+def cg_offset(cfg) -> np.ndarray:
+    """The CG from the reference point of the aircraft data, body axes [m]: ``(cg_offset_x, cg_offset_y,
+    0)`` (``AircraftConfig.vehicle``); every position of the file is moved by minus this."""
+    v = cfg.vehicle
+    return np.array([getattr(v, "cg_offset_x", 0.0), getattr(v, "cg_offset_y", 0.0), 0.0])
+
+
 def hub_position(cfg, rotor: int = 0) -> np.ndarray:
-    """Hub centre of main rotor ``rotor`` from the vehicle CG, body axes [m] (single-rotor layout:
-    ``(-cg_ahead_of_hub, 0, -hub_above_cg)``; otherwise the rotor's ``position_m``)."""
+    """Hub centre of main rotor ``rotor`` from the vehicle CG, body axes [m]: single-rotor layout
+    ``(-cg_ahead_of_hub, 0, -hub_above_cg)``, otherwise the rotor's ``position_m``, minus the CG offset
+    (:func:`cg_offset`)."""
     if cfg.vehicle.hub_above_cg is not None:
-        return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
-    return cfg.rotors[rotor].position
+        r = np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
+    else:
+        r = np.asarray(cfg.rotors[rotor].position, dtype=float)
+    return r - cg_offset(cfg)
 
 
 def blade_mass_properties(cfg, n: int = 4001, rotor: int = 0) -> BladeMass:
@@ -145,16 +154,20 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
                            ixy=-inertia[0, 1], iyz=-inertia[1, 2])
     fkw = dict(fuselage_kw or {})
     fkw.setdefault("k_wash", fuselage_downwash)
+    fkw.setdefault("r_hub", rh)
     skw = dict(surface_kw or {})
+    off = cg_offset(cfg)  # every position of the file is from the reference point: from the CG, minus it
     tp = surface_params(cfg.tailplane, TAILPLANE, k_wash=tail_downwash, **skw)
     fin = surface_params(cfg.fin, FIN, k_wash=0.0, **skw)
+    tr = tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic)
     return AirframeParams(
         rb=rb,
         fus=fuselage_params(cfg.fuselage, **fkw),
-        tp=tp,
-        fin=fin,
-        tr=tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic),
+        tp=tp._replace(r=tp.r - off),
+        fin=fin._replace(r=fin.r - off),
+        tr=tr._replace(r=tr.r - off),
         r_hub=rh,
+        r_fus=-off,
         body_to_shaft=np.ascontiguousarray(body_to_shaft_dcm(v.shaft_tilt_forward)),
         mr_radius=float(cfg.main_rotor.radius),
         mr_omega=float(cfg.main_rotor.omega),
@@ -212,8 +225,10 @@ def _multi_rotor_params(cfg, *, subtract_blades, subtract_blade_inertia, tr_dyna
     tr = (tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic) if cfg.tail_rotor is not None
           else tail_rotor_params(absent, dynamic=False))
     mr = cfg.main_rotor
-    return AirframeParams(rb=rb, fus=fuselage_params(cfg.fuselage, **fkw), tp=tp, fin=fin, tr=tr,
-                          r_hub=np.zeros(3), body_to_shaft=np.eye(3), mr_radius=float(mr.radius),
+    off = cg_offset(cfg)  # every position of the file is from the reference point: from the CG, minus it
+    return AirframeParams(rb=rb, fus=fuselage_params(cfg.fuselage, **fkw), tp=tp._replace(r=tp.r - off),
+                          fin=fin._replace(r=fin.r - off), tr=tr._replace(r=tr.r - off), r_hub=np.zeros(3),
+                          r_fus=-off, body_to_shaft=np.eye(3), mr_radius=float(mr.radius),
                           mr_omega=float(mr.omega), altitude0=float(altitude0), dT=float(dT))
 
 

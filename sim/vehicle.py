@@ -31,6 +31,7 @@ from sim.airframe import (
     derivs,
     derivs_body,
     hub_motion_array,
+    hub_position,
     is_multi_rotor,
     rotor_loads_body,
 )
@@ -113,10 +114,10 @@ class Vehicle:
             rows = np.array([mx.row(f"{e.name}.{p}") for p in ROTOR_PITCHES])
             lo = np.array([cr.collective[0], cr.longitudinal_cyclic[0], cr.lateral_cyclic[0]])
             hi = np.array([cr.collective[1], cr.longitudinal_cyclic[1], cr.lateral_cyclic[1]])
-            r, S = (self.ap.r_hub, self.ap.body_to_shaft) if not self.multi else (e.position, e.body_to_shaft)
+            r, S = ((self.ap.r_hub, self.ap.body_to_shaft) if not self.multi
+                    else (hub_position(self.cfg, i), e.body_to_shaft))
             places.append(RotorPlace(e.name, np.asarray(r, float), np.ascontiguousarray(S), e.sense,
                                      float(e.main_rotor.omega), float(e.main_rotor.radius), rows, lo, hi))
-            del i
         self.places = places
         self.tail_row = mx.row(TAIL_PITCH) if cfg.tail_rotor is not None else None
         if self.tail_row is not None:

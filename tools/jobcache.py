@@ -1,21 +1,24 @@
-"""On-disk cache of finished build jobs, so an interrupted build resumes without recomputing.
+"""On-disk cache of finished jobs, so an interrupted build, study or campaign resumes without recomputing.
 
 Every offline study runs its independent jobs through :func:`cached_stage` (the database build, its
-trim targets and density jobs, ``helisim vibration``, ``helisim design-study``): the jobs not yet in the
-cache fan out on :func:`make_executor` (a Dask ``LocalCluster``, an existing scheduler, or in-process),
-each finished job is cached the moment it is done, with a progress bar.
+trim targets and density jobs, ``helisim vibration``, ``helisim design-study``) or, for ``helisim batch``,
+through the same cache and :func:`make_executor` with a loop of its own (a failed run is a row, a lost
+worker is not cached): the jobs not yet in the cache fan out on :func:`make_executor` (a Dask
+``LocalCluster``, an existing scheduler, or in-process), each finished job is cached the moment it is
+done, with a progress bar.
 
 A job's key is the SHA-256 of the canonical JSON of (the job spec -- condition, trim, excitation and model
 options, aircraft --, the aircraft file's content hash, the model version, the job-code version), see
 :func:`job_key`. The model version is the full model's version key (``sim.rotor.model_version``: from
 the normalised syntax tree of its modules, so a comment or a re-wrapped line keeps the cache, a changed
-coefficient does not); the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``:
-editing either invalidates the cache (a stale result is never reused).
+coefficient does not); the job-code version a hash of ``tools/buildjob.py`` and ``tools/excitation.py``
+(for a flight of a campaign, :func:`flight_code_version`, with the rotor database's content hash as the
+model version): editing either invalidates the cache (a stale result is never reused).
 
 Each entry is one ``<key>.npz`` (no pickle): the array results plus a JSON ``meta`` (uint8) with the
-scalars, strings and the key's inputs. Writes are atomic (temporary file in the cache directory, fsync,
-``os.replace``): a build killed mid-write leaves either no entry or a complete one. An unreadable entry
-(e.g. truncated by a full disk) is treated as missing and recomputed.
+scalars, strings and the key's inputs. Writes are atomic (:mod:`rotor_db.atomic`): a build killed
+mid-write leaves either no entry or a complete one. An unreadable entry (e.g. truncated by a full disk) is
+treated as missing and recomputed.
 """
 
 from __future__ import annotations
@@ -26,17 +29,19 @@ import json
 import logging
 import os
 import sys
-import tempfile
+import warnings
 from concurrent.futures import Executor, Future, as_completed
 from pathlib import Path
 
 import numpy as np
 
+from rotor_db.atomic import atomic_savez, temporary_files
+
 log = logging.getLogger("helisim.jobcache")
 
 __all__ = ["JobCache", "job_key", "model_version", "source_hash", "file_hash", "job_code_version",
-           "density_code_version", "vehicle_trim_code_version", "aircraft_hash", "SerialExecutor",
-           "make_executor", "fan_out", "cached_stage"]
+           "density_code_version", "vehicle_trim_code_version", "flight_code_version", "aircraft_hash",
+           "SerialExecutor", "make_executor", "fan_out", "cached_stage"]
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -80,6 +85,17 @@ def vehicle_trim_code_version() -> str:
     return "vehicletrim-" + source_hash(files)[:16]
 
 
+def flight_code_version() -> str:
+    """Version of a flight of ``helisim batch``: ``flight-<16 hex>`` over every source file a headless
+    flight runs (``sim/**/*.py`` but the command-line verbs, ``rotor_db/*.py``, the pilot gains tables in
+    ``sim/config``) and the job, ``tools/flightjob.py``: any change to them recomputes a campaign's runs."""
+    sim = _ROOT / "sim"
+    files = [p for p in sim.rglob("*.py") if p.parent.name != "commands" and p.name != "cli.py"]
+    files += list((_ROOT / "rotor_db").glob("*.py")) + list((sim / "config").glob("*.npz"))
+    files.append(_ROOT / "tools" / "flightjob.py")
+    return "flight-" + source_hash(files)[:16]
+
+
 def aircraft_hash(aircraft) -> str:
     """SHA-256 of a whole ``AircraftConfig`` (a vehicle trim depends on all of it: mass, centre of
     gravity, fuselage, empennage, tail rotor; ``sim.rotor.rom.rotor_config_hash`` covers the rotor only)."""
@@ -117,7 +133,7 @@ class JobCache:
             return
         self.dir.mkdir(parents=True, exist_ok=True)
         # temporary files of a build that was killed mid-write (one build per cache directory at a time)
-        for p in self.dir.glob("*.npz.tmp-*"):
+        for p in temporary_files(self.dir, "*.npz"):
             p.unlink(missing_ok=True)
 
     def path(self, key: str) -> Path:
@@ -126,14 +142,15 @@ class JobCache:
     def has(self, key: str) -> bool:
         return self.load(key) is not None
 
-    def load(self, key: str) -> dict | None:
-        """The cached result of ``key`` or None (missing or unreadable)."""
+    def load(self, key: str, arrays: bool = True) -> dict | None:
+        """The cached result of ``key`` or None (missing or unreadable); ``arrays=False``: its scalars and
+        strings only (the arrays are not read)."""
         p = self.path(key)
         if not p.exists():
             return None
         try:
             with np.load(p, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
+                data = {k: z[k] for k in (z.files if arrays else ["meta"])}
             meta = json.loads(bytes(data.pop("meta").astype(np.uint8)).decode())
         except Exception:  # noqa: BLE001 - any damage means "not cached"
             return None
@@ -150,21 +167,7 @@ class JobCache:
         arrays, meta = _split(result)
         meta = dict(meta, _key=key, _inputs=inputs or {})
         raw = np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8)
-        dest = self.path(key)
-        fd, tmp = tempfile.mkstemp(prefix=f"{key}.npz.tmp-", dir=self.dir)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, meta=raw, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, dest)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        return dest
+        return atomic_savez(self.path(key), meta=raw, **arrays)
 
     def entries(self) -> list[Path]:
         return sorted(p for p in self.dir.glob("*.npz") if len(p.stem) == 64)
@@ -183,11 +186,26 @@ class SerialExecutor(Executor):
         return f
 
 
+def _setup_workers(client, setup) -> None:
+    """``setup()`` on every worker (Dask's ``Client.run``); where it fails (e.g. a worker lost under load)
+    only a warning: the worker loads the kernels on its first task instead."""
+    if setup is None:
+        return
+    try:
+        client.run(setup)
+    except Exception as e:  # noqa: BLE001 - the warm-up is an optimisation, the tasks still run
+        log.warning("the workers' warm-up failed (%s: %s); they load the kernels on their first task",
+                    type(e).__name__, e)
+
+
 @contextlib.contextmanager
-def make_executor(workers: int, scheduler: str | None):
+def make_executor(workers: int, scheduler: str | None, setup=None):
     """The executor of a fan-out: in-process (``workers <= 0`` or ``scheduler="serial"``), an existing
     Dask scheduler at ``scheduler``, or a Dask ``LocalCluster`` of ``workers`` single-threaded processes
-    (``NUMBA_NUM_THREADS=1``, this package on their path). Yields ``(executor, description)``."""
+    (``NUMBA_NUM_THREADS=1``, this package on their path). ``setup`` (optional) runs once on every Dask
+    worker before the executor is handed out, e.g. to load the numba cache of the kernels the tasks use
+    (the driver compiles them first, so the workers only read the cache). Yields ``(executor,
+    description)``."""
     if scheduler == "serial" or (scheduler is None and workers <= 0):
         yield SerialExecutor(), "serial"
         return
@@ -198,6 +216,7 @@ def make_executor(workers: int, scheduler: str | None):
 
     if scheduler:
         with Client(scheduler) as client:
+            _setup_workers(client, setup)
             yield client.get_executor(pure=False), f"dask {scheduler}"
         return
     env = {
@@ -211,16 +230,12 @@ def make_executor(workers: int, scheduler: str | None):
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # inherited by the spawned worker processes
     try:
-        with (
-            LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                dashboard_address=None,
-                processes=True,
-                silence_logs=logging.ERROR,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
+        with warnings.catch_warnings():  # "Port 8787 is already in use": another cluster's, harmless here
+            warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
+                                   processes=True, silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as client:
+            _setup_workers(client, setup)
             yield client.get_executor(pure=False), f"dask LocalCluster({workers} workers)"
     finally:
         for k, v in old.items():
@@ -250,8 +265,8 @@ def cached_stage(fn, specs: dict, keys: dict, cache, what: str, workers, schedul
     """Run ``fn`` on every spec of ``specs`` ({i: spec}) whose ``keys[i]`` is not in ``cache``, fanned out,
     each result cached as soon as it is done; a progress bar labelled ``what``. ``first_in_driver``: the
     first one to compute runs in this process first (it compiles or loads every kernel the stage uses
-    before the workers read the numba cache, ecosystem.md section 3). Returns ({i: result}, cached,
-    computed)."""
+    before the workers read the numba cache: concurrent first-time cache writes by several workers have
+    crashed numba, numba issues #4807 and #10128). Returns ({i: result}, cached, computed)."""
     done = {i: r for i in specs if (r := cache.load(keys[i])) is not None}
     todo = [i for i in specs if i not in done]
     n_cached = len(done)

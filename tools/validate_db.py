@@ -300,8 +300,8 @@ def frf_metrics(H_id: np.ndarray, H: np.ndarray, significant: np.ndarray) -> dic
 def gated_metrics(H_id, H, significant, gamma2, gamma2_min: float | None = None) -> dict:
     """CIFER's cost as defined for measured data (``rotor_db.metrics.cifer_cost_gated``): each frequency
     point weighted by W_gamma of its linearity coherence ``gamma2`` (L, n_out, n_in, n_f) and only the
-    points with gamma^2 >= ``gamma2_min`` (default ``rotor_db.metrics.GAMMA2_MIN``, rotor-models.md
-    section 6.4) taken, over the significant pairs. Returns J_ave, J_max, the worst pair, the points used
+    points with gamma^2 >= ``gamma2_min`` (default ``rotor_db.metrics.GAMMA2_MIN``, docs/identification.md)
+    taken, over the significant pairs. Returns J_ave, J_max, the worst pair, the points used
     and the pairs left with none."""
     from rotor_db.metrics import GAMMA2_MIN, cifer_cost_gated
 
@@ -1159,7 +1159,7 @@ def validate(
     "manoeuvre"} flight lengths [s] (None = the scenario's; ``quick`` shortens them); ``trim_speeds_kn``,
     ``manoeuvre`` (scenario path), ``n_mid``, ``max_train_compute``, ``pole_grid`` override the defaults
     (for tests). Raises ValueError/FileNotFoundError for a bad database (see :func:`open_database`)."""
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write_text
 
     t_all = time.perf_counter()
     ctx = open_database(db_path, build_cache, cache)
@@ -1280,7 +1280,7 @@ def validate(
     timing["total"] = time.perf_counter() - t_all
     out = Path(out) if out is not None else ctx.path.with_name(ctx.path.name + ".validation.json")
     text = json.dumps(_jsonable(doc), indent=1)
-    atomic_write(out, lambda f: f.write(text.encode()))
+    atomic_write_text(out, text)
     doc["_out"] = str(out)
     return doc
 
@@ -1321,7 +1321,7 @@ def _fig():
 
 
 def _save(fig, path: Path) -> None:
-    from rotor_db.store import atomic_write
+    from rotor_db.atomic import atomic_write
 
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=80))

@@ -1,9 +1,54 @@
-"""What several commands share: ``--json`` (print the result as JSON) and ``--out FILE.json`` (save it)."""
+"""What several commands share: ``--rotor`` (the main-rotor model), ``--json`` (print the result as JSON)
+and ``--out FILE.json`` (save it)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+
+from sim.rotor import DEFAULT_ROTOR, ROTOR_MODELS
+
+
+def add_rotor_argument(parser, help: str = "main-rotor model", default: str | None = DEFAULT_ROTOR) -> None:
+    """The ``--rotor`` option: one of :data:`sim.rotor.ROTOR_MODELS`, by default
+    :data:`sim.rotor.DEFAULT_ROTOR` (``default=None``: decided later, e.g. by the scenario)."""
+    shown = f"; default: {default}" if default is not None else ""
+    parser.add_argument("--rotor", choices=ROTOR_MODELS, default=default, help=help + shown)
+
+
+def rotor_of(args, cfg):
+    """The main rotor of ``--rotor`` for aircraft ``cfg`` (``sim.loop.make_rotor``); a model that cannot
+    be loaded here is a ``ValueError`` naming the option."""
+    from sim.loop import make_rotor
+
+    try:
+        return make_rotor(args.rotor, cfg)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+
+
+def rotors_of(args, cfg):
+    """The main rotor of ``--rotor`` (:func:`rotor_of`) for a single-rotor aircraft, the list of every
+    main rotor's model (``sim.vehicle.make_rotors``, mirrored for a clockwise one) for an aircraft with
+    several."""
+    if cfg.n_rotors == 1:
+        return rotor_of(args, cfg)
+    from sim.vehicle import make_rotors
+
+    try:
+        return make_rotors(cfg, args.rotor)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+
+
+def add_aircraft_argument(parser, help: str = "aircraft") -> None:
+    """The ``--aircraft NAME|FILE.toml`` option (``--config`` is its older name): a shipped aircraft
+    (``bo105``, ``side_by_side``) or an aircraft TOML; default the Bo-105. Stored as ``args.config``."""
+    from sim.config.aircraft import shipped_aircraft
+
+    names = ", ".join(shipped_aircraft())
+    parser.add_argument("--aircraft", "--config", dest="config", default=None, metavar="NAME|FILE.toml",
+                        help=f"{help}: a shipped one ({names}) or an aircraft TOML (default: bo105)")
 
 
 def add_json_arguments(p, what: str = "the result") -> None:
@@ -27,7 +72,7 @@ def emit_json(args, doc, indent: int = 2) -> None:
     print it with ``--json``."""
     text = json.dumps(doc, indent=indent, sort_keys=True) + "\n"
     if getattr(args, "out", None):
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_bytes
 
         atomic_write_bytes(Path(args.out), text.encode())
     if args.json:

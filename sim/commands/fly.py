@@ -11,6 +11,9 @@ import json
 import sys
 from pathlib import Path
 
+from sim.commands.common import add_rotor_argument
+from sim.rotor import DEFAULT_ROTOR
+
 
 def add_arguments(p):
     from sim.io.mavlink import add_arguments as add_mavlink_arguments
@@ -21,10 +24,10 @@ def add_arguments(p):
     p.add_argument("--aircraft", default=None, metavar="NAME|FILE.toml",
                    help="aircraft: a shipped name (bo105, side_by_side) or a configuration file (default: "
                         "the scenario's aircraft key, else the Bo-105)")
-    p.add_argument("--rotor", choices=("full", "rom"), default=None,
-                   help="main-rotor model of every main rotor: rom = the aircraft's rotor database "
-                        "(rotor_db/data/bo105_default.npz for the Bo-105), full = the nonlinear aeroelastic "
-                        "model (default: the scenario's rotor key, else rom)")
+    add_rotor_argument(p, "main-rotor model of every main rotor: rom = the aircraft's rotor database "
+                          "(rotor_db/data/bo105_default.npz for the Bo-105), full = the nonlinear "
+                          f"aeroelastic model (default: the scenario's rotor key, else {DEFAULT_ROTOR})",
+                       default=None)
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=float, default=None, help="fly only this long [s]")
@@ -52,8 +55,7 @@ def run(args) -> int:
             path = scenarios_dir() / "hover.toml"
     sc = load_scenario(path)
     out = Path(args.out) if args.out else Path("runs") / sc.name
-    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=args.duration_s,
-                    aircraft=args.aircraft)
+    flight = Flight(sc, rotor=args.rotor, dt=args.dt, duration=args.duration_s, aircraft=args.aircraft)
     sink = sink_from_args(args, flight.schema, geometry=geometry_from_aircraft(flight.cfg))
     if sink is not None:
         flight.sinks.append(sink)

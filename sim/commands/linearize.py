@@ -10,7 +10,7 @@ pitch-rate loads, zero otherwise; outputs are the states), ``eigenvalues`` as [r
 
 from __future__ import annotations
 
-from sim.commands import add_aircraft_argument
+from sim.commands.common import add_aircraft_argument, add_rotor_argument
 
 
 def add_arguments(p):
@@ -23,9 +23,8 @@ def add_arguments(p):
                         "pole map over speed")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=("full", "rom"), default="full",
-                   help="main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
-                        "linear model with the ROM's rotor states)")
+    add_rotor_argument(p, "main-rotor model: full (quasi-static: rotor states residualised) or rom (the full "
+                          "linear model with the ROM's rotor states)")
     p.add_argument("--rotor-states", action="store_true",
                    help="keep every main rotor's own states in the full model: the ROM's identified states, "
                         "or for the full rotor its flap, lag (and torsion) modes in multi-blade coordinates "

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from sim.commands import add_aircraft_argument
+from sim.commands.common import add_aircraft_argument
 
 
 def add_arguments(parser) -> None:

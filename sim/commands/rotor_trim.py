@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 
-from sim.commands import add_aircraft_argument
+from sim.commands.common import add_aircraft_argument
 
 
 def add_arguments(parser) -> None:

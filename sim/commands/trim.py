@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from sim.commands import add_aircraft_argument
+from sim.commands.common import add_aircraft_argument, add_rotor_argument
 
 
 def add_arguments(p):
@@ -15,21 +15,19 @@ def add_arguments(p):
     p.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="rate of turn [deg/s] (positive right)")
     p.add_argument("--sideslip-deg", type=float, default=0.0, help="sideslip [deg]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
+    add_rotor_argument(p)
     add_aircraft_argument(p)
     add_json_arguments(p, "the trim")
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotors_of
     from sim.config.aircraft import load_aircraft
     from sim.trim import FlightCondition, TrimFailure, trim_vehicle
-    from sim.vehicle import make_rotors
 
     check_out(args)
     cfg = load_aircraft(args.config)
-    rotors = make_rotors(cfg, args.rotor)
-    rotor = rotors[0] if cfg.n_rotors == 1 else rotors
+    rotor = rotors_of(args, cfg)
     cond = FlightCondition.from_user(speed_kn=args.speed_kn, climb_fpm=args.climb_fpm,
                                      turn_rate_deg_s=args.turn_rate_deg_s, sideslip_deg=args.sideslip_deg,
                                      altitude_m=args.altitude_m)
@@ -51,8 +49,11 @@ def run(args) -> int:
               f"({args.rotor} rotor)")
         for k in _printed(cfg):
             print(f"  {k:18s} {d[k]:9.3f}")
-        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   "
-              f"(main {d['power_main_kw']:.1f}, tail {d['power_tail_kw']:.1f})")
+        print(f"  {'power_kw':18s} {d['power_kw']:9.1f}   (engine; shaft: main {d['power_main_kw']:.1f}, "
+              f"tail {d['power_tail_kw']:.1f})")
+        for k, v in (d.get("power_breakdown_kw") or {}).items():
+            if v is not None and k not in ("total", "main_rotor_shaft"):
+                print(f"    {k:30s} {v:9.1f}")
         print(f"  {'residual':18s} {d['residual']:9.2e}   converged: {d['converged']}")
         if code:
             print(f"error: {d['error']}", file=sys.stderr)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from sim.commands import add_aircraft_argument
+from sim.commands.common import add_aircraft_argument, add_rotor_argument
 
 __all__ = ["add_arguments", "run"]
 
@@ -24,16 +24,15 @@ def add_arguments(p):
                    help="START:STOP:STEP (stop included) or a list A,B,C [kn]")
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
-    p.add_argument("--rotor", choices=("full", "rom"), default="full", help="main-rotor model")
+    add_rotor_argument(p)
     add_aircraft_argument(p)
     add_json_arguments(p, "the list of trims")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trim curves as a PNG")
 
 
 def run(args) -> int:
-    from sim.commands.common import check_out, emit_json
+    from sim.commands.common import check_out, emit_json, rotor_of
     from sim.config.aircraft import load_aircraft
-    from sim.loop import make_rotor
     from sim.sweep import parse_speeds, trim_sweep
 
     speeds = parse_speeds(args.speeds_kn)
@@ -43,10 +42,7 @@ def run(args) -> int:
     cfg = load_aircraft(args.config)
     if cfg.n_rotors > 1:
         return _run_multi(args, cfg, speeds)
-    try:
-        rotor = make_rotor(args.rotor, cfg)
-    except ImportError as e:
-        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+    rotor = rotor_of(args, cfg)
 
     def progress(d):
         if not args.json:

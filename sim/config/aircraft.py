@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from sim.config.schema import ConfigError, parse_table, spec
+from sim.config.toml_tables import Table, read_toml
 
 __all__ = [
     "AircraftConfig",
@@ -52,7 +52,12 @@ class Vehicle:
     -iyz], [-ixz, -iyz, izz]]``). The hub keys (``hub_above_cg_m``, ``cg_ahead_of_hub_m``,
     ``shaft_tilt_forward_deg``) belong to the single-rotor layout; with ``[[main_rotors]]`` every rotor
     gives its own position and shaft.
-    """
+
+    ``cg_offset_x`` / ``cg_offset_y`` [m] (optional keys ``cg_offset_x_m``, ``cg_offset_y_m``, default 0):
+    the CG forward / to the right of the reference point at which the file gives every position and the
+    fuselage loads (the CG of the data, e.g. ``cg_ahead_of_hub``, or the rotors' ``position_m``);
+    :func:`sim.airframe.airframe_params` measures everything from the moved CG. The inertias are those of
+    the file (about the CG)."""
 
     source: str
     mass: float = spec("kg", gt=0.0)
@@ -65,6 +70,13 @@ class Vehicle:
     hub_above_cg: float | None = spec("m", ge=0.0, default=None)
     cg_ahead_of_hub: float | None = spec("m", default=None)
     shaft_tilt_forward: float | None = spec("deg", ge=-20.0, le=20.0, default=None)
+    # optional: the centre of gravity moved from the reference point at which every position of the file
+    # (hub, tail rotor, tailplane, fin) and the fuselage's loads are given (body axes: forward, right)
+    cg_offset_x: float = spec("m", ge=-1.0, le=1.0, default=0.0)
+    cg_offset_y: float = spec("m", ge=-1.0, le=1.0, default=0.0)
+    # drive train (optional): engine power = rotor shaft powers / transmission_efficiency + accessory_power
+    transmission_efficiency: float = spec("-", gt=0.5, le=1.0, default=1.0)
+    accessory_power: float = spec("W", ge=0.0, default=0.0)
 
     def __post_init__(self):
         if self.ixx * self.izz - self.ixz**2 <= 0.0:
@@ -119,6 +131,9 @@ class MainRotor:
     flap_inertia: float = spec("kg_m2", gt=0.0)
     flap_spring: float = spec("N_m_per_rad", ge=0.0)
     induced_power_factor: float = spec("-", ge=1.0, le=1.5, default=1.0)
+    # wake-curvature factor K_R of the full model's inflow (sim.rotor.aeroelastic.inflow), used only when
+    # the rotor option wake_curvature is on
+    wake_curvature_factor: float = spec("-", ge=0.0, le=5.0, default=0.0)
 
     @property
     def solidity(self) -> float:
@@ -264,6 +279,8 @@ class Fuselage:
     reference_length: float = spec("m", gt=0.0)
     plan_area: float = spec("m2", gt=0.0)
     side_area: float = spec("m2", gt=0.0)
+    # drag area of the rotor hub and mast (optional), acting at the hub (sim.core.fuselage.hub_drag_add)
+    hub_drag_area: float = spec("m2", ge=0.0, default=0.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -516,13 +533,11 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
         For a missing, unknown, mistyped or non-physical value, naming the file and the key.
     """
     path = aircraft_path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: aircraft file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, "aircraft file", missing=ConfigError)
+    top = Table(data, path)
+    multi = "main_rotors" in data
+    top.check_keys(("schema_version", "name", *(
+        (*_MULTI_REQUIRED, *_MULTI_OPTIONAL) if multi else (*_SECTIONS, *_OPTIONAL_SINGLE))))
     version = data.get("schema_version")
     if version != SCHEMA_VERSION:
         raise ConfigError(
@@ -530,30 +545,21 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{path}: missing key name (the aircraft name)")
-    if "main_rotors" in data:
-        return _load_multi(data, path, name)
-    return _load_single(data, path, name)
+    if multi:
+        return _load_multi(top, path, name)
+    return _load_single(top, path, name)
 
 
-def _check_top(data: dict, path: Path, allowed) -> None:
-    unknown = sorted(set(data) - set(allowed) - {"schema_version", "name"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s): {', '.join(unknown)}")
-
-
-def _load_single(data: dict, path: Path, name: str) -> AircraftConfig:
-    _check_top(data, path, set(_SECTIONS) | set(_OPTIONAL_SINGLE))
-    sections = {}
-    for key, cls in _SECTIONS.items():
-        if key not in data:
-            raise ConfigError(f"{path}: missing table [{key}]")
-        sections[key] = parse_table(cls, data[key], path, key)
+def _load_single(top: Table, path: Path, name: str) -> AircraftConfig:
+    sections = {key: parse_table(cls, top.table(key, required=True), path, key)
+                for key, cls in _SECTIONS.items()}
     v = sections["vehicle"]
     for f in _HUB_KEYS:
         if getattr(v, f) is None:
             raise ConfigError(f"{path}: missing key vehicle.{_HUB_TOML[f]} (the single-rotor layout gives "
                               f"the hub position and shaft tilt in [vehicle])")
-    hinges = parse_table(Hinges, data["hinges"], path, "hinges") if "hinges" in data else None
+    ht = top.table("hinges")
+    hinges = parse_table(Hinges, ht, path, "hinges") if ht is not None else None
     mr, blade = sections["main_rotor"], sections["blade"]
     _check_design(path, "", mr, blade, hinges)
     placement = RotorPlacement(
@@ -561,8 +567,9 @@ def _load_single(data: dict, path: Path, name: str) -> AircraftConfig:
         position=(-v.cg_ahead_of_hub, 0.0, -v.hub_above_cg), shaft_tilt_forward=v.shaft_tilt_forward,
         shaft_tilt_right=0.0, rotation="anticlockwise", model="rom", database=None)
     entry = MainRotorEntry(placement, mr, blade, sections["airfoil"], hinges)
-    if "mixing" in data:
-        mixing = _parse_mixing(data["mixing"], path, (entry,), True)
+    mt = top.table("mixing")
+    if mt is not None:
+        mixing = _parse_mixing(mt, path, (entry,), True)
     else:
         mixing = single_rotor_mixing(mr, sections["tail_rotor"])
     return AircraftConfig(name=name, path=str(path), hinges=hinges, rotors=(entry,), mixing=mixing,
@@ -623,18 +630,10 @@ def single_rotor_mixing(mr: MainRotor, tr: TailRotor | None) -> Mixing:
                   pitches=tuple(pitches), offset=tuple(offset), matrix=tuple(matrix))
 
 
-def _parse_mixing(table, path: Path, rotors, has_tail: bool) -> Mixing:
-    if not isinstance(table, dict):
-        raise ConfigError(f"{path}: [mixing] must be a table, got {type(table).__name__}")
-    allowed = {"source", "pitches", "offset_deg", "matrix_deg"}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(f"{path}: unknown key(s) in [mixing]: {', '.join(unknown)} (keys: "
-                          f"{', '.join(sorted(allowed))})")
-    for key in sorted(allowed):
-        if key not in table:
-            raise ConfigError(f"{path}: missing key mixing.{key}")
-    pitches = table["pitches"]
+def _parse_mixing(tb: Table, path: Path, rotors, has_tail: bool) -> Mixing:
+    keys = ("source", "pitches", "offset_deg", "matrix_deg")
+    tb.check_keys(keys, required=keys)
+    pitches = tb.get("pitches")
     want = [f"{e.name}.{p}" for e in rotors for p in ROTOR_PITCHES] + ([TAIL_PITCH] if has_tail else [])
     if not isinstance(pitches, list) or not all(isinstance(p, str) for p in pitches):
         raise ConfigError(f"{path}: mixing.pitches = {pitches!r}: expected a list of names such as "
@@ -648,11 +647,11 @@ def _parse_mixing(table, path: Path, rotors, has_tail: bool) -> Mixing:
             f"missing {missing}" if missing else "") if x)
         raise ConfigError(f"{path}: mixing.pitches = {pitches!r}: {what} (need each of {want} once)")
     n = len(pitches)
-    off = table["offset_deg"]
+    off = tb.get("offset_deg")
     if not isinstance(off, list) or len(off) != n:
         raise ConfigError(f"{path}: mixing.offset_deg = {off!r}: expected {n} values, one per pitch "
                           f"of mixing.pitches")
-    mat = table["matrix_deg"]
+    mat = tb.get("matrix_deg")
     if (not isinstance(mat, list) or len(mat) != n
             or not all(isinstance(r, list) and len(r) == len(INCEPTORS) for r in mat)):
         shape = (f"{len(mat)} rows of lengths {[len(r) if isinstance(r, list) else '-' for r in mat]}"
@@ -669,46 +668,42 @@ def _parse_mixing(table, path: Path, rotors, has_tail: bool) -> Mixing:
     offset = tuple(num(v, f"mixing.offset_deg[{i}]") for i, v in enumerate(off))
     matrix = tuple(tuple(num(v, f"mixing.matrix_deg[{i}][{j}]") for j, v in enumerate(r))
                    for i, r in enumerate(mat))
-    return Mixing(source=str(table["source"]), pitches=tuple(pitches), offset=offset, matrix=matrix)
+    source = str(tb.get("source"))
+    tb.finish()
+    return Mixing(source=source, pitches=tuple(pitches), offset=offset, matrix=matrix)
 
 
-def _load_multi(data: dict, path: Path, name: str) -> AircraftConfig:
-    _check_top(data, path, set(_MULTI_REQUIRED) | set(_MULTI_OPTIONAL))
+def _load_multi(top: Table, path: Path, name: str) -> AircraftConfig:
     for key in _MULTI_REQUIRED:
-        if key not in data:
+        if not top.has(key):
             raise ConfigError(f"{path}: missing table [{key}] (layout with [[main_rotors]])")
-    vehicle = parse_table(Vehicle, data["vehicle"], path, "vehicle")
+    vehicle = parse_table(Vehicle, top.table("vehicle", required=True), path, "vehicle")
     for f in _HUB_KEYS:
         if getattr(vehicle, f) is not None:
             raise ConfigError(f"{path}: vehicle.{_HUB_TOML[f]}: with [[main_rotors]] each rotor gives its "
                               f"own position_m and shaft tilt; remove it from [vehicle]")
-    designs_t = data["designs"]
-    if not isinstance(designs_t, dict) or not designs_t:
+    designs_t = top.table("designs", required=True)
+    if not designs_t.t:
         raise ConfigError(f"{path}: [designs] must hold at least one rotor design ([designs.NAME.main_rotor] "
                           f"...)")
     designs = {}
-    for dname, dt in designs_t.items():
-        pre = f"designs.{dname}"
-        if not isinstance(dt, dict):
-            raise ConfigError(f"{path}: [{pre}] must be a table")
-        unknown = sorted(set(dt) - set(_DESIGN_SECTIONS) - {"hinges"})
-        if unknown:
-            raise ConfigError(f"{path}: unknown key(s) in [{pre}]: {', '.join(unknown)} (tables: main_rotor, "
-                              f"blade, airfoil, hinges)")
-        parts = {}
-        for key, cls in _DESIGN_SECTIONS.items():
-            if key not in dt:
-                raise ConfigError(f"{path}: missing table [{pre}.{key}]")
-            parts[key] = parse_table(cls, dt[key], path, f"{pre}.{key}")
-        hinges = parse_table(Hinges, dt["hinges"], path, f"{pre}.hinges") if "hinges" in dt else None
-        _check_design(path, pre + ".", parts["main_rotor"], parts["blade"], hinges)
+    for dname in list(designs_t.t):
+        dt = designs_t.table(dname, required=True)
+        dt.check_keys((*_DESIGN_SECTIONS, "hinges"), required=tuple(_DESIGN_SECTIONS))
+        parts = {key: parse_table(cls, dt.table(key, required=True), path, dt.key(key))
+                 for key, cls in _DESIGN_SECTIONS.items()}
+        ht = dt.table("hinges")
+        hinges = parse_table(Hinges, ht, path, dt.key("hinges")) if ht is not None else None
+        dt.finish()
+        _check_design(path, dt.prefix + ".", parts["main_rotor"], parts["blade"], hinges)
         designs[dname] = (parts["main_rotor"], parts["blade"], parts["airfoil"], hinges)
-    entries_t = data["main_rotors"]
-    if not isinstance(entries_t, list) or not entries_t:
+    designs_t.finish()
+    entries_t = top.array_of_tables("main_rotors")
+    if not entries_t:
         raise ConfigError(f"{path}: [[main_rotors]] must be an array of tables with at least one rotor")
     entries = []
     for i, et in enumerate(entries_t):
-        pl = parse_table(RotorPlacement, et, path, f"main_rotors[{i}]")
+        pl = parse_table(RotorPlacement, et, path, et.prefix)
         if pl.design not in designs:
             raise ConfigError(f"{path}: main_rotors[{i}].design = {pl.design!r}: no [designs.{pl.design}] "
                               f"(designs: {', '.join(designs)})")
@@ -721,12 +716,14 @@ def _load_multi(data: dict, path: Path, name: str) -> AircraftConfig:
                 db = (path.parent / db).resolve()
             pl = dataclasses.replace(pl, database=str(db))
         entries.append(MainRotorEntry(pl, *designs[pl.design]))
-    opt = {k: (parse_table(cls, data[k], path, k) if k in data else None)
-           for k, cls in _MULTI_OPTIONAL.items()}
-    mixing = _parse_mixing(data["mixing"], path, entries, opt["tail_rotor"] is not None)
+    opt = {}
+    for k, cls in _MULTI_OPTIONAL.items():
+        t = top.table(k)
+        opt[k] = parse_table(cls, t, path, k) if t is not None else None
+    mixing = _parse_mixing(top.table("mixing", required=True), path, entries, opt["tail_rotor"] is not None)
+    fuselage = parse_table(Fuselage, top.table("fuselage", required=True), path, "fuselage")
     first = entries[0]
     return AircraftConfig(
         name=name, path=str(path), vehicle=vehicle, main_rotor=first.main_rotor, blade=first.blade,
         airfoil=first.airfoil, tail_rotor=opt["tail_rotor"], tailplane=opt["tailplane"], fin=opt["fin"],
-        fuselage=parse_table(Fuselage, data["fuselage"], path, "fuselage"), hinges=first.hinges,
-        rotors=tuple(entries), mixing=mixing)
+        fuselage=fuselage, hinges=first.hinges, rotors=tuple(entries), mixing=mixing)

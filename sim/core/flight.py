@@ -1,4 +1,4 @@
-"""The whole flight-loop frame as one compiled kernel flying blocks of frames per call (DESIGN.md, One frame).
+"""The whole flight-loop frame as one compiled kernel flying blocks of frames per call (docs/flight_loop.md).
 
 Frame ``k`` (start time ``t_k = k dt``) of :func:`flight_frames`:
 
@@ -17,7 +17,8 @@ Frame ``k`` (start time ``t_k = k dt``) of :func:`flight_frames`:
    state and the record hub motion (:func:`sim.core.airframe.airframe_frame_body`), and a check that the
    new state is finite;
 6. the record row of the new state (:func:`record_row`, the columns of ``sim.io.frame.VEHICLE_CHANNELS``
-   then each rotor's own channels), then the stop checks over that row (:class:`StopTable`).
+   then each rotor's own channels), then the stop checks over that row
+   (:class:`sim.core.stop_table.StopTable`).
 
 :func:`flight_frames` is a compiled generator: each resume flies frames ``ctl[C_K]`` .. ``ctl[C_END] - 1``
 and stops early at the first event that needs Python (bits of ``ctl[C_EVENT]``): a stop condition, a ROM's
@@ -41,14 +42,15 @@ from sim.core.actuators import STATUS_NAN, _clip_inceptors
 from sim.core.airframe import D_AIRSPEED, D_TR_POWER, STATUS_NONFINITE, STATUS_OK, airframe_frame_body
 from sim.core.pilot_law import pilot_step
 from sim.core.rotors import RS_OK, rotor_state_values, step_rotors
+from sim.core.stop_table import first_crossed as _first_crossed
 from sim.core.wind import dryden_step
 
 __all__ = [
-    "FlightPlan", "Actuators", "GcsInput", "FlightVars", "Turbulence", "Record", "StopTable",
+    "FlightPlan", "Actuators", "GcsInput", "FlightVars", "Turbulence", "Record",
     "flight_frames", "fly_frames", "record_row", "C_K", "C_END", "C_EVENT", "C_ERROR", "C_ROTOR",
     "C_CODE", "C_ROW0", "N_CTL", "E_BLOCK", "E_FLAG", "E_STOP", "E_ERROR", "E_END", "ERR_INCEPTOR",
     "ERR_ROTOR",
-    "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS", "STOP_TIME_TOLERANCE_S",
+    "ERR_AIRFRAME", "GCS_NONE", "GCS_DIRECT", "GCS_SAS",
     "first_crossed", "N_VEHICLE", "REC_T", "REC_INC", "REC_PITCH", "REC_HUB", "REC_POWER", "REC_MU",
     "REC_OE", "REC_FRAME_WALL",
 ]
@@ -86,9 +88,6 @@ E_END = 16
 ERR_INCEPTOR, ERR_ROTOR, ERR_AIRFRAME = 1, 2, 3
 
 GCS_NONE, GCS_DIRECT, GCS_SAS = 0, 1, 2
-
-STOP_TIME_TOLERANCE_S = 1e-9
-"""[s] A frame ending within this of the stop time ends the run (frame times are multiples of dt)."""
 
 # columns of the vehicle part of the record (sim.io.frame.VEHICLE_CHANNELS; tests check they agree)
 REC_T = 0
@@ -199,21 +198,6 @@ class Record(NamedTuple):
     o3: np.ndarray
 
 
-class StopTable(NamedTuple):
-    """Stop conditions over the record row (the scenario's, as data): the run stops after the first frame
-    whose row has, for a limit ``i``, ``v < lower[i]`` or ``v > upper[i]`` with ``v = row[channel[i]]``
-    (``|v|`` where ``use_abs[i]``), or ``row[time_channel] >= time - STOP_TIME_TOLERANCE_S``
-    (:func:`first_crossed`). ``channel`` (n,) int64, ``lower``, ``upper`` (n,) [SI] (-inf / inf: none),
-    ``use_abs`` (n,) bool, ``time`` [s] (inf: none)."""
-
-    channel: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    use_abs: np.ndarray
-    time_channel: int
-    time: float
-
-
 @njit  # not inlined: the kernel calls it twice (row 0, every frame)
 def record_row(row, t, x, xdot, diag, inc, rs, roms, fulls, hm_rec, ap, rec, pitch):
     """The record row of the state ``x`` (derivative ``xdot``, diagnostics ``diag``, first rotor's hub
@@ -297,21 +281,8 @@ def record_row(row, t, x, xdot, diag, inc, rs, roms, fulls, hm_rec, ap, rec, pit
     rotor_state_values(rs, roms, fulls, row, rec.state_cols)
 
 
-@njit(inline="always")
-def first_crossed(lim, row):
-    """Index of the first limit of ``lim`` (:class:`StopTable`) the record ``row`` crosses,
-    ``len(lim.channel)`` for the stop time, -1 for none (a NaN crosses nothing: divergence is the frame's
-    own check)."""
-    n = lim.channel.shape[0]
-    for i in range(n):
-        v = row[lim.channel[i]]
-        if lim.use_abs[i]:
-            v = abs(v)
-        if v < lim.lower[i] or v > lim.upper[i]:
-            return i
-    if row[lim.time_channel] >= lim.time - STOP_TIME_TOLERANCE_S:
-        return n
-    return -1
+first_crossed = njit(inline="always")(_first_crossed)
+"""The compiled :func:`sim.core.stop_table.first_crossed` (the same function)."""
 
 
 @njit(inline="always")
@@ -409,8 +380,8 @@ def fly_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, 
     :class:`GcsInput`; ``fv`` :class:`FlightVars`; ``turb`` :class:`Turbulence`; ``ap``
     ``sim.core.airframe.AirframeParams``; ``rs``, ``roms``, ``fulls`` the rotors
     (:mod:`sim.core.rotors`); ``tb``, ``ps`` the pilot model (:mod:`sim.core.pilot_law`; flown when
-    ``tb.consts[2]`` is 1); ``rec`` :class:`Record`; ``stops`` :class:`StopTable`; ``trace`` (n, n_rotors,
-    N_TRACE) the rotors' inputs per frame (or (0, n_rotors, N_TRACE)).
+    ``tb.consts[2]`` is 1); ``rec`` :class:`Record`; ``stops`` :class:`sim.core.stop_table.StopTable`;
+    ``trace`` (n, n_rotors, N_TRACE) the rotors' inputs per frame (or (0, n_rotors, N_TRACE)).
     """
     if ctl[C_ROW0] != 0:
         ctl[C_ROW0] = 0

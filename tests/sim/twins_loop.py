@@ -27,7 +27,7 @@ from sim.core.airframe import (
     airframe_work,
     hub_motion_kernel,
 )
-from sim.loop import _pilot_state
+from sim.pilot import pilot_state as _pilot_state
 from sim.rotor.contract import HubMotion, RotorControls
 from sim.rotor.kernel import RotorRateFilter, uses_rate_filter
 
@@ -155,6 +155,6 @@ def twin_fly(fl, n_frames=None, gcs_inputs=None):
             bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(x[i])]
             return rows, k, f"t = {t + dt:.3f} s: airframe diverged (non-finite {bad or 'derivative'})"
         _fill(fl, rows[k + 1], times[k + 1], x, xdot, diag, loads, inceptors, pitch, hm_rec)
-        if fl._stop_condition(rows[k + 1]):
+        if fl.scenario.stop.check_row(rows[k + 1], fl.schema):
             return rows, k + 1, None
     return rows, n, None

@@ -55,14 +55,12 @@ about +x_b (nose up). The elastic deflections are u(r, t) = Σ_k q_k(t) u_k(r), 
   (e.g. Σ weight · m · w_k = ∫ m w_k dr).
 
 Fan plot: :func:`fan_plot` (frequencies vs rotor speed) and :func:`save_fan_plot` (matplotlib PNG).
-Reference: reference/rotor-models.md §4.4; Hodges & Dowell, NASA TN D-7818 (1974).
+Reference: Hodges & Dowell, NASA TN D-7818 (1974); the rotating uniform cantilever of Wright et al. (1982).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from typing import NamedTuple
 
 import numpy as np
@@ -469,14 +467,10 @@ def save_fan_plot(fan: dict, path, max_per_rev: int = 8, title: str = "Blade fan
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8, ncol=2)
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=d)
-    os.close(fd)
+    from rotor_db.atomic import atomic_open
+
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
+        with atomic_open(path, "wb") as fh:
+            fig.savefig(fh, format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -166,6 +166,8 @@ class AeroelasticRotor:
             self.y[:] = 0.0
             # momentum-theory guess of the mean inflow (Peters-He: lambda0 = phi_1^0 alpha_1^0)
             self.y[2 * self.nb * self.n_modes] = 0.05 / float(self.model.params.ph_eq_scale[0])
+            if self.model.params.n_ua:  # unsteady aerodynamics: fast lags start in equilibrium (tau < 0)
+                self.y[-1] = -1.0
             return
         if isinstance(trim_state, dict):
             y = np.asarray(trim_state["y"], dtype=float)
@@ -426,6 +428,13 @@ class AeroelasticRotor:
         from sim.rotor.aeroelastic.trim import periodic_state
 
         return periodic_state(self, hub, controls, tol=tol, per_tol=per_tol).mean.copy()
+
+    def power_split(self, hub: HubMotion, controls: RotorControls):
+        """Shaft, induced, profile and propulsive power [W] of the periodic state at (hub, controls)
+        (:func:`sim.rotor.aeroelastic.power.rotor_power_split`); the rotor is left in that state."""
+        from sim.rotor.aeroelastic.power import rotor_power_split
+
+        return rotor_power_split(self, hub, controls)
 
     @property
     def state_channels(self) -> tuple:

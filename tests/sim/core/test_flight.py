@@ -183,18 +183,18 @@ def test_non_finite_inceptor_raises_the_actuators_error_with_the_pitches_held():
        st.sampled_from([None, 0.3]), st.sampled_from([None, 1.0]), st.sampled_from([None, 60.0]),
        st.sampled_from([None, 5.0]))
 def test_the_compiled_stop_table_is_the_scenarios_check(v, lo, hi, roll, pitch, rate, fast, slow):
-    """The kernel's stop table (row values against bounds) fires exactly when the Python check gives a
-    reason, on rows of random altitude, attitude, rates and airspeed."""
+    """The kernel's compiled stop check over the scenario's stop table fires exactly when the scenario's
+    check gives a reason, on rows of random altitude, attitude, rates and airspeed."""
+    from sim.io.frame import vehicle_schema
+
     stop = StopConditions(altitude_below=lo, altitude_above=hi, roll_limit=roll, pitch_limit=pitch,
                           rate_limit=rate, speed_above=fast, speed_below=slow)
-    fl = object.__new__(Flight)
-    fl.scenario = type("S", (), {"stop": stop})()
     row = np.zeros(len(NAMES))
     vals = (v[0], v[1] / 500, v[2] / 1000, v[3] / 400, v[4] / 300, abs(v[5]) / 10)
     for name, val in zip(("alt", "phi", "theta", "p", "r", "airspeed"), vals, strict=True):
         row[NAMES.index(name)] = val
-    table = fl._stop_table()
-    assert (F.first_crossed(table, row) >= 0) == (fl._stop_condition(row) is not None)
+    table = stop.limits(vehicle_schema())
+    assert (F.first_crossed(table, row) >= 0) == (stop.check_row(row) is not None)
 
 
 def test_no_allocation_per_frame():

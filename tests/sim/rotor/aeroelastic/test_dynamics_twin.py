@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from sim.rotor.aeroelastic import dynamics as dyn
-from sim.rotor.aeroelastic.aero import section_loads, section_loads_indicial
+from sim.rotor.aeroelastic.aero import INDICIAL_N_LAG, section_loads, section_loads_indicial
 from sim.rotor.aeroelastic.inflow import pitt_peters_derivs
 from sim.rotor.aeroelastic.peters_he import layout, peters_he_derivs, radial_shape, workspace_size
 from sim.rotor.aeroelastic.rotor import AeroelasticRotor
@@ -60,11 +60,14 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
     iua = il + n_in
     tau = np.zeros(n_in)
     dy = np.zeros_like(y)
+    if unsteady:
+        dy[-1] = 1.0  # the clock of the fast lags (advanced exactly, not by the RK4 step)
     hub = np.zeros(6)
     hub_a = np.zeros(6)
     root = np.zeros((nb, 6))
     zhat = np.array([0.0, 0.0, 1.0])
     xhat = np.array([1.0, 0.0, 0.0])
+    tpp = np.zeros(4)  # sums of the tip flapping and its rate times cos, sin psi_b
     for b in range(nb):
         ps = psi + 2 * math.pi * b / nb
         T = T_blade(ps)
@@ -87,8 +90,13 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
         p = np.stack((x - ufs, v, w), axis=1)
         pdot = np.stack((-ufsd, vd, wd), axis=1)
         A = a0 + np.cross(alpha, p) + np.cross(omega, np.cross(omega, p)) + 2 * np.cross(omega, pdot)
+        # the same without the hub angular velocity (the ablation switches)
+        A0 = (a0 + np.cross(Om * zhat, np.cross(Om * zhat, p)) + 2 * np.cross(Om * zhat, pdot))
         m = P.mass[:, None]
-        fI = -m * A
+        fI = -m * (A0 + P.hub_rate_blades * (A - A0))
+        fL = -m * (A0 + P.hub_rate_loads * (A - A0))
+        tw, twd = P.W_tip @ q, P.W_tip @ qd
+        tpp += (tw * math.cos(ps), tw * math.sin(ps), twd * math.cos(ps), twd * math.sin(ps))
         theta_g = th_c + P.twist * x / R
         th_t = theta_g + ph
         # section inertia tensor in the blade frame and Euler's equation (rigid pitch acceleration)
@@ -110,7 +118,8 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
             if P.aero[j] == 0:
                 continue
             if lay is None:
-                lam_loc = P.kappa * (lam[0] + x[j] / R * (lam[1] * math.sin(ps) + lam[2] * math.cos(ps)))
+                lam_loc = P.kappa * (lam[0] + P.harmonic_inflow * x[j] / R * (lam[1] * math.sin(ps)
+                                                                              + lam[2] * math.cos(ps)))
             else:  # Peters-He: the shapes from their closed form, trigonometry directly
                 hs = zip(lay.harm, lay.is_sin, strict=True)
                 trig = [math.sin(r * ps) if sn else math.cos(r * ps) for r, sn in hs]
@@ -126,8 +135,12 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
                     Om * Wrot[0])
             if unsteady:
                 iz = iua + 2 * (b * x.size + j)
+                ilag = iua + 2 * nb * x.size + INDICIAL_N_LAG * (b * x.size + j)
                 xd = np.zeros(2)
-                fx, fy, fz, mx, _, _ = section_loads_indicial(*args, y[iz], y[iz + 1], xd)
+                lag = y[ilag : ilag + INDICIAL_N_LAG]
+                fx, fy, fz, mx, _, _ = section_loads_indicial(
+                    *args, y[iz], y[iz + 1], lag, y[-1], xd, np.zeros(INDICIAL_N_LAG)
+                )
                 dy[iz : iz + 2] = xd
             else:
                 fx, fy, fz, mx, _, _ = section_loads(*args)
@@ -149,9 +162,10 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
         qdd = P.Minv @ (Q - P.C @ qd - K @ q)
         dy[b * n : (b + 1) * n] = qd
         dy[nb * n + b * n : nb * n + (b + 1) * n] = qdd
-        # root loads: full distributed loads, incl. elastic accelerations
-        pdd = np.stack((0 * x, P.V.T @ qdd, P.W.T @ qdd), axis=1)
-        f_full = fI + fa - m * pdd
+        # root loads: full distributed loads, incl. elastic accelerations (radial: the foreshortening's)
+        udd = np.einsum("i,jik,k->j", qd, P.G, qd) + np.einsum("i,jik,k->j", q, P.G, qdd)
+        pdd = np.stack((-udd, P.V.T @ qdd, P.W.T @ qdd), axis=1)
+        f_full = fL + fa - m * pdd
         m_full = mI + ma - P.mass * P.kmsq * (P.PHI.T @ qdd)
         F_b = P.wq @ f_full
         M_b = P.wq @ (np.cross(p, f_full) + np.outer(m_full, xhat))
@@ -174,8 +188,23 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
         return dy, hub, hub_a, root
     qa = rho * math.pi * R**2 * (Om * R) ** 2 / P.inflow_scale
     out = np.zeros(3)
+    mu = vel / (Om * R)
+    if P.harmonic_inflow == 0.0:  # uniform momentum inflow, the harmonics relax to zero
+        vt = math.hypot(math.hypot(mu[0], mu[1]), -mu[2] + lam[0])
+        out = np.array([(-hub_a[2] / qa - 2 * vt * lam[0]) / (8 / (3 * math.pi)), -lam[1], -lam[2]])
+        dy[il : il + 3] = Om * out
+        return dy, hub, hub_a, root
+    lam_pp = lam.copy()
+    if P.wake_curvature:
+        # tip-path-plane rates: hub rates plus the rates of the disc tilt (multiblade coordinates)
+        sc = 2.0 / (nb * P.flap_arm)
+        b1c, b1s = sc * tpp[0], sc * tpp[1]
+        p_tpp = om_h[0] - (sc * tpp[3] + Om * b1c)
+        q_tpp = om_h[1] - (sc * tpp[2] - Om * b1s)
+        vt = math.hypot(math.hypot(mu[0], mu[1]), -mu[2] + lam[0])
+        lam_pp[1:] -= P.wake_curvature * lam[0] / vt * np.array([p_tpp, q_tpp]) / Om
     pitt_peters_derivs(
-        lam.copy(),
+        lam_pp,
         -hub_a[2] / qa,
         hub_a[3] / (qa * R),
         hub_a[4] / (qa * R),
@@ -188,11 +217,14 @@ def twin(P, tab, y, psi, inp, theta_ref0, opts=None):
     return dy, hub, hub_a, root
 
 
-@pytest.fixture(scope="module", params=[("quasi-steady", "pitt-peters"), ("unsteady", "peters-he")],
-                ids=["default", "unsteady-peters-he"])
+@pytest.fixture(scope="module", params=[{}, {"aero": "unsteady", "inflow": "peters-he"},
+                                        {"wake_curvature": False}, {"inflow": "uniform"},
+                                        {"hub_rate_blades": False, "hub_rate_loads": False},
+                                        {"hub_rate_loads": False}, {"blade": "rigid"}],
+                ids=["default", "unsteady-peters-he", "no-curvature", "uniform-inflow", "no-hub-rate",
+                     "no-hub-rate-loads", "rigid"])
 def rotor(request):
-    aero, inflow = request.param
-    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0, aero=aero, inflow=inflow)
+    return AeroelasticRotor(tip_loss_B=1.0, theta_ref_deg=6.0, **request.param)
 
 
 def test_kernel_matches_numpy_twin(rotor):
@@ -208,7 +240,9 @@ def test_kernel_matches_numpy_twin(rotor):
     else:
         y[il : il + P.n_inflow] = rng.normal(size=P.n_inflow) * 0.002
         y[il] = 0.04 / math.sqrt(3.0)
-    y[il + P.n_inflow :] = rng.normal(size=P.n_ua) * 2.0  # indicial states [m/s]
+    y[il + P.n_inflow :] = rng.normal(size=P.n_ua) * 2.0  # indicial states [m/s], stored inputs
+    if P.n_ua:
+        y[-1] = 1.3e-3  # time [s] since the fast lags were stored
     inp = np.array(
         [
             38.0,

@@ -118,7 +118,7 @@ def test_hover_pitt_peters_inflow_is_momentum_theory(rotor_no_tip_loss, rotor):
 
 def test_hover_development_check_collective(rotor):
     """Isolated rotor in hover carrying 2200 kg (-Z = 2200 g, blade weight included in the hub loads)
-    needs theta0 within 1 deg of 14.3 deg (r = 0 reference; reference/bo105.md)."""
+    needs theta0 within 1 deg of 14.3 deg (r = 0 reference; docs/bo105_data.md)."""
     rotor.reset()
     tr = trim_rotor(rotor, steady_hub_motion(0.0, 0.0), W_2200)
     assert abs(-tr.periodic.mean[2] - W_2200) / W_2200 < 2e-3
@@ -221,7 +221,7 @@ def test_shaft_yaw_rate_is_a_change_of_rotor_speed(rotor):
     for h, c in ((hub._replace(omega_b=np.array([0.0, 0.0, r])), RotorControls(0.21, 0.0, 0.0, om)),
                  (hub, RotorControls(0.21, 0.0, 0.0, om - r))):
         rotor.reset()
-        ps = periodic_state(rotor, h, c, tol=1e-6, max_revs=200)
+        ps = periodic_state(rotor, h, c, tol=1e-8, per_tol=2e-5, max_revs=300)
         out.append((ps.mean, ps.rev.tip[-1, 0]))
     (mA, tA), (mB, tB) = out
     T = -mB[2]

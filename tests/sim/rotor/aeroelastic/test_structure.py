@@ -1,4 +1,5 @@
-"""Rotating-beam FEM of the blade against analytic results (reference/rotor-models.md §4.4)."""
+"""Rotating-beam FEM of the blade against analytic results (Hodges and Dowell, NASA TN D-7818, 1974; the
+rotating uniform cantilever of Wright et al. 1982)."""
 
 import math
 
@@ -197,7 +198,7 @@ def test_tension_closed_form_with_hub_offset():
 def test_config_structure_is_dimensional():
     cfg = load_aircraft()
     s = structure_from_config(cfg)
-    R, om, m0 = cfg.main_rotor.radius, cfg.main_rotor.omega, 6.46
+    R, om, m0 = cfg.main_rotor.radius, cfg.main_rotor.omega, cfg.blade.mass_per_length
     assert s.clamp == pytest.approx(0.02 * R)
     assert s.ei_flap[0] == pytest.approx(0.0108 * m0 * om**2 * R**4)
     assert s.k_m2[0] == pytest.approx(0.0283 * R)
