@@ -5,7 +5,8 @@ Mass bookkeeping. The main-rotor hub loads returned by a rotor include the blade
 (the rotor computes the blade inertial loads with the specific force and the angular motion of the hub).
 The rigid body integrated by the airframe is therefore the vehicle WITHOUT the main-rotor blades:
 
-- blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``) to the tip,
+- blade mass ``m_b = N_b * integral of m(r) dr`` from the clamp (``clamp_offset_r_over_R``; the inboard
+  hinge of an articulated blade) to the tip,
   with ``m(r)`` the ``[blade]`` mass distribution (uniform Bo-105 blade: 4 x m0 x 0.98 R);
 - rigid-body mass ``m_vehicle - m_b``; its CG sits at ``c = -m_b r_hub / (m_vehicle - m_b)`` from the
   vehicle CG O (so that the whole vehicle's CG stays at O with the blades' mass centred at the hub);
@@ -28,6 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sim.config.aircraft import is_multi_rotor
 from sim.conventions import G0, body_to_shaft_dcm
 from sim.core import state as S
 from sim.core.airframe import (
@@ -36,15 +38,17 @@ from sim.core.airframe import (
     STATUS_OK,
     AirframeParams,
     airframe_derivs,
-    hub_motion_kernel,
+    airframe_derivs_body,
+    hub_motion_at,
+    shaft_to_body_loads,
 )
 from sim.core.empennage import FIN, TAILPLANE, surface_params
 from sim.core.fuselage import fuselage_params
 from sim.core.rigid_body import rigid_body_params
 from sim.core.tail_rotor import tail_rotor_params
 
-__all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "hub_motion",
-           "hub_motion_array", "hub_position", "cg_offset"]
+__all__ = ["BladeMass", "blade_mass_properties", "airframe_params", "derivs", "derivs_body", "hub_motion",
+           "hub_motion_array", "rotor_loads_body", "hub_position", "cg_offset", "is_multi_rotor"]
 
 
 class BladeMass(NamedTuple):
@@ -69,27 +73,36 @@ def cg_offset(cfg) -> np.ndarray:
     return np.array([getattr(v, "cg_offset_x", 0.0), getattr(v, "cg_offset_y", 0.0), 0.0])
 
 
-def hub_position(cfg) -> np.ndarray:
-    """Hub centre from the vehicle CG, body axes [m]: ``(-cg_ahead_of_hub, 0, -hub_above_cg)`` minus the
-    CG offset (:func:`cg_offset`)."""
-    return np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg]) - cg_offset(cfg)
+def hub_position(cfg, rotor: int = 0) -> np.ndarray:
+    """Hub centre of main rotor ``rotor`` from the vehicle CG, body axes [m]: single-rotor layout
+    ``(-cg_ahead_of_hub, 0, -hub_above_cg)``, otherwise the rotor's ``position_m``, minus the CG offset
+    (:func:`cg_offset`)."""
+    if cfg.vehicle.hub_above_cg is not None:
+        r = np.array([-cfg.vehicle.cg_ahead_of_hub, 0.0, -cfg.vehicle.hub_above_cg])
+    else:
+        r = np.asarray(cfg.rotors[rotor].position, dtype=float)
+    return r - cg_offset(cfg)
 
 
-def blade_mass_properties(cfg, n: int = 4001) -> BladeMass:
-    """Blade mass, moments and inertia from the ``[blade]`` mass distribution (trapezoid on ``n`` points,
-    exact for the uniform blade's mass)."""
-    R = cfg.main_rotor.radius
-    nb = cfg.main_rotor.blades
-    xs = np.linspace(cfg.blade.clamp_offset, 1.0, n)
-    m = cfg.blade.distribution("mass_per_length", xs)
+def blade_mass_properties(cfg, n: int = 4001, rotor: int = 0) -> BladeMass:
+    """Blade mass, moments and inertia of main rotor ``rotor`` from its ``[blade]`` mass distribution
+    (trapezoid on ``n`` points, exact for the uniform blade's mass), from the clamp or the inboard hinge."""
+    c = cfg.for_rotor(rotor) if cfg.rotors else cfg
+    R = c.main_rotor.radius
+    nb = c.main_rotor.blades
+    xs = np.linspace(c.blade_root, 1.0, n)
+    m = c.blade.distribution("mass_per_length", xs)
     r = xs * R
     mb = float(np.trapezoid(m, r))
     s1 = float(np.trapezoid(m * r, r))
     J = float(np.trapezoid(m * r * r, r))
-    Ss = body_to_shaft_dcm(cfg.vehicle.shaft_tilt_forward)
+    if cfg.vehicle.shaft_tilt_forward is not None:
+        Ss = body_to_shaft_dcm(cfg.vehicle.shaft_tilt_forward)
+    else:
+        Ss = cfg.rotors[rotor].body_to_shaft
     I_shaft = np.diag([0.5 * nb * J, 0.5 * nb * J, nb * J])
     I_b = Ss.T @ I_shaft @ Ss
-    rh = hub_position(cfg)
+    rh = hub_position(cfg, rotor)
     I_b = I_b + nb * mb * (float(rh @ rh) * np.eye(3) - np.outer(rh, rh))
     return BladeMass(mb, nb * mb, s1, J, I_b)
 
@@ -116,6 +129,11 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
         Altitude of the NED origin [m]; ``dT`` ISA temperature offset [K].
     """
     v = cfg.vehicle
+    if is_multi_rotor(cfg):
+        return _multi_rotor_params(cfg, subtract_blades=subtract_blades,
+                                   subtract_blade_inertia=subtract_blade_inertia, tr_dynamic=tr_dynamic,
+                                   tr_spin=tr_spin, altitude0=altitude0, dT=dT, g=g, fuselage_kw=fuselage_kw,
+                                   surface_kw=surface_kw, fuselage_downwash=fuselage_downwash)
     rh = hub_position(cfg)
     inertia = np.array([[v.ixx, 0.0, -v.ixz], [0.0, v.iyy, 0.0], [-v.ixz, 0.0, v.izz]])
     mass = v.mass
@@ -152,6 +170,62 @@ def airframe_params(cfg, *, subtract_blades: bool = True, subtract_blade_inertia
     )
 
 
+class _Absent(NamedTuple):
+    """Stand-in data of a part the aircraft does not have: a tail rotor without blades (solidity 0: no
+    thrust, no torque; quasi-steady inflow, so its inflow state stays put) or a surface of zero area."""
+
+    radius: float = 1.0
+    omega: float = 1.0
+    solidity: float = 0.0
+    lift_slope: float = 5.7
+    profile_drag: float = 0.0
+    twist: float = 0.0
+    x: float = 0.0
+    z: float = 0.0
+    induced_power_factor: float = 1.0
+    area: float = 0.0
+    incidence: float = 0.0
+    cl_max: float = 1.0
+
+
+def _multi_rotor_params(cfg, *, subtract_blades, subtract_blade_inertia, tr_dynamic, tr_spin, altitude0,
+                        dT, g, fuselage_kw, surface_kw, fuselage_downwash) -> AirframeParams:
+    """:func:`airframe_params` of an aircraft with ``[[main_rotors]]``: the kernel's "hub" is the CG with
+    body axes (``r_hub = 0``, ``body_to_shaft = I``): ``sim.vehicle`` gives it the sum of every main
+    rotor's loads moved to the CG. The rigid body is the vehicle without the blades of every rotor (their
+    mass at each hub, module docstring); an absent tail rotor, tailplane or fin is a part that makes no
+    load (:class:`_Absent`)."""
+    v = cfg.vehicle
+    inertia = v.inertia
+    mass = v.mass
+    cg = np.zeros(3)
+    if subtract_blades:
+        first = np.zeros(3)
+        for i in range(cfg.n_rotors):
+            bm = blade_mass_properties(cfg, rotor=i)
+            mass -= bm.mass
+            first += bm.mass * hub_position(cfg, i)
+            if subtract_blade_inertia:
+                inertia = inertia - bm.inertia_body
+        cg = -first / mass
+    rb = rigid_body_params(mass, inertia[0, 0], inertia[1, 1], inertia[2, 2], -inertia[0, 2], cg=cg, g=g,
+                           ixy=-inertia[0, 1], iyz=-inertia[1, 2])
+    fkw = dict(fuselage_kw or {})
+    fkw.setdefault("k_wash", fuselage_downwash)
+    skw = dict(surface_kw or {})
+    absent = _Absent()
+    tp = surface_params(cfg.tailplane or absent, TAILPLANE, k_wash=0.0, **skw)
+    fin = surface_params(cfg.fin or absent, FIN, k_wash=0.0, **skw)
+    tr = (tail_rotor_params(cfg.tail_rotor, spin=tr_spin, dynamic=tr_dynamic) if cfg.tail_rotor is not None
+          else tail_rotor_params(absent, dynamic=False))
+    mr = cfg.main_rotor
+    off = cg_offset(cfg)  # every position of the file is from the reference point: from the CG, minus it
+    return AirframeParams(rb=rb, fus=fuselage_params(cfg.fuselage, **fkw), tp=tp._replace(r=tp.r - off),
+                          fin=fin._replace(r=fin.r - off), tr=tr._replace(r=tr.r - off), r_hub=np.zeros(3),
+                          r_fus=-off, body_to_shaft=np.eye(3), mr_radius=float(mr.radius),
+                          mr_omega=float(mr.omega), altitude0=float(altitude0), dT=float(dT))
+
+
 def _vec3(a, name) -> np.ndarray:
     out = np.zeros(3) if a is None else np.asarray(a, dtype=float).reshape(3)
     if not np.all(np.isfinite(out)):
@@ -181,12 +255,49 @@ def derivs(ap: AirframeParams, x, hub_loads, theta0_tail: float, wind_ned=None, 
     return out, diag
 
 
-def hub_motion_array(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None) -> np.ndarray:
-    """The (14,) hub-motion vector of :func:`sim.core.airframe.hub_motion_kernel`."""
+def hub_motion_array(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None, r_hub=None,
+                     shaft=None) -> np.ndarray:
+    """The (14,) hub-motion vector of :func:`sim.core.airframe.hub_motion_at` at the hub ``r_hub`` (3,)
+    [m, body axes from the reference point] with shaft axes ``shaft`` (3, 3), by default ``ap``'s main-rotor
+    hub (:func:`sim.core.airframe.hub_motion_kernel`): what the flight kernel gives every rotor."""
     out = np.empty(N_HUB_MOTION)
-    hub_motion_kernel(np.asarray(x, dtype=float), np.asarray(xdot, dtype=float), _vec3(wind_ned, "wind_ned"),
-                      _vec3(gust_body, "gust_body"), ap, out)
+    rh = ap.r_hub if r_hub is None else np.ascontiguousarray(r_hub, dtype=float).reshape(3)
+    sm = ap.body_to_shaft if shaft is None else np.ascontiguousarray(shaft, dtype=float).reshape(3, 3)
+    hub_motion_at(np.asarray(x, dtype=float), np.asarray(xdot, dtype=float), _vec3(wind_ned, "wind_ned"),
+                  _vec3(gust_body, "gust_body"), rh, sm, ap, out)
     return out
+
+
+def rotor_loads_body(loads, r_hubs, shafts) -> np.ndarray:
+    """(6,) the loads of several rotors, each (6,) in its shaft axes at its hub (``shafts[i]``,
+    ``r_hubs[i]``), as one load about the reference point in body axes
+    (:func:`sim.core.airframe.shaft_to_body_loads`, summed in list order as the flight kernel does)."""
+    tot = np.zeros(6)
+    tmp = np.empty(6)
+    for f, r, sm in zip(loads, r_hubs, shafts, strict=True):
+        shaft_to_body_loads(np.asarray(f, dtype=float).reshape(6), np.ascontiguousarray(sm, dtype=float),
+                            np.ascontiguousarray(r, dtype=float), tmp, 0)
+        tot += tmp
+    return tot
+
+
+def derivs_body(ap: AirframeParams, x, rotor_body, rotor_power: float, theta0_tail: float, wind_ned=None,
+                gust_body=None, v_i: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`derivs` with the rotors' loads given about the reference point in body axes (``rotor_body``
+    (6,), :func:`rotor_loads_body`) and their shaft power [W]: the airframe derivative of an aircraft with
+    any number of rotors (:func:`sim.core.airframe.airframe_derivs_body`, as the flight kernel)."""
+    x = np.asarray(x, dtype=float)
+    if x.shape != (S.N_STATE,):
+        raise ValueError(f"derivs_body: state must have shape ({S.N_STATE},), got {x.shape}")
+    rb = np.asarray(rotor_body, dtype=float).reshape(6)
+    out = np.empty(S.N_STATE)
+    diag = np.empty(N_DIAG)
+    st = airframe_derivs_body(x, rb, float(rotor_power), float(theta0_tail), _vec3(wind_ned, "wind_ned"),
+                              _vec3(gust_body, "gust_body"), float(v_i), ap, out, diag, np.empty(12))
+    if st != STATUS_OK:
+        bad = [S.STATE_NAMES[i] for i in range(S.N_STATE) if not np.isfinite(out[i])]
+        raise ValueError(f"derivs_body: non-finite derivative of {bad} (state {x}, rotor loads {rb})")
+    return out, diag
 
 
 def hub_motion(ap: AirframeParams, x, xdot, wind_ned=None, gust_body=None):

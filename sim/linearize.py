@@ -151,15 +151,16 @@ def _airframe_f(ap, trim, xa, loads, th0t) -> np.ndarray:
                      xd[S.I_LAM_TR]])
 
 
-def _hub12(ap, trim, xa, xad) -> np.ndarray:
-    """The 12 hub-motion components at the state ``xa`` with state derivative ``xad``."""
+def _hub12(ap, trim, xa, xad, r_hub=None, shaft=None) -> np.ndarray:
+    """The 12 hub-motion components at the state ``xa`` with state derivative ``xad`` (of the hub at
+    ``r_hub`` with shaft axes ``shaft``, default ``ap``'s: :func:`sim.airframe.hub_motion_array`)."""
     st = _packed(trim, xa)
     xd = np.zeros(S.N_STATE)
     # as in the flight loop (sim/loop.py): the rotor gets the hub motion WITHOUT the angular acceleration,
     # the blades' rotational inertia being part of the rigid body (sim/airframe.py)
     xd[S.I_U], xd[S.I_W] = xad[0], xad[1]
     xd[S.I_V] = xad[4]
-    return hub_motion_array(ap, st, xd)[:12]
+    return hub_motion_array(ap, st, xd, r_hub=r_hub, shaft=shaft)[:12]
 
 
 def _hub_motion(h12, rho, a) -> HubMotion:
@@ -274,7 +275,8 @@ def match_eigenvalues(a, b) -> np.ndarray:
 class Mode:
     """One mode: ``name``, ``eigenvalue`` (complex, the one with im >= 0 of a pair), ``damping`` ratio,
     ``frequency`` (undamped natural frequency |lambda| [rad/s]), ``participation`` {state: share},
-    ``index`` into the eigenvalue array."""
+    ``index`` into the eigenvalue array; ``rotor``: for a rotor mode of an aircraft with several rotors,
+    the rotor it belongs to or ``symmetric``/``antisymmetric`` (``sim.linearize_multi``), else None."""
 
     name: str
     eigenvalue: complex
@@ -282,6 +284,7 @@ class Mode:
     frequency: float
     participation: dict
     index: int = 0
+    rotor: str | None = None
 
     @property
     def oscillatory(self) -> bool:
@@ -297,6 +300,8 @@ class Mode:
              "damping_ratio": self.damping,
              "frequency_rad_s": self.frequency, "stable": bool(self.stable),
              "participation": {k: float(v) for k, v in self.participation.items()}}
+        if self.rotor is not None:
+            d["rotor"] = self.rotor
         if self.oscillatory:
             d["period_s"] = 2 * math.pi / abs(lam.imag)
         elif abs(lam.real) > 1e-12:

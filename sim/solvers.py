@@ -1,7 +1,7 @@
 """Nonlinear equation solving for trims: Newton with a finite-difference Jacobian, Broyden updates and a
 backtracking line search, falling back to Levenberg–Marquardt (scipy) when Newton stalls.
 
-Used by the vehicle trim (``sim/trim.py``) and anything else that needs ``F(x) = 0`` for a small,
+Used by the vehicle trim (``sim/trim/``) and anything else that needs ``F(x) = 0`` for a small,
 expensive residual (each evaluation may run a rotor to periodic steady state).
 """
 

@@ -15,6 +15,10 @@ __all__ = ["trim_unknowns", "trim_sweep", "parse_speeds"]
 
 def trim_unknowns(trim) -> np.ndarray:
     """The unknown vector of :func:`sim.trim.trim_vehicle` (its ``x0``) of a solved trim (a warm start)."""
+    if getattr(trim, "inceptors", None) is not None:  # an aircraft with several main rotors
+        from sim.trim.aircraft import multi_trim_unknowns
+
+        return multi_trim_unknowns(trim)
     return np.array([*trim.controls[:4], trim.phi, trim.theta, trim.psi - trim.condition.heading,
                      trim.state[S.I_LAM_TR]], dtype=float)
 

@@ -126,8 +126,16 @@ def add_arguments(parser) -> None:
         "db",
         metavar="DB",
         nargs="?",
-        default=str(DEFAULT_DATABASE),
+        default=None,
         help="rotor database file (default: rotor_db/data/bo105_default.npz)",
+    )
+    parser.add_argument(
+        "--aircraft",
+        metavar="NAME|FILE.toml",
+        default=None,
+        help="validate this aircraft's database (the one its main rotors name) when DB is not given; an "
+        "aircraft with several main rotors runs parts a, b and e (c and d fly the Bo-105's manoeuvres) with "
+        "its own manoeuvre (scenarios/<aircraft>_doublets.toml)",
     )
     parser.add_argument("--json", action="store_true", help="print the validation JSON")
     parser.add_argument("--plots", metavar="DIR", help="write PNG plots to DIR")
@@ -858,7 +866,21 @@ def _x0_of(tr) -> np.ndarray:
     """The trim unknowns (8,) of a VehicleTrim, to warm-start the next speed."""
     from sim.core import state as S
 
+    if getattr(tr, "inceptors", None) is not None:  # an aircraft with several main rotors
+        from sim.trim.aircraft import multi_trim_unknowns
+
+        return multi_trim_unknowns(tr)
     return np.array([*tr.controls, tr.phi, tr.theta, tr.psi - tr.condition.heading, tr.state[S.I_LAM_TR]])
+
+
+def trim_speeds(ctx: Context, quick: bool) -> tuple:
+    """The speeds [kn] of part (e): the Bo-105's (:data:`TRIM_SPEEDS_KN`) for a single-rotor aircraft; for
+    one with several main rotors hover to 90 % of the envelope's in-plane speed (level flight), 6 speeds
+    (3 with ``quick``)."""
+    if ctx.aircraft.n_rotors == 1:
+        return TRIM_SPEEDS_QUICK_KN if quick else TRIM_SPEEDS_KN
+    top = 0.9 * float(ctx.db.envelope[0, 1]) * ctx.omega_r / 0.514444
+    return tuple(float(v) for v in np.round(np.linspace(0.0, top, 3 if quick else 6), 1))
 
 
 def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
@@ -872,9 +894,15 @@ def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
 
     ac = ctx.aircraft
     ap = airframe_params(ac, altitude0=altitude_m)
-    rotors = {"full": make_rotor("full", ac), "rom": ctx.rom()}
+    if ac.n_rotors > 1:  # every rotor of the aircraft, the ROM ones on this database
+        from sim.vehicle import make_rotors
+
+        rotors = {"full": make_rotors(ac, "full"), "rom": make_rotors(ac, "rom", database=ctx.path)}
+        names = (*ac.mixing.pitches, "pitch", "roll")
+    else:
+        rotors = {"full": make_rotor("full", ac), "rom": ctx.rom()}
+        names = ("theta0", "theta1s", "theta1c", "theta0_tail", "pitch", "roll")
     prev = {"full": None, "rom": None}
-    names = ("theta0", "theta1s", "theta1c", "theta0_tail", "pitch", "roll")
     rows = []
     for v in speeds_kn:
         cond = FlightCondition.from_user(speed_kn=float(v), altitude_m=altitude_m)
@@ -898,7 +926,7 @@ def trim_comparison(ctx: Context, speeds_kn, altitude_m: float = 0.0) -> dict:
             vals = [*np.degrees(tr.controls), math.degrees(tr.theta), math.degrees(tr.phi)]
             row[kind] = dict(zip(names, (float(x) for x in vals), strict=True))
             if kind == "rom":
-                hub = hub_motion(ap, tr.state, np.zeros(S.N_STATE))
+                hub = (tr.rotor_hubs[0] if ac.n_rotors > 1 else hub_motion(ap, tr.state, np.zeros(S.N_STATE)))
                 mu, mu_z, _ = flight_parameters(hub.vel, ac.main_rotor.omega, ac.main_rotor.radius)
                 env = ctx.db.envelope
                 row["rom_mu"], row["rom_mu_z"] = mu, mu_z
@@ -931,7 +959,13 @@ def manoeuvre_comparison(ctx: Context, scenario, duration: float | None = None, 
     sc = load_scenario(scenario)
     res, summ, errs = {}, {}, {}
     for kind in ("full", "rom"):
-        fl = Flight(sc, rotor=kind, rotor_model=ctx.rom() if kind == "rom" else None, duration=duration)
+        if ctx.aircraft.n_rotors > 1:  # every main rotor, the ROM ones on this database
+            from sim.vehicle import make_rotors
+
+            model = make_rotors(ctx.aircraft, "rom", database=ctx.path) if kind == "rom" else None
+        else:
+            model = ctx.rom() if kind == "rom" else None
+        fl = Flight(sc, rotor=kind, rotor_model=model, duration=duration, aircraft=ctx.aircraft.path)
         try:
             r = fl.run()
         except FlightDiverged as e:
@@ -1219,11 +1253,7 @@ def validate(
             ),
         )
     if "e" in parts:
-        speeds = (
-            trim_speeds_kn
-            if trim_speeds_kn is not None
-            else (TRIM_SPEEDS_QUICK_KN if quick else TRIM_SPEEDS_KN)
-        )
+        speeds = trim_speeds_kn if trim_speeds_kn is not None else trim_speeds(ctx, quick)
         tr = part("trim", lambda: trim_comparison(ctx, speeds))
         if tr is not None:
             doc["trim"] = tr
@@ -1453,14 +1483,25 @@ def run(args) -> int:
     for name in ("distributed", "dask", "numba"):
         logging.getLogger(name).setLevel(logging.WARNING)
     try:
+        db, parts, manoeuvre = args.db, args.parts, None
+        if args.aircraft is not None:
+            from sim.config.aircraft import aircraft_path, load_aircraft
+
+            ac = load_aircraft(args.aircraft)
+            if ac.n_rotors > 1:
+                db = db or ac.rotors[0].placement.database
+                if parts == "a,b,c,d,e":
+                    parts = "a,b,e"
+                manoeuvre = SCENARIOS / f"{aircraft_path(args.aircraft).stem}_doublets.toml"
         doc = validate(
-            args.db,
+            db or str(DEFAULT_DATABASE),
             out=args.out,
             plots=args.plots,
             quick=args.quick,
-            parts=args.parts,
+            parts=parts,
             build_cache=args.build_cache,
             cache=args.cache,
+            manoeuvre=manoeuvre,
         )
     except (FileNotFoundError, ValueError) as e:  # bad database or arguments: clear message, exit 2
         print(f"helisim validate-db: error: {e}", file=sys.stderr)

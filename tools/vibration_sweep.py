@@ -51,14 +51,14 @@ lag and torsion stiffnesses (:func:`scaled_aircraft`)."""
 
 def code_version() -> str:
     """``vibration-<16 hex>``: SHA-256 of the normalised syntax trees (``sim.rotor.model_version``: no
-    comments, docstrings or formatting) of this module, ``sim/vibration.py`` and ``sim/trim.py``, the code
+    comments, docstrings or formatting) of this module, ``sim/vibration.py`` and ``sim/trim/``, the code
     of the vibration and design-study jobs besides the full model (whose version is in the key too)."""
     import hashlib
 
     from sim.rotor.model_version import normalised_source
 
     h = hashlib.sha256()
-    for rel in ("tools/vibration_sweep.py", "sim/vibration.py", "sim/trim.py"):
+    for rel in ("tools/vibration_sweep.py", "sim/vibration.py", "sim/trim/__init__.py"):
         h.update(rel.encode() + b"\0" + normalised_source((ROOT / rel).read_text(), rel).encode() + b"\0")
     return "vibration-" + h.hexdigest()[:16]
 

@@ -27,6 +27,30 @@ def rotor_of(args, cfg):
         raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
 
 
+def rotors_of(args, cfg):
+    """The main rotor of ``--rotor`` (:func:`rotor_of`) for a single-rotor aircraft, the list of every
+    main rotor's model (``sim.vehicle.make_rotors``, mirrored for a clockwise one) for an aircraft with
+    several."""
+    if cfg.n_rotors == 1:
+        return rotor_of(args, cfg)
+    from sim.vehicle import make_rotors
+
+    try:
+        return make_rotors(cfg, args.rotor)
+    except ImportError as e:
+        raise ValueError(f"--rotor {args.rotor}: the rotor model is not available ({e})") from None
+
+
+def add_aircraft_argument(parser, help: str = "aircraft") -> None:
+    """The ``--aircraft NAME|FILE.toml`` option (``--config`` is its older name): a shipped aircraft
+    (``bo105``, ``side_by_side``) or an aircraft TOML; default the Bo-105. Stored as ``args.config``."""
+    from sim.config.aircraft import shipped_aircraft
+
+    names = ", ".join(shipped_aircraft())
+    parser.add_argument("--aircraft", "--config", dest="config", default=None, metavar="NAME|FILE.toml",
+                        help=f"{help}: a shipped one ({names}) or an aircraft TOML (default: bo105)")
+
+
 def add_json_arguments(p, what: str = "the result") -> None:
     """``--json`` and ``--out FILE.json`` on parser ``p``."""
     p.add_argument("--json", action="store_true", help=f"print {what} as JSON")

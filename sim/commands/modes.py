@@ -11,13 +11,15 @@ import math
 
 import numpy as np
 
+from sim.commands.common import add_aircraft_argument
+
 
 def add_arguments(parser) -> None:
     from sim.commands.common import add_json_arguments
 
     add_json_arguments(parser, "the modes")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the fan plot (0..1.2 Omega_ref) into a PNG")
-    parser.add_argument("--config", metavar="FILE", help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(parser)
     parser.add_argument("--theta0-deg", type=float, default=0.0,
                         help="root pitch at r = 0 [deg] (default 0)")
     parser.add_argument("--elements", type=int, default=20, help="number of finite elements (default 20)")
@@ -35,6 +37,8 @@ def run(args) -> int:
         raise ValueError(f"--theta0-deg must be finite, got {args.theta0_deg}")
     check_out(args)
     cfg = load_aircraft(args.config)
+    if cfg.hinges is not None and cfg.hinges.rigid:  # a rigid blade: its two hinge rotations only
+        args.flap, args.lag, args.torsion = min(args.flap, 1), min(args.lag, 1), 0
     theta0 = math.radians(args.theta0_deg)
     out = modes_summary(cfg, theta0, args.elements, args.flap, args.lag, args.torsion)
     if args.plot:

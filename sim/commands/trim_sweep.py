@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sys
 
-from sim.commands.common import add_rotor_argument
+from sim.commands.common import add_aircraft_argument, add_rotor_argument
 
 __all__ = ["add_arguments", "run"]
 
@@ -25,7 +25,7 @@ def add_arguments(p):
     p.add_argument("--climb-fpm", type=float, default=0.0, help="rate of climb [ft/min]")
     p.add_argument("--altitude-m", type=float, default=0.0, help="ISA altitude [m]")
     add_rotor_argument(p)
-    p.add_argument("--config", default=None, help="aircraft TOML (default: the shipped Bo-105)")
+    add_aircraft_argument(p)
     add_json_arguments(p, "the list of trims")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the trim curves as a PNG")
 
@@ -40,6 +40,8 @@ def run(args) -> int:
         raise ValueError(f"--plot {args.plot!r}: the trim curves are written as PNG (FILE.png)")
     check_out(args)
     cfg = load_aircraft(args.config)
+    if cfg.n_rotors > 1:
+        return _run_multi(args, cfg, speeds)
     rotor = rotor_of(args, cfg)
 
     def progress(d):
@@ -65,9 +67,43 @@ def run(args) -> int:
     return 0
 
 
-def _row(d: dict) -> str:
+def _run_multi(args, cfg, speeds) -> int:
+    """The sweep of an aircraft with several main rotors (``sim.trim.aircraft.trim_sweep_multi``): the
+    inceptors, attitudes and every rotor's pitches; ``--plot`` the controls and attitudes against speed."""
+    from sim.commands.common import emit_json
+    from sim.config.aircraft import INCEPTORS
+    from sim.plots import save_png
+    from sim.trim.aircraft import trim_curves_multi_figure, trim_sweep_multi
+    from sim.vehicle import make_rotors
+
+    cols = ("speed_kn", *INCEPTORS, "pitch_deg", "roll_deg", "power_kw", "residual", "converged")
+
+    def progress(d):
+        if not args.json:
+            print(_row(d, cols), flush=True)
+
+    if not args.json:
+        print(f"{cfg.name} trim sweep ({args.rotor} rotor), climb {args.climb_fpm:g} ft/min")
+        print("  ".join(f"{c:>15s}" for c in cols))
+    res = trim_sweep_multi(cfg, make_rotors(cfg, args.rotor), speeds, climb_fpm=args.climb_fpm,
+                           altitude_m=args.altitude_m, on_point=progress)
+    pts = [d for _, d in res]
+    for d in pts:
+        d.update(rotor=args.rotor, aircraft=cfg.name)
+    if args.plot:
+        title = f"{cfg.name} trim curves ({args.rotor} rotor)"
+        save_png(trim_curves_multi_figure(pts, cfg.rotor_names, title=title), args.plot)
+    emit_json(args, pts)
+    bad = [d["speed_kn"] for d in pts if not d.get("converged")]
+    if bad:
+        print(f"error: no trim at {', '.join(f'{v:g}' for v in bad)} kn", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _row(d: dict, columns=COLUMNS) -> str:
     cells = []
-    for c in COLUMNS:
+    for c in columns:
         v = d.get(c, float("nan"))
         if c == "converged":
             cells.append(f"{str(bool(v)):>15s}")

@@ -293,7 +293,7 @@ class Table:
         if not isinstance(v, list):
             raise self.error(k, f"expected a list of numbers, got {_describe(v)}")
         if length is not None and len(v) != length:
-            raise self.error(k, f"expected {length} values, got {len(v)}")
+            raise self.error(k, f"expected {length} values, got {len(v)}: {v!r}")
         if len(v) < min_len:
             raise self.error(k, f"expected at least {min_len} values, got {len(v)}")
         return tuple(self._check_number(f"{k}[{i}]", x, unit, gt, ge, lt, le, False) for i, x in enumerate(v))
