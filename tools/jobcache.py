@@ -80,7 +80,8 @@ def vehicle_trim_code_version() -> str:
     """Version of the vehicle-trim target job (``tools/trimtargets.py``): it trims the whole helicopter,
     so it covers the airframe, trim and solver code besides the rotor's (the model version)."""
     files = [_ROOT / "tools" / "trimtargets.py", _ROOT / "tools" / "buildjob.py",
-             *sorted((_ROOT / "sim" / "trim").glob("*.py")), _ROOT / "sim" / "airframe.py", _ROOT / "sim" / "solvers.py",
+             *sorted((_ROOT / "sim" / "trim").glob("*.py")), _ROOT / "sim" / "airframe.py",
+             _ROOT / "sim" / "solvers.py",
              *sorted((_ROOT / "sim" / "core").glob("*.py"))]
     return "vehicletrim-" + source_hash(files)[:16]
 
