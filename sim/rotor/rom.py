@@ -368,7 +368,8 @@ class RomRotor:
     # ------------------------------------------------------------------ checks
     def _check(self, db, where, check_model_version):
         prov = db.provenance or {}
-        rebuild = "rebuild it with `helisim build-db rotor_db/data/bo105_default.toml`"
+        build_file = (prov.get("build_config") or {}).get("file") or "<its build config>.toml"
+        rebuild = f"rebuild it with `helisim build-db rotor_db/data/{build_file}`"
         if prov.get("rom_interface") != ROM_INTERFACE:
             raise DatabaseMismatch(
                 f"{where}: not a helisim ROM rotor database for this code (provenance rom_interface is "
