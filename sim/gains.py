@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 
@@ -254,9 +253,9 @@ def main(argv=None) -> int:
 
         save_png(pole_map_figure([lm.as_dict() for lm in models]), args.plot_poles)
     if args.models_json:
-        from sim.io.record import atomic_write_bytes
+        from rotor_db.atomic import atomic_write_text
 
-        atomic_write_bytes(Path(args.models_json), json.dumps([lm.as_dict() for lm in models]).encode())
+        atomic_write_text(args.models_json, json.dumps([lm.as_dict() for lm in models]))
     return 0 if worst < 0 else 1
 
 

@@ -1,14 +1,15 @@
 """Build configuration and sampling plan of the rotor database (``helisim build-db CONFIG``).
 
-The database is parametrised by flight parameters that are smooth through hover (DESIGN.md, "The rotor
-database"): in hub-wind axes, the in-plane advance ratio ``mu = |v_inplane| / (Omega R)`` (>= 0) and the
-axial velocity ratio ``mu_z = -v_z / (Omega R)`` (air through the disc along the shaft, positive DOWN
-through the disc: climb gives mu_z > 0; same sign as the Pitt–Peters inflow, ``sim/rotor/aeroelastic/
-inflow.py``), with ``v`` the hub velocity relative to the air in shaft axes. The plan is a tensor grid of
-(mu, mu_z) with non-uniform points (denser near hover); it is also reported as (V [kn], shaft angle [deg])
-of steady flight: ``V = Omega R sqrt(mu^2 + mu_z^2)``, ``alpha_s = -atan2(mu_z, mu)`` (positive nose up /
-disc aft, the ``steady_hub_motion`` convention; level flight: the shaft angle; with a climb the same (mu,
-mu_z) is any combination with the same velocity through the disc).
+The database is parametrised by flight parameters that are smooth through hover (unlike speed and shaft
+angle, singular at V = 0): in hub-wind axes, the in-plane advance ratio ``mu = |v_inplane| / (Omega R)``
+(>= 0) and the axial velocity ratio ``mu_z = -v_z / (Omega R)`` (air through the disc along the shaft,
+positive DOWN through the disc: climb gives mu_z > 0; same sign as the Pitt–Peters inflow,
+``sim/rotor/aeroelastic/inflow.py``), with ``v`` the hub velocity relative to the air in shaft axes. The
+plan is a tensor grid of (mu, mu_z) with non-uniform points (denser near hover); it is also reported as
+(V [kn], shaft angle [deg]) of steady flight: ``V = Omega R sqrt(mu^2 + mu_z^2)``, ``alpha_s =
+-atan2(mu_z, mu)`` (positive nose up / disc aft, the ``steady_hub_motion`` convention; level flight: the
+shaft angle; with a climb the same (mu, mu_z) is any combination with the same velocity through the
+disc).
 
 Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/bo105_default.toml``::
 
@@ -49,8 +50,9 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     condition)
     [output]        file (relative to the config file)
 
-Every key is checked: an unknown key, a wrong type or a value out of range raises ``ValueError`` naming
-the file, the table and the key.
+Every key is checked (``sim.config.toml_tables``): an unknown table or key (named with the closest valid
+one, before any missing key), a wrong type or a value out of range raises ``ValueError`` naming the file,
+the table and the key.
 """
 
 from __future__ import annotations
@@ -58,13 +60,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from rotor_db.model import DENSITY_RATIO_DEFAULT
+from sim.config.toml_tables import ConfigError, Table, read_toml
 
 __all__ = [
     "BuildConfig",
@@ -200,19 +202,25 @@ class BuildConfig:
 
 
 def _err(path, table, key, msg):
-    return ValueError(f"{path}: [{table}] {key}: {msg}")
+    """The error about ``[table] key`` of the build config ``path``, worded like every loader's
+    (:mod:`sim.config.toml_tables`: ``<file>: <table>.<key>: <msg>``)."""
+    return ConfigError(f"{path}: {table}.{key}: {msg}")
+
+
+_EXPECTED = {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list"}
 
 
 def _check_types(path, raw):
-    for table, val in raw.items():
-        if table not in _SCHEMA:
-            raise ValueError(f"{path}: unknown table [{table}] (known: {', '.join(_SCHEMA)})")
-        if not isinstance(val, dict):
-            raise ValueError(f"{path}: [{table}] must be a table")
-        for key, v in val.items():
-            if key not in _SCHEMA[table]:
-                raise _err(path, table, key, f"unknown key (known: {', '.join(_SCHEMA[table])})")
-            typ = _SCHEMA[table][key]
+    """Every table's keys first (an unknown table or key named with the closest valid one, before any
+    value or missing entry is looked at), then the type of every value."""
+    top = Table(raw, path)
+    top.check_keys(_SCHEMA)
+    tables = {name: top.table(name) for name in raw}
+    for name, tb in tables.items():
+        tb.check_keys(_SCHEMA[name])
+    for name, tb in tables.items():
+        for key, v in tb.t.items():
+            typ = _SCHEMA[name][key]
             ok = (
                 (isinstance(v, (int, float)) and not isinstance(v, bool))
                 if typ is float
@@ -221,9 +229,9 @@ def _check_types(path, raw):
                 else isinstance(v, typ)
             )
             if not ok:
-                raise _err(path, table, key, f"expected {typ.__name__}, got {v!r}")
+                raise tb.error(key, f"expected {_EXPECTED[typ]}, got {v!r}")
             if typ is float and not math.isfinite(v):
-                raise _err(path, table, key, f"must be finite, got {v!r}")
+                raise tb.error(key, f"must be finite, got {v!r}")
 
 
 def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
@@ -246,14 +254,7 @@ def _floats(path, table, key, v, n_min=1, increasing=False, lo=None, hi=None):
 
 def load_build_config(path) -> BuildConfig:
     """Read and validate a build config TOML (see the module docstring)."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no such build config")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"{path}: not valid TOML: {e}") from None
-    return build_config_from_raw(raw, path)
+    return build_config_from_raw(read_toml(path, "build config"), Path(path))
 
 
 def build_config_from_raw(raw: dict, path) -> BuildConfig:
@@ -263,8 +264,10 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     path = Path(path)
     _check_types(path, raw)
     plan = raw.get("plan", {})
-    if "mu" not in plan or "mu_z" not in plan:
-        raise ValueError(f"{path}: [plan] needs both 'mu' and 'mu_z' (lists of sample points)")
+    for k in ("mu", "mu_z"):
+        if k not in plan:
+            raise _err(path, "plan", k, "missing key (the plan needs both mu and mu_z: lists of sample "
+                       "points)")
     mu = _floats(path, "plan", "mu", plan["mu"], 2, True, lo=0.0, hi=0.6)
     mu_z = _floats(path, "plan", "mu_z", plan["mu_z"], 2, True, lo=-0.2, hi=0.2)
 

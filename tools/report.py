@@ -68,6 +68,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rotor_db.atomic import atomic_write_bytes
+
 __all__ = ["section", "Section", "Render", "render_report", "check_report", "write_report", "SECTIONS",
            "BEGIN_HEADLINE", "END_HEADLINE", "ReportInputError", "add_arguments", "run"]
 
@@ -287,13 +289,6 @@ def render_report(root=None, out: str = DEFAULT_OUT, readme: str = DEFAULT_READM
 
 
 # ============================================================================ files
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (the project's atomic-write helper)."""
-    from sim.io.record import atomic_write_bytes
-
-    atomic_write_bytes(path, data)
-
-
 def png_text(data: bytes) -> dict:
     """The ``tEXt`` / ``iTXt`` chunks of a PNG (keyword -> text); {} if ``data`` is not a PNG."""
     if data[:8] != b"\x89PNG\r\n\x1a\n":
@@ -401,7 +396,7 @@ def write_report(root=None, out: str = DEFAULT_OUT, readme: str = DEFAULT_README
     md_path = root / out
     md_path.parent.mkdir(parents=True, exist_ok=True)
     if not md_path.is_file() or md_path.read_text(encoding="utf-8") != ren.markdown:
-        _write_atomic(md_path, ren.markdown.encode("utf-8"))
+        atomic_write_bytes(md_path, ren.markdown.encode("utf-8"))
         written.append(out)
     for fig in ren.figures:
         rel = (Path(out).parent / fig.path).as_posix()
@@ -409,10 +404,10 @@ def write_report(root=None, out: str = DEFAULT_OUT, readme: str = DEFAULT_README
         if p.is_file() and png_text(p.read_bytes()).get(DIGEST_KEY) == fig.digest:
             continue
         p.parent.mkdir(parents=True, exist_ok=True)
-        _write_atomic(p, _figure_png(fig))
+        atomic_write_bytes(p, _figure_png(fig))
         written.append(rel)
     if new_readme != readme_text:
-        _write_atomic(rd, new_readme.encode("utf-8"))
+        atomic_write_bytes(rd, new_readme.encode("utf-8"))
         written.append(readme)
     return written
 

@@ -13,6 +13,9 @@ import json
 import sys
 from pathlib import Path
 
+from sim.commands.common import add_rotor_argument
+from sim.rotor import DEFAULT_ROTOR
+
 
 def add_arguments(p):
     from sim.io.mavlink import add_arguments as add_mavlink_arguments
@@ -20,10 +23,9 @@ def add_arguments(p):
 
     p.add_argument("scenario", nargs="?", default=None,
                    help="scenario TOML (default: the shipped hover scenario)")
-    p.add_argument("--rotor", choices=("full", "rom"), default=None,
-                   help="main-rotor model: rom = the shipped rotor database "
-                        "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
-                        "(default: the scenario's rotor key, else rom)")
+    add_rotor_argument(p, "main-rotor model: rom = the shipped rotor database "
+                          "(rotor_db/data/bo105_default.npz), full = the nonlinear aeroelastic model "
+                          f"(default: the scenario's rotor key, else {DEFAULT_ROTOR})", default=None)
     p.add_argument("--out", default=None, help="output directory (default: runs/<scenario name>)")
     p.add_argument("--dt", type=float, default=None, help="frame length [s] (default: the scenario's, 0.005)")
     p.add_argument("--duration-s", type=_duration, default=None,
@@ -67,7 +69,7 @@ def run(args) -> int:
     duration = args.duration_s
     if duration is None and args.realtime and args.mavlink is not None:
         duration = float("inf")  # a ground-station session ends when the user stops it
-    flight = Flight(sc, rotor=args.rotor or sc.rotor or "rom", dt=args.dt, duration=duration,
+    flight = Flight(sc, rotor=args.rotor, dt=args.dt, duration=duration,
                     window_frames=STREAM_WINDOW)
     # the .rrd footer's chunk manifest stays in memory until the end: not for sessions of more than 10 min
     sink = sink_from_args(args, flight.schema, file_footer=flight.duration <= FOOTER_MAX_S)

@@ -8,13 +8,13 @@ Kernels never see this object: each subsystem builds its own NamedTuple of float
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from sim.config.schema import ConfigError, parse_table, spec
+from sim.config.toml_tables import Table, read_toml
 
 __all__ = [
     "AircraftConfig",
@@ -36,7 +36,12 @@ SCHEMA_VERSION = 1
 
 @dataclass(frozen=True)
 class Vehicle:
-    """Rigid-body data of the whole helicopter (body axes, origin at the CG)."""
+    """Rigid-body data of the whole helicopter (body axes, origin at the CG).
+
+    ``cg_offset_x`` / ``cg_offset_y`` [m] (optional keys ``cg_offset_x_m``, ``cg_offset_y_m``, default 0):
+    the CG forward / to the right of the reference point at which the file gives every position and the
+    fuselage loads (the CG of the data, e.g. ``cg_ahead_of_hub``); :func:`sim.airframe.airframe_params`
+    measures everything from the moved CG. The inertias are those of the file (about the CG)."""
 
     source: str
     mass: float = spec("kg", gt=0.0)
@@ -47,6 +52,10 @@ class Vehicle:
     hub_above_cg: float = spec("m", ge=0.0)
     cg_ahead_of_hub: float = spec("m")
     shaft_tilt_forward: float = spec("deg", ge=-20.0, le=20.0)
+    # optional: the centre of gravity moved from the reference point at which every position of the file
+    # (hub, tail rotor, tailplane, fin) and the fuselage's loads are given (body axes: forward, right)
+    cg_offset_x: float = spec("m", ge=-1.0, le=1.0, default=0.0)
+    cg_offset_y: float = spec("m", ge=-1.0, le=1.0, default=0.0)
 
     def __post_init__(self):
         if self.ixx * self.izz - self.ixz**2 <= 0.0:
@@ -270,13 +279,9 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
         For a missing, unknown, mistyped or non-physical value, naming the file and the key.
     """
     path = Path(path) if path is not None else default_aircraft_path()
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: aircraft file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, "aircraft file", missing=ConfigError)
+    top = Table(data, path)
+    top.check_keys(("schema_version", "name", *_SECTIONS))
     version = data.get("schema_version")
     if version != SCHEMA_VERSION:
         raise ConfigError(
@@ -284,12 +289,6 @@ def load_aircraft(path: str | Path | None = None) -> AircraftConfig:
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{path}: missing key name (the aircraft name)")
-    unknown = sorted(set(data) - set(_SECTIONS) - {"schema_version", "name"})
-    if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s): {', '.join(unknown)}")
-    sections = {}
-    for key, cls in _SECTIONS.items():
-        if key not in data:
-            raise ConfigError(f"{path}: missing table [{key}]")
-        sections[key] = parse_table(cls, data[key], path, key)
+    sections = {key: parse_table(cls, top.table(key, required=True), path, key)
+                for key, cls in _SECTIONS.items()}
     return AircraftConfig(name=name, path=str(path), **sections)
