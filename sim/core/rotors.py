@@ -52,7 +52,7 @@ import numpy as np
 from rotor_db.jit import njit
 from sim.core import state as S
 from sim.core.airframe import N_HUB_MOTION, hub_motion_at, shaft_to_body_loads
-from sim.core.rom_step import INFO_BETA, INFO_MU, INFO_MU_Z, rom_step
+from sim.core.rom_step import INFO_BETA, INFO_CT, INFO_CT_SLOW, INFO_MU, INFO_MU_Z, rom_step
 from sim.rotor.aeroelastic import dynamics as dyn
 
 __all__ = [
@@ -404,7 +404,8 @@ def step_rotors(rs, roms, fulls, x, xdot, wind, gust_hub, ap, dt, pitch, trace, 
 def rotor_state_values(rs, roms, fulls, row, cols):
     """The rotors' state channels into the record ``row`` from column ``cols[i]`` of rotor ``i`` (-1: none),
     as the rotor objects' ``state_values()`` (the ROM's ``out_of_envelope`` is a vehicle channel): ROM mu,
-    mu_z, wind azimuth [rad], then its states; full rotor azimuth of blade 1 in [0, 2 pi) [rad], the
+    mu_z, wind azimuth [rad], why it is out of its envelope (its status while out, else 0), its thrust
+    coefficient and the low-passed one the envelope check uses, then its states; full rotor azimuth of blade 1 in [0, 2 pi) [rad], the
     three Pitt-Peters inflow states (their equivalent of the Peters-He states), then the modal amplitudes
     of every blade."""
     if roms is not None:
@@ -416,9 +417,12 @@ def rotor_state_values(rs, roms, fulls, row, cols):
             row[c] = info[INFO_MU]
             row[c + 1] = info[INFO_MU_Z]
             row[c + 2] = info[INFO_BETA]
+            row[c + 3] = float(rs.status[e.i]) if rs.flag[e.i] != 0 else 0.0
+            row[c + 4] = info[INFO_CT]
+            row[c + 5] = info[INFO_CT_SLOW]
             r = e.s.r
             for j in range(r.shape[0]):
-                row[c + 3 + j] = r[j]
+                row[c + 6 + j] = r[j]
     if fulls is not None:
         for e in fulls:
             c = cols[e.i]
