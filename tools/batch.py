@@ -11,8 +11,10 @@ is loaded before the fan-out (``tools.jobcache.make_executor``). Outputs in ``--
   status (completed, stopped, failed), the error message, the summary figures, every expectation's value
   and result, the rotor database's envelope flags, wall time, cache key;
 - ``runs/<id>/``: that run's history (the campaign's ``[outputs]``) and ``summary.json``;
-- ``campaign.json``: counts (``runs``, ``completed``, ``stopped``, ``failed``, ``cached``, ``computed``,
-  ``out_of_envelope``), per-expectation pass counts, wall time, runs per second, engine, versions;
+- ``campaign.json``: its ``status`` (``completed``: every run has a result; ``interrupted``: SIGINT or
+  SIGTERM, with the ``reason``), counts (``runs``, ``completed``, ``stopped``, ``failed``,
+  ``interrupted``, ``cached``, ``computed``, ``out_of_envelope``), per-expectation pass counts, wall time,
+  runs per second, engine, versions;
 - with ``--plots``: ``plots/`` (a channel's envelope across runs against time, a summary figure against
   each varied parameter).
 
@@ -23,6 +25,12 @@ version (``jobcache.flight_code_version``) and the numerical libraries' versions
 soon as it is done: a killed campaign resumes and recomputes nothing that finished, a second run of a
 finished campaign reports every run cached. A worker lost mid-run gives a failed row that is not cached.
 One campaign writes a directory at a time (a lock file).
+
+SIGINT (Ctrl-C) or SIGTERM: no new run starts; in this process (``--workers 0``) the run in flight ends at
+its next frame (its history and a summary with status ``interrupted`` in ``runs/<id>/``, not cached), on
+Dask the runs still in flight are cancelled; the table and ``campaign.json`` are written with the runs not
+finished as ``interrupted`` rows, and the command exits with 130 / 143. The same command resumes: what
+finished is in the cache. A second signal ends it at once (what finished is still in the cache).
 """
 
 from __future__ import annotations
@@ -34,7 +42,6 @@ import logging
 import math
 import sys
 import time
-from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -119,7 +126,7 @@ def table_rows(campaign, runs, results: dict, keys: dict) -> list[dict]:
         for name in campaign.varied:
             row[name] = r.values[name]
         row["rotor"] = r.rotor
-        row["status"] = res.get("status", "failed")
+        row["status"] = res.get("status", "failed")  # no result at all: a lost run
         row["error"] = res.get("error") or ""
         fig = res.get("figures") or {}
         row["out_of_envelope"] = bool(fig.get("out_of_envelope_s", 0.0) > 0.0)
@@ -210,9 +217,18 @@ def _write_run_dir(out: Path, run, key: str, res: dict, outputs) -> None:
 def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None, rotor: str | None = None,
                  plots: bool = False, progress: bool = True) -> CampaignResult:
     """Fly a campaign (module docstring); returns the contents of ``campaign.json`` (and the table rows)."""
+    from sim.stopping import stop_on_signals
+
+    with stop_on_signals() as stop:
+        return _run_campaign(path, out, workers, scheduler, rotor, plots, progress, stop)
+
+
+def _run_campaign(path, out, workers, scheduler, rotor, plots, progress, stop) -> CampaignResult:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
     from sim.campaign import FIGURES, PARAMETERS, campaign_sha256, load_campaign
     from tools.flightjob import job_of, run_flight, warm_up
-    from tools.jobcache import JobCache, make_executor
+    from tools.jobcache import JobCache, SerialExecutor, make_executor
 
     t_start = time.perf_counter()
     camp = load_campaign(path)
@@ -263,16 +279,35 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
 
             with make_executor(workers, scheduler, setup if kinds else None) as (ex, engine):
                 t_fan0 = time.perf_counter()
-                futs = {ex.submit(run_flight, job_of(r, camp.outputs)): r for r in todo}
-                for f in as_completed(futs):
-                    r = futs[f]
-                    try:
-                        finish(r, f.result())
-                    except Exception as e:  # noqa: BLE001 - a worker lost: a failed row, not cached
-                        lost += 1
-                        finish(r, {"status": "failed", "error": f"worker: {type(e).__name__}: {e}",
-                                   "wall_time_s": math.nan}, cacheable=False)
+                if isinstance(ex, SerialExecutor):  # in this process: a stop ends the run in flight too
+                    for r in todo:
+                        if stop:
+                            break
+                        res = run_flight(job_of(r, camp.outputs), stop=stop)
+                        finish(r, res, cacheable=res["status"] != "interrupted")
+                else:
+                    futs = {ex.submit(run_flight, job_of(r, camp.outputs)): r for r in todo}
+                    pending = set(futs)
+                    while pending and not stop:
+                        done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                        for f in done:
+                            r = futs[f]
+                            try:
+                                finish(r, f.result())
+                            except Exception as e:  # noqa: BLE001 - a worker lost: a failed row, not cached
+                                if stop:  # a Ctrl-C reached the workers too: not a failure of the run
+                                    continue
+                                lost += 1
+                                finish(r, {"status": "failed", "error": f"worker: {type(e).__name__}: {e}",
+                                           "wall_time_s": math.nan}, cacheable=False)
+                    for f in pending:
+                        f.cancel()
                 t_fan = time.perf_counter() - t_fan0
+        interrupted = bool(stop)
+        if interrupted:  # the runs without a result: interrupted rows (flown again on the next run)
+            for r in runs:
+                results.setdefault(r.index, {"status": "interrupted", "error": f"not flown: {stop.reason}",
+                                             "wall_time_s": math.nan})
         if bar is not None:
             bar.close()
         rows = table_rows(camp, runs, results, keys)
@@ -283,11 +318,13 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
                             "passed": col.count(True), "failed": col.count(False),
                             "not_evaluated": sum(c is None for c in col)})
         status = [row["status"] for row in rows]
-        computed = len(todo)
+        computed = sum(results.get(r.index, {}).get("status") != "interrupted" for r in todo)  # finished now
         from sim.rotor.rom import DEFAULT_DATABASE
 
         summary = CampaignResult({
             "campaign": camp.name,
+            "status": "interrupted" if interrupted else "completed",
+            "reason": stop.reason if interrupted else None,
             "description": camp.description,
             "file": str(camp.path),
             "file_sha256": campaign_sha256(camp.path),
@@ -297,6 +334,7 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
             "completed": status.count("completed"),
             "stopped": status.count("stopped"),
             "failed": status.count("failed"),
+            "interrupted": status.count("interrupted"),
             "cached": len(cached),
             "computed": computed,
             "workers_lost": lost,
@@ -320,7 +358,7 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
         })
         _write_parquet(out / "runs.parquet", rows, {k: summary[k] for k in (
             "campaign", "file", "file_sha256", "varied", "figures", "expects", "code_version")})
-        if plots:
+        if plots and not interrupted:
             from tools.batch_plots import write_plots
 
             summary["plots"] = [str(p) for p in write_plots(out, camp, runs, rows)]
@@ -330,6 +368,7 @@ def run_campaign(path, out=None, workers: int = 2, scheduler: str | None = None,
         atomic_write_bytes(out / "campaign.json",
                            (json.dumps(_jsonable(dict(summary)), indent=1, allow_nan=False) + "\n").encode())
         summary.rows = rows
+        summary.exit_code = stop.exit_code if interrupted else 0
         return summary
 
 
@@ -344,10 +383,11 @@ def run(args) -> int:
         from sim.io.record import _jsonable
 
         print(json.dumps(_jsonable(dict(s)), indent=1))
-        return 0
+        return s.exit_code
     rps = s["runs_per_second"]
     print(f"campaign {s['campaign']}: {s['runs']} runs ({s['completed']} completed, {s['stopped']} stopped, "
-          f"{s['failed']} failed; {s['cached']} from the cache, {s['computed']} flown"
+          f"{s['failed']} failed" + (f", {s['interrupted']} interrupted" if s["interrupted"] else "") +
+          f"; {s['cached']} from the cache, {s['computed']} flown"
           + (f", {rps:.2f} runs/s on {s['engine']}" if rps else "") + f"); wall {s['wall_time_s']:.1f} s")
     if s["out_of_envelope"]:
         ids = s["out_of_envelope_runs"]
@@ -359,7 +399,10 @@ def run(args) -> int:
         print(f"  expect {e['index']} ({e['description']}): {e['passed']} passed, {e['failed']} failed"
               + (f", {e['not_evaluated']} not evaluated" if e["not_evaluated"] else ""))
     print(f"  table: {Path(s['out']) / 'runs.parquet'}; runs: {Path(s['out']) / 'runs'}/<id>/")
-    return 0
+    if s["status"] == "interrupted":
+        print(f"helisim batch: {s['reason']}: {s['interrupted']} run(s) not finished (status interrupted); "
+              f"what finished is cached, the same command resumes from there", file=sys.stderr)
+    return s.exit_code
 
 
 if __name__ == "__main__":  # pragma: no cover

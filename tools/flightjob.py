@@ -74,8 +74,10 @@ def _failed(job, message: str, t0: float) -> dict:
             "wall_time_s": time.perf_counter() - t0, "pid": os.getpid()}
 
 
-def run_flight(job: dict) -> dict:
-    """Fly one run of a campaign (see the module docstring)."""
+def run_flight(job: dict, stop=None) -> dict:
+    """Fly one run of a campaign (see the module docstring). ``stop`` (a :class:`sim.stopping.StopRequest`,
+    in the driver's process only): once set, the flight ends at the next frame with status
+    ``interrupted`` (what was flown is in the result)."""
     from sim.campaign import run_figures
     from sim.loop import Flight, FlightDiverged, make_rotor
 
@@ -92,7 +94,7 @@ def run_flight(job: dict) -> dict:
         except Exception as e:  # noqa: BLE001 - any other error of this variant is its row's message
             return _failed(job, f"{type(e).__name__}: {e} ({_where(e)})", t0)
         try:
-            res = flight.run()
+            res = flight.run(stop=stop)
         except FlightDiverged as e:  # what was flown is in e.result, its summary says failed
             res = e.result
         except Exception as e:  # noqa: BLE001

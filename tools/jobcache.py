@@ -199,6 +199,25 @@ def _setup_workers(client, setup) -> None:
 
 
 @contextlib.contextmanager
+def _workers_ignore_sigint():
+    """While the local workers are spawned, SIGINT is ignored: they start ignoring it (a Python process
+    started with SIGINT ignored installs no KeyboardInterrupt handler), so that Ctrl-C at a terminal,
+    which reaches the whole process group, is handled by this process alone (it stops and shuts the
+    cluster down) instead of ending every worker with a traceback."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
 def make_executor(workers: int, scheduler: str | None, setup=None):
     """The executor of a fan-out: in-process (``workers <= 0`` or ``scheduler="serial"``), an existing
     Dask scheduler at ``scheduler``, or a Dask ``LocalCluster`` of ``workers`` single-threaded processes
@@ -230,7 +249,8 @@ def make_executor(workers: int, scheduler: str | None, setup=None):
     old = {k: os.environ.get(k) for k in env}
     os.environ.update(env)  # inherited by the spawned worker processes
     try:
-        with warnings.catch_warnings():  # "Port 8787 is already in use": another cluster's, harmless here
+        with warnings.catch_warnings(), _workers_ignore_sigint():
+            # "Port 8787 is already in use": another cluster's, harmless here
             warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
                                    processes=True, silence_logs=logging.ERROR)

@@ -355,3 +355,57 @@ def test_a_bad_campaign_file_is_a_clear_error_naming_file_and_key(tmp_path, caps
     assert not (tmp_path / "out").exists()
     assert main(["batch", str(tmp_path / "none.toml"), "--workers", "0"]) == 2
     assert "none.toml: campaign file not found" in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_a_campaign_with_what_finished_and_it_resumes(tmp_path):
+    """SIGINT to the process group (as Ctrl-C from a terminal) of a campaign flown in its own process
+    (--workers 0) in its third run: exit 130 without a traceback; the table and campaign.json
+    written with status interrupted, the unfinished runs as interrupted rows; a run caught in flight has
+    its history and a summary with status interrupted and is not cached; the same command resumes,
+    recomputing none of the finished runs."""
+    six = (KILL.replace("duration_s = 5.0", "duration_s = 30.0").replace(", 2225.0, 2250.0]", "]")
+           + '[outputs]\nformats = ["npz"]\ndecimation = 20\n')  # writing a run: short against flying it
+    camp = _write(tmp_path / "i", six, BASE.replace("altitude_above_m = 100.5", "altitude_above_m = 150.0"))
+    out = tmp_path / "i" / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "batch", str(camp), "--out", str(out),
+                             "--workers", "0", "--no-progress"], cwd=ROOT, env=env, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    cache = out / "cache"
+    t0 = time.monotonic()
+    try:  # the second run's directory written (its summary last): the third run has started
+        while not (out / "runs" / "r0001" / "summary.json").exists():
+            assert proc.poll() is None, proc.stderr.read()[-2000:]
+            assert time.monotonic() - t0 < 600, "no run finished in 10 min"
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr and "SIGINT" in stderr and "resumes" in stderr
+    s = json.loads((out / "campaign.json").read_text())
+    assert s["status"] == "interrupted" and "SIGINT" in s["reason"]
+    done = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in cache.glob("*.npz")}
+    assert 2 <= len(done) < 6 and s["interrupted"] == 6 - len(done)
+    rows = _table(out)
+    assert sorted(r["status"] for r in rows) == ["completed"] * len(done) + ["interrupted"] * (6 - len(done))
+    caught = [d for d in (out / "runs").iterdir()
+              if json.loads((d / "summary.json").read_text())["status"] == "interrupted"]
+    assert len(caught) == 1
+    for d in caught:
+        sm = json.loads((d / "summary.json").read_text())
+        assert "SIGINT" in sm["reason"] and sm["duration_s"] < 30.0
+        h = np.load(d / "history.npz")
+        assert len(h["t"]) == sm["recorded_frames"] and h["t"][-1] == pytest.approx(sm["duration_s"])
+    # resumed: only the rest is flown, the finished runs' entries untouched
+    assert main(["batch", str(camp), "--out", str(out), "--workers", "0", "--no-progress"]) == 0
+    s = json.loads((out / "campaign.json").read_text())
+    assert s["status"] == "completed" and (s["cached"], s["computed"]) == (len(done), 6 - len(done))
+    for name, ident in done.items():
+        assert ((cache / name).stat().st_ino, (cache / name).stat().st_mtime_ns) == ident
+    assert all(r["status"] == "completed" for r in _table(out))
+    for d in caught:
+        assert json.loads((d / "summary.json").read_text())["status"] == "completed"
