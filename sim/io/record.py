@@ -41,6 +41,8 @@ __all__ = [
     "read_csv",
     "read_parquet",
     "read_record",
+    "read_stream",
+    "STREAM_FORMAT_ID",
     "make_summary",
     "write_summary",
     "read_summary",
@@ -52,6 +54,8 @@ __all__ = [
 FORMATS = ("npz", "csv", "parquet")
 STATUSES = ("completed", "stopped", "interrupted", "failed")
 _FORMAT_ID = "helisim-record"
+STREAM_FORMAT_ID = "helisim-record-stream"
+"""The format id in the schema metadata of a record stream (``history.arrows``, ``sim.io.stream``)."""
 _VERSION = 1
 
 
@@ -258,11 +262,48 @@ def read_parquet(path) -> Recording:
     )
 
 
+def read_stream(path) -> Recording:
+    """Load ``history.arrows`` (written by ``sim.io.stream.RecordStream``); a stream cut short (the process
+    killed, the disk full) gives the batches before the cut."""
+    import pyarrow as pa
+
+    path = Path(path)
+    batches = []
+    with pa.memory_map(str(path), "r") as src:
+        try:
+            reader = pa.ipc.open_stream(src)
+        except pa.ArrowInvalid as e:
+            raise ValueError(f"{path}: not a helisim record stream ({e})") from None
+        schema = reader.schema
+        while True:
+            try:
+                batches.append(reader.read_next_batch())
+            except StopIteration:
+                break
+            except (pa.ArrowInvalid, OSError):  # a truncated last batch
+                break
+        info = json.loads((schema.metadata or {}).get(b"helisim", b"{}"))
+        if info.get("format") != STREAM_FORMAT_ID:
+            raise ValueError(f"{path}: not a helisim record stream (format {info.get('format')!r})")
+        names = tuple(schema.names)
+        units = tuple((f.metadata or {}).get(b"unit", b"").decode() for f in schema)
+        desc = tuple((f.metadata or {}).get(b"description", b"").decode() for f in schema)
+        n = sum(b.num_rows for b in batches)
+        data = np.empty((n, len(names)))
+        r = 0
+        for b in batches:
+            for i in range(len(names)):
+                data[r:r + b.num_rows, i] = b.column(i).to_numpy()
+            r += b.num_rows
+    meta = dict(info.get("meta", {}))
+    meta["decimation"] = info.get("decimation", 1)
+    return Recording(names, units, data, meta, desc)
+
+
+
 def read_record(path) -> Recording:
     """Load a record by extension (.npz, .csv, .parquet, .arrows: the stream written while flying)."""
     path = Path(path)
-    from sim.io.stream import read_stream
-
     readers = {".npz": read_npz, ".csv": read_csv, ".parquet": read_parquet, ".arrows": read_stream}
     if path.suffix not in readers:
         raise ValueError(f"{path}: unknown record format {path.suffix!r}")

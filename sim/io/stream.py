@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.io.record import Recording
+from sim.io.record import STREAM_FORMAT_ID as _FORMAT_ID
+from sim.io.record import read_stream  # noqa: F401 - the reader, with the other formats' in sim.io.record
 
 __all__ = ["RecordStream", "read_stream", "convert_stream", "STREAM_SUFFIX"]
 
 STREAM_SUFFIX = ".arrows"
-_FORMAT_ID = "helisim-record-stream"
 _VERSION = 1
 
 
@@ -168,44 +168,6 @@ class RecordStream:
         if self.error is None:
             when = f" at t = {t:.2f} s" if t is not None else ""
             self.error = f"writing the flight record {self.path} failed{when}: {e.strerror or e}"
-
-
-def read_stream(path) -> Recording:
-    """Load ``history.arrows`` (:class:`RecordStream`); a stream cut short (the process killed, the disk
-    full) gives the batches before the cut."""
-    import pyarrow as pa
-
-    path = Path(path)
-    batches = []
-    with pa.memory_map(str(path), "r") as src:
-        try:
-            reader = pa.ipc.open_stream(src)
-        except pa.ArrowInvalid as e:
-            raise ValueError(f"{path}: not a helisim record stream ({e})") from None
-        schema = reader.schema
-        while True:
-            try:
-                batches.append(reader.read_next_batch())
-            except StopIteration:
-                break
-            except (pa.ArrowInvalid, OSError):  # a truncated last batch
-                break
-        info = json.loads((schema.metadata or {}).get(b"helisim", b"{}"))
-        if info.get("format") != _FORMAT_ID:
-            raise ValueError(f"{path}: not a helisim record stream (format {info.get('format')!r})")
-        names = tuple(schema.names)
-        units = tuple((f.metadata or {}).get(b"unit", b"").decode() for f in schema)
-        desc = tuple((f.metadata or {}).get(b"description", b"").decode() for f in schema)
-        n = sum(b.num_rows for b in batches)
-        data = np.empty((n, len(names)))
-        r = 0
-        for b in batches:
-            for i in range(len(names)):
-                data[r:r + b.num_rows, i] = b.column(i).to_numpy()
-            r += b.num_rows
-    meta = dict(info.get("meta", {}))
-    meta["decimation"] = info.get("decimation", 1)
-    return Recording(names, units, data, meta, desc)
 
 
 def _batches(path):
