@@ -405,9 +405,9 @@ def rotor_state_values(rs, roms, fulls, row, cols):
     """The rotors' state channels into the record ``row`` from column ``cols[i]`` of rotor ``i`` (-1: none),
     as the rotor objects' ``state_values()`` (the ROM's ``out_of_envelope`` is a vehicle channel): ROM mu,
     mu_z, wind azimuth [rad], why it is out of its envelope (its status while out, else 0), its thrust
-    coefficient and the low-passed one the envelope check uses, then its states; full rotor azimuth of blade 1 in [0, 2 pi) [rad], the
-    three Pitt-Peters inflow states (their equivalent of the Peters-He states), then the modal amplitudes
-    of every blade."""
+    coefficient and the low-passed one the envelope check uses, then its states; full rotor azimuth of
+    blade 1 in [0, 2 pi) [rad], the three Pitt-Peters inflow states (their equivalent of the Peters-He
+    states), then the modal amplitudes of every blade."""
     if roms is not None:
         for e in roms:
             c = cols[e.i]
