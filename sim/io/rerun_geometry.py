@@ -67,7 +67,8 @@ def rotor_disc_quat_xyzw(body_to_shaft) -> np.ndarray:
 
 
 def geometry_from_aircraft(cfg) -> HeliGeometry:
-    """Display geometry from an ``AircraftConfig`` (``sim.config.aircraft.load_aircraft``)."""
+    """Display geometry from an ``AircraftConfig`` (``sim.config.aircraft.load_aircraft``): one disc per
+    main rotor for the ``[[main_rotors]]`` layout."""
     from sim.config.aircraft import is_multi_rotor
 
     if is_multi_rotor(cfg):
