@@ -67,10 +67,9 @@ def rotor_disc_quat_xyzw(body_to_shaft) -> np.ndarray:
 
 
 def geometry_from_aircraft(cfg) -> HeliGeometry:
-    """Display geometry from an ``AircraftConfig`` (``sim.config.aircraft.load_aircraft``)."""
-    from sim.airframe import is_multi_rotor
-
-    if is_multi_rotor(cfg):
+    """Display geometry from an ``AircraftConfig`` (``sim.config.aircraft.load_aircraft``): one disc per
+    main rotor for the ``[[main_rotors]]`` layout (no hub position in ``[vehicle]``)."""
+    if cfg.vehicle.hub_above_cg is None:
         discs = tuple(RotorDisc("".join(c if c.isalnum() else "_" for c in e.name.lower()),
                                 tuple(float(a) for a in e.position), float(e.main_rotor.radius),
                                 tuple(map(tuple, np.asarray(e.body_to_shaft, float))))
