@@ -166,7 +166,7 @@ class Flight:
         from sim.airframe import is_multi_rotor
         from sim.config.aircraft import AircraftConfig, load_aircraft
         from sim.controls import Actuators, control_params, inceptors_for
-        from sim.pilot import Autopilot, frame_times, precompute_inputs
+        from sim.pilot import Autopilot
         from sim.trim import FlightCondition, trim_vehicle
 
         self.scenario = scenario
@@ -216,15 +216,7 @@ class Flight:
             self.cp = control_params(self.cfg)
             self.trim_inceptors = inceptors_for(self.cp, *self.trim.controls)
             self.actuators = Actuators(self.cp, pitch=self.trim.controls)
-        if math.isfinite(self.duration):
-            self.n_frames = int(math.floor(self.duration / self.dt + 1e-9))  # as frame_times
-        else:
-            self.n_frames = ENDLESS_FRAMES
-        if self.window_frames is None:  # the whole flight in memory
-            self.times = frame_times(self.duration, self.dt)
-            self.plan = precompute_inputs(scenario.inputs, self.times)
-        else:  # a window of it at a time (Flight._fill_window)
-            self.times = self.plan = None
+        self.set_duration(self.duration)
         if self.vehicle is not None:
             bad = sorted({i.channel for i in scenario.inputs if i.channel in PITCH_CHANNELS})
             if bad:
@@ -306,6 +298,22 @@ class Flight:
         self.gcs = endpoint
 
     # ------------------------------------------------------------------ the loop
+    def set_duration(self, duration: float) -> None:
+        """Fly ``duration`` [s] (``inf``: until stopped) from the initial condition: the frame count and,
+        for a flight held in memory, the frame times and scheduled inputs."""
+        from sim.pilot import frame_times, precompute_inputs
+
+        self.duration = float(duration)
+        if math.isfinite(self.duration):
+            self.n_frames = int(math.floor(self.duration / self.dt + 1e-9))  # as frame_times
+        else:
+            self.n_frames = ENDLESS_FRAMES
+        if self.window_frames is None:  # the whole flight in memory
+            self.times = frame_times(self.duration, self.dt)
+            self.plan = precompute_inputs(self.scenario.inputs, self.times)
+        else:  # a window of it at a time (Flight._fill_window)
+            self.times = self.plan = None
+
     def run(self, out_dir: str | Path | None = None, progress: bool = False, pacer=None,
             stop=None) -> FlightResult:
         """Fly the scenario; write the outputs to ``out_dir`` (if given) even when the run fails or is

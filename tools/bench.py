@@ -235,12 +235,9 @@ class Bench:
     def fly(self, duration: float, pilot: bool, sinks=(), gcs=None, pacer=None):
         """Fly ``duration`` s; a divergence is kept in ``self.error`` and what was flown is returned."""
         from sim.loop import FlightDiverged
-        from sim.pilot import frame_times, precompute_inputs
 
         f = self.flight
-        f.duration = duration
-        f.times = frame_times(duration, f.dt)
-        f.plan = precompute_inputs(f.scenario.inputs, f.times)
+        f.set_duration(duration)
         f.autopilot = self.autopilot if pilot else None
         f.sinks = list(sinks)
         f.gcs = None

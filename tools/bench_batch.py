@@ -60,7 +60,8 @@ def _campaign(d: Path, runs: int, duration: float) -> Path:
 
 def main(argv=None) -> int:
     from tools.batch import run_campaign
-    from tools.benchlib import load_average, machine_info, write_json_atomic
+    from rotor_db.atomic import atomic_write_json
+    from tools.benchlib import load_average, machine_info
 
     ap = argparse.ArgumentParser(prog="python -m tools.bench_batch", description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=8, help="runs per campaign (default 8)")
@@ -116,7 +117,7 @@ def main(argv=None) -> int:
         "machine": dict(machine, load_average_end=load_average()),
         "command": "python -m tools.bench_batch " + " ".join(argv if argv is not None else sys.argv[1:]),
     }
-    write_json_atomic(args.out, result)
+    atomic_write_json(args.out, result)
     import json
 
     print(json.dumps(result, indent=2))
