@@ -22,8 +22,8 @@ from rotor_db.bspline import clamped_knots, make_tensor_basis
 from rotor_db.model import ModelCoefficients, ModelStructure
 from rotor_db.store import RotorDatabase
 from sim.config.aircraft import load_aircraft
-from sim.core import rom_step as rom_step_mod
 from sim.rotor import rom as R
+from sim.rotor import rom_step as rom_step_mod
 from sim.rotor.contract import HubMotion, RotorControls
 
 CFG = load_aircraft()
