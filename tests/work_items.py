@@ -18,14 +18,9 @@ UNSHIPPED = (
 """Files users do not have: the planning and reference notes, and the source papers by their internal
 number ("seed 000") or file name (``tests/test_references.py`` checks every file of the repository)."""
 
-# Text that stays until the artefact it keys is rebuilt: the results a command wrote (they change when
-# the command runs again: helisim validate-db, build-db, then helisim report, which renders the validation
-# results into docs/validation.md), and a source string hashed into the rotor configuration the shipped
-# database was built for (sim.rotor.rom.rotor_config_hash).
+# Text that stays until the artefact it keys is rebuilt: a source string hashed into the rotor
+# configuration the shipped database was built for (sim.rotor.rom.rotor_config_hash).
 UNTIL_REBUILT = {
-    "rotor_db/data/bo105_default.npz.validation.json": ("(seed 000)", "(rotor-models.md 6.4)"),
-    "rotor_db/data/bo105_default.report.json": ("(rotor-models.md 6.4 asks <= 5%)",),
-    "docs/validation.md": ("only points with gamma^2 >= 0.8 (rotor-models.md 6.4) |",),
     "sim/config/bo105.toml": ('source = "Padfield / Bhat & Ganguli (seed 002): blade pitch ranges"',),
     # the pattern's own tests
     "tests/sim/test_cli.py": ('"seed 000\'s manoeuvre"', '"see reference/ecosystem.md"'),
