@@ -194,9 +194,10 @@ def convert_stream(path, out_dir, formats, basename: str = "history") -> dict[st
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from rotor_db.atomic import atomic_open
     from sim.io.record import _FORMAT_ID as REC_ID
     from sim.io.record import _VERSION as REC_VERSION
-    from sim.io.record import FORMATS, atomic_open
+    from sim.io.record import FORMATS
 
     path, out_dir = Path(path), Path(out_dir)
     for fmt in formats:
