@@ -199,13 +199,11 @@ class Flight:
             self._init_vehicle(rotor or scenario.rotor, rotor_model, trim, cond)
         else:
             self.rotor = rotor_model if rotor_model is not None else make_rotor(self.rotor_kind, self.cfg)
-            if trim is None:
-                self.trim = trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
-            else:  # a trim of this condition solved before (e.g. shared by several runs): start the rotor in
-                # it
-                self.trim = trim
-                if getattr(trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
-                    self.rotor.set_state(trim.rotor_state)
+            # a trim of this condition solved before (e.g. shared by several runs), or solved now; the rotor
+            # starts in its periodic state either way (not in the trim's last evaluation)
+            self.trim = trim if trim is not None else trim_vehicle(self.cfg, self.rotor, cond, ap=self.ap)
+            if getattr(self.trim, "rotor_state", None) is not None and hasattr(self.rotor, "set_state"):
+                self.rotor.set_state(self.trim.rotor_state)
         if np.any(self.wind):
             # the trim is relative to the air (the initial speed is an airspeed): in a steady wind the
             # aircraft starts moving with the air, the same trim (a uniform wind is Galilean)
