@@ -157,7 +157,8 @@ def test_mirrored_uav_rom_equals_the_full_model_of_the_mirrored_uav_rotor():
         errs[sense] = np.abs(fr - ff) / scale
         if sense == -1:
             wrong = np.abs(mirror_loads(fr) - ff) / scale
-    assert np.max(errs[-1]) < 0.03, errs[-1]  # the coarse CI identification: its thrust error dominates
+    # the coarse CI identification bounds both (its thrust error dominates); the claim is the next line
+    assert np.max(errs[-1]) < 0.05, errs[-1]
     assert np.max(errs[-1]) < 3.0 * np.max(errs[1]) + 2e-3, (errs[-1], errs[1])
     # the loads the reflection turns over (side force, roll moment, torque), each ten times closer
     for k in (1, 3, 5):

@@ -165,8 +165,9 @@ def test_restamp_of_a_changed_key_with_the_same_physics(shipped_copy):
     RomRotor(shipped_copy)  # accepted again
     new = RotorDatabase.load(shipped_copy)
     assert new.provenance["restamps"][-1]["from"] == "aeroelastic-ast-0000000000000000"
-    assert MV.build_model_version(new.provenance) == "aeroelastic-73a4596bf2079f16"  # the build's key
     ref = RotorDatabase.load(DEFAULT_DATABASE)
+    # the key the database was built with is kept through every re-stamp (the shipped one's own)
+    assert MV.build_model_version(new.provenance) == MV.build_model_version(ref.provenance)
     for k, a in ref.coefs.as_dict().items():
         assert np.array_equal(a, new.coefs.as_dict()[k]), k
     new_sha = json.loads(bytes(np.load(shipped_copy)["header"].astype(np.uint8)))["content_sha256"]
