@@ -132,7 +132,7 @@ def design_model(lm, cfg):
     B = np.zeros((10, 4))
     from sim.config.aircraft import INCEPTORS
 
-    inceptors = tuple(lm.reduced.input_labels) == INCEPTORS  # sim.linearize_multi: already in travel
+    inceptors = tuple(getattr(lm.reduced, "input_labels", ())) == INCEPTORS  # sim.linearize_multi: in travel
     B[:8] = B8 if inceptors else B8 @ inceptor_matrix(cfg)
     C = _jac(lambda x: _pilot_y(trim, x), x0)
     # heading errors are wrapped: differentiate psi away from the +-pi seam (C[psi, psi] = 1 exactly)
