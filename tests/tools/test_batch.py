@@ -351,7 +351,7 @@ def test_a_bad_campaign_file_is_a_clear_error_naming_file_and_key(tmp_path, caps
     assert main(["batch", str(camp), "--out", str(tmp_path / "out"), "--workers", "0"]) == 2
     err = capsys.readouterr().err
     assert "helisim batch: error:" in err
-    assert "c.toml: zip.mass_kgs: unknown key; did you mean 'mass_kg'?" in err
+    assert "c.toml: zip.mass_kgs: wrong unit: this quantity is given as 'mass_kg'" in err
     assert not (tmp_path / "out").exists()
     assert main(["batch", str(tmp_path / "none.toml"), "--workers", "0"]) == 2
     assert "none.toml: campaign file not found" in capsys.readouterr().err
