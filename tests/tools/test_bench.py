@@ -85,7 +85,7 @@ def test_quick_json_has_every_key(quick):
         f = hl[kind]
         assert f["scenario"] == "hover" and f["pilot_model"] and f["status"] == "completed"
         assert f["sim_s"] == 3.0 and f["frames"] == 600 and 0 < f["wall_s"] <= f["run_wall_s"]
-        assert f["wall_per_sim_s_ms"] == pytest.approx(1e3 * f["wall_s"] / f["sim_s"], abs=5e-3)  # wall_s rounded
+        assert f["wall_per_sim_s_ms"] == pytest.approx(1e3 * f["wall_s"] / f["sim_s"], abs=5e-3)
     if rom_ok:
         assert doc["headless_full_over_rom"] > 1
     js = doc["jsbsim_flight"]
