@@ -59,8 +59,8 @@ def _campaign(d: Path, runs: int, duration: float) -> Path:
 
 
 def main(argv=None) -> int:
-    from tools.batch import run_campaign
     from rotor_db.atomic import atomic_write_json
+    from tools.batch import run_campaign
     from tools.benchlib import load_average, machine_info
 
     ap = argparse.ArgumentParser(prog="python -m tools.bench_batch", description=__doc__.split("\n")[0])
