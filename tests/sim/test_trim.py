@@ -73,8 +73,13 @@ def test_bad_condition_rejected(bad):
 
 
 @pytest.mark.slow
-def test_trim_converges_from_0_to_140_kn(cfg, rotor):
-    for v in range(0, 150, 10):
+def test_trim_converges_from_0_to_120_kn_and_stops_at_the_collective_limit_above(cfg, rotor):
+    """Level flight trims from hover to 120 kn; above, the full model needs more collective than the
+    configured control range ([main_rotor.control_range]) and the trim says so (the collective at its
+    limit), it does not return a false trim."""
+    for v in range(0, 130, 10):
         tr = trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=float(v)))
         assert tr.converged and tr.residual <= 1e-6, v
         assert math.isfinite(tr.power)
+    with pytest.raises(TrimFailure):
+        trim_vehicle(cfg, rotor, FlightCondition.from_user(speed_kn=140.0))
