@@ -43,6 +43,10 @@ def test_measures_of_known_loads():
 
 
 def test_reference_mass_is_the_uniform_blades():
-    from sim.config.aircraft import load_aircraft
+    """m0 of the uniform Bo-105 blade is its configured mass per length ([blade] mass_per_length_kg_m)."""
+    import tomllib
 
-    assert reference_mass_per_length(load_aircraft()) == pytest.approx(6.46, rel=1e-12)
+    from sim.config.aircraft import default_aircraft_path, load_aircraft
+
+    m = tomllib.loads(default_aircraft_path().read_text())["blade"]["mass_per_length_kg_m"]
+    assert reference_mass_per_length(load_aircraft()) == pytest.approx(m, rel=1e-12)
