@@ -182,13 +182,23 @@ _STREAMED = {"sim/io/telemetry.py"}
 _VERSION_KEYED = {"sim/rotor/aeroelastic/modes.py"}
 
 
+# the project's own packages (pyproject's setuptools include): a build/ tree or a virtual environment
+# beside them holds copies and other people's code
+_PACKAGES = ("sim", "rotor_db", "tools", "scenarios")
+
+
+def _project_sources():
+    for pkg in _PACKAGES:
+        yield from sorted((ROOT / pkg).glob("**/*.py"))
+
+
 def test_one_atomic_write_implementation():
     """No module but rotor_db/atomic.py builds its own temporary-file-and-rename write."""
     own = []
-    for p in sorted(ROOT.glob("*/**/*.py")):
+    for p in _project_sources():
         rel = p.relative_to(ROOT).as_posix()
         skip = {"rotor_db/atomic.py"} | _STREAMED | _VERSION_KEYED
-        if rel.startswith(("tests/", ".")) or rel in skip:
+        if rel in skip:
             continue
         if _WRITE_PRIMITIVES.search(p.read_text(encoding="utf-8")):
             own.append(rel)
@@ -204,10 +214,8 @@ def test_the_atomic_writers_are_imported_from_rotor_db_atomic():
     """Regression: modules took the helper from a module that happened to import it (sim.io.record),
     which hides where it lives and invites a copy there."""
     bad = []
-    for p in sorted(ROOT.glob("*/**/*.py")):
+    for p in [*_project_sources(), *sorted((ROOT / "tests").glob("**/*.py"))]:
         rel = p.relative_to(ROOT).as_posix()
-        if rel.startswith("."):
-            continue
         for m in _IMPORTED_ELSEWHERE.finditer(p.read_text(encoding="utf-8")):
             bad.append(f"{rel}: from {m.group(1)}")
     assert bad == [], f"import the atomic writers from rotor_db.atomic: {bad}"

@@ -9,12 +9,18 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sim.config.aircraft import Hinges, load_aircraft
 from sim.rotor.aeroelastic.modes import blade_modes, fe_quadrature, modes_at
-from sim.rotor.aeroelastic.structure import Articulation, blade_structure, properties_at, tension_per_omega2
+from sim.rotor.aeroelastic.structure import (
+    HINGE_TOL,
+    Articulation,
+    blade_structure,
+    properties_at,
+    tension_per_omega2,
+)
 
 R = 5.0
 OMEGA = 40.0
@@ -38,13 +44,16 @@ def rigid_nu2(e_over_R: float, k: float, flap: bool) -> float:
 
 @settings(max_examples=25, deadline=None)
 @given(ef=st.floats(0.0, 0.15), el=st.floats(0.0, 0.15), kf=st.floats(0.0, 2e5), kl=st.floats(0.0, 2e5))
+@example(ef=1.192092896e-07, el=0.0, kf=0.0, kl=0.0)  # a flap hinge merged into the lag hinge at the root
 def test_rigid_blade_frequencies_are_the_analytic_ones(ef, el, kf, kl):
     h = Articulation(ef * R, el * R, kf, kl, 0.0, 0.0, rigid=True)
     md = blade_modes(uniform(h.root), omega=OMEGA, hinges=h, n_elements=12, n_flap=1, n_lag=1, n_torsion=0)
     nu = dict(zip(md.kinds, md.freqs / OMEGA, strict=True))
-    assert nu["flap"] ** 2 == pytest.approx(rigid_nu2(ef, kf, True), rel=1e-9)
-    # hinges closer than 1e-6 R are one hinge at the inboard radius (structure.HINGE_TOL)
-    assert nu["lag"] ** 2 == pytest.approx(rigid_nu2(el, kl, False), rel=1e-9, abs=1e-5)
+    # hinges closer than HINGE_TOL R to each other or to the root are one hinge at the inboard radius
+    # (structure.HINGE_TOL): there nu^2 moves by up to 1.5 HINGE_TOL / (1 - e)
+    merge = 2.0 * HINGE_TOL
+    assert nu["flap"] ** 2 == pytest.approx(rigid_nu2(ef, kf, True), rel=1e-9, abs=merge)
+    assert nu["lag"] ** 2 == pytest.approx(rigid_nu2(el, kl, False), rel=1e-9, abs=merge)
 
 
 @pytest.mark.parametrize("ef, el", [(0.04, 0.04), (0.02, 0.08), (0.08, 0.03)])
