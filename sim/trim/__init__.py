@@ -36,7 +36,8 @@ from sim.core.tail_rotor import steady_inflow as tail_steady_inflow
 from sim.rotor.contract import RotorControls
 from sim.solvers import newton_solve
 
-__all__ = ["FlightCondition", "VehicleTrim", "TrimFailure", "trim_vehicle", "trim_state_vector"]
+__all__ = ["FlightCondition", "VehicleTrim", "TrimFailure", "trim_vehicle", "trim_state_vector",
+           "trim_residuals", "solve_trim", "periodic_kwargs", "unconverged"]
 
 
 class TrimFailure(ValueError):
@@ -191,6 +192,71 @@ def trim_state_vector(cond: FlightCondition, phi: float, theta: float, dpsi: flo
     return S.new_state(vel_body=v_body, quat=q, rates=w_body, lam_tr=lam_tail)
 
 
+def periodic_kwargs(rotor, periodic_tol: float) -> dict:
+    """Keyword arguments of ``rotor.periodic_mean`` for a trim: a rotor whose periodic state is found by
+    time marching (its ``periodic_mean`` takes ``per_tol``) gets the tighter tolerances a trim needs."""
+    params = inspect.signature(rotor.periodic_mean).parameters
+    return {"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {}
+
+
+def trim_residuals(xdot, st, cond: FlightCondition, hover: bool, radius: float, tail_omega) -> np.ndarray:
+    """The trim equations: body-axis accelerations (translational / g, angular * R / g, ``radius`` R
+    [m]), the sideslip error [rad] unless in ``hover`` and the tail-rotor inflow rate / its ``tail_omega``
+    [rad/s] (None: no tail rotor)."""
+    ang = radius / G0
+    res = [xdot[S.I_U] / G0, xdot[S.I_V] / G0, xdot[S.I_W] / G0,
+           xdot[S.I_P] * ang, xdot[S.I_Q] * ang, xdot[S.I_R] * ang]
+    if not hover:
+        vb = st[S.VEL]
+        res.append(math.asin(max(-1.0, min(1.0, vb[1] / max(np.linalg.norm(vb), 1e-9)))) - cond.sideslip)
+    if tail_omega is not None:
+        res.append(xdot[S.I_LAM_TR] / tail_omega)
+    return np.array(res)
+
+
+def solve_trim(evaluate, x_full, free, steps, lower, upper, tol, max_iter, what: str, last: dict):
+    """Newton on the ``free`` unknowns of ``x_full`` (the others held) for ``evaluate(x) -> residuals``;
+    a trial point where a rotor finds no periodic state counts as a large residual (its message kept in
+    ``last["rotor_error"]``). Evaluates the solution once more, which leaves every rotor in its periodic
+    state there. Returns ``(solution, x, residuals, max |residual|)``; raises :class:`TrimFailure` naming
+    ``what`` (aircraft and condition) when the solver or the final evaluation fails."""
+
+    def fun(xr):
+        xf = x_full.copy()
+        xf[free] = xr
+        try:
+            return evaluate(xf)
+        except RuntimeError as e:  # the rotor found no periodic state, or diverged, at this trial point
+            last["rotor_error"] = str(e)
+            return np.full(len(free), 1e3)
+
+    try:
+        sol = newton_solve(fun, x_full[free], steps=steps[free], tol=tol, max_iter=max_iter,
+                           lower=lower[free], upper=upper[free])
+    except ValueError as e:  # control out of range in the rotor, non-finite derivative
+        raise TrimFailure(f"trim {what} failed: {e}") from None
+    xf = x_full.copy()
+    xf[free] = sol.x
+    try:
+        r = evaluate(xf)
+    except RuntimeError as e:
+        raise TrimFailure(f"no trim {what}: main rotor: {e}") from None
+    return sol, xf, r, float(np.max(np.abs(r)))
+
+
+def unconverged(result, xf, names, free, lower, upper, tol, what: str, last: dict) -> TrimFailure:
+    """The :class:`TrimFailure` of a trim that did not converge at the unknowns ``xf``, naming those of
+    ``free`` at their limits and the last rotor error; carries ``result``."""
+    at = [names[i] for i in free if abs(xf[i] - lower[i]) < 1e-9 or abs(xf[i] - upper[i]) < 1e-9]
+    extra = f"; at their limits: {', '.join(at)}" if at else ""
+    if "rotor_error" in last:
+        extra += f"; main rotor: {last['rotor_error']}"
+    err = TrimFailure(f"no trim {what}: residual {result.residual:.3g} > {tol:g} after "
+                      f"{result.iterations} iterations{extra}")
+    err.result = result
+    return err
+
+
 def _initial_guess(cfg, cond: FlightCondition) -> np.ndarray:
     """A physical first guess: momentum-theory collective, shaft-tilt pitch, tail collective for torque."""
     mr = cfg.main_rotor
@@ -241,12 +307,9 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
     hi_full = np.array([cr.collective[1], cr.longitudinal_cyclic[1], cr.lateral_cyclic[1], tr_hi,
                         math.radians(60), math.radians(45), math.radians(60), 0.3])
     steps_full = np.array([math.radians(0.05)] * 4 + [math.radians(0.05)] * 3 + [1e-4])
-    ang_scale = R / G0
     zero_derivs = np.zeros(S.N_STATE)
     last = {}
-    # a rotor whose periodic state is found by time marching takes the tighter tolerances trim needs
-    params = inspect.signature(rotor.periodic_mean).parameters
-    pm_kw = {"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {}
+    pm_kw = periodic_kwargs(rotor, periodic_tol)
 
     def evaluate(xf):
         th0, th1s, th1c, th0t, phi, theta, dpsi, lam_t = xf
@@ -255,37 +318,13 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
         hub = hub_motion(ap, st, zero_derivs)
         loads = rotor.periodic_mean(hub, RotorControls(float(th0), float(th1s), float(th1c), omega), **pm_kw)
         xdot, diag = derivs(ap, st, loads, th0t)
-        res = [xdot[S.I_U] / G0, xdot[S.I_V] / G0, xdot[S.I_W] / G0,
-               xdot[S.I_P] * ang_scale, xdot[S.I_Q] * ang_scale, xdot[S.I_R] * ang_scale]
-        if not hover:
-            vb = st[S.VEL]
-            res.append(math.asin(max(-1.0, min(1.0, vb[1] / max(np.linalg.norm(vb), 1e-9)))) - cond.sideslip)
-        res.append(xdot[S.I_LAM_TR] / tr_omega)
         last.update(state=st, loads=loads, diag=diag, hub=hub,
                     controls=RotorControls(float(th0), float(th1s), float(th1c), omega))
-        return np.array(res)
+        return trim_residuals(xdot, st, cond, hover, R, tr_omega)
 
-    def fun(xr):
-        xf = x_full.copy()
-        xf[free] = xr
-        try:
-            return evaluate(xf)
-        except RuntimeError as e:  # the rotor found no periodic state, or diverged, at this trial point
-            last["rotor_error"] = str(e)
-            return np.full(len(free), 1e3)
-
-    try:
-        sol = newton_solve(fun, x_full[free], steps=steps_full[free], tol=tol, max_iter=max_iter,
-                           lower=lo_full[free], upper=hi_full[free])
-    except ValueError as e:  # control out of range in the rotor, non-finite derivative
-        raise TrimFailure(f"trim at {_describe(cond)} failed: {e}") from None
-    xf = x_full.copy()
-    xf[free] = sol.x
-    try:
-        r = evaluate(xf)  # leaves the rotor in the periodic state of the solution
-    except RuntimeError as e:
-        raise TrimFailure(f"no trim at {_describe(cond)}: main rotor: {e}") from None
-    norm = float(np.max(np.abs(r)))
+    what = f"at {_describe(cond)}"
+    sol, xf, r, norm = solve_trim(evaluate, x_full, free, steps_full, lo_full, hi_full, tol, max_iter, what,
+                                  last)
     converged = norm < tol
     rotor_state = rotor.get_state() if hasattr(rotor, "get_state") else None
     diag = last["diag"]
@@ -307,14 +346,7 @@ def trim_vehicle(cfg, rotor, cond: FlightCondition, *, ap=None, x0=None, tol: fl
         evaluations=sol.evaluations, method=sol.method, power_breakdown=budget)
     if not converged:
         names = ("theta0", "theta1s", "theta1c", "theta0_tail", "phi", "theta", "dpsi", "lambda_tail")
-        at = [names[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
-        extra = f"; at their limits: {', '.join(at)}" if at else ""
-        if "rotor_error" in last:
-            extra += f"; main rotor: {last['rotor_error']}"
-        err = TrimFailure(f"no trim at {_describe(cond)}: residual {norm:.3g} > {tol:g} after "
-                          f"{sol.iterations} iterations{extra}")
-        err.result = result
-        raise err
+        raise unconverged(result, xf, names, free, lo_full, hi_full, tol, what, last)
     return result
 
 

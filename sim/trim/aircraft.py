@@ -14,17 +14,24 @@ angular accelerations * R / g with R the first rotor's radius).
 
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from sim.config.aircraft import INCEPTORS
-from sim.conventions import G0
 from sim.core import state as S
-from sim.solvers import newton_solve
-from sim.trim import FlightCondition, TrimFailure, VehicleTrim, _describe, trim_state_vector
+from sim.trim import (
+    FlightCondition,
+    TrimFailure,
+    VehicleTrim,
+    _describe,
+    periodic_kwargs,
+    solve_trim,
+    trim_residuals,
+    trim_state_vector,
+    unconverged,
+)
 from sim.vehicle import INCEPTOR_LOWER, INCEPTOR_UPPER, Vehicle, momentum_pitch_guess
 
 __all__ = ["MultiRotorTrim", "trim_aircraft", "UNKNOWNS", "multi_trim_unknowns", "trim_sweep_multi",
@@ -110,13 +117,9 @@ def trim_aircraft(cfg, rotors, cond: FlightCondition, *, ap=None, x0=None, tol: 
     hi_full = np.r_[INCEPTOR_UPPER, math.radians(60), math.radians(45), math.radians(60), 0.3]
     gains = np.max(np.abs(veh.matrix), axis=0)
     steps_full = np.r_[math.radians(0.05) / np.where(gains > 0, gains, 1.0), [math.radians(0.05)] * 3, 1e-4]
-    ang_scale = cfg.main_rotor.radius / G0
-    tr_omega = cfg.tail_rotor.omega if has_tail else 1.0
+    tr_omega = cfg.tail_rotor.omega if has_tail else None
     last = {}
-    pm_kw = []
-    for rot in veh.rotors:
-        params = inspect.signature(rot.periodic_mean).parameters
-        pm_kw.append({"tol": periodic_tol, "per_tol": 2e-5} if "per_tol" in params else {})
+    pm_kw = [periodic_kwargs(rot, periodic_tol) for rot in veh.rotors]
 
     def evaluate(xf):
         inc, (phi, theta, dpsi, lam_t) = xf[:4], xf[4:8]
@@ -126,39 +129,14 @@ def trim_aircraft(cfg, rotors, cond: FlightCondition, *, ap=None, x0=None, tol: 
         loads = [rot.periodic_mean(h, c, **kw) for rot, h, c, kw in zip(veh.rotors, hubs, ctl, pm_kw,
                                                                          strict=True)]
         xdot, diag = veh.derivs(st, loads, inc)
-        res = [xdot[S.I_U] / G0, xdot[S.I_V] / G0, xdot[S.I_W] / G0,
-               xdot[S.I_P] * ang_scale, xdot[S.I_Q] * ang_scale, xdot[S.I_R] * ang_scale]
-        if not hover:
-            vb = st[S.VEL]
-            res.append(math.asin(max(-1.0, min(1.0, vb[1] / max(np.linalg.norm(vb), 1e-9)))) - cond.sideslip)
-        if has_tail:
-            res.append(xdot[S.I_LAM_TR] / tr_omega)
         last.update(state=st, loads=loads, hubs=hubs, diag=diag)
-        return np.array(res)
+        return trim_residuals(xdot, st, cond, hover, cfg.main_rotor.radius, tr_omega)
 
-    def fun(xr):
-        xf = x_full.copy()
-        xf[free] = xr
-        try:
-            return evaluate(xf)
-        except RuntimeError as e:  # a rotor found no periodic state, or diverged, at this trial point
-            last["rotor_error"] = str(e)
-            return np.full(len(free), 1e3)
-
-    try:
-        sol = newton_solve(fun, x_full[free], steps=steps_full[free], tol=tol, max_iter=max_iter,
-                           lower=lo_full[free], upper=hi_full[free])
-    except ValueError as e:
-        raise TrimFailure(f"trim of {cfg.name} at {_describe(cond)} failed: {e}") from None
-    xf = x_full.copy()
-    xf[free] = sol.x
-    try:
-        r = evaluate(xf)  # leaves every rotor in the periodic state of the solution
-    except RuntimeError as e:
-        raise TrimFailure(f"no trim of {cfg.name} at {_describe(cond)}: main rotor: {e}") from None
-    norm = float(np.max(np.abs(r)))
+    what = f"of {cfg.name} at {_describe(cond)}"
+    sol, xf, r, norm = solve_trim(evaluate, x_full, free, steps_full, lo_full, hi_full, tol, max_iter, what,
+                                  last)
     loads = np.array(last["loads"])
-    pitches, tail = veh.pitches(xf[:4])
+    pitches, _ = veh.pitches(xf[:4])
     powers = veh.powers(loads)
     controls = veh.offset + veh.matrix @ xf[:4]
     result = MultiRotorTrim(
@@ -171,16 +149,8 @@ def trim_aircraft(cfg, rotors, cond: FlightCondition, *, ap=None, x0=None, tol: 
         rotor_hubs=list(last["hubs"]),
         rotor_states=[rot.get_state() if hasattr(rot, "get_state") else None for rot in veh.rotors],
         rotor_powers=powers)
-    del tail
     if not result.converged:
-        at = [UNKNOWNS[i] for i in free if abs(xf[i] - lo_full[i]) < 1e-9 or abs(xf[i] - hi_full[i]) < 1e-9]
-        extra = f"; at their limits: {', '.join(at)}" if at else ""
-        if "rotor_error" in last:
-            extra += f"; main rotor: {last['rotor_error']}"
-        err = TrimFailure(f"no trim of {cfg.name} at {_describe(cond)}: residual {norm:.3g} > {tol:g} after "
-                          f"{sol.iterations} iterations{extra}")
-        err.result = result
-        raise err
+        raise unconverged(result, xf, UNKNOWNS, free, lo_full, hi_full, tol, what, last)
     return result
 
 
