@@ -11,8 +11,9 @@ moments' departure from the trimmed revolution per block of 10 revolutions, and 
 [1/s] of the slowest motion: the least-squares slope of the log of the per-revolution peak departure
 over the second half of the run (negative: it dies out; positive: the trim is unstable and a harmonic
 response there is not a linear one), with the frequency [rad/s] of that motion from the spectrum of the
-roll moment. The departure is taken from a second march from the same trim state without the pulse,
-so the trim's own residual drift does not count. ``--no-wake-curvature`` runs the same without the
+roll moment over the second half (fixed frame: a cyclic blade mode at nu/rev shows at (1 +- nu) Omega).
+The departure is taken from a second march from the same trim state without the pulse, so the trim's own
+residual drift does not count. ``--no-wake-curvature`` runs the same without the
 wake-curvature inflow.
 """
 
@@ -68,8 +69,7 @@ def free_response(aircraft=None, mu: float = 0.0, mu_z: float = 0.0, wake_curvat
     tail = y[(revs // 2) * n:, 3]
     spec = np.abs(np.fft.rfft(tail - tail.mean()))
     freqs = 2.0 * math.pi * np.fft.rfftfreq(tail.size, dt)
-    band = freqs < 0.9 * m.omega  # below 1/rev: not the periodic residue of the trim
-    omega_peak = float(freqs[band][np.argmax(spec[band])])
+    omega_peak = float(freqs[1:][np.argmax(spec[1:])])  # the pulse-free march took the periodic part out
     peaks = [[float(v) for v in (*np.abs(y[b * n:(b + 10) * n, 3:5]).max(axis=0),
                                  np.abs(y[b * n:(b + 10) * n, 2]).max())] for b in range(0, revs, 10)]
     return {"mu": mu, "mu_z": mu_z, "wake_curvature": wake_curvature, "revs": revs,
