@@ -94,6 +94,24 @@ def blade_inertia_terms(blade_mass: float) -> dict:
     return {(1, X, u): -m, (1, Y, v): -m, (1, X, v): 0.0, (1, Y, u): 0.0}
 
 
+def nonlinear_conditions(results: dict, ok: list, specs: list, fraction_max: float) -> list[dict]:
+    """The finished conditions whose two-amplitude linearity check fails on more than ``fraction_max``
+    of their significant pairs (``linearity_frac_above_5pct`` of the job; NaN, a single amplitude, is
+    kept): ``[{"index", "mu", "mu_z", "linearity_frac_above_5pct", "linearity_max", "reason"}]``."""
+    out = []
+    for i in ok:
+        frac = float(results[i].get("linearity_frac_above_5pct", float("nan")))
+        if frac > fraction_max:
+            out.append({"index": i, "mu": specs[i]["mu"], "mu_z": specs[i]["mu_z"],
+                        "linearity_frac_above_5pct": frac,
+                        "linearity_max": float(results[i].get("linearity_max", float("nan"))),
+                        "reason": f"not a linear response: the two excitation amplitudes differ by more "
+                                  f"than 5 % of the peak on {100 * frac:.0f} % of the significant pairs "
+                                  f"(more than {100 * fraction_max:.0f} %; an unstable trim or a limit "
+                                  "cycle)"})
+    return out
+
+
 def fit_config_of(cfg, workers: int = 1, blade_mass: float | None = None):
     """The ``FitConfig`` of a build config's ``[identification]``. With ``blade_inertia = true`` the
     blade mass comes from ``blade_mass`` [kg] or, if None, from the config's aircraft."""
@@ -220,6 +238,11 @@ def build(
             f["mu_z"],
             f["message"],
         )
+    excluded = nonlinear_conditions(results, ok, specs, cfg.identification["nonlinear_fraction_max"])
+    for e in excluded:
+        log.warning("build-db: condition %d (mu %.4f, mu_z %.4f) left out of the fit: %s", e["index"],
+                    e["mu"], e["mu_z"], e["reason"])
+    ok = [i for i in ok if i not in {e["index"] for e in excluded}]
     if len(ok) < 2:
         raise ValueError(
             f"{cfg.path}: only {len(ok)} of {len(specs)} conditions succeeded; cannot identify "
@@ -289,6 +312,7 @@ def build(
             "trim_schedule": schedule,
             "plan": plan,
             "failed_conditions": failed,
+            "excluded_conditions": excluded,
             "created_utc": None,  # reproducible file: build times are in the report
         }
     )
@@ -370,6 +394,7 @@ def build(
                 "n_unstable": int((poles_grid.real >= 0).sum()),
             },
             "failed": failed,
+            "excluded": excluded,
             "trim_targets": schedule,
             "density_correction": None if dens is None else dens["report"],
             "plan": plan,

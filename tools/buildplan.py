@@ -45,7 +45,10 @@ Config file (TOML; SI except where the key names a unit) -- see ``rotor_db/data/
                     ridge (>= 0, default 0: Tikhonov penalty on the size of each term of the fitted
                     model in its normalised design, ``rotor_db.fit.FitConfig.ridge``),
                     penalty_response (>= 0, default 0: weight of the identified response at each cell
-                    centre minus its corners' mean, ``rotor_db.fit.FitConfig.penalty_response``)
+                    centre minus its corners' mean, ``rotor_db.fit.FitConfig.penalty_response``),
+                    nonlinear_fraction_max ((0, 1], default 0.5: a condition that fails the
+                    two-amplitude linearity check on a larger fraction of its significant pairs is left
+                    out of the fit, :data:`NONLINEAR_FRACTION_MAX`)
     [density]       enabled (bool, default true), ratio (second density / rho_db, [0.3, 0.95], default
                     0.8), pitch_step_deg ((0, 3], default 0.5): the database's air-density correction
                     (``tools/densityjob.py``: the full model's periodic loads at the trim and with
@@ -167,10 +170,17 @@ _SCHEMA = {
         "relative_weight": float,
         "ridge": float,
         "penalty_response": float,
+        "nonlinear_fraction_max": float,
     },
     "density": {"enabled": bool, "ratio": float, "pitch_step_deg": float, "note": str},
     "output": {"file": str},
 }
+
+NONLINEAR_FRACTION_MAX = 0.5
+"""[identification] nonlinear_fraction_max default: a condition whose two-amplitude check fails (the
+responses at the two amplitudes differ by more than 5 % of the pair's peak) on more than this fraction of
+its significant pairs is not a linear response about its trim (an unstable trim, a limit cycle) and is
+left out of the identification; the build report and the provenance name it (``excluded_conditions``)."""
 
 DENSITY_DEFAULTS = {"enabled": True, "ratio": DENSITY_RATIO_DEFAULT, "pitch_step_deg": 0.5}
 """[density] defaults: the correction on, the second density 0.8 rho_db (about 2300 m in the ISA), pitch
@@ -378,6 +388,7 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
         "relative_weight": 0.0,
         "ridge": 0.0,
         "penalty_response": 0.0,
+        "nonlinear_fraction_max": NONLINEAR_FRACTION_MAX,
     }
     idr.update(raw.get("identification", {}))
     try:
@@ -404,6 +415,10 @@ def build_config_from_raw(raw: dict, path) -> BuildConfig:
     if idr["blade_inertia"] and not idr["terms"][1]:
         raise _err(path, "identification", "blade_inertia",
                    f"fixes entries of A1, but terms = {idr['terms']!r} does not fit A1 (terms[1] = false)")
+    if not 0.0 < idr["nonlinear_fraction_max"] <= 1.0:
+        raise _err(path, "identification", "nonlinear_fraction_max",
+                   "must be in (0, 1] (a fraction of the significant pairs), got "
+                   f"{idr['nonlinear_fraction_max']!r}")
     for k in ("penalty_linear", "penalty_poles", "sigma_min_1_s", "relative_weight", "ridge",
               "penalty_response"):
         if not (math.isfinite(idr[k]) and idr[k] >= 0.0):

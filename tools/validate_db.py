@@ -512,6 +512,9 @@ def frequency_domain(
 
     points = bp.plan_points(cfg)
     failed_idx = {f.get("index") for f in prov.get("failed_conditions", []) or []}
+    # conditions the build left out of the fit (not a linear response: build_db.nonlinear_conditions)
+    excluded = list(prov.get("excluded_conditions", []) or [])
+    failed_idx |= {e.get("index") for e in excluded}
     schedule = prov.get("trim_schedule")  # the vehicle-trim targets of the build (None: fixed targets)
     tspecs = [job_spec(cfg, i, m, z, schedule) for i, (m, z) in enumerate(points) if i not in failed_idx]
     tlabels = [f"training mu {s['mu']:.4f}, mu_z {s['mu_z']:.4f}" for s in tspecs]
@@ -520,6 +523,7 @@ def frequency_domain(
     errors = {}
     try:
         out["training"] = evaluate("training", tspecs, tlabels, max_train_compute)
+        out["training"]["excluded"] = excluded
     except Exception as e:  # noqa: BLE001 - one set failing must not lose the other
         errors["training"] = _err(e)
     hp, hl, skipped = heldout_points(

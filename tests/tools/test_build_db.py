@@ -158,6 +158,11 @@ def test_configs_parse_and_plan_in_both_parametrisations():
             r"identification\.ridge: expected a number",
         ),
         (
+            "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\nnonlinear_fraction_max = 0.0\n",
+            r"identification\.nonlinear_fraction_max: must be in \(0, 1\] \(a fraction of the significant "
+            r"pairs\), got 0\.0",
+        ),
+        (
             "[plan]\nmu = [0.0, 0.1]\nmu_z = [0.0, 0.1]\n[identification]\npenalty_response = -0.01\n",
             r"identification\.penalty_response: must be finite and >= 0, got -0.01",
         ),
@@ -193,6 +198,25 @@ def test_bad_config_names_file_table_and_key(tmp_path, text, match):
     with pytest.raises(ValueError, match=match) as e:
         bp.load_build_config(p)
     assert str(p) in str(e.value)
+
+
+def test_a_condition_that_is_not_a_linear_response_is_left_out_of_the_fit():
+    """The two-amplitude check of a job (the share of its significant pairs whose responses at the two
+    amplitudes differ by more than 5 % of the peak) above the limit leaves it out, with the reason;
+    a single-amplitude job (NaN) and the limit itself are kept."""
+    from tools.build_db import nonlinear_conditions
+
+    specs = [{"mu": 0.1 * i, "mu_z": -0.01 * i} for i in range(4)]
+    results = {0: {"linearity_frac_above_5pct": 0.01, "linearity_max": 0.06},
+               1: {"linearity_frac_above_5pct": 0.78, "linearity_max": 3.8},
+               2: {"linearity_frac_above_5pct": float("nan")},
+               3: {"linearity_frac_above_5pct": 0.5, "linearity_max": 0.4}}
+    out = nonlinear_conditions(results, [0, 1, 2, 3], specs, 0.5)
+    assert [e["index"] for e in out] == [1]
+    assert out[0]["mu"] == pytest.approx(0.1) and out[0]["mu_z"] == pytest.approx(-0.01)
+    assert "78 % of the significant pairs" in out[0]["reason"] and out[0]["linearity_max"] == 3.8
+    idr = bp.load_build_config(CI_CONFIG).identification
+    assert idr["nonlinear_fraction_max"] == bp.NONLINEAR_FRACTION_MAX
 
 
 def test_blade_inertia_fixes_the_inplane_a1_block_to_the_blade_mass():
