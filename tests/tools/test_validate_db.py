@@ -379,9 +379,6 @@ def test_whole_validation_quick_on_the_ci_database(ci_db, tmp_path, capsys):
         assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 0
 
 
-@pytest.mark.xfail(strict=True, reason="the shipped database rebuilt on the model with wake curvature has "
-                   "cancelling pole terms at hover (its ragged hover responses, docs/validation.md, rotor "
-                   "database validation): the identification there is to be mended and the database rebuilt")
 def test_term_sizes_against_a_direct_evaluation_and_the_shipped_database():
     """term_sizes on a small grid equals the ratio computed straight from pole_terms and
     frequency_response; the shipped database has no pole term above 30x its pair's RMS (the fit without
