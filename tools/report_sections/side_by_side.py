@@ -26,7 +26,7 @@ PUBLISHED_ROTOR_POLES = (
 
 _LIN = "docs/results/side_by_side_linearize_hover.json"
 _SWEEP = "docs/results/side_by_side_trim_sweep.json"
-_DB = "rotor_db/data/side_by_side_ci.npz"
+_DB = "rotor_db/data/side_by_side_default.npz"
 _VAL = f"{_DB}.validation.json"
 
 
@@ -44,9 +44,9 @@ def _database(r) -> str:
     text = (f"**Its rotor database** `{db['build_config']}` ({db['n_states']} states, one database for both "
             f"rotors, mirrored for the clockwise one): envelope mu {r.num(env['mu'][0], 'g')} to "
             f"{r.num(env['mu'][1], 'g')}, mu_z {r.num(env['mu_z'][0], 'g')} to {r.num(env['mu_z'][1], 'g')}, "
-            "a coarse identification (one real pole and one complex pair shared by all inputs, four lines "
-            "per input) that builds in a minute; `rotor_db/data/side_by_side_default.toml` is the whole "
-            "envelope with the Bo-105's identification settings. Acceptance criteria with the Bo-105's "
+            "identified with the Bo-105's settings (one pole set per input, 24 lines per input; "
+            "`rotor_db/data/side_by_side_ci.toml` is a coarse box for quick checks that builds in a "
+            "minute). Acceptance criteria with the Bo-105's "
             f"thresholds ({summ['passed']} met, {summ['failed']} not met, "
             f"{summ.get('not_computed', 0)} not computed: the lateral-cyclic and descent flights are the "
             "Bo-105's):")
