@@ -420,34 +420,26 @@ def compare_blueprint(runs: Mapping[str, tuple[FrameSchema, str]], envelope: Map
 class _Batch:
     """A closed batch: rows (decimated) and their frame numbers, with lazily built time columns."""
 
-    __slots__ = ("rows", "frames", "_index")
+    __slots__ = ("rows", "frames", "_timelines")
 
     def __init__(self, rows: np.ndarray, frames: np.ndarray):
-        self.rows, self.frames, self._index = rows, frames, None
+        self.rows, self.frames, self._timelines = rows, frames, None
 
-    def index(self, t_col: int):
-        if self._index is None:
-            import rerun as rr
+    def timelines(self, t_col: int) -> dict:
+        """``{"sim_time": duration[ns], "frame": int64}`` Arrow arrays of the batch's rows: what
+        ``rr.TimeColumn("sim_time", duration=t)`` and ``rr.TimeColumn("frame", sequence=frames)`` hold, made
+        once for all the batch's sends."""
+        if self._timelines is None:
+            import pyarrow as pa
 
-            # copies: Arrow may wrap numpy memory without copying, and Rerun encodes chunks later on
+            # fresh arrays: Arrow may wrap numpy memory without copying, and Rerun encodes chunks later on
             # its own threads, after this buffer has been reused
-            self._index = [
-                rr.TimeColumn("sim_time", duration=self.rows[:, t_col].copy()),
-                rr.TimeColumn("frame", sequence=self.frames.copy()),
-            ]
-        return self._index
-
-
-class _ArrowBatch:
-    """Minimal ComponentBatchLike around a ready Arrow array (for ``rr.ComponentColumn``)."""
-
-    __slots__ = ("array",)
-
-    def __init__(self, array):
-        self.array = array
-
-    def as_arrow_array(self):
-        return self.array
+            self._timelines = {
+                "sim_time": pa.array((self.rows[:, t_col] * 1e9).astype("timedelta64[ns]"),
+                                     pa.duration("ns")),
+                "frame": pa.array(self.frames.copy(), pa.int64()),
+            }
+        return self._timelines
 
 
 class _Streams:
@@ -618,8 +610,11 @@ class RerunSink:
         self._frames_since_close = 0
         self._pending_events: list[tuple[float, int, str, str]] = []
         self._closed = False
-        self._offsets: dict[tuple[int, int], np.ndarray] = {}
-        self._desc = None
+        self._offset_arrays: dict = {}  # (n, k) -> Arrow offsets (_offsets)
+        self._desc = None  # the Scalars descriptor
+        self._tf_desc = None  # the Transform3D translation and quaternion descriptors
+        self._fixed_types: dict = {}  # Rerun's Arrow types of the translation and quaternion components
+        self._send_failed = False
 
         if share is not None:
             self._streams = share._streams
@@ -879,7 +874,10 @@ class RerunSink:
         if self._tasks:
             for _ in range(min(self._per_write * n, len(self._tasks))):
                 self._tasks.pop()()
-        if self._oe_col >= 0 and self.auto_events and n:
+        if self._oe_col >= 0 and self.auto_events and n == 1:  # a paced loop's one row: no arrays
+            if rows[0, self._oe_col] != self._oe_state:
+                self._envelope_event(rows[0], i0)
+        elif self._oe_col >= 0 and self.auto_events and n:
             oe = rows[:, self._oe_col]
             prev = np.empty(n)
             prev[0] = self._oe_state
@@ -1057,30 +1055,73 @@ class RerunSink:
         self._per_write = max(1, math.ceil(len(tasks) / max(1, self._frames_since_close - 1)))
         self._frames_since_close = 0
 
-    def _send(self, path, batch, columns):
-        idx = batch.index(self._t_col)
+    def _send(self, path: str, batch: _Batch, components: dict) -> None:
+        """One chunk of ``components`` (``{descriptor: Arrow list array, one entry per row of the batch}``)
+        at the batch's times to every stream: ``rr.send_columns`` without its per-call validation and
+        conversion layers (the arrays here are built in their final Arrow form, tests compare them with
+        the archetype path's), on the bindings it calls. A failure warns once, as Rerun's own non-strict
+        mode does, and never reaches the loop."""
+        tl = batch.timelines(self._t_col)
         for rec in self._streams.all:
-            rec.send_columns(path, indexes=idx, columns=columns)
+            try:
+                _bindings().send_arrow_chunk(path, timelines=tl, components=components,
+                                             recording=rec.to_native())
+            except Exception as e:  # noqa: BLE001 - telemetry must never stop the flight
+                if not self._send_failed:
+                    self._send_failed = True
+                    self._warn(f"Rerun: sending {path} failed ({type(e).__name__}: {e}); later failures of "
+                               f"this sink are not reported")
 
-    def _scalars_column(self, y: np.ndarray):
-        """A ``Scalars:scalars`` column of ``y`` (n rows x k series) built directly in Arrow.
-
-        Same data as ``rr.Scalars.columns(scalars=y).partition([k] * n)``, about 5x cheaper (the
-        archetype path validates and converts through several Python layers per call).
-        """
-        import pyarrow as pa
-        import rerun as rr
-
-        n, k = y.shape
+    def _offsets(self, n: int, k: int):
+        """The int32 Arrow offsets ``0, k, 2k, .. nk`` (n lists of k values), made once per shape."""
         key = (n, k)
-        off = self._offsets.get(key)
+        off = self._offset_arrays.get(key)
         if off is None:
-            off = self._offsets[key] = np.arange(0, (n + 1) * k, k, dtype=np.int32)
+            import pyarrow as pa
+
+            off = np.arange(0, (n + 1) * k, k, dtype=np.int32)
+            off = self._offset_arrays[key] = pa.array(off, pa.int32())
+        return off
+
+    def _scalars_column(self, y: np.ndarray) -> dict:
+        """A ``Scalars:scalars`` column of ``y`` (n rows x k series) built directly in Arrow: the array of
+        ``rr.Scalars.columns(scalars=y).partition([k] * n)`` (a list of k float64 per row)."""
+        import pyarrow as pa
+
         if self._desc is None:
+            import rerun as rr
+
             self._desc = rr.Scalars.descriptor_scalars()
-        # always a fresh copy (see _Batch.index): the buffer rows are reused
+        n, k = y.shape
+        # always a fresh copy (see _Batch.timelines): the buffer rows are reused
         values = pa.array(np.array(y, dtype=np.float64, order="C").reshape(-1), type=pa.float64())
-        return [rr.ComponentColumn(self._desc, _ArrowBatch(values), offsets=off)]
+        return {self._desc: pa.ListArray.from_arrays(self._offsets(n, k), values)}
+
+    def _fixed_column(self, which: str, v: np.ndarray):
+        """The Arrow column of ``rr.ComponentColumn(descriptor, Batch(v))`` for a Transform3D component of
+        fixed-size float32 vectors ``v`` (n x 3 translations or n x 4 quaternions xyzw): one vector per row
+        (unit-length lists), the item type as Rerun's own batch makes it."""
+        import pyarrow as pa
+
+        t = self._fixed_types.get(which)
+        if t is None:
+            import rerun as rr
+
+            c = rr.components
+            cls = c.Translation3DBatch if which == "translation" else c.RotationQuatBatch
+            t = self._fixed_types[which] = cls(np.zeros((1, v.shape[1]))).as_arrow_array().type
+        n = v.shape[0]
+        items = pa.FixedSizeListArray.from_arrays(
+            pa.array(np.ascontiguousarray(v, dtype=np.float32).reshape(-1), pa.float32()), type=t)
+        return pa.ListArray.from_arrays(self._offsets(n, 1), items)
+
+    def _transform_columns(self, pos: np.ndarray, quat: np.ndarray) -> dict:
+        if self._tf_desc is None:
+            import rerun as rr
+
+            self._tf_desc = (rr.Transform3D.descriptor_translation(), rr.Transform3D.descriptor_quaternion())
+        return {self._tf_desc[0]: self._fixed_column("translation", pos),
+                self._tf_desc[1]: self._fixed_column("quaternion", quat)}
 
     def _send_scalars(self, batch: _Batch, path: str, cols: np.ndarray) -> None:
         self._send(path, batch, self._scalars_column(batch.rows[:, cols]))
@@ -1097,33 +1138,15 @@ class RerunSink:
         self._send(f"{self.root}/telemetry/timing/frame_time", batch, self._scalars_column(y))
 
     def _send_transforms(self, batch: _Batch) -> None:
-        import rerun as rr
-
         rows = batch.rows
-        # built directly from component batches: the Transform3D.columns path costs about 2x more
-        pos = np.ascontiguousarray(rows[:, self._pos_cols])
-        quat = np.ascontiguousarray(rows[:, self._quat_cols])
-        cols = [
-            rr.ComponentColumn(
-                rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(pos)
-            ),
-            rr.ComponentColumn(rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(quat)),
-        ]
-        self._send(f"{self._world}/heli", batch, cols)
+        self._send(f"{self._world}/heli", batch,
+                   self._transform_columns(rows[:, self._pos_cols], rows[:, self._quat_cols]))
 
     def _send_rotor_transform(self, batch: _Batch) -> None:
-        import rerun as rr
-
         rows, geo = batch.rows, self.geometry
         q = rotor_quat_xyzw(rows[:, self._flap_cols[0]], rows[:, self._flap_cols[1]], geo.shaft_tilt_forward)
         hub = np.broadcast_to(np.asarray(geo.hub, float), (len(rows), 3))
-        cols = [
-            rr.ComponentColumn(
-                rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(hub)
-            ),
-            rr.ComponentColumn(rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(q)),
-        ]
-        self._send(f"{self._world}/heli/main_rotor", batch, cols)
+        self._send(f"{self._world}/heli/main_rotor", batch, self._transform_columns(hub, q))
 
     def _trail_task(self):
         """Take the points collected since the last segment; the task sends them as one segment."""
@@ -1161,6 +1184,13 @@ class RerunSink:
                 rec.set_time("sim_time", duration=t)
                 rec.set_time("frame", sequence=f)
                 rec.log(f"{self.root}/events", rr.TextLog(txt, level=lv))
+
+
+def _bindings():
+    """Rerun's native module (what ``rr.send_columns`` calls)."""
+    import rerun_bindings
+
+    return rerun_bindings
 
 
 def _bounded(fn, timeout: float) -> None:
