@@ -26,7 +26,7 @@ import numba
 
 __all__ = ["njit", "NUMBA_OPTIONS", "cache_dir"]
 
-NUMBA_OPTIONS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True}
+NUMBA_OPTIONS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True, "_nrt": True}
 
 _ROOT = Path(__file__).resolve().parent.parent
 _JIT_TREES = ("rotor_db", "sim/core", "sim/rotor")

@@ -809,7 +809,9 @@ class Flight:
 class _Kernel:
     """One run's kernel: ``ctl`` (the control array), ``rows`` (the record), ``fly`` (one resume), ``args``
     (what the kernel was given, in its order), ``trace``, ``gcs`` (the ground-station input arrays),
-    ``stops`` (the stop table it checks)."""
+    ``stops`` (the stop table it checks). ``args`` must live as long as ``fly``: the compiled generator
+    holds no references to its arrays (``sim.core.flight.flight_frames`` is compiled without reference
+    counting, docs/flight_loop.md)."""
 
     def __init__(self, ctl, rows, fly, args, trace, gcs, stops):
         self.ctl, self.rows, self.fly, self.args, self.trace, self.gcs = ctl, rows, fly, args, trace, gcs

@@ -407,7 +407,7 @@ def fly_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, 
     ctl[C_EVENT] = ev
 
 
-@njit
+@njit(_nrt=False)
 def flight_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stops, trace):
     """:func:`fly_frames` as a compiled generator: each ``next()`` flies one call's frames and yields
     ``ctl[C_EVENT]``. The arguments are given once (the same objects, updated in place): a resume costs

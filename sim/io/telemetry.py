@@ -4,8 +4,9 @@
 
 - ``write(row)`` copies every ``decimation``-th row into a preallocated numpy buffer (about 1-3 us). When
   ``batch_period`` of sim time has been buffered the batch is closed (buffers swapped, no copy) and its
-  ``send_columns`` calls are spread over the following frames, a few per ``write`` (each about
-  50-150 us), so no single frame pays for the whole batch. Nothing calls ``flush()`` in the loop.
+  sends (one per entity, each one call of Rerun's native ``send_arrow_chunk`` with columns built
+  directly in Arrow) are spread over the following frames, a few per ``write``, so no single frame pays
+  for the whole batch. Nothing calls ``flush()`` in the loop.
 - ``event(t, text, level)`` logs a text line (scenario phases, out of envelope, overruns, link loss).
 - ``flush_batch()`` sends everything buffered now; ``close()`` sends the rest and closes the sinks with
   bounded waits (an unreachable or stuck viewer cannot hang the end of a flight).

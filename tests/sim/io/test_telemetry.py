@@ -231,6 +231,36 @@ def test_rows_in_blocks_record_the_same_data(flight_file, tmp_path):
     bad.close()
 
 
+def test_direct_arrow_columns_are_those_of_rerun_s_own_path(tmp_path):
+    """The sink builds its columns in Arrow and sends them with Rerun's native call: the time, scalar and
+    transform columns equal (values and types) what ``rr.TimeColumn``, ``rr.Scalars.columns`` and
+    ``rr.ComponentColumn`` of Rerun's own batches give for the same rows."""
+    import rerun as rr
+
+    from sim.io.telemetry import _Batch
+
+    sink = RerunSink(SCHEMA, str(tmp_path / "cols.rrd"))
+    rows = flight_rows(SCHEMA, seconds=0.05)[::4]
+    n = len(rows)
+    batch = _Batch(rows, np.arange(n, dtype=np.int64) * 4)
+    tl = batch.timelines(sink._t_col)
+    for ref in (rr.TimeColumn("sim_time", duration=rows[:, sink._t_col].copy()),
+                rr.TimeColumn("frame", sequence=batch.frames.copy())):
+        a, b = tl[ref.timeline_name()], ref.as_arrow_array()
+        assert a.type == b.type and a.equals(b)
+    cols = sink._groups[2][1]  # hub forces
+    (col,) = rr.Scalars.columns(scalars=rows[:, cols]).partition([len(cols)] * n)
+    mine = sink._scalars_column(rows[:, cols])[col.component_descriptor()]
+    assert mine.type == col.as_arrow_array().type and mine.equals(col.as_arrow_array())
+    pos, quat = rows[:, sink._pos_cols], rows[:, sink._quat_cols]
+    mine = sink._transform_columns(pos, quat)
+    for desc, ref in ((rr.Transform3D.descriptor_translation(), rr.components.Translation3DBatch(pos)),
+                      (rr.Transform3D.descriptor_quaternion(), rr.components.RotationQuatBatch(quat))):
+        b = rr.ComponentColumn(desc, ref).as_arrow_array()
+        assert mine[desc].type == b.type and mine[desc].equals(b)
+    sink.close()
+
+
 def test_vector_series_keep_si_values_and_order(flight_file):
     path, rows, sink = flight_file
     store = read_store(path)
