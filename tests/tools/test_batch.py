@@ -363,9 +363,11 @@ def test_ctrl_c_ends_a_campaign_with_what_finished_and_it_resumes(tmp_path):
     written with status interrupted, the unfinished runs as interrupted rows; a run caught in flight has
     its history and a summary with status interrupted and is not cached; the same command resumes,
     recomputing none of the finished runs."""
-    six = (KILL.replace("duration_s = 5.0", "duration_s = 30.0").replace(", 2225.0, 2250.0]", "]")
+    # 300 s flights (about a second of wall time each, headless): a run is in flight for long enough that
+    # the signal, sent once the second run is written, lands in the third and not after it
+    six = (KILL.replace("duration_s = 5.0", "duration_s = 300.0").replace(", 2225.0, 2250.0]", "]")
            + '[outputs]\nformats = ["npz"]\ndecimation = 20\n')  # writing a run: short against flying it
-    camp = _write(tmp_path / "i", six, BASE.replace("altitude_above_m = 100.5", "altitude_above_m = 150.0"))
+    camp = _write(tmp_path / "i", six, BASE.replace("altitude_above_m = 100.5", "altitude_above_m = 3000.0"))
     out = tmp_path / "i" / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "sim.cli", "batch", str(camp), "--out", str(out),
@@ -397,7 +399,7 @@ def test_ctrl_c_ends_a_campaign_with_what_finished_and_it_resumes(tmp_path):
     assert len(caught) == 1
     for d in caught:
         sm = json.loads((d / "summary.json").read_text())
-        assert "SIGINT" in sm["reason"] and sm["duration_s"] < 30.0
+        assert "SIGINT" in sm["reason"] and sm["duration_s"] < 300.0
         h = np.load(d / "history.npz")
         assert len(h["t"]) == sm["recorded_frames"] and h["t"][-1] == pytest.approx(sm["duration_s"])
     # resumed: only the rest is flown, the finished runs' entries untouched
