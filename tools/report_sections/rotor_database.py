@@ -40,8 +40,10 @@ def _identification(r) -> str:
     dens = r.get("build", "density_correction", None)
     freqs = r.get("build", "frequencies_rad_s")  # one list of lines per input
     lines = [w for per_input in freqs for w in per_input]
+    excluded = r.get("build", "excluded", None) or []
     rows = [
-        ("flight conditions identified", f"{jobs['total'] - jobs['failed']} of {jobs['total']}"),
+        ("flight conditions identified",
+         f"{jobs['total'] - jobs['failed'] - len(excluded)} of {jobs['total']}"),
         ("excited frequency lines per input, range [rad/s]",
          f"{len(freqs[0])}, {r.num(min(lines), 'g')} to {r.num(max(lines), 'g')}"),
         ("CIFER cost over the significant pairs: J_ave / J_max",
@@ -51,6 +53,10 @@ def _identification(r) -> str:
         (f"poles on a {poles['grid'][0]} x {poles['grid'][1]} grid: largest real part [1/s], unstable",
          f"{r.num(poles['max_real'], '.4g')}, {poles['n_unstable']}"),
     ]
+    for e in excluded:
+        rows.append((f"left out of the fit: mu {r.num(e['mu'], 'g')}, mu_z {r.num(e['mu_z'], 'g')}",
+                     f"not a linear response (two amplitudes differ by > 5 % on "
+                     f"{r.num(100 * e['linearity_frac_above_5pct'], '.0f')} % of the pairs)"))
     if dens:
         rows.append(("density correction: conditions (density ratio)",
                      f"{dens['conditions'] - len(dens.get('failed', []))} ({r.num(dens['ratio'], 'g')})"))
