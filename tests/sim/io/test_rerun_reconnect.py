@@ -82,4 +82,6 @@ def test_a_viewer_killed_and_restarted_is_reported_once_and_reconnected(tmp_path
                                 "Scalars:scalars")
     assert list(f_file) == list(range(0, len(rows), 4))  # the file: every kept frame
     assert len(f_back) > 20 and f_back[-1] == f_file[-1]  # the restarted viewer: the flight from then on
-    assert f_back[0] >= 800
+    # nothing from before the first viewer died: the sink does not replay the flight on a reconnect; the
+    # last frames sent while no viewer listened may still reach the new one from the SDK's send buffer
+    assert f_back[0] >= 400
