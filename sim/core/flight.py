@@ -407,6 +407,9 @@ def fly_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, 
     ctl[C_EVENT] = ev
 
 
+# no reference counting: the frame allocates nothing, and counting its ~170 argument arrays up and down
+# on every resume and inlined frame was most of a frame's cost; the caller keeps the arrays alive
+# (sim.loop._Kernel); the callees that are not inlined keep it (rotor_db.jit.NUMBA_OPTIONS)
 @njit(_nrt=False)
 def flight_frames(ctl, plan, act, gcs, fv, turb, ap, rs, roms, fulls, tb, ps, rec, stops, trace):
     """:func:`fly_frames` as a compiled generator: each ``next()`` flies one call's frames and yields
