@@ -78,6 +78,7 @@ __all__ = [
     "fit_global",
     "fit_sequential",
     "vector_fit",
+    "residue_fit",
     "track_poles",
     "select_order",
     "make_basis",
@@ -1427,6 +1428,27 @@ def _fit_sequential(data: FRFData, cfg: FitConfig, realisation: str) -> FitResul
     return FitResult(db=db, report={"metrics": m, "loci_init": loci})
 
 
+def residue_fit(H, omega, sigma, omega_poles, n_real: int, terms=(True, True, True), mask=None):
+    """The response of one input fitted at ONE condition for given poles: residues and feedthrough terms
+    by linear least squares. ``H (n_out, n_f)`` complex, ``omega (n_f,)`` [rad/s], the poles as
+    :func:`vector_fit` returns them (``n_real`` real first, then the upper members of the pairs); ``mask``
+    (n_f,) bool selects the frequencies fitted (default all). Returns the fitted response (n_out, n_f) at
+    every frequency."""
+    H = np.asarray(H, dtype=np.complex128)
+    s = 1j * np.asarray(omega, dtype=float)
+    k = len(sigma)
+    cplx = np.array([False] * n_real + [True] * (k - n_real))
+    cols = [(i, m) for i in range(k) for m in ((0, 1) if cplx[i] else (0,))]
+    sg, om = np.asarray(sigma, float)[None], np.asarray(omega_poles, float)[None]
+    phi = _state_columns(s, sg, om, cplx, cols)[0]
+    full = np.concatenate([phi, _poly_columns(s, terms)], axis=1)
+    use = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+    a = full[use]
+    b = H[:, use].T
+    c, *_ = np.linalg.lstsq(np.concatenate([a.real, a.imag]), np.concatenate([b.real, b.imag]), rcond=None)
+    return (full @ c).T
+
+
 def select_order(
     data: FRFData,
     candidates,
@@ -1463,17 +1485,8 @@ def _select_order(data, candidates, holdout_every, terms, vf_iterations, J_floor
             sig, om = vector_fit(H[l][:, :, mask], W[:, mask], nr, nc, terms, vf_iterations)
             st = ModelStructure.shared(ni, no, nr, nc, terms)
             Hf = np.zeros_like(H[l])
-            cols_local = [(k, m) for k in range(nr + nc) for m in ((0, 1) if k >= nr else (0,))]
-            cplx = np.array([False] * nr + [True] * nc)
             for j in range(ni):
-                phi = _state_columns(1j * W[j], sig[None], om[None], cplx, cols_local)
-                poly = _poly_columns(1j * W[j], st.terms)
-                full = np.concatenate([phi[0], poly], axis=1)
-                A = full[mask]
-                Ar = np.concatenate([A.real, A.imag])
-                br = np.concatenate([H[l, :, j, mask].real, H[l, :, j, mask].imag])
-                c, *_ = np.linalg.lstsq(Ar, br, rcond=None)
-                Hf[:, j, :] = (full @ c).T
+                Hf[:, j, :] = residue_fit(H[l, :, j, :], W[j], sig, om, nr, st.terms, mask)
             J = _metrics.cifer_cost(Hf, H[l])
             Jt.append(np.mean(_metrics.cifer_cost(Hf[..., mask], H[l][..., mask])))
             Jh.append(

@@ -30,25 +30,18 @@ def condition_cost(H, omega, significant, n_real: int, n_cplx: int, terms=(True,
     """Mean CIFER cost over the significant pairs of one condition fitted alone with ``n_real`` real
     poles and ``n_cplx`` complex pairs per input. ``H (n_out, n_in, n_f)`` complex, ``omega (n_in, n_f)``
     [rad/s], ``significant (n_out, n_in)`` bool; ``terms`` the feedthrough polynomial (s^0, s^1, s^2)."""
-    from rotor_db.fit import _poly_columns, _state_columns, vector_fit
+    from rotor_db.fit import residue_fit, vector_fit
     from rotor_db.metrics import cifer_cost
 
     H = np.asarray(H, dtype=np.complex128)
     W = np.asarray(omega, dtype=float)
     sig = np.asarray(significant, dtype=bool)
-    cplx = np.array([False] * n_real + [True] * n_cplx)
-    cols = [(k, m) for k in range(n_real + n_cplx) for m in ((0, 1) if cplx[k] else (0,))]
     costs = []
     for j in range(H.shape[1]):
         if not sig[:, j].any():
             continue
         s, o = vector_fit(H[:, j : j + 1], W[j : j + 1], n_real, n_cplx, terms, iterations)
-        phi = _state_columns(1j * W[j], s[None], o[None], cplx, cols)[0]
-        full = np.concatenate([phi, _poly_columns(1j * W[j], terms)], axis=1)
-        a = np.concatenate([full.real, full.imag])
-        b = np.concatenate([H[:, j, :].T.real, H[:, j, :].T.imag])
-        c, *_ = np.linalg.lstsq(a, b, rcond=None)
-        J = cifer_cost((full @ c).T, H[:, j, :])
+        J = cifer_cost(residue_fit(H[:, j, :], W[j], s, o, n_real, terms), H[:, j, :])
         costs.extend(J[sig[:, j]])
     return float(np.mean(costs)) if costs else float("nan")
 

@@ -781,3 +781,20 @@ def test_bad_penalty_response_is_named(synthetic_data, bad):
         fit_global(synthetic_data, FitConfig(penalty_response=bad))
     with pytest.raises(ValueError, match=r"fit_sequential: FitConfig.penalty_response is supported by"):
         fit_sequential(synthetic_data, FitConfig(penalty_response=0.1))
+
+
+def test_residue_fit_with_the_true_poles_reproduces_the_response():
+    """Given the synthetic system's own poles, the residues and feedthrough terms are linear: least squares
+    gives the response back to rounding, also when fitted on every other frequency only."""
+    from rotor_db.fit import residue_fit
+    from rotor_db.synthetic import SyntheticSystem
+
+    sy = SyntheticSystem()
+    P = np.array([[0.2, 0.03]])
+    w = np.geomspace(0.3, 40.0, 30)
+    H = sy.frequency_response(P, w)[0]  # (n_out, n_in, n_f)
+    lam = sy.poles(P)[0]  # real pole, then the upper members of the two pairs
+    mask = np.arange(w.size) % 2 == 0
+    for j in (0, 4):
+        Hf = residue_fit(H[:, j, :], w, lam.real, lam.imag, 1, (True, True, True), mask)
+        np.testing.assert_allclose(Hf, H[:, j, :], rtol=1e-8, atol=1e-10 * np.abs(H[:, j, :]).max())
