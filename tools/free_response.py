@@ -35,17 +35,16 @@ def free_response(aircraft=None, mu: float = 0.0, mu_z: float = 0.0, wake_curvat
     ``omega_rad_s``, ``peaks`` (per 10 revolutions: max |dL|, |dM| [N m], max |dZ| [N]), ``theta0_deg``."""
     from sim.conventions import G0
     from sim.rotor.aeroelastic import dynamics as dyn
-    from sim.rotor.aeroelastic.rotor import AeroelasticRotor, input_row
+    from sim.rotor.aeroelastic.rotor import input_row
     from sim.rotor.aeroelastic.trim import trim_rotor
-    from tools.buildjob import hub_at, trim_guess
+    from tools.buildjob import _rotor, hub_at, trim_guess
 
     if revs < 20:
         raise ValueError(f"revs {revs!r}: at least 20 revolutions (the growth rate is fitted on the "
                          "last half)")
-    rotor = AeroelasticRotor(aircraft, **({} if wake_curvature else {"wake_curvature": False}))
+    # the build job's rotor, its collective range widened as the database trim widens it
+    rotor = _rotor(aircraft, {} if wake_curvature else {"wake_curvature": False}, math.radians(4.0))
     m = rotor.model
-    (lo, hi), cs, cc = m.control_range
-    rotor.model = m._replace(control_range=((lo - math.radians(4.0), hi + math.radians(4.0)), cs, cc))
     hub = hub_at(mu, mu_z, m.omega * m.radius, 1.225, 340.294)
     thrust = rotor.config.vehicle.mass * G0
     tr = trim_rotor(rotor, hub, thrust, (0.0, 0.0), controls0=trim_guess(rotor, mu, mu_z, thrust, hub.rho))
